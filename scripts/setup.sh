@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Installs everything the build and the tests need on a fresh Debian 12 machine.
+# Idempotent: each step checks first and is skipped when its tool is already there.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_apt=()
+[ -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || need_apt+=(mesa-vulkan-drivers)
+[ -x /usr/bin/chromium ] || need_apt+=(chromium)
+command -v xvfb-run >/dev/null || need_apt+=(xvfb xauth)
+command -v npm >/dev/null || need_apt+=(npm)
+if [ ${#need_apt[@]} -gt 0 ]; then
+  echo "setup: apt-get install ${need_apt[*]}"
+  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
+fi
+
+rustup target list --installed | grep -q wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
+
+export PATH="$HOME/.cargo/bin:$PATH"
+if ! trunk --version 2>/dev/null | grep -q '0.21.14'; then
+  echo "setup: cargo install trunk 0.21.14"
+  cargo install trunk --version 0.21.14 --locked
+fi
+
+# wasm-bindgen-cli must match the wasm-bindgen crate in Cargo.lock exactly.
+wb=$(awk '/^name = "wasm-bindgen"$/{getline; gsub(/[^0-9.]/,""); print; exit}' Cargo.lock)
+if ! wasm-bindgen --version 2>/dev/null | grep -q "$wb"; then
+  echo "setup: cargo install wasm-bindgen-cli $wb"
+  # Not --locked: one of its locked dependencies is missing from the registry here.
+  cargo install wasm-bindgen-cli --version "$wb"
+fi
+
+if [ ! -d web/tests/node_modules/playwright-core ]; then
+  echo "setup: npm ci (playwright-core)"
+  (cd web/tests && npm ci --no-audit --no-fund --silent)
+fi

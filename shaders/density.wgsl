@@ -1,0 +1,84 @@
+// Density pass: one invocation per sample of every chunk in the batch (apron included).
+// The GPU twin of DensityParams::eval in src/gen/density.rs. Positive is solid.
+
+struct DensityParams {
+    kind: u32,
+    seed: u32,
+    octaves: u32,
+    height_octaves: u32,
+    frequency: f32,
+    lacunarity: f32,
+    gain: f32,
+    detail_amplitude: f32,
+    surface_level: f32,
+    height_amplitude: f32,
+    height_frequency: f32,
+    mountains: f32,
+    cave_amount: f32,
+    cave_frequency: f32,
+    shape: vec2<f32>,
+    center: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> params: DensityParams;
+@group(0) @binding(1) var<storage, read> jobs: array<ChunkJob>;
+@group(0) @binding(2) var<storage, read_write> density: array<f32>;
+
+const TAU: f32 = 6.283185307179586;
+
+fn terrain(p: vec3<f32>) -> f32 {
+    let h = fbm2(p.xz * params.height_frequency, params.height_octaves, params.lacunarity, params.gain,
+        params.seed ^ HEIGHT_SEED);
+    let lift = max(h, 0.0);
+    let height = params.surface_level + params.height_amplitude * (h + params.mountains * lift * lift);
+    var d = height - p.y;
+    d += params.detail_amplitude * fbm3(p * params.frequency, params.octaves, params.lacunarity,
+        params.gain, params.seed);
+    if params.cave_amount > 0.0 {
+        let q = p * params.cave_frequency;
+        let a = perlin3(q, params.seed ^ CAVE_SEED_A);
+        let b = perlin3(q, params.seed ^ CAVE_SEED_B);
+        let tunnel = (sqrt(a * a + b * b) - 0.07 * params.cave_amount) / params.cave_frequency;
+        // Caves fade out towards the heightmap surface, so they only rarely break through.
+        d = min(d, tunnel + max(p.y - height + CAVE_ROOF, 0.0));
+    }
+    return d;
+}
+
+fn density_at(p: vec3<f32>) -> f32 {
+    let c = params.center.xyz;
+    switch params.kind {
+        case DENSITY_SPHERE: {
+            return params.shape.x - length(p - c);
+        }
+        case DENSITY_TORUS: {
+            let q = p - c;
+            return params.shape.y - length(vec2<f32>(length(q.xz) - params.shape.x, q.y));
+        }
+        case DENSITY_GYROID: {
+            let s = TAU / params.shape.x;
+            let q = p * s;
+            let g = sin(q.x) * cos(q.y) + sin(q.y) * cos(q.z) + sin(q.z) * cos(q.x);
+            return (params.shape.y - abs(g)) / s;
+        }
+        case DENSITY_PLANE: {
+            return params.shape.x - p.y;
+        }
+        default: {
+            return terrain(p);
+        }
+    }
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= SAMPLES_PER_CHUNK {
+        return;
+    }
+    let chunk = gid.y;
+    let local = vec3<i32>(vec3<u32>(i % CHUNK_SAMPLES, (i / CHUNK_SAMPLES) % CHUNK_SAMPLES,
+        i / (CHUNK_SAMPLES * CHUNK_SAMPLES)));
+    let world = jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + local;
+    density[chunk * SAMPLES_PER_CHUNK + i] = density_at(vec3<f32>(world));
+}

@@ -1,0 +1,56 @@
+// Terrain pass: chunk meshes from the pool, lit by the sun, coloured by height and slope, and
+// faded into the sky with distance. Mirrors ChunkDraw in src/render/renderer.rs.
+
+struct ChunkDraw {
+    // xyz: the chunk origin relative to the camera; w: the chunk origin's world height.
+    origin: vec4<f32>,
+}
+
+@group(1) @binding(0) var<uniform> chunk: ChunkDraw;
+
+struct TerrainOut {
+    @builtin(position) position: vec4<f32>,
+    @location(0) relative: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) height: f32,
+}
+
+@vertex
+fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec4<f32>) -> TerrainOut {
+    let relative = chunk.origin.xyz + position;
+    var out: TerrainOut;
+    out.position = frame.view_proj * vec4<f32>(relative, 1.0);
+    out.relative = relative;
+    out.normal = normal.xyz;
+    out.height = chunk.origin.w + position.y;
+    return out;
+}
+
+// Height and slope bands: sand at the bottom, grass, dry grass higher up, rock on steep faces,
+// snow on high flat ground.
+fn ground_color(n: vec3<f32>, height: f32) -> vec3<f32> {
+    let grass = vec3<f32>(0.16, 0.30, 0.07);
+    let dry = vec3<f32>(0.34, 0.33, 0.13);
+    let rock = vec3<f32>(0.36, 0.31, 0.26);
+    let sand = vec3<f32>(0.62, 0.55, 0.38);
+    let snow = vec3<f32>(0.90, 0.92, 0.96);
+    let slope = 1.0 - n.y;
+    var c = mix(grass, dry, smoothstep(30.0, 75.0, height));
+    c = mix(sand, c, smoothstep(-14.0, -6.0, height));
+    c = mix(c, rock, smoothstep(0.28, 0.45, slope));
+    let snowy = smoothstep(95.0, 115.0, height) * (1.0 - smoothstep(0.25, 0.4, slope));
+    return mix(c, snow, snowy);
+}
+
+@fragment
+fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
+    let n = normalize(in.normal);
+    let sun = max(dot(n, frame.sun_dir.xyz), 0.0);
+    // Hemisphere ambient: sky from above, warm bounce from below.
+    let ambient = mix(vec3<f32>(0.11, 0.09, 0.07), vec3<f32>(0.30, 0.36, 0.45), n.y * 0.5 + 0.5);
+    let lit = ground_color(n, in.height) * (vec3<f32>(1.25, 1.12, 0.95) * sun + ambient);
+    let dist = length(in.relative);
+    let fog = smoothstep(frame.fog.x, frame.fog.y, dist);
+    let color = mix(lit, sky_color(in.relative / max(dist, 1e-4)), fog);
+    return vec4<f32>(color, 1.0);
+}

@@ -1,0 +1,133 @@
+//! The frame loop inside eframe (window and browser): advance generation, move the camera, render
+//! the scene into its offscreen target, and show it with the panels.
+
+use eframe::egui;
+use crate::gpu::Gpu;
+use crate::render::RenderTarget;
+use crate::scene::{Scene, SceneOptions};
+use crate::ui::{self, Controls, Status};
+use glam::Vec3;
+
+pub struct StrataApp {
+    gpu: Gpu,
+    scene: Scene,
+    target: Option<(RenderTarget, egui::TextureId)>,
+    controls: Controls,
+    frames: u64,
+    frame_ms: f32,
+    errors: Vec<String>,
+}
+
+/// The eframe wgpu configuration: the same device limits as headless runs (WebGPU defaults).
+pub fn wgpu_options() -> egui_wgpu::WgpuConfiguration {
+    let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
+    setup.device_descriptor = std::sync::Arc::new(crate::gpu::device_descriptor);
+    egui_wgpu::WgpuConfiguration { wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(setup), ..Default::default() }
+}
+
+impl StrataApp {
+    pub fn new(cc: &eframe::CreationContext<'_>, options: &SceneOptions) -> Result<Self, String> {
+        let rs = cc.wgpu_render_state.as_ref().ok_or("eframe started without its wgpu renderer")?;
+        let gpu = Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info());
+        log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
+        let scene = Scene::new(&gpu, options);
+        Ok(Self { gpu, scene, target: None, controls: Controls::default(), frames: 0, frame_ms: 0.0, errors: Vec::new() })
+    }
+
+    fn fly(&mut self, ui: &egui::Ui, look: egui::Vec2, dt: f32) {
+        use egui::Key;
+        let cam = &mut self.scene.camera;
+        cam.yaw += look.x * 0.004;
+        cam.pitch -= look.y * 0.004;
+        cam.clamp_pitch();
+        let (mut dir, mut fast) = (Vec3::ZERO, false);
+        ui.input(|i| {
+            let key = |k: Key| if i.key_down(k) { 1.0 } else { 0.0 };
+            dir += cam.forward() * (key(Key::W) - key(Key::S));
+            dir += cam.right() * (key(Key::D) - key(Key::A));
+            dir.y += key(Key::Space) + key(Key::E) - key(Key::Q) - if i.modifiers.ctrl { 1.0 } else { 0.0 };
+            cam.yaw += (key(Key::ArrowRight) - key(Key::ArrowLeft)) * 1.5 * dt;
+            cam.pitch += (key(Key::ArrowUp) - key(Key::ArrowDown)) * 1.0 * dt;
+            fast = i.modifiers.shift;
+        });
+        cam.clamp_pitch();
+        let speed = self.controls.speed * if fast { 4.0 } else { 1.0 };
+        cam.position += (dir.normalize_or_zero() * speed * dt).as_dvec3();
+    }
+
+    /// Renders the scene at `size` physical pixels and returns the texture egui shows.
+    fn render_scene(&mut self, frame: &eframe::Frame, size: [u32; 2]) -> Option<egui::TextureId> {
+        let rs = frame.wgpu_render_state()?;
+        let stale = self.target.as_ref().is_none_or(|(t, _)| [t.width, t.height] != size);
+        if stale {
+            let target = RenderTarget::new(&self.gpu, size[0], size[1]);
+            let mut renderer = rs.renderer.write();
+            let id = match self.target.take() {
+                Some((_, id)) => {
+                    renderer.update_egui_texture_from_wgpu_texture(&rs.device, &target.color_view, wgpu::FilterMode::Linear, id);
+                    id
+                }
+                None => renderer.register_native_texture(&rs.device, &target.color_view, wgpu::FilterMode::Linear),
+            };
+            self.target = Some((target, id));
+        }
+        let (target, id) = self.target.as_ref()?;
+        let mut encoder = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
+        self.scene.render(&self.gpu, &mut encoder, target);
+        self.gpu.queue.submit([encoder.finish()]);
+        Some(*id)
+    }
+}
+
+impl eframe::App for StrataApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let dt = ui.input(|i| i.stable_dt).min(0.1);
+        self.frame_ms = self.frame_ms * 0.9 + dt * 1000.0 * 0.1;
+        if let Err(e) = self.scene.world.update(&self.gpu) {
+            self.errors.push(e.to_string());
+        }
+        self.errors.extend(self.gpu.errors.take());
+        let status = Status {
+            adapter: &self.gpu.info.name,
+            frame_ms: self.frame_ms,
+            chunks: self.scene.world.chunks().len(),
+            queued: self.scene.world.queued(),
+            triangles: self.scene.world.triangles(),
+            drawn: self.scene.last_frame,
+            pool_bytes: self.scene.world.pool.bytes_reserved(),
+            camera: self.scene.camera,
+            errors: &self.errors,
+        };
+        ui::side_panel(ui, &mut self.controls, &status);
+        egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| {
+            let size = ui.available_size();
+            let ppp = ui.ctx().pixels_per_point();
+            let pixels = [(size.x * ppp).round().max(1.0) as u32, (size.y * ppp).round().max(1.0) as u32];
+            let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+            let look = if response.dragged_by(egui::PointerButton::Secondary) { response.drag_delta() } else { egui::Vec2::ZERO };
+            if response.hovered() || response.has_focus() {
+                self.fly(ui, look, dt);
+            }
+            if let Some(id) = self.render_scene(frame, pixels) {
+                let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
+                ui.painter().image(id, rect, uv, egui::Color32::WHITE);
+            }
+        });
+        self.frames += 1;
+        #[cfg(target_arch = "wasm32")]
+        crate::web::report_frame(self.frames, self.scene.world.queued() == 0, self.errors.last().map(String::as_str));
+        ui.ctx().request_repaint();
+    }
+}
+
+/// Opens the native window.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn run_window(options: SceneOptions) -> Result<(), String> {
+    let native = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_title("Strata").with_inner_size([1280.0, 800.0]),
+        wgpu_options: wgpu_options(),
+        ..Default::default()
+    };
+    eframe::run_native("Strata", native, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options)?))))
+        .map_err(|e| format!("the window could not be opened: {e}"))
+}

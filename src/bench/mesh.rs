@@ -1,0 +1,147 @@
+//! `strata bench mesh`: batches of default-terrain chunks that contain the surface, generated and
+//! meshed by the GPU passes, by the CPU reference (one thread and all threads), and by the peer
+//! crate fast-surface-nets on the same CPU-sampled density.
+
+use super::median;
+use crate::cli::{BenchArgs, CliError};
+use crate::density::params::DensityParams;
+use crate::gpu::Gpu;
+use crate::mesh::pool::MeshPool;
+use crate::mesh::{Vertex, cpu};
+use crate::world::build::{ChunkBuilder, DensitySource};
+use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord};
+use fast_surface_nets::ndshape::ConstShape3u32;
+use fast_surface_nets::{SurfaceNetsBuffer, surface_nets};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::time::Instant;
+
+type SampleShape = ConstShape3u32<CHUNK_SAMPLES, CHUNK_SAMPLES, CHUNK_SAMPLES>;
+
+/// A square of columns, each at the chunk row that holds its surface: every chunk has triangles.
+fn surface_chunks(density: &DensityParams, count: usize) -> Vec<ChunkCoord> {
+    let side = (count as f64).sqrt().ceil() as i32;
+    let cells = CHUNK_CELLS as f32;
+    (0..side * side)
+        .take(count)
+        .map(|i| {
+            let (x, z) = (i % side - side / 2, i / side - side / 2);
+            let (cx, cz) = ((x as f32 + 0.5) * cells, (z as f32 + 0.5) * cells);
+            let ground: i32 = (-512..=512).rev().find(|&y| density.eval(Vec3::new(cx, y as f32, cz)) > 0.0).unwrap_or(0);
+            ChunkCoord::new(x, ground.div_euclid(CHUNK_CELLS as i32), z)
+        })
+        .collect()
+}
+
+fn time_ms(f: impl FnOnce()) -> f64 {
+    let t = Instant::now();
+    f();
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn cpu_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>) -> crate::mesh::Mesh {
+    density.fill_chunk(c, field);
+    cpu::mesh_chunk(field)
+}
+
+fn peer_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>, out: &mut SurfaceNetsBuffer) -> usize {
+    density.fill_chunk(c, field);
+    // fast-surface-nets wants negative inside; Strata's density is positive inside.
+    field.iter_mut().for_each(|d| *d = -*d);
+    let m = CHUNK_SAMPLES - 1;
+    surface_nets(field, &SampleShape {}, [0; 3], [m; 3], out);
+    out.indices.len() / 3
+}
+
+pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
+    let gpu = Gpu::headless(false)?;
+    let coords = surface_chunks(density, args.batch);
+    let n = coords.len() as f64;
+    println!("bench mesh: {} chunks of {}³ cells per batch, {} batches, adapter {} ({:?})", coords.len(), CHUNK_CELLS, args.batches, gpu.info.name, gpu.info.backend);
+
+    let mut builder = None;
+    let pipeline_create_ms = time_ms(|| builder = Some(ChunkBuilder::new(&gpu, coords.len())));
+    let mut builder = builder.expect("just created");
+    let mut pool = MeshPool::new(&gpu.device, 1 << 22, 1 << 24, coords.len() as u32);
+    let mut gpu_build = || -> Result<(f64, u64, u64), CliError> {
+        let mut built = Ok(Vec::new());
+        let ms = time_ms(|| built = builder.build_blocking(&gpu, &mut pool, &coords, DensitySource::Generate(density)));
+        let built = built?;
+        let (mut v, mut t) = (0u64, 0u64);
+        for c in built {
+            if let Some(a) = c.mesh {
+                v += a.vertices.len() as u64;
+                t += a.indices.len() as u64 / 3;
+                pool.release(a);
+            }
+        }
+        Ok((ms, v, t))
+    };
+    let (first_batch_ms, vertices, triangles) = gpu_build()?;
+    let mut gpu_ms = Vec::new();
+    for _ in 0..args.batches {
+        gpu_ms.push(gpu_build()?.0 / n);
+    }
+
+    let mut field = Vec::new();
+    let mut cpu1 = Vec::new();
+    let mut cpu_triangles = 0;
+    for _ in 0..args.batches {
+        cpu1.push(time_ms(|| cpu_triangles = coords.iter().map(|&c| cpu_chunk(density, c, &mut field).triangle_count()).sum::<usize>()) / n);
+    }
+    let threads = rayon::current_num_threads();
+    let mut cpu_all = Vec::new();
+    let mut peer = Vec::new();
+    let mut peer_triangles = 0;
+    for _ in 0..args.batches {
+        cpu_all.push(time_ms(|| {
+            coords.par_iter().for_each_init(Vec::new, |f, &c| {
+                std::hint::black_box(cpu_chunk(density, c, f));
+            })
+        }) / n);
+        peer.push(time_ms(|| {
+            peer_triangles = coords.par_iter().map_init(|| (Vec::new(), SurfaceNetsBuffer::default()), |(f, b), &c| peer_chunk(density, c, f, b)).sum();
+        }) / n);
+    }
+    if cpu_triangles as u64 != triangles {
+        log::warn!("GPU and CPU triangle counts differ ({triangles} vs {cpu_triangles}): density rounding at the surface");
+    }
+
+    let (g, c1, ca, p) = (median(&gpu_ms), median(&cpu1), median(&cpu_all), median(&peer));
+    let per_chunk = |v: u64| v as f64 / n;
+    println!("pipeline creation       {pipeline_create_ms:9.1} ms (first batch {first_batch_ms:.1} ms)");
+    println!("GPU density + MC        {g:9.3} ms/chunk");
+    println!("CPU reference, 1 thread {c1:9.3} ms/chunk  (GPU is {:.1}x faster)", c1 / g);
+    println!("CPU reference, {threads} threads{} {ca:8.3} ms/chunk  (GPU is {:.1}x faster)", if threads < 10 { " " } else { "" }, ca / g);
+    println!("fast-surface-nets peer  {p:9.3} ms/chunk  (density + surface nets, {threads} threads; GPU is {:.1}x faster)", p / g);
+    println!(
+        "mesh: {:.0} triangles/chunk, {:.3} vertices/triangle, {} bytes/vertex (peer: {:.0} triangles/chunk)",
+        per_chunk(triangles),
+        vertices as f64 / triangles.max(1) as f64,
+        Vertex::SIZE,
+        peer_triangles as f64 / n
+    );
+    if args.json {
+        let json = serde_json::json!({
+            "adapter": gpu.info.name,
+            "backend": format!("{:?}", gpu.info.backend),
+            "chunk_cells": CHUNK_CELLS,
+            "batch": coords.len(),
+            "batches": args.batches,
+            "gpu_ms_per_chunk": g,
+            "cpu_ms_per_chunk": c1,
+            "cpu_threads": threads,
+            "cpu_threads_ms_per_chunk": ca,
+            "peer_ms_per_chunk": p,
+            "pipeline_create_ms": pipeline_create_ms,
+            "first_batch_ms": first_batch_ms,
+            "triangles_per_chunk": per_chunk(triangles),
+            "vertices_per_triangle": vertices as f64 / triangles.max(1) as f64,
+            "bytes_per_vertex": Vertex::SIZE,
+            "gpu_vs_cpu_threads": ca / g,
+            "gpu_vs_peer": p / g,
+        });
+        println!("{json}");
+    }
+    Ok(())
+}

@@ -1,0 +1,244 @@
+//! The command line: `strata` opens the window; `render`, `export` and `bench` run headless.
+//! Every bad argument becomes one sentence on stderr and exit status 2; GPU failures exit 1.
+
+use crate::export::{ExportError, ExportMesh};
+use crate::density::params::{DensityError, DensityParams};
+use crate::gpu::{Gpu, GpuError};
+use crate::render::Camera;
+use crate::scene::{Scene, SceneOptions, start_camera};
+use crate::world::build::BuildError;
+use crate::world::chunk::ChunkCoord;
+use crate::world::{BATCH_CHUNKS, WorldExtent};
+use clap::{Args, Parser, Subcommand};
+use glam::{DVec3, IVec3};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "strata", version, about = "An infinite, editable voxel terrain on WebGPU. With no command, opens the window.")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub world: WorldArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render one frame headless and write it as a PNG.
+    Render(RenderArgs),
+    /// Export a region's terrain mesh as glTF binary (.glb) or OBJ (.obj).
+    Export(ExportArgs),
+    /// Measure performance (prints figures; `--json` ends with one JSON object).
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct WorldArgs {
+    /// Terrain seed.
+    #[arg(long, default_value_t = 7, global = true)]
+    pub seed: u32,
+    /// Density function: `terrain`, `sphere`, `torus`, `gyroid` or `plane`, with parameters, e.g. `sphere:radius=20`.
+    #[arg(long, default_value = "terrain", global = true)]
+    pub density: String,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    #[arg(long, default_value = "frame.png")]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 1280)]
+    pub width: u32,
+    #[arg(long, default_value_t = 720)]
+    pub height: u32,
+    /// Camera position `x,y,z` in world voxels (default: above the surface at the origin).
+    #[arg(long)]
+    pub at: Option<String>,
+    /// Camera direction `yaw,pitch` in degrees.
+    #[arg(long)]
+    pub look: Option<String>,
+    /// Chunks rendered in each horizontal direction around the camera.
+    #[arg(long, default_value_t = 4)]
+    pub radius: i32,
+}
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Chunk range `x0,y0,z0:x1,y1,z1` (inclusive).
+    #[arg(long, conflicts_with_all = ["centre", "radius"])]
+    pub chunks: Option<String>,
+    /// Centre `x,y,z` in world voxels; with `--radius`, in chunks (default 0,0,0 and 2).
+    #[arg(long, alias = "center")]
+    pub centre: Option<String>,
+    #[arg(long)]
+    pub radius: Option<i32>,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// What to measure.
+    #[arg(value_enum)]
+    pub what: crate::bench::Benchmark,
+    /// End with one JSON object of the figures.
+    #[arg(long)]
+    pub json: bool,
+    /// Chunks per batch.
+    #[arg(long, default_value_t = BATCH_CHUNKS)]
+    pub batch: usize,
+    /// Batches timed (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub batches: usize,
+}
+
+/// Everything a command can fail with, as one sentence each.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error("{0}")]
+    Usage(String),
+    #[error(transparent)]
+    Density(#[from] DensityError),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    #[error(transparent)]
+    Export(#[from] ExportError),
+    #[error("cannot write `{path}`: {reason}")]
+    Write { path: String, reason: String },
+}
+
+impl CliError {
+    /// 2 for input the person can fix, 1 for everything else.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Self::Usage(_) | Self::Density(_) => 2,
+            _ => 1,
+        }
+    }
+}
+
+fn usage(msg: String) -> CliError {
+    CliError::Usage(msg)
+}
+
+/// Parses `n` comma-separated finite numbers.
+fn numbers<const N: usize>(flag: &str, text: &str, what: &str) -> Result<[f64; N], CliError> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let bad = || usage(format!("`--{flag} {text}` is not valid: expected {what}"));
+    if parts.len() != N {
+        return Err(bad());
+    }
+    let mut out = [0.0; N];
+    for (o, p) in out.iter_mut().zip(parts) {
+        *o = p.parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= 1.0e9).ok_or_else(bad)?;
+    }
+    Ok(out)
+}
+
+impl WorldArgs {
+    pub fn density(&self) -> Result<DensityParams, CliError> {
+        Ok(DensityParams::parse(&self.density, self.seed)?)
+    }
+}
+
+/// The camera for `render`: `--at` and `--look`, defaulting to above the surface.
+pub fn camera(density: &DensityParams, at: Option<&str>, look: Option<&str>) -> Result<Camera, CliError> {
+    let mut camera = start_camera(density, 0.0, 0.0);
+    if let Some(at) = at {
+        let [x, y, z] = numbers::<3>("at", at, "three numbers `x,y,z`")?;
+        camera = Camera { position: DVec3::new(x, y, z), ..camera };
+    }
+    if let Some(look) = look {
+        let [yaw, pitch] = numbers::<2>("look", look, "two angles in degrees `yaw,pitch`")?;
+        if pitch.abs() > 89.0 {
+            return Err(usage(format!("`--look {look}` is not valid: the pitch must be within ±89 degrees")));
+        }
+        camera.yaw = (yaw as f32).to_radians();
+        camera.pitch = (pitch as f32).to_radians();
+    }
+    Ok(camera)
+}
+
+fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
+    let max = 8192;
+    if !(1..=max).contains(&args.width) || !(1..=max).contains(&args.height) {
+        return Err(usage(format!("the image size {}x{} is not valid: width and height must be from 1 to {max}", args.width, args.height)));
+    }
+    if !(0..=16).contains(&args.radius) {
+        return Err(usage(format!("`--radius {}` is not valid: expected 0 to 16 chunks", args.radius)));
+    }
+    let density = world.density()?;
+    let camera = camera(&density, args.at.as_deref(), args.look.as_deref())?;
+    let row = (camera.position.y / 32.0).floor() as i32;
+    let extent = WorldExtent { radius: args.radius, rows: (row.min(0) - 3, row.max(0) + 3) };
+    let gpu = Gpu::headless(false)?;
+    let mut scene = Scene::new(&gpu, &SceneOptions { density, extent, camera: Some(camera) });
+    let rgba = scene.render_headless(&gpu, args.width, args.height)?;
+    image::save_buffer(&args.out, &rgba, args.width, args.height, image::ColorType::Rgba8)
+        .map_err(|e| CliError::Write { path: args.out.display().to_string(), reason: e.to_string() })?;
+    println!(
+        "wrote {} ({}x{}, {} chunks drawn, {} triangles) on {}",
+        args.out.display(),
+        args.width,
+        args.height,
+        scene.last_frame.chunks_drawn,
+        scene.last_frame.triangles_drawn,
+        gpu.info.name
+    );
+    Ok(())
+}
+
+/// The chunks an export covers.
+pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
+    let (lo, hi) = if let Some(range) = &args.chunks {
+        let (a, b) = range.split_once(':').ok_or_else(|| usage(format!("`--chunks {range}` is not valid: expected `x0,y0,z0:x1,y1,z1`")))?;
+        let a = numbers::<3>("chunks", a, "chunk coordinates `x0,y0,z0:x1,y1,z1`")?;
+        let b = numbers::<3>("chunks", b, "chunk coordinates `x0,y0,z0:x1,y1,z1`")?;
+        let v = |c: [f64; 3]| IVec3::new(c[0] as i32, c[1] as i32, c[2] as i32);
+        (v(a).min(v(b)), v(a).max(v(b)))
+    } else {
+        let centre = match &args.centre {
+            Some(c) => numbers::<3>("centre", c, "three numbers `x,y,z`")?,
+            None => [0.0; 3],
+        };
+        let radius = args.radius.unwrap_or(2);
+        if !(0..=16).contains(&radius) {
+            return Err(usage(format!("`--radius {radius}` is not valid: expected 0 to 16 chunks")));
+        }
+        let c = ChunkCoord::containing(DVec3::from_array(centre)).0;
+        (c - IVec3::splat(radius), c + IVec3::splat(radius))
+    };
+    let size = (hi - lo + IVec3::ONE).as_i64vec3();
+    let count = size.x * size.y * size.z;
+    if count > 4096 {
+        return Err(usage(format!("the export region holds {count} chunks; at most 4096 can be exported at once")));
+    }
+    Ok((lo.z..=hi.z).flat_map(|z| (lo.y..=hi.y).flat_map(move |y| (lo.x..=hi.x).map(move |x| ChunkCoord::new(x, y, z)))).collect())
+}
+
+fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
+    let density = world.density()?;
+    let coords = export_region(args)?;
+    let gpu = Gpu::headless(false)?;
+    let meshes = crate::export::mesh_region(&gpu, &density, &coords)?;
+    let mesh = ExportMesh::weld(&meshes);
+    mesh.write(&args.out)?;
+    println!("wrote {} ({} chunks, {} vertices, {} triangles)", args.out.display(), coords.len(), mesh.positions.len(), mesh.indices.len() / 3);
+    Ok(())
+}
+
+/// Runs a headless command.
+pub fn run(cli: &Cli) -> Result<(), CliError> {
+    match &cli.command {
+        Some(Command::Render(args)) => render(&cli.world, args),
+        Some(Command::Export(args)) => export(&cli.world, args),
+        Some(Command::Bench(args)) => {
+            if args.batch == 0 || args.batch > 256 || args.batches == 0 || args.batches > 1000 {
+                return Err(usage("`--batch` must be from 1 to 256 chunks and `--batches` from 1 to 1000".into()));
+            }
+            crate::bench::run(&cli.world.density()?, args)
+        }
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,39 @@
+//! The density pass (`shaders/density.wgsl`): fills a batch of chunks' samples on the GPU.
+
+use super::params::DensityParams;
+use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
+use crate::world::chunk::SAMPLES_PER_CHUNK;
+
+/// Samples one invocation each, 64 to a workgroup.
+const WORKGROUP: u32 = 64;
+
+pub struct DensityPass {
+    pipeline: wgpu::ComputePipeline,
+    params: wgpu::Buffer,
+}
+
+impl DensityPass {
+    pub fn new(gpu: &Gpu) -> Self {
+        let params = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("density params"),
+            size: std::mem::size_of::<DensityParams>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Self { pipeline: compute_pipeline(&gpu.device, &shaders::DENSITY), params }
+    }
+
+    pub fn set_params(&self, gpu: &Gpu, params: &DensityParams) {
+        gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(params));
+    }
+
+    /// Records the pass for the first `chunks` jobs, writing their samples into `density`.
+    pub fn record(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, jobs: &wgpu::Buffer, density: &wgpu::Buffer, chunks: u32) {
+        let layout = self.pipeline.get_bind_group_layout(0);
+        let bind = bind_buffers(&gpu.device, "density", &layout, &[&self.params, jobs, density]);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("density"), timestamp_writes: None });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups(SAMPLES_PER_CHUNK.div_ceil(WORKGROUP), chunks, 1);
+    }
+}

@@ -1,0 +1,271 @@
+//! Density: the terrain parameters, the analytic presets, and the CPU reference of
+//! `shaders/density.wgsl`. Positive density is solid, negative is air, the surface is zero.
+
+use super::noise::{fbm2, fbm3, perlin3};
+use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK};
+use glam::{IVec3, Vec2, Vec3};
+
+/// Which density function a [`DensityParams`] describes. The discriminants are shared with WGSL.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum DensityKind {
+    Terrain = 0,
+    Sphere = 1,
+    Torus = 2,
+    Gyroid = 3,
+    Plane = 4,
+}
+
+impl DensityKind {
+    pub const ALL: [DensityKind; 5] = [Self::Terrain, Self::Sphere, Self::Torus, Self::Gyroid, Self::Plane];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Terrain => "terrain",
+            Self::Sphere => "sphere",
+            Self::Torus => "torus",
+            Self::Gyroid => "gyroid",
+            Self::Plane => "plane",
+        }
+    }
+
+    /// The parameters `--density name:key=value` accepts for this kind.
+    fn keys(self) -> &'static [&'static str] {
+        match self {
+            Self::Terrain => &[
+                "seed", "octaves", "frequency", "lacunarity", "gain", "detail", "surface", "height",
+                "height_frequency", "height_octaves", "mountains", "caves", "cave_frequency",
+            ],
+            Self::Sphere => &["radius", "x", "y", "z"],
+            Self::Torus => &["major", "minor", "x", "y", "z"],
+            Self::Gyroid => &["period", "thickness"],
+            Self::Plane => &["height"],
+        }
+    }
+}
+
+/// Every parameter of the density function, laid out as the WGSL uniform `DensityParams`
+/// (`tests/shader_layout.rs` checks the two agree). Preset shapes use `shape`/`center`.
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct DensityParams {
+    pub kind: u32,
+    pub seed: u32,
+    pub octaves: u32,
+    pub height_octaves: u32,
+    pub frequency: f32,
+    pub lacunarity: f32,
+    pub gain: f32,
+    pub detail_amplitude: f32,
+    pub surface_level: f32,
+    pub height_amplitude: f32,
+    pub height_frequency: f32,
+    pub mountains: f32,
+    pub cave_amount: f32,
+    pub cave_frequency: f32,
+    /// Preset size parameters: sphere radius; torus major, minor; gyroid period, thickness; plane height.
+    pub shape: [f32; 2],
+    pub center: [f32; 4],
+}
+
+/// Why a density description was refused; each reads as one sentence for the person who typed it.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum DensityError {
+    #[error("unknown density preset `{0}` (expected one of terrain, sphere, torus, gyroid, plane)")]
+    UnknownPreset(String),
+    #[error("density preset `{preset}` has no parameter `{key}` (it takes {allowed})")]
+    UnknownParameter { preset: &'static str, key: String, allowed: String },
+    #[error("density parameter `{0}` needs a value, as in `{0}=1.5`")]
+    MissingValue(String),
+    #[error("density parameter `{key}` = `{value}` is not valid: {reason}")]
+    BadValue { key: String, value: String, reason: &'static str },
+}
+
+impl DensityParams {
+    /// The default terrain for a seed: rolling hills, mountains, overhangs and caves.
+    pub fn terrain(seed: u32) -> Self {
+        Self {
+            kind: DensityKind::Terrain as u32,
+            seed,
+            octaves: 4,
+            height_octaves: 6,
+            frequency: 1.0 / 40.0,
+            lacunarity: 2.0,
+            gain: 0.5,
+            detail_amplitude: 9.0,
+            surface_level: 8.0,
+            height_amplitude: 48.0,
+            height_frequency: 1.0 / 360.0,
+            mountains: 1.6,
+            cave_amount: 1.0,
+            cave_frequency: 1.0 / 56.0,
+            shape: [0.0; 2],
+            center: [0.0; 4],
+        }
+    }
+
+    fn preset(kind: DensityKind) -> Self {
+        let (shape, level) = match kind {
+            DensityKind::Terrain => return Self::terrain(0),
+            DensityKind::Sphere => ([20.0, 0.0], 0.0),
+            DensityKind::Torus => ([24.0, 8.0], 0.0),
+            DensityKind::Gyroid => ([24.0, 0.35], 0.0),
+            DensityKind::Plane => ([0.0, 0.0], 0.0),
+        };
+        Self { kind: kind as u32, shape, surface_level: level, ..Self::terrain(0) }
+    }
+
+    /// Parses `name` or `name:key=value,key=value`, e.g. `sphere:radius=20` or
+    /// `terrain:octaves=6,caves=0`. `seed` seeds the terrain unless the spec sets one.
+    pub fn parse(spec: &str, seed: u32) -> Result<Self, DensityError> {
+        let (name, args) = spec.trim().split_once(':').unwrap_or((spec.trim(), ""));
+        let kind = DensityKind::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| DensityError::UnknownPreset(name.to_string()))?;
+        let mut p = Self { seed, ..Self::preset(kind) };
+        for arg in args.split(',').map(str::trim).filter(|a| !a.is_empty()) {
+            let (key, value) = arg.split_once('=').ok_or_else(|| DensityError::MissingValue(arg.to_string()))?;
+            let (key, value) = (key.trim(), value.trim());
+            if !kind.keys().contains(&key) {
+                return Err(DensityError::UnknownParameter {
+                    preset: kind.name(),
+                    key: key.to_string(),
+                    allowed: kind.keys().join(", "),
+                });
+            }
+            p.set(kind, key, value)?;
+        }
+        Ok(p)
+    }
+
+    fn set(&mut self, kind: DensityKind, key: &str, value: &str) -> Result<(), DensityError> {
+        let bad = |reason| DensityError::BadValue { key: key.to_string(), value: value.to_string(), reason };
+        let int = |lo: u32, hi: u32, reason| value.parse::<u32>().ok().filter(|v| (lo..=hi).contains(v)).ok_or_else(|| bad(reason));
+        let num = |ok: fn(f32) -> bool, reason| value.parse::<f32>().ok().filter(|v| v.is_finite() && ok(*v)).ok_or_else(|| bad(reason));
+        let positive = |v: f32| v > 0.0;
+        let coord = |v: f32| v.abs() <= 1.0e7;
+        match (kind, key) {
+            (_, "seed") => self.seed = value.parse().map_err(|_| bad("expected a whole number from 0 to 4294967295"))?,
+            (_, "octaves") => self.octaves = int(1, 12, "expected a whole number of octaves from 1 to 12")?,
+            (_, "height_octaves") => self.height_octaves = int(1, 12, "expected a whole number of octaves from 1 to 12")?,
+            (_, "frequency") => self.frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?,
+            (_, "height_frequency") => self.height_frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?,
+            (_, "cave_frequency") => self.cave_frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?,
+            (_, "lacunarity") => self.lacunarity = num(|v| (1.0..=4.0).contains(&v), "expected a lacunarity from 1 to 4")?,
+            (_, "gain") => self.gain = num(|v| v > 0.0 && v <= 1.0, "expected a gain above 0 and at most 1")?,
+            (_, "detail") => self.detail_amplitude = num(|v| (0.0..=256.0).contains(&v), "expected an amplitude from 0 to 256 voxels")?,
+            (_, "height") if kind == DensityKind::Terrain => self.height_amplitude = num(|v| (0.0..=4096.0).contains(&v), "expected an amplitude from 0 to 4096 voxels")?,
+            (_, "height") => self.shape[0] = num(coord, "expected a height within ±10000000")?,
+            (_, "surface") => self.surface_level = num(coord, "expected a level within ±10000000")?,
+            (_, "mountains") => self.mountains = num(|v| (0.0..=8.0).contains(&v), "expected a mountain lift from 0 to 8")?,
+            (_, "caves") => self.cave_amount = num(|v| (0.0..=4.0).contains(&v), "expected a cave amount from 0 (none) to 4")?,
+            (_, "radius" | "major" | "period") => self.shape[0] = num(positive, "expected a size above 0")?,
+            (DensityKind::Gyroid, "thickness") => self.shape[1] = num(|v| v > 0.0 && v < 3.0, "expected a thickness above 0 and below 3")?,
+            (_, "minor") => self.shape[1] = num(positive, "expected a size above 0")?,
+            (_, "x") => self.center[0] = num(coord, "expected a coordinate within ±10000000")?,
+            (_, "y") => self.center[1] = num(coord, "expected a coordinate within ±10000000")?,
+            (_, "z") => self.center[2] = num(coord, "expected a coordinate within ±10000000")?,
+            _ => return Err(bad("it does not apply to this preset")),
+        }
+        Ok(())
+    }
+
+    pub fn kind(&self) -> DensityKind {
+        DensityKind::ALL[self.kind as usize]
+    }
+
+    /// Density at a world position.
+    pub fn eval(&self, p: Vec3) -> f32 {
+        let c = Vec3::from_slice(&self.center[..3]);
+        match self.kind() {
+            DensityKind::Terrain => self.terrain_density(p),
+            DensityKind::Sphere => self.shape[0] - (p - c).length(),
+            DensityKind::Torus => {
+                let q = p - c;
+                self.shape[1] - Vec2::new(Vec2::new(q.x, q.z).length() - self.shape[0], q.y).length()
+            }
+            DensityKind::Gyroid => {
+                let s = std::f32::consts::TAU / self.shape[0];
+                let q = p * s;
+                let g = q.x.sin() * q.y.cos() + q.y.sin() * q.z.cos() + q.z.sin() * q.x.cos();
+                (self.shape[1] - g.abs()) / s
+            }
+            DensityKind::Plane => self.shape[0] - p.y,
+        }
+    }
+
+    fn terrain_density(&self, p: Vec3) -> f32 {
+        let h = fbm2(Vec2::new(p.x, p.z) * self.height_frequency, self.height_octaves, self.lacunarity, self.gain, self.seed ^ HEIGHT_SEED);
+        let lift = h.max(0.0);
+        let height = self.surface_level + self.height_amplitude * (h + self.mountains * lift * lift);
+        let mut d = height - p.y;
+        d += self.detail_amplitude * fbm3(p * self.frequency, self.octaves, self.lacunarity, self.gain, self.seed);
+        if self.cave_amount > 0.0 {
+            let q = p * self.cave_frequency;
+            let a = perlin3(q, self.seed ^ CAVE_SEED_A);
+            let b = perlin3(q, self.seed ^ CAVE_SEED_B);
+            let tunnel = ((a * a + b * b).sqrt() - 0.07 * self.cave_amount) / self.cave_frequency;
+            // Caves fade out towards the heightmap surface, so they only rarely break through.
+            d = d.min(tunnel + (p.y - height + CAVE_ROOF).max(0.0));
+        }
+        d
+    }
+
+    /// Fills `out` with the chunk's samples, apron included (the CPU reference of the density pass).
+    pub fn fill_chunk(&self, coord: ChunkCoord, out: &mut Vec<f32>) {
+        out.clear();
+        out.reserve(SAMPLES_PER_CHUNK as usize);
+        let base = coord.0 * CHUNK_CELLS as i32 - IVec3::ONE;
+        for z in 0..CHUNK_SAMPLES as i32 {
+            for y in 0..CHUNK_SAMPLES as i32 {
+                for x in 0..CHUNK_SAMPLES as i32 {
+                    out.push(self.eval((base + IVec3::new(x, y, z)).as_vec3()));
+                }
+            }
+        }
+    }
+}
+
+/// Depth below the heightmap surface where caves start to close up.
+pub const CAVE_ROOF: f32 = 12.0;
+
+/// Seeds mixed into the terrain seed for the heightmap and the two cave fields (shared with WGSL).
+pub const HEIGHT_SEED: u32 = 0x6865_6967;
+pub const CAVE_SEED_A: u32 = 0x6361_7665;
+pub const CAVE_SEED_B: u32 = 0x7475_6e6c;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_parse_with_parameters() {
+        let p = DensityParams::parse("sphere:radius=12.5,x=3", 0).unwrap();
+        assert_eq!((p.kind(), p.shape[0], p.center[0]), (DensityKind::Sphere, 12.5, 3.0));
+        assert!(p.eval(Vec3::new(3.0, 0.0, 0.0)) > 12.0);
+        let t = DensityParams::parse("terrain:octaves=6,caves=0", 7).unwrap();
+        assert_eq!((t.octaves, t.cave_amount, t.seed), (6, 0.0, 7));
+    }
+
+    #[test]
+    fn bad_specs_name_what_is_wrong() {
+        let err = |s| DensityParams::parse(s, 0).unwrap_err().to_string();
+        assert!(err("cube").contains("unknown density preset `cube`"));
+        assert!(err("sphere:radius=-1").contains("`radius` = `-1`"));
+        assert!(err("sphere:radius=NaN").contains("`radius` = `NaN`"));
+        assert!(err("terrain:octaves=0").contains("`octaves` = `0`"));
+        assert!(err("terrain:octaves=100").contains("1 to 12"));
+        assert!(err("sphere:colour=red").contains("no parameter `colour`"));
+        assert!(err("sphere:radius").contains("needs a value"));
+    }
+
+    #[test]
+    fn terrain_is_solid_below_and_air_above() {
+        let t = DensityParams::terrain(3);
+        assert!(t.eval(Vec3::new(10.0, -400.0, 10.0)) > 0.0 || t.cave_amount > 0.0);
+        assert!(t.eval(Vec3::new(10.0, 400.0, 10.0)) < 0.0);
+        let no_caves = DensityParams { cave_amount: 0.0, ..t };
+        assert!(no_caves.eval(Vec3::new(10.0, -400.0, 10.0)) > 0.0);
+    }
+}

@@ -1,0 +1,93 @@
+//! Exporting meshes: chunks welded into one crack-free mesh, written as glTF 2.0 binary or OBJ.
+
+mod gltf;
+mod obj;
+
+use crate::mesh::Mesh;
+use crate::world::chunk::ChunkCoord;
+use glam::{DVec3, Vec3};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// One mesh for a region: positions relative to `origin` (so f32 stays exact far away).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ExportMesh {
+    pub origin: DVec3,
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    pub indices: Vec<u32>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("cannot write `{path}`: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("`{0}` has no known mesh extension; use .glb or .obj")]
+    UnknownFormat(String),
+    #[error("the region holds no triangles, so there is nothing to export")]
+    Empty,
+}
+
+impl ExportMesh {
+    /// Welds chunk meshes into one: vertices on shared chunk faces coincide exactly (density is a
+    /// function of world position), so they merge by position; triangles that welding collapses
+    /// (two edge vertices at one grid point, where the density is exactly zero) are dropped.
+    pub fn weld(chunks: &[(ChunkCoord, Mesh)]) -> Self {
+        let origin = chunks.iter().map(|(c, _)| c.origin()).reduce(DVec3::min).unwrap_or_default();
+        let mut out = Self { origin, ..Default::default() };
+        let mut by_position: HashMap<[u32; 3], u32> = HashMap::new();
+        for (coord, mesh) in chunks {
+            let offset = (coord.origin() - origin).as_vec3();
+            let remap: Vec<u32> = mesh
+                .vertices
+                .iter()
+                .map(|v| {
+                    let p = offset + v.position();
+                    *by_position.entry(p.to_array().map(f32::to_bits)).or_insert_with(|| {
+                        out.positions.push(p);
+                        out.normals.push(v.normal().normalize_or(Vec3::Y));
+                        out.positions.len() as u32 - 1
+                    })
+                })
+                .collect();
+            for t in mesh.indices.chunks_exact(3) {
+                let (a, b, c) = (remap[t[0] as usize], remap[t[1] as usize], remap[t[2] as usize]);
+                if a != b && b != c && a != c {
+                    out.indices.extend([a, b, c]);
+                }
+            }
+        }
+        out
+    }
+
+    /// Writes `.glb` or `.obj`, chosen by the file extension.
+    pub fn write(&self, path: &Path) -> Result<(), ExportError> {
+        if self.indices.is_empty() {
+            return Err(ExportError::Empty);
+        }
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        let bytes = match ext.as_deref() {
+            Some("glb") => gltf::encode(self),
+            Some("obj") => obj::encode(self).into_bytes(),
+            _ => return Err(ExportError::UnknownFormat(path.display().to_string())),
+        };
+        std::fs::write(path, bytes).map_err(|source| ExportError::Io { path: path.display().to_string(), source })
+    }
+}
+
+/// Generates and meshes `coords` on the GPU and reads every mesh back.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn mesh_region(gpu: &crate::gpu::Gpu, density: &crate::density::params::DensityParams, coords: &[ChunkCoord]) -> Result<Vec<(ChunkCoord, Mesh)>, crate::world::build::BuildError> {
+    use crate::mesh::pool::MeshPool;
+    use crate::world::build::{ChunkBuilder, DensitySource};
+    let mut pool = MeshPool::new(&gpu.device, 1 << 20, 1 << 22, 256);
+    let mut builder = ChunkBuilder::new(gpu, crate::world::BATCH_CHUNKS);
+    let built = builder.build_blocking(gpu, &mut pool, coords, DensitySource::Generate(density))?;
+    let mut out = Vec::new();
+    for chunk in built {
+        if let Some(a) = &chunk.mesh {
+            out.push((chunk.coord, pool.read_mesh(gpu, a)?));
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,177 @@
+//! The GPU context: adapter and device selection (headless natively, or handed over by eframe
+//! in a window and on the web), the limits Strata asks for, and error reporting.
+
+pub mod readback;
+pub mod shaders;
+
+use std::sync::{Arc, Mutex};
+
+/// Why no GPU context could be made; each variant is one sentence for a person.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("no GPU adapter was found ({0}); on Debian, `apt-get install mesa-vulkan-drivers` provides the lavapipe software adapter")]
+    NoAdapter(String),
+    #[error("no GPU adapter matches WGPU_ADAPTER_NAME=`{wanted}`; available: {available}")]
+    NoMatchingAdapter { wanted: String, available: String },
+    #[error("the GPU adapter `{adapter}` refused to create a device: {reason}")]
+    Device { adapter: String, reason: String },
+    #[error("the GPU reported an error: {0}")]
+    Reported(String),
+    #[error("reading data back from the GPU failed: {0}")]
+    Readback(String),
+}
+
+/// Errors the device reported asynchronously (validation errors, device loss), collected so the
+/// window can show them and headless commands can fail with them instead of panicking.
+#[derive(Clone, Debug, Default)]
+pub struct ErrorLog(Arc<Mutex<Vec<String>>>);
+
+impl ErrorLog {
+    pub fn push(&self, message: String) {
+        log::error!("{message}");
+        if let Ok(mut list) = self.0.lock() {
+            list.push(message);
+        }
+    }
+
+    /// Takes every error reported so far.
+    pub fn take(&self) -> Vec<String> {
+        self.0.lock().map(|mut list| std::mem::take(&mut *list)).unwrap_or_default()
+    }
+
+    /// Fails with the first error reported since the last check.
+    pub fn check(&self) -> Result<(), GpuError> {
+        match self.take().into_iter().next() {
+            Some(first) => Err(GpuError::Reported(first)),
+            None => Ok(()),
+        }
+    }
+}
+
+/// A device and queue with what Strata knows about them.
+#[derive(Clone)]
+pub struct Gpu {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    pub errors: ErrorLog,
+}
+
+impl std::fmt::Debug for Gpu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Gpu({} on {:?})", self.info.name, self.info.backend)
+    }
+}
+
+/// The device Strata asks for: WebGPU's default limits everywhere, so that what passes natively
+/// also runs in a browser, plus timestamp queries where the adapter offers them (benchmarks).
+pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
+    let optional = wgpu::Features::TIMESTAMP_QUERY;
+    wgpu::DeviceDescriptor {
+        label: Some("strata device"),
+        required_features: adapter.features() & optional,
+        required_limits: wgpu::Limits::default(),
+        ..Default::default()
+    }
+}
+
+impl Gpu {
+    /// Wraps a device made elsewhere (eframe's), installing Strata's error handlers.
+    pub fn from_parts(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Self {
+        let errors = ErrorLog::default();
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| sink.push(format!("{e}"))));
+        let sink = errors.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            if reason != wgpu::DeviceLostReason::Destroyed {
+                sink.push(format!("the GPU device was lost ({reason:?}): {message}"));
+            }
+        });
+        Self { device, queue, info, errors }
+    }
+
+    /// A device without a window. `WGPU_BACKEND`, `WGPU_ADAPTER_NAME` and
+    /// `WGPU_POWER_PREF` choose the adapter; `software` insists on a CPU adapter (lavapipe).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn headless(software: bool) -> Result<Self, GpuError> {
+        pollster::block_on(Self::headless_async(software))
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    async fn headless_async(software: bool) -> Result<Self, GpuError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+        let adapters = instance.enumerate_adapters(backends).await;
+        let describe = |list: &[wgpu::Adapter]| {
+            let names: Vec<String> = list.iter().map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend)).collect();
+            if names.is_empty() { "none".to_string() } else { names.join(", ") }
+        };
+        let wanted = std::env::var("WGPU_ADAPTER_NAME").ok().filter(|s| !s.is_empty());
+        let adapter = if let Some(wanted) = wanted {
+            let pick = adapters.iter().find(|a| a.get_info().name.to_lowercase().contains(&wanted.to_lowercase()));
+            pick.cloned().ok_or_else(|| GpuError::NoMatchingAdapter { wanted, available: describe(&adapters) })?
+        } else if software {
+            let pick = adapters.iter().find(|a| a.get_info().device_type == wgpu::DeviceType::Cpu);
+            pick.cloned().ok_or_else(|| GpuError::NoAdapter(format!("no software (CPU) adapter among: {}", describe(&adapters))))?
+        } else {
+            let options = wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::from_env().unwrap_or(wgpu::PowerPreference::HighPerformance),
+                ..Default::default()
+            };
+            instance.request_adapter(&options).await.map_err(|e| GpuError::NoAdapter(e.to_string()))?
+        };
+        let info = adapter.get_info();
+        let (device, queue) = adapter
+            .request_device(&device_descriptor(&adapter))
+            .await
+            .map_err(|e| GpuError::Device { adapter: info.name.clone(), reason: e.to_string() })?;
+        log::info!("GPU: {} ({:?}, {:?})", info.name, info.backend, info.device_type);
+        Ok(Self::from_parts(device, queue, info))
+    }
+
+    /// Blocks until the GPU is idle, then reports any error it raised meanwhile.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn finish(&self) -> Result<(), GpuError> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| GpuError::Reported(e.to_string()))?;
+        self.errors.check()
+    }
+
+    pub fn has_timestamps(&self) -> bool {
+        self.device.features().contains(wgpu::Features::TIMESTAMP_QUERY)
+    }
+}
+
+/// Creates a storage buffer of `size` bytes (at least 4) with extra usages.
+pub fn storage_buffer(device: &wgpu::Device, label: &str, size: u64, extra: wgpu::BufferUsages) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(4).next_multiple_of(4),
+        usage: wgpu::BufferUsages::STORAGE | extra,
+        mapped_at_creation: false,
+    })
+}
+
+/// A bind group whose entries are whole buffers bound at bindings 0, 1, 2, ...
+pub fn bind_buffers(device: &wgpu::Device, label: &str, layout: &wgpu::BindGroupLayout, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = buffers
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout, entries: &entries })
+}
+
+/// A compute pipeline for a shader's `main`, its layout derived from the shader.
+pub fn compute_pipeline(device: &wgpu::Device, shader: &shaders::Shader) -> wgpu::ComputePipeline {
+    let module = shader.module(device);
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(shader.name),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}

@@ -1,0 +1,100 @@
+//! The CPU reference mesher: the same algorithm as the GPU passes (`mc_count.wgsl`,
+//! `mc_blocks.wgsl`, `mc_emit.wgsl`), in the same order, so its output is the GPU's output.
+//!
+//! Each grid point owns the (up to three) edges that start at it along +x, +y, +z; an edge whose
+//! ends differ in sign gets one vertex, shared by every triangle of the chunk that uses it. Points
+//! are visited in index order, so vertex and index offsets are an exclusive prefix sum of the
+//! per-point counts, exactly what the GPU scan computes.
+
+use super::tables::{edge_start, triangle_table};
+use super::{Mesh, Vertex};
+use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, POINTS_PER_CHUNK, sample_index};
+use glam::Vec3;
+
+/// Density at local grid point `p` (the apron makes `-1..=CHUNK_POINTS` valid).
+fn at(field: &[f32], x: i32, y: i32, z: i32) -> f32 {
+    field[sample_index((x + 1) as u32, (y + 1) as u32, (z + 1) as u32)]
+}
+
+fn solid(d: f32) -> bool {
+    d > 0.0
+}
+
+/// Bits 0..3: which of the point's +x, +y, +z edges cross the surface.
+fn edge_mask(field: &[f32], p: [i32; 3]) -> u32 {
+    let inside = solid(at(field, p[0], p[1], p[2]));
+    let mut mask = 0;
+    for axis in 0..3 {
+        let mut q = p;
+        q[axis] += 1;
+        if p[axis] < CHUNK_CELLS as i32 && solid(at(field, q[0], q[1], q[2])) != inside {
+            mask |= 1 << axis;
+        }
+    }
+    mask
+}
+
+fn cell_case(field: &[f32], p: [i32; 3]) -> usize {
+    if p.iter().any(|&c| c >= CHUNK_CELLS as i32) {
+        return 0;
+    }
+    (0..8).fold(0, |case, c| {
+        let d = at(field, p[0] + (c & 1), p[1] + (c >> 1 & 1), p[2] + (c >> 2 & 1));
+        case | usize::from(solid(d)) << c
+    })
+}
+
+fn gradient(field: &[f32], p: [i32; 3]) -> Vec3 {
+    let [x, y, z] = p;
+    Vec3::new(
+        at(field, x + 1, y, z) - at(field, x - 1, y, z),
+        at(field, x, y + 1, z) - at(field, x, y - 1, z),
+        at(field, x, y, z + 1) - at(field, x, y, z - 1),
+    ) * 0.5
+}
+
+/// The vertex on `axis`'s edge out of point `p`: interpolated position, normal from the gradient.
+fn edge_vertex(field: &[f32], p: [i32; 3], axis: usize) -> Vertex {
+    let mut q = p;
+    q[axis] += 1;
+    let (d0, d1) = (at(field, p[0], p[1], p[2]), at(field, q[0], q[1], q[2]));
+    let t = d0 / (d0 - d1);
+    let mut pos = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+    pos[axis] += t;
+    let g = gradient(field, p).lerp(gradient(field, q), t);
+    Vertex::new(pos, -g)
+}
+
+/// Meshes one chunk's density samples (`SAMPLES_PER_CHUNK` of them, apron included).
+pub fn mesh_chunk(field: &[f32]) -> Mesh {
+    let n = CHUNK_POINTS as i32;
+    let points = || (0..n).flat_map(move |z| (0..n).flat_map(move |y| (0..n).map(move |x| [x, y, z])));
+    // Pass 1 (mc_count): per-point vertex and index counts, prefix-summed.
+    let mut vertex_base = Vec::with_capacity(POINTS_PER_CHUNK as usize);
+    let (mut vertices, mut indices) = (0u32, 0u32);
+    for p in points() {
+        vertex_base.push(vertices);
+        vertices += edge_mask(field, p).count_ones();
+        indices += 3 * triangle_table()[cell_case(field, p)].len() as u32;
+    }
+    // Pass 2 (mc_emit): vertices of each point's edges, then its cell's triangles.
+    let mut mesh = Mesh { vertices: Vec::with_capacity(vertices as usize), indices: Vec::with_capacity(indices as usize) };
+    let index_of = |p: [i32; 3], e: u32| {
+        let (axis, s) = edge_start(e);
+        let owner = [p[0] + s[0] as i32, p[1] + s[1] as i32, p[2] + s[2] as i32];
+        let i = crate::world::chunk::point_index(owner[0] as u32, owner[1] as u32, owner[2] as u32);
+        vertex_base[i] + (edge_mask(field, owner) & ((1 << axis) - 1)).count_ones()
+    };
+    for p in points() {
+        let mask = edge_mask(field, p);
+        for axis in 0..3 {
+            if mask >> axis & 1 == 1 {
+                mesh.vertices.push(edge_vertex(field, p, axis));
+            }
+        }
+        for tri in &triangle_table()[cell_case(field, p)] {
+            mesh.indices.extend(tri.iter().map(|&e| index_of(p, e)));
+        }
+    }
+    mesh
+}

@@ -1,0 +1,62 @@
+//! The scene: the world, the camera looking at it and the renderer drawing it. The window, the
+//! browser and the headless commands all draw a frame through this one type.
+
+use crate::density::params::DensityParams;
+use crate::gpu::Gpu;
+use crate::render::renderer::FrameStats;
+use crate::render::{Camera, RenderTarget, Renderer};
+use crate::world::chunk::ChunkCoord;
+use crate::world::{World, WorldExtent};
+use glam::{DVec3, Vec3};
+
+/// What a scene shows; parsed from the CLI, URL parameters or embed options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneOptions {
+    pub density: DensityParams,
+    pub extent: WorldExtent,
+    /// `None`: start above the surface near the origin.
+    pub camera: Option<Camera>,
+}
+
+impl Default for SceneOptions {
+    fn default() -> Self {
+        Self { density: DensityParams::terrain(7), extent: WorldExtent::default(), camera: None }
+    }
+}
+
+/// A camera above the surface near `(x, z)`, looking out over the terrain.
+pub fn start_camera(density: &DensityParams, x: f64, z: f64) -> Camera {
+    let ground = (-256..=512).rev().find(|&y| density.eval(Vec3::new(x as f32, y as f32, z as f32)) > 0.0).unwrap_or(0);
+    Camera { position: DVec3::new(x, f64::from(ground) + 40.0, z), yaw: 0.6, pitch: -0.32, ..Camera::default() }
+}
+
+pub struct Scene {
+    pub world: World,
+    pub camera: Camera,
+    pub renderer: Renderer,
+    pub last_frame: FrameStats,
+}
+
+impl Scene {
+    pub fn new(gpu: &Gpu, options: &SceneOptions) -> Self {
+        let camera = options.camera.unwrap_or_else(|| start_camera(&options.density, 0.0, 0.0));
+        let world = World::new(gpu, options.density, options.extent, ChunkCoord::containing(camera.position));
+        Self { world, camera, renderer: Renderer::new(gpu), last_frame: FrameStats::default() }
+    }
+
+    /// Records one frame into `target`.
+    pub fn render(&mut self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, target: &RenderTarget) {
+        self.last_frame = self.renderer.render(gpu, encoder, target, &self.camera, self.world.chunks(), &self.world.pool);
+    }
+
+    /// Builds the whole world, renders one frame and reads it back as RGBA8 (headless).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn render_headless(&mut self, gpu: &Gpu, width: u32, height: u32) -> Result<Vec<u8>, crate::world::build::BuildError> {
+        self.world.build_all(gpu)?;
+        let target = RenderTarget::new(gpu, width, height);
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        self.render(gpu, &mut encoder, &target);
+        gpu.queue.submit([encoder.finish()]);
+        Ok(target.read_rgba(gpu)?)
+    }
+}

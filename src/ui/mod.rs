@@ -1,0 +1,59 @@
+//! The egui panels: read plain status values and edit plain settings; no GPU state lives here.
+
+use eframe::egui;
+use crate::render::Camera;
+use crate::render::renderer::FrameStats;
+
+/// Settings the person changes from the panel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Controls {
+    /// Fly speed in voxels per second.
+    pub speed: f32,
+}
+
+impl Default for Controls {
+    fn default() -> Self {
+        Self { speed: 24.0 }
+    }
+}
+
+/// What the panel shows.
+pub struct Status<'a> {
+    pub adapter: &'a str,
+    pub frame_ms: f32,
+    pub chunks: usize,
+    pub queued: usize,
+    pub triangles: u64,
+    pub drawn: FrameStats,
+    pub pool_bytes: u64,
+    pub camera: Camera,
+    pub errors: &'a [String],
+}
+
+pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
+    egui::Panel::left("strata-panel").resizable(false).default_size(230.0).show(ui, |ui| {
+        ui.heading("Strata");
+        ui.label(egui::RichText::new(s.adapter).small());
+        ui.separator();
+        egui::Grid::new("stats").num_columns(2).show(ui, |ui| {
+            let mut row = |k: &str, v: String| {
+                ui.label(k);
+                ui.monospace(v);
+                ui.end_row();
+            };
+            row("frame", format!("{:.1} ms", s.frame_ms));
+            row("chunks", format!("{} built, {} queued", s.chunks, s.queued));
+            row("drawn", format!("{} ({} culled)", s.drawn.chunks_drawn, s.drawn.chunks_culled));
+            row("triangles", format!("{:.2} M", s.triangles as f64 / 1e6));
+            row("mesh memory", format!("{:.1} MiB", s.pool_bytes as f64 / (1 << 20) as f64));
+            let p = s.camera.position;
+            row("position", format!("{:.0}, {:.0}, {:.0}", p.x, p.y, p.z));
+        });
+        ui.separator();
+        ui.add(egui::Slider::new(&mut controls.speed, 2.0..=400.0).logarithmic(true).text("speed"));
+        ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down\nShift faster · right-drag or arrows to look").small());
+        for e in s.errors.iter().rev().take(3) {
+            ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
+        }
+    });
+}

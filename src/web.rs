@@ -1,0 +1,94 @@
+//! The browser entry point: checks for WebGPU, reads URL parameters, starts the app on the
+//! page's canvas, and reports progress and failures in the page itself (never only the console).
+
+use crate::app::{StrataApp, wgpu_options};
+use crate::density::params::DensityParams;
+use crate::scene::SceneOptions;
+use wasm_bindgen::JsCast;
+
+const NO_WEBGPU: &str = "Strata needs WebGPU, and this browser does not offer it. \
+    Use a recent Chrome or Edge (113 or later), Safari 26, or Firefox 141 on Windows; \
+    on Linux, start Chromium with --enable-unsafe-webgpu --ignore-gpu-blocklist.";
+
+pub fn start() {
+    console_error_panic_hook::set_once();
+    let _ = console_log::init_with_level(log::Level::Info);
+    wasm_bindgen_futures::spawn_local(async {
+        if let Err(message) = run().await {
+            show_message(&message);
+        }
+    });
+}
+
+fn body() -> Option<web_sys::HtmlElement> {
+    web_sys::window()?.document()?.body()
+}
+
+/// Shows a one-sentence failure over the canvas and exposes it to tests.
+pub fn show_message(message: &str) {
+    log::error!("{message}");
+    let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
+    if let Some(el) = document.get_element_by_id("strata-message") {
+        el.set_text_content(Some(message));
+        let _ = el.set_attribute("data-visible", "true");
+    }
+    if let Some(body) = body() {
+        let _ = body.set_attribute("data-strata-error", message);
+    }
+}
+
+/// Called once a frame: lets a page (and the browser tests) see that frames are being drawn.
+pub fn report_frame(frames: u64, world_ready: bool, error: Option<&str>) {
+    let Some(body) = body() else { return };
+    let _ = body.set_attribute("data-strata-frames", &frames.to_string());
+    if world_ready {
+        let _ = body.set_attribute("data-strata-ready", "true");
+    }
+    if let Some(e) = error {
+        show_message(e);
+    }
+}
+
+/// `?seed=7&density=sphere:radius=20&radius=4`
+fn options_from_url(search: &str) -> Result<SceneOptions, String> {
+    let params = web_sys::UrlSearchParams::new_with_str(search).map_err(|_| "the page address could not be read".to_string())?;
+    let get = |k: &str| params.get(k);
+    let mut options = SceneOptions::default();
+    let seed = match get("seed") {
+        Some(s) => s.trim().parse::<u32>().map_err(|_| format!("URL parameter `seed={s}` is not valid: expected a whole number from 0 to 4294967295"))?,
+        None => 7,
+    };
+    options.density = DensityParams::parse(get("density").as_deref().unwrap_or("terrain"), seed).map_err(|e| format!("URL parameter `density`: {e}"))?;
+    if let Some(r) = get("radius") {
+        options.extent.radius = r.trim().parse::<i32>().ok().filter(|r| (1..=12).contains(r)).ok_or_else(|| format!("URL parameter `radius={r}` is not valid: expected 1 to 12 chunks"))?;
+    }
+    let keys = js_sys::Array::from(&params.keys().into());
+    for k in keys.iter().filter_map(|k| k.as_string()) {
+        if !["seed", "density", "radius"].contains(&k.as_str()) {
+            return Err(format!("unknown URL parameter `{k}` (Strata takes seed, density and radius)"));
+        }
+    }
+    Ok(options)
+}
+
+async fn run() -> Result<(), String> {
+    let window = web_sys::window().ok_or("no browser window is available")?;
+    let gpu = js_sys::Reflect::get(&window.navigator(), &"gpu".into()).unwrap_or(wasm_bindgen::JsValue::UNDEFINED);
+    if gpu.is_undefined() || gpu.is_null() {
+        return Err(NO_WEBGPU.to_string());
+    }
+    let options = options_from_url(&window.location().search().unwrap_or_default())?;
+    let document = window.document().ok_or("the page has no document")?;
+    let canvas = document
+        .get_element_by_id("strata-canvas")
+        .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
+        .ok_or("the page has no <canvas id=\"strata-canvas\">")?;
+    let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
+    eframe::WebRunner::new()
+        .start(canvas, web_options, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options)?))))
+        .await
+        .map_err(|e| {
+            let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
+            format!("WebGPU is present but Strata could not start on it ({detail}). Check that hardware acceleration is on; on Linux, start Chromium with --enable-unsafe-webgpu --ignore-gpu-blocklist.")
+        })
+}

@@ -1,0 +1,232 @@
+//! Building chunk meshes in batches: density (generated on the GPU, or uploaded), then the
+//! Marching Cubes counts, then — once the small totals buffer has come back — exact placement in
+//! the mesh pool and the emit pass. Nothing blocks: [`ChunkBuilder::poll`] finishes a batch when
+//! its totals are mapped, so the window and the browser keep drawing meanwhile.
+
+use super::chunk::{ChunkCoord, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
+use crate::density::params::DensityParams;
+use crate::density::gpu::DensityPass;
+use crate::gpu::{Gpu, GpuError, storage_buffer};
+use crate::mesh::gpu::{BLOCKS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
+use crate::mesh::pool::{MeshAllocation, MeshPool, PoolError};
+use std::sync::{Arc, Mutex};
+
+/// One chunk of a batch as the shaders see it (`shaders/chunk_job.wgsl`).
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct ChunkJob {
+    pub coord: [i32; 4],
+    pub vertex_base: u32,
+    pub index_base: u32,
+    pub draw_slot: u32,
+    /// 1 when the chunk has triangles and a place in the pool; 0 skips it in `mc_emit`.
+    pub flags: u32,
+}
+
+/// A built chunk: where it is and where its mesh lives (`None`: no triangles, no memory).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChunkMesh {
+    pub coord: ChunkCoord,
+    pub mesh: Option<MeshAllocation>,
+}
+
+impl ChunkMesh {
+    pub fn triangles(&self) -> u32 {
+        self.mesh.as_ref().map_or(0, |m| m.indices.len() as u32 / 3)
+    }
+}
+
+/// Where a batch's density comes from.
+pub enum DensitySource<'a> {
+    Generate(&'a DensityParams),
+    /// `SAMPLES_PER_CHUNK` samples per chunk, in batch order (tests, edited chunks).
+    Samples(&'a [f32]),
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Pool(#[from] PoolError),
+    #[error("a batch holds at most {max} chunks, {asked} were given")]
+    TooMany { asked: usize, max: usize },
+    #[error("{given} density samples were given for {chunks} chunks, which need {needed}")]
+    WrongSampleCount { given: usize, chunks: usize, needed: usize },
+}
+
+type MapResult = Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>;
+
+/// Bytes of the totals staging buffer mapped for a batch (never zero: an empty map is invalid).
+fn mapped_bytes(chunks: usize) -> u64 {
+    chunks.max(1) as u64 * 8
+}
+
+/// A batch whose counts are on their way back.
+struct InFlight {
+    coords: Vec<ChunkCoord>,
+    mapped: MapResult,
+}
+
+pub struct ChunkBuilder {
+    density_pass: DensityPass,
+    passes: MeshPasses,
+    capacity: usize,
+    jobs: wgpu::Buffer,
+    density: wgpu::Buffer,
+    local_offsets: wgpu::Buffer,
+    block_sums: wgpu::Buffer,
+    totals: wgpu::Buffer,
+    totals_staging: wgpu::Buffer,
+    in_flight: Option<InFlight>,
+}
+
+impl ChunkBuilder {
+    /// A builder for batches of up to `capacity` chunks.
+    pub fn new(gpu: &Gpu, capacity: usize) -> Self {
+        use wgpu::BufferUsages as U;
+        let d = &gpu.device;
+        let n = capacity as u64;
+        Self {
+            density_pass: DensityPass::new(gpu),
+            passes: MeshPasses::new(gpu),
+            capacity,
+            jobs: storage_buffer(d, "chunk jobs", n * std::mem::size_of::<ChunkJob>() as u64, U::COPY_DST),
+            density: storage_buffer(d, "batch density", n * u64::from(SAMPLES_PER_CHUNK) * 4, U::COPY_DST | U::COPY_SRC),
+            local_offsets: storage_buffer(d, "mc local offsets", n * u64::from(POINTS_PER_CHUNK) * 8, U::empty()),
+            block_sums: storage_buffer(d, "mc block sums", n * u64::from(BLOCKS_PER_CHUNK + 1) * 8, U::empty()),
+            totals: storage_buffer(d, "mc totals", n * 8, U::COPY_SRC),
+            totals_staging: d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("mc totals staging"),
+                size: n * 8,
+                usage: U::COPY_DST | U::MAP_READ,
+                mapped_at_creation: false,
+            }),
+            in_flight: None,
+        }
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    pub fn is_busy(&self) -> bool {
+        self.in_flight.is_some()
+    }
+
+    /// The batch's density samples buffer (chunk-major, `SAMPLES_PER_CHUNK` each).
+    pub fn density_buffer(&self) -> &wgpu::Buffer {
+        &self.density
+    }
+
+    /// Starts a batch: density and counts are submitted, the totals start mapping.
+    pub fn submit(&mut self, gpu: &Gpu, coords: &[ChunkCoord], source: DensitySource) -> Result<(), BuildError> {
+        assert!(self.in_flight.is_none(), "one batch at a time: poll the last one to completion first");
+        if coords.len() > self.capacity {
+            return Err(BuildError::TooMany { asked: coords.len(), max: self.capacity });
+        }
+        let n = coords.len() as u32;
+        let jobs: Vec<ChunkJob> = coords.iter().map(|c| ChunkJob { coord: [c.0.x, c.0.y, c.0.z, 0], ..Default::default() }).collect();
+        gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
+        let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: count") });
+        match source {
+            DensitySource::Generate(params) => {
+                self.density_pass.set_params(gpu, params);
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, &self.density, n);
+            }
+            DensitySource::Samples(samples) => {
+                let needed = coords.len() * SAMPLES_PER_CHUNK as usize;
+                if samples.len() != needed {
+                    return Err(BuildError::WrongSampleCount { given: samples.len(), chunks: coords.len(), needed });
+                }
+                gpu.queue.write_buffer(&self.density, 0, bytemuck::cast_slice(samples));
+            }
+        }
+        self.passes.record_count(gpu, &mut encoder, &self.scratch(), n);
+        encoder.copy_buffer_to_buffer(&self.totals, 0, &self.totals_staging, 0, u64::from(n) * 8);
+        gpu.queue.submit([encoder.finish()]);
+        let mapped: MapResult = Arc::default();
+        let slot = mapped.clone();
+        self.totals_staging.map_async(wgpu::MapMode::Read, ..mapped_bytes(coords.len()), move |r| {
+            if let Ok(mut s) = slot.lock() {
+                *s = Some(r);
+            }
+        });
+        self.in_flight = Some(InFlight { coords: coords.to_vec(), mapped });
+        Ok(())
+    }
+
+    fn scratch(&self) -> MeshScratch<'_> {
+        MeshScratch {
+            density: &self.density,
+            local_offsets: &self.local_offsets,
+            block_sums: &self.block_sums,
+            totals: &self.totals,
+            jobs: &self.jobs,
+        }
+    }
+
+    /// Finishes the batch in flight if its counts have arrived: places every chunk's mesh in the
+    /// pool and submits the emit pass. Returns `None` while still waiting.
+    pub fn poll(&mut self, gpu: &Gpu, pool: &mut MeshPool) -> Option<Result<Vec<ChunkMesh>, BuildError>> {
+        let ready = self.in_flight.as_ref()?.mapped.lock().ok()?.take()?;
+        let batch = self.in_flight.take()?;
+        Some(self.finish(gpu, pool, batch.coords, ready))
+    }
+
+    fn finish(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: Vec<ChunkCoord>, mapped: Result<(), wgpu::BufferAsyncError>) -> Result<Vec<ChunkMesh>, BuildError> {
+        mapped.map_err(|e| GpuError::Readback(e.to_string()))?;
+        let totals: Vec<[u32; 2]> = {
+            let view = self.totals_staging.get_mapped_range(..mapped_bytes(coords.len())).map_err(|e| GpuError::Readback(e.to_string()))?;
+            bytemuck::pod_collect_to_vec(&view[..coords.len() * 8])
+        };
+        self.totals_staging.unmap();
+        let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: emit") });
+        let mut jobs = Vec::with_capacity(coords.len());
+        let mut built = Vec::with_capacity(coords.len());
+        for (coord, [vertices, indices]) in coords.into_iter().zip(totals) {
+            let mut job = ChunkJob { coord: [coord.0.x, coord.0.y, coord.0.z, 0], ..Default::default() };
+            let mesh = if indices > 0 {
+                let a = pool.allocate(&gpu.device, &mut encoder, vertices, indices)?;
+                job = ChunkJob { vertex_base: a.vertices.start, index_base: a.indices.start, draw_slot: a.draw_slot, flags: 1, ..job };
+                Some(a)
+            } else {
+                None
+            };
+            jobs.push(job);
+            built.push(ChunkMesh { coord, mesh });
+        }
+        gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
+        let target = MeshTarget { vertices: pool.vertex_buffer(), indices: pool.index_buffer(), draws: pool.draw_buffer() };
+        self.passes.record_emit(gpu, &mut encoder, &self.scratch(), &target, jobs.len() as u32);
+        gpu.queue.submit([encoder.finish()]);
+        Ok(built)
+    }
+
+    /// Builds a batch and waits for it (native: tests, renders, exports, benchmarks).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn build_blocking(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: &[ChunkCoord], source: DensitySource) -> Result<Vec<ChunkMesh>, BuildError> {
+        let mut built = Vec::with_capacity(coords.len());
+        let batches: Vec<&[ChunkCoord]> = coords.chunks(self.capacity.max(1)).collect();
+        let per_chunk = SAMPLES_PER_CHUNK as usize;
+        for (i, batch) in batches.iter().enumerate() {
+            let source = match &source {
+                DensitySource::Generate(p) => DensitySource::Generate(p),
+                DensitySource::Samples(s) => {
+                    let first = i * self.capacity * per_chunk;
+                    DensitySource::Samples(s.get(first..first + batch.len() * per_chunk).unwrap_or(&[]))
+                }
+            };
+            self.submit(gpu, batch, source)?;
+            loop {
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Reported(e.to_string()))?;
+                if let Some(result) = self.poll(gpu, pool) {
+                    built.extend(result?);
+                    break;
+                }
+            }
+        }
+        gpu.finish()?;
+        Ok(built)
+    }
+}

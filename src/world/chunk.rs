@@ -1,0 +1,67 @@
+//! Chunk geometry: coordinates, and how a chunk's cells, points and samples are laid out.
+//!
+//! A chunk is `CHUNK_CELLS`³ cells. Its `CHUNK_POINTS`³ grid points are the cell corners, and its
+//! `CHUNK_SAMPLES`³ density samples add a one-sample apron on every side so normals (central
+//! differences) at the chunk's faces see the same neighbours as the chunk next door.
+
+use glam::{DVec3, IVec3};
+
+/// Cells along one edge of a chunk.
+pub const CHUNK_CELLS: u32 = 32;
+/// Grid points (cell corners) along one edge.
+pub const CHUNK_POINTS: u32 = CHUNK_CELLS + 1;
+/// Density samples along one edge: the points plus a one-sample apron on both sides.
+pub const CHUNK_SAMPLES: u32 = CHUNK_POINTS + 2;
+/// Density samples in one chunk.
+pub const SAMPLES_PER_CHUNK: u32 = CHUNK_SAMPLES * CHUNK_SAMPLES * CHUNK_SAMPLES;
+/// Grid points in one chunk.
+pub const POINTS_PER_CHUNK: u32 = CHUNK_POINTS * CHUNK_POINTS * CHUNK_POINTS;
+
+/// Integer coordinate of a chunk; chunk `c` covers world cells `c * CHUNK_CELLS ..`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct ChunkCoord(pub IVec3);
+
+impl ChunkCoord {
+    pub const fn new(x: i32, y: i32, z: i32) -> Self {
+        Self(IVec3::new(x, y, z))
+    }
+
+    /// World position of the chunk's first grid point, exact in f64.
+    pub fn origin(self) -> DVec3 {
+        self.0.as_dvec3() * f64::from(CHUNK_CELLS)
+    }
+
+    /// The chunk containing a world position.
+    pub fn containing(p: DVec3) -> Self {
+        let c = (p / f64::from(CHUNK_CELLS)).floor();
+        Self(IVec3::new(c.x as i32, c.y as i32, c.z as i32))
+    }
+}
+
+/// Index of a density sample in a chunk's sample array; `(0,0,0)` is the apron corner at local
+/// point `(-1,-1,-1)`.
+pub const fn sample_index(x: u32, y: u32, z: u32) -> usize {
+    (x + CHUNK_SAMPLES * (y + CHUNK_SAMPLES * z)) as usize
+}
+
+/// Index of a grid point in a chunk's point array.
+pub const fn point_index(x: u32, y: u32, z: u32) -> usize {
+    (x + CHUNK_POINTS * (y + CHUNK_POINTS * z)) as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn containing_rounds_towards_negative_infinity() {
+        assert_eq!(ChunkCoord::containing(DVec3::new(-0.5, 31.9, 32.0)), ChunkCoord::new(-1, 0, 1));
+        assert_eq!(ChunkCoord::new(-2, 0, 3).origin(), DVec3::new(-64.0, 0.0, 96.0));
+    }
+
+    #[test]
+    fn sample_layout_has_an_apron_of_one() {
+        assert_eq!(CHUNK_SAMPLES, 35);
+        assert_eq!(sample_index(CHUNK_SAMPLES - 1, CHUNK_SAMPLES - 1, CHUNK_SAMPLES - 1) + 1, SAMPLES_PER_CHUNK as usize);
+    }
+}
