@@ -1,5 +1,6 @@
-// Density pass: one invocation per sample of every chunk in the batch (apron included).
-// The GPU twin of DensityParams::eval in src/gen/density.rs. Positive is solid.
+// Density pass: one invocation per column of samples of every chunk in the batch (apron
+// included), so the 2D heightmap is evaluated once per column. The GPU twin of
+// DensityParams::fill_chunk in src/density/params.rs. Positive is solid.
 
 struct DensityParams {
     kind: u32,
@@ -17,7 +18,8 @@ struct DensityParams {
     cave_amount: f32,
     cave_frequency: f32,
     shape: vec2<f32>,
-    center: vec4<f32>,
+    center: vec3<f32>,
+    detail_reach: f32,
 }
 
 @group(0) @binding(0) var<uniform> params: DensityParams;
@@ -26,27 +28,38 @@ struct DensityParams {
 
 const TAU: f32 = 6.283185307179586;
 
-fn terrain(p: vec3<f32>) -> f32 {
-    let h = fbm2(p.xz * params.height_frequency, params.height_octaves, params.lacunarity, params.gain,
+fn column_height(xz: vec2<f32>) -> f32 {
+    let h = fbm2(xz * params.height_frequency, params.height_octaves, params.lacunarity, params.gain,
         params.seed ^ HEIGHT_SEED);
     let lift = max(h, 0.0);
-    let height = params.surface_level + params.height_amplitude * (h + params.mountains * lift * lift);
+    return params.surface_level + params.height_amplitude * (h + params.mountains * lift * lift);
+}
+
+fn terrain(p: vec3<f32>, height: f32) -> f32 {
     var d = height - p.y;
-    d += params.detail_amplitude * fbm3(p * params.frequency, params.octaves, params.lacunarity,
-        params.gain, params.seed);
+    // Far above or below the surface the detail cannot change the sign: skip it.
+    if abs(d) <= params.detail_reach {
+        d += params.detail_amplitude * fbm3(p * params.frequency, params.octaves, params.lacunarity,
+            params.gain, params.seed);
+    }
     if params.cave_amount > 0.0 {
-        let q = p * params.cave_frequency;
-        let a = perlin3(q, params.seed ^ CAVE_SEED_A);
-        let b = perlin3(q, params.seed ^ CAVE_SEED_B);
-        let tunnel = (sqrt(a * a + b * b) - 0.07 * params.cave_amount) / params.cave_frequency;
         // Caves fade out towards the heightmap surface, so they only rarely break through.
-        d = min(d, tunnel + max(p.y - height + CAVE_ROOF, 0.0));
+        let roof = max(p.y - height + CAVE_ROOF, 0.0);
+        let deepest = -0.07 * params.cave_amount / params.cave_frequency;
+        // The tunnel term is never below `deepest`: where `d` is lower it cannot win the min.
+        if d > deepest + roof {
+            let q = p * params.cave_frequency;
+            let a = perlin3(q, params.seed ^ CAVE_SEED_A);
+            let b = perlin3(q, params.seed ^ CAVE_SEED_B);
+            let tunnel = (sqrt(a * a + b * b) - 0.07 * params.cave_amount) / params.cave_frequency;
+            d = min(d, tunnel + roof);
+        }
     }
     return d;
 }
 
-fn density_at(p: vec3<f32>) -> f32 {
-    let c = params.center.xyz;
+fn density_at(p: vec3<f32>, height: f32) -> f32 {
+    let c = params.center;
     switch params.kind {
         case DENSITY_SPHERE: {
             return params.shape.x - length(p - c);
@@ -65,20 +78,28 @@ fn density_at(p: vec3<f32>) -> f32 {
             return params.shape.x - p.y;
         }
         default: {
-            return terrain(p);
+            return terrain(p, height);
         }
     }
 }
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
-    if i >= SAMPLES_PER_CHUNK {
+    let column = gid.x;
+    if column >= CHUNK_SAMPLES * CHUNK_SAMPLES {
         return;
     }
     let chunk = gid.y;
-    let local = vec3<i32>(vec3<u32>(i % CHUNK_SAMPLES, (i / CHUNK_SAMPLES) % CHUNK_SAMPLES,
-        i / (CHUNK_SAMPLES * CHUNK_SAMPLES)));
-    let world = jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + local;
-    density[chunk * SAMPLES_PER_CHUNK + i] = density_at(vec3<f32>(world));
+    let x = column % CHUNK_SAMPLES;
+    let z = column / CHUNK_SAMPLES;
+    let base = jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + vec3<i32>(vec3<u32>(x, 0u, z));
+    var height = 0.0;
+    if params.kind == DENSITY_TERRAIN {
+        height = column_height(vec2<f32>(f32(base.x), f32(base.z)));
+    }
+    let first = chunk * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
+    for (var y = 0u; y < CHUNK_SAMPLES; y++) {
+        let p = vec3<f32>(base + vec3<i32>(0, i32(y), 0));
+        density[first + CHUNK_SAMPLES * y] = density_at(p, height);
+    }
 }

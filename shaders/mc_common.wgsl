@@ -1,12 +1,8 @@
 // Marching Cubes helpers shared by mc_count and mc_emit: the case table, sample access, and the
 // per-point edge mask / per-cell case that both passes must compute identically.
 
-struct CaseTable {
-    // Two cases per vec4: per case two words of nibbles, edges 0..15 and the triangle count last.
-    cases: array<vec4<u32>, 128>,
-}
-
-@group(0) @binding(0) var<uniform> table: CaseTable;
+// Per case two words of nibbles: its triangles' edges, then the triangle count in the last nibble.
+@group(0) @binding(0) var<storage, read> case_table: array<u32>;
 @group(0) @binding(1) var<storage, read> density: array<f32>;
 
 // Density at local grid point p of a chunk; the apron makes -1..=CHUNK_POINTS valid.
@@ -33,35 +29,39 @@ fn axis_unit(axis: u32) -> vec3<i32> {
     return vec3<i32>(vec3<u32>(axis) == vec3<u32>(0u, 1u, 2u));
 }
 
-// Bits 0..3: which of the point's +x, +y, +z edges cross the surface.
-fn edge_mask(chunk: u32, p: vec3<i32>) -> u32 {
-    let inside = is_solid(sample_at(chunk, p));
-    var mask = 0u;
-    for (var axis = 0u; axis < 3u; axis++) {
-        if p[axis] < i32(CHUNK_CELLS) && is_solid(sample_at(chunk, p + axis_unit(axis))) != inside {
-            mask |= 1u << axis;
-        }
-    }
-    return mask;
-}
-
-fn cell_case(chunk: u32, p: vec3<i32>) -> u32 {
-    if any(p >= vec3<i32>(i32(CHUNK_CELLS))) {
-        return 0u;
-    }
-    var case_index = 0u;
+// Bit c: whether corner c of the cell at p is solid. The apron makes this valid for every grid
+// point, including those on the chunk's far faces, whose cells lie outside the chunk.
+fn corner_bits(chunk: u32, p: vec3<i32>) -> u32 {
+    var bits = 0u;
     for (var c = 0u; c < 8u; c++) {
         let corner = vec3<i32>(vec3<u32>(c & 1u, (c >> 1u) & 1u, (c >> 2u) & 1u));
         if is_solid(sample_at(chunk, p + corner)) {
-            case_index |= 1u << c;
+            bits |= 1u << c;
         }
     }
-    return case_index;
+    return bits;
 }
 
+// Bits 0..3: which of the point's +x, +y, +z edges (inside the chunk) cross the surface.
+fn edge_mask(bits: u32, p: vec3<i32>) -> u32 {
+    let inside = vec3<bool>(p < vec3<i32>(i32(CHUNK_CELLS)));
+    let x = select(0u, (bits ^ (bits >> 1u)) & 1u, inside.x);
+    let y = select(0u, (bits ^ (bits >> 2u)) & 1u, inside.y);
+    let z = select(0u, (bits ^ (bits >> 4u)) & 1u, inside.z);
+    return x | (y << 1u) | (z << 2u);
+}
+
+// The Marching Cubes case of the cell at p; 0 (no triangles) where the cell is outside the chunk.
+fn cell_case(bits: u32, p: vec3<i32>) -> u32 {
+    return select(0u, bits, all(p < vec3<i32>(i32(CHUNK_CELLS))));
+}
+
+// What mc_count stores per point: the vertex offset within its scan block, the edge mask and the
+// cell case in one word (offset bits 0..12, mask 12..15, case 16..24), the index offset in the other.
+const OFFSET_BITS: u32 = 0xfffu;
+
 fn case_word(case_index: u32, half: u32) -> u32 {
-    let v = table.cases[case_index / 2u];
-    return v[(case_index % 2u) * 2u + half];
+    return case_table[case_index * 2u + half];
 }
 
 fn case_triangles(case_index: u32) -> u32 {

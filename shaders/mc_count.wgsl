@@ -1,8 +1,9 @@
 // Marching Cubes pass 1: per grid point, count the vertices it owns (crossed +x/+y/+z edges) and
 // the indices of its cell's triangles, then scan them across the workgroup's block of points.
-// Output: exclusive offsets within the block, and the block's totals (mc_blocks scans those).
+// Output per point: its offsets within the block with its edge mask and cell case (so mc_emit
+// reads no density to place triangles), and per block its totals (mc_blocks scans those).
 
-@group(0) @binding(2) var<storage, read_write> local_offsets: array<vec2<u32>>;
+@group(0) @binding(2) var<storage, read_write> point_info: array<vec2<u32>>;
 @group(0) @binding(3) var<storage, read_write> block_sums: array<vec2<u32>>;
 
 const ITEMS: u32 = SCAN_BLOCK / SCAN_THREADS;
@@ -14,15 +15,22 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     let chunk = wid.y;
     let t = lid.x;
     let first = wid.x * SCAN_BLOCK + t * ITEMS;
+    var packed: array<u32, ITEMS>;
     var counts: array<vec2<u32>, ITEMS>;
     var total = vec2<u32>(0u);
     for (var k = 0u; k < ITEMS; k++) {
         let i = first + k;
         var c = vec2<u32>(0u);
+        var info = 0u;
         if i < POINTS_PER_CHUNK {
             let p = point_of(i);
-            c = vec2<u32>(countOneBits(edge_mask(chunk, p)), 3u * case_triangles(cell_case(chunk, p)));
+            let bits = corner_bits(chunk, p);
+            let mask = edge_mask(bits, p);
+            let case_index = cell_case(bits, p);
+            c = vec2<u32>(countOneBits(mask), 3u * case_triangles(case_index));
+            info = (mask << 12u) | (case_index << 16u);
         }
+        packed[k] = info;
         counts[k] = c;
         total += c;
     }
@@ -41,7 +49,7 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     for (var k = 0u; k < ITEMS; k++) {
         let i = first + k;
         if i < POINTS_PER_CHUNK {
-            local_offsets[chunk * POINTS_PER_CHUNK + i] = running;
+            point_info[chunk * POINTS_PER_CHUNK + i] = vec2<u32>(running.x | packed[k], running.y);
         }
         running += counts[k];
     }

@@ -8,7 +8,7 @@ use crate::density::params::DensityParams;
 use crate::gpu::Gpu;
 use crate::mesh::pool::MeshPool;
 use crate::mesh::{Vertex, cpu};
-use crate::world::build::{ChunkBuilder, DensitySource};
+use crate::world::build::{ChunkBuilder, DensitySource, PASS_NAMES};
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord};
 use fast_surface_nets::ndshape::ConstShape3u32;
 use fast_surface_nets::{SurfaceNetsBuffer, surface_nets};
@@ -39,6 +39,12 @@ fn time_ms(f: impl FnOnce()) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
+fn cpu_field(density: &DensityParams, c: ChunkCoord) -> Vec<f32> {
+    let mut field = Vec::new();
+    density.fill_chunk(c, &mut field);
+    field
+}
+
 fn cpu_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>) -> crate::mesh::Mesh {
     density.fill_chunk(c, field);
     cpu::mesh_chunk(field)
@@ -53,6 +59,21 @@ fn peer_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>, out:
     out.indices.len() / 3
 }
 
+/// One GPU batch: (milliseconds, vertices, triangles); the pool is emptied again afterwards.
+fn gpu_batch(gpu: &Gpu, builder: &mut ChunkBuilder, pool: &mut MeshPool, coords: &[ChunkCoord], source: DensitySource) -> Result<(f64, u64, u64), CliError> {
+    let mut built = Ok(Vec::new());
+    let ms = time_ms(|| built = builder.build_blocking(gpu, pool, coords, source));
+    let (mut v, mut t) = (0u64, 0u64);
+    for c in built? {
+        if let Some(a) = c.mesh {
+            v += a.vertices.len() as u64;
+            t += a.indices.len() as u64 / 3;
+            pool.release(a);
+        }
+    }
+    Ok((ms, v, t))
+}
+
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let gpu = Gpu::headless(false)?;
     let coords = surface_chunks(density, args.batch);
@@ -63,24 +84,24 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let pipeline_create_ms = time_ms(|| builder = Some(ChunkBuilder::new(&gpu, coords.len())));
     let mut builder = builder.expect("just created");
     let mut pool = MeshPool::new(&gpu.device, 1 << 22, 1 << 24, coords.len() as u32);
-    let mut gpu_build = || -> Result<(f64, u64, u64), CliError> {
-        let mut built = Ok(Vec::new());
-        let ms = time_ms(|| built = builder.build_blocking(&gpu, &mut pool, &coords, DensitySource::Generate(density)));
-        let built = built?;
-        let (mut v, mut t) = (0u64, 0u64);
-        for c in built {
-            if let Some(a) = c.mesh {
-                v += a.vertices.len() as u64;
-                t += a.indices.len() as u64 / 3;
-                pool.release(a);
+    let mut fields = Vec::new();
+    for &c in &coords {
+        fields.extend(cpu_field(density, c));
+    }
+    let timed = builder.enable_pass_timing(&gpu);
+    let generate = DensitySource::Generate(density);
+    let upload = DensitySource::Samples(&fields);
+    let (first_batch_ms, vertices, triangles) = gpu_batch(&gpu, &mut builder, &mut pool, &coords, generate)?;
+    let (mut gpu_ms, mut gpu_mc_ms) = (Vec::new(), Vec::new());
+    let mut pass_ms: Vec<Vec<f64>> = vec![Vec::new(); PASS_NAMES.len()];
+    for _ in 0..args.batches {
+        gpu_ms.push(gpu_batch(&gpu, &mut builder, &mut pool, &coords, generate)?.0 / n);
+        if let Some(times) = builder.pass_times(&gpu) {
+            for (i, (_, ms)) in times?.into_iter().enumerate() {
+                pass_ms[i].push(ms / n);
             }
         }
-        Ok((ms, v, t))
-    };
-    let (first_batch_ms, vertices, triangles) = gpu_build()?;
-    let mut gpu_ms = Vec::new();
-    for _ in 0..args.batches {
-        gpu_ms.push(gpu_build()?.0 / n);
+        gpu_mc_ms.push(gpu_batch(&gpu, &mut builder, &mut pool, &coords, upload)?.0 / n);
     }
 
     let mut field = Vec::new();
@@ -108,9 +129,15 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     }
 
     let (g, c1, ca, p) = (median(&gpu_ms), median(&cpu1), median(&cpu_all), median(&peer));
+    let g_mc = median(&gpu_mc_ms);
     let per_chunk = |v: u64| v as f64 / n;
     println!("pipeline creation       {pipeline_create_ms:9.1} ms (first batch {first_batch_ms:.1} ms)");
     println!("GPU density + MC        {g:9.3} ms/chunk");
+    println!("  MC alone (density uploaded)  {g_mc:9.3} ms/chunk");
+    if timed {
+        let passes: Vec<String> = PASS_NAMES.iter().zip(&pass_ms).map(|(name, ms)| format!("{name} {:.3}", median(ms))).collect();
+        println!("  GPU timestamps, ms/chunk: {}", passes.join(", "));
+    }
     println!("CPU reference, 1 thread {c1:9.3} ms/chunk  (GPU is {:.1}x faster)", c1 / g);
     println!("CPU reference, {threads} threads{} {ca:8.3} ms/chunk  (GPU is {:.1}x faster)", if threads < 10 { " " } else { "" }, ca / g);
     println!("fast-surface-nets peer  {p:9.3} ms/chunk  (density + surface nets, {threads} threads; GPU is {:.1}x faster)", p / g);
@@ -129,6 +156,8 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
             "batch": coords.len(),
             "batches": args.batches,
             "gpu_ms_per_chunk": g,
+            "gpu_mc_only_ms_per_chunk": g_mc,
+            "gpu_pass_ms_per_chunk": PASS_NAMES.iter().zip(&pass_ms).map(|(name, ms)| (name.to_string(), serde_json::json!(median(ms)))).collect::<serde_json::Map<_, _>>(),
             "cpu_ms_per_chunk": c1,
             "cpu_threads": threads,
             "cpu_threads_ms_per_chunk": ca,

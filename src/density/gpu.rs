@@ -1,10 +1,11 @@
 //! The density pass (`shaders/density.wgsl`): fills a batch of chunks' samples on the GPU.
 
 use super::params::DensityParams;
+use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
-use crate::world::chunk::SAMPLES_PER_CHUNK;
+use crate::world::chunk::CHUNK_SAMPLES;
 
-/// Samples one invocation each, 64 to a workgroup.
+/// Columns of samples, one invocation each, 64 to a workgroup.
 const WORKGROUP: u32 = 64;
 
 pub struct DensityPass {
@@ -28,12 +29,12 @@ impl DensityPass {
     }
 
     /// Records the pass for the first `chunks` jobs, writing their samples into `density`.
-    pub fn record(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, jobs: &wgpu::Buffer, density: &wgpu::Buffer, chunks: u32) {
+    pub fn record(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, jobs: &wgpu::Buffer, density: &wgpu::Buffer, chunks: u32, timer: Option<&PassTimer>) {
         let layout = self.pipeline.get_bind_group_layout(0);
         let bind = bind_buffers(&gpu.device, "density", &layout, &[&self.params, jobs, density]);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("density"), timestamp_writes: None });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("density"), timestamp_writes: timer.and_then(|t| t.writes("density")) });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups(SAMPLES_PER_CHUNK.div_ceil(WORKGROUP), chunks, 1);
+        pass.dispatch_workgroups((CHUNK_SAMPLES * CHUNK_SAMPLES).div_ceil(WORKGROUP), chunks, 1);
     }
 }

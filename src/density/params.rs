@@ -2,7 +2,7 @@
 //! `shaders/density.wgsl`. Positive density is solid, negative is air, the surface is zero.
 
 use super::noise::{fbm2, fbm3, perlin3};
-use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK};
+use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, sample_index};
 use glam::{IVec3, Vec2, Vec3};
 
 /// Which density function a [`DensityParams`] describes. The discriminants are shared with WGSL.
@@ -65,7 +65,10 @@ pub struct DensityParams {
     pub cave_frequency: f32,
     /// Preset size parameters: sphere radius; torus major, minor; gyroid period, thickness; plane height.
     pub shape: [f32; 2],
-    pub center: [f32; 4],
+    pub center: [f32; 3],
+    /// Derived by [`with_detail_reach`](Self::with_detail_reach): how far from the heightmap
+    /// surface the detail noise can matter. Stored so that the CPU and the GPU use one value.
+    pub detail_reach: f32,
 }
 
 /// Why a density description was refused; each reads as one sentence for the person who typed it.
@@ -100,8 +103,19 @@ impl DensityParams {
             cave_amount: 1.0,
             cave_frequency: 1.0 / 56.0,
             shape: [0.0; 2],
-            center: [0.0; 4],
+            center: [0.0; 3],
+            detail_reach: 0.0,
         }
+        .with_detail_reach()
+    }
+
+    /// Recomputes [`detail_reach`](Self::detail_reach) after the detail parameters changed: the
+    /// most the detail noise can move the surface, plus a margin so that samples whose detail is
+    /// skipped never take part in a surface vertex or its normal.
+    pub fn with_detail_reach(mut self) -> Self {
+        let amplitudes: f32 = (0..self.octaves).map(|o| self.gain.powi(o as i32)).sum();
+        self.detail_reach = self.detail_amplitude * amplitudes * 1.1 + DETAIL_MARGIN;
+        self
     }
 
     fn preset(kind: DensityKind) -> Self {
@@ -136,7 +150,7 @@ impl DensityParams {
             }
             p.set(kind, key, value)?;
         }
-        Ok(p)
+        Ok(p.with_detail_reach())
     }
 
     fn set(&mut self, kind: DensityKind, key: &str, value: &str) -> Result<(), DensityError> {
@@ -177,9 +191,25 @@ impl DensityParams {
 
     /// Density at a world position.
     pub fn eval(&self, p: Vec3) -> f32 {
-        let c = Vec3::from_slice(&self.center[..3]);
+        self.eval_in_column(p, self.column_height(p.x, p.z))
+    }
+
+    /// The heightmap surface of the column at `(x, z)` (terrain only; presets ignore it).
+    pub fn column_height(&self, x: f32, z: f32) -> f32 {
+        if self.kind() != DensityKind::Terrain {
+            return 0.0;
+        }
+        let h = fbm2(Vec2::new(x, z) * self.height_frequency, self.height_octaves, self.lacunarity, self.gain, self.seed ^ HEIGHT_SEED);
+        let lift = h.max(0.0);
+        self.surface_level + self.height_amplitude * (h + self.mountains * lift * lift)
+    }
+
+    /// Density at `p`, given its column's [`column_height`](Self::column_height): the column is
+    /// computed once for all the samples above each other.
+    pub fn eval_in_column(&self, p: Vec3, height: f32) -> f32 {
+        let c = Vec3::from_array(self.center);
         match self.kind() {
-            DensityKind::Terrain => self.terrain_density(p),
+            DensityKind::Terrain => self.terrain_density(p, height),
             DensityKind::Sphere => self.shape[0] - (p - c).length(),
             DensityKind::Torus => {
                 let q = p - c;
@@ -195,37 +225,47 @@ impl DensityParams {
         }
     }
 
-    fn terrain_density(&self, p: Vec3) -> f32 {
-        let h = fbm2(Vec2::new(p.x, p.z) * self.height_frequency, self.height_octaves, self.lacunarity, self.gain, self.seed ^ HEIGHT_SEED);
-        let lift = h.max(0.0);
-        let height = self.surface_level + self.height_amplitude * (h + self.mountains * lift * lift);
+    fn terrain_density(&self, p: Vec3, height: f32) -> f32 {
         let mut d = height - p.y;
-        d += self.detail_amplitude * fbm3(p * self.frequency, self.octaves, self.lacunarity, self.gain, self.seed);
+        // Far above or below the surface the detail cannot change the sign: skip it.
+        if d.abs() <= self.detail_reach {
+            d += self.detail_amplitude * fbm3(p * self.frequency, self.octaves, self.lacunarity, self.gain, self.seed);
+        }
         if self.cave_amount > 0.0 {
-            let q = p * self.cave_frequency;
-            let a = perlin3(q, self.seed ^ CAVE_SEED_A);
-            let b = perlin3(q, self.seed ^ CAVE_SEED_B);
-            let tunnel = ((a * a + b * b).sqrt() - 0.07 * self.cave_amount) / self.cave_frequency;
             // Caves fade out towards the heightmap surface, so they only rarely break through.
-            d = d.min(tunnel + (p.y - height + CAVE_ROOF).max(0.0));
+            let roof = (p.y - height + CAVE_ROOF).max(0.0);
+            let deepest = -0.07 * self.cave_amount / self.cave_frequency;
+            // The tunnel term is never below `deepest`: where `d` is lower it cannot win the min.
+            if d > deepest + roof {
+                let q = p * self.cave_frequency;
+                let a = perlin3(q, self.seed ^ CAVE_SEED_A);
+                let b = perlin3(q, self.seed ^ CAVE_SEED_B);
+                let tunnel = ((a * a + b * b).sqrt() - 0.07 * self.cave_amount) / self.cave_frequency;
+                d = d.min(tunnel + roof);
+            }
         }
         d
     }
 
     /// Fills `out` with the chunk's samples, apron included (the CPU reference of the density pass).
     pub fn fill_chunk(&self, coord: ChunkCoord, out: &mut Vec<f32>) {
-        out.clear();
-        out.reserve(SAMPLES_PER_CHUNK as usize);
+        out.resize(SAMPLES_PER_CHUNK as usize, 0.0);
         let base = coord.0 * CHUNK_CELLS as i32 - IVec3::ONE;
-        for z in 0..CHUNK_SAMPLES as i32 {
-            for y in 0..CHUNK_SAMPLES as i32 {
-                for x in 0..CHUNK_SAMPLES as i32 {
-                    out.push(self.eval((base + IVec3::new(x, y, z)).as_vec3()));
+        for z in 0..CHUNK_SAMPLES {
+            for x in 0..CHUNK_SAMPLES {
+                let column = (base + IVec3::new(x as i32, 0, z as i32)).as_vec3();
+                let height = self.column_height(column.x, column.z);
+                for y in 0..CHUNK_SAMPLES {
+                    let p = (base + IVec3::new(x as i32, y as i32, z as i32)).as_vec3();
+                    out[sample_index(x, y, z)] = self.eval_in_column(p, height);
                 }
             }
         }
     }
 }
+
+/// Extra distance from the surface (voxels) inside which the detail noise is always evaluated.
+pub const DETAIL_MARGIN: f32 = 8.0;
 
 /// Depth below the heightmap surface where caves start to close up.
 pub const CAVE_ROOF: f32 = 12.0;

@@ -3,6 +3,7 @@
 
 pub mod readback;
 pub mod shaders;
+pub mod timer;
 
 use std::sync::{Arc, Mutex};
 

@@ -135,17 +135,16 @@ pub fn triangle_table() -> &'static [Vec<[u32; 3]>; 256] {
 }
 
 /// The table packed for WGSL: per case two words of nibbles, edges in nibbles 0..15 and the
-/// triangle count in nibble 15; two cases per `vec4<u32>`.
-pub fn packed_triangle_table() -> [[u32; 4]; 128] {
-    let mut out = [[0u32; 4]; 128];
+/// triangle count in nibble 15.
+pub fn packed_triangle_table() -> [[u32; 2]; 256] {
+    let mut out = [[0u32; 2]; 256];
     for (case, tris) in triangle_table().iter().enumerate() {
         let mut bits = 0u64;
         for (i, e) in tris.iter().flatten().enumerate() {
             bits |= u64::from(*e) << (4 * i);
         }
         bits |= (tris.len() as u64) << 60;
-        out[case / 2][(case % 2) * 2] = bits as u32;
-        out[case / 2][(case % 2) * 2 + 1] = (bits >> 32) as u32;
+        out[case] = [bits as u32, (bits >> 32) as u32];
     }
     out
 }

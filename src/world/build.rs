@@ -6,10 +6,14 @@
 use super::chunk::{ChunkCoord, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
 use crate::density::params::DensityParams;
 use crate::density::gpu::DensityPass;
+use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, GpuError, storage_buffer};
 use crate::mesh::gpu::{BLOCKS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
 use crate::mesh::pool::{MeshAllocation, MeshPool, PoolError};
 use std::sync::{Arc, Mutex};
+
+/// The passes of a batch, in order, as the pass timer names them.
+pub const PASS_NAMES: [&str; 4] = ["density", "mc_count", "mc_blocks", "mc_emit"];
 
 /// One chunk of a batch as the shaders see it (`shaders/chunk_job.wgsl`).
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -37,6 +41,7 @@ impl ChunkMesh {
 }
 
 /// Where a batch's density comes from.
+#[derive(Clone, Copy)]
 pub enum DensitySource<'a> {
     Generate(&'a DensityParams),
     /// `SAMPLES_PER_CHUNK` samples per chunk, in batch order (tests, edited chunks).
@@ -74,11 +79,12 @@ pub struct ChunkBuilder {
     capacity: usize,
     jobs: wgpu::Buffer,
     density: wgpu::Buffer,
-    local_offsets: wgpu::Buffer,
+    point_info: wgpu::Buffer,
     block_sums: wgpu::Buffer,
     totals: wgpu::Buffer,
     totals_staging: wgpu::Buffer,
     in_flight: Option<InFlight>,
+    timer: Option<PassTimer>,
 }
 
 impl ChunkBuilder {
@@ -93,7 +99,7 @@ impl ChunkBuilder {
             capacity,
             jobs: storage_buffer(d, "chunk jobs", n * std::mem::size_of::<ChunkJob>() as u64, U::COPY_DST),
             density: storage_buffer(d, "batch density", n * u64::from(SAMPLES_PER_CHUNK) * 4, U::COPY_DST | U::COPY_SRC),
-            local_offsets: storage_buffer(d, "mc local offsets", n * u64::from(POINTS_PER_CHUNK) * 8, U::empty()),
+            point_info: storage_buffer(d, "mc local offsets", n * u64::from(POINTS_PER_CHUNK) * 8, U::empty()),
             block_sums: storage_buffer(d, "mc block sums", n * u64::from(BLOCKS_PER_CHUNK + 1) * 8, U::empty()),
             totals: storage_buffer(d, "mc totals", n * 8, U::COPY_SRC),
             totals_staging: d.create_buffer(&wgpu::BufferDescriptor {
@@ -103,7 +109,20 @@ impl ChunkBuilder {
                 mapped_at_creation: false,
             }),
             in_flight: None,
+            timer: None,
         }
+    }
+
+    /// Times each pass of every batch from now on, where the adapter has timestamp queries.
+    pub fn enable_pass_timing(&mut self, gpu: &Gpu) -> bool {
+        self.timer = PassTimer::new(gpu, &PASS_NAMES);
+        self.timer.is_some()
+    }
+
+    /// The last batch's pass times in milliseconds (after [`enable_pass_timing`](Self::enable_pass_timing)).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn pass_times(&self, gpu: &Gpu) -> Option<Result<Vec<(&'static str, f64)>, GpuError>> {
+        self.timer.as_ref().map(|t| t.read_ms(gpu))
     }
 
     pub fn capacity(&self) -> usize {
@@ -132,7 +151,7 @@ impl ChunkBuilder {
         match source {
             DensitySource::Generate(params) => {
                 self.density_pass.set_params(gpu, params);
-                self.density_pass.record(gpu, &mut encoder, &self.jobs, &self.density, n);
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, &self.density, n, self.timer.as_ref());
             }
             DensitySource::Samples(samples) => {
                 let needed = coords.len() * SAMPLES_PER_CHUNK as usize;
@@ -142,7 +161,7 @@ impl ChunkBuilder {
                 gpu.queue.write_buffer(&self.density, 0, bytemuck::cast_slice(samples));
             }
         }
-        self.passes.record_count(gpu, &mut encoder, &self.scratch(), n);
+        self.passes.record_count(gpu, &mut encoder, &self.scratch(), n, self.timer.as_ref());
         encoder.copy_buffer_to_buffer(&self.totals, 0, &self.totals_staging, 0, u64::from(n) * 8);
         gpu.queue.submit([encoder.finish()]);
         let mapped: MapResult = Arc::default();
@@ -159,7 +178,7 @@ impl ChunkBuilder {
     fn scratch(&self) -> MeshScratch<'_> {
         MeshScratch {
             density: &self.density,
-            local_offsets: &self.local_offsets,
+            point_info: &self.point_info,
             block_sums: &self.block_sums,
             totals: &self.totals,
             jobs: &self.jobs,
@@ -198,7 +217,10 @@ impl ChunkBuilder {
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
         let target = MeshTarget { vertices: pool.vertex_buffer(), indices: pool.index_buffer(), draws: pool.draw_buffer() };
-        self.passes.record_emit(gpu, &mut encoder, &self.scratch(), &target, jobs.len() as u32);
+        self.passes.record_emit(gpu, &mut encoder, &self.scratch(), &target, jobs.len() as u32, self.timer.as_ref());
+        if let Some(timer) = &self.timer {
+            timer.resolve(&mut encoder);
+        }
         gpu.queue.submit([encoder.finish()]);
         Ok(built)
     }
@@ -210,7 +232,7 @@ impl ChunkBuilder {
         let batches: Vec<&[ChunkCoord]> = coords.chunks(self.capacity.max(1)).collect();
         let per_chunk = SAMPLES_PER_CHUNK as usize;
         for (i, batch) in batches.iter().enumerate() {
-            let source = match &source {
+            let source = match source {
                 DensitySource::Generate(p) => DensitySource::Generate(p),
                 DensitySource::Samples(s) => {
                     let first = i * self.capacity * per_chunk;

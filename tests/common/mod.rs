@@ -1,0 +1,54 @@
+//! Shared by the native tests: the lavapipe device, and meshing helpers.
+#![allow(dead_code, reason = "each test binary uses a different subset")]
+
+use strata::density::params::DensityParams;
+use strata::gpu::Gpu;
+use strata::mesh::Mesh;
+use strata::mesh::pool::MeshPool;
+use strata::world::build::{ChunkBuilder, ChunkMesh, DensitySource};
+use strata::world::chunk::ChunkCoord;
+
+/// The software adapter (lavapipe), chosen explicitly: a missing one fails loudly, never skips.
+pub fn gpu() -> Gpu {
+    match Gpu::headless(true) {
+        Ok(g) => g,
+        Err(e) => panic!("GPU tests need lavapipe (apt-get install mesa-vulkan-drivers): {e}"),
+    }
+}
+
+/// Meshes chunks on the GPU and reads every mesh back, in order (empty chunks give empty meshes).
+pub fn gpu_meshes(gpu: &Gpu, coords: &[ChunkCoord], source: DensitySource) -> Vec<Mesh> {
+    let mut pool = MeshPool::new(&gpu.device, 1 << 16, 1 << 16, 16);
+    let mut builder = ChunkBuilder::new(gpu, 16);
+    let built = builder.build_blocking(gpu, &mut pool, coords, source).expect("batch builds");
+    read_back(gpu, &pool, &built)
+}
+
+pub fn read_back(gpu: &Gpu, pool: &MeshPool, built: &[ChunkMesh]) -> Vec<Mesh> {
+    built
+        .iter()
+        .map(|c| c.mesh.as_ref().map(|a| pool.read_mesh(gpu, a).expect("mesh reads back")).unwrap_or_default())
+        .collect()
+}
+
+/// CPU reference density of a chunk.
+pub fn cpu_field(params: &DensityParams, coord: ChunkCoord) -> Vec<f32> {
+    let mut field = Vec::new();
+    params.fill_chunk(coord, &mut field);
+    field
+}
+
+/// Asserts two meshes are the same: vertices in the same order within `tol`, identical indices.
+pub fn assert_same_mesh(gpu: &Mesh, cpu: &Mesh, tol: f32, what: &str) {
+    assert_eq!(gpu.vertices.len(), cpu.vertices.len(), "{what}: vertex counts differ");
+    assert_eq!(gpu.indices.len(), cpu.indices.len(), "{what}: index counts differ");
+    for (i, (g, c)) in gpu.vertices.iter().zip(&cpu.vertices).enumerate() {
+        let d = (g.position() - c.position()).abs().max_element();
+        assert!(d <= tol, "{what}: vertex {i} at {:?} vs {:?}", g.position(), c.position());
+        let n = (g.normal() - c.normal()).abs().max_element();
+        assert!(n <= 0.02, "{what}: normal {i} {:?} vs {:?}", g.normal(), c.normal());
+    }
+    if let Some(i) = gpu.indices.iter().zip(&cpu.indices).position(|(a, b)| a != b) {
+        panic!("{what}: index {i} differs: {} vs {}", gpu.indices[i], cpu.indices[i]);
+    }
+}

@@ -1,0 +1,86 @@
+//! Every shader parses and validates with naga, with no adapter, and the structs Rust and WGSL
+//! share have the same layout.
+
+use strata::density::params::DensityParams;
+use strata::gpu::shaders::{ALL, DENSITY, MC_EMIT, SKY, TERRAIN};
+use strata::render::renderer::{ChunkDraw, FrameUniforms};
+use strata::world::build::ChunkJob;
+use std::mem::{offset_of, size_of};
+
+fn module(shader: &strata::gpu::shaders::Shader) -> naga::Module {
+    let source = shader.source();
+    let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{}: {}", shader.name, e.emit_to_string(&source)));
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{}: {}", shader.name, e.emit_to_string(&source)));
+    module
+}
+
+#[test]
+fn every_shader_parses_and_validates() {
+    for shader in ALL {
+        module(&shader);
+    }
+}
+
+#[test]
+fn every_shader_file_is_used() {
+    let used: std::collections::HashSet<&str> = ALL.iter().flat_map(|s| s.files.iter().map(|(n, _)| *n)).collect();
+    for entry in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders")).expect("shaders/ exists") {
+        let name = entry.expect("readable").file_name().into_string().expect("utf-8 name");
+        assert!(used.contains(name.as_str()), "shaders/{name} is not part of any pipeline");
+    }
+}
+
+/// Member offsets and total size of a WGSL struct.
+fn wgsl_layout(module: &naga::Module, name: &str) -> (Vec<(String, u32)>, u32) {
+    let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("no struct {name}"));
+    match &ty.inner {
+        naga::TypeInner::Struct { members, span } => {
+            (members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect(), *span)
+        }
+        _ => panic!("{name} is not a struct"),
+    }
+}
+
+fn assert_layout(module: &naga::Module, name: &str, rust: &[(&str, usize)], rust_size: usize) {
+    let (members, size) = wgsl_layout(module, name);
+    let rust: Vec<(String, u32)> = rust.iter().map(|(n, o)| (n.to_string(), *o as u32)).collect();
+    assert_eq!(members, rust, "{name}: WGSL and Rust members differ");
+    assert_eq!(size as usize, rust_size, "{name}: WGSL and Rust sizes differ");
+}
+
+#[test]
+fn density_params_match_their_rust_twin() {
+    macro_rules! fields { ($t:ty: $($f:ident),*) => { &[$((stringify!($f), offset_of!($t, $f))),*] } }
+    assert_layout(
+        &module(&DENSITY),
+        "DensityParams",
+        fields!(DensityParams: kind, seed, octaves, height_octaves, frequency, lacunarity, gain, detail_amplitude,
+            surface_level, height_amplitude, height_frequency, mountains, cave_amount, cave_frequency, shape, center, detail_reach),
+        size_of::<DensityParams>(),
+    );
+    assert_layout(&module(&DENSITY), "ChunkJob", fields!(ChunkJob: coord, vertex_base, index_base, draw_slot, flags), size_of::<ChunkJob>());
+    assert_layout(&module(&MC_EMIT), "ChunkJob", fields!(ChunkJob: coord, vertex_base, index_base, draw_slot, flags), size_of::<ChunkJob>());
+    assert_layout(
+        &module(&SKY),
+        "Frame",
+        fields!(FrameUniforms: view_proj, inv_view_proj, sun_dir, sky_zenith, sky_horizon, fog),
+        size_of::<FrameUniforms>(),
+    );
+    assert_layout(&module(&TERRAIN), "ChunkDraw", fields!(ChunkDraw: origin), size_of::<ChunkDraw>());
+}
+
+#[test]
+fn the_mesh_vertex_matches_the_emitted_struct() {
+    let (members, size) = wgsl_layout(&module(&MC_EMIT), "MeshVertex");
+    assert_eq!(size as u64, strata::mesh::Vertex::SIZE);
+    assert_eq!(members.iter().map(|m| m.1).collect::<Vec<_>>(), vec![0, 4, 8, 12]);
+}
+
+#[test]
+fn the_prelude_carries_the_rust_constants() {
+    let p = strata::gpu::shaders::prelude();
+    assert!(p.contains(&format!("const CHUNK_CELLS: u32 = {}u;", strata::world::chunk::CHUNK_CELLS)));
+    assert!(p.contains(&format!("const BLOCKS_PER_CHUNK: u32 = {}u;", strata::mesh::gpu::BLOCKS_PER_CHUNK)));
+}
