@@ -1,14 +1,20 @@
 #!/usr/bin/env bash
-# Installs everything the build and the tests need on a fresh Debian 12 machine.
-# Idempotent: each step checks first and is skipped when its tool is already there.
+# Installs what the web build (`setup.sh web`) or the whole test suite (`setup.sh test`) needs
+# on a fresh Debian 12 machine. Idempotent: each step checks first and is skipped when its tool
+# is already there, so a second run takes a second.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+mode=${1:-test}
 
 need_apt=()
-[ -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || need_apt+=(mesa-vulkan-drivers)
-[ -x /usr/bin/chromium ] || need_apt+=(chromium)
-command -v xvfb-run >/dev/null || need_apt+=(xvfb xauth)
-command -v npm >/dev/null || need_apt+=(npm)
+command -v cc >/dev/null || need_apt+=(build-essential)
+command -v pkg-config >/dev/null || need_apt+=(pkg-config)
+if [ "$mode" = test ]; then
+  [ -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || need_apt+=(mesa-vulkan-drivers)
+  [ -x /usr/bin/chromium ] || need_apt+=(chromium)
+  command -v xvfb-run >/dev/null || need_apt+=(xvfb xauth)
+  command -v npm >/dev/null || need_apt+=(npm)
+fi
 if [ ${#need_apt[@]} -gt 0 ]; then
   echo "setup: apt-get install ${need_apt[*]}"
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO=sudo
@@ -16,9 +22,12 @@ if [ ${#need_apt[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
 fi
 
-rustup target list --installed | grep -q wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
-
 export PATH="$HOME/.cargo/bin:$PATH"
+if ! command -v rustup >/dev/null; then
+  echo "setup: Strata needs Rust through rustup (https://rustup.rs); install it, then run this again." >&2
+  exit 1
+fi
+rustup target list --installed | grep -q wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
 if ! trunk --version 2>/dev/null | grep -q '0.21.14'; then
   echo "setup: cargo install trunk 0.21.14"
   cargo install trunk --version 0.21.14 --locked
@@ -32,7 +41,7 @@ if ! wasm-bindgen --version 2>/dev/null | grep -q "$wb"; then
   cargo install wasm-bindgen-cli --version "$wb"
 fi
 
-if [ ! -d web/tests/node_modules/playwright-core ]; then
-  echo "setup: npm ci (playwright-core)"
+if [ "$mode" = test ] && [ ! -d web/tests/node_modules/playwright-core ]; then
+  echo "setup: npm ci (playwright-core, gltf-validator)"
   (cd web/tests && npm ci --no-audit --no-fund --silent)
 fi

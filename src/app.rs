@@ -30,6 +30,7 @@ impl StrataApp {
         let rs = cc.wgpu_render_state.as_ref().ok_or("eframe started without its wgpu renderer")?;
         let gpu = Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info());
         log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
+        cc.egui_ctx.set_theme(egui::Theme::Dark);
         let scene = Scene::new(&gpu, options);
         Ok(Self { gpu, scene, target: None, controls: Controls::default(), frames: 0, frame_ms: 0.0, errors: Vec::new() })
     }
@@ -64,10 +65,10 @@ impl StrataApp {
             let mut renderer = rs.renderer.write();
             let id = match self.target.take() {
                 Some((_, id)) => {
-                    renderer.update_egui_texture_from_wgpu_texture(&rs.device, &target.color_view, wgpu::FilterMode::Linear, id);
+                    renderer.update_egui_texture_from_wgpu_texture(&rs.device, &target.display_view, wgpu::FilterMode::Linear, id);
                     id
                 }
-                None => renderer.register_native_texture(&rs.device, &target.color_view, wgpu::FilterMode::Linear),
+                None => renderer.register_native_texture(&rs.device, &target.display_view, wgpu::FilterMode::Linear),
             };
             self.target = Some((target, id));
         }

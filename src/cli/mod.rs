@@ -51,10 +51,10 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 720)]
     pub height: u32,
     /// Camera position `x,y,z` in world voxels (default: above the surface at the origin).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub at: Option<String>,
     /// Camera direction `yaw,pitch` in degrees.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub look: Option<String>,
     /// Chunks rendered in each horizontal direction around the camera.
     #[arg(long, default_value_t = 4)]
@@ -66,10 +66,10 @@ pub struct ExportArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Chunk range `x0,y0,z0:x1,y1,z1` (inclusive).
-    #[arg(long, conflicts_with_all = ["centre", "radius"])]
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["centre", "radius"])]
     pub chunks: Option<String>,
     /// Centre `x,y,z` in world voxels; with `--radius`, in chunks (default 0,0,0 and 2).
-    #[arg(long, alias = "center")]
+    #[arg(long, alias = "center", allow_hyphen_values = true)]
     pub centre: Option<String>,
     #[arg(long)]
     pub radius: Option<i32>,
@@ -112,7 +112,7 @@ impl CliError {
     /// 2 for input the person can fix, 1 for everything else.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Self::Usage(_) | Self::Density(_) => 2,
+            Self::Usage(_) | Self::Density(_) | Self::Export(ExportError::UnknownFormat(_)) => 2,
             _ => 1,
         }
     }
@@ -219,6 +219,7 @@ pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
 
 fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
     let density = world.density()?;
+    crate::export::MeshFormat::from_path(&args.out)?;
     let coords = export_region(args)?;
     let gpu = Gpu::headless(false)?;
     let meshes = crate::export::mesh_region(&gpu, &density, &coords)?;

@@ -28,6 +28,24 @@ pub enum ExportError {
     Empty,
 }
 
+/// The file formats an export can write.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshFormat {
+    Glb,
+    Obj,
+}
+
+impl MeshFormat {
+    /// The format named by a path's extension.
+    pub fn from_path(path: &Path) -> Result<Self, ExportError> {
+        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+            Some("glb") => Ok(Self::Glb),
+            Some("obj") => Ok(Self::Obj),
+            _ => Err(ExportError::UnknownFormat(path.display().to_string())),
+        }
+    }
+}
+
 impl ExportMesh {
     /// Welds chunk meshes into one: vertices on shared chunk faces coincide exactly (density is a
     /// function of world position), so they merge by position; triangles that welding collapses
@@ -65,11 +83,9 @@ impl ExportMesh {
         if self.indices.is_empty() {
             return Err(ExportError::Empty);
         }
-        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        let bytes = match ext.as_deref() {
-            Some("glb") => gltf::encode(self),
-            Some("obj") => obj::encode(self).into_bytes(),
-            _ => return Err(ExportError::UnknownFormat(path.display().to_string())),
+        let bytes = match MeshFormat::from_path(path)? {
+            MeshFormat::Glb => gltf::encode(self),
+            MeshFormat::Obj => obj::encode(self).into_bytes(),
         };
         std::fs::write(path, bytes).map_err(|source| ExportError::Io { path: path.display().to_string(), source })
     }

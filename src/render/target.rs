@@ -1,6 +1,6 @@
 //! The offscreen colour and depth textures a frame is rendered into, and their readback.
 
-use crate::gpu::{Gpu, GpuError};
+use crate::gpu::Gpu;
 
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -8,6 +8,9 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 pub struct RenderTarget {
     pub color: wgpu::Texture,
     pub color_view: wgpu::TextureView,
+    /// The same texels viewed as plain `Rgba8Unorm`: egui samples its textures as gamma-encoded
+    /// values, which is what the sRGB bytes are.
+    pub display_view: wgpu::TextureView,
     pub depth_view: wgpu::TextureView,
     pub width: u32,
     pub height: u32,
@@ -17,7 +20,7 @@ impl RenderTarget {
     pub fn new(gpu: &Gpu, width: u32, height: u32) -> Self {
         let (width, height) = (width.max(1), height.max(1));
         let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
-        let texture = |label, format, usage| {
+        let texture = |label, format, usage, view_formats: &[wgpu::TextureFormat]| {
             gpu.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
                 size,
@@ -26,13 +29,15 @@ impl RenderTarget {
                 dimension: wgpu::TextureDimension::D2,
                 format,
                 usage,
-                view_formats: &[],
+                view_formats,
             })
         };
         use wgpu::TextureUsages as T;
-        let color = texture("frame colour", COLOR_FORMAT, T::RENDER_ATTACHMENT | T::TEXTURE_BINDING | T::COPY_SRC);
-        let depth = texture("frame depth", DEPTH_FORMAT, T::RENDER_ATTACHMENT | T::COPY_SRC);
+        let display_format = wgpu::TextureFormat::Rgba8Unorm;
+        let color = texture("frame colour", COLOR_FORMAT, T::RENDER_ATTACHMENT | T::TEXTURE_BINDING | T::COPY_SRC, &[display_format]);
+        let depth = texture("frame depth", DEPTH_FORMAT, T::RENDER_ATTACHMENT | T::COPY_SRC, &[]);
         Self {
+            display_view: color.create_view(&wgpu::TextureViewDescriptor { format: Some(display_format), ..Default::default() }),
             color_view: color.create_view(&Default::default()),
             depth_view: depth.create_view(&Default::default()),
             color,
@@ -47,7 +52,7 @@ impl RenderTarget {
 
     /// Reads the colour texture back as tightly packed RGBA8 (sRGB) rows.
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn read_rgba(&self, gpu: &Gpu) -> Result<Vec<u8>, GpuError> {
+    pub fn read_rgba(&self, gpu: &Gpu) -> Result<Vec<u8>, crate::gpu::GpuError> {
         let row = self.width * 4;
         let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
         let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {

@@ -1,0 +1,102 @@
+//! The `strata` command line as a person uses it: bad input gets one clear sentence and exit
+//! status 2 (and writes nothing); good input writes a PNG, a valid glTF binary or an OBJ.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn strata(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_strata")).args(args).env("RUST_LOG", "warn").output().expect("strata runs")
+}
+
+fn out_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// The last line of stderr that is Strata's (Mesa may print its own notices first).
+fn error_line(o: &Output) -> String {
+    let text = String::from_utf8_lossy(&o.stderr);
+    text.lines().filter(|l| l.starts_with("strata: error:") || l.starts_with("error:")).last().unwrap_or_default().to_string()
+}
+
+#[test]
+fn bad_arguments_get_one_sentence_and_exit_status_2() {
+    let out = out_dir().join("never.png");
+    let out = out.to_str().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["render", "--out", out, "--width", "0"], "width and height must be from 1 to 8192"),
+        (&["render", "--out", out, "--density", "cube"], "unknown density preset `cube`"),
+        (&["render", "--out", out, "--density", "sphere:radius=-3"], "`radius` = `-3`"),
+        (&["render", "--out", out, "--density", "terrain:octaves=100"], "`octaves` = `100`"),
+        (&["render", "--out", out, "--density", "sphere:radius=nan"], "`radius` = `nan`"),
+        (&["render", "--out", out, "--at", "1,2"], "`--at 1,2` is not valid"),
+        (&["render", "--out", out, "--look", "10,95"], "pitch must be within"),
+        (&["render", "--out", out, "--radius", "99"], "`--radius 99`"),
+        (&["export", "--out", "terrain.stl"], "no known mesh extension"),
+        (&["export", "--out", "t.glb", "--chunks", "0,0,0"], "expected `x0,y0,z0:x1,y1,z1`"),
+        (&["export", "--out", "t.glb", "--chunks", "0,0,0:100,100,100"], "at most 4096"),
+        (&["bench", "mesh", "--batch", "0"], "`--batch` must be from 1 to 256"),
+        (&["render", "--seed", "-1"], "error"),
+        (&["fly"], "error"),
+    ];
+    for (args, expected) in cases {
+        let o = strata(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?} should exit 2: {}", String::from_utf8_lossy(&o.stderr));
+        let line = error_line(&o);
+        assert!(line.contains(expected), "{args:?}: `{line}` should mention `{expected}`");
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"), "{args:?} panicked");
+    }
+    assert!(!Path::new(out).exists(), "a refused command writes nothing");
+}
+
+#[test]
+fn help_lists_the_commands() {
+    let o = strata(&["--help"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    for cmd in ["render", "export", "bench"] {
+        assert!(text.contains(cmd), "--help mentions {cmd}");
+    }
+}
+
+#[test]
+fn render_writes_the_png_it_was_asked_for() {
+    let path = out_dir().join("shot.png");
+    let _ = std::fs::remove_file(&path);
+    let o = strata(&["render", "--seed", "7", "--out", path.to_str().unwrap(), "--width", "200", "--height", "120", "--radius", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&path).expect("the PNG exists");
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 200);
+    assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 120);
+}
+
+#[test]
+fn export_writes_a_consistent_gltf_binary_and_obj() {
+    let glb = out_dir().join("sphere.glb");
+    let o = strata(&["export", "--density", "sphere:radius=20,x=0.3,y=0.2,z=0.1", "--out", glb.to_str().unwrap(), "--chunks", "-1,-1,-1:0,0,0"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&glb).unwrap();
+    let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    assert_eq!(&bytes[..4], b"glTF");
+    assert_eq!((word(4), word(8)), (2, bytes.len()));
+    let json_len = word(12);
+    assert_eq!(&bytes[16..20], b"JSON");
+    let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).expect("the JSON chunk parses");
+    let bin = &bytes[28 + json_len..];
+    assert_eq!(&bytes[24 + json_len..28 + json_len], b"BIN\0");
+    let accessors = json["accessors"].as_array().unwrap();
+    let (vertices, indices) = (accessors[0]["count"].as_u64().unwrap() as usize, accessors[2]["count"].as_u64().unwrap() as usize);
+    assert!(vertices > 1000 && indices % 3 == 0);
+    let view = &json["bufferViews"][2];
+    let at = view["byteOffset"].as_u64().unwrap() as usize;
+    let max_index = bin[at..at + 4 * indices].chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().unwrap())).max().unwrap();
+    assert_eq!(max_index as usize, vertices - 1, "indices address exactly the vertices written");
+
+    let obj = out_dir().join("sphere.obj");
+    let o = strata(&["export", "--density", "sphere:radius=20,x=0.3,y=0.2,z=0.1", "--out", obj.to_str().unwrap(), "--centre", "0,0,0", "--radius", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&obj).unwrap();
+    assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), vertices, "same welded sphere as the .glb");
+    assert_eq!(text.lines().filter(|l| l.starts_with("f ")).count(), indices / 3);
+}

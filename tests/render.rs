@@ -1,0 +1,78 @@
+//! Headless frames through the same renderer the window uses: the sky has the colours its
+//! formula gives, and the default view shows terrain below it.
+
+mod common;
+
+use glam::{DVec3, Vec3, Vec4};
+use strata::render::renderer::Look;
+use strata::render::Camera;
+use strata::scene::{Scene, SceneOptions};
+use strata::world::WorldExtent;
+
+/// The CPU twin of `sky_color` in shaders/frame.wgsl.
+fn sky_color(look: &Look, dir: Vec3) -> Vec3 {
+    let up = dir.y.clamp(-1.0, 1.0);
+    let t = up.clamp(0.0, 1.0).sqrt();
+    let mut c = look.sky_horizon.lerp(look.sky_zenith, t);
+    c = c.lerp(look.sky_horizon * 0.85, (-up * 4.0).clamp(0.0, 1.0));
+    let sun = dir.dot(look.sun_dir).max(0.0);
+    c + Vec3::new(1.0, 0.9, 0.7) * (sun.powf(900.0) * 4.0 + sun.powf(12.0) * 0.12)
+}
+
+fn srgb(linear: f32) -> f32 {
+    let l = linear.clamp(0.0, 1.0);
+    255.0 * if l <= 0.003_130_8 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 }
+}
+
+fn render(options: SceneOptions, width: u32, height: u32) -> (Scene, Vec<u8>) {
+    let gpu = common::gpu();
+    let mut scene = Scene::new(&gpu, &options);
+    let rgba = scene.render_headless(&gpu, width, height).expect("frame renders");
+    assert_eq!(rgba.len(), (width * height * 4) as usize, "rows are unpadded on readback");
+    (scene, rgba)
+}
+
+fn pixel(rgba: &[u8], width: u32, x: u32, y: u32) -> Vec3 {
+    let i = ((y * width + x) * 4) as usize;
+    Vec3::new(f32::from(rgba[i]), f32::from(rgba[i + 1]), f32::from(rgba[i + 2]))
+}
+
+#[test]
+fn the_sky_has_its_gradient_from_horizon_to_zenith() {
+    // High above the terrain, looking up: nothing but sky. An odd width exercises row padding.
+    let camera = Camera { position: DVec3::new(0.0, 5000.0, 0.0), yaw: 2.5, pitch: 0.35, ..Camera::default() };
+    let (w, h) = (161, 120);
+    let (scene, rgba) = render(SceneOptions { extent: WorldExtent { radius: 0, rows: (0, 0) }, camera: Some(camera), ..Default::default() }, w, h);
+    let inverse = camera.view_proj(w as f32 / h as f32).inverse();
+    let mut checked = 0;
+    for (x, y) in [(80, 0), (80, 60), (10, 110), (150, 30), (80, 119)] {
+        let ndc = Vec4::new((x as f32 + 0.5) / w as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / h as f32 * 2.0, 1.0, 1.0);
+        let p = inverse * ndc;
+        let dir = (p.truncate() / p.w).normalize();
+        let want = sky_color(&scene.renderer.look, dir).to_array().map(srgb);
+        let got = pixel(&rgba, w, x, y);
+        let diff = (got - Vec3::from_array(want)).abs().max_element();
+        assert!(diff <= 3.0, "pixel ({x},{y}) looking {dir:?}: got {got:?}, the sky formula gives {want:?}");
+        checked += 1;
+    }
+    let (top, bottom) = (pixel(&rgba, w, 80, 0), pixel(&rgba, w, 80, 119));
+    assert!(top.z > top.x + 40.0, "the zenith is a deep blue: {top:?}");
+    assert!(bottom.x > top.x + 30.0, "the horizon is paler than the zenith: {bottom:?} vs {top:?}");
+    assert_eq!(checked, 5);
+}
+
+#[test]
+fn the_default_view_shows_lit_terrain_under_the_sky() {
+    let (w, h) = (320, 180);
+    let (scene, rgba) = render(SceneOptions::default(), w, h);
+    assert!(scene.last_frame.chunks_drawn > 10 && scene.last_frame.triangles_drawn > 50_000, "{:?}", scene.last_frame);
+    assert!(scene.last_frame.chunks_culled > 0, "chunks behind the camera are culled");
+    let sky = pixel(&rgba, w, w / 2, 2);
+    assert!(sky.z > sky.x + 20.0, "the top of the frame is sky: {sky:?}");
+    // The lower third is terrain: greener than the sky, and shaded (not one flat colour).
+    let ground: Vec<Vec3> = (0..w).step_by(8).map(|x| pixel(&rgba, w, x, h - 10)).collect();
+    let mean = ground.iter().copied().sum::<Vec3>() / ground.len() as f32;
+    assert!(mean.y > mean.z, "the bottom of the frame is terrain, not sky: {mean:?}");
+    let spread = ground.iter().map(|c| (c.y - mean.y).abs()).sum::<f32>() / ground.len() as f32;
+    assert!(spread > 2.0, "the terrain is lit and shaded, not flat: spread {spread}");
+}

@@ -1,0 +1,139 @@
+// Browser tests: the Trunk build in dist/ served on 127.0.0.1, driven in Debian's Chromium.
+// Run by scripts/test.sh under `xvfb-run -a` (a headed Chromium shows the WebGPU canvas in
+// screenshots; a headless one shows it blank). Screenshots are kept in target/browser/.
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { createServer } from 'node:http';
+import { readFile, mkdir, writeFile } from 'node:fs/promises';
+import { extname, join, normalize } from 'node:path';
+import { chromium } from 'playwright-core';
+
+const root = new URL('../..', import.meta.url).pathname;
+const dist = join(root, 'dist');
+const artifacts = join(root, 'target', 'browser');
+const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css' };
+
+let server;
+let base;
+
+before(async () => {
+  await mkdir(artifacts, { recursive: true });
+  server = createServer(async (req, res) => {
+    const path = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname)).replace(/^(\.\.[/\\])+/, '');
+    const file = join(dist, path.endsWith('/') ? join(path, 'index.html') : path);
+    try {
+      const body = await readFile(file);
+      res.writeHead(200, { 'content-type': types[extname(file)] ?? 'application/octet-stream' });
+      res.end(body);
+    } catch {
+      res.writeHead(404).end('not found');
+    }
+  });
+  await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
+  base = `http://127.0.0.1:${server.address().port}/`;
+});
+
+after(() => server?.close());
+
+const quiet = ['--no-sandbox', '--no-first-run', '--disable-background-networking', '--disable-component-update',
+  '--disable-sync', '--disable-quic', '--disable-default-apps'];
+
+async function launch(webgpu) {
+  const args = webgpu ? [...quiet, '--enable-unsafe-webgpu', '--ignore-gpu-blocklist'] : quiet;
+  return chromium.launch({ executablePath: '/usr/bin/chromium', headless: !webgpu, args });
+}
+
+/** Loads `url`, collecting console errors and uncaught exceptions. */
+async function open(browser, url) {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 720 } });
+  const errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  await page.goto(url);
+  return { page, errors };
+}
+
+/** Decodes a PNG screenshot into RGBA pixels with the browser's own image decoder. */
+async function pixels(browser, png) {
+  const page = await browser.newPage();
+  const data = await page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = new OffscreenCanvas(img.width, img.height);
+    const g = c.getContext('2d');
+    g.drawImage(img, 0, 0);
+    return { width: img.width, height: img.height, rgba: Array.from(g.getImageData(0, 0, img.width, img.height).data) };
+  }, png.toString('base64'));
+  await page.close();
+  return data;
+}
+
+test('the app renders the terrain on WebGPU with no console errors', { timeout: 240_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, base);
+    await page.waitForFunction(() => document.body.dataset.strataReady === 'true' || document.body.dataset.strataError,
+      null, { timeout: 200_000, polling: 250 });
+    const failure = await page.evaluate(() => document.body.dataset.strataError);
+    assert.equal(failure, undefined, `the page reported: ${failure}`);
+    const frames = Number(await page.evaluate(() => document.body.dataset.strataFrames));
+    await page.waitForFunction((n) => Number(document.body.dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
+    const png = await page.screenshot();
+    await writeFile(join(artifacts, 'strata.png'), png);
+    const { width, height, rgba } = await pixels(browser, png);
+    // The scene fills the page right of the 230 px panel: sky above, terrain below.
+    const at = (x, y) => rgba.slice((y * width + x) * 4, (y * width + x) * 4 + 3);
+    const region = (x0, y0, x1, y1) => {
+      const sum = [0, 0, 0];
+      let n = 0;
+      for (let y = y0; y < y1; y += 4) for (let x = x0; x < x1; x += 4) { at(x, y).forEach((v, i) => { sum[i] += v; }); n++; }
+      return sum.map((v) => v / n);
+    };
+    const sky = region(700, 4, 1270, 40);
+    const ground = region(300, height - 120, 1270, height - 4);
+    assert.ok(sky[2] > sky[0] + 20 && sky[2] > 150, `the top of the view is sky blue, got ${sky}`);
+    assert.ok(ground[1] > ground[2], `the bottom of the view is terrain, not sky, got ${ground}`);
+    // A blank canvas is one flat colour; the rendered terrain has light and shade.
+    const luma = [];
+    for (let y = 0; y < height; y += 3) for (let x = 300; x < width; x += 3) { const [r, g, b] = at(x, y); luma.push(0.3 * r + 0.59 * g + 0.11 * b); }
+    const mean = luma.reduce((a, b) => a + b) / luma.length;
+    const spread = Math.sqrt(luma.reduce((a, b) => a + (b - mean) ** 2, 0) / luma.length);
+    assert.ok(spread > 15, `the frame is a rendered scene, not a blank canvas (luminance spread ${spread.toFixed(1)})`);
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('bad URL parameters get a one-sentence message in the page', { timeout: 120_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    for (const [query, expected] of [['?density=cube', 'unknown density preset `cube`'], ['?seed=-4', '`seed=-4` is not valid'], ['?radius=99', '`radius=99`']]) {
+      const { page } = await open(browser, base + query);
+      await page.waitForFunction(() => document.body.dataset.strataError, null, { timeout: 60_000 });
+      const text = await page.textContent('#strata-message');
+      assert.ok(text.includes(expected), `${query}: ${text}`);
+      assert.ok(await page.isVisible('#strata-message'));
+      await page.close();
+    }
+  } finally {
+    await browser.close();
+  }
+});
+
+test('without WebGPU the page says what is missing and which browsers work', { timeout: 120_000 }, async () => {
+  const browser = await launch(false);
+  try {
+    const { page } = await open(browser, base);
+    await page.waitForFunction(() => document.body.dataset.strataError, null, { timeout: 60_000 });
+    const text = await page.textContent('#strata-message');
+    assert.match(text, /WebGPU/);
+    assert.match(text, /Chrome|Chromium/);
+    assert.ok(await page.isVisible('#strata-message'));
+    await writeFile(join(artifacts, 'no-webgpu.png'), await page.screenshot());
+  } finally {
+    await browser.close();
+  }
+});
