@@ -56,9 +56,16 @@ fn cell_case(bits: u32, p: vec3<i32>) -> u32 {
     return select(0u, bits, all(p < vec3<i32>(i32(CHUNK_CELLS))));
 }
 
-// What mc_count stores per point: the vertex offset within its scan block, the edge mask and the
-// cell case in one word (offset bits 0..12, mask 12..15, case 16..24), the index offset in the other.
+// What mc_count stores per point, three words: the vertex offset within its scan block with the
+// edge mask and cell case (offset bits 0..12, mask 12..15, case 16..24); the index offset within
+// the block; and, in the block's k-th slot, the k-th point of the block that has work, so that
+// mc_emit visits only those.
 const OFFSET_BITS: u32 = 0xfffu;
+const INFO_WORDS: u32 = 3u;
+
+fn point_has_work(packed: u32) -> bool {
+    return (packed >> 12u) != 0u; // an edge mask or a case with triangles
+}
 
 fn case_word(case_index: u32, half: u32) -> u32 {
     return case_table[case_index * 2u + half];

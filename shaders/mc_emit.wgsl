@@ -17,16 +17,16 @@ struct DrawArgs {
     first_instance: u32,
 }
 
-@group(0) @binding(2) var<storage, read> point_info: array<vec2<u32>>;
-@group(0) @binding(3) var<storage, read> block_sums: array<vec2<u32>>;
+@group(0) @binding(2) var<storage, read> point_info: array<u32>;
+@group(0) @binding(3) var<storage, read> block_sums: array<vec4<u32>>;
 @group(0) @binding(4) var<storage, read> jobs: array<ChunkJob>;
 @group(0) @binding(5) var<storage, read_write> vertices: array<MeshVertex>;
 @group(0) @binding(6) var<storage, read_write> indices: array<u32>;
 @group(0) @binding(7) var<storage, read_write> draws: array<DrawArgs>;
 
-// The first vertex and first index of point i within the chunk's mesh.
-fn offsets(chunk: u32, i: u32, info: vec2<u32>) -> vec2<u32> {
-    return vec2<u32>(info.x & OFFSET_BITS, info.y) + block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + i / SCAN_BLOCK];
+// The first vertex of point i within the chunk's mesh, given its packed info word.
+fn first_vertex(chunk: u32, i: u32, packed: u32) -> u32 {
+    return (packed & OFFSET_BITS) + block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + i / SCAN_BLOCK].x;
 }
 
 fn gradient(chunk: u32, p: vec3<i32>) -> vec3<f32> {
@@ -54,62 +54,46 @@ fn edge_vertex(chunk: u32, p: vec3<i32>, axis: u32) -> MeshVertex {
     return MeshVertex(pos.x, pos.y, pos.z, pack4x8snorm(vec4<f32>(n, 0.0)));
 }
 
-fn point_has_work(info: vec2<u32>) -> bool {
-    return (info.x >> 12u) != 0u; // an edge mask or a case with triangles
-}
-
 fn emit_point(chunk: u32, i: u32, job: ChunkJob) {
-    let info = point_info[chunk * POINTS_PER_CHUNK + i];
-    let mask = (info.x >> 12u) & 7u;
-    let case_index = (info.x >> 16u) & 255u;
+    let at = INFO_WORDS * (chunk * POINTS_PER_CHUNK + i);
+    let packed = point_info[at];
+    let mask = (packed >> 12u) & 7u;
+    let case_index = (packed >> 16u) & 255u;
     let count = 3u * case_triangles(case_index);
     let p = point_of(i);
-    let base = offsets(chunk, i, info);
-    var v = job.vertex_base + base.x;
+    var v = job.vertex_base + first_vertex(chunk, i, packed);
     for (var axis = 0u; axis < 3u; axis++) {
         if ((mask >> axis) & 1u) == 1u {
             vertices[v] = edge_vertex(chunk, p, axis);
             v++;
         }
     }
+    let first_index = job.index_base + point_info[at + 1u] + block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + i / SCAN_BLOCK].y;
     for (var k = 0u; k < count; k++) {
         let e = edge_start(case_edge(case_index, k));
         let owner = point_index(p + e.xyz);
-        let owner_info = point_info[chunk * POINTS_PER_CHUNK + owner];
-        let below = (owner_info.x >> 12u) & ((1u << u32(e.w)) - 1u);
-        indices[job.index_base + base.y + k] = offsets(chunk, owner, owner_info).x + countOneBits(below);
+        let owner_packed = point_info[INFO_WORDS * (chunk * POINTS_PER_CHUNK + owner)];
+        let below = (owner_packed >> 12u) & ((1u << u32(e.w)) - 1u);
+        indices[first_index + k] = first_vertex(chunk, owner, owner_packed) + countOneBits(below);
     }
 }
 
-// The block's points that have work, gathered so that invocations run full (the output offsets
-// come from the scan, so the order they are gathered in does not change the mesh).
-var<workgroup> busy: array<u32, SCAN_BLOCK>;
-var<workgroup> busy_count: atomic<u32>;
-
-// One workgroup per scan block of points.
+// One workgroup per scan block, its invocations sharing out the block's points that have work
+// (mc_count listed them), so that no invocation idles on empty space.
 @compute @workgroup_size(SCAN_THREADS)
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let chunk = wid.y;
     let job = jobs[chunk];
-    if lid.x == 0u {
-        atomicStore(&busy_count, 0u);
+    if job.flags == 0u {
+        return; // no triangles: nothing placed, nothing drawn
     }
-    workgroupBarrier();
-    let last = min((wid.x + 1u) * SCAN_BLOCK, POINTS_PER_CHUNK);
-    if job.flags != 0u {
-        if wid.x == 0u && lid.x == 0u {
-            let total = block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + BLOCKS_PER_CHUNK];
-            draws[job.draw_slot] = DrawArgs(total.y, 1u, job.index_base, i32(job.vertex_base), 0u);
-        }
-        for (var i = wid.x * SCAN_BLOCK + lid.x; i < last; i += SCAN_THREADS) {
-            if point_has_work(point_info[chunk * POINTS_PER_CHUNK + i]) {
-                busy[atomicAdd(&busy_count, 1u)] = i;
-            }
-        }
+    let block = block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + wid.x];
+    if wid.x == 0u && lid.x == 0u {
+        let total = block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + BLOCKS_PER_CHUNK];
+        draws[job.draw_slot] = DrawArgs(total.y, 1u, job.index_base, i32(job.vertex_base), 0u);
     }
-    workgroupBarrier();
-    let n = atomicLoad(&busy_count);
-    for (var j = lid.x; j < n; j += SCAN_THREADS) {
-        emit_point(chunk, busy[j], job);
+    let list = chunk * POINTS_PER_CHUNK + wid.x * SCAN_BLOCK;
+    for (var j = lid.x; j < block.z; j += SCAN_THREADS) {
+        emit_point(chunk, point_info[INFO_WORDS * (list + j) + 2u], job);
     }
 }

@@ -6,9 +6,25 @@ use crate::density::params::DensityParams;
 use crate::scene::SceneOptions;
 use wasm_bindgen::JsCast;
 
-const NO_WEBGPU: &str = "Strata needs WebGPU, and this browser does not offer it. \
-    Use a recent Chrome or Edge (113 or later), Safari 26, or Firefox 141 on Windows; \
-    on Linux, start Chromium with --enable-unsafe-webgpu --ignore-gpu-blocklist.";
+const WHERE_IT_WORKS: &str = "Use a recent Chrome or Edge (113 or later), Safari 26, or Firefox 141 \
+    on Windows; on Linux, start Chromium with --enable-unsafe-webgpu --ignore-gpu-blocklist.";
+
+/// Whether the browser has WebGPU and will hand out an adapter; `Err` says which is missing.
+async fn check_webgpu(window: &web_sys::Window) -> Result<(), String> {
+    use js_sys::{Function, Promise, Reflect};
+    let gpu = Reflect::get(&window.navigator(), &"gpu".into()).unwrap_or(wasm_bindgen::JsValue::UNDEFINED);
+    if gpu.is_undefined() || gpu.is_null() {
+        return Err(format!("Strata needs WebGPU, and this browser does not offer it. {WHERE_IT_WORKS}"));
+    }
+    let no_adapter = || format!("Strata needs WebGPU, and this browser has it but offered no GPU adapter (WebGPU may be switched off for this GPU, or hardware acceleration disabled). {WHERE_IT_WORKS}");
+    let request = Reflect::get(&gpu, &"requestAdapter".into()).ok().and_then(|f| f.dyn_into::<Function>().ok()).ok_or_else(no_adapter)?;
+    let promise = request.call0(&gpu).ok().and_then(|p| p.dyn_into::<Promise>().ok()).ok_or_else(no_adapter)?;
+    let adapter = wasm_bindgen_futures::JsFuture::from(promise).await.map_err(|_| no_adapter())?;
+    if adapter.is_null() || adapter.is_undefined() {
+        return Err(no_adapter());
+    }
+    Ok(())
+}
 
 pub fn start() {
     console_error_panic_hook::set_once();
@@ -73,10 +89,7 @@ fn options_from_url(search: &str) -> Result<SceneOptions, String> {
 
 async fn run() -> Result<(), String> {
     let window = web_sys::window().ok_or("no browser window is available")?;
-    let gpu = js_sys::Reflect::get(&window.navigator(), &"gpu".into()).unwrap_or(wasm_bindgen::JsValue::UNDEFINED);
-    if gpu.is_undefined() || gpu.is_null() {
-        return Err(NO_WEBGPU.to_string());
-    }
+    check_webgpu(&window).await?;
     let options = options_from_url(&window.location().search().unwrap_or_default())?;
     let document = window.document().ok_or("the page has no document")?;
     let canvas = document
@@ -89,6 +102,6 @@ async fn run() -> Result<(), String> {
         .await
         .map_err(|e| {
             let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
-            format!("WebGPU is present but Strata could not start on it ({detail}). Check that hardware acceleration is on; on Linux, start Chromium with --enable-unsafe-webgpu --ignore-gpu-blocklist.")
+            format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")
         })
 }

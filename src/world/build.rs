@@ -99,8 +99,8 @@ impl ChunkBuilder {
             capacity,
             jobs: storage_buffer(d, "chunk jobs", n * std::mem::size_of::<ChunkJob>() as u64, U::COPY_DST),
             density: storage_buffer(d, "batch density", n * u64::from(SAMPLES_PER_CHUNK) * 4, U::COPY_DST | U::COPY_SRC),
-            point_info: storage_buffer(d, "mc local offsets", n * u64::from(POINTS_PER_CHUNK) * 8, U::empty()),
-            block_sums: storage_buffer(d, "mc block sums", n * u64::from(BLOCKS_PER_CHUNK + 1) * 8, U::empty()),
+            point_info: storage_buffer(d, "mc point info", n * u64::from(POINTS_PER_CHUNK) * 12, U::empty()),
+            block_sums: storage_buffer(d, "mc block sums", n * u64::from(BLOCKS_PER_CHUNK + 1) * 16, U::empty()),
             totals: storage_buffer(d, "mc totals", n * 8, U::COPY_SRC),
             totals_staging: d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("mc totals staging"),
