@@ -11,7 +11,7 @@ use wgpu::util::DeviceExt;
 /// Grid points one `mc_count` workgroup scans.
 pub const SCAN_BLOCK: u32 = 1024;
 /// Threads in an `mc_count` workgroup (each scans `SCAN_BLOCK / SCAN_THREADS` points).
-pub const SCAN_THREADS: u32 = 64;
+pub const SCAN_THREADS: u32 = 32;
 /// Scan blocks per chunk.
 pub const BLOCKS_PER_CHUNK: u32 = POINTS_PER_CHUNK.div_ceil(SCAN_BLOCK);
 
