@@ -5,7 +5,7 @@ use crate::density::params::DensityParams;
 use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
-use crate::world::chunk::ChunkCoord;
+use crate::world::chunk::{CHUNK_CELLS, ChunkCoord};
 use crate::world::{World, WorldExtent};
 use glam::{DVec3, Vec3};
 
@@ -27,7 +27,7 @@ impl Default for SceneOptions {
 /// A camera above the surface near `(x, z)`, looking out over the terrain.
 pub fn start_camera(density: &DensityParams, x: f64, z: f64) -> Camera {
     let ground = (-256..=512).rev().find(|&y| density.eval(Vec3::new(x as f32, y as f32, z as f32)) > 0.0).unwrap_or(0);
-    Camera { position: DVec3::new(x, f64::from(ground) + 40.0, z), yaw: 0.6, pitch: -0.32, ..Camera::default() }
+    Camera { position: DVec3::new(x, f64::from(ground) + 45.0, z), yaw: 0.6, pitch: -0.22, ..Camera::default() }
 }
 
 pub struct Scene {
@@ -41,7 +41,12 @@ impl Scene {
     pub fn new(gpu: &Gpu, options: &SceneOptions) -> Self {
         let camera = options.camera.unwrap_or_else(|| start_camera(&options.density, 0.0, 0.0));
         let world = World::new(gpu, options.density, options.extent, ChunkCoord::containing(camera.position));
-        Self { world, camera, renderer: Renderer::new(gpu), last_frame: FrameStats::default() }
+        let mut renderer = Renderer::new(gpu);
+        // Fog hides the edge of the resident world: it is thick by the nearest edge.
+        let edge = (options.extent.radius as f32 + 0.5) * CHUNK_CELLS as f32;
+        renderer.look.fog_end = edge.max(48.0);
+        renderer.look.fog_start = renderer.look.fog_end * 0.4;
+        Self { world, camera, renderer, last_frame: FrameStats::default() }
     }
 
     /// Records one frame into `target`.

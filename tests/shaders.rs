@@ -68,7 +68,7 @@ fn density_params_match_their_rust_twin() {
         fields!(FrameUniforms: view_proj, inv_view_proj, sun_dir, sky_zenith, sky_horizon, fog),
         size_of::<FrameUniforms>(),
     );
-    assert_layout(&module(&TERRAIN), "ChunkDraw", fields!(ChunkDraw: origin), size_of::<ChunkDraw>());
+    assert_layout(&module(&TERRAIN), "ChunkDraw", fields!(ChunkDraw: origin, wrapped), size_of::<ChunkDraw>());
 }
 
 #[test]

@@ -57,7 +57,7 @@ pub struct RenderArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub look: Option<String>,
     /// Chunks rendered in each horizontal direction around the camera.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 6)]
     pub radius: i32,
 }
 

@@ -26,7 +26,7 @@ pub const MC_COUNT: Shader = Shader { name: "mc_count", files: &[file!("mc_commo
 pub const MC_BLOCKS: Shader = Shader { name: "mc_blocks", files: &[file!("mc_blocks.wgsl")] };
 pub const MC_EMIT: Shader = Shader { name: "mc_emit", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_emit.wgsl")] };
 pub const SKY: Shader = Shader { name: "sky", files: &[file!("frame.wgsl"), file!("sky.wgsl")] };
-pub const TERRAIN: Shader = Shader { name: "terrain", files: &[file!("frame.wgsl"), file!("terrain.wgsl")] };
+pub const TERRAIN: Shader = Shader { name: "terrain", files: &[file!("frame.wgsl"), file!("noise.wgsl"), file!("terrain.wgsl")] };
 
 /// Every shader Strata builds, for validation.
 pub const ALL: [Shader; 6] = [DENSITY, MC_COUNT, MC_BLOCKS, MC_EMIT, SKY, TERRAIN];

@@ -27,7 +27,13 @@ pub struct FrameUniforms {
 #[repr(C)]
 pub struct ChunkDraw {
     pub origin: [f32; 4],
+    /// The chunk origin wrapped to `0..SURFACE_PERIOD` (exact in f32): surface detail repeats
+    /// with that period, so it stays crisp at any distance from the world origin.
+    pub wrapped: [f32; 4],
 }
+
+/// The period (voxels) of the surface colour detail.
+const SURFACE_PERIOD: f64 = 2048.0;
 
 const CHUNK_DRAW_STRIDE: u64 = 256;
 
@@ -194,7 +200,9 @@ impl Renderer {
             }
             stats.chunks_drawn += 1;
             stats.triangles_drawn += u64::from(chunk.triangles());
-            draws.push((ChunkDraw { origin: [origin.x, origin.y, origin.z, chunk.coord.origin().y as f32] }, mesh.draw_slot));
+            let w = chunk.coord.origin().rem_euclid(glam::DVec3::splat(SURFACE_PERIOD)).as_vec3();
+            let draw = ChunkDraw { origin: [origin.x, origin.y, origin.z, chunk.coord.origin().y as f32], wrapped: [w.x, w.y, w.z, 0.0] };
+            draws.push((draw, mesh.draw_slot));
         }
         if draws.len() as u64 * CHUNK_DRAW_STRIDE > self.chunk_buffer.size() {
             let capacity = (draws.len() as u64).next_power_of_two();

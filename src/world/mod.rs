@@ -23,7 +23,7 @@ pub struct WorldExtent {
 
 impl Default for WorldExtent {
     fn default() -> Self {
-        Self { radius: 4, rows: (-2, 4) }
+        Self { radius: 6, rows: (-2, 4) }
     }
 }
 
