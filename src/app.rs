@@ -84,18 +84,20 @@ impl eframe::App for StrataApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let dt = ui.input(|i| i.stable_dt).min(0.1);
         self.frame_ms = self.frame_ms * 0.9 + dt * 1000.0 * 0.1;
-        if let Err(e) = self.scene.world.update(&self.gpu) {
+        self.scene.world.budget.adapt(dt * 1000.0);
+        let (position, forward) = (self.scene.camera.position, self.scene.camera.forward());
+        if let Err(e) = self.scene.world.update(&self.gpu, position, forward) {
             self.errors.push(e.to_string());
         }
         self.errors.extend(self.gpu.errors.take());
         let status = Status {
             adapter: &self.gpu.info.name,
             frame_ms: self.frame_ms,
-            chunks: self.scene.world.chunks().len(),
+            chunks: self.scene.world.resident().count(),
             queued: self.scene.world.queued(),
             triangles: self.scene.world.triangles(),
             drawn: self.scene.last_frame,
-            pool_bytes: self.scene.world.pool.bytes_reserved(),
+            memory: self.scene.world.memory(),
             camera: self.scene.camera,
             errors: &self.errors,
         };
@@ -116,7 +118,7 @@ impl eframe::App for StrataApp {
         });
         self.frames += 1;
         #[cfg(target_arch = "wasm32")]
-        crate::web::report_frame(self.frames, self.scene.world.queued() == 0, self.errors.last().map(String::as_str));
+        crate::web::report_frame(self.frames, self.scene.world.is_complete(), self.errors.last().map(String::as_str));
         ui.ctx().request_repaint();
     }
 }

@@ -5,22 +5,23 @@ use crate::density::params::DensityParams;
 use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
-use crate::world::chunk::{CHUNK_CELLS, ChunkCoord};
-use crate::world::{World, WorldExtent};
+use crate::world::chunk::CHUNK_CELLS;
+use crate::world::World;
+use crate::world::ring::RingLayout;
 use glam::{DVec3, Vec3};
 
 /// What a scene shows; parsed from the CLI, URL parameters or embed options.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneOptions {
     pub density: DensityParams,
-    pub extent: WorldExtent,
+    pub layout: RingLayout,
     /// `None`: start above the surface near the origin.
     pub camera: Option<Camera>,
 }
 
 impl Default for SceneOptions {
     fn default() -> Self {
-        Self { density: DensityParams::terrain(7), extent: WorldExtent::default(), camera: None }
+        Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None }
     }
 }
 
@@ -40,10 +41,10 @@ pub struct Scene {
 impl Scene {
     pub fn new(gpu: &Gpu, options: &SceneOptions) -> Self {
         let camera = options.camera.unwrap_or_else(|| start_camera(&options.density, 0.0, 0.0));
-        let world = World::new(gpu, options.density, options.extent, ChunkCoord::containing(camera.position));
+        let world = World::new(gpu, options.density, options.layout);
         let mut renderer = Renderer::new(gpu);
         // Fog hides the edge of the resident world: it is thick by the nearest edge.
-        let edge = (options.extent.radius as f32 + 0.5) * CHUNK_CELLS as f32;
+        let edge = (options.layout.radius as f32 + 0.5) * CHUNK_CELLS as f32;
         renderer.look.fog_end = edge.max(48.0);
         renderer.look.fog_start = renderer.look.fog_end * 0.4;
         Self { world, camera, renderer, last_frame: FrameStats::default() }
@@ -51,13 +52,13 @@ impl Scene {
 
     /// Records one frame into `target`.
     pub fn render(&mut self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, target: &RenderTarget) {
-        self.last_frame = self.renderer.render(gpu, encoder, target, &self.camera, self.world.chunks(), &self.world.pool);
+        self.last_frame = self.renderer.render(gpu, encoder, target, &self.camera, self.world.meshes(), &self.world.pool);
     }
 
     /// Builds the whole world, renders one frame and reads it back as RGBA8 (headless).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn render_headless(&mut self, gpu: &Gpu, width: u32, height: u32) -> Result<Vec<u8>, crate::world::build::BuildError> {
-        self.world.build_all(gpu)?;
+        self.world.build_all(gpu, self.camera.position)?;
         let target = RenderTarget::new(gpu, width, height);
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         self.render(gpu, &mut encoder, &target);

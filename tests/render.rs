@@ -7,7 +7,7 @@ use glam::{DVec3, Vec3, Vec4};
 use strata::render::renderer::Look;
 use strata::render::Camera;
 use strata::scene::{Scene, SceneOptions};
-use strata::world::WorldExtent;
+use strata::world::ring::RingLayout;
 
 /// The CPU twin of `sky_color` in shaders/frame.wgsl.
 fn sky_color(look: &Look, dir: Vec3) -> Vec3 {
@@ -42,7 +42,7 @@ fn the_sky_has_its_gradient_from_horizon_to_zenith() {
     // High above the terrain, looking up: nothing but sky. An odd width exercises row padding.
     let camera = Camera { position: DVec3::new(0.0, 5000.0, 0.0), yaw: 2.5, pitch: 0.35, ..Camera::default() };
     let (w, h) = (161, 120);
-    let (scene, rgba) = render(SceneOptions { extent: WorldExtent { radius: 0, rows: (0, 0) }, camera: Some(camera), ..Default::default() }, w, h);
+    let (scene, rgba) = render(SceneOptions { layout: RingLayout { radius: 0, below: 0, above: 0 }, camera: Some(camera), ..Default::default() }, w, h);
     let inverse = camera.view_proj(w as f32 / h as f32).inverse();
     let mut checked = 0;
     for (x, y) in [(80, 0), (80, 60), (10, 110), (150, 30), (80, 119)] {
@@ -64,7 +64,7 @@ fn the_sky_has_its_gradient_from_horizon_to_zenith() {
 #[test]
 fn the_default_view_shows_lit_terrain_under_the_sky() {
     let (w, h) = (320, 180);
-    let (scene, rgba) = render(SceneOptions::default(), w, h);
+    let (scene, rgba) = render(SceneOptions { layout: RingLayout { radius: 4, ..RingLayout::default() }, ..Default::default() }, w, h);
     assert!(scene.last_frame.chunks_drawn > 10 && scene.last_frame.triangles_drawn > 50_000, "{:?}", scene.last_frame);
     assert!(scene.last_frame.chunks_culled > 0, "chunks behind the camera are culled");
     let sky = pixel(&rgba, w, w / 2, 2);
@@ -75,4 +75,25 @@ fn the_default_view_shows_lit_terrain_under_the_sky() {
     assert!(mean.y > mean.z, "the bottom of the frame is terrain, not sky: {mean:?}");
     let spread = ground.iter().map(|c| (c.y - mean.y).abs()).sum::<f32>() / ground.len() as f32;
     assert!(spread > 2.0, "the terrain is lit and shaded, not flat: spread {spread}");
+}
+
+#[test]
+fn a_frame_far_from_the_origin_matches_the_same_world_at_the_origin() {
+    // The same sphere and camera, shifted by a million voxels: f32 world positions would jitter
+    // and crack there; camera-relative drawing of chunk-local meshes must not.
+    let frame = |offset: f64| {
+        let density = strata::density::params::DensityParams::parse(&format!("sphere:radius=40,x={offset}"), 0).unwrap();
+        let camera = Camera { position: DVec3::new(offset + 23.7, 31.3, 75.1), yaw: -0.3, pitch: -0.35, ..Camera::default() };
+        let options = SceneOptions { density, layout: RingLayout { radius: 3, below: 2, above: 1 }, camera: Some(camera) };
+        render(options, 256, 160).1
+    };
+    // A multiple of the surface-detail period (2048), so the two worlds are the same.
+    let (near, far) = (frame(0.0), frame(489.0 * 2048.0));
+    let diff: Vec<u32> = near.iter().zip(&far).map(|(a, b)| u32::from(a.abs_diff(*b))).collect();
+    let mean = diff.iter().sum::<u32>() as f64 / diff.len() as f64;
+    let worst = diff.iter().copied().max().unwrap_or(0);
+    let sphere_pixels = near.chunks(4).filter(|p| p[1] > p[2]).count();
+    assert!(sphere_pixels > 2000, "the sphere fills part of the frame ({sphere_pixels} pixels)");
+    eprintln!("far vs near frame: mean difference {mean:.4}, worst {worst}");
+    assert!(mean < 0.05 && worst <= 4, "frames differ: mean {mean:.3}, worst {worst}");
 }

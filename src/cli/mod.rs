@@ -8,7 +8,8 @@ use crate::render::Camera;
 use crate::scene::{Scene, SceneOptions, start_camera};
 use crate::world::build::BuildError;
 use crate::world::chunk::ChunkCoord;
-use crate::world::{BATCH_CHUNKS, WorldExtent};
+use crate::world::BATCH_CHUNKS;
+use crate::world::ring::RingLayout;
 use clap::{Args, Parser, Subcommand};
 use glam::{DVec3, IVec3};
 use std::path::PathBuf;
@@ -57,7 +58,7 @@ pub struct RenderArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub look: Option<String>,
     /// Chunks rendered in each horizontal direction around the camera.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 8)]
     pub radius: i32,
 }
 
@@ -170,10 +171,9 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
     }
     let density = world.density()?;
     let camera = camera(&density, args.at.as_deref(), args.look.as_deref())?;
-    let row = (camera.position.y / 32.0).floor() as i32;
-    let extent = WorldExtent { radius: args.radius, rows: (row.min(0) - 3, row.max(0) + 3) };
+    let layout = RingLayout { radius: args.radius, ..RingLayout::default() };
     let gpu = Gpu::headless(false)?;
-    let mut scene = Scene::new(&gpu, &SceneOptions { density, extent, camera: Some(camera) });
+    let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera) });
     let rgba = scene.render_headless(&gpu, args.width, args.height)?;
     image::save_buffer(&args.out, &rgba, args.width, args.height, image::ColorType::Rgba8)
         .map_err(|e| CliError::Write { path: args.out.display().to_string(), reason: e.to_string() })?;

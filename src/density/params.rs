@@ -247,6 +247,40 @@ impl DensityParams {
         d
     }
 
+    /// Whether every sample of the chunk is surely air, so it need not be generated at all. Uses
+    /// the exact heightmap range of the chunk's sample columns (cached per chunk column in
+    /// `columns`) and the most the detail noise can add; caves only remove material.
+    pub fn surely_empty(&self, coord: ChunkCoord, columns: &mut ColumnBounds) -> bool {
+        let lowest = (coord.0.y * CHUNK_CELLS as i32 - 1) as f32;
+        match self.kind() {
+            DensityKind::Terrain => {
+                let (_, highest_ground) = *columns.entry((coord.0.x, coord.0.z)).or_insert_with(|| self.column_range(coord));
+                // One voxel of slack covers the GPU's rounding of the same heights.
+                lowest > highest_ground + self.detail_reach + 1.0
+            }
+            DensityKind::Plane => lowest > self.shape[0] + 1.0,
+            DensityKind::Sphere => {
+                let lo = (coord.0 * CHUNK_CELLS as i32 - IVec3::ONE).as_vec3();
+                let nearest = Vec3::from_array(self.center).clamp(lo, lo + (CHUNK_SAMPLES - 1) as f32);
+                nearest.distance(Vec3::from_array(self.center)) > self.shape[0] + 1.0
+            }
+            DensityKind::Torus | DensityKind::Gyroid => false,
+        }
+    }
+
+    /// Lowest and highest heightmap value over a chunk column's sample columns.
+    fn column_range(&self, coord: ChunkCoord) -> (f32, f32) {
+        let base = coord.0 * CHUNK_CELLS as i32 - IVec3::ONE;
+        let mut range = (f32::INFINITY, f32::NEG_INFINITY);
+        for z in 0..CHUNK_SAMPLES as i32 {
+            for x in 0..CHUNK_SAMPLES as i32 {
+                let h = self.column_height((base.x + x) as f32, (base.z + z) as f32);
+                range = (range.0.min(h), range.1.max(h));
+            }
+        }
+        range
+    }
+
     /// Fills `out` with the chunk's samples, apron included (the CPU reference of the density pass).
     pub fn fill_chunk(&self, coord: ChunkCoord, out: &mut Vec<f32>) {
         out.resize(SAMPLES_PER_CHUNK as usize, 0.0);
@@ -263,6 +297,9 @@ impl DensityParams {
         }
     }
 }
+
+/// Heightmap (lowest, highest) per chunk column `(x, z)`.
+pub type ColumnBounds = std::collections::HashMap<(i32, i32), (f32, f32)>;
 
 /// Extra distance from the surface (voxels) inside which the detail noise is always evaluated.
 pub const DETAIL_MARGIN: f32 = 8.0;

@@ -175,7 +175,7 @@ impl Renderer {
     }
 
     /// Records the frame into `encoder`: the sky, then every chunk inside the view frustum.
-    pub fn render(&mut self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, target: &RenderTarget, camera: &Camera, chunks: &[ChunkMesh], pool: &MeshPool) -> FrameStats {
+    pub fn render<'a>(&mut self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, target: &RenderTarget, camera: &Camera, chunks: impl IntoIterator<Item = &'a ChunkMesh>, pool: &MeshPool) -> FrameStats {
         let view_proj = camera.view_proj(target.aspect());
         let look = self.look;
         let frame = FrameUniforms {

@@ -25,7 +25,7 @@ pub struct Status<'a> {
     pub queued: usize,
     pub triangles: u64,
     pub drawn: FrameStats,
-    pub pool_bytes: u64,
+    pub memory: crate::world::WorldMemory,
     pub camera: Camera,
     pub errors: &'a [String],
 }
@@ -42,10 +42,16 @@ pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
                 ui.end_row();
             };
             row("frame", format!("{:.1} ms", s.frame_ms));
-            row("chunks", format!("{} built, {} queued", s.chunks, s.queued));
+            row("chunks", format!("{} resident, {} queued", s.chunks, s.queued));
             row("drawn", format!("{} ({} culled)", s.drawn.chunks_drawn, s.drawn.chunks_culled));
             row("triangles", format!("{:.2} M", s.triangles as f64 / 1e6));
-            row("mesh memory", format!("{:.1} MiB", s.pool_bytes as f64 / (1 << 20) as f64));
+            let mib = |b: u64| b as f64 / (1 << 20) as f64;
+            let m = s.memory;
+            row("GPU memory", format!("{:.1} MiB", mib(m.total())));
+            row("  vertices", format!("{:.1} MiB", mib(m.vertices)));
+            row("  indices", format!("{:.1} MiB", mib(m.indices)));
+            row("  pool free", format!("{:.1} MiB", mib(m.pool_reserved - m.vertices - m.indices - m.draws)));
+            row("  batch", format!("{:.1} MiB", mib(m.scratch)));
             let p = s.camera.position;
             row("position", format!("{:.0}, {:.0}, {:.0}", p.x, p.y, p.z));
         });

@@ -125,6 +125,11 @@ impl ChunkBuilder {
         self.timer.as_ref().map(|t| t.read_ms(gpu))
     }
 
+    /// GPU memory held by the batch buffers.
+    pub fn scratch_bytes(&self) -> u64 {
+        [&self.jobs, &self.density, &self.point_info, &self.block_sums, &self.totals, &self.totals_staging].iter().map(|b| b.size()).sum()
+    }
+
     pub fn capacity(&self) -> usize {
         self.capacity
     }

@@ -1,121 +1,226 @@
-//! The world: chunk coordinates, the set of chunks that should be resident around the camera,
-//! and building their meshes in budgeted batches.
+//! The world: chunk coordinates, the ring of resident chunk slots that follows the camera, and
+//! generating what enters it in budgeted batches, nearest and in-view first.
 
 pub mod build;
 pub mod chunk;
+pub mod ring;
 
 use crate::density::params::DensityParams;
 use crate::gpu::Gpu;
 use crate::mesh::pool::MeshPool;
+use crate::density::params::ColumnBounds;
 use build::{BuildError, ChunkBuilder, ChunkMesh, DensitySource};
-use chunk::ChunkCoord;
-use glam::IVec3;
-use std::collections::VecDeque;
+use chunk::{CHUNK_CELLS, ChunkCoord};
+use glam::{DVec3, Vec3};
+use ring::RingLayout;
 
-/// Which chunks make up the world around a centre chunk.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct WorldExtent {
-    /// Chunks in each horizontal direction from the centre.
-    pub radius: i32,
-    /// Lowest and highest chunk row (world `y / 32`).
-    pub rows: (i32, i32),
-}
-
-impl Default for WorldExtent {
-    fn default() -> Self {
-        Self { radius: 6, rows: (-2, 4) }
-    }
-}
-
-impl WorldExtent {
-    /// Every chunk of the block around `centre`, nearest first.
-    pub fn chunks_around(&self, centre: ChunkCoord) -> Vec<ChunkCoord> {
-        let r = self.radius;
-        let mut v: Vec<ChunkCoord> = (self.rows.0..=self.rows.1)
-            .flat_map(|y| (-r..=r).flat_map(move |z| (-r..=r).map(move |x| (x, y, z))))
-            .map(|(x, y, z)| ChunkCoord(IVec3::new(centre.0.x + x, y, centre.0.z + z)))
-            .collect();
-        v.sort_by_key(|c| {
-            let d = c.0 - centre.0;
-            (d.x * d.x + d.z * d.z, d.y.abs(), c.0.x, c.0.y, c.0.z)
-        });
-        v
-    }
-}
-
-/// Default batch size: many chunks per submission, since per-dispatch overhead dominates.
+/// The most chunks one batch may hold.
 pub const BATCH_CHUNKS: usize = 64;
 
-/// The chunks around a centre, generated and meshed on the GPU.
+/// How many chunks a batch takes: grows while frames are quick, shrinks when one is slow, so
+/// generation fills the frame budget without stalling it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BuildBudget {
+    pub chunks: usize,
+    pub max_chunks: usize,
+    /// Frame time (ms) above which batches shrink.
+    pub frame_ms: f32,
+}
+
+impl Default for BuildBudget {
+    fn default() -> Self {
+        Self { chunks: 4, max_chunks: 32, frame_ms: 33.0 }
+    }
+}
+
+impl BuildBudget {
+    /// Adapts to the last frame's time.
+    pub fn adapt(&mut self, last_frame_ms: f32) {
+        if last_frame_ms > self.frame_ms {
+            self.chunks = (self.chunks * 2 / 3).max(1);
+        } else if last_frame_ms < self.frame_ms * 0.75 {
+            self.chunks = (self.chunks + 1).min(self.max_chunks);
+        }
+    }
+}
+
+/// What the world has done, for the stats overlay and the flight benchmark.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WorldStats {
+    /// Chunks generated on the GPU so far.
+    pub generated: u64,
+    /// Chunks known to be empty from the density bounds, never sent to the GPU.
+    pub skipped: u64,
+    /// Chunk boundaries the ring's centre has crossed.
+    pub crossings: u64,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Slot {
+    /// The chunk this slot holds or is waiting for.
+    coord: Option<ChunkCoord>,
+    /// Its mesh once built (`Some` with no allocation: built, and empty).
+    built: Option<ChunkMesh>,
+}
+
+/// The chunks around the camera, generated and meshed on the GPU as they come into range.
 pub struct World {
     pub params: DensityParams,
-    pub extent: WorldExtent,
+    pub layout: RingLayout,
     pub pool: MeshPool,
+    pub budget: BuildBudget,
+    pub stats: WorldStats,
     builder: ChunkBuilder,
-    chunks: Vec<ChunkMesh>,
-    queue: VecDeque<ChunkCoord>,
+    centre: Option<ChunkCoord>,
+    slots: Vec<Slot>,
+    queue: Vec<ChunkCoord>,
+    /// Heightmap bounds of the chunk columns in the ring, for the empty-chunk test.
+    columns: ColumnBounds,
 }
 
 impl World {
-    pub fn new(gpu: &Gpu, params: DensityParams, extent: WorldExtent, centre: ChunkCoord) -> Self {
+    pub fn new(gpu: &Gpu, params: DensityParams, layout: RingLayout) -> Self {
         Self {
             params,
-            extent,
-            pool: MeshPool::new(&gpu.device, 1 << 20, 1 << 22, 1024),
+            layout,
+            pool: MeshPool::new(&gpu.device, 1 << 20, 1 << 22, layout.slot_count() as u32 / 2),
+            budget: BuildBudget::default(),
+            stats: WorldStats::default(),
             builder: ChunkBuilder::new(gpu, BATCH_CHUNKS),
-            chunks: Vec::new(),
-            queue: extent.chunks_around(centre).into(),
+            centre: None,
+            slots: vec![Slot::default(); layout.slot_count()],
+            queue: Vec::new(),
+            columns: ColumnBounds::default(),
         }
     }
 
-    pub fn chunks(&self) -> &[ChunkMesh] {
-        &self.chunks
+
+    /// Moves the ring so that it is centred on the camera: every chunk that entered is queued and
+    /// takes the slot of one that left.
+    pub fn follow(&mut self, position: DVec3) {
+        let centre = ChunkCoord::containing(position);
+        if self.centre == Some(centre) {
+            return;
+        }
+        if let Some(old) = self.centre {
+            self.stats.crossings += (centre.0 - old.0).abs().max_element() as u64;
+        }
+        for coord in self.layout.entering(self.centre, centre) {
+            let slot = &mut self.slots[self.layout.slot_of(coord)];
+            if let Some(a) = slot.built.take().and_then(|b| b.mesh) {
+                self.pool.release(a);
+            }
+            slot.coord = Some(coord);
+            if self.params.surely_empty(coord, &mut self.columns) {
+                slot.built = Some(ChunkMesh { coord, mesh: None });
+                self.stats.skipped += 1;
+            } else {
+                self.queue.push(coord);
+            }
+        }
+        self.centre = Some(centre);
+        let (lo, hi) = self.layout.bounds(centre);
+        self.columns.retain(|&(x, z), _| (lo.x..=hi.x).contains(&x) && (lo.z..=hi.z).contains(&z));
+        // Chunks that left before they were built are dropped from the queue.
+        let (layout, slots) = (self.layout, &self.slots);
+        self.queue.retain(|&c| slots[layout.slot_of(c)].coord == Some(c));
     }
 
-    /// Chunks still waiting to be built.
-    pub fn queued(&self) -> usize {
-        self.queue.len() + if self.builder.is_busy() { self.builder.capacity() } else { 0 }
-    }
-
-    /// Advances generation without waiting: finishes the batch in flight if its counts are back,
-    /// and starts the next one. Call once a frame.
-    pub fn update(&mut self, gpu: &Gpu) -> Result<(), BuildError> {
+    /// Advances generation without waiting: follows the camera, finishes the batch in flight if
+    /// its counts are back, and starts the next one. Call once a frame.
+    pub fn update(&mut self, gpu: &Gpu, position: DVec3, forward: Vec3) -> Result<(), BuildError> {
+        self.follow(position);
         if let Some(done) = self.builder.poll(gpu, &mut self.pool) {
-            self.chunks.extend(done?);
+            for chunk in done? {
+                let slot = &mut self.slots[self.layout.slot_of(chunk.coord)];
+                if slot.coord == Some(chunk.coord) && slot.built.is_none() {
+                    slot.built = Some(chunk);
+                } else if let Some(a) = chunk.mesh {
+                    // It left the ring while it was being built.
+                    self.pool.release(a);
+                }
+            }
         }
         if !self.builder.is_busy() && !self.queue.is_empty() {
-            let n = self.queue.len().min(self.builder.capacity());
-            let batch: Vec<ChunkCoord> = self.queue.drain(..n).collect();
+            self.prioritise(position, forward);
+            let n = self.queue.len().min(self.budget.chunks).min(self.builder.capacity());
+            let batch: Vec<ChunkCoord> = self.queue.drain(self.queue.len() - n..).collect();
             self.builder.submit(gpu, &batch, DensitySource::Generate(&self.params))?;
+            self.stats.generated += batch.len() as u64;
         }
         Ok(())
     }
 
-    /// Builds everything queued and waits for it (native).
+    /// Sorts the queue so that its end holds the nearest chunks, those in view first.
+    fn prioritise(&mut self, position: DVec3, forward: Vec3) {
+        let half = f64::from(CHUNK_CELLS) / 2.0;
+        let key = |c: &ChunkCoord| {
+            let to = (c.origin() + DVec3::splat(half) - position).as_vec3();
+            let d = to.length();
+            let in_view = to.dot(forward) > 0.5 * d || d < 2.0 * CHUNK_CELLS as f32;
+            -(if in_view { d } else { d * 3.0 + 64.0 })
+        };
+        self.queue.sort_by(|a, b| key(a).total_cmp(&key(b)));
+    }
+
+    /// Builds everything the ring around `position` needs and waits for it (native).
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn build_all(&mut self, gpu: &Gpu) -> Result<(), BuildError> {
-        let coords: Vec<ChunkCoord> = self.queue.drain(..).collect();
-        let built = self.builder.build_blocking(gpu, &mut self.pool, &coords, DensitySource::Generate(&self.params))?;
-        self.chunks.extend(built);
-        Ok(())
+    pub fn build_all(&mut self, gpu: &Gpu, position: DVec3) -> Result<(), BuildError> {
+        let budget = self.budget;
+        self.budget.chunks = self.builder.capacity();
+        self.follow(position);
+        while !self.queue.is_empty() || self.builder.is_busy() {
+            self.update(gpu, position, Vec3::NEG_Z)?;
+            gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::gpu::GpuError::Reported(e.to_string()))?;
+        }
+        self.budget = budget;
+        Ok(gpu.finish()?)
+    }
+
+    /// The built chunks with triangles.
+    pub fn meshes(&self) -> impl Iterator<Item = &ChunkMesh> {
+        self.slots.iter().filter_map(|s| s.built.as_ref()).filter(|b| b.mesh.is_some())
+    }
+
+    /// Every resident chunk and whether it is built: (coord, mesh allocation if any).
+    pub fn resident(&self) -> impl Iterator<Item = &ChunkMesh> {
+        self.slots.iter().filter_map(|s| s.built.as_ref())
+    }
+
+    /// Chunks waiting to be generated, and in the batch on the GPU.
+    pub fn queued(&self) -> usize {
+        self.queue.len() + if self.builder.is_busy() { 1 } else { 0 }
+    }
+
+    pub fn is_complete(&self) -> bool {
+        self.queue.is_empty() && !self.builder.is_busy() && self.centre.is_some()
     }
 
     pub fn triangles(&self) -> u64 {
-        self.chunks.iter().map(|c| u64::from(c.triangles())).sum()
+        self.meshes().map(|c| u64::from(c.triangles())).sum()
+    }
+
+    /// GPU memory by kind, in bytes.
+    pub fn memory(&self) -> WorldMemory {
+        let (vertices, indices, draws) = self.pool.bytes_used();
+        WorldMemory { vertices, indices, draws, pool_reserved: self.pool.bytes_reserved(), scratch: self.builder.scratch_bytes() }
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// GPU memory held by the world.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WorldMemory {
+    pub vertices: u64,
+    pub indices: u64,
+    pub draws: u64,
+    /// Everything the mesh pool has allocated (used or free).
+    pub pool_reserved: u64,
+    /// The batch builder's density and scan buffers.
+    pub scratch: u64,
+}
 
-    #[test]
-    fn the_block_is_complete_and_nearest_first() {
-        let e = WorldExtent { radius: 2, rows: (-1, 1) };
-        let v = e.chunks_around(ChunkCoord::new(10, 0, -3));
-        assert_eq!(v.len(), 5 * 5 * 3);
-        assert_eq!(v[0], ChunkCoord::new(10, 0, -3));
-        let unique: std::collections::HashSet<_> = v.iter().collect();
-        assert_eq!(unique.len(), v.len());
+impl WorldMemory {
+    pub fn total(&self) -> u64 {
+        self.pool_reserved + self.scratch
     }
 }

@@ -1,0 +1,110 @@
+//! The ring of resident chunks as the camera flies: the same world whichever way you arrive,
+//! exactly one slab generated per chunk crossed, far teleports refilled nearest first.
+
+mod common;
+
+use glam::{DVec3, IVec3, Vec3};
+use std::collections::HashMap;
+use strata::density::params::DensityParams;
+use strata::gpu::Gpu;
+use strata::mesh::Mesh;
+use strata::world::World;
+use strata::world::chunk::{CHUNK_CELLS, ChunkCoord};
+use strata::world::ring::RingLayout;
+
+const LAYOUT: RingLayout = RingLayout { radius: 2, below: 1, above: 1 };
+
+fn centre_of(c: IVec3) -> DVec3 {
+    (c.as_dvec3() + 0.5) * f64::from(CHUNK_CELLS)
+}
+
+/// Every resident chunk's mesh, read back.
+fn resident(gpu: &Gpu, world: &World) -> HashMap<ChunkCoord, Mesh> {
+    world
+        .resident()
+        .map(|c| (c.coord, c.mesh.as_ref().map(|a| world.pool.read_mesh(gpu, a).expect("reads back")).unwrap_or_default()))
+        .collect()
+}
+
+#[test]
+fn after_a_flight_the_resident_meshes_equal_a_fresh_start() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    let mut flown = World::new(&gpu, params, LAYOUT);
+    let mut at = IVec3::new(0, 0, 0);
+    flown.build_all(&gpu, centre_of(at)).unwrap();
+    // Along x, diagonally, up and down, and a jump of several chunks.
+    for step in [IVec3::X, IVec3::X, IVec3::new(1, 0, 1), IVec3::Y, IVec3::NEG_Y, IVec3::new(-1, 0, 0), IVec3::new(3, 0, -2)] {
+        at += step;
+        flown.build_all(&gpu, centre_of(at)).unwrap();
+    }
+    let mut fresh = World::new(&gpu, params, LAYOUT);
+    fresh.build_all(&gpu, centre_of(at)).unwrap();
+    let (a, b) = (resident(&gpu, &flown), resident(&gpu, &fresh));
+    assert_eq!(a.len(), LAYOUT.slot_count(), "every slot holds a built chunk");
+    let mut keys_a: Vec<_> = a.keys().map(|c| c.0.to_array()).collect();
+    let mut keys_b: Vec<_> = b.keys().map(|c| c.0.to_array()).collect();
+    keys_a.sort();
+    keys_b.sort();
+    assert_eq!(keys_a, keys_b, "the same chunks are resident");
+    let mut triangles = 0;
+    for (coord, mesh) in &a {
+        assert_eq!(mesh, &b[coord], "chunk {coord:?} differs after the flight");
+        triangles += mesh.triangle_count();
+    }
+    assert!(triangles > 10_000);
+}
+
+#[test]
+fn crossing_one_chunk_generates_exactly_one_slab() {
+    let gpu = common::gpu();
+    let mut world = World::new(&gpu, DensityParams::terrain(4), LAYOUT);
+    world.build_all(&gpu, centre_of(IVec3::ZERO)).unwrap();
+    let entered = |w: &World| w.stats.generated + w.stats.skipped;
+    assert_eq!(entered(&world), LAYOUT.slot_count() as u64);
+    for (i, step) in [IVec3::X, IVec3::Z, IVec3::NEG_X].into_iter().enumerate() {
+        let before = entered(&world);
+        world.build_all(&gpu, centre_of(IVec3::X * (i as i32 + 1) + step - IVec3::X)).unwrap();
+        assert_eq!(entered(&world) - before, LAYOUT.slab() as u64, "step {i}: one slab enters");
+    }
+}
+
+#[test]
+fn sky_chunks_are_skipped_without_gpu_work_and_empty_chunks_hold_no_memory() {
+    let gpu = common::gpu();
+    let layout = RingLayout { radius: 1, below: 1, above: 8 };
+    let mut world = World::new(&gpu, DensityParams::terrain(4), layout);
+    world.build_all(&gpu, centre_of(IVec3::ZERO)).unwrap();
+    assert!(world.stats.skipped >= 9 * 3, "high rows are known to be air: {:?}", world.stats);
+    let empty = world.resident().filter(|c| c.mesh.is_none()).count();
+    let meshed = world.meshes().count();
+    assert_eq!(empty + meshed, layout.slot_count());
+    assert!(meshed > 0 && empty > meshed);
+}
+
+#[test]
+fn a_far_teleport_refills_progressively_nearest_first() {
+    let gpu = common::gpu();
+    let mut world = World::new(&gpu, DensityParams::terrain(4), RingLayout { radius: 3, below: 1, above: 1 });
+    world.build_all(&gpu, centre_of(IVec3::ZERO)).unwrap();
+    let target = IVec3::new(5000, 0, -3000);
+    world.budget.chunks = 4;
+    let mut first_built = Vec::new();
+    for _ in 0..200 {
+        world.update(&gpu, centre_of(target), Vec3::NEG_Z).unwrap();
+        gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+        let built: Vec<ChunkCoord> = world.meshes().map(|c| c.coord).filter(|c| (c.0 - target).abs().max_element() <= 3).collect();
+        if !built.is_empty() && first_built.is_empty() {
+            first_built = built;
+        }
+        if world.is_complete() {
+            break;
+        }
+    }
+    assert!(world.is_complete(), "the ring refills");
+    assert!(!first_built.is_empty() && first_built.len() <= 4, "it refills a few chunks at a time");
+    for c in &first_built {
+        assert!((c.0 - target).abs().max_element() <= 1, "the first chunks built are next to the camera: {c:?}");
+    }
+    assert!(world.resident().all(|c| (c.coord.0 - target).abs().max_element() <= 3), "nothing from the old place is left");
+}
