@@ -102,6 +102,9 @@ impl eframe::App for StrataApp {
             errors: &self.errors,
         };
         ui::side_panel(ui, &mut self.controls, &status);
+        if std::mem::take(&mut self.controls.teleport) {
+            self.scene.camera.position = glam::DVec3::from_array(self.controls.destination);
+        }
         egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| {
             let size = ui.available_size();
             let ppp = ui.ctx().pixels_per_point();

@@ -60,7 +60,8 @@ fn crossing_one_chunk_generates_exactly_one_slab() {
     let gpu = common::gpu();
     let mut world = World::new(&gpu, DensityParams::terrain(4), LAYOUT);
     world.build_all(&gpu, centre_of(IVec3::ZERO)).unwrap();
-    let entered = |w: &World| w.stats.generated + w.stats.skipped;
+    let entered = |w: &World| w.stats.entered;
+    assert_eq!(world.stats.entered, world.stats.generated + world.stats.skipped, "every chunk that entered was generated or skipped");
     assert_eq!(entered(&world), LAYOUT.slot_count() as u64);
     for (i, step) in [IVec3::X, IVec3::Z, IVec3::NEG_X].into_iter().enumerate() {
         let before = entered(&world);

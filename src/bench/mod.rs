@@ -1,6 +1,7 @@
 //! Benchmarks: commands that print figures measured in one run, so ratios are honest on a noisy
 //! shared machine. Steady-state figures are medians over batches; pipeline creation is separate.
 
+mod flight;
 mod mesh;
 
 use crate::cli::{BenchArgs, CliError};
@@ -10,11 +11,14 @@ use crate::density::params::DensityParams;
 pub enum Benchmark {
     /// Generate and mesh batches of terrain chunks: GPU vs CPU reference vs fast-surface-nets.
     Mesh,
+    /// Fly over the terrain at a fixed speed: frame times, stalls, chunks per crossing, memory.
+    Flight,
 }
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     match args.what {
         Benchmark::Mesh => mesh::run(density, args),
+        Benchmark::Flight => flight::run(density, args),
     }
 }
 

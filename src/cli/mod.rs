@@ -90,6 +90,9 @@ pub struct BenchArgs {
     /// Batches timed (the median is reported).
     #[arg(long, default_value_t = 5)]
     pub batches: usize,
+    /// Frames flown (`bench flight`).
+    #[arg(long, default_value_t = 600)]
+    pub frames: usize,
 }
 
 /// Everything a command can fail with, as one sentence each.
@@ -237,6 +240,9 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Some(Command::Bench(args)) => {
             if args.batch == 0 || args.batch > 256 || args.batches == 0 || args.batches > 1000 {
                 return Err(usage("`--batch` must be from 1 to 256 chunks and `--batches` from 1 to 1000".into()));
+            }
+            if !(10..=100_000).contains(&args.frames) {
+                return Err(usage("`--frames` must be from 10 to 100000".into()));
             }
             crate::bench::run(&cli.world.density()?, args)
         }

@@ -9,11 +9,15 @@ use crate::render::renderer::FrameStats;
 pub struct Controls {
     /// Fly speed in voxels per second.
     pub speed: f32,
+    /// Where the teleport fields point.
+    pub destination: [f64; 3],
+    /// Set by the Go button; the app moves the camera and clears it.
+    pub teleport: bool,
 }
 
 impl Default for Controls {
     fn default() -> Self {
-        Self { speed: 24.0 }
+        Self { speed: 24.0, destination: [0.0, 60.0, 0.0], teleport: false }
     }
 }
 
@@ -57,6 +61,15 @@ pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
         });
         ui.separator();
         ui.add(egui::Slider::new(&mut controls.speed, 2.0..=400.0).logarithmic(true).text("speed"));
+        ui.horizontal(|ui| {
+            for (axis, v) in ["x", "y", "z"].iter().zip(controls.destination.iter_mut()) {
+                ui.label(*axis);
+                ui.add(egui::DragValue::new(v).speed(16.0).range(-1.0e7..=1.0e7).max_decimals(0));
+            }
+        });
+        if ui.button("Teleport").clicked() {
+            controls.teleport = true;
+        }
         ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down\nShift faster · right-drag or arrows to look").small());
         for e in s.errors.iter().rev().take(3) {
             ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);

@@ -17,36 +17,66 @@ use ring::RingLayout;
 /// The most chunks one batch may hold.
 pub const BATCH_CHUNKS: usize = 64;
 
-/// How many chunks a batch takes: grows while frames are quick, shrinks when one is slow, so
-/// generation fills the frame budget without stalling it.
+/// How many chunks a batch takes: grows while frames are quick, halves when one is slow, so that
+/// generation adds at most `headroom` to the quickest recent frame and never stalls one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BuildBudget {
     pub chunks: usize,
     pub max_chunks: usize,
-    /// Frame time (ms) above which batches shrink.
-    pub frame_ms: f32,
+    /// How much longer than the quickest recent frame a frame may take (1.3: 30 % more).
+    pub headroom: f32,
+    /// Frames quicker than this never shrink the budget (ms).
+    pub floor_ms: f32,
+    /// The quickest recent frame time, slowly forgotten (ms).
+    quickest_ms: f32,
 }
 
 impl Default for BuildBudget {
     fn default() -> Self {
-        Self { chunks: 4, max_chunks: 32, frame_ms: 33.0 }
+        Self { chunks: 4, max_chunks: 32, headroom: 1.3, floor_ms: 20.0, quickest_ms: f32::INFINITY }
     }
 }
 
 impl BuildBudget {
     /// Adapts to the last frame's time.
     pub fn adapt(&mut self, last_frame_ms: f32) {
-        if last_frame_ms > self.frame_ms {
-            self.chunks = (self.chunks * 2 / 3).max(1);
-        } else if last_frame_ms < self.frame_ms * 0.75 {
+        self.quickest_ms = last_frame_ms.min(self.quickest_ms * 1.005);
+        let target = (self.quickest_ms * self.headroom).max(self.floor_ms);
+        if last_frame_ms > target {
+            self.chunks = (self.chunks / 2).max(1);
+        } else if last_frame_ms < target * 0.9 {
             self.chunks = (self.chunks + 1).min(self.max_chunks);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_budget_grows_on_quick_frames_and_halves_on_slow_ones() {
+        let mut b = BuildBudget::default();
+        for _ in 0..10 {
+            b.adapt(10.0);
+        }
+        assert_eq!(b.chunks, 14);
+        b.adapt(40.0);
+        assert_eq!(b.chunks, 7);
+        // A slow machine whose frames all take 90 ms still generates: the target follows it.
+        let mut slow = BuildBudget::default();
+        for _ in 0..10 {
+            slow.adapt(90.0);
+        }
+        assert!(slow.chunks > 4);
     }
 }
 
 /// What the world has done, for the stats overlay and the flight benchmark.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct WorldStats {
+    /// Chunks that entered the ring (each takes the slot of one that left).
+    pub entered: u64,
     /// Chunks generated on the GPU so far.
     pub generated: u64,
     /// Chunks known to be empty from the density bounds, never sent to the GPU.
@@ -103,9 +133,10 @@ impl World {
             return;
         }
         if let Some(old) = self.centre {
-            self.stats.crossings += (centre.0 - old.0).abs().max_element() as u64;
+            self.stats.crossings += (centre.0 - old.0).abs().element_sum() as u64;
         }
         for coord in self.layout.entering(self.centre, centre) {
+            self.stats.entered += 1;
             let slot = &mut self.slots[self.layout.slot_of(coord)];
             if let Some(a) = slot.built.take().and_then(|b| b.mesh) {
                 self.pool.release(a);
