@@ -121,7 +121,7 @@ impl eframe::App for StrataApp {
         });
         self.frames += 1;
         #[cfg(target_arch = "wasm32")]
-        crate::web::report_frame(self.frames, self.scene.world.is_complete(), self.errors.last().map(String::as_str));
+        crate::web::report_frame(self.frames, self.scene.world.is_complete(), self.scene.camera.position, self.errors.last().map(String::as_str));
         ui.ctx().request_repaint();
     }
 }

@@ -54,12 +54,11 @@ pub fn show_message(message: &str) {
 }
 
 /// Called once a frame: lets a page (and the browser tests) see that frames are being drawn.
-pub fn report_frame(frames: u64, world_ready: bool, error: Option<&str>) {
+pub fn report_frame(frames: u64, world_ready: bool, position: glam::DVec3, error: Option<&str>) {
     let Some(body) = body() else { return };
     let _ = body.set_attribute("data-strata-frames", &frames.to_string());
-    if world_ready {
-        let _ = body.set_attribute("data-strata-ready", "true");
-    }
+    let _ = body.set_attribute("data-strata-position", &format!("{:.1},{:.1},{:.1}", position.x, position.y, position.z));
+    let _ = body.set_attribute("data-strata-ready", if world_ready { "true" } else { "false" });
     if let Some(e) = error {
         show_message(e);
     }

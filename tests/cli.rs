@@ -51,6 +51,18 @@ fn bad_arguments_get_one_sentence_and_exit_status_2() {
 }
 
 #[test]
+fn an_unknown_adapter_name_is_refused_with_the_list_of_adapters() {
+    let o = Command::new(env!("CARGO_BIN_EXE_strata"))
+        .args(["render", "--out", "never.png"])
+        .env("WGPU_ADAPTER_NAME", "no-such-gpu")
+        .output()
+        .expect("strata runs");
+    assert_eq!(o.status.code(), Some(1));
+    let line = error_line(&o);
+    assert!(line.contains("WGPU_ADAPTER_NAME=`no-such-gpu`") && line.contains("llvmpipe"), "{line}");
+}
+
+#[test]
 fn help_lists_the_commands() {
     let o = strata(&["--help"]);
     let text = String::from_utf8_lossy(&o.stdout);

@@ -71,6 +71,14 @@ fn crossing_one_chunk_generates_exactly_one_slab() {
 }
 
 #[test]
+fn high_above_the_ground_the_ring_keeps_the_ground_in_view() {
+    let gpu = common::gpu();
+    let mut world = World::new(&gpu, DensityParams::terrain(4), LAYOUT);
+    world.build_all(&gpu, DVec3::new(16.0, 2000.0, 16.0)).unwrap();
+    assert!(world.triangles() > 1000, "the terrain under the camera is resident");
+}
+
+#[test]
 fn sky_chunks_are_skipped_without_gpu_work_and_empty_chunks_hold_no_memory() {
     let gpu = common::gpu();
     let layout = RingLayout { radius: 1, below: 1, above: 8 };
@@ -91,7 +99,9 @@ fn a_far_teleport_refills_progressively_nearest_first() {
     let target = IVec3::new(5000, 0, -3000);
     world.budget.chunks = 4;
     let mut first_built = Vec::new();
+    let mut updates = 0;
     for _ in 0..200 {
+        updates += 1;
         world.update(&gpu, centre_of(target), Vec3::NEG_Z).unwrap();
         gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
         let built: Vec<ChunkCoord> = world.meshes().map(|c| c.coord).filter(|c| (c.0 - target).abs().max_element() <= 3).collect();
@@ -103,7 +113,8 @@ fn a_far_teleport_refills_progressively_nearest_first() {
         }
     }
     assert!(world.is_complete(), "the ring refills");
-    assert!(!first_built.is_empty() && first_built.len() <= 4, "it refills a few chunks at a time");
+    assert!(!first_built.is_empty() && first_built.len() <= 8, "it refills a few chunks at a time: {}", first_built.len());
+    assert!(updates >= 8, "progressively, over many frames ({updates})");
     for c in &first_built {
         assert!((c.0 - target).abs().max_element() <= 1, "the first chunks built are next to the camera: {c:?}");
     }

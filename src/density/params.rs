@@ -254,7 +254,7 @@ impl DensityParams {
         let lowest = (coord.0.y * CHUNK_CELLS as i32 - 1) as f32;
         match self.kind() {
             DensityKind::Terrain => {
-                let (_, highest_ground) = *columns.entry((coord.0.x, coord.0.z)).or_insert_with(|| self.column_range(coord));
+                let (_, highest_ground) = self.ground_range(coord, columns).unwrap_or_default();
                 // One voxel of slack covers the GPU's rounding of the same heights.
                 lowest > highest_ground + self.detail_reach + 1.0
             }
@@ -266,6 +266,11 @@ impl DensityParams {
             }
             DensityKind::Torus | DensityKind::Gyroid => false,
         }
+    }
+
+    /// The heightmap's lowest and highest value over a chunk column (terrain only), cached.
+    pub fn ground_range(&self, coord: ChunkCoord, columns: &mut ColumnBounds) -> Option<(f32, f32)> {
+        (self.kind() == DensityKind::Terrain).then(|| *columns.entry((coord.0.x, coord.0.z)).or_insert_with(|| self.column_range(coord)))
     }
 
     /// Lowest and highest heightmap value over a chunk column's sample columns.

@@ -14,6 +14,9 @@ use chunk::{CHUNK_CELLS, ChunkCoord};
 use glam::{DVec3, Vec3};
 use ring::RingLayout;
 
+/// A full queue is worked off in at most about this many batches, whatever the frame budget says.
+const DRAIN_BATCHES: usize = 24;
+
 /// The most chunks one batch may hold.
 pub const BATCH_CHUNKS: usize = 64;
 
@@ -125,10 +128,21 @@ impl World {
     }
 
 
+    /// The ring's centre for a camera: its chunk, but when the camera is high above the ground,
+    /// low enough that the ground under it (down to its lowest point there) stays in the box.
+    fn centre_for(&mut self, position: DVec3) -> ChunkCoord {
+        let mut c = ChunkCoord::containing(position);
+        if let Some((lowest, _)) = self.params.ground_range(c, &mut self.columns) {
+            let ground_row = ((lowest - self.params.detail_reach) / CHUNK_CELLS as f32).floor() as i32;
+            c.0.y = c.0.y.min(ground_row + self.layout.below);
+        }
+        c
+    }
+
     /// Moves the ring so that it is centred on the camera: every chunk that entered is queued and
     /// takes the slot of one that left.
     pub fn follow(&mut self, position: DVec3) {
-        let centre = ChunkCoord::containing(position);
+        let centre = self.centre_for(position);
         if self.centre == Some(centre) {
             return;
         }
@@ -174,7 +188,9 @@ impl World {
         }
         if !self.builder.is_busy() && !self.queue.is_empty() {
             self.prioritise(position, forward);
-            let n = self.queue.len().min(self.budget.chunks).min(self.builder.capacity());
+            // However slow the frames, a long queue drains within about two dozen batches.
+            let floor = self.queue.len().div_ceil(DRAIN_BATCHES);
+            let n = self.queue.len().min(self.budget.chunks.max(floor)).min(self.builder.capacity());
             let batch: Vec<ChunkCoord> = self.queue.drain(self.queue.len() - n..).collect();
             self.builder.submit(gpu, &batch, DensitySource::Generate(&self.params))?;
             self.stats.generated += batch.len() as u64;

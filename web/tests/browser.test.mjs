@@ -46,7 +46,7 @@ async function launch(webgpu) {
 
 /** Loads `url`, collecting console errors and uncaught exceptions. */
 async function open(browser, url) {
-  const page = await browser.newPage({ viewport: { width: 1280, height: 720 } });
+  const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
   const errors = [];
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
@@ -73,7 +73,8 @@ async function pixels(browser, png) {
 test('the app renders the terrain on WebGPU with no console errors', { timeout: 240_000 }, async () => {
   const browser = await launch(true);
   try {
-    const { page, errors } = await open(browser, base);
+    // Radius 4: Chromium's software WebGPU (SwiftShader) fills the default radius-8 ring slowly.
+    const { page, errors } = await open(browser, `${base}?radius=4`);
     await page.waitForFunction(() => document.body.dataset.strataReady === 'true' || document.body.dataset.strataError,
       null, { timeout: 200_000, polling: 250 });
     const failure = await page.evaluate(() => document.body.dataset.strataError);
@@ -83,7 +84,7 @@ test('the app renders the terrain on WebGPU with no console errors', { timeout: 
     const png = await page.screenshot();
     await writeFile(join(artifacts, 'strata.png'), png);
     const { width, height, rgba } = await pixels(browser, png);
-    // The scene fills the page right of the 230 px panel: sky above, terrain below.
+    // The scene fills the page right of the panel: sky above, terrain below.
     const at = (x, y) => rgba.slice((y * width + x) * 4, (y * width + x) * 4 + 3);
     const region = (x0, y0, x1, y1) => {
       const sum = [0, 0, 0];
@@ -91,16 +92,49 @@ test('the app renders the terrain on WebGPU with no console errors', { timeout: 
       for (let y = y0; y < y1; y += 4) for (let x = x0; x < x1; x += 4) { at(x, y).forEach((v, i) => { sum[i] += v; }); n++; }
       return sum.map((v) => v / n);
     };
-    const sky = region(700, 4, 1270, 40);
-    const ground = region(300, height - 120, 1270, height - 4);
+    const sky = region(500, 4, 950, 30);
+    const ground = region(420, height - 90, 950, height - 4);
     assert.ok(sky[2] > sky[0] + 20 && sky[2] > 150, `the top of the view is sky blue, got ${sky}`);
     assert.ok(ground[1] > ground[2], `the bottom of the view is terrain, not sky, got ${ground}`);
     // A blank canvas is one flat colour; the rendered terrain has light and shade.
     const luma = [];
-    for (let y = 0; y < height; y += 3) for (let x = 300; x < width; x += 3) { const [r, g, b] = at(x, y); luma.push(0.3 * r + 0.59 * g + 0.11 * b); }
+    for (let y = 0; y < height; y += 3) for (let x = 420; x < width; x += 3) { const [r, g, b] = at(x, y); luma.push(0.3 * r + 0.59 * g + 0.11 * b); }
     const mean = luma.reduce((a, b) => a + b) / luma.length;
     const spread = Math.sqrt(luma.reduce((a, b) => a + (b - mean) ** 2, 0) / luma.length);
     assert.ok(spread > 15, `the frame is a rendered scene, not a blank canvas (luminance spread ${spread.toFixed(1)})`);
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('flying never freezes and the world follows the camera', { timeout: 240_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, `${base}?radius=3`);
+    await page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+    const position = async () => (await page.evaluate(() => document.body.dataset.strataPosition)).split(',').map(Number);
+    const frames = async () => Number(await page.evaluate(() => document.body.dataset.strataFrames));
+    const start = await position();
+    await page.mouse.move(640, 270);
+    // Forward and up a little, so the flight stays above the ground.
+    await page.keyboard.down('e');
+    await page.keyboard.down('w');
+    let last = await frames();
+    for (let i = 0; i < 16; i++) {
+      await page.waitForTimeout(500);
+      const now = await frames();
+      assert.ok(now > last, `frames keep coming while flying (${last} then ${now} half a second later)`);
+      last = now;
+    }
+    await page.keyboard.up('w');
+    await page.keyboard.up('e');
+    const end = await position();
+    const moved = Math.hypot(end[0] - start[0], end[2] - start[2]);
+    assert.ok(moved > 80, `the camera flew ${moved.toFixed(0)} voxels, across chunk borders`);
+    // The chunks that entered the ring get built: the world catches up with the camera.
+    await page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 120_000 });
+    await writeFile(join(artifacts, 'flight.png'), await page.screenshot());
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
