@@ -117,8 +117,10 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
     const frames = async () => Number(await page.evaluate(() => document.body.dataset.strataFrames));
     const start = await position();
     await page.mouse.move(640, 270);
-    // Forward and up a little, so the flight stays above the ground.
-    await page.keyboard.down('e');
+    // Level the view (the arrow keys turn it), then fly straight ahead.
+    await page.keyboard.down('ArrowUp');
+    await page.waitForTimeout(200);
+    await page.keyboard.up('ArrowUp');
     await page.keyboard.down('w');
     let last = await frames();
     for (let i = 0; i < 16; i++) {
@@ -128,7 +130,6 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
       last = now;
     }
     await page.keyboard.up('w');
-    await page.keyboard.up('e');
     const end = await position();
     const moved = Math.hypot(end[0] - start[0], end[2] - start[2]);
     assert.ok(moved > 80, `the camera flew ${moved.toFixed(0)} voxels, across chunk borders`);
