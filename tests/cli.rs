@@ -17,7 +17,7 @@ fn out_dir() -> PathBuf {
 /// The last line of stderr that is Strata's (Mesa may print its own notices first).
 fn error_line(o: &Output) -> String {
     let text = String::from_utf8_lossy(&o.stderr);
-    text.lines().filter(|l| l.starts_with("strata: error:") || l.starts_with("error:")).last().unwrap_or_default().to_string()
+    text.lines().rfind(|l| l.starts_with("strata: error:") || l.starts_with("error:")).unwrap_or_default().to_string()
 }
 
 #[test]

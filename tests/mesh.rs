@@ -98,7 +98,7 @@ fn edge_uses(mesh: &ExportMesh) -> HashMap<(u32, u32), (u32, u32)> {
 
 fn sphere_mesh(radius: f32, centre: Vec3) -> ExportMesh {
     let gpu = gpu();
-    let params = DensityParams::parse(&format!("sphere:radius={radius},x={},y={},z={}", centre.x, centre.y, centre.z), 0).unwrap();
+    let params = DensityParams::parse(&format!("sphere:radius={radius},x={},y={},z={}", centre.x, centre.y, centre.z), 0).expect("a valid sphere");
     let coords: Vec<ChunkCoord> = (-1..=0).flat_map(|z| (-1..=0).flat_map(move |y| (-1..=0).map(move |x| ChunkCoord::new(x, y, z)))).collect();
     let meshes = gpu_meshes(&gpu, &coords, DensitySource::Generate(&params));
     let chunks: Vec<(ChunkCoord, Mesh)> = coords.into_iter().zip(meshes).collect();

@@ -9,12 +9,12 @@ use strata::world::chunk::{ChunkCoord, SAMPLES_PER_CHUNK};
 
 fn compare(spec: &str, coords: &[ChunkCoord]) {
     let gpu = common::gpu();
-    let params = DensityParams::parse(spec, 21).unwrap();
+    let params = DensityParams::parse(spec, 21).expect("a valid spec");
     let mut pool = MeshPool::new(&gpu.device, 1 << 16, 1 << 16, 8);
     let mut builder = ChunkBuilder::new(&gpu, coords.len());
-    builder.build_blocking(&gpu, &mut pool, coords, DensitySource::Generate(&params)).unwrap();
+    builder.build_blocking(&gpu, &mut pool, coords, DensitySource::Generate(&params)).expect("the batch builds");
     let n = SAMPLES_PER_CHUNK as usize;
-    let got: Vec<f32> = strata::gpu::readback::read_pod(&gpu, builder.density_buffer(), 0, (coords.len() * n) as u64).unwrap();
+    let got: Vec<f32> = strata::gpu::readback::read_pod(&gpu, builder.density_buffer(), 0, (coords.len() * n) as u64).expect("density reads back");
     for (i, coord) in coords.iter().enumerate() {
         let want = common::cpu_field(&params, *coord);
         for (k, (g, w)) in got[i * n..(i + 1) * n].iter().zip(&want).enumerate() {

@@ -27,7 +27,7 @@ pub struct RangeAllocator {
 
 impl RangeAllocator {
     pub fn new(capacity: u32) -> Self {
-        Self { capacity, free: if capacity > 0 { vec![0..capacity] } else { Vec::new() } }
+        Self { capacity, free: std::iter::once(0..capacity).filter(|r| !r.is_empty()).collect() }
     }
 
     pub fn capacity(&self) -> u32 {
@@ -96,7 +96,7 @@ impl Pooled {
         if let Some(r) = self.alloc.allocate(len) {
             return Ok(r);
         }
-        let limit = u64::from(device.limits().max_storage_buffer_binding_size).min(device.limits().max_buffer_size);
+        let limit = device.limits().max_storage_buffer_binding_size.min(device.limits().max_buffer_size);
         let needed = u64::from(self.alloc.capacity()) + u64::from(len);
         let grown = (u64::from(self.alloc.capacity()) * 2).max(needed).min(limit / self.stride);
         if grown < needed {

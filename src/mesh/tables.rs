@@ -90,9 +90,9 @@ fn triangulate(case: u32) -> Vec<[u32; 3]> {
             }
             _ => {
                 // Ambiguous face: cut each solid corner off with the two edges beside it.
-                for i in 0..4 {
-                    if solid(corners[i]) {
-                        segments.push((edge((i + 3) % 4), edge(i), corners[i]));
+                for (i, &corner) in corners.iter().enumerate() {
+                    if solid(corner) {
+                        segments.push((edge((i + 3) % 4), edge(i), corner));
                     }
                 }
             }
