@@ -90,6 +90,9 @@ impl eframe::App for StrataApp {
             self.errors.push(e.to_string());
         }
         self.errors.extend(self.gpu.errors.take());
+        // The panel shows the latest few; an error repeated every frame must not grow without bound.
+        let excess = self.errors.len().saturating_sub(8);
+        self.errors.drain(..excess);
         let status = Status {
             adapter: &self.gpu.info.name,
             frame_ms: self.frame_ms,

@@ -207,13 +207,23 @@ impl ChunkBuilder {
         self.totals_staging.unmap();
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: emit") });
         let mut jobs = Vec::with_capacity(coords.len());
-        let mut built = Vec::with_capacity(coords.len());
+        let mut built: Vec<ChunkMesh> = Vec::with_capacity(coords.len());
         for (coord, [vertices, indices]) in coords.into_iter().zip(totals) {
             let mut job = ChunkJob { coord: [coord.0.x, coord.0.y, coord.0.z, 0], ..Default::default() };
             let mesh = if indices > 0 {
-                let a = pool.allocate(&gpu.device, &mut encoder, vertices, indices)?;
-                job = ChunkJob { vertex_base: a.vertices.start, index_base: a.indices.start, draw_slot: a.draw_slot, flags: 1, ..job };
-                Some(a)
+                match pool.allocate(&gpu.device, &mut encoder, vertices, indices) {
+                    Ok(a) => {
+                        job = ChunkJob { vertex_base: a.vertices.start, index_base: a.indices.start, draw_slot: a.draw_slot, flags: 1, ..job };
+                        Some(a)
+                    }
+                    Err(e) => {
+                        // Give back what this batch took, and still run the copies of any pool
+                        // growth already recorded: the meshes already in the pool must survive.
+                        built.into_iter().filter_map(|b| b.mesh).for_each(|a| pool.release(a));
+                        gpu.queue.submit([encoder.finish()]);
+                        return Err(e.into());
+                    }
+                }
             } else {
                 None
             };

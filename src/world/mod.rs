@@ -107,6 +107,8 @@ pub struct World {
     centre: Option<ChunkCoord>,
     slots: Vec<Slot>,
     queue: Vec<ChunkCoord>,
+    /// The chunks of the batch on the GPU.
+    in_flight: Vec<ChunkCoord>,
     /// Heightmap bounds of the chunk columns in the ring, for the empty-chunk test.
     columns: ColumnBounds,
 }
@@ -123,6 +125,7 @@ impl World {
             centre: None,
             slots: vec![Slot::default(); layout.slot_count()],
             queue: Vec::new(),
+            in_flight: Vec::new(),
             columns: ColumnBounds::default(),
         }
     }
@@ -176,7 +179,13 @@ impl World {
     pub fn update(&mut self, gpu: &Gpu, position: DVec3, forward: Vec3) -> Result<(), BuildError> {
         self.follow(position);
         if let Some(done) = self.builder.poll(gpu, &mut self.pool) {
-            for chunk in done? {
+            let batch = std::mem::take(&mut self.in_flight);
+            let done = done.inspect_err(|_| {
+                // Nothing of the batch was placed: queue it again (still wanted ones only).
+                let (layout, slots) = (self.layout, &self.slots);
+                self.queue.extend(batch.iter().filter(|&&c| slots[layout.slot_of(c)].coord == Some(c)));
+            })?;
+            for chunk in done {
                 let slot = &mut self.slots[self.layout.slot_of(chunk.coord)];
                 if slot.coord == Some(chunk.coord) && slot.built.is_none() {
                     slot.built = Some(chunk);
@@ -192,8 +201,12 @@ impl World {
             let floor = self.queue.len().div_ceil(DRAIN_BATCHES);
             let n = self.queue.len().min(self.budget.chunks.max(floor)).min(self.builder.capacity());
             let batch: Vec<ChunkCoord> = self.queue.drain(self.queue.len() - n..).collect();
-            self.builder.submit(gpu, &batch, DensitySource::Generate(&self.params))?;
+            if let Err(e) = self.builder.submit(gpu, &batch, DensitySource::Generate(&self.params)) {
+                self.queue.extend(batch);
+                return Err(e);
+            }
             self.stats.generated += batch.len() as u64;
+            self.in_flight = batch;
         }
         Ok(())
     }
