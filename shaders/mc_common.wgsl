@@ -63,10 +63,6 @@ fn cell_case(bits: u32, p: vec3<i32>) -> u32 {
 const OFFSET_BITS: u32 = 0xfffu;
 const INFO_WORDS: u32 = 3u;
 
-fn point_has_work(packed: u32) -> bool {
-    return (packed >> 12u) != 0u; // an edge mask or a case with triangles
-}
-
 fn case_word(case_index: u32, half: u32) -> u32 {
     return case_table[case_index * 2u + half];
 }

@@ -31,7 +31,10 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
             let mask = edge_mask(bits, p);
             let case_index = cell_case(bits, p);
             info = (mask << 12u) | (case_index << 16u);
-            c = vec4<u32>(countOneBits(mask), 3u * case_triangles(case_index), u32(point_has_work(info)), 0u);
+            let vertices = countOneBits(mask);
+            let indices = 3u * case_triangles(case_index);
+            // Work for mc_emit: a vertex to place or triangles to index (buried cells have neither).
+            c = vec4<u32>(vertices, indices, u32(vertices + indices != 0u), 0u);
         }
         packed[k] = info;
         counts[k] = c;
