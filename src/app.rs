@@ -96,7 +96,7 @@ impl eframe::App for StrataApp {
         let status = Status {
             adapter: &self.gpu.info.name,
             frame_ms: self.frame_ms,
-            chunks: self.scene.world.resident().count(),
+            chunks: self.scene.world.built().count(),
             queued: self.scene.world.queued(),
             triangles: self.scene.world.triangles(),
             drawn: self.scene.last_frame,

@@ -21,7 +21,7 @@ fn centre_of(c: IVec3) -> DVec3 {
 /// Every resident chunk's mesh, read back.
 fn resident(gpu: &Gpu, world: &World) -> HashMap<ChunkCoord, Mesh> {
     world
-        .resident()
+        .built()
         .map(|c| (c.coord, c.mesh.as_ref().map(|a| world.pool.read_mesh(gpu, a).expect("reads back")).unwrap_or_default()))
         .collect()
 }
@@ -85,7 +85,7 @@ fn sky_chunks_are_skipped_without_gpu_work_and_empty_chunks_hold_no_memory() {
     let mut world = World::new(&gpu, DensityParams::terrain(4), layout);
     world.build_all(&gpu, centre_of(IVec3::ZERO)).unwrap();
     assert!(world.stats.skipped >= 9 * 3, "high rows are known to be air: {:?}", world.stats);
-    let empty = world.resident().filter(|c| c.mesh.is_none()).count();
+    let empty = world.built().filter(|c| c.mesh.is_none()).count();
     let meshed = world.meshes().count();
     assert_eq!(empty + meshed, layout.slot_count());
     assert!(meshed > 0 && empty > meshed);
@@ -118,5 +118,5 @@ fn a_far_teleport_refills_progressively_nearest_first() {
     for c in &first_built {
         assert!((c.0 - target).abs().max_element() <= 1, "the first chunks built are next to the camera: {c:?}");
     }
-    assert!(world.resident().all(|c| (c.coord.0 - target).abs().max_element() <= 3), "nothing from the old place is left");
+    assert!(world.built().all(|c| (c.coord.0 - target).abs().max_element() <= 3), "nothing from the old place is left");
 }

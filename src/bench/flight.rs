@@ -5,7 +5,7 @@
 use super::{median, percentile};
 use crate::cli::{BenchArgs, CliError};
 use crate::density::params::DensityParams;
-use crate::gpu::{Gpu, GpuError};
+use crate::gpu::Gpu;
 use crate::render::RenderTarget;
 use crate::render::Camera;
 use crate::scene::{Scene, SceneOptions};
@@ -16,11 +16,6 @@ use std::time::Instant;
 /// Simulated speed: chunks per second.
 const SPEED_CHUNKS: f64 = 2.0;
 const FRAME_DT: f64 = 1.0 / 60.0;
-
-fn wait(gpu: &Gpu) -> Result<(), CliError> {
-    gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Reported(e.to_string()))?;
-    Ok(())
-}
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let gpu = Gpu::headless(false)?;
@@ -46,7 +41,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         scene.render(&gpu, &mut encoder, &target);
         gpu.queue.submit([encoder.finish()]);
-        wait(&gpu)?;
+        gpu.wait()?;
         Ok(gpu.errors.check()?)
     };
     // The render alone, standing still: the frame time generation is budgeted against.

@@ -130,12 +130,16 @@ impl Gpu {
         Ok(Self::from_parts(device, queue, info))
     }
 
-    /// Blocks until the GPU is idle, then reports any error it raised meanwhile.
+    /// Blocks until the GPU has done all submitted work and its callbacks have run.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn wait(&self) -> Result<(), GpuError> {
+        self.device.poll(wgpu::PollType::wait_indefinitely()).map(|_| ()).map_err(|e| GpuError::Reported(e.to_string()))
+    }
+
+    /// Waits for the GPU, then reports any error it raised meanwhile.
     #[cfg(not(target_arch = "wasm32"))]
     pub fn finish(&self) -> Result<(), GpuError> {
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Reported(e.to_string()))?;
+        self.wait()?;
         self.errors.check()
     }
 

@@ -46,7 +46,7 @@ pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
                 ui.end_row();
             };
             row("frame", format!("{:.1} ms", s.frame_ms));
-            row("chunks", format!("{} resident, {} queued", s.chunks, s.queued));
+            row("chunks", format!("{} built, {} queued", s.chunks, s.queued));
             row("drawn", format!("{} ({} culled)", s.drawn.chunks_drawn, s.drawn.chunks_culled));
             row("triangles", format!("{:.2} M", s.triangles as f64 / 1e6));
             let mib = |b: u64| b as f64 / (1 << 20) as f64;

@@ -27,6 +27,13 @@ pub struct ChunkJob {
     pub flags: u32,
 }
 
+impl ChunkJob {
+    /// A chunk not (yet) placed in the pool.
+    pub fn at(c: ChunkCoord) -> Self {
+        Self { coord: [c.0.x, c.0.y, c.0.z, 0], ..Default::default() }
+    }
+}
+
 /// A built chunk: where it is and where its mesh lives (`None`: no triangles, no memory).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ChunkMesh {
@@ -38,6 +45,17 @@ impl ChunkMesh {
     pub fn triangles(&self) -> u32 {
         self.mesh.as_ref().map_or(0, |m| m.indices.len() as u32 / 3)
     }
+}
+
+/// What a finished batch produced.
+#[derive(Debug, Default)]
+pub struct Batch {
+    /// The chunks placed in the pool, and those with no triangles.
+    pub built: Vec<ChunkMesh>,
+    /// Chunks with triangles that did not fit in the pool.
+    pub unplaced: Vec<ChunkCoord>,
+    /// Why they did not fit.
+    pub full: Option<PoolError>,
 }
 
 /// Where a batch's density comes from.
@@ -150,7 +168,7 @@ impl ChunkBuilder {
             return Err(BuildError::TooMany { asked: coords.len(), max: self.capacity });
         }
         let n = coords.len() as u32;
-        let jobs: Vec<ChunkJob> = coords.iter().map(|c| ChunkJob { coord: [c.0.x, c.0.y, c.0.z, 0], ..Default::default() }).collect();
+        let jobs: Vec<ChunkJob> = coords.iter().map(|&c| ChunkJob::at(c)).collect();
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: count") });
         match source {
@@ -192,43 +210,56 @@ impl ChunkBuilder {
 
     /// Finishes the batch in flight if its counts have arrived: places every chunk's mesh in the
     /// pool and submits the emit pass. Returns `None` while still waiting.
-    pub fn poll(&mut self, gpu: &Gpu, pool: &mut MeshPool) -> Option<Result<Vec<ChunkMesh>, BuildError>> {
+    pub fn poll(&mut self, gpu: &Gpu, pool: &mut MeshPool) -> Option<Result<Batch, BuildError>> {
         let ready = self.in_flight.as_ref()?.mapped.lock().ok()?.take()?;
         let batch = self.in_flight.take()?;
         Some(self.finish(gpu, pool, batch.coords, ready))
     }
 
-    fn finish(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: Vec<ChunkCoord>, mapped: Result<(), wgpu::BufferAsyncError>) -> Result<Vec<ChunkMesh>, BuildError> {
+    /// Forgets the batch in flight (after the device failed while waiting for it).
+    pub fn abandon(&mut self) {
+        if self.in_flight.take().is_some() {
+            self.totals_staging.unmap();
+        }
+    }
+
+    fn finish(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: Vec<ChunkCoord>, mapped: Result<(), wgpu::BufferAsyncError>) -> Result<Batch, BuildError> {
         mapped.map_err(|e| GpuError::Readback(e.to_string()))?;
-        let totals: Vec<[u32; 2]> = {
-            let view = self.totals_staging.get_mapped_range(..mapped_bytes(coords.len())).map_err(|e| GpuError::Readback(e.to_string()))?;
-            bytemuck::pod_collect_to_vec(&view[..coords.len() * 8])
-        };
+        let totals = self
+            .totals_staging
+            .get_mapped_range(..mapped_bytes(coords.len()))
+            .map(|view| bytemuck::pod_collect_to_vec::<u8, [u32; 2]>(&view[..coords.len() * 8]));
+        // Unmapped on every path, or the next batch could not copy its totals here.
         self.totals_staging.unmap();
+        let totals = totals.map_err(|e| GpuError::Readback(e.to_string()))?;
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: emit") });
         let mut jobs = Vec::with_capacity(coords.len());
-        let mut built: Vec<ChunkMesh> = Vec::with_capacity(coords.len());
+        let mut batch = Batch::default();
         for (coord, [vertices, indices]) in coords.into_iter().zip(totals) {
-            let mut job = ChunkJob { coord: [coord.0.x, coord.0.y, coord.0.z, 0], ..Default::default() };
-            let mesh = if indices > 0 {
+            let mut job = ChunkJob::at(coord);
+            let mesh = if indices == 0 {
+                None
+            } else if batch.full.is_some() {
+                batch.unplaced.push(coord);
+                None
+            } else {
                 match pool.allocate(&gpu.device, &mut encoder, vertices, indices) {
                     Ok(a) => {
                         job = ChunkJob { vertex_base: a.vertices.start, index_base: a.indices.start, draw_slot: a.draw_slot, flags: 1, ..job };
                         Some(a)
                     }
                     Err(e) => {
-                        // Give back what this batch took, and still run the copies of any pool
-                        // growth already recorded: the meshes already in the pool must survive.
-                        built.into_iter().filter_map(|b| b.mesh).for_each(|a| pool.release(a));
-                        gpu.queue.submit([encoder.finish()]);
-                        return Err(e.into());
+                        // The chunks that fit are still emitted; the rest come back unplaced.
+                        batch.full = Some(e);
+                        batch.unplaced.push(coord);
+                        None
                     }
                 }
-            } else {
-                None
             };
             jobs.push(job);
-            built.push(ChunkMesh { coord, mesh });
+            if job.flags == 1 || indices == 0 {
+                batch.built.push(ChunkMesh { coord, mesh });
+            }
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
         let target = MeshTarget { vertices: pool.vertex_buffer(), indices: pool.index_buffer(), draws: pool.draw_buffer() };
@@ -237,33 +268,51 @@ impl ChunkBuilder {
             timer.resolve(&mut encoder);
         }
         gpu.queue.submit([encoder.finish()]);
-        Ok(built)
+        Ok(batch)
     }
 
     /// Builds a batch and waits for it (native: tests, renders, exports, benchmarks).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn build_blocking(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: &[ChunkCoord], source: DensitySource) -> Result<Vec<ChunkMesh>, BuildError> {
-        let mut built = Vec::with_capacity(coords.len());
-        let batches: Vec<&[ChunkCoord]> = coords.chunks(self.capacity.max(1)).collect();
         let per_chunk = SAMPLES_PER_CHUNK as usize;
-        for (i, batch) in batches.iter().enumerate() {
+        if let DensitySource::Samples(s) = source
+            && s.len() != coords.len() * per_chunk
+        {
+            return Err(BuildError::WrongSampleCount { given: s.len(), chunks: coords.len(), needed: coords.len() * per_chunk });
+        }
+        let mut built = Vec::with_capacity(coords.len());
+        let result = self.build_each(gpu, pool, coords, source, &mut built);
+        if result.is_err() {
+            self.abandon();
+            built.into_iter().filter_map(|b: ChunkMesh| b.mesh).for_each(|a| pool.release(a));
+            return result.map(|()| Vec::new());
+        }
+        Ok(built)
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn build_each(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: &[ChunkCoord], source: DensitySource, built: &mut Vec<ChunkMesh>) -> Result<(), BuildError> {
+        let per_chunk = SAMPLES_PER_CHUNK as usize;
+        for (i, batch) in coords.chunks(self.capacity.max(1)).enumerate() {
             let source = match source {
                 DensitySource::Generate(p) => DensitySource::Generate(p),
                 DensitySource::Samples(s) => {
                     let first = i * self.capacity * per_chunk;
-                    DensitySource::Samples(s.get(first..first + batch.len() * per_chunk).unwrap_or(&[]))
+                    DensitySource::Samples(&s[first..first + batch.len() * per_chunk])
                 }
             };
             self.submit(gpu, batch, source)?;
-            loop {
-                gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Reported(e.to_string()))?;
+            let done = loop {
+                gpu.wait()?;
                 if let Some(result) = self.poll(gpu, pool) {
-                    built.extend(result?);
-                    break;
+                    break result?;
                 }
+            };
+            built.extend(done.built);
+            if let Some(full) = done.full {
+                return Err(full.into());
             }
         }
-        gpu.finish()?;
-        Ok(built)
+        Ok(gpu.finish()?)
     }
 }

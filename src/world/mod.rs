@@ -80,7 +80,7 @@ mod tests {
 pub struct WorldStats {
     /// Chunks that entered the ring (each takes the slot of one that left).
     pub entered: u64,
-    /// Chunks generated on the GPU so far.
+    /// Chunks sent to the GPU so far (a chunk retried after a failure counts again).
     pub generated: u64,
     /// Chunks known to be empty from the density bounds, never sent to the GPU.
     pub skipped: u64,
@@ -178,22 +178,24 @@ impl World {
     /// its counts are back, and starts the next one. Call once a frame.
     pub fn update(&mut self, gpu: &Gpu, position: DVec3, forward: Vec3) -> Result<(), BuildError> {
         self.follow(position);
+        let mut full = None;
         if let Some(done) = self.builder.poll(gpu, &mut self.pool) {
             let batch = std::mem::take(&mut self.in_flight);
-            let done = done.inspect_err(|_| {
-                // Nothing of the batch was placed: queue it again (still wanted ones only).
-                let (layout, slots) = (self.layout, &self.slots);
-                self.queue.extend(batch.iter().filter(|&&c| slots[layout.slot_of(c)].coord == Some(c)));
-            })?;
-            for chunk in done {
+            let done = done.inspect_err(|_| self.requeue(batch))?;
+            for chunk in done.built {
                 let slot = &mut self.slots[self.layout.slot_of(chunk.coord)];
                 if slot.coord == Some(chunk.coord) && slot.built.is_none() {
+                    // It may have left and come back while on the GPU: then it is queued again too.
+                    self.queue.retain(|&c| c != chunk.coord);
                     slot.built = Some(chunk);
                 } else if let Some(a) = chunk.mesh {
                     // It left the ring while it was being built.
                     self.pool.release(a);
                 }
             }
+            // Chunks the full pool could not take wait for space (the panel shows why).
+            self.requeue(done.unplaced);
+            full = done.full;
         }
         if !self.builder.is_busy() && !self.queue.is_empty() {
             self.prioritise(position, forward);
@@ -208,7 +210,17 @@ impl World {
             self.stats.generated += batch.len() as u64;
             self.in_flight = batch;
         }
-        Ok(())
+        full.map_or(Ok(()), |e| Err(e.into()))
+    }
+
+    /// Queues chunks again that are still wanted, not built and not queued already.
+    fn requeue(&mut self, coords: Vec<ChunkCoord>) {
+        for c in coords {
+            let slot = &self.slots[self.layout.slot_of(c)];
+            if slot.coord == Some(c) && slot.built.is_none() && !self.queue.contains(&c) {
+                self.queue.push(c);
+            }
+        }
     }
 
     /// Sorts the queue so that its end holds the nearest chunks, those in view first.
@@ -229,11 +241,12 @@ impl World {
         let budget = self.budget;
         self.budget.chunks = self.builder.capacity();
         self.follow(position);
-        while !self.queue.is_empty() || self.builder.is_busy() {
-            self.update(gpu, position, Vec3::NEG_Z)?;
-            gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::gpu::GpuError::Reported(e.to_string()))?;
+        let mut result = Ok(());
+        while result.is_ok() && (!self.queue.is_empty() || self.builder.is_busy()) {
+            result = self.update(gpu, position, Vec3::NEG_Z).and_then(|()| Ok(gpu.wait()?));
         }
         self.budget = budget;
+        result?;
         Ok(gpu.finish()?)
     }
 
@@ -242,14 +255,14 @@ impl World {
         self.slots.iter().filter_map(|s| s.built.as_ref()).filter(|b| b.mesh.is_some())
     }
 
-    /// Every resident chunk and whether it is built: (coord, mesh allocation if any).
-    pub fn resident(&self) -> impl Iterator<Item = &ChunkMesh> {
+    /// Every built chunk in the ring, with or without triangles.
+    pub fn built(&self) -> impl Iterator<Item = &ChunkMesh> {
         self.slots.iter().filter_map(|s| s.built.as_ref())
     }
 
     /// Chunks waiting to be generated, and in the batch on the GPU.
     pub fn queued(&self) -> usize {
-        self.queue.len() + if self.builder.is_busy() { 1 } else { 0 }
+        self.queue.len() + self.in_flight.len()
     }
 
     pub fn is_complete(&self) -> bool {
