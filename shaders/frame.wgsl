@@ -8,7 +8,7 @@ struct Frame {
     sun_dir: vec4<f32>,
     sky_zenith: vec4<f32>,
     sky_horizon: vec4<f32>,
-    // x: fog start, y: fog end (distance from the camera), z: camera world height.
+    // x: fog start, y: fog end (distance from the camera).
     fog: vec4<f32>,
 }
 

@@ -24,9 +24,14 @@ struct DrawArgs {
 @group(0) @binding(6) var<storage, read_write> indices: array<u32>;
 @group(0) @binding(7) var<storage, read_write> draws: array<DrawArgs>;
 
+// A chunk's scanned block sums: BLOCKS_PER_CHUNK block offsets, then the chunk's totals.
+fn block_sum(chunk: u32, block: u32) -> vec4<u32> {
+    return block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + block];
+}
+
 // The first vertex of point i within the chunk's mesh, given its packed info word.
 fn first_vertex(chunk: u32, i: u32, packed: u32) -> u32 {
-    return (packed & OFFSET_BITS) + block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + i / SCAN_BLOCK].x;
+    return (packed & OFFSET_BITS) + block_sum(chunk, i / SCAN_BLOCK).x;
 }
 
 fn gradient(chunk: u32, p: vec3<i32>) -> vec3<f32> {
@@ -68,7 +73,7 @@ fn emit_point(chunk: u32, i: u32, job: ChunkJob) {
             v++;
         }
     }
-    let first_index = job.index_base + point_info[at + 1u] + block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + i / SCAN_BLOCK].y;
+    let first_index = job.index_base + point_info[at + 1u] + block_sum(chunk, i / SCAN_BLOCK).y;
     for (var k = 0u; k < count; k++) {
         let e = edge_start(case_edge(case_index, k));
         let owner = point_index(p + e.xyz);
@@ -87,9 +92,9 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     if job.flags == 0u {
         return; // no triangles: nothing placed, nothing drawn
     }
-    let block = block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + wid.x];
+    let block = block_sum(chunk, wid.x);
     if wid.x == 0u && lid.x == 0u {
-        let total = block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + BLOCKS_PER_CHUNK];
+        let total = block_sum(chunk, BLOCKS_PER_CHUNK);
         draws[job.draw_slot] = DrawArgs(total.y, 1u, job.index_base, i32(job.vertex_base), 0u);
     }
     let list = chunk * POINTS_PER_CHUNK + wid.x * SCAN_BLOCK;

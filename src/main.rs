@@ -8,21 +8,16 @@ fn main() -> std::process::ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn,strata=info")).init();
     let cli = Cli::parse();
     let result = match &cli.command {
-        None => cli
-            .world
-            .density()
-            .map_err(|e| e.to_string())
-            .and_then(|density| strata::app::run_window(strata::scene::SceneOptions { density, ..Default::default() })),
-        Some(_) => run(&cli).map_err(|e| {
-            eprintln!("strata: error: {e}");
-            std::process::exit(e.exit_code());
+        None => cli.world.density().and_then(|density| {
+            strata::app::run_window(strata::scene::SceneOptions { density, ..Default::default() }).map_err(strata::cli::CliError::Window)
         }),
+        Some(_) => run(&cli),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("strata: error: {e}");
-            std::process::ExitCode::FAILURE
+            std::process::ExitCode::from(e.exit_code())
         }
     }
 }

@@ -75,7 +75,7 @@ fn options_from_url(search: &str) -> Result<SceneOptions, String> {
     };
     options.density = DensityParams::parse(get("density").as_deref().unwrap_or("terrain"), seed).map_err(|e| format!("URL parameter `density`: {e}"))?;
     if let Some(r) = get("radius") {
-        options.layout.radius = r.trim().parse::<i32>().ok().filter(|r| (1..=16).contains(r)).ok_or_else(|| format!("URL parameter `radius={r}` is not valid: expected 1 to 16 chunks"))?;
+        options.layout.radius = r.trim().parse::<i32>().ok().filter(|r| (0..=16).contains(r)).ok_or_else(|| format!("URL parameter `radius={r}` is not valid: expected 0 to 16 chunks"))?;
     }
     let keys = js_sys::Array::from(&params.keys().into());
     for k in keys.iter().filter_map(|k| k.as_string()) {

@@ -79,6 +79,15 @@ fn the_mesh_vertex_matches_the_emitted_struct() {
 }
 
 #[test]
+fn the_emitted_draw_arguments_match_the_indirect_layout() {
+    let (members, size) = wgsl_layout(&module(&MC_EMIT), "DrawArgs");
+    assert_eq!(u64::from(size), strata::mesh::pool::DRAW_ARGS_SIZE);
+    let names: Vec<&str> = members.iter().map(|m| m.0.as_str()).collect();
+    assert_eq!(names, ["index_count", "instance_count", "first_index", "base_vertex", "first_instance"], "wgpu's DrawIndexedIndirectArgs order");
+    assert_eq!(u64::from(size), std::mem::size_of::<wgpu::util::DrawIndexedIndirectArgs>() as u64);
+}
+
+#[test]
 fn the_prelude_carries_the_rust_constants() {
     let p = strata::gpu::shaders::prelude();
     assert!(p.contains(&format!("const CHUNK_CELLS: u32 = {}u;", strata::world::chunk::CHUNK_CELLS)));

@@ -110,11 +110,13 @@ pub enum CliError {
     Export(#[from] ExportError),
     #[error("cannot write `{path}`: {reason}")]
     Write { path: String, reason: String },
+    #[error("{0}")]
+    Window(String),
 }
 
 impl CliError {
     /// 2 for input the person can fix, 1 for everything else.
-    pub fn exit_code(&self) -> i32 {
+    pub fn exit_code(&self) -> u8 {
         match self {
             Self::Usage(_) | Self::Density(_) | Self::Export(ExportError::UnknownFormat(_)) => 2,
             _ => 1,
@@ -126,8 +128,11 @@ fn usage(msg: String) -> CliError {
     CliError::Usage(msg)
 }
 
-/// Parses `n` comma-separated finite numbers.
-fn numbers<const N: usize>(flag: &str, text: &str, what: &str) -> Result<[f64; N], CliError> {
+/// World coordinates are limited to where f32 sample positions stay exact integers (2^24).
+const WORLD_LIMIT: f64 = 1.0e7;
+
+/// Parses `N` comma-separated finite numbers within ±`limit`.
+fn numbers<const N: usize>(flag: &str, text: &str, what: &str, limit: f64) -> Result<[f64; N], CliError> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let bad = || usage(format!("`--{flag} {text}` is not valid: expected {what}"));
     if parts.len() != N {
@@ -135,7 +140,7 @@ fn numbers<const N: usize>(flag: &str, text: &str, what: &str) -> Result<[f64; N
     }
     let mut out = [0.0; N];
     for (o, p) in out.iter_mut().zip(parts) {
-        *o = p.parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= 1.0e9).ok_or_else(bad)?;
+        *o = p.parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= limit).ok_or_else(bad)?;
     }
     Ok(out)
 }
@@ -150,11 +155,11 @@ impl WorldArgs {
 pub fn camera(density: &DensityParams, at: Option<&str>, look: Option<&str>) -> Result<Camera, CliError> {
     let mut camera = start_camera(density, 0.0, 0.0);
     if let Some(at) = at {
-        let [x, y, z] = numbers::<3>("at", at, "three numbers `x,y,z`")?;
+        let [x, y, z] = numbers::<3>("at", at, "three numbers `x,y,z` within ±10000000", WORLD_LIMIT)?;
         camera = Camera { position: DVec3::new(x, y, z), ..camera };
     }
     if let Some(look) = look {
-        let [yaw, pitch] = numbers::<2>("look", look, "two angles in degrees `yaw,pitch`")?;
+        let [yaw, pitch] = numbers::<2>("look", look, "two angles in degrees `yaw,pitch`", 3600.0)?;
         if pitch.abs() > 89.0 {
             return Err(usage(format!("`--look {look}` is not valid: the pitch must be within ±89 degrees")));
         }
@@ -196,13 +201,13 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
 pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
     let (lo, hi) = if let Some(range) = &args.chunks {
         let (a, b) = range.split_once(':').ok_or_else(|| usage(format!("`--chunks {range}` is not valid: expected `x0,y0,z0:x1,y1,z1`")))?;
-        let a = numbers::<3>("chunks", a, "chunk coordinates `x0,y0,z0:x1,y1,z1`")?;
-        let b = numbers::<3>("chunks", b, "chunk coordinates `x0,y0,z0:x1,y1,z1`")?;
+        let a = numbers::<3>("chunks", a, "chunk coordinates `x0,y0,z0:x1,y1,z1` within ±312500", WORLD_LIMIT / 32.0)?;
+        let b = numbers::<3>("chunks", b, "chunk coordinates `x0,y0,z0:x1,y1,z1` within ±312500", WORLD_LIMIT / 32.0)?;
         let v = |c: [f64; 3]| IVec3::new(c[0] as i32, c[1] as i32, c[2] as i32);
         (v(a).min(v(b)), v(a).max(v(b)))
     } else {
         let centre = match &args.centre {
-            Some(c) => numbers::<3>("centre", c, "three numbers `x,y,z`")?,
+            Some(c) => numbers::<3>("centre", c, "three numbers `x,y,z` within ±10000000", WORLD_LIMIT)?,
             None => [0.0; 3],
         };
         let radius = args.radius.unwrap_or(2);

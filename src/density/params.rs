@@ -45,7 +45,7 @@ impl DensityKind {
 }
 
 /// Every parameter of the density function, laid out as the WGSL uniform `DensityParams`
-/// (`tests/shader_layout.rs` checks the two agree). Preset shapes use `shape`/`center`.
+/// (`tests/shaders.rs` checks the two agree). Preset shapes use `shape`/`center`.
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 pub struct DensityParams {
@@ -186,7 +186,7 @@ impl DensityParams {
     }
 
     pub fn kind(&self) -> DensityKind {
-        DensityKind::ALL[self.kind as usize]
+        DensityKind::ALL.get(self.kind as usize).copied().unwrap_or(DensityKind::Terrain)
     }
 
     /// Density at a world position.

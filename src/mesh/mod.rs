@@ -20,10 +20,11 @@ pub struct Vertex {
 impl Vertex {
     pub const SIZE: u64 = std::mem::size_of::<Self>() as u64;
 
-    /// Packs the normal exactly as WGSL's `pack4x8snorm(vec4(normalize(n), 0))` does.
+    /// Packs the normal as `mc_emit.wgsl` does with `pack4x8snorm(vec4(normalize(n), 0))`
+    /// (equal up to the rounding of the normalisation).
     pub fn new(position: Vec3, normal: Vec3) -> Self {
         let n = normal.try_normalize().unwrap_or(Vec3::Y);
-        let q = |v: f32| ((v.clamp(-1.0, 1.0) * 127.0).round() as i8) as u8 as u32;
+        let q = |v: f32| ((0.5 + 127.0 * v.clamp(-1.0, 1.0)).floor() as i8) as u8 as u32;
         Self { position: position.to_array(), normal: q(n.x) | q(n.y) << 8 | q(n.z) << 16 }
     }
 

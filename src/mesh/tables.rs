@@ -5,7 +5,7 @@
 //! two diagonal solid corners, always cuts each solid corner off on its own; the rule depends only
 //! on that face's corners, so the two cubes sharing a face always agree and the mesh stays closed).
 //! The segments link into loops around the cube, and each loop is fanned into triangles wound
-//! counter-clockwise when seen from the air. The GPU gets the same table packed into a uniform.
+//! counter-clockwise when seen from the air. The GPU gets the same table packed into a storage buffer.
 //!
 //! Corner `c` sits at `(c & 1, c >> 1 & 1, c >> 2 & 1)`. Edge `e` runs along axis `e / 4` from
 //! corner offset [`edge_start`] to that plus the axis' unit vector.

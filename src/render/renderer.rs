@@ -184,7 +184,7 @@ impl Renderer {
             sun_dir: look.sun_dir.extend(0.0).to_array(),
             sky_zenith: look.sky_zenith.extend(1.0).to_array(),
             sky_horizon: look.sky_horizon.extend(1.0).to_array(),
-            fog: [look.fog_start, look.fog_end, camera.position.y as f32, 0.0],
+            fog: [look.fog_start, look.fog_end, 0.0, 0.0],
         };
         gpu.queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&frame));
 
@@ -248,7 +248,7 @@ impl Renderer {
     }
 }
 
-/// The six planes of a view frustum (camera-relative), for culling chunk boxes.
+/// The five finite planes of a view frustum (camera-relative; the far plane is at infinity).
 struct Frustum {
     planes: [Vec4; 5],
 }
