@@ -83,7 +83,7 @@ fn density_at(p: vec3<f32>, height: f32) -> f32 {
     }
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(DENSITY_WORKGROUP)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let column = gid.x;
     if column >= CHUNK_SAMPLES * CHUNK_SAMPLES {

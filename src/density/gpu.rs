@@ -5,8 +5,8 @@ use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
 use crate::world::chunk::CHUNK_SAMPLES;
 
-/// Columns of samples, one invocation each, 64 to a workgroup.
-const WORKGROUP: u32 = 64;
+/// Columns of samples per workgroup, one invocation each (`@workgroup_size` in density.wgsl).
+pub const DENSITY_WORKGROUP: u32 = 32;
 
 pub struct DensityPass {
     pipeline: wgpu::ComputePipeline,
@@ -35,6 +35,6 @@ impl DensityPass {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("density"), timestamp_writes: timer.and_then(|t| t.writes("density")) });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups((CHUNK_SAMPLES * CHUNK_SAMPLES).div_ceil(WORKGROUP), chunks, 1);
+        pass.dispatch_workgroups((CHUNK_SAMPLES * CHUNK_SAMPLES).div_ceil(DENSITY_WORKGROUP), chunks, 1);
     }
 }

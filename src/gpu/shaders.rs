@@ -4,6 +4,7 @@
 //! and are prepended where used. The prelude is generated from the Rust constants, so chunk sizes,
 //! workgroup sizes and enum values have one source of truth.
 
+use crate::density::gpu::DENSITY_WORKGROUP;
 use crate::density::params::{CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED};
 use crate::mesh::gpu::{BLOCKS_PER_CHUNK, SCAN_BLOCK, SCAN_THREADS};
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
@@ -43,6 +44,7 @@ pub fn prelude() -> String {
     u("SCAN_BLOCK", SCAN_BLOCK);
     u("SCAN_THREADS", SCAN_THREADS);
     u("BLOCKS_PER_CHUNK", BLOCKS_PER_CHUNK);
+    u("DENSITY_WORKGROUP", DENSITY_WORKGROUP);
     u("HEIGHT_SEED", HEIGHT_SEED);
     u("CAVE_SEED_A", CAVE_SEED_A);
     u("CAVE_SEED_B", CAVE_SEED_B);
