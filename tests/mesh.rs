@@ -146,12 +146,11 @@ fn on_plane(coord: ChunkCoord, mesh: &Mesh, axis: usize, value: f64) -> Vec<[u64
     v
 }
 
-#[test]
-fn vertices_on_shared_faces_coincide_exactly() {
+/// The 8 chunks meeting at the corner `base + (1, 1, 1)` share faces whose vertices must coincide.
+fn assert_seamless_corner(base: ChunkCoord) {
     let gpu = gpu();
     let params = DensityParams::terrain(5);
-    // The 8 chunks meeting at one corner, at a row that holds the surface.
-    let coords: Vec<ChunkCoord> = (0..8).map(|i| ChunkCoord::new(i & 1, (i >> 1 & 1) - 1 + 1, i >> 2 & 1)).collect();
+    let coords: Vec<ChunkCoord> = (0..8).map(|i| ChunkCoord(base.0 + glam::IVec3::new(i & 1, i >> 1 & 1, i >> 2 & 1))).collect();
     let meshes = gpu_meshes(&gpu, &coords, DensitySource::Generate(&params));
     let mut compared = 0;
     for (a, ma) in coords.iter().zip(&meshes) {
@@ -165,6 +164,17 @@ fn vertices_on_shared_faces_coincide_exactly() {
         }
     }
     assert!(compared > 50, "the shared faces should cross the surface ({compared} vertices compared)");
+}
+
+#[test]
+fn vertices_on_shared_faces_coincide_exactly() {
+    assert_seamless_corner(ChunkCoord::new(0, 0, 0));
+}
+
+#[test]
+fn chunks_a_million_voxels_out_are_seamless_too() {
+    // x = 31 250 chunks = 1 000 000 voxels; the surface there sits in the rows around 0.
+    assert_seamless_corner(ChunkCoord::new(31_250, 0, -3));
 }
 
 #[test]
