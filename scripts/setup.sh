@@ -28,6 +28,7 @@ if ! command -v rustup >/dev/null; then
   exit 1
 fi
 rustup target list --installed | grep -q wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
+cargo fmt --version >/dev/null 2>&1 || rustup component add rustfmt
 if ! trunk --version 2>/dev/null | grep -q '0.21.14'; then
   echo "setup: cargo install trunk 0.21.14"
   cargo install trunk --version 0.21.14 --locked

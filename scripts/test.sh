@@ -9,6 +9,9 @@ export PATH="$HOME/.cargo/bin:$PATH"
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d /tmp/strata-xdg.XXXXXX)}"
 chmod 700 "$XDG_RUNTIME_DIR"
 
+echo "== formatting (cargo fmt --check)"
+cargo fmt --check
+
 echo "== native tests (cargo test --release)"
 cargo test --release --locked
 

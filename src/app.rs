@@ -1,11 +1,11 @@
 //! The frame loop inside eframe (window and browser): advance generation, move the camera, render
 //! the scene into its offscreen target, and show it with the panels.
 
-use eframe::egui;
 use crate::gpu::Gpu;
 use crate::render::RenderTarget;
 use crate::scene::{Scene, SceneOptions};
 use crate::ui::{self, Controls, Status};
+use eframe::egui;
 use glam::Vec3;
 
 pub struct StrataApp {
@@ -124,7 +124,12 @@ impl eframe::App for StrataApp {
         });
         self.frames += 1;
         #[cfg(target_arch = "wasm32")]
-        crate::web::report_frame(self.frames, self.scene.world.is_complete(), self.scene.camera.position, self.errors.last().map(String::as_str));
+        crate::web::report_frame(
+            self.frames,
+            self.scene.world.is_complete(),
+            self.scene.camera.position,
+            self.errors.last().map(String::as_str),
+        );
         ui.ctx().request_repaint();
     }
 }

@@ -5,8 +5,8 @@ use crate::density::params::DensityParams;
 use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
-use crate::world::chunk::CHUNK_CELLS;
 use crate::world::World;
+use crate::world::chunk::CHUNK_CELLS;
 use crate::world::ring::RingLayout;
 use glam::{DVec3, Vec3};
 

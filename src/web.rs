@@ -16,7 +16,11 @@ async fn check_webgpu(window: &web_sys::Window) -> Result<(), String> {
     if gpu.is_undefined() || gpu.is_null() {
         return Err(format!("Strata needs WebGPU, and this browser does not offer it. {WHERE_IT_WORKS}"));
     }
-    let no_adapter = || format!("Strata needs WebGPU, and this browser has it but offered no GPU adapter (WebGPU may be switched off for this GPU, or hardware acceleration disabled). {WHERE_IT_WORKS}");
+    let no_adapter = || {
+        format!(
+            "Strata needs WebGPU, and this browser has it but offered no GPU adapter (WebGPU may be switched off for this GPU, or hardware acceleration disabled). {WHERE_IT_WORKS}"
+        )
+    };
     let request = Reflect::get(&gpu, &"requestAdapter".into()).ok().and_then(|f| f.dyn_into::<Function>().ok()).ok_or_else(no_adapter)?;
     let promise = request.call0(&gpu).ok().and_then(|p| p.dyn_into::<Promise>().ok()).ok_or_else(no_adapter)?;
     let adapter = wasm_bindgen_futures::JsFuture::from(promise).await.map_err(|_| no_adapter())?;
@@ -70,12 +74,21 @@ fn options_from_url(search: &str) -> Result<SceneOptions, String> {
     let get = |k: &str| params.get(k);
     let mut options = SceneOptions::default();
     let seed = match get("seed") {
-        Some(s) => s.trim().parse::<u32>().map_err(|_| format!("URL parameter `seed={s}` is not valid: expected a whole number from 0 to 4294967295"))?,
+        Some(s) => s
+            .trim()
+            .parse::<u32>()
+            .map_err(|_| format!("URL parameter `seed={s}` is not valid: expected a whole number from 0 to 4294967295"))?,
         None => 7,
     };
-    options.density = DensityParams::parse(get("density").as_deref().unwrap_or("terrain"), seed).map_err(|e| format!("URL parameter `density`: {e}"))?;
+    options.density =
+        DensityParams::parse(get("density").as_deref().unwrap_or("terrain"), seed).map_err(|e| format!("URL parameter `density`: {e}"))?;
     if let Some(r) = get("radius") {
-        options.layout.radius = r.trim().parse::<i32>().ok().filter(|r| (0..=16).contains(r)).ok_or_else(|| format!("URL parameter `radius={r}` is not valid: expected 0 to 16 chunks"))?;
+        options.layout.radius = r
+            .trim()
+            .parse::<i32>()
+            .ok()
+            .filter(|r| (0..=16).contains(r))
+            .ok_or_else(|| format!("URL parameter `radius={r}` is not valid: expected 0 to 16 chunks"))?;
     }
     let keys = js_sys::Array::from(&params.keys().into());
     for k in keys.iter().filter_map(|k| k.as_string()) {
@@ -96,11 +109,10 @@ async fn run() -> Result<(), String> {
         .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
         .ok_or("the page has no <canvas id=\"strata-canvas\">")?;
     let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
-    eframe::WebRunner::new()
-        .start(canvas, web_options, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options)?))))
-        .await
-        .map_err(|e| {
+    eframe::WebRunner::new().start(canvas, web_options, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options)?)))).await.map_err(
+        |e| {
             let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
             format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")
-        })
+        },
+    )
 }

@@ -86,7 +86,15 @@ fn render_writes_the_png_it_was_asked_for() {
 #[test]
 fn export_writes_a_consistent_gltf_binary_and_obj() {
     let glb = out_dir().join("sphere.glb");
-    let o = strata(&["export", "--density", "sphere:radius=20,x=0.3,y=0.2,z=0.1", "--out", glb.to_str().unwrap(), "--chunks", "-1,-1,-1:0,0,0"]);
+    let o = strata(&[
+        "export",
+        "--density",
+        "sphere:radius=20,x=0.3,y=0.2,z=0.1",
+        "--out",
+        glb.to_str().unwrap(),
+        "--chunks",
+        "-1,-1,-1:0,0,0",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let bytes = std::fs::read(&glb).unwrap();
     let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
@@ -106,7 +114,17 @@ fn export_writes_a_consistent_gltf_binary_and_obj() {
     assert_eq!(max_index as usize, vertices - 1, "indices address exactly the vertices written");
 
     let obj = out_dir().join("sphere.obj");
-    let o = strata(&["export", "--density", "sphere:radius=20,x=0.3,y=0.2,z=0.1", "--out", obj.to_str().unwrap(), "--centre", "0,0,0", "--radius", "1"]);
+    let o = strata(&[
+        "export",
+        "--density",
+        "sphere:radius=20,x=0.3,y=0.2,z=0.1",
+        "--out",
+        obj.to_str().unwrap(),
+        "--centre",
+        "0,0,0",
+        "--radius",
+        "1",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = std::fs::read_to_string(&obj).unwrap();
     assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), vertices, "same welded sphere as the .glb");

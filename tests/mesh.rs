@@ -60,11 +60,18 @@ fn gpu_mesh_equals_cpu_mesh_for_random_fields() {
 fn gpu_mesh_equals_cpu_mesh_for_terrain_chunks() {
     let gpu = gpu();
     let params = DensityParams::terrain(11);
-    let coords = [ChunkCoord::new(0, 0, 0), ChunkCoord::new(-1, 0, 2), ChunkCoord::new(3, 1, -2), ChunkCoord::new(2, -1, 5), ChunkCoord::new(-4, 0, -4)];
+    let coords = [
+        ChunkCoord::new(0, 0, 0),
+        ChunkCoord::new(-1, 0, 2),
+        ChunkCoord::new(3, 1, -2),
+        ChunkCoord::new(2, -1, 5),
+        ChunkCoord::new(-4, 0, -4),
+    ];
     let mut pool = MeshPool::new(&gpu.device, 1 << 16, 1 << 16, 8);
     let mut builder = ChunkBuilder::new(&gpu, coords.len());
     let built = builder.build_blocking(&gpu, &mut pool, &coords, DensitySource::Generate(&params)).unwrap();
-    let gpu_density: Vec<f32> = strata::gpu::readback::read_pod(&gpu, builder.density_buffer(), 0, coords.len() as u64 * u64::from(SAMPLES_PER_CHUNK)).unwrap();
+    let gpu_density: Vec<f32> =
+        strata::gpu::readback::read_pod(&gpu, builder.density_buffer(), 0, coords.len() as u64 * u64::from(SAMPLES_PER_CHUNK)).unwrap();
     let meshes = common::read_back(&gpu, &pool, &built);
     let mut surfaced = 0;
     for (i, (coord, mesh)) in coords.iter().zip(&meshes).enumerate() {
@@ -98,8 +105,10 @@ fn edge_uses(mesh: &ExportMesh) -> HashMap<(u32, u32), (u32, u32)> {
 
 fn sphere_mesh(radius: f32, centre: Vec3) -> ExportMesh {
     let gpu = gpu();
-    let params = DensityParams::parse(&format!("sphere:radius={radius},x={},y={},z={}", centre.x, centre.y, centre.z), 0).expect("a valid sphere");
-    let coords: Vec<ChunkCoord> = (-1..=0).flat_map(|z| (-1..=0).flat_map(move |y| (-1..=0).map(move |x| ChunkCoord::new(x, y, z)))).collect();
+    let params =
+        DensityParams::parse(&format!("sphere:radius={radius},x={},y={},z={}", centre.x, centre.y, centre.z), 0).expect("a valid sphere");
+    let coords: Vec<ChunkCoord> =
+        (-1..=0).flat_map(|z| (-1..=0).flat_map(move |y| (-1..=0).map(move |x| ChunkCoord::new(x, y, z)))).collect();
     let meshes = gpu_meshes(&gpu, &coords, DensitySource::Generate(&params));
     let chunks: Vec<(ChunkCoord, Mesh)> = coords.into_iter().zip(meshes).collect();
     assert!(chunks.iter().all(|(_, m)| m.triangle_count() > 0), "the sphere crosses all 8 chunks");
@@ -181,7 +190,8 @@ fn chunks_a_million_voxels_out_are_seamless_too() {
 fn an_exported_region_has_no_cracks_inside() {
     let gpu = gpu();
     let params = DensityParams::terrain(9);
-    let coords: Vec<ChunkCoord> = (-1..=1).flat_map(|z| (-1..=1).flat_map(move |y| (-1..=1).map(move |x| ChunkCoord::new(x, y, z)))).collect();
+    let coords: Vec<ChunkCoord> =
+        (-1..=1).flat_map(|z| (-1..=1).flat_map(move |y| (-1..=1).map(move |x| ChunkCoord::new(x, y, z)))).collect();
     let meshes = gpu_meshes(&gpu, &coords, DensitySource::Generate(&params));
     let mesh = ExportMesh::weld(&coords.iter().copied().zip(meshes).collect::<Vec<_>>());
     let (lo, hi) = (DVec3::splat(-32.0), DVec3::splat(64.0));
@@ -211,7 +221,11 @@ fn the_worst_case_field_loses_no_triangle() {
             }
         }
     }
-    let g = &gpu_meshes(&gpu, &[ChunkCoord::new(0, 0, 0), ChunkCoord::new(1, 0, 0)], DensitySource::Samples(&[field.clone(), field.clone()].concat()));
+    let g = &gpu_meshes(
+        &gpu,
+        &[ChunkCoord::new(0, 0, 0), ChunkCoord::new(1, 0, 0)],
+        DensitySource::Samples(&[field.clone(), field.clone()].concat()),
+    );
     let c = mesh_chunk(&field);
     let cells = (CHUNK_CELLS * CHUNK_CELLS * CHUNK_CELLS) as usize;
     assert_eq!(c.triangle_count(), 4 * cells, "every cell of the checkerboard cuts off its 4 solid corners");
@@ -229,7 +243,17 @@ fn two_runs_give_byte_identical_meshes() {
     let coords: Vec<ChunkCoord> = (0..12).map(|i| ChunkCoord::new(i % 4, i / 4 - 1, 1)).collect();
     let first = gpu_meshes(&gpu, &coords, DensitySource::Generate(&params));
     let second = gpu_meshes(&common::gpu(), &coords, DensitySource::Generate(&params));
-    let bytes = |m: &[Mesh]| m.iter().flat_map(|m| bytemuck::cast_slice::<Vertex, u8>(&m.vertices).iter().chain(bytemuck::cast_slice::<u32, u8>(&m.indices)).copied().collect::<Vec<u8>>()).collect::<Vec<u8>>();
+    let bytes = |m: &[Mesh]| {
+        m.iter()
+            .flat_map(|m| {
+                bytemuck::cast_slice::<Vertex, u8>(&m.vertices)
+                    .iter()
+                    .chain(bytemuck::cast_slice::<u32, u8>(&m.indices))
+                    .copied()
+                    .collect::<Vec<u8>>()
+            })
+            .collect::<Vec<u8>>()
+    };
     assert!(first.iter().map(Mesh::triangle_count).sum::<usize>() > 1000);
     assert_eq!(bytes(&first), bytes(&second));
 }

@@ -4,8 +4,8 @@
 mod common;
 
 use glam::{DVec3, Vec3, Vec4};
-use strata::render::renderer::Look;
 use strata::render::Camera;
+use strata::render::renderer::Look;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::ring::RingLayout;
 
@@ -42,7 +42,8 @@ fn the_sky_has_its_gradient_from_horizon_to_zenith() {
     // High above the terrain, looking up: nothing but sky. An odd width exercises row padding.
     let camera = Camera { position: DVec3::new(0.0, 5000.0, 0.0), yaw: 2.5, pitch: 0.35, ..Camera::default() };
     let (w, h) = (161, 120);
-    let (scene, rgba) = render(SceneOptions { layout: RingLayout { radius: 0, below: 0, above: 0 }, camera: Some(camera), ..Default::default() }, w, h);
+    let (scene, rgba) =
+        render(SceneOptions { layout: RingLayout { radius: 0, below: 0, above: 0 }, camera: Some(camera), ..Default::default() }, w, h);
     let inverse = camera.view_proj(w as f32 / h as f32).inverse();
     let mut checked = 0;
     for (x, y) in [(80, 0), (80, 60), (10, 110), (150, 30), (80, 119)] {

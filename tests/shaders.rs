@@ -1,11 +1,11 @@
 //! Every shader parses and validates with naga, with no adapter, and the structs Rust and WGSL
 //! share have the same layout.
 
+use std::mem::{offset_of, size_of};
 use strata::density::params::DensityParams;
 use strata::gpu::shaders::{ALL, DENSITY, MC_EMIT, SKY, TERRAIN};
 use strata::render::renderer::{ChunkDraw, FrameUniforms};
 use strata::world::build::ChunkJob;
-use std::mem::{offset_of, size_of};
 
 fn module(shader: &strata::gpu::shaders::Shader) -> naga::Module {
     let source = shader.source();
@@ -60,8 +60,18 @@ fn density_params_match_their_rust_twin() {
             surface_level, height_amplitude, height_frequency, mountains, cave_amount, cave_frequency, shape, center, detail_reach),
         size_of::<DensityParams>(),
     );
-    assert_layout(&module(&DENSITY), "ChunkJob", fields!(ChunkJob: coord, vertex_base, index_base, draw_slot, flags), size_of::<ChunkJob>());
-    assert_layout(&module(&MC_EMIT), "ChunkJob", fields!(ChunkJob: coord, vertex_base, index_base, draw_slot, flags), size_of::<ChunkJob>());
+    assert_layout(
+        &module(&DENSITY),
+        "ChunkJob",
+        fields!(ChunkJob: coord, vertex_base, index_base, draw_slot, flags),
+        size_of::<ChunkJob>(),
+    );
+    assert_layout(
+        &module(&MC_EMIT),
+        "ChunkJob",
+        fields!(ChunkJob: coord, vertex_base, index_base, draw_slot, flags),
+        size_of::<ChunkJob>(),
+    );
     assert_layout(
         &module(&SKY),
         "Frame",
@@ -83,7 +93,11 @@ fn the_emitted_draw_arguments_match_the_indirect_layout() {
     let (members, size) = wgsl_layout(&module(&MC_EMIT), "DrawArgs");
     assert_eq!(u64::from(size), strata::mesh::pool::DRAW_ARGS_SIZE);
     let names: Vec<&str> = members.iter().map(|m| m.0.as_str()).collect();
-    assert_eq!(names, ["index_count", "instance_count", "first_index", "base_vertex", "first_instance"], "wgpu's DrawIndexedIndirectArgs order");
+    assert_eq!(
+        names,
+        ["index_count", "instance_count", "first_index", "base_vertex", "first_instance"],
+        "wgpu's DrawIndexedIndirectArgs order"
+    );
     assert_eq!(u64::from(size), std::mem::size_of::<wgpu::util::DrawIndexedIndirectArgs>() as u64);
 }
 

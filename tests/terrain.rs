@@ -14,7 +14,8 @@ fn compare(spec: &str, coords: &[ChunkCoord]) {
     let mut builder = ChunkBuilder::new(&gpu, coords.len());
     builder.build_blocking(&gpu, &mut pool, coords, DensitySource::Generate(&params)).expect("the batch builds");
     let n = SAMPLES_PER_CHUNK as usize;
-    let got: Vec<f32> = strata::gpu::readback::read_pod(&gpu, builder.density_buffer(), 0, (coords.len() * n) as u64).expect("density reads back");
+    let got: Vec<f32> =
+        strata::gpu::readback::read_pod(&gpu, builder.density_buffer(), 0, (coords.len() * n) as u64).expect("density reads back");
     for (i, coord) in coords.iter().enumerate() {
         let want = common::cpu_field(&params, *coord);
         for (k, (g, w)) in got[i * n..(i + 1) * n].iter().zip(&want).enumerate() {

@@ -6,11 +6,11 @@ use super::{median, percentile};
 use crate::cli::{BenchArgs, CliError};
 use crate::density::params::DensityParams;
 use crate::gpu::Gpu;
-use crate::render::RenderTarget;
 use crate::render::Camera;
+use crate::render::RenderTarget;
 use crate::scene::{Scene, SceneOptions};
-use glam::DVec3;
 use crate::world::chunk::CHUNK_CELLS;
+use glam::DVec3;
 use std::time::Instant;
 
 /// Simulated speed: chunks per second.

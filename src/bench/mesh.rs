@@ -60,7 +60,13 @@ fn peer_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>, out:
 }
 
 /// One GPU batch: (milliseconds, vertices, triangles); the pool is emptied again afterwards.
-fn gpu_batch(gpu: &Gpu, builder: &mut ChunkBuilder, pool: &mut MeshPool, coords: &[ChunkCoord], source: DensitySource) -> Result<(f64, u64, u64), CliError> {
+fn gpu_batch(
+    gpu: &Gpu,
+    builder: &mut ChunkBuilder,
+    pool: &mut MeshPool,
+    coords: &[ChunkCoord],
+    source: DensitySource,
+) -> Result<(f64, u64, u64), CliError> {
     let mut built = Ok(Vec::new());
     let ms = time_ms(|| built = builder.build_blocking(gpu, pool, coords, source));
     let (mut v, mut t) = (0u64, 0u64);
@@ -78,7 +84,14 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let gpu = Gpu::headless(false)?;
     let coords = surface_chunks(density, args.batch);
     let n = coords.len() as f64;
-    println!("bench mesh: {} chunks of {}³ cells per batch, {} batches, adapter {} ({:?})", coords.len(), CHUNK_CELLS, args.batches, gpu.info.name, gpu.info.backend);
+    println!(
+        "bench mesh: {} chunks of {}³ cells per batch, {} batches, adapter {} ({:?})",
+        coords.len(),
+        CHUNK_CELLS,
+        args.batches,
+        gpu.info.name,
+        gpu.info.backend
+    );
 
     let mut builder = None;
     let pipeline_create_ms = time_ms(|| builder = Some(ChunkBuilder::new(&gpu, coords.len())));
@@ -108,21 +121,30 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let mut cpu1 = Vec::new();
     let mut cpu_triangles = 0;
     for _ in 0..args.batches {
-        cpu1.push(time_ms(|| cpu_triangles = coords.iter().map(|&c| cpu_chunk(density, c, &mut field).triangle_count()).sum::<usize>()) / n);
+        cpu1.push(
+            time_ms(|| cpu_triangles = coords.iter().map(|&c| cpu_chunk(density, c, &mut field).triangle_count()).sum::<usize>()) / n,
+        );
     }
     let threads = rayon::current_num_threads();
     let mut cpu_all = Vec::new();
     let mut peer = Vec::new();
     let mut peer_triangles = 0;
     for _ in 0..args.batches {
-        cpu_all.push(time_ms(|| {
-            coords.par_iter().for_each_init(Vec::new, |f, &c| {
-                std::hint::black_box(cpu_chunk(density, c, f));
-            })
-        }) / n);
-        peer.push(time_ms(|| {
-            peer_triangles = coords.par_iter().map_init(|| (Vec::new(), SurfaceNetsBuffer::default()), |(f, b), &c| peer_chunk(density, c, f, b)).sum();
-        }) / n);
+        cpu_all.push(
+            time_ms(|| {
+                coords.par_iter().for_each_init(Vec::new, |f, &c| {
+                    std::hint::black_box(cpu_chunk(density, c, f));
+                })
+            }) / n,
+        );
+        peer.push(
+            time_ms(|| {
+                peer_triangles = coords
+                    .par_iter()
+                    .map_init(|| (Vec::new(), SurfaceNetsBuffer::default()), |(f, b), &c| peer_chunk(density, c, f, b))
+                    .sum();
+            }) / n,
+        );
     }
     if cpu_triangles as u64 != triangles {
         log::warn!("GPU and CPU triangle counts differ ({triangles} vs {cpu_triangles}): density rounding at the surface");

@@ -1,14 +1,14 @@
 //! The command line: `strata` opens the window; `render`, `export` and `bench` run headless.
 //! Every bad argument becomes one sentence on stderr and exit status 2; GPU failures exit 1.
 
-use crate::export::{ExportError, ExportMesh};
 use crate::density::params::{DensityError, DensityParams};
+use crate::export::{ExportError, ExportMesh};
 use crate::gpu::{Gpu, GpuError};
 use crate::render::Camera;
 use crate::scene::{Scene, SceneOptions, start_camera};
+use crate::world::BATCH_CHUNKS;
 use crate::world::build::BuildError;
 use crate::world::chunk::ChunkCoord;
-use crate::world::BATCH_CHUNKS;
 use crate::world::ring::RingLayout;
 use clap::{Args, Parser, Subcommand};
 use glam::{DVec3, IVec3};
@@ -200,7 +200,8 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
 /// The chunks an export covers.
 pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
     let (lo, hi) = if let Some(range) = &args.chunks {
-        let (a, b) = range.split_once(':').ok_or_else(|| usage(format!("`--chunks {range}` is not valid: expected `x0,y0,z0:x1,y1,z1`")))?;
+        let (a, b) =
+            range.split_once(':').ok_or_else(|| usage(format!("`--chunks {range}` is not valid: expected `x0,y0,z0:x1,y1,z1`")))?;
         let a = numbers::<3>("chunks", a, "chunk coordinates `x0,y0,z0:x1,y1,z1` within ±312500", WORLD_LIMIT / 32.0)?;
         let b = numbers::<3>("chunks", b, "chunk coordinates `x0,y0,z0:x1,y1,z1` within ±312500", WORLD_LIMIT / 32.0)?;
         let v = |c: [f64; 3]| IVec3::new(c[0] as i32, c[1] as i32, c[2] as i32);
@@ -233,7 +234,13 @@ fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
     let meshes = crate::export::mesh_region(&gpu, &density, &coords)?;
     let mesh = ExportMesh::weld(&meshes);
     mesh.write(&args.out)?;
-    println!("wrote {} ({} chunks, {} vertices, {} triangles)", args.out.display(), coords.len(), mesh.positions.len(), mesh.indices.len() / 3);
+    println!(
+        "wrote {} ({} chunks, {} vertices, {} triangles)",
+        args.out.display(),
+        coords.len(),
+        mesh.positions.len(),
+        mesh.indices.len() / 3
+    );
     Ok(())
 }
 

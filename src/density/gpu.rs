@@ -29,10 +29,21 @@ impl DensityPass {
     }
 
     /// Records the pass for the first `chunks` jobs, writing their samples into `density`.
-    pub fn record(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, jobs: &wgpu::Buffer, density: &wgpu::Buffer, chunks: u32, timer: Option<&PassTimer>) {
+    pub fn record(
+        &self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        jobs: &wgpu::Buffer,
+        density: &wgpu::Buffer,
+        chunks: u32,
+        timer: Option<&PassTimer>,
+    ) {
         let layout = self.pipeline.get_bind_group_layout(0);
         let bind = bind_buffers(&gpu.device, "density", &layout, &[&self.params, jobs, density]);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("density"), timestamp_writes: timer.and_then(|t| t.writes("density")) });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("density"),
+            timestamp_writes: timer.and_then(|t| t.writes("density")),
+        });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups((CHUNK_SAMPLES * CHUNK_SAMPLES).div_ceil(DENSITY_WORKGROUP), chunks, 1);

@@ -57,9 +57,7 @@ pub fn perlin3(p: Vec3, seed: u32) -> f32 {
     let (ix, iy, iz) = (pf.x as i32, pf.y as i32, pf.z as i32);
     let f = p - pf;
     let (u, v, w) = (fade(f.x), fade(f.y), fade(f.z));
-    let g = |dx: i32, dy: i32, dz: i32| {
-        grad3(hash3(ix + dx, iy + dy, iz + dz, seed), f.x - dx as f32, f.y - dy as f32, f.z - dz as f32)
-    };
+    let g = |dx: i32, dy: i32, dz: i32| grad3(hash3(ix + dx, iy + dy, iz + dz, seed), f.x - dx as f32, f.y - dy as f32, f.z - dz as f32);
     let x00 = lerp(g(0, 0, 0), g(1, 0, 0), u);
     let x10 = lerp(g(0, 1, 0), g(1, 1, 0), u);
     let x01 = lerp(g(0, 0, 1), g(1, 0, 1), u);

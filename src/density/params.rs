@@ -33,8 +33,19 @@ impl DensityKind {
     fn keys(self) -> &'static [&'static str] {
         match self {
             Self::Terrain => &[
-                "seed", "octaves", "frequency", "lacunarity", "gain", "detail", "surface", "height",
-                "height_frequency", "height_octaves", "mountains", "caves", "cave_frequency",
+                "seed",
+                "octaves",
+                "frequency",
+                "lacunarity",
+                "gain",
+                "detail",
+                "surface",
+                "height",
+                "height_frequency",
+                "height_octaves",
+                "mountains",
+                "caves",
+                "cave_frequency",
             ],
             Self::Sphere => &["radius", "x", "y", "z"],
             Self::Torus => &["major", "minor", "x", "y", "z"],
@@ -133,20 +144,13 @@ impl DensityParams {
     /// `terrain:octaves=6,caves=0`. `seed` seeds the terrain unless the spec sets one.
     pub fn parse(spec: &str, seed: u32) -> Result<Self, DensityError> {
         let (name, args) = spec.trim().split_once(':').unwrap_or((spec.trim(), ""));
-        let kind = DensityKind::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| DensityError::UnknownPreset(name.to_string()))?;
+        let kind = DensityKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| DensityError::UnknownPreset(name.to_string()))?;
         let mut p = Self { seed, ..Self::preset(kind) };
         for arg in args.split(',').map(str::trim).filter(|a| !a.is_empty()) {
             let (key, value) = arg.split_once('=').ok_or_else(|| DensityError::MissingValue(arg.to_string()))?;
             let (key, value) = (key.trim(), value.trim());
             if !kind.keys().contains(&key) {
-                return Err(DensityError::UnknownParameter {
-                    preset: kind.name(),
-                    key: key.to_string(),
-                    allowed: kind.keys().join(", "),
-                });
+                return Err(DensityError::UnknownParameter { preset: kind.name(), key: key.to_string(), allowed: kind.keys().join(", ") });
             }
             p.set(kind, key, value)?;
         }
@@ -163,13 +167,21 @@ impl DensityParams {
             (_, "seed") => self.seed = value.parse().map_err(|_| bad("expected a whole number from 0 to 4294967295"))?,
             (_, "octaves") => self.octaves = int(1, 12, "expected a whole number of octaves from 1 to 12")?,
             (_, "height_octaves") => self.height_octaves = int(1, 12, "expected a whole number of octaves from 1 to 12")?,
-            (_, "frequency") => self.frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?,
-            (_, "height_frequency") => self.height_frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?,
-            (_, "cave_frequency") => self.cave_frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?,
+            (_, "frequency") => {
+                self.frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?
+            }
+            (_, "height_frequency") => {
+                self.height_frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?
+            }
+            (_, "cave_frequency") => {
+                self.cave_frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?
+            }
             (_, "lacunarity") => self.lacunarity = num(|v| (1.0..=4.0).contains(&v), "expected a lacunarity from 1 to 4")?,
             (_, "gain") => self.gain = num(|v| v > 0.0 && v <= 1.0, "expected a gain above 0 and at most 1")?,
             (_, "detail") => self.detail_amplitude = num(|v| (0.0..=256.0).contains(&v), "expected an amplitude from 0 to 256 voxels")?,
-            (_, "height") if kind == DensityKind::Terrain => self.height_amplitude = num(|v| (0.0..=4096.0).contains(&v), "expected an amplitude from 0 to 4096 voxels")?,
+            (_, "height") if kind == DensityKind::Terrain => {
+                self.height_amplitude = num(|v| (0.0..=4096.0).contains(&v), "expected an amplitude from 0 to 4096 voxels")?
+            }
             (_, "height") => self.shape[0] = num(coord, "expected a height within ±10000000")?,
             (_, "surface") => self.surface_level = num(coord, "expected a level within ±10000000")?,
             (_, "mountains") => self.mountains = num(|v| (0.0..=8.0).contains(&v), "expected a mountain lift from 0 to 8")?,

@@ -93,7 +93,11 @@ impl ExportMesh {
 
 /// Generates and meshes `coords` on the GPU and reads every mesh back.
 #[cfg(not(target_arch = "wasm32"))]
-pub fn mesh_region(gpu: &crate::gpu::Gpu, density: &crate::density::params::DensityParams, coords: &[ChunkCoord]) -> Result<Vec<(ChunkCoord, Mesh)>, crate::world::build::BuildError> {
+pub fn mesh_region(
+    gpu: &crate::gpu::Gpu,
+    density: &crate::density::params::DensityParams,
+    coords: &[ChunkCoord],
+) -> Result<Vec<(ChunkCoord, Mesh)>, crate::world::build::BuildError> {
     use crate::mesh::pool::MeshPool;
     use crate::world::build::{ChunkBuilder, DensitySource};
     let mut pool = MeshPool::new(&gpu.device, 1 << 20, 1 << 22, 256);

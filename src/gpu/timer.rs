@@ -17,7 +17,11 @@ impl PassTimer {
         }
         let count = 2 * names.len() as u32;
         Some(Self {
-            queries: gpu.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some("pass timer"), ty: wgpu::QueryType::Timestamp, count }),
+            queries: gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("pass timer"),
+                ty: wgpu::QueryType::Timestamp,
+                count,
+            }),
             resolve: gpu.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("pass timer resolve"),
                 size: u64::from(count) * 8,

@@ -56,21 +56,36 @@ impl MeshPasses {
     /// Records the counting passes; afterwards `totals` holds each chunk's (vertices, indices).
     pub fn record_count(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, chunks: u32, timer: Option<&PassTimer>) {
         let d = &gpu.device;
-        let count = bind_buffers(d, "mc_count", &self.count.get_bind_group_layout(0), &[&self.table, s.density, s.point_info, s.block_sums]);
+        let count =
+            bind_buffers(d, "mc_count", &self.count.get_bind_group_layout(0), &[&self.table, s.density, s.point_info, s.block_sums]);
         let blocks = bind_buffers(d, "mc_blocks", &self.blocks.get_bind_group_layout(0), &[s.block_sums, s.totals]);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("mc count"), timestamp_writes: timer.and_then(|t| t.writes("mc_count")) });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("mc count"),
+            timestamp_writes: timer.and_then(|t| t.writes("mc_count")),
+        });
         pass.set_pipeline(&self.count);
         pass.set_bind_group(0, &count, &[]);
         pass.dispatch_workgroups(BLOCKS_PER_CHUNK, chunks, 1);
         drop(pass);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("mc blocks"), timestamp_writes: timer.and_then(|t| t.writes("mc_blocks")) });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("mc blocks"),
+            timestamp_writes: timer.and_then(|t| t.writes("mc_blocks")),
+        });
         pass.set_pipeline(&self.blocks);
         pass.set_bind_group(0, &blocks, &[]);
         pass.dispatch_workgroups(chunks.div_ceil(64), 1, 1);
     }
 
     /// Records the emit pass; the jobs must already hold each chunk's placement in the pool.
-    pub fn record_emit(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, t: &MeshTarget, chunks: u32, timer: Option<&PassTimer>) {
+    pub fn record_emit(
+        &self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        s: &MeshScratch,
+        t: &MeshTarget,
+        chunks: u32,
+        timer: Option<&PassTimer>,
+    ) {
         let layout = self.emit.get_bind_group_layout(0);
         let bind = bind_buffers(
             &gpu.device,
@@ -78,7 +93,10 @@ impl MeshPasses {
             &layout,
             &[&self.table, s.density, s.point_info, s.block_sums, s.jobs, t.vertices, t.indices, t.draws],
         );
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("mc emit"), timestamp_writes: timer.and_then(|t| t.writes("mc_emit")) });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("mc emit"),
+            timestamp_writes: timer.and_then(|t| t.writes("mc_emit")),
+        });
         pass.set_pipeline(&self.emit);
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups(BLOCKS_PER_CHUNK, chunks, 1);

@@ -129,7 +129,13 @@ impl MeshPool {
     }
 
     /// Places a mesh of the given size; the copies that growth needs are recorded in `encoder`.
-    pub fn allocate(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, vertices: u32, indices: u32) -> Result<MeshAllocation, PoolError> {
+    pub fn allocate(
+        &mut self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        vertices: u32,
+        indices: u32,
+    ) -> Result<MeshAllocation, PoolError> {
         let v = self.vertices.allocate(device, encoder, vertices)?;
         let i = self.indices.allocate(device, encoder, indices).inspect_err(|_| self.vertices.alloc.release(v.clone()))?;
         let d = self.draws.allocate(device, encoder, 1).inspect_err(|_| {

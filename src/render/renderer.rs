@@ -117,7 +117,10 @@ impl Renderer {
             stencil: Default::default(),
             bias: Default::default(),
         };
-        let pipeline = |shader: &shaders::Shader, layouts: &[Option<&wgpu::BindGroupLayout>], buffers: &[Option<wgpu::VertexBufferLayout>], write_depth: bool| {
+        let pipeline = |shader: &shaders::Shader,
+                        layouts: &[Option<&wgpu::BindGroupLayout>],
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        write_depth: bool| {
             let module = shader.module(d);
             let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(shader.name),
@@ -127,7 +130,12 @@ impl Renderer {
             d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(shader.name),
                 layout: Some(&layout),
-                vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers },
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
                 primitive: wgpu::PrimitiveState { cull_mode: write_depth.then_some(wgpu::Face::Back), ..Default::default() },
                 depth_stencil: Some(depth(write_depth)),
                 multisample: Default::default(),
@@ -175,7 +183,15 @@ impl Renderer {
     }
 
     /// Records the frame into `encoder`: the sky, then every chunk inside the view frustum.
-    pub fn render<'a>(&mut self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, target: &RenderTarget, camera: &Camera, chunks: impl IntoIterator<Item = &'a ChunkMesh>, pool: &MeshPool) -> FrameStats {
+    pub fn render<'a>(
+        &mut self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &RenderTarget,
+        camera: &Camera,
+        chunks: impl IntoIterator<Item = &'a ChunkMesh>,
+        pool: &MeshPool,
+    ) -> FrameStats {
         let view_proj = camera.view_proj(target.aspect());
         let look = self.look;
         let frame = FrameUniforms {

@@ -1,8 +1,8 @@
 //! The egui panels: read plain status values and edit plain settings; no GPU state lives here.
 
-use eframe::egui;
 use crate::render::Camera;
 use crate::render::renderer::FrameStats;
+use eframe::egui;
 
 /// Settings the person changes from the panel.
 #[derive(Clone, Debug, PartialEq)]

@@ -4,8 +4,8 @@
 //! its totals are mapped, so the window and the browser keep drawing meanwhile.
 
 use super::chunk::{ChunkCoord, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
-use crate::density::params::DensityParams;
 use crate::density::gpu::DensityPass;
+use crate::density::params::DensityParams;
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, GpuError, storage_buffer};
 use crate::mesh::gpu::{BLOCKS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
@@ -223,7 +223,13 @@ impl ChunkBuilder {
         }
     }
 
-    fn finish(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: Vec<ChunkCoord>, mapped: Result<(), wgpu::BufferAsyncError>) -> Result<Batch, BuildError> {
+    fn finish(
+        &mut self,
+        gpu: &Gpu,
+        pool: &mut MeshPool,
+        coords: Vec<ChunkCoord>,
+        mapped: Result<(), wgpu::BufferAsyncError>,
+    ) -> Result<Batch, BuildError> {
         mapped.map_err(|e| GpuError::Readback(e.to_string()))?;
         let totals = self
             .totals_staging
@@ -245,7 +251,13 @@ impl ChunkBuilder {
             } else {
                 match pool.allocate(&gpu.device, &mut encoder, vertices, indices) {
                     Ok(a) => {
-                        job = ChunkJob { vertex_base: a.vertices.start, index_base: a.indices.start, draw_slot: a.draw_slot, flags: 1, ..job };
+                        job = ChunkJob {
+                            vertex_base: a.vertices.start,
+                            index_base: a.indices.start,
+                            draw_slot: a.draw_slot,
+                            flags: 1,
+                            ..job
+                        };
                         Some(a)
                     }
                     Err(e) => {
@@ -273,7 +285,13 @@ impl ChunkBuilder {
 
     /// Builds a batch and waits for it (native: tests, renders, exports, benchmarks).
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn build_blocking(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: &[ChunkCoord], source: DensitySource) -> Result<Vec<ChunkMesh>, BuildError> {
+    pub fn build_blocking(
+        &mut self,
+        gpu: &Gpu,
+        pool: &mut MeshPool,
+        coords: &[ChunkCoord],
+        source: DensitySource,
+    ) -> Result<Vec<ChunkMesh>, BuildError> {
         let per_chunk = SAMPLES_PER_CHUNK as usize;
         if let DensitySource::Samples(s) = source
             && s.len() != coords.len() * per_chunk
@@ -291,7 +309,14 @@ impl ChunkBuilder {
     }
 
     #[cfg(not(target_arch = "wasm32"))]
-    fn build_each(&mut self, gpu: &Gpu, pool: &mut MeshPool, coords: &[ChunkCoord], source: DensitySource, built: &mut Vec<ChunkMesh>) -> Result<(), BuildError> {
+    fn build_each(
+        &mut self,
+        gpu: &Gpu,
+        pool: &mut MeshPool,
+        coords: &[ChunkCoord],
+        source: DensitySource,
+        built: &mut Vec<ChunkMesh>,
+    ) -> Result<(), BuildError> {
         let per_chunk = SAMPLES_PER_CHUNK as usize;
         for (i, batch) in coords.chunks(self.capacity.max(1)).enumerate() {
             let source = match source {

@@ -5,10 +5,9 @@ pub mod build;
 pub mod chunk;
 pub mod ring;
 
-use crate::density::params::DensityParams;
+use crate::density::params::{ColumnBounds, DensityParams};
 use crate::gpu::Gpu;
 use crate::mesh::pool::MeshPool;
-use crate::density::params::ColumnBounds;
 use build::{BuildError, ChunkBuilder, ChunkMesh, DensitySource};
 use chunk::{CHUNK_CELLS, ChunkCoord};
 use glam::{DVec3, Vec3};
@@ -50,28 +49,6 @@ impl BuildBudget {
         } else if last_frame_ms < target * 0.9 {
             self.chunks = (self.chunks + 1).min(self.max_chunks);
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_budget_grows_on_quick_frames_and_halves_on_slow_ones() {
-        let mut b = BuildBudget::default();
-        for _ in 0..10 {
-            b.adapt(10.0);
-        }
-        assert_eq!(b.chunks, 14);
-        b.adapt(40.0);
-        assert_eq!(b.chunks, 7);
-        // A slow machine whose frames all take 90 ms still generates: the target follows it.
-        let mut slow = BuildBudget::default();
-        for _ in 0..10 {
-            slow.adapt(90.0);
-        }
-        assert!(slow.chunks > 4);
     }
 }
 
@@ -129,7 +106,6 @@ impl World {
             columns: ColumnBounds::default(),
         }
     }
-
 
     /// The ring's centre for a camera: its chunk, but when the camera is high above the ground,
     /// low enough that the ground under it (down to its lowest point there) stays in the box.
@@ -295,5 +271,27 @@ pub struct WorldMemory {
 impl WorldMemory {
     pub fn total(&self) -> u64 {
         self.pool_reserved + self.scratch
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_budget_grows_on_quick_frames_and_halves_on_slow_ones() {
+        let mut b = BuildBudget::default();
+        for _ in 0..10 {
+            b.adapt(10.0);
+        }
+        assert_eq!(b.chunks, 14);
+        b.adapt(40.0);
+        assert_eq!(b.chunks, 7);
+        // A slow machine whose frames all take 90 ms still generates: the target follows it.
+        let mut slow = BuildBudget::default();
+        for _ in 0..10 {
+            slow.adapt(90.0);
+        }
+        assert!(slow.chunks > 4);
     }
 }

@@ -48,7 +48,10 @@ impl RingLayout {
     /// Lowest and highest chunk of the box around `centre` (inclusive).
     pub fn bounds(&self, centre: ChunkCoord) -> (IVec3, IVec3) {
         let c = centre.0;
-        (IVec3::new(c.x - self.radius, c.y - self.below, c.z - self.radius), IVec3::new(c.x + self.radius, c.y + self.above, c.z + self.radius))
+        (
+            IVec3::new(c.x - self.radius, c.y - self.below, c.z - self.radius),
+            IVec3::new(c.x + self.radius, c.y + self.above, c.z + self.radius),
+        )
     }
 
     pub fn contains(&self, centre: ChunkCoord, c: ChunkCoord) -> bool {

@@ -25,10 +25,7 @@ pub fn gpu_meshes(gpu: &Gpu, coords: &[ChunkCoord], source: DensitySource) -> Ve
 }
 
 pub fn read_back(gpu: &Gpu, pool: &MeshPool, built: &[ChunkMesh]) -> Vec<Mesh> {
-    built
-        .iter()
-        .map(|c| c.mesh.as_ref().map(|a| pool.read_mesh(gpu, a).expect("mesh reads back")).unwrap_or_default())
-        .collect()
+    built.iter().map(|c| c.mesh.as_ref().map(|a| pool.read_mesh(gpu, a).expect("mesh reads back")).unwrap_or_default()).collect()
 }
 
 /// CPU reference density of a chunk.
