@@ -29,14 +29,16 @@ fn axis_unit(axis: u32) -> vec3<i32> {
     return vec3<i32>(vec3<u32>(axis) == vec3<u32>(0u, 1u, 2u));
 }
 
-// Bit c: whether corner c of the cell at p is solid. The apron makes this valid for every grid
-// point, including those on the chunk's far faces, whose cells lie outside the chunk.
-fn corner_bits(chunk: u32, p: vec3<i32>) -> u32 {
+// The corner bits (bit c: corner c solid) of the cell at p that lie on its x = p.x + dx face.
+// The apron makes this valid for every grid point, including those on the chunk's far faces,
+// whose cells lie outside the chunk. The dx = 1 face of one cell, shifted right by one, is the
+// dx = 0 face of the next cell in x.
+fn face_bits(chunk: u32, p: vec3<i32>, dx: i32) -> u32 {
     var bits = 0u;
-    for (var c = 0u; c < 8u; c++) {
-        let corner = vec3<i32>(vec3<u32>(c & 1u, (c >> 1u) & 1u, (c >> 2u) & 1u));
+    for (var c = 0u; c < 4u; c++) {
+        let corner = vec3<i32>(dx, i32(c & 1u), i32(c >> 1u));
         if is_solid(sample_at(chunk, p + corner)) {
-            bits |= 1u << c;
+            bits |= 1u << (u32(dx) | ((c & 1u) << 1u) | ((c >> 1u) << 2u));
         }
     }
     return bits;

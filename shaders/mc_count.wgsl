@@ -21,13 +21,20 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
     var packed: array<u32, ITEMS>;
     var counts: array<vec4<u32>, ITEMS>;
     var total = vec4<u32>(0u);
+    // Along a run of points in x, each cell's far face is the next cell's near face: read it once.
+    var near_face = 0u;
     for (var k = 0u; k < ITEMS; k++) {
         let i = first + k;
         var c = vec4<u32>(0u);
         var info = 0u;
         if i < POINTS_PER_CHUNK {
             let p = point_of(i);
-            let bits = corner_bits(chunk, p);
+            if k == 0u || p.x == 0 {
+                near_face = face_bits(chunk, p, 0);
+            }
+            let far_face = face_bits(chunk, p, 1);
+            let bits = near_face | far_face;
+            near_face = far_face >> 1u;
             let mask = edge_mask(bits, p);
             let case_index = cell_case(bits, p);
             info = (mask << 12u) | (case_index << 16u);
