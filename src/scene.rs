@@ -8,7 +8,7 @@ use crate::render::{Camera, RenderTarget, Renderer};
 use crate::world::World;
 use crate::world::chunk::CHUNK_CELLS;
 use crate::world::ring::RingLayout;
-use glam::{DVec3, Vec3};
+use glam::DVec3;
 
 /// What a scene shows; parsed from the CLI, URL parameters or embed options.
 #[derive(Clone, Debug, PartialEq)]
@@ -27,7 +27,7 @@ impl Default for SceneOptions {
 
 /// A camera above the surface near `(x, z)`, looking out over the terrain.
 pub fn start_camera(density: &DensityParams, x: f64, z: f64) -> Camera {
-    let ground = (-256..=512).rev().find(|&y| density.eval(Vec3::new(x as f32, y as f32, z as f32)) > 0.0).unwrap_or(0);
+    let ground = density.ground_level(x as f32, z as f32).unwrap_or(0);
     Camera { position: DVec3::new(x, f64::from(ground) + 45.0, z), yaw: 0.6, pitch: -0.22, ..Camera::default() }
 }
 

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{assert_same_mesh, cpu_field, gpu, gpu_meshes};
+use common::{assert_same_mesh, gpu, gpu_meshes};
 use glam::{DVec3, Vec3};
 use std::collections::HashMap;
 use strata::density::params::DensityParams;
@@ -80,7 +80,7 @@ fn gpu_mesh_equals_cpu_mesh_for_terrain_chunks() {
         let field = &gpu_density[i * SAMPLES_PER_CHUNK as usize..(i + 1) * SAMPLES_PER_CHUNK as usize];
         assert_same_mesh(mesh, &mesh_chunk(field), 1e-4, &format!("terrain chunk {coord:?}"));
         // And the whole CPU path agrees in size with the GPU path.
-        let cpu = mesh_chunk(&cpu_field(&params, *coord));
+        let cpu = mesh_chunk(&params.chunk_field(*coord));
         let diff = cpu.triangle_count().abs_diff(mesh.triangle_count());
         assert!(diff <= 2, "chunk {coord:?}: CPU path {} vs GPU path {} triangles", cpu.triangle_count(), mesh.triangle_count());
         surfaced += usize::from(mesh.triangle_count() > 0);
@@ -107,8 +107,7 @@ fn sphere_mesh(radius: f32, centre: Vec3) -> ExportMesh {
     let gpu = gpu();
     let params =
         DensityParams::parse(&format!("sphere:radius={radius},x={},y={},z={}", centre.x, centre.y, centre.z), 0).expect("a valid sphere");
-    let coords: Vec<ChunkCoord> =
-        (-1..=0).flat_map(|z| (-1..=0).flat_map(move |y| (-1..=0).map(move |x| ChunkCoord::new(x, y, z)))).collect();
+    let coords: Vec<ChunkCoord> = ChunkCoord::all_in(glam::IVec3::splat(-1), glam::IVec3::ZERO).collect();
     let meshes = gpu_meshes(&gpu, &coords, DensitySource::Generate(&params));
     let chunks: Vec<(ChunkCoord, Mesh)> = coords.into_iter().zip(meshes).collect();
     assert!(chunks.iter().all(|(_, m)| m.triangle_count() > 0), "the sphere crosses all 8 chunks");
@@ -190,8 +189,7 @@ fn chunks_a_million_voxels_out_are_seamless_too() {
 fn an_exported_region_has_no_cracks_inside() {
     let gpu = gpu();
     let params = DensityParams::terrain(9);
-    let coords: Vec<ChunkCoord> =
-        (-1..=1).flat_map(|z| (-1..=1).flat_map(move |y| (-1..=1).map(move |x| ChunkCoord::new(x, y, z)))).collect();
+    let coords: Vec<ChunkCoord> = ChunkCoord::all_in(glam::IVec3::splat(-1), glam::IVec3::ONE).collect();
     let meshes = gpu_meshes(&gpu, &coords, DensitySource::Generate(&params));
     let mesh = ExportMesh::weld(&coords.iter().copied().zip(meshes).collect::<Vec<_>>());
     let (lo, hi) = (DVec3::splat(-32.0), DVec3::splat(64.0));

@@ -17,7 +17,7 @@ fn compare(spec: &str, coords: &[ChunkCoord]) {
     let got: Vec<f32> =
         strata::gpu::readback::read_pod(&gpu, builder.density_buffer(), 0, (coords.len() * n) as u64).expect("density reads back");
     for (i, coord) in coords.iter().enumerate() {
-        let want = common::cpu_field(&params, *coord);
+        let want = params.chunk_field(*coord);
         for (k, (g, w)) in got[i * n..(i + 1) * n].iter().zip(&want).enumerate() {
             let tol = 2e-4 * w.abs().max(1.0);
             assert!((g - w).abs() <= tol, "{spec} chunk {coord:?} sample {k}: GPU {g} vs CPU {w}");

@@ -12,7 +12,6 @@ use crate::world::build::{ChunkBuilder, DensitySource, PASS_NAMES};
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord};
 use fast_surface_nets::ndshape::ConstShape3u32;
 use fast_surface_nets::{SurfaceNetsBuffer, surface_nets};
-use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -27,7 +26,7 @@ fn surface_chunks(density: &DensityParams, count: usize) -> Vec<ChunkCoord> {
         .map(|i| {
             let (x, z) = (i % side - side / 2, i / side - side / 2);
             let (cx, cz) = ((x as f32 + 0.5) * cells, (z as f32 + 0.5) * cells);
-            let ground: i32 = (-512..=512).rev().find(|&y| density.eval(Vec3::new(cx, y as f32, cz)) > 0.0).unwrap_or(0);
+            let ground = density.ground_level(cx, cz).unwrap_or(0);
             ChunkCoord::new(x, ground.div_euclid(CHUNK_CELLS as i32), z)
         })
         .collect()
@@ -37,12 +36,6 @@ fn time_ms(f: impl FnOnce()) -> f64 {
     let t = Instant::now();
     f();
     t.elapsed().as_secs_f64() * 1e3
-}
-
-fn cpu_field(density: &DensityParams, c: ChunkCoord) -> Vec<f32> {
-    let mut field = Vec::new();
-    density.fill_chunk(c, &mut field);
-    field
 }
 
 fn cpu_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>) -> crate::mesh::Mesh {
@@ -99,7 +92,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let mut pool = MeshPool::new(&gpu.device, 1 << 22, 1 << 24, coords.len() as u32);
     let mut fields = Vec::new();
     for &c in &coords {
-        fields.extend(cpu_field(density, c));
+        fields.extend(density.chunk_field(c));
     }
     let timed = builder.enable_pass_timing(&gpu);
     let generate = DensitySource::Generate(density);

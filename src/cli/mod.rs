@@ -223,7 +223,7 @@ pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
     if count > 4096 {
         return Err(usage(format!("the export region holds {count} chunks; at most 4096 can be exported at once")));
     }
-    Ok((lo.z..=hi.z).flat_map(|z| (lo.y..=hi.y).flat_map(move |y| (lo.x..=hi.x).map(move |x| ChunkCoord::new(x, y, z)))).collect())
+    Ok(ChunkCoord::all_in(lo, hi).collect())
 }
 
 fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {

@@ -206,6 +206,11 @@ impl DensityParams {
         self.eval_in_column(p, self.column_height(p.x, p.z))
     }
 
+    /// The highest solid integer height in the column at `(x, z)`, searched within ±512 voxels.
+    pub fn ground_level(&self, x: f32, z: f32) -> Option<i32> {
+        (-512..=512).rev().find(|&y| self.eval(Vec3::new(x, y as f32, z)) > 0.0)
+    }
+
     /// The heightmap surface of the column at `(x, z)` (terrain only; presets ignore it).
     pub fn column_height(&self, x: f32, z: f32) -> f32 {
         if self.kind() != DensityKind::Terrain {
@@ -296,6 +301,13 @@ impl DensityParams {
             }
         }
         range
+    }
+
+    /// The chunk's samples in a new buffer (see [`fill_chunk`](Self::fill_chunk)).
+    pub fn chunk_field(&self, coord: ChunkCoord) -> Vec<f32> {
+        let mut field = Vec::new();
+        self.fill_chunk(coord, &mut field);
+        field
     }
 
     /// Fills `out` with the chunk's samples, apron included (the CPU reference of the density pass).

@@ -31,6 +31,11 @@ impl ChunkCoord {
         self.0.as_dvec3() * f64::from(CHUNK_CELLS)
     }
 
+    /// Every chunk of the box `lo..=hi`, x fastest.
+    pub fn all_in(lo: IVec3, hi: IVec3) -> impl Iterator<Item = ChunkCoord> {
+        (lo.z..=hi.z).flat_map(move |z| (lo.y..=hi.y).flat_map(move |y| (lo.x..=hi.x).map(move |x| ChunkCoord::new(x, y, z))))
+    }
+
     /// The chunk containing a world position.
     pub fn containing(p: DVec3) -> Self {
         let c = (p / f64::from(CHUNK_CELLS)).floor();

@@ -62,7 +62,7 @@ impl RingLayout {
     /// Every chunk of the box around `centre`.
     pub fn chunks(&self, centre: ChunkCoord) -> impl Iterator<Item = ChunkCoord> {
         let (lo, hi) = self.bounds(centre);
-        (lo.z..=hi.z).flat_map(move |z| (lo.y..=hi.y).flat_map(move |y| (lo.x..=hi.x).map(move |x| ChunkCoord::new(x, y, z))))
+        ChunkCoord::all_in(lo, hi)
     }
 
     /// The chunks that enter when the box moves from `from` to `to` (all of them from `None`).

@@ -1,7 +1,6 @@
 //! Shared by the native tests: the lavapipe device, and meshing helpers.
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
-use strata::density::params::DensityParams;
 use strata::gpu::Gpu;
 use strata::mesh::Mesh;
 use strata::mesh::pool::MeshPool;
@@ -26,13 +25,6 @@ pub fn gpu_meshes(gpu: &Gpu, coords: &[ChunkCoord], source: DensitySource) -> Ve
 
 pub fn read_back(gpu: &Gpu, pool: &MeshPool, built: &[ChunkMesh]) -> Vec<Mesh> {
     built.iter().map(|c| c.mesh.as_ref().map(|a| pool.read_mesh(gpu, a).expect("mesh reads back")).unwrap_or_default()).collect()
-}
-
-/// CPU reference density of a chunk.
-pub fn cpu_field(params: &DensityParams, coord: ChunkCoord) -> Vec<f32> {
-    let mut field = Vec::new();
-    params.fill_chunk(coord, &mut field);
-    field
 }
 
 /// Asserts two meshes are the same: vertices in the same order within `tol`, identical indices.
