@@ -1,5 +1,6 @@
 // Density pass: one invocation per column of samples of every chunk in the batch (apron
-// included), so the 2D heightmap is evaluated once per column. The GPU twin of
+// included), so the 2D heightmap is evaluated once per column; chunk i writes the density slot
+// its job names (coord.w): a batch's own buffer, or the editor's density cache. The GPU twin of
 // DensityParams::fill_chunk in src/density/params.rs. Positive is solid.
 
 struct DensityParams {
@@ -97,7 +98,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if params.kind == DENSITY_TERRAIN {
         height = column_height(vec2<f32>(f32(base.x), f32(base.z)));
     }
-    let first = chunk * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
+    let first = u32(jobs[chunk].coord.w) * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
     for (var y = 0u; y < CHUNK_SAMPLES; y++) {
         let p = vec3<f32>(base + vec3<i32>(0, i32(y), 0));
         density[first + CHUNK_SAMPLES * y] = density_at(p, height);

@@ -10,6 +10,10 @@ struct Frame {
     sky_horizon: vec4<f32>,
     // x: fog start, y: fog end (distance from the camera).
     fog: vec4<f32>,
+    // The brush preview: centre relative to the camera, radius (0: none).
+    brush: vec4<f32>,
+    // Its colour; w: 1 for a cube, 0 for a sphere.
+    brush_style: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;

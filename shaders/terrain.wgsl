@@ -51,14 +51,32 @@ fn ground_color(n: vec3<f32>, height: f32, detail: vec3<f32>) -> vec3<f32> {
     return mix(c, snow, snowy) * (0.93 + 0.14 * grain);
 }
 
+// How strongly the brush preview marks this point: a bright rim where the brush's surface meets
+// the terrain, a light tint inside.
+fn brush_mark(relative: vec3<f32>, dist: f32) -> f32 {
+    let r = frame.brush.w;
+    if r <= 0.0 {
+        return 0.0;
+    }
+    let q = relative - frame.brush.xyz;
+    var d = length(q);
+    if frame.brush_style.w > 0.5 {
+        d = max(abs(q.x), max(abs(q.y), abs(q.z)));
+    }
+    let width = max(0.3, dist * 0.004);
+    let rim = 1.0 - smoothstep(0.0, width, abs(d - r));
+    return max(rim * 0.85, select(0.0, 0.2, d < r));
+}
+
 @fragment
 fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
     let n = normalize(in.normal);
     let sun = max(dot(n, frame.sun_dir.xyz), 0.0);
     // Hemisphere ambient: sky from above, warm bounce from below.
     let ambient = mix(vec3<f32>(0.11, 0.09, 0.07), vec3<f32>(0.30, 0.36, 0.45), n.y * 0.5 + 0.5);
-    let lit = ground_color(n, in.height, in.detail) * (vec3<f32>(1.25, 1.12, 0.95) * sun + ambient);
+    var lit = ground_color(n, in.height, in.detail) * (vec3<f32>(1.25, 1.12, 0.95) * sun + ambient);
     let dist = length(in.relative);
+    lit = mix(lit, frame.brush_style.rgb, brush_mark(in.relative, dist));
     let fog = smoothstep(frame.fog.x, frame.fog.y, dist);
     let color = mix(lit, sky_color(in.relative / max(dist, 1e-4)), fog);
     return vec4<f32>(color, 1.0);

@@ -1,8 +1,12 @@
-//! The frame loop inside eframe (window and browser): advance generation, move the camera, render
-//! the scene into its offscreen target, and show it with the panels.
+//! The frame loop inside eframe (window and browser): advance generation, move the camera,
+//! sculpt where the cursor points, render the scene into its offscreen target, and show it with
+//! the panels.
 
+use crate::edit::brush::{BRUSH_RATE, BrushMode, Dab, Plane, RADIUS_RANGE};
+use crate::edit::pick::{Hit, Picker};
 use crate::gpu::Gpu;
 use crate::render::RenderTarget;
+use crate::render::renderer::BrushPreview;
 use crate::scene::{Scene, SceneOptions};
 use crate::ui::{self, Controls, Status};
 use eframe::egui;
@@ -13,9 +17,38 @@ pub struct StrataApp {
     scene: Scene,
     target: Option<(RenderTarget, egui::TextureId)>,
     controls: Controls,
+    picker: Picker,
+    /// The terrain under the cursor, from the last pick.
+    hover: Option<Hit>,
+    /// Flatten's plane, fixed at the stroke's first hit.
+    stroke_plane: Option<Plane>,
     frames: u64,
     frame_ms: f32,
     errors: Vec<String>,
+}
+
+/// What a frame reports to the page (browser tests read it from the body's data attributes).
+#[derive(Clone, Debug, Default)]
+pub struct FrameReport<'a> {
+    pub frames: u64,
+    pub ready: bool,
+    pub position: glam::DVec3,
+    pub triangles: u64,
+    pub undo_steps: usize,
+    pub redo_steps: usize,
+    /// Whether the cursor is on the terrain.
+    pub hit: bool,
+    pub error: Option<&'a str>,
+}
+
+/// The preview colour of each mode.
+fn mode_color(mode: BrushMode) -> Vec3 {
+    match mode {
+        BrushMode::Raise => Vec3::new(0.35, 0.95, 0.45),
+        BrushMode::Dig => Vec3::new(1.0, 0.45, 0.25),
+        BrushMode::Smooth => Vec3::new(0.4, 0.7, 1.0),
+        BrushMode::Flatten => Vec3::new(1.0, 0.9, 0.3),
+    }
 }
 
 /// The eframe wgpu configuration: the same device limits as headless runs (WebGPU defaults).
@@ -32,7 +65,74 @@ impl StrataApp {
         log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
         cc.egui_ctx.set_theme(egui::Theme::Dark);
         let scene = Scene::new(&gpu, options);
-        Ok(Self { gpu, scene, target: None, controls: Controls::default(), frames: 0, frame_ms: 0.0, errors: Vec::new() })
+        let picker = Picker::new(&gpu);
+        Ok(Self {
+            gpu,
+            scene,
+            target: None,
+            controls: Controls::default(),
+            picker,
+            hover: None,
+            stroke_plane: None,
+            frames: 0,
+            frame_ms: 0.0,
+            errors: Vec::new(),
+        })
+    }
+
+    /// The brush: held left button sculpts at the cursor, Alt inverts raise/dig, the wheel or
+    /// `[` `]` size it, Ctrl+Z / Ctrl+Shift+Z (or Ctrl+Y) undo and redo.
+    fn sculpt(&mut self, ui: &egui::Ui, response: &egui::Response, dt: f32) {
+        use egui::{Key, KeyboardShortcut, Modifiers};
+        let brush = &mut self.controls.brush;
+        let (scroll, grow, shrink, invert) = ui.input(|i| {
+            let scroll = if response.hovered() { i.smooth_scroll_delta.y } else { 0.0 };
+            (scroll, i.key_pressed(Key::CloseBracket), i.key_pressed(Key::OpenBracket), i.modifiers.alt)
+        });
+        let factor = (scroll * 0.003).exp() * if grow { 1.25 } else { 1.0 } / if shrink { 1.25 } else { 1.0 };
+        brush.radius = (brush.radius * factor).clamp(*RADIUS_RANGE.start(), *RADIUS_RANGE.end());
+        let redo = ui.input_mut(|i| {
+            i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z))
+                || i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Y))
+        });
+        let undo = ui.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Z)));
+        let edits = &mut self.scene.world.edits;
+        if undo || std::mem::take(&mut self.controls.undo) {
+            edits.undo();
+        }
+        if redo || std::mem::take(&mut self.controls.redo) {
+            edits.redo();
+        }
+        let mode = if invert { brush.mode.inverted() } else { brush.mode };
+        let held = response.is_pointer_button_down_on() && ui.input(|i| i.pointer.primary_down());
+        if !held {
+            edits.end_stroke();
+            self.stroke_plane = None;
+        }
+        let over = response.hovered() || held;
+        self.scene.renderer.brush = self.hover.filter(|_| over).map(|h| BrushPreview {
+            centre: h.position,
+            radius: brush.radius,
+            cube: brush.shape == crate::edit::brush::BrushShape::Cube,
+            color: mode_color(mode),
+        });
+        let Some(hit) = self.hover.filter(|_| held) else { return };
+        if !edits.is_stroking() {
+            edits.begin_stroke();
+            let normal = if self.controls.flatten_level { Vec3::Y } else { hit.normal };
+            self.stroke_plane = Some(Plane { point: hit.position, normal });
+        }
+        let dab = Dab {
+            brush: crate::edit::brush::Brush { mode, ..*brush },
+            centre: hit.position,
+            amount: brush.strength * BRUSH_RATE * dt,
+            plane: self.stroke_plane,
+        };
+        match self.scene.world.dab(&self.gpu, &dab) {
+            // The undo or redo asked for first is still landing: this frame's dab waits.
+            Ok(()) | Err(crate::edit::EditError::Undoing) => {}
+            Err(e) => self.errors.push(e.to_string()),
+        }
     }
 
     fn fly(&mut self, ui: &egui::Ui, look: egui::Vec2, dt: f32) {
@@ -56,8 +156,9 @@ impl StrataApp {
         cam.position += (dir.normalize_or_zero() * speed * dt).as_dvec3();
     }
 
-    /// Renders the scene at `size` physical pixels and returns the texture egui shows.
-    fn render_scene(&mut self, frame: &eframe::Frame, size: [u32; 2]) -> Option<egui::TextureId> {
+    /// Renders the scene at `size` physical pixels and returns the texture egui shows; picks the
+    /// terrain under `cursor` (physical pixels in the image) from the frame's depth.
+    fn render_scene(&mut self, frame: &eframe::Frame, size: [u32; 2], cursor: Option<[u32; 2]>) -> Option<egui::TextureId> {
         let rs = frame.wgpu_render_state()?;
         let stale = self.target.as_ref().is_none_or(|(t, _)| [t.width, t.height] != size);
         if stale {
@@ -75,7 +176,11 @@ impl StrataApp {
         let (target, id) = self.target.as_ref()?;
         let mut encoder = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
         self.scene.render(&self.gpu, &mut encoder, target);
+        if let Some(pixel) = cursor {
+            self.picker.request(&self.gpu, &mut encoder, target, &self.scene.camera, pixel);
+        }
         self.gpu.queue.submit([encoder.finish()]);
+        self.picker.submitted();
         Some(*id)
     }
 }
@@ -84,11 +189,10 @@ impl eframe::App for StrataApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let dt = ui.input(|i| i.stable_dt).min(0.1);
         self.frame_ms = self.frame_ms * 0.9 + dt * 1000.0 * 0.1;
-        self.scene.world.budget.adapt(dt * 1000.0);
-        let (position, forward) = (self.scene.camera.position, self.scene.camera.forward());
-        if let Err(e) = self.scene.world.update(&self.gpu, position, forward) {
-            self.errors.push(e.to_string());
+        if let Some(hit) = self.picker.poll() {
+            self.hover = hit;
         }
+        self.scene.world.budget.adapt(dt * 1000.0);
         self.errors.extend(self.gpu.errors.take());
         // The panel shows the latest few; an error repeated every frame must not grow without bound.
         let excess = self.errors.len().saturating_sub(8);
@@ -101,6 +205,7 @@ impl eframe::App for StrataApp {
             triangles: self.scene.world.triangles(),
             drawn: self.scene.last_frame,
             memory: self.scene.world.memory(),
+            edits: self.scene.world.edits.stats(),
             camera: self.scene.camera,
             errors: &self.errors,
         };
@@ -117,19 +222,36 @@ impl eframe::App for StrataApp {
             if response.hovered() || response.has_focus() {
                 self.fly(ui, look, dt);
             }
-            if let Some(id) = self.render_scene(frame, pixels) {
+            self.sculpt(ui, &response, dt);
+            let cursor = response.hover_pos().or(response.interact_pointer_pos()).map(|p| {
+                let d = (p - rect.min) * ppp;
+                [d.x.max(0.0) as u32, d.y.max(0.0) as u32]
+            });
+            if cursor.is_none() {
+                self.hover = None;
+            }
+            // After the brush, so a dab's chunks start re-meshing this frame and show in the next.
+            let (position, forward) = (self.scene.camera.position, self.scene.camera.forward());
+            if let Err(e) = self.scene.world.update(&self.gpu, position, forward) {
+                self.errors.push(e.to_string());
+            }
+            if let Some(id) = self.render_scene(frame, pixels, cursor) {
                 let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
                 ui.painter().image(id, rect, uv, egui::Color32::WHITE);
             }
         });
         self.frames += 1;
         #[cfg(target_arch = "wasm32")]
-        crate::web::report_frame(
-            self.frames,
-            self.scene.world.is_complete(),
-            self.scene.camera.position,
-            self.errors.last().map(String::as_str),
-        );
+        crate::web::report_frame(&FrameReport {
+            frames: self.frames,
+            ready: self.scene.world.is_complete(),
+            position: self.scene.camera.position,
+            triangles: self.scene.world.triangles(),
+            undo_steps: self.scene.world.edits.stats().undo_steps,
+            redo_steps: self.scene.world.edits.stats().redo_steps,
+            hit: self.hover.is_some(),
+            error: self.errors.last().map(String::as_str),
+        });
         ui.ctx().request_repaint();
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod app;
 pub mod density;
+pub mod edit;
 pub mod gpu;
 pub mod mesh;
 pub mod render;

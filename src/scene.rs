@@ -57,7 +57,7 @@ impl Scene {
 
     /// Builds the whole world, renders one frame and reads it back as RGBA8 (headless).
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn render_headless(&mut self, gpu: &Gpu, width: u32, height: u32) -> Result<Vec<u8>, crate::world::build::BuildError> {
+    pub fn render_headless(&mut self, gpu: &Gpu, width: u32, height: u32) -> Result<Vec<u8>, crate::world::WorldError> {
         self.world.build_all(gpu, self.camera.position)?;
         let target = RenderTarget::new(gpu, width, height);
         let mut encoder = gpu.device.create_command_encoder(&Default::default());

@@ -58,12 +58,22 @@ pub fn show_message(message: &str) {
 }
 
 /// Called once a frame: lets a page (and the browser tests) see that frames are being drawn.
-pub fn report_frame(frames: u64, world_ready: bool, position: glam::DVec3, error: Option<&str>) {
+pub fn report_frame(r: &crate::app::FrameReport) {
     let Some(body) = body() else { return };
-    let _ = body.set_attribute("data-strata-frames", &frames.to_string());
-    let _ = body.set_attribute("data-strata-position", &format!("{:.1},{:.1},{:.1}", position.x, position.y, position.z));
-    let _ = body.set_attribute("data-strata-ready", if world_ready { "true" } else { "false" });
-    if let Some(e) = error {
+    let p = r.position;
+    let attributes = [
+        ("data-strata-frames", r.frames.to_string()),
+        ("data-strata-position", format!("{:.1},{:.1},{:.1}", p.x, p.y, p.z)),
+        ("data-strata-ready", r.ready.to_string()),
+        ("data-strata-triangles", r.triangles.to_string()),
+        ("data-strata-undo", r.undo_steps.to_string()),
+        ("data-strata-redo", r.redo_steps.to_string()),
+        ("data-strata-hit", r.hit.to_string()),
+    ];
+    for (k, v) in attributes {
+        let _ = body.set_attribute(k, &v);
+    }
+    if let Some(e) = r.error {
         show_message(e);
     }
 }

@@ -130,3 +130,71 @@ fn export_writes_a_consistent_gltf_binary_and_obj() {
     assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), vertices, "same welded sphere as the .glb");
     assert_eq!(text.lines().filter(|l| l.starts_with("f ")).count(), indices / 3);
 }
+
+#[test]
+fn scripted_edits_sculpt_renders_and_exports_and_bad_scripts_exit_2() {
+    let dir = out_dir();
+    let strokes = dir.join("strokes.json");
+    // A dig right through the sphere's surface at the top, and a raise on its side.
+    std::fs::write(
+        &strokes,
+        r#"[{"mode": "dig", "centre": [0, 20, 0], "radius": 8, "strength": 4, "steps": 3},
+            {"mode": "raise", "shape": "cube", "centre": [20, 0, 0], "radius": 5, "strength": 3, "steps": 2}]"#,
+    )
+    .expect("writes the script");
+    let export = |edits: Option<&Path>, name: &str| {
+        let out = dir.join(name);
+        let mut args = vec!["export", "--density", "sphere:radius=20", "--out", out.to_str().unwrap(), "--chunks", "-1,-1,-1:0,0,0"];
+        if let Some(e) = edits {
+            args.extend(["--edits", e.to_str().unwrap()]);
+        }
+        let o = strata(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(out).expect("the OBJ exists")
+    };
+    let plain = export(None, "plain.obj");
+    let sculpted = export(Some(&strokes), "sculpted.obj");
+    let highest = |obj: &str| {
+        obj.lines().filter_map(|l| l.strip_prefix("v ")).filter_map(|v| v.split(' ').nth(1)?.parse::<f64>().ok()).fold(f64::MIN, f64::max)
+    };
+    assert!((highest(&plain) - 20.0).abs() < 0.5, "the plain sphere reaches y = 20");
+    assert!(highest(&sculpted) < 19.0, "the dig lowers the top to {}", highest(&sculpted));
+    let png = dir.join("sculpted.png");
+    let o = strata(&[
+        "render",
+        "--density",
+        "sphere:radius=20",
+        "--at",
+        "0,45,30",
+        "--look",
+        "0,-50",
+        "--edits",
+        strokes.to_str().unwrap(),
+        "--out",
+        png.to_str().unwrap(),
+        "--width",
+        "160",
+        "--height",
+        "90",
+        "--radius",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(png.exists());
+
+    let bad = dir.join("bad.json");
+    for (text, expected) in [
+        (r#"[{"mode": "dig", "centre": [0, 0, 0], "radius": 99}]"#, "stroke 1 of"),
+        (r#"[{"mode": "dig""#, "is not a valid list of strokes"),
+    ] {
+        std::fs::write(&bad, text).expect("writes the script");
+        let never = dir.join("never-edited.png");
+        let o = strata(&["render", "--edits", bad.to_str().unwrap(), "--out", never.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(error_line(&o).contains(expected), "{}", error_line(&o));
+        assert!(!never.exists());
+    }
+    let o = strata(&["render", "--edits", "/no/such/strokes.json"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(error_line(&o).contains("cannot read the strokes file"), "{}", error_line(&o));
+}

@@ -3,7 +3,9 @@
 
 use std::mem::{offset_of, size_of};
 use strata::density::params::DensityParams;
-use strata::gpu::shaders::{ALL, DENSITY, MC_EMIT, SKY, TERRAIN};
+use strata::edit::brush::DabUniform;
+use strata::edit::pick::PickRegion;
+use strata::gpu::shaders::{ALL, BRUSH, BRUSH_STORE, DENSITY, MC_EMIT, PICK, SKY, TERRAIN};
 use strata::render::renderer::{ChunkDraw, FrameUniforms};
 use strata::world::build::ChunkJob;
 
@@ -75,10 +77,19 @@ fn density_params_match_their_rust_twin() {
     assert_layout(
         &module(&SKY),
         "Frame",
-        fields!(FrameUniforms: view_proj, inv_view_proj, sun_dir, sky_zenith, sky_horizon, fog),
+        fields!(FrameUniforms: view_proj, inv_view_proj, sun_dir, sky_zenith, sky_horizon, fog, brush, brush_style),
         size_of::<FrameUniforms>(),
     );
     assert_layout(&module(&TERRAIN), "ChunkDraw", fields!(ChunkDraw: origin, wrapped), size_of::<ChunkDraw>());
+    assert_layout(&module(&PICK), "PickRegion", fields!(PickRegion: origin, extent), size_of::<PickRegion>());
+    for shader in [&BRUSH, &BRUSH_STORE] {
+        assert_layout(
+            &module(shader),
+            "Dab",
+            fields!(DabUniform: box_lo, box_size, table_lo, table_size, centre, plane, mode, shape, amount, limit),
+            size_of::<DabUniform>(),
+        );
+    }
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! Benchmarks: commands that print figures measured in one run, so ratios are honest on a noisy
 //! shared machine. Steady-state figures are medians over batches; pipeline creation is separate.
 
+mod edit;
 mod flight;
 mod mesh;
 
@@ -13,12 +14,15 @@ pub enum Benchmark {
     Mesh,
     /// Fly over the terrain at a fixed speed: frame times, stalls, chunks per crossing, memory.
     Flight,
+    /// Sculpt at a corner of 8 chunks: stroke-to-visible latency, and frame time while dragging.
+    Edit,
 }
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     match args.what {
         Benchmark::Mesh => mesh::run(density, args),
         Benchmark::Flight => flight::run(density, args),
+        Benchmark::Edit => edit::run(density, args),
     }
 }
 

@@ -2,11 +2,14 @@
 //! Every bad argument becomes one sentence on stderr and exit status 2; GPU failures exit 1.
 
 use crate::density::params::{DensityError, DensityParams};
+use crate::edit::script::{self, ScriptError};
+use crate::edit::{EditError, Editor};
 use crate::export::{ExportError, ExportMesh};
 use crate::gpu::{Gpu, GpuError};
 use crate::render::Camera;
 use crate::scene::{Scene, SceneOptions, start_camera};
 use crate::world::BATCH_CHUNKS;
+use crate::world::WorldError;
 use crate::world::build::BuildError;
 use crate::world::chunk::ChunkCoord;
 use crate::world::ring::RingLayout;
@@ -60,6 +63,9 @@ pub struct RenderArgs {
     /// Chunks rendered in each horizontal direction around the camera.
     #[arg(long, default_value_t = 8)]
     pub radius: i32,
+    /// Sculpt first: a JSON list of strokes (see `src/edit/script.rs`).
+    #[arg(long)]
+    pub edits: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -74,6 +80,9 @@ pub struct ExportArgs {
     pub centre: Option<String>,
     #[arg(long)]
     pub radius: Option<i32>,
+    /// Sculpt first: a JSON list of strokes (see `src/edit/script.rs`).
+    #[arg(long)]
+    pub edits: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -107,6 +116,12 @@ pub enum CliError {
     #[error(transparent)]
     Build(#[from] BuildError),
     #[error(transparent)]
+    World(#[from] WorldError),
+    #[error(transparent)]
+    Edit(#[from] EditError),
+    #[error(transparent)]
+    Script(#[from] ScriptError),
+    #[error(transparent)]
     Export(#[from] ExportError),
     #[error("cannot write `{path}`: {reason}")]
     Write { path: String, reason: String },
@@ -118,7 +133,7 @@ impl CliError {
     /// 2 for input the person can fix, 1 for everything else.
     pub fn exit_code(&self) -> u8 {
         match self {
-            Self::Usage(_) | Self::Density(_) | Self::Export(ExportError::UnknownFormat(_)) => 2,
+            Self::Usage(_) | Self::Density(_) | Self::Script(_) | Self::Export(ExportError::UnknownFormat(_)) => 2,
             _ => 1,
         }
     }
@@ -179,9 +194,13 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
     }
     let density = world.density()?;
     let camera = camera(&density, args.at.as_deref(), args.look.as_deref())?;
+    let strokes = args.edits.as_deref().map(script::load).transpose()?;
     let layout = RingLayout { radius: args.radius, ..RingLayout::default() };
     let gpu = Gpu::headless(false)?;
     let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera) });
+    if let Some(strokes) = &strokes {
+        scene.world.apply_strokes(&gpu, strokes)?;
+    }
     let rgba = scene.render_headless(&gpu, args.width, args.height)?;
     image::save_buffer(&args.out, &rgba, args.width, args.height, image::ColorType::Rgba8)
         .map_err(|e| CliError::Write { path: args.out.display().to_string(), reason: e.to_string() })?;
@@ -230,8 +249,13 @@ fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
     let density = world.density()?;
     crate::export::MeshFormat::from_path(&args.out)?;
     let coords = export_region(args)?;
+    let strokes = args.edits.as_deref().map(script::load).transpose()?;
     let gpu = Gpu::headless(false)?;
-    let meshes = crate::export::mesh_region(&gpu, &density, &coords)?;
+    let mut editor = Editor::new(&gpu, &density);
+    if let Some(strokes) = &strokes {
+        script::apply(&gpu, &mut editor, strokes)?;
+    }
+    let meshes = crate::export::mesh_region(&gpu, &density, &coords, &mut editor)?;
     let mesh = ExportMesh::weld(&meshes);
     mesh.write(&args.out)?;
     println!(

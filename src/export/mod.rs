@@ -91,18 +91,30 @@ impl ExportMesh {
     }
 }
 
-/// Generates and meshes `coords` on the GPU and reads every mesh back.
+/// Meshes `coords` on the GPU — generated, or edited density from `editor` — and reads every
+/// mesh back.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn mesh_region(
     gpu: &crate::gpu::Gpu,
     density: &crate::density::params::DensityParams,
     coords: &[ChunkCoord],
-) -> Result<Vec<(ChunkCoord, Mesh)>, crate::world::build::BuildError> {
+    editor: &mut crate::edit::Editor,
+) -> Result<Vec<(ChunkCoord, Mesh)>, crate::world::WorldError> {
     use crate::mesh::pool::MeshPool;
     use crate::world::build::{ChunkBuilder, DensitySource};
     let mut pool = MeshPool::new(&gpu.device, 1 << 20, 1 << 22, 256);
     let mut builder = ChunkBuilder::new(gpu, crate::world::BATCH_CHUNKS);
-    let built = builder.build_blocking(gpu, &mut pool, coords, DensitySource::Generate(density))?;
+    let (edited, generated): (Vec<ChunkCoord>, Vec<ChunkCoord>) = coords.iter().partition(|&&c| editor.has_edits(c));
+    let mut built = builder.build_blocking(gpu, &mut pool, &generated, DensitySource::Generate(density))?;
+    for part in edited.chunks(builder.capacity()) {
+        let slots = editor.slots_for(gpu, part)?;
+        built.extend(builder.build_blocking(
+            gpu,
+            &mut pool,
+            part,
+            DensitySource::Slots { buffer: editor.cache_buffer(), slots: &slots },
+        )?);
+    }
     let mut out = Vec::new();
     for chunk in built {
         if let Some(a) = &chunk.mesh {

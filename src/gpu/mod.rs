@@ -177,3 +177,28 @@ pub fn compute_pipeline(device: &wgpu::Device, shader: &shaders::Shader) -> wgpu
         cache: None,
     })
 }
+
+/// A buffer mapping for reading, on its way: started after the submit that fills the buffer,
+/// checked once a frame, so nothing waits for it.
+#[derive(Clone, Debug, Default)]
+pub struct PendingMap(Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>);
+
+impl PendingMap {
+    /// Starts mapping the first `bytes` of `buffer` (`MAP_READ`).
+    pub fn read(buffer: &wgpu::Buffer, bytes: u64) -> Self {
+        let pending = Self::default();
+        let slot = pending.0.clone();
+        buffer.map_async(wgpu::MapMode::Read, ..bytes, move |r| {
+            if let Ok(mut s) = slot.lock() {
+                *s = Some(r);
+            }
+        });
+        pending
+    }
+
+    /// The mapping's outcome once it has arrived (once).
+    pub fn take(&self) -> Option<Result<(), GpuError>> {
+        let r = self.0.lock().ok()?.take()?;
+        Some(r.map_err(|e| GpuError::Readback(e.to_string())))
+    }
+}

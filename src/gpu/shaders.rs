@@ -6,6 +6,7 @@
 
 use crate::density::gpu::DENSITY_WORKGROUP;
 use crate::density::params::{CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED};
+use crate::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
 use crate::mesh::gpu::{BLOCKS_PER_CHUNK, SCAN_BLOCK, SCAN_THREADS};
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
 
@@ -26,11 +27,15 @@ pub const DENSITY: Shader = Shader { name: "density", files: &[file!("noise.wgsl
 pub const MC_COUNT: Shader = Shader { name: "mc_count", files: &[file!("mc_common.wgsl"), file!("mc_count.wgsl")] };
 pub const MC_BLOCKS: Shader = Shader { name: "mc_blocks", files: &[file!("mc_blocks.wgsl")] };
 pub const MC_EMIT: Shader = Shader { name: "mc_emit", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_emit.wgsl")] };
+pub const BRUSH: Shader = Shader { name: "brush", files: &[file!("brush_common.wgsl"), file!("brush.wgsl")] };
+pub const BRUSH_STORE: Shader = Shader { name: "brush_store", files: &[file!("brush_common.wgsl"), file!("brush_store.wgsl")] };
+pub const DENSITY_PATCH: Shader = Shader { name: "density_patch", files: &[file!("density_patch.wgsl")] };
+pub const PICK: Shader = Shader { name: "pick", files: &[file!("pick.wgsl")] };
 pub const SKY: Shader = Shader { name: "sky", files: &[file!("frame.wgsl"), file!("sky.wgsl")] };
 pub const TERRAIN: Shader = Shader { name: "terrain", files: &[file!("frame.wgsl"), file!("noise.wgsl"), file!("terrain.wgsl")] };
 
 /// Every shader Strata builds, for validation.
-pub const ALL: [Shader; 6] = [DENSITY, MC_COUNT, MC_BLOCKS, MC_EMIT, SKY, TERRAIN];
+pub const ALL: [Shader; 10] = [DENSITY, MC_COUNT, MC_BLOCKS, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN];
 
 /// WGSL constants generated from their Rust definitions.
 pub fn prelude() -> String {
@@ -50,6 +55,13 @@ pub fn prelude() -> String {
     u("CAVE_SEED_B", CAVE_SEED_B);
     for kind in DensityKind::ALL {
         u(&format!("DENSITY_{}", kind.name().to_uppercase()), kind as u32);
+    }
+    u("BRUSH_WORKGROUP", BRUSH_WORKGROUP);
+    for mode in BrushMode::ALL {
+        u(&format!("BRUSH_{}", mode.name().to_uppercase()), mode as u32);
+    }
+    for shape in BrushShape::ALL {
+        u(&format!("BRUSH_{}", shape.name().to_uppercase()), shape as u32);
     }
     s.push_str(&format!("const CAVE_ROOF: f32 = {CAVE_ROOF:?};\n"));
     s

@@ -20,6 +20,10 @@ pub struct FrameUniforms {
     pub sky_zenith: [f32; 4],
     pub sky_horizon: [f32; 4],
     pub fog: [f32; 4],
+    /// The brush preview: centre relative to the camera, radius (0: none).
+    pub brush: [f32; 4],
+    /// The preview's colour; w: 1 for a cube, 0 for a sphere.
+    pub brush_style: [f32; 4],
 }
 
 /// `ChunkDraw` in `shaders/terrain.wgsl`; one per drawn chunk at a 256-byte stride.
@@ -59,6 +63,15 @@ impl Default for Look {
     }
 }
 
+/// Where the brush would act, drawn on the terrain as a rim and a tint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrushPreview {
+    pub centre: glam::DVec3,
+    pub radius: f32,
+    pub cube: bool,
+    pub color: Vec3,
+}
+
 /// What one frame drew.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrameStats {
@@ -76,6 +89,7 @@ pub struct Renderer {
     chunk_buffer: wgpu::Buffer,
     chunk_bind: wgpu::BindGroup,
     pub look: Look,
+    pub brush: Option<BrushPreview>,
 }
 
 impl Renderer {
@@ -157,7 +171,7 @@ impl Renderer {
         let sky = pipeline(&shaders::SKY, &[Some(&frame_layout)], &[], false);
         let terrain = pipeline(&shaders::TERRAIN, &[Some(&frame_layout), Some(&chunk_layout)], &[Some(vertex_layout)], true);
         let (chunk_buffer, chunk_bind) = Self::chunk_uniforms(d, &chunk_layout, 64);
-        Self { sky, terrain, frame_buffer, frame_bind, chunk_layout, chunk_buffer, chunk_bind, look: Look::default() }
+        Self { sky, terrain, frame_buffer, frame_bind, chunk_layout, chunk_buffer, chunk_bind, look: Look::default(), brush: None }
     }
 
     fn chunk_uniforms(d: &wgpu::Device, layout: &wgpu::BindGroupLayout, capacity: u64) -> (wgpu::Buffer, wgpu::BindGroup) {
@@ -201,6 +215,8 @@ impl Renderer {
             sky_zenith: look.sky_zenith.extend(1.0).to_array(),
             sky_horizon: look.sky_horizon.extend(1.0).to_array(),
             fog: [look.fog_start, look.fog_end, 0.0, 0.0],
+            brush: self.brush.map_or([0.0; 4], |b| (b.centre - camera.position).as_vec3().extend(b.radius).to_array()),
+            brush_style: self.brush.map_or([0.0; 4], |b| b.color.extend(if b.cube { 1.0 } else { 0.0 }).to_array()),
         };
         gpu.queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&frame));
 

@@ -11,6 +11,8 @@ pub struct RenderTarget {
     /// The same texels viewed as plain `Rgba8Unorm`: egui samples its textures as gamma-encoded
     /// values, which is what the sRGB bytes are.
     pub display_view: wgpu::TextureView,
+    /// Depth (reverse-Z: 0 is the far plane); picking copies texels out of it.
+    pub depth: wgpu::Texture,
     pub depth_view: wgpu::TextureView,
     pub width: u32,
     pub height: u32,
@@ -35,11 +37,12 @@ impl RenderTarget {
         use wgpu::TextureUsages as T;
         let display_format = wgpu::TextureFormat::Rgba8Unorm;
         let color = texture("frame colour", COLOR_FORMAT, T::RENDER_ATTACHMENT | T::TEXTURE_BINDING | T::COPY_SRC, &[display_format]);
-        let depth = texture("frame depth", DEPTH_FORMAT, T::RENDER_ATTACHMENT | T::COPY_SRC, &[]);
+        let depth = texture("frame depth", DEPTH_FORMAT, T::RENDER_ATTACHMENT | T::TEXTURE_BINDING, &[]);
         Self {
             display_view: color.create_view(&wgpu::TextureViewDescriptor { format: Some(display_format), ..Default::default() }),
             color_view: color.create_view(&Default::default()),
             depth_view: depth.create_view(&Default::default()),
+            depth,
             color,
             width,
             height,

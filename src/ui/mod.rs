@@ -1,5 +1,7 @@
 //! The egui panels: read plain status values and edit plain settings; no GPU state lives here.
 
+use crate::edit::EditStats;
+use crate::edit::brush::{Brush, BrushMode, BrushShape, RADIUS_RANGE};
 use crate::render::Camera;
 use crate::render::renderer::FrameStats;
 use eframe::egui;
@@ -13,11 +15,25 @@ pub struct Controls {
     pub destination: [f64; 3],
     /// Set by the Go button; the app moves the camera and clears it.
     pub teleport: bool,
+    pub brush: Brush,
+    /// Flatten towards a level plane instead of the surface's own slope.
+    pub flatten_level: bool,
+    /// Set by the Undo and Redo buttons; the app acts and clears them.
+    pub undo: bool,
+    pub redo: bool,
 }
 
 impl Default for Controls {
     fn default() -> Self {
-        Self { speed: 24.0, destination: [0.0, 60.0, 0.0], teleport: false }
+        Self {
+            speed: 24.0,
+            destination: [0.0, 60.0, 0.0],
+            teleport: false,
+            brush: Brush::default(),
+            flatten_level: false,
+            undo: false,
+            redo: false,
+        }
     }
 }
 
@@ -30,6 +46,7 @@ pub struct Status<'a> {
     pub triangles: u64,
     pub drawn: FrameStats,
     pub memory: crate::world::WorldMemory,
+    pub edits: EditStats,
     pub camera: Camera,
     pub errors: &'a [String],
 }
@@ -56,6 +73,7 @@ pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
             row("  indices", format!("{:.1} MiB", mib(m.indices)));
             row("  pool free", format!("{:.1} MiB", mib(m.pool_reserved - m.vertices - m.indices - m.draws)));
             row("  batch", format!("{:.1} MiB", mib(m.scratch)));
+            row("  density", format!("{:.1} MiB", mib(m.density_cache)));
             let p = s.camera.position;
             row("position", format!("{:.0}, {:.0}, {:.0}", p.x, p.y, p.z));
         });
@@ -71,8 +89,39 @@ pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
             controls.teleport = true;
         }
         ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down\nShift faster · right-drag or arrows to look").small());
+        ui.separator();
+        brush_panel(ui, controls, &s.edits);
         for e in s.errors.iter().rev().take(3) {
             ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
         }
     });
+}
+
+fn brush_panel(ui: &mut egui::Ui, controls: &mut Controls, e: &EditStats) {
+    let brush = &mut controls.brush;
+    ui.horizontal_wrapped(|ui| {
+        for mode in BrushMode::ALL {
+            ui.selectable_value(&mut brush.mode, mode, mode.name());
+        }
+    });
+    ui.horizontal(|ui| {
+        for shape in BrushShape::ALL {
+            ui.selectable_value(&mut brush.shape, shape, shape.name());
+        }
+        if brush.mode == BrushMode::Flatten {
+            ui.checkbox(&mut controls.flatten_level, "level");
+        }
+    });
+    ui.add(egui::Slider::new(&mut brush.radius, RADIUS_RANGE).logarithmic(true).text("radius"));
+    ui.add(egui::Slider::new(&mut brush.strength, 0.1..=4.0).logarithmic(true).text("strength"));
+    ui.horizontal(|ui| {
+        controls.undo |= ui.add_enabled(e.undo_steps > 0, egui::Button::new(format!("Undo ({})", e.undo_steps))).clicked();
+        controls.redo |= ui.add_enabled(e.redo_steps > 0, egui::Button::new(format!("Redo ({})", e.redo_steps))).clicked();
+    });
+    let mib = |b: usize| b as f64 / (1 << 20) as f64;
+    ui.label(egui::RichText::new(format!("undo memory {:.1} of {:.0} MiB", mib(e.undo_bytes), mib(e.undo_limit))).small());
+    ui.label(egui::RichText::new(format!("{} edited chunks saved ({:.2} MiB)", e.stored_chunks, mib(e.stored_bytes))).small());
+    ui.label(
+        egui::RichText::new("Left-drag sculpts · Alt inverts raise/dig\nwheel or [ ] radius · Ctrl+Z undo · Ctrl+Shift+Z redo").small(),
+    );
 }

@@ -7,10 +7,9 @@ use super::chunk::{ChunkCoord, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
 use crate::density::gpu::DensityPass;
 use crate::density::params::DensityParams;
 use crate::gpu::timer::PassTimer;
-use crate::gpu::{Gpu, GpuError, storage_buffer};
+use crate::gpu::{Gpu, GpuError, PendingMap, storage_buffer};
 use crate::mesh::gpu::{BLOCKS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
 use crate::mesh::pool::{MeshAllocation, MeshPool, PoolError};
-use std::sync::{Arc, Mutex};
 
 /// The passes of a batch, in order, as the pass timer names them.
 pub const PASS_NAMES: [&str; 4] = ["density", "mc_count", "mc_blocks", "mc_emit"];
@@ -19,6 +18,7 @@ pub const PASS_NAMES: [&str; 4] = ["density", "mc_count", "mc_blocks", "mc_emit"
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 pub struct ChunkJob {
+    /// xyz: the chunk; w: the slot of its samples in the density buffer the density pass writes.
     pub coord: [i32; 4],
     pub vertex_base: u32,
     pub index_base: u32,
@@ -28,9 +28,9 @@ pub struct ChunkJob {
 }
 
 impl ChunkJob {
-    /// A chunk not (yet) placed in the pool.
-    pub fn at(c: ChunkCoord) -> Self {
-        Self { coord: [c.0.x, c.0.y, c.0.z, 0], ..Default::default() }
+    /// A chunk not (yet) placed in the pool, its density in slot `density_slot`.
+    pub fn at(c: ChunkCoord, density_slot: u32) -> Self {
+        Self { coord: [c.0.x, c.0.y, c.0.z, density_slot as i32], ..Default::default() }
     }
 }
 
@@ -62,8 +62,13 @@ pub struct Batch {
 #[derive(Clone, Copy)]
 pub enum DensitySource<'a> {
     Generate(&'a DensityParams),
-    /// `SAMPLES_PER_CHUNK` samples per chunk, in batch order (tests, edited chunks).
+    /// `SAMPLES_PER_CHUNK` samples per chunk, in batch order (tests).
     Samples(&'a [f32]),
+    /// Each chunk's samples copied from a slot of a density buffer (edited chunks).
+    Slots {
+        buffer: &'a wgpu::Buffer,
+        slots: &'a [u32],
+    },
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -74,11 +79,11 @@ pub enum BuildError {
     Pool(#[from] PoolError),
     #[error("a batch holds at most {max} chunks, {asked} were given")]
     TooMany { asked: usize, max: usize },
+    #[error("{given} density slots were given for {chunks} chunks")]
+    WrongSlotCount { given: usize, chunks: usize },
     #[error("{given} density samples were given for {chunks} chunks, which need {needed}")]
     WrongSampleCount { given: usize, chunks: usize, needed: usize },
 }
-
-type MapResult = Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>;
 
 /// Bytes of the totals staging buffer mapped for a batch (never zero: an empty map is invalid).
 fn mapped_bytes(chunks: usize) -> u64 {
@@ -88,7 +93,7 @@ fn mapped_bytes(chunks: usize) -> u64 {
 /// A batch whose counts are on their way back.
 struct InFlight {
     coords: Vec<ChunkCoord>,
-    mapped: MapResult,
+    mapped: PendingMap,
 }
 
 pub struct ChunkBuilder {
@@ -168,7 +173,7 @@ impl ChunkBuilder {
             return Err(BuildError::TooMany { asked: coords.len(), max: self.capacity });
         }
         let n = coords.len() as u32;
-        let jobs: Vec<ChunkJob> = coords.iter().map(|&c| ChunkJob::at(c)).collect();
+        let jobs: Vec<ChunkJob> = coords.iter().zip(0..).map(|(&c, i)| ChunkJob::at(c, i)).collect();
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: count") });
         match source {
@@ -183,17 +188,20 @@ impl ChunkBuilder {
                 }
                 gpu.queue.write_buffer(&self.density, 0, bytemuck::cast_slice(samples));
             }
+            DensitySource::Slots { buffer, slots } => {
+                if slots.len() != coords.len() {
+                    return Err(BuildError::WrongSlotCount { given: slots.len(), chunks: coords.len() });
+                }
+                let bytes = u64::from(SAMPLES_PER_CHUNK) * 4;
+                for (i, &slot) in (0..).zip(slots) {
+                    encoder.copy_buffer_to_buffer(buffer, u64::from(slot) * bytes, &self.density, i * bytes, bytes);
+                }
+            }
         }
         self.passes.record_count(gpu, &mut encoder, &self.scratch(), n, self.timer.as_ref());
         encoder.copy_buffer_to_buffer(&self.totals, 0, &self.totals_staging, 0, u64::from(n) * 8);
         gpu.queue.submit([encoder.finish()]);
-        let mapped: MapResult = Arc::default();
-        let slot = mapped.clone();
-        self.totals_staging.map_async(wgpu::MapMode::Read, ..mapped_bytes(coords.len()), move |r| {
-            if let Ok(mut s) = slot.lock() {
-                *s = Some(r);
-            }
-        });
+        let mapped = PendingMap::read(&self.totals_staging, mapped_bytes(coords.len()));
         self.in_flight = Some(InFlight { coords: coords.to_vec(), mapped });
         Ok(())
     }
@@ -211,7 +219,7 @@ impl ChunkBuilder {
     /// Finishes the batch in flight if its counts have arrived: places every chunk's mesh in the
     /// pool and submits the emit pass. Returns `None` while still waiting.
     pub fn poll(&mut self, gpu: &Gpu, pool: &mut MeshPool) -> Option<Result<Batch, BuildError>> {
-        let ready = self.in_flight.as_ref()?.mapped.lock().ok()?.take()?;
+        let ready = self.in_flight.as_ref()?.mapped.take()?;
         let batch = self.in_flight.take()?;
         Some(self.finish(gpu, pool, batch.coords, ready))
     }
@@ -228,9 +236,9 @@ impl ChunkBuilder {
         gpu: &Gpu,
         pool: &mut MeshPool,
         coords: Vec<ChunkCoord>,
-        mapped: Result<(), wgpu::BufferAsyncError>,
+        mapped: Result<(), GpuError>,
     ) -> Result<Batch, BuildError> {
-        mapped.map_err(|e| GpuError::Readback(e.to_string()))?;
+        mapped?;
         let totals = self
             .totals_staging
             .get_mapped_range(..mapped_bytes(coords.len()))
@@ -241,8 +249,8 @@ impl ChunkBuilder {
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: emit") });
         let mut jobs = Vec::with_capacity(coords.len());
         let mut batch = Batch::default();
-        for (coord, [vertices, indices]) in coords.into_iter().zip(totals) {
-            let mut job = ChunkJob::at(coord);
+        for ((coord, [vertices, indices]), i) in coords.into_iter().zip(totals).zip(0..) {
+            let mut job = ChunkJob::at(coord, i);
             let mesh = if indices == 0 {
                 None
             } else if batch.full.is_some() {
@@ -298,6 +306,11 @@ impl ChunkBuilder {
         {
             return Err(BuildError::WrongSampleCount { given: s.len(), chunks: coords.len(), needed: coords.len() * per_chunk });
         }
+        if let DensitySource::Slots { slots, .. } = source
+            && slots.len() != coords.len()
+        {
+            return Err(BuildError::WrongSlotCount { given: slots.len(), chunks: coords.len() });
+        }
         let mut built = Vec::with_capacity(coords.len());
         let result = self.build_each(gpu, pool, coords, source, &mut built);
         if result.is_err() {
@@ -319,12 +332,11 @@ impl ChunkBuilder {
     ) -> Result<(), BuildError> {
         let per_chunk = SAMPLES_PER_CHUNK as usize;
         for (i, batch) in coords.chunks(self.capacity.max(1)).enumerate() {
+            let first = i * self.capacity;
             let source = match source {
                 DensitySource::Generate(p) => DensitySource::Generate(p),
-                DensitySource::Samples(s) => {
-                    let first = i * self.capacity * per_chunk;
-                    DensitySource::Samples(&s[first..first + batch.len() * per_chunk])
-                }
+                DensitySource::Samples(s) => DensitySource::Samples(&s[first * per_chunk..(first + batch.len()) * per_chunk]),
+                DensitySource::Slots { buffer, slots } => DensitySource::Slots { buffer, slots: &slots[first..first + batch.len()] },
             };
             self.submit(gpu, batch, source)?;
             let done = loop {

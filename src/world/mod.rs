@@ -1,12 +1,15 @@
-//! The world: chunk coordinates, the ring of resident chunk slots that follows the camera, and
-//! generating what enters it in budgeted batches, nearest and in-view first.
+//! The world: chunk coordinates, the ring of resident chunk slots that follows the camera,
+//! generating what enters it in budgeted batches, nearest and in-view first, and re-meshing what
+//! the brush edits (before anything else, from the editor's density cache).
 
 pub mod build;
 pub mod chunk;
 pub mod ring;
 
 use crate::density::params::{ColumnBounds, DensityParams};
-use crate::gpu::Gpu;
+use crate::edit::brush::Dab;
+use crate::edit::{EditError, Editor};
+use crate::gpu::{Gpu, GpuError};
 use crate::mesh::pool::MeshPool;
 use build::{BuildError, ChunkBuilder, ChunkMesh, DensitySource};
 use chunk::{CHUNK_CELLS, ChunkCoord};
@@ -65,12 +68,28 @@ pub struct WorldStats {
     pub crossings: u64,
 }
 
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    #[error(transparent)]
+    Edit(#[from] EditError),
+}
+
+impl From<GpuError> for WorldError {
+    fn from(e: GpuError) -> Self {
+        Self::Build(e.into())
+    }
+}
+
 #[derive(Clone, Debug, Default)]
 struct Slot {
     /// The chunk this slot holds or is waiting for.
     coord: Option<ChunkCoord>,
     /// Its mesh once built (`Some` with no allocation: built, and empty).
     built: Option<ChunkMesh>,
+    /// The world's edit epoch when the shown mesh's batch was submitted.
+    epoch: u64,
 }
 
 /// The chunks around the camera, generated and meshed on the GPU as they come into range.
@@ -84,8 +103,17 @@ pub struct World {
     centre: Option<ChunkCoord>,
     slots: Vec<Slot>,
     queue: Vec<ChunkCoord>,
-    /// The chunks of the batch on the GPU.
+    /// The chunks of the batch on the GPU, and the edit epoch it was submitted in.
     in_flight: Vec<ChunkCoord>,
+    in_flight_epoch: u64,
+    /// The brush, the density cache, the edit store and undo.
+    pub edits: Editor,
+    /// Edited chunks in the ring waiting to be re-meshed from the density cache (first).
+    remesh: Vec<ChunkCoord>,
+    /// Chunks that left the ring, for the editor to save or drop.
+    leaving: Vec<ChunkCoord>,
+    /// Counts density changes; a batch's result replaces a mesh only if it is not older.
+    epoch: u64,
     /// Heightmap bounds of the chunk columns in the ring, for the empty-chunk test.
     columns: ColumnBounds,
 }
@@ -103,6 +131,11 @@ impl World {
             slots: vec![Slot::default(); layout.slot_count()],
             queue: Vec::new(),
             in_flight: Vec::new(),
+            in_flight_epoch: 0,
+            edits: Editor::new(gpu, &params),
+            remesh: Vec::new(),
+            leaving: Vec::new(),
+            epoch: 0,
             columns: ColumnBounds::default(),
         }
     }
@@ -134,8 +167,11 @@ impl World {
             if let Some(a) = slot.built.take().and_then(|b| b.mesh) {
                 self.pool.release(a);
             }
-            slot.coord = Some(coord);
-            if self.params.surely_empty(coord, &mut self.columns) {
+            self.leaving.extend(slot.coord.replace(coord));
+            slot.epoch = 0;
+            if self.edits.has_edits(coord) {
+                self.remesh.push(coord);
+            } else if self.params.surely_empty(coord, &mut self.columns) {
                 slot.built = Some(ChunkMesh { coord, mesh: None });
                 self.stats.skipped += 1;
             } else {
@@ -145,33 +181,72 @@ impl World {
         self.centre = Some(centre);
         let (lo, hi) = self.layout.bounds(centre);
         self.columns.retain(|&(x, z), _| (lo.x..=hi.x).contains(&x) && (lo.z..=hi.z).contains(&z));
-        // Chunks that left before they were built are dropped from the queue.
+        // Chunks that left before they were built are dropped from the queues.
         let (layout, slots) = (self.layout, &self.slots);
         self.queue.retain(|&c| slots[layout.slot_of(c)].coord == Some(c));
+        self.remesh.retain(|&c| slots[layout.slot_of(c)].coord == Some(c));
+    }
+
+    /// Whether a chunk is in the ring.
+    fn holds(&self, coord: ChunkCoord) -> bool {
+        self.slots[self.layout.slot_of(coord)].coord == Some(coord)
+    }
+
+    /// Chunks whose density changed: those in the ring are re-meshed before anything else.
+    fn changed(&mut self, coords: Vec<ChunkCoord>) {
+        if coords.is_empty() {
+            return;
+        }
+        self.epoch += 1;
+        for c in coords {
+            if self.holds(c) && !self.remesh.contains(&c) {
+                self.queue.retain(|&q| q != c);
+                self.remesh.push(c);
+            }
+        }
+    }
+
+    /// Applies one brush dab; the chunks it touched are re-meshed by the next
+    /// [`update`](Self::update)s, the old meshes drawn until the new ones are placed.
+    pub fn dab(&mut self, gpu: &Gpu, dab: &Dab) -> Result<(), EditError> {
+        let touched = self.edits.dab(gpu, dab)?;
+        self.changed(touched);
+        Ok(())
     }
 
     /// Advances generation without waiting: follows the camera, finishes the batch in flight if
     /// its counts are back, and starts the next one. Call once a frame.
-    pub fn update(&mut self, gpu: &Gpu, position: DVec3, forward: Vec3) -> Result<(), BuildError> {
+    pub fn update(&mut self, gpu: &Gpu, position: DVec3, forward: Vec3) -> Result<(), WorldError> {
         self.follow(position);
+        let leaving = std::mem::take(&mut self.leaving);
+        self.edits.release(gpu, &leaving);
+        let changed = self.edits.poll(gpu)?;
+        self.changed(changed);
         let mut full = None;
         if let Some(done) = self.builder.poll(gpu, &mut self.pool) {
             let batch = std::mem::take(&mut self.in_flight);
             let done = done.inspect_err(|_| self.requeue(batch))?;
             for chunk in done.built {
                 let slot = &mut self.slots[self.layout.slot_of(chunk.coord)];
-                if slot.coord == Some(chunk.coord) && slot.built.is_none() {
+                if slot.coord == Some(chunk.coord) && slot.epoch <= self.in_flight_epoch {
                     // It may have left and come back while on the GPU: then it is queued again too.
                     self.queue.retain(|&c| c != chunk.coord);
-                    slot.built = Some(chunk);
+                    // The old mesh was drawn until now.
+                    if let Some(a) = slot.built.replace(chunk).and_then(|b| b.mesh) {
+                        self.pool.release(a);
+                    }
+                    slot.epoch = self.in_flight_epoch;
                 } else if let Some(a) = chunk.mesh {
-                    // It left the ring while it was being built.
+                    // It left the ring while it was being built, or a newer mesh is shown.
                     self.pool.release(a);
                 }
             }
             // Chunks the full pool could not take wait for space (the panel shows why).
             self.requeue(done.unplaced);
             full = done.full;
+        }
+        if !self.builder.is_busy() && !self.remesh.is_empty() {
+            self.submit_remesh(gpu)?;
         }
         if !self.builder.is_busy() && !self.queue.is_empty() {
             self.prioritise(position, forward);
@@ -181,19 +256,50 @@ impl World {
             let batch: Vec<ChunkCoord> = self.queue.drain(self.queue.len() - n..).collect();
             if let Err(e) = self.builder.submit(gpu, &batch, DensitySource::Generate(&self.params)) {
                 self.queue.extend(batch);
-                return Err(e);
+                return Err(e.into());
             }
             self.stats.generated += batch.len() as u64;
             self.in_flight = batch;
+            self.in_flight_epoch = self.epoch;
         }
-        full.map_or(Ok(()), |e| Err(e.into()))
+        full.map_or(Ok(()), |e| Err(BuildError::from(e).into()))
     }
 
-    /// Queues chunks again that are still wanted, not built and not queued already.
+    /// Starts a batch re-meshing edited chunks from their density cache slots.
+    fn submit_remesh(&mut self, gpu: &Gpu) -> Result<(), WorldError> {
+        let n = self.remesh.len().min(self.builder.capacity());
+        let batch: Vec<ChunkCoord> = self.remesh.drain(..n).collect();
+        let slots = match self.edits.slots_for(gpu, &batch) {
+            Ok(slots) => slots,
+            Err(e) => {
+                self.remesh.splice(0..0, batch);
+                // A full cache frees up as its saves land: try again next frame.
+                return if matches!(e, EditError::CacheFull(_)) { Ok(()) } else { Err(e.into()) };
+            }
+        };
+        let source = DensitySource::Slots { buffer: self.edits.cache_buffer(), slots: &slots };
+        if let Err(e) = self.builder.submit(gpu, &batch, source) {
+            self.remesh.splice(0..0, batch);
+            return Err(e.into());
+        }
+        self.in_flight = batch;
+        self.in_flight_epoch = self.epoch;
+        Ok(())
+    }
+
+    /// Queues chunks again that are still wanted and not queued already: edited ones for
+    /// re-meshing, the rest for generation if not built.
     fn requeue(&mut self, coords: Vec<ChunkCoord>) {
         for c in coords {
             let slot = &self.slots[self.layout.slot_of(c)];
-            if slot.coord == Some(c) && slot.built.is_none() && !self.queue.contains(&c) {
+            if slot.coord != Some(c) {
+                continue;
+            }
+            if self.edits.has_edits(c) {
+                if !self.remesh.contains(&c) {
+                    self.remesh.push(c);
+                }
+            } else if slot.built.is_none() && !self.queue.contains(&c) {
                 self.queue.push(c);
             }
         }
@@ -213,17 +319,26 @@ impl World {
 
     /// Builds everything the ring around `position` needs and waits for it (native).
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn build_all(&mut self, gpu: &Gpu, position: DVec3) -> Result<(), BuildError> {
+    pub fn build_all(&mut self, gpu: &Gpu, position: DVec3) -> Result<(), WorldError> {
         let budget = self.budget;
         self.budget.chunks = self.builder.capacity();
         self.follow(position);
         let mut result = Ok(());
-        while result.is_ok() && (!self.queue.is_empty() || self.builder.is_busy()) {
+        while result.is_ok() && !self.is_settled() {
             result = self.update(gpu, position, Vec3::NEG_Z).and_then(|()| Ok(gpu.wait()?));
         }
         self.budget = budget;
         result?;
         Ok(gpu.finish()?)
+    }
+
+    /// Applies scripted strokes and waits for their readbacks (native); the chunks are re-meshed
+    /// by the next updates.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn apply_strokes(&mut self, gpu: &Gpu, strokes: &[crate::edit::script::ScriptedStroke]) -> Result<(), EditError> {
+        let touched = crate::edit::script::apply(gpu, &mut self.edits, strokes)?;
+        self.changed(touched);
+        Ok(())
     }
 
     /// The built chunks with triangles.
@@ -236,13 +351,19 @@ impl World {
         self.slots.iter().filter_map(|s| s.built.as_ref())
     }
 
-    /// Chunks waiting to be generated, and in the batch on the GPU.
+    /// Chunks waiting to be generated or re-meshed, and in the batch on the GPU.
     pub fn queued(&self) -> usize {
-        self.queue.len() + self.in_flight.len()
+        self.queue.len() + self.remesh.len() + self.in_flight.len()
     }
 
+    /// Every chunk of the ring is built and every edit is meshed.
     pub fn is_complete(&self) -> bool {
-        self.queue.is_empty() && !self.builder.is_busy() && self.centre.is_some()
+        self.queue.is_empty() && self.remesh.is_empty() && !self.builder.is_busy() && self.centre.is_some()
+    }
+
+    /// Complete, and the editor has no readback, stroke or undo still on its way.
+    pub fn is_settled(&self) -> bool {
+        self.is_complete() && self.leaving.is_empty() && !self.edits.is_busy()
     }
 
     pub fn triangles(&self) -> u64 {
@@ -252,7 +373,14 @@ impl World {
     /// GPU memory by kind, in bytes.
     pub fn memory(&self) -> WorldMemory {
         let (vertices, indices, draws) = self.pool.bytes_used();
-        WorldMemory { vertices, indices, draws, pool_reserved: self.pool.bytes_reserved(), scratch: self.builder.scratch_bytes() }
+        WorldMemory {
+            vertices,
+            indices,
+            draws,
+            pool_reserved: self.pool.bytes_reserved(),
+            scratch: self.builder.scratch_bytes(),
+            density_cache: self.edits.stats().cache_bytes,
+        }
     }
 }
 
@@ -266,11 +394,13 @@ pub struct WorldMemory {
     pub pool_reserved: u64,
     /// The batch builder's density and scan buffers.
     pub scratch: u64,
+    /// The editor's density cache.
+    pub density_cache: u64,
 }
 
 impl WorldMemory {
     pub fn total(&self) -> u64 {
-        self.pool_reserved + self.scratch
+        self.pool_reserved + self.scratch + self.density_cache
     }
 }
 

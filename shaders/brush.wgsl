@@ -1,0 +1,59 @@
+// Brush pass: the new density of every sample in the dab's box, each neighbour read from the
+// chunk that owns it. brush_store.wgsl then writes the box into every chunk holding each sample,
+// so aprons stay equal to their neighbours' interiors. The CPU twin is apply_cpu in
+// src/edit/brush.rs.
+
+@group(0) @binding(2) var<storage, read> cache: array<f32>;
+@group(0) @binding(3) var<storage, read_write> box_out: array<f32>;
+
+fn sample_at(p: vec3<i32>) -> f32 {
+    return cache[cache_index(floor_div(p, i32(CHUNK_CELLS)), p)];
+}
+
+// 1 over the inner half of the radius, a smoothstep down to 0 at the rim.
+fn weight(q: vec3<f32>) -> f32 {
+    var d = length(q);
+    if dab.shape == BRUSH_CUBE {
+        d = max(abs(q.x), max(abs(q.y), abs(q.z)));
+    }
+    let s = clamp((d / dab.centre.w - 0.5) * 2.0, 0.0, 1.0);
+    return 1.0 - s * s * (3.0 - 2.0 * s);
+}
+
+@compute @workgroup_size(BRUSH_WORKGROUP)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= dab.box_size.w {
+        return;
+    }
+    let local = box_local(i);
+    let p = dab.box_lo.xyz + vec3<i32>(local);
+    let old = sample_at(p);
+    let rel = vec3<f32>(local);
+    let w = weight(rel - dab.centre.xyz);
+    if w <= 0.0 {
+        box_out[i] = old;
+        return;
+    }
+    let blend = 1.0 - exp(-dab.amount * w);
+    var edited = old;
+    switch dab.mode {
+        case BRUSH_RAISE: {
+            edited = old + dab.amount * w;
+        }
+        case BRUSH_DIG: {
+            edited = old - dab.amount * w;
+        }
+        case BRUSH_SMOOTH: {
+            var sum = old;
+            sum += sample_at(p + vec3<i32>(1, 0, 0)) + sample_at(p - vec3<i32>(1, 0, 0));
+            sum += sample_at(p + vec3<i32>(0, 1, 0)) + sample_at(p - vec3<i32>(0, 1, 0));
+            sum += sample_at(p + vec3<i32>(0, 0, 1)) + sample_at(p - vec3<i32>(0, 0, 1));
+            edited = old + (sum / 7.0 - old) * blend;
+        }
+        default: {
+            edited = old + ((dab.plane.w - dot(dab.plane.xyz, rel)) - old) * blend;
+        }
+    }
+    box_out[i] = clamp(edited, min(old, -dab.limit), max(old, dab.limit));
+}

@@ -1,0 +1,367 @@
+//! Brush maths: what one dab of a brush does to the density, the box of samples it reads and
+//! writes, and the CPU reference of `shaders/brush.wgsl` + `shaders/brush_store.wgsl`.
+//!
+//! A dab computes the new density of every sample in its box once, reading each neighbour from
+//! the chunk that owns it, and then writes each value into every chunk holding that sample
+//! (interiors and aprons alike). Duplicated samples therefore stay bit-identical across chunk
+//! borders, whatever the mode — smoothing included, which reads beyond a chunk's apron.
+
+use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, sample_index};
+use glam::{DVec3, IVec3, Vec3};
+use std::collections::HashMap;
+
+/// Radii the brush accepts, in voxels.
+pub const RADIUS_RANGE: std::ops::RangeInclusive<f32> = 1.0..=32.0;
+/// Edits never push density beyond ±this (voxels); generated values further out are kept.
+pub const DENSITY_LIMIT: f32 = 64.0;
+/// How fast a strength-1 brush works: voxels per second for raise/dig, blend rate for the others.
+pub const BRUSH_RATE: f32 = 8.0;
+/// Samples per workgroup of the brush passes (`@workgroup_size`).
+pub const BRUSH_WORKGROUP: u32 = 64;
+
+/// What a brush does. The discriminants are shared with WGSL.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(not(target_arch = "wasm32"), derive(serde::Deserialize), serde(rename_all = "lowercase"))]
+#[repr(u32)]
+pub enum BrushMode {
+    /// Adds density: the surface grows outwards.
+    Raise = 0,
+    /// Subtracts density: digs into the ground.
+    Dig = 1,
+    /// Blends the density towards the mean of each sample and its six neighbours.
+    Smooth = 2,
+    /// Blends the density towards the signed distance of a plane.
+    Flatten = 3,
+}
+
+impl BrushMode {
+    pub const ALL: [BrushMode; 4] = [Self::Raise, Self::Dig, Self::Smooth, Self::Flatten];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Raise => "raise",
+            Self::Dig => "dig",
+            Self::Smooth => "smooth",
+            Self::Flatten => "flatten",
+        }
+    }
+
+    /// Raise becomes dig and dig raise (the modifier key); the others stay.
+    pub fn inverted(self) -> Self {
+        match self {
+            Self::Raise => Self::Dig,
+            Self::Dig => Self::Raise,
+            other => other,
+        }
+    }
+}
+
+/// The brush's shape. The discriminants are shared with WGSL.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(not(target_arch = "wasm32"), derive(serde::Deserialize), serde(rename_all = "lowercase"))]
+#[repr(u32)]
+pub enum BrushShape {
+    Sphere = 0,
+    Cube = 1,
+}
+
+impl BrushShape {
+    pub const ALL: [BrushShape; 2] = [Self::Sphere, Self::Cube];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sphere => "sphere",
+            Self::Cube => "cube",
+        }
+    }
+}
+
+/// The brush a person holds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Brush {
+    pub mode: BrushMode,
+    pub shape: BrushShape,
+    /// Voxels, within [`RADIUS_RANGE`].
+    pub radius: f32,
+    /// 1 is the normal rate; scales `amount` per second while dragging.
+    pub strength: f32,
+}
+
+impl Default for Brush {
+    fn default() -> Self {
+        Self { mode: BrushMode::Raise, shape: BrushShape::Sphere, radius: 6.0, strength: 1.0 }
+    }
+}
+
+/// The plane flatten blends towards: through `point`, solid on the side away from `normal`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    pub point: DVec3,
+    pub normal: Vec3,
+}
+
+/// One application of a brush at one place: a frame of a drag or a step of a scripted stroke.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dab {
+    pub brush: Brush,
+    pub centre: DVec3,
+    /// Raise/dig: density added at full weight (voxels). Smooth/flatten: the blend is
+    /// `1 - exp(-amount * weight)`. A drag uses `strength * BRUSH_RATE * frame time`, so the
+    /// result does not depend on the frame rate.
+    pub amount: f32,
+    /// Flatten's plane; `None` is the horizontal plane through the centre.
+    pub plane: Option<Plane>,
+}
+
+/// `Dab` in `shaders/brush_common.wgsl`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct DabUniform {
+    /// World position of the box's first sample.
+    pub box_lo: [i32; 4],
+    /// Samples along x, y, z; w: all of them.
+    pub box_size: [u32; 4],
+    /// The first chunk of the dab's chunk box.
+    pub table_lo: [i32; 4],
+    /// Chunks along x, y, z; w: all of them.
+    pub table_size: [u32; 4],
+    /// The centre relative to `box_lo` (small, so exact far from the origin); w: the radius.
+    pub centre: [f32; 4],
+    /// Flatten's plane normal; w: its offset, `dot(normal, point - box_lo)`.
+    pub plane: [f32; 4],
+    pub mode: u32,
+    pub shape: u32,
+    pub amount: f32,
+    pub limit: f32,
+}
+
+impl Dab {
+    /// The world positions of the samples the dab may change, inclusive.
+    pub fn sample_box(&self) -> (IVec3, IVec3) {
+        let r = f64::from(self.brush.radius);
+        let lo = (self.centre - r).floor();
+        let hi = (self.centre + r).ceil();
+        (IVec3::new(lo.x as i32, lo.y as i32, lo.z as i32), IVec3::new(hi.x as i32, hi.y as i32, hi.z as i32))
+    }
+
+    /// The chunks the dab touches, inclusive: those holding a sample of its box (aprons
+    /// included). They also own every neighbour smoothing reads.
+    pub fn chunk_box(&self) -> (IVec3, IVec3) {
+        let (lo, hi) = self.sample_box();
+        // Chunk c holds samples c*CELLS - 1 ..= c*CELLS + CELLS + 1.
+        let cells = CHUNK_CELLS as i32;
+        ((lo - 2).div_euclid(IVec3::splat(cells)), (hi + 1).div_euclid(IVec3::splat(cells)))
+    }
+
+    /// Every chunk the dab touches, x fastest (the order of the GPU table).
+    pub fn chunks(&self) -> Vec<ChunkCoord> {
+        let (lo, hi) = self.chunk_box();
+        ChunkCoord::all_in(lo, hi).collect()
+    }
+
+    /// The uniform the brush passes read.
+    pub fn uniform(&self) -> DabUniform {
+        let (lo, hi) = self.sample_box();
+        let (clo, chi) = self.chunk_box();
+        let size = (hi - lo + 1).as_uvec3();
+        let chunks = (chi - clo + 1).as_uvec3();
+        let centre = (self.centre - lo.as_dvec3()).as_vec3();
+        let plane = self.plane.unwrap_or(Plane { point: self.centre, normal: Vec3::Y });
+        let normal = plane.normal.normalize_or(Vec3::Y);
+        let offset = normal.dot((plane.point - lo.as_dvec3()).as_vec3());
+        DabUniform {
+            box_lo: lo.extend(0).to_array(),
+            box_size: size.extend(size.element_product()).to_array(),
+            table_lo: clo.extend(0).to_array(),
+            table_size: chunks.extend(chunks.element_product()).to_array(),
+            centre: centre.extend(self.brush.radius).to_array(),
+            plane: normal.extend(offset).to_array(),
+            mode: self.brush.mode as u32,
+            shape: self.brush.shape as u32,
+            amount: self.amount,
+            limit: DENSITY_LIMIT,
+        }
+    }
+}
+
+/// The brush weight at `q` from the centre: 1 over the inner half, a smoothstep to 0 at the rim.
+fn weight(u: &DabUniform, q: Vec3) -> f32 {
+    let d = if u.shape == BrushShape::Cube as u32 { q.abs().max_element() } else { q.length() };
+    let s = ((d / u.centre[3] - 0.5) * 2.0).clamp(0.0, 1.0);
+    1.0 - s * s * (3.0 - 2.0 * s)
+}
+
+/// The chunk owning world sample `p` (each chunk owns its cells' first corners), and the index
+/// of `p` among that chunk's samples.
+fn owner(p: IVec3) -> (ChunkCoord, usize) {
+    let cells = IVec3::splat(CHUNK_CELLS as i32);
+    let c = p.div_euclid(cells);
+    let l = (p - c * cells + 1).as_uvec3();
+    (ChunkCoord(c), sample_index(l.x, l.y, l.z))
+}
+
+/// Applies a dab to chunk samples on the CPU, exactly as the two brush passes do. Every chunk of
+/// [`Dab::chunks`] must be present.
+pub fn apply_cpu(dab: &Dab, chunks: &mut HashMap<ChunkCoord, Vec<f32>>) {
+    let u = dab.uniform();
+    let lo = IVec3::from_slice(&u.box_lo[..3]);
+    let [sx, sy, sz, _] = u.box_size;
+    let read = |chunks: &HashMap<ChunkCoord, Vec<f32>>, p: IVec3| {
+        let (c, i) = owner(p);
+        chunks.get(&c).map_or(0.0, |s| s[i])
+    };
+    let centre = Vec3::from_slice(&u.centre[..3]);
+    let normal = Vec3::from_slice(&u.plane[..3]);
+    let mut out = Vec::with_capacity((sx * sy * sz) as usize);
+    for z in 0..sz {
+        for y in 0..sy {
+            for x in 0..sx {
+                let local = glam::UVec3::new(x, y, z);
+                let p = lo + local.as_ivec3();
+                let old = read(chunks, p);
+                let rel = local.as_vec3();
+                let w = weight(&u, rel - centre);
+                if w <= 0.0 {
+                    out.push(old);
+                    continue;
+                }
+                let blend = 1.0 - (-u.amount * w).exp();
+                let new = match dab.brush.mode {
+                    BrushMode::Raise => old + u.amount * w,
+                    BrushMode::Dig => old - u.amount * w,
+                    BrushMode::Smooth => {
+                        let mut sum = old;
+                        for axis in [IVec3::X, IVec3::Y, IVec3::Z] {
+                            sum += read(chunks, p + axis) + read(chunks, p - axis);
+                        }
+                        old + (sum / 7.0 - old) * blend
+                    }
+                    BrushMode::Flatten => old + ((u.plane[3] - normal.dot(rel)) - old) * blend,
+                };
+                out.push(new.clamp(old.min(-u.limit), old.max(u.limit)));
+            }
+        }
+    }
+    // The store pass: each value into every chunk holding its sample.
+    let (cells, edge) = (IVec3::splat(CHUNK_CELLS as i32), CHUNK_SAMPLES as i32 - 1);
+    let mut i = 0;
+    for z in 0..sz as i32 {
+        for y in 0..sy as i32 {
+            for x in 0..sx as i32 {
+                let p = lo + IVec3::new(x, y, z);
+                for c in ChunkCoord::all_in((p - 2).div_euclid(cells), (p + 1).div_euclid(cells)) {
+                    let l = p - c.0 * CHUNK_CELLS as i32 + 1;
+                    if l.min_element() >= 0
+                        && l.max_element() <= edge
+                        && let Some(s) = chunks.get_mut(&c)
+                    {
+                        let l = l.as_uvec3();
+                        s[sample_index(l.x, l.y, l.z)] = out[i];
+                    }
+                }
+                i += 1;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::chunk::SAMPLES_PER_CHUNK;
+
+    fn dab(mode: BrushMode, centre: DVec3, radius: f32) -> Dab {
+        Dab { brush: Brush { mode, shape: BrushShape::Sphere, radius, strength: 1.0 }, centre, amount: 2.0, plane: None }
+    }
+
+    /// Chunks filled with a plane's density plus a ripple, keyed by coordinate.
+    fn field(d: &Dab) -> HashMap<ChunkCoord, Vec<f32>> {
+        d.chunks()
+            .into_iter()
+            .map(|c| {
+                let mut s = vec![0.0; SAMPLES_PER_CHUNK as usize];
+                for z in 0..CHUNK_SAMPLES {
+                    for y in 0..CHUNK_SAMPLES {
+                        for x in 0..CHUNK_SAMPLES {
+                            let p = c.0 * 32 - 1 + glam::UVec3::new(x, y, z).as_ivec3();
+                            s[sample_index(x, y, z)] = 3.0 - p.y as f32 + ((p.x * 7 + p.z * 13) % 5) as f32 * 0.3;
+                        }
+                    }
+                }
+                (c, s)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_dab_at_a_corner_touches_the_eight_chunks_there() {
+        let d = dab(BrushMode::Dig, DVec3::new(32.0, 0.0, -32.0), 8.0);
+        let (lo, hi) = d.chunk_box();
+        assert_eq!((lo, hi), (IVec3::new(0, -1, -2), IVec3::new(1, 0, -1)));
+        assert_eq!(d.chunks().len(), 8);
+    }
+
+    #[test]
+    fn the_chunk_box_holds_every_sample_and_neighbour_a_dab_uses() {
+        for centre in [DVec3::new(0.5, -3.2, 31.9), DVec3::new(-33.0, 64.7, 1.0e6), DVec3::new(31.0, 1.0, -1.0)] {
+            for radius in [1.0, 7.5, 32.0] {
+                let d = dab(BrushMode::Smooth, centre, radius);
+                let (lo, hi) = d.sample_box();
+                let (clo, chi) = d.chunk_box();
+                for p in [lo - 1, hi + 1] {
+                    let (c, _) = owner(p);
+                    assert!(c.0.cmpge(clo).all() && c.0.cmple(chi).all(), "{p} is owned outside the box");
+                }
+                // Chunks just outside the box hold no sample of it.
+                let below = clo - 1;
+                assert!((below * 32 + 33).cmplt(lo).any() || (below * 32 - 1).cmpgt(hi).any());
+            }
+        }
+    }
+
+    #[test]
+    fn duplicated_samples_stay_identical_across_chunk_borders() {
+        for mode in BrushMode::ALL {
+            let d = dab(mode, DVec3::new(32.2, 1.0, 0.4), 9.0);
+            let mut chunks = field(&d);
+            for _ in 0..3 {
+                apply_cpu(&d, &mut chunks);
+            }
+            let mut seen: HashMap<IVec3, u32> = HashMap::new();
+            for (c, s) in &chunks {
+                for z in 0..CHUNK_SAMPLES {
+                    for y in 0..CHUNK_SAMPLES {
+                        for x in 0..CHUNK_SAMPLES {
+                            let p = c.0 * 32 - 1 + glam::UVec3::new(x, y, z).as_ivec3();
+                            let v = s[sample_index(x, y, z)].to_bits();
+                            assert_eq!(*seen.entry(p).or_insert(v), v, "{mode:?}: sample {p} differs between chunks");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn raise_and_dig_change_only_inside_the_radius_and_respect_the_limit() {
+        let d = dab(BrushMode::Raise, DVec3::new(5.0, 2.0, 5.0), 4.0);
+        let before = field(&d);
+        let mut after = before.clone();
+        for _ in 0..100 {
+            apply_cpu(&Dab { amount: 10.0, ..d }, &mut after);
+        }
+        for (c, s) in &after {
+            for (i, (&a, &b)) in s.iter().zip(&before[c]).enumerate() {
+                let l = IVec3::new(i as i32 % 35, i as i32 / 35 % 35, i as i32 / 1225);
+                let p = (c.0 * 32 - 1 + l).as_dvec3();
+                if p.distance(d.centre) > 4.0 {
+                    assert_eq!(a.to_bits(), b.to_bits(), "{p} is outside the brush");
+                } else {
+                    assert!(a <= DENSITY_LIMIT.max(b) && a >= b);
+                }
+            }
+        }
+        let centre = owner(IVec3::new(5, 2, 5));
+        assert_eq!(after[&centre.0][centre.1], DENSITY_LIMIT);
+    }
+}

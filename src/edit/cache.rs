@@ -1,0 +1,213 @@
+//! Which chunks' density is resident on the GPU, in which slot of the density cache buffer, and
+//! which of them hold edits not yet saved to the [`EditStore`](super::store::EditStore). Pure
+//! bookkeeping; [`Editor`](super::Editor) owns the buffer.
+//!
+//! A slot being evicted keeps its data until its readback has landed in the store; asked for
+//! again meanwhile, it is simply taken back.
+
+use crate::world::chunk::ChunkCoord;
+use std::collections::HashMap;
+
+/// Chunks whose density the GPU holds at once: a dab of the largest radius touches at most 125,
+/// a rebuild batch 64. 320 × 171.5 KB = 55 MB.
+pub const CACHE_SLOTS: u32 = 320;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Entry {
+    coord: ChunkCoord,
+    /// Written since it was loaded or last saved.
+    dirty: bool,
+    /// When it was last used, for least-recently-used eviction.
+    used: u64,
+    /// The eviction whose readback is on its way, if any.
+    evicting: Option<u64>,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("all {CACHE_SLOTS} density cache slots are in use; edits wait for their saves to finish")]
+pub struct CacheFull;
+
+/// What a chunk leaving the cache needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Eviction {
+    /// It was clean: its slot is free already.
+    Freed,
+    /// Its slot must be read back into the store; call [`SlotMap::finish_eviction`] after.
+    Save { slot: u32, id: u64 },
+}
+
+#[derive(Debug)]
+pub struct SlotMap {
+    entries: Vec<Option<Entry>>,
+    index: HashMap<ChunkCoord, u32>,
+    free: Vec<u32>,
+    tick: u64,
+    evictions: u64,
+}
+
+impl SlotMap {
+    pub fn new(slots: u32) -> Self {
+        Self { entries: vec![None; slots as usize], index: HashMap::new(), free: (0..slots).rev().collect(), tick: 1, evictions: 0 }
+    }
+
+    /// Starts a new operation: slots used from now on are not evicted until the next one.
+    pub fn next_tick(&mut self) {
+        self.tick += 1;
+    }
+
+    /// The chunk's slot, if resident (an eviction in progress is cancelled).
+    pub fn get(&mut self, coord: ChunkCoord) -> Option<u32> {
+        let slot = *self.index.get(&coord)?;
+        let e = self.entries[slot as usize].as_mut()?;
+        e.used = self.tick;
+        e.evicting = None;
+        Some(slot)
+    }
+
+    pub fn contains(&self, coord: ChunkCoord) -> bool {
+        self.index.contains_key(&coord)
+    }
+
+    /// Whether the chunk is resident with unsaved edits.
+    pub fn is_dirty(&self, coord: ChunkCoord) -> bool {
+        self.index.get(&coord).and_then(|&s| self.entries[s as usize]).is_some_and(|e| e.dirty)
+    }
+
+    /// A slot for a chunk not resident: a free one, or the least recently used clean one.
+    pub fn claim(&mut self, coord: ChunkCoord) -> Result<u32, CacheFull> {
+        debug_assert!(!self.contains(coord));
+        let slot = match self.free.pop() {
+            Some(s) => s,
+            None => {
+                let (slot, old) = self
+                    .entries
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, e)| e.map(|e| (i as u32, e)))
+                    .filter(|(_, e)| !e.dirty && e.evicting.is_none() && e.used < self.tick)
+                    .min_by_key(|(_, e)| e.used)
+                    .ok_or(CacheFull)?;
+                self.index.remove(&old.coord);
+                slot
+            }
+        };
+        self.entries[slot as usize] = Some(Entry { coord, dirty: false, used: self.tick, evicting: None });
+        self.index.insert(coord, slot);
+        Ok(slot)
+    }
+
+    pub fn mark_dirty(&mut self, coord: ChunkCoord) {
+        if let Some(e) = self.index.get(&coord).and_then(|&s| self.entries[s as usize].as_mut()) {
+            e.dirty = true;
+        }
+    }
+
+    /// Takes a chunk out of the cache: clean ones at once, dirty ones once saved.
+    pub fn evict(&mut self, coord: ChunkCoord) -> Option<Eviction> {
+        let slot = *self.index.get(&coord)?;
+        let e = self.entries[slot as usize].as_mut()?;
+        if e.evicting.is_some() {
+            return None;
+        }
+        if !e.dirty {
+            self.release(slot);
+            return Some(Eviction::Freed);
+        }
+        self.evictions += 1;
+        e.evicting = Some(self.evictions);
+        Some(Eviction::Save { slot, id: self.evictions })
+    }
+
+    /// The readback of eviction `id` reached the store: the slot is free unless the chunk was
+    /// taken back meanwhile (then it stays, still dirty, as it may have been written since).
+    pub fn finish_eviction(&mut self, slot: u32, id: u64) {
+        if self.entries[slot as usize].is_some_and(|e| e.evicting == Some(id)) {
+            self.release(slot);
+        }
+    }
+
+    fn release(&mut self, slot: u32) {
+        if let Some(e) = self.entries[slot as usize].take() {
+            self.index.remove(&e.coord);
+            self.free.push(slot);
+        }
+    }
+
+    /// Slots free or clean (claimable without a save).
+    pub fn claimable(&self) -> usize {
+        self.entries.iter().filter(|e| e.is_none_or(|e| !e.dirty && e.evicting.is_none())).count()
+    }
+
+    /// The least recently used dirty chunks not being evicted, oldest first.
+    pub fn oldest_dirty(&self, n: usize) -> Vec<ChunkCoord> {
+        let mut dirty: Vec<Entry> =
+            self.entries.iter().flatten().filter(|e| e.dirty && e.evicting.is_none() && e.used < self.tick).copied().collect();
+        dirty.sort_by_key(|e| e.used);
+        dirty.into_iter().take(n).map(|e| e.coord).collect()
+    }
+
+    /// Resident chunks.
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(x: i32) -> ChunkCoord {
+        ChunkCoord::new(x, 0, 0)
+    }
+
+    #[test]
+    fn clean_chunks_are_recycled_least_recently_used_first_but_not_within_one_tick() {
+        let mut m = SlotMap::new(2);
+        let a = m.claim(c(0)).expect("free slot");
+        m.claim(c(1)).expect("free slot");
+        assert_eq!(m.claim(c(2)), Err(CacheFull), "both are in use this tick");
+        m.next_tick();
+        m.get(c(1));
+        m.next_tick();
+        assert_eq!(m.claim(c(2)), Ok(a), "chunk 0 was used longest ago");
+        assert!(!m.contains(c(0)) && m.contains(c(1)));
+    }
+
+    #[test]
+    fn dirty_chunks_are_never_recycled_before_they_are_saved() {
+        let mut m = SlotMap::new(1);
+        m.claim(c(0)).expect("free slot");
+        m.mark_dirty(c(0));
+        m.next_tick();
+        assert_eq!(m.claim(c(1)), Err(CacheFull));
+        assert_eq!(m.oldest_dirty(4), vec![c(0)]);
+        let Some(Eviction::Save { slot, id }) = m.evict(c(0)) else { panic!("a dirty chunk is saved") };
+        assert_eq!(m.claim(c(1)), Err(CacheFull), "its readback is still on the way");
+        m.finish_eviction(slot, id);
+        assert!(m.claim(c(1)).is_ok());
+    }
+
+    #[test]
+    fn a_chunk_taken_back_during_its_eviction_stays() {
+        let mut m = SlotMap::new(4);
+        m.claim(c(0)).expect("free slot");
+        m.mark_dirty(c(0));
+        let Some(Eviction::Save { slot, id }) = m.evict(c(0)) else { panic!("a dirty chunk is saved") };
+        assert_eq!(m.get(c(0)), Some(slot));
+        m.finish_eviction(slot, id);
+        assert!(m.contains(c(0)) && m.is_dirty(c(0)));
+        // Evicted again, only the newer readback frees it.
+        let Some(Eviction::Save { id: second, .. }) = m.evict(c(0)) else { panic!("still dirty") };
+        m.finish_eviction(slot, id);
+        assert!(m.contains(c(0)));
+        m.finish_eviction(slot, second);
+        assert!(!m.contains(c(0)));
+        assert_eq!(m.evict(c(1)), None);
+        m.claim(c(1)).expect("free slot");
+        assert_eq!(m.evict(c(1)), Some(Eviction::Freed));
+    }
+}

@@ -1,0 +1,557 @@
+//! Sculpting: a brush that edits density straight in GPU storage, an edit store that keeps every
+//! edited chunk's density when it leaves the GPU, and per-stroke undo/redo.
+//!
+//! The [`Editor`] owns the density cache: one storage buffer of [`CACHE_SLOTS`] chunk slots
+//! holding the density of every chunk a brush has touched near the camera. A dab generates the
+//! chunks it touches into slots (patching in what the store holds for them), runs `brush.wgsl`
+//! and `brush_store.wgsl`, and hands back the chunks to re-mesh; the world rebuilds them from
+//! their slots. What leaves the GPU — prior density for undo, edited density on its way to the
+//! store — is read back together with the chunk's generated density and kept as the exact
+//! difference ([`ChunkPatch`]). Every readback is asynchronous and picked up by
+//! [`Editor::poll`], so no frame waits for one.
+//!
+//! Density is one f32 channel; a material channel would be a second cache buffer with the same
+//! slots, written by the same passes.
+
+pub mod brush;
+pub mod cache;
+pub mod history;
+pub mod pick;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod script;
+pub mod store;
+
+use crate::density::gpu::DensityPass;
+use crate::density::params::DensityParams;
+use crate::gpu::{Gpu, GpuError, PendingMap, bind_buffers, compute_pipeline, shaders, storage_buffer};
+use crate::world::build::ChunkJob;
+use crate::world::chunk::{ChunkCoord, SAMPLES_PER_CHUNK};
+use brush::{BRUSH_WORKGROUP, Dab, DabUniform, RADIUS_RANGE};
+use cache::{CACHE_SLOTS, CacheFull, Eviction, SlotMap};
+use history::{History, StrokeRecord};
+use std::collections::{HashSet, VecDeque};
+use store::{ChunkPatch, EditStore, StoreError};
+use wgpu::util::DeviceExt;
+
+/// The most chunks one dab touches: a box of at most 66 samples spans at most 4 chunks a side.
+/// Every GPU operation of the editor handles at most this many chunks.
+pub const MAX_DAB_CHUNKS: usize = 64;
+/// Below this many claimable slots, the least recently used edited chunks are saved to the store.
+const LOW_WATER: usize = 2 * MAX_DAB_CHUNKS + 16;
+/// Bytes of one chunk's samples.
+const CHUNK_BYTES: u64 = SAMPLES_PER_CHUNK as u64 * 4;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EditError {
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    CacheFull(#[from] CacheFull),
+    #[error("the edits of chunk {coord:?} could not be restored: {source}")]
+    Store { coord: ChunkCoord, source: StoreError },
+    #[error("a brush stroke needs {0}")]
+    BadDab(String),
+    /// Not an error a person sees: the brush waits a frame for an undo or redo to go first.
+    #[error("an undo or redo is still being applied; the brush waits for it")]
+    Undoing,
+}
+
+/// What the editor holds, for the panel.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EditStats {
+    pub resident_chunks: usize,
+    pub stored_chunks: usize,
+    pub stored_bytes: usize,
+    pub undo_steps: usize,
+    pub redo_steps: usize,
+    pub undo_bytes: usize,
+    pub undo_limit: usize,
+    pub cache_bytes: u64,
+}
+
+/// A stroke being drawn, or finished and waiting for its prior density to come back.
+#[derive(Debug)]
+struct OpenStroke {
+    id: u64,
+    dabs: Vec<Dab>,
+    before: Vec<(ChunkCoord, ChunkPatch)>,
+    /// Chunks whose prior density is kept or asked for.
+    saved: HashSet<ChunkCoord>,
+    /// Readbacks still on their way.
+    waiting: usize,
+    /// A redo: it goes back on the undo stack without clearing redo.
+    redone: bool,
+}
+
+#[derive(Debug)]
+enum Purpose {
+    /// Edited chunks leaving the cache: `(slot, eviction id)` each, into the store.
+    Save(Vec<(u32, u64)>),
+    /// Prior density for the stroke with this id.
+    Snapshot(u64),
+}
+
+/// Chunk samples copied out of cache slots, each followed (after all of them) by its generated
+/// density, mapping.
+#[derive(Debug)]
+struct Readback {
+    coords: Vec<ChunkCoord>,
+    staging: wgpu::Buffer,
+    mapped: PendingMap,
+    purpose: Purpose,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Request {
+    Undo,
+    Redo,
+}
+
+/// Chunks to generate into cache slots in one operation, and the samples to patch in after.
+#[derive(Debug, Default)]
+struct Generation {
+    jobs: Vec<ChunkJob>,
+    patches: Vec<[u32; 2]>,
+}
+
+impl Generation {
+    fn add(&mut self, coord: ChunkCoord, slot: u32, patch: &[(u32, u32)]) {
+        self.jobs.push(ChunkJob::at(coord, slot));
+        self.patches.extend(patch.iter().map(|&(i, bits)| [slot * SAMPLES_PER_CHUNK + i, bits]));
+    }
+}
+
+pub struct Editor {
+    slots: SlotMap,
+    cache: wgpu::Buffer,
+    store: EditStore,
+    history: History,
+    density_pass: DensityPass,
+    jobs: wgpu::Buffer,
+    /// Generated density of chunks being read back, to diff against.
+    reference: wgpu::Buffer,
+    reference_jobs: wgpu::Buffer,
+    dab: wgpu::Buffer,
+    table: wgpu::Buffer,
+    box_out: wgpu::Buffer,
+    brush: wgpu::ComputePipeline,
+    brush_store: wgpu::ComputePipeline,
+    patch: wgpu::ComputePipeline,
+    readbacks: VecDeque<Readback>,
+    stroke: Option<OpenStroke>,
+    closing: VecDeque<OpenStroke>,
+    requests: VecDeque<Request>,
+    /// The prior density of an undo still being written back (a long stroke may need several
+    /// operations, waiting for cache slots in between).
+    undoing: VecDeque<(ChunkCoord, ChunkPatch)>,
+    strokes: u64,
+}
+
+impl Editor {
+    pub fn new(gpu: &Gpu, params: &DensityParams) -> Self {
+        use wgpu::BufferUsages as U;
+        let d = &gpu.device;
+        let density_pass = DensityPass::new(gpu);
+        density_pass.set_params(gpu, params);
+        let max_box = (2.0 * RADIUS_RANGE.end()) as u64 + 2;
+        let jobs_bytes = (MAX_DAB_CHUNKS * std::mem::size_of::<ChunkJob>()) as u64;
+        Self {
+            slots: SlotMap::new(CACHE_SLOTS),
+            cache: storage_buffer(d, "density cache", u64::from(CACHE_SLOTS) * CHUNK_BYTES, U::COPY_SRC | U::COPY_DST),
+            store: EditStore::default(),
+            history: History::default(),
+            density_pass,
+            jobs: storage_buffer(d, "edit jobs", jobs_bytes, U::COPY_DST),
+            reference: storage_buffer(d, "generated reference", MAX_DAB_CHUNKS as u64 * CHUNK_BYTES, U::COPY_SRC),
+            reference_jobs: storage_buffer(d, "reference jobs", jobs_bytes, U::COPY_DST),
+            dab: d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("dab"),
+                size: std::mem::size_of::<DabUniform>() as u64,
+                usage: U::UNIFORM | U::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            table: storage_buffer(d, "dab chunk table", MAX_DAB_CHUNKS as u64 * 4, U::COPY_DST),
+            box_out: storage_buffer(d, "dab box", max_box.pow(3) * 4, U::empty()),
+            brush: compute_pipeline(d, &shaders::BRUSH),
+            brush_store: compute_pipeline(d, &shaders::BRUSH_STORE),
+            patch: compute_pipeline(d, &shaders::DENSITY_PATCH),
+            readbacks: VecDeque::new(),
+            stroke: None,
+            closing: VecDeque::new(),
+            requests: VecDeque::new(),
+            undoing: VecDeque::new(),
+            strokes: 0,
+        }
+    }
+
+    /// The density cache buffer (`SAMPLES_PER_CHUNK` f32 per slot).
+    pub fn cache_buffer(&self) -> &wgpu::Buffer {
+        &self.cache
+    }
+
+    /// Whether a chunk has edits: its density is not the generated one.
+    pub fn has_edits(&self, coord: ChunkCoord) -> bool {
+        self.store.contains(coord) || self.slots.is_dirty(coord)
+    }
+
+    pub fn store(&self) -> &EditStore {
+        &self.store
+    }
+
+    pub fn stats(&self) -> EditStats {
+        EditStats {
+            resident_chunks: self.slots.len(),
+            stored_chunks: self.store.len(),
+            stored_bytes: self.store.bytes(),
+            undo_steps: self.history.undo_steps(),
+            redo_steps: self.history.redo_steps(),
+            undo_bytes: self.history.bytes(),
+            undo_limit: self.history.limit_bytes,
+            cache_bytes: self.cache.size() + self.reference.size(),
+        }
+    }
+
+    /// Starts a stroke: one undo step until [`end_stroke`](Self::end_stroke).
+    pub fn begin_stroke(&mut self) {
+        self.end_stroke();
+        self.stroke = Some(self.open_stroke(false));
+    }
+
+    fn open_stroke(&mut self, redone: bool) -> OpenStroke {
+        self.strokes += 1;
+        OpenStroke { id: self.strokes, dabs: Vec::new(), before: Vec::new(), saved: HashSet::new(), waiting: 0, redone }
+    }
+
+    /// Ends the stroke; it becomes undoable once its prior density has come back.
+    pub fn end_stroke(&mut self) {
+        if let Some(s) = self.stroke.take()
+            && !s.dabs.is_empty()
+        {
+            self.closing.push_back(s);
+        }
+    }
+
+    pub fn is_stroking(&self) -> bool {
+        self.stroke.is_some()
+    }
+
+    /// Asks to undo the last stroke; done by [`poll`](Self::poll) once every stroke is saved.
+    pub fn undo(&mut self) {
+        self.requests.push_back(Request::Undo);
+    }
+
+    pub fn redo(&mut self) {
+        self.requests.push_back(Request::Redo);
+    }
+
+    /// Whether undo/redo requests can run: no stroke has dabs in flight or unsaved priors.
+    fn can_run_requests(&self) -> bool {
+        self.stroke.as_ref().is_none_or(|s| s.dabs.is_empty()) && self.closing.is_empty() && self.undoing.is_empty()
+    }
+
+    /// Whether readbacks, finished strokes, undos or their requests are still on their way
+    /// (requests wait while a stroke is being drawn).
+    pub fn is_busy(&self) -> bool {
+        !self.readbacks.is_empty()
+            || !self.closing.is_empty()
+            || !self.undoing.is_empty()
+            || (!self.requests.is_empty() && self.can_run_requests())
+    }
+
+    /// Applies one dab to the GPU density; returns the chunks it wrote (to re-mesh). Outside a
+    /// stroke it cannot be undone.
+    pub fn dab(&mut self, gpu: &Gpu, dab: &Dab) -> Result<Vec<ChunkCoord>, EditError> {
+        check(dab)?;
+        // Undo and redo asked for before this dab go first.
+        if !self.undoing.is_empty() || !self.requests.is_empty() {
+            return Err(EditError::Undoing);
+        }
+        self.apply_dab(gpu, dab)
+    }
+
+    fn apply_dab(&mut self, gpu: &Gpu, dab: &Dab) -> Result<Vec<ChunkCoord>, EditError> {
+        self.slots.next_tick();
+        let chunks = dab.chunks();
+        let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("dab") });
+        let (table, generated) = self.resident(gpu, &mut encoder, &chunks)?;
+        // The prior density of chunks this stroke writes for the first time: nothing to read
+        // back for those generated just now.
+        let mut snapshot = None;
+        if let Some(s) = &mut self.stroke {
+            let mut read = Vec::new();
+            for ((&c, &slot), &fresh) in chunks.iter().zip(&table).zip(&generated) {
+                if !s.saved.insert(c) {
+                    continue;
+                }
+                if fresh { s.before.push((c, ChunkPatch::unchanged())) } else { read.push((c, slot)) }
+            }
+            s.dabs.push(*dab);
+            if !read.is_empty() {
+                s.waiting += 1;
+                snapshot = Some((read, s.id));
+            }
+        }
+        let staging = snapshot.as_ref().map(|(read, _)| self.copy_out(gpu, &mut encoder, read));
+        let uniform = dab.uniform();
+        gpu.queue.write_buffer(&self.dab, 0, bytemuck::bytes_of(&uniform));
+        gpu.queue.write_buffer(&self.table, 0, bytemuck::cast_slice(&table));
+        let groups = uniform.box_size[3].div_ceil(BRUSH_WORKGROUP);
+        let passes = [(&self.brush, "brush", &self.cache, &self.box_out), (&self.brush_store, "brush store", &self.box_out, &self.cache)];
+        for (pipeline, label, input, output) in passes {
+            let bind = bind_buffers(&gpu.device, label, &pipeline.get_bind_group_layout(0), &[&self.dab, &self.table, input, output]);
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: None });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(groups, 1, 1);
+        }
+        gpu.queue.submit([encoder.finish()]);
+        if let (Some((read, id)), Some(staging)) = (snapshot, staging) {
+            self.start_readback(read.into_iter().map(|(c, _)| c).collect(), staging, Purpose::Snapshot(id));
+        }
+        chunks.iter().for_each(|&c| self.slots.mark_dirty(c));
+        Ok(chunks)
+    }
+
+    /// The cache slots of at most `MAX_DAB_CHUNKS` chunks (one operation: none of them is
+    /// recycled for another), and for each whether it was generated just now without edits.
+    /// Chunks not resident are generated, with their stored patch applied.
+    fn resident(
+        &mut self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        coords: &[ChunkCoord],
+    ) -> Result<(Vec<u32>, Vec<bool>), EditError> {
+        let (mut slots, mut fresh) = (Vec::with_capacity(coords.len()), Vec::with_capacity(coords.len()));
+        let mut generation = Generation::default();
+        for &c in coords {
+            if let Some(s) = self.slots.get(c) {
+                slots.push(s);
+                fresh.push(false);
+                continue;
+            }
+            let patch = self.store.get(c).map(|p| p.entries().map_err(|source| EditError::Store { coord: c, source })).transpose()?;
+            let s = self.slots.claim(c)?;
+            generation.add(c, s, patch.as_deref().unwrap_or_default());
+            slots.push(s);
+            fresh.push(patch.is_none());
+        }
+        self.record_generation(gpu, encoder, generation);
+        Ok((slots, fresh))
+    }
+
+    /// Records the density pass into cache slots, then the patch pass. One per submit: the
+    /// jobs buffer is written once.
+    fn record_generation(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, g: Generation) {
+        if g.jobs.is_empty() {
+            return;
+        }
+        gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&g.jobs));
+        self.density_pass.record(gpu, encoder, &self.jobs, &self.cache, g.jobs.len() as u32, None);
+        if g.patches.is_empty() {
+            return;
+        }
+        let entries = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("density patch"),
+            contents: bytemuck::cast_slice(&g.patches),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let bind = bind_buffers(&gpu.device, "density patch", &self.patch.get_bind_group_layout(0), &[&entries, &self.cache]);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("density patch"), timestamp_writes: None });
+        pass.set_pipeline(&self.patch);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups((g.patches.len() as u32).div_ceil(BRUSH_WORKGROUP), 1, 1);
+    }
+
+    /// The cache slots of chunks about to be meshed from them (generated where not resident).
+    pub fn slots_for(&mut self, gpu: &Gpu, coords: &[ChunkCoord]) -> Result<Vec<u32>, EditError> {
+        self.slots.next_tick();
+        let mut slots = Vec::with_capacity(coords.len());
+        for part in coords.chunks(MAX_DAB_CHUNKS) {
+            let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("edit restore") });
+            slots.extend(self.resident(gpu, &mut encoder, part)?.0);
+            gpu.queue.submit([encoder.finish()]);
+        }
+        Ok(slots)
+    }
+
+    /// Records copies of at most `MAX_DAB_CHUNKS` cache slots into a new staging buffer, then
+    /// the same chunks' generated density (the reference their patches are taken against).
+    fn copy_out(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, chunks: &[(ChunkCoord, u32)]) -> wgpu::Buffer {
+        let n = chunks.len() as u64;
+        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("density readback"),
+            size: 2 * n * CHUNK_BYTES,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let jobs: Vec<ChunkJob> = chunks.iter().zip(0..).map(|(&(c, _), i)| ChunkJob::at(c, i)).collect();
+        gpu.queue.write_buffer(&self.reference_jobs, 0, bytemuck::cast_slice(&jobs));
+        self.density_pass.record(gpu, encoder, &self.reference_jobs, &self.reference, n as u32, None);
+        for (i, (_, slot)) in (0..).zip(chunks) {
+            encoder.copy_buffer_to_buffer(&self.cache, u64::from(*slot) * CHUNK_BYTES, &staging, i * CHUNK_BYTES, CHUNK_BYTES);
+        }
+        encoder.copy_buffer_to_buffer(&self.reference, 0, &staging, n * CHUNK_BYTES, n * CHUNK_BYTES);
+        staging
+    }
+
+    /// Maps a staging buffer whose copies have been submitted.
+    fn start_readback(&mut self, coords: Vec<ChunkCoord>, staging: wgpu::Buffer, purpose: Purpose) {
+        let mapped = PendingMap::read(&staging, staging.size());
+        self.readbacks.push_back(Readback { coords, staging, mapped, purpose });
+    }
+
+    /// Chunks that left the world: clean ones leave the cache now, edited ones once their
+    /// density has been read back into the store.
+    pub fn release(&mut self, gpu: &Gpu, coords: &[ChunkCoord]) {
+        let saves: Vec<(ChunkCoord, u32, u64)> = coords
+            .iter()
+            .filter_map(|&c| match self.slots.evict(c) {
+                Some(Eviction::Save { slot, id }) => Some((c, slot, id)),
+                _ => None,
+            })
+            .collect();
+        for part in saves.chunks(MAX_DAB_CHUNKS) {
+            let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("edit save") });
+            let chunks: Vec<(ChunkCoord, u32)> = part.iter().map(|&(c, s, _)| (c, s)).collect();
+            let staging = self.copy_out(gpu, &mut encoder, &chunks);
+            gpu.queue.submit([encoder.finish()]);
+            let purpose = Purpose::Save(part.iter().map(|&(_, s, id)| (s, id)).collect());
+            self.start_readback(part.iter().map(|&(c, _, _)| c).collect(), staging, purpose);
+        }
+    }
+
+    /// Picks up readbacks that have arrived, finishes strokes, runs undo/redo requests and saves
+    /// old edits when the cache runs low. Returns the chunks whose density changed (to re-mesh).
+    pub fn poll(&mut self, gpu: &Gpu) -> Result<Vec<ChunkCoord>, EditError> {
+        while let Some(ready) = self.readbacks.front().and_then(|r| r.mapped.take()) {
+            let Some(r) = self.readbacks.pop_front() else { break };
+            ready?;
+            self.land(r)?;
+        }
+        while self.closing.front().is_some_and(|s| s.waiting == 0) {
+            let Some(s) = self.closing.pop_front() else { break };
+            let record = StrokeRecord { dabs: s.dabs, before: s.before };
+            if s.redone { self.history.push_redone(record) } else { self.history.push(record) }
+        }
+        let mut changed = self.restore_undo(gpu)?;
+        while self.can_run_requests() {
+            let Some(request) = self.requests.pop_front() else { break };
+            match request {
+                Request::Undo => {
+                    self.undoing.extend(self.history.undo().map(|s| s.before).unwrap_or_default());
+                    changed.extend(self.restore_undo(gpu)?);
+                }
+                Request::Redo => changed.extend(self.apply_redo(gpu)?),
+            }
+        }
+        if self.slots.claimable() < LOW_WATER {
+            let oldest = self.slots.oldest_dirty(MAX_DAB_CHUNKS);
+            self.release(gpu, &oldest);
+        }
+        Ok(changed)
+    }
+
+    /// A readback that arrived: into the store, or into its stroke's prior density.
+    fn land(&mut self, r: Readback) -> Result<(), EditError> {
+        let patches: Vec<ChunkPatch> = {
+            let view = r.staging.get_mapped_range(..).map_err(|e| GpuError::Readback(e.to_string()))?;
+            let chunks: Vec<Vec<f32>> = view.chunks_exact(CHUNK_BYTES as usize).map(bytemuck::pod_collect_to_vec::<u8, f32>).collect();
+            let (edited, generated) = chunks.split_at(r.coords.len());
+            edited.iter().zip(generated).map(|(e, g)| ChunkPatch::diff(e, g)).collect()
+        };
+        r.staging.unmap();
+        match r.purpose {
+            Purpose::Save(slots) => {
+                for ((coord, p), (slot, id)) in r.coords.into_iter().zip(patches).zip(slots) {
+                    self.store.insert(coord, p);
+                    self.slots.finish_eviction(slot, id);
+                }
+            }
+            Purpose::Snapshot(id) => {
+                let stroke = self.stroke.iter_mut().chain(self.closing.iter_mut()).find(|s| s.id == id);
+                if let Some(s) = stroke {
+                    s.before.extend(r.coords.into_iter().zip(patches));
+                    s.waiting -= 1;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes back as much of the undo in progress as the cache has room for.
+    fn restore_undo(&mut self, gpu: &Gpu) -> Result<Vec<ChunkCoord>, EditError> {
+        let mut changed = Vec::new();
+        while !self.undoing.is_empty() {
+            self.slots.next_tick();
+            let mut generation = Generation::default();
+            let mut part = Vec::new();
+            while part.len() < MAX_DAB_CHUNKS {
+                let Some((coord, patch)) = self.undoing.front() else { break };
+                let coord = *coord;
+                let entries = patch.entries().map_err(|source| EditError::Store { coord, source })?;
+                let slot = match self.slots.get(coord) {
+                    Some(s) => s,
+                    None => match self.slots.claim(coord) {
+                        Ok(s) => s,
+                        // The rest waits for saves to free slots.
+                        Err(CacheFull) => break,
+                    },
+                };
+                generation.add(coord, slot, &entries);
+                self.slots.mark_dirty(coord);
+                part.push(coord);
+                self.undoing.pop_front();
+            }
+            if part.is_empty() {
+                break;
+            }
+            let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("undo") });
+            self.record_generation(gpu, &mut encoder, generation);
+            gpu.queue.submit([encoder.finish()]);
+            changed.extend(part);
+        }
+        Ok(changed)
+    }
+
+    fn apply_redo(&mut self, gpu: &Gpu) -> Result<Vec<ChunkCoord>, EditError> {
+        let Some(dabs) = self.history.redo() else { return Ok(Vec::new()) };
+        // A stroke just begun (no dabs yet) resumes after the redo.
+        let redo = self.open_stroke(true);
+        let open = self.stroke.replace(redo);
+        let mut changed = Vec::new();
+        for d in &dabs {
+            changed.extend(self.apply_dab(gpu, d)?);
+        }
+        self.end_stroke();
+        self.stroke = open;
+        Ok(changed)
+    }
+
+    /// A chunk's current density, waiting for the GPU (native: tests and tools).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn density(&mut self, gpu: &Gpu, coord: ChunkCoord) -> Result<Vec<f32>, EditError> {
+        let slot = self.slots_for(gpu, &[coord])?[0];
+        Ok(crate::gpu::readback::read_pod(gpu, &self.cache, u64::from(slot) * u64::from(SAMPLES_PER_CHUNK), u64::from(SAMPLES_PER_CHUNK))?)
+    }
+}
+
+/// A dab the passes can run: finite, within the radius range and the i32 world.
+fn check(dab: &Dab) -> Result<(), EditError> {
+    let r = dab.brush.radius;
+    if !RADIUS_RANGE.contains(&r) {
+        return Err(EditError::BadDab(format!("a radius from {} to {} voxels, not {r}", RADIUS_RANGE.start(), RADIUS_RANGE.end())));
+    }
+    if !dab.amount.is_finite() || dab.amount < 0.0 {
+        return Err(EditError::BadDab(format!("a finite, non-negative amount, not {}", dab.amount)));
+    }
+    let limit = f64::from(1u32 << 30);
+    if !dab.centre.is_finite() || dab.centre.abs().max_element() > limit {
+        return Err(EditError::BadDab(format!("a centre within ±{limit} voxels, not {}", dab.centre)));
+    }
+    if let Some(p) = dab.plane
+        && (!p.normal.is_finite() || p.normal.length_squared() < 1e-12 || !p.point.is_finite())
+    {
+        return Err(EditError::BadDab("a finite flatten plane with a non-zero normal".into()));
+    }
+    Ok(())
+}

@@ -1,0 +1,220 @@
+//! The edit store: every edited chunk that left the GPU, kept as its exact difference from the
+//! generated density, compressed, so that an edit is never lost and comes back bit for bit. It is
+//! plain data keyed by chunk, so it can be written to a file or browser storage as it is.
+
+use crate::world::chunk::{ChunkCoord, SAMPLES_PER_CHUNK};
+use std::collections::HashMap;
+
+const SAMPLES: usize = SAMPLES_PER_CHUNK as usize;
+/// Bytes of the mask of changed samples.
+const MASK_BYTES: usize = SAMPLES.div_ceil(8);
+
+/// How a chunk's density differs from the generated one: a bit per sample that differs, then
+/// those samples' exact values with their four bytes split into planes (sign and exponent bytes
+/// repeat), all compressed with LZ4. Unedited samples cost a bit each before compression, so a
+/// dab touching a corner of a chunk costs a few kilobytes, not the chunk's 171 KB. Applied to
+/// the generated density it gives back the exact bits.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ChunkPatch(Vec<u8>);
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum StoreError {
+    #[error("stored density is corrupt: {0}")]
+    Corrupt(String),
+}
+
+impl ChunkPatch {
+    /// The difference of `edited` from `generated` (one chunk each).
+    pub fn diff(edited: &[f32], generated: &[f32]) -> Self {
+        let mut mask = vec![0u8; MASK_BYTES];
+        let mut values = Vec::new();
+        for (i, (e, g)) in edited.iter().zip(generated).enumerate().take(SAMPLES) {
+            if e.to_bits() != g.to_bits() {
+                mask[i / 8] |= 1 << (i % 8);
+                values.push(*e);
+            }
+        }
+        let n = values.len();
+        let mut bytes = mask;
+        bytes.resize(MASK_BYTES + n * 4, 0);
+        for (i, v) in values.iter().enumerate() {
+            for (b, byte) in v.to_le_bytes().into_iter().enumerate() {
+                bytes[MASK_BYTES + b * n + i] = byte;
+            }
+        }
+        Self(lz4_flex::compress_prepend_size(&bytes))
+    }
+
+    /// No difference: the chunk is its generated density.
+    pub fn unchanged() -> Self {
+        Self::diff(&[], &[])
+    }
+
+    /// The changed samples as `(sample index, f32 bits)`, in order. Bytes that do not decompress
+    /// to a mask and its values are an error, never a panic or a huge allocation.
+    pub fn entries(&self) -> Result<Vec<(u32, u32)>, StoreError> {
+        let corrupt = |why: &str| StoreError::Corrupt(why.to_string());
+        let header = self.0.get(..4).ok_or(corrupt("shorter than its size header"))?;
+        let size = u32::from_le_bytes([header[0], header[1], header[2], header[3]]) as usize;
+        if size < MASK_BYTES || size > MASK_BYTES + SAMPLES * 4 {
+            return Err(corrupt("its size header is out of range"));
+        }
+        let bytes = lz4_flex::decompress_size_prepended(&self.0).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        let (mask, planes) = bytes.split_at(MASK_BYTES);
+        let changed: Vec<u32> = (0..SAMPLES as u32).filter(|&i| mask[i as usize / 8] & (1 << (i % 8)) != 0).collect();
+        let n = changed.len();
+        if planes.len() != n * 4 || mask[SAMPLES / 8..].iter().any(|&b| b >> (SAMPLES % 8) != 0) {
+            return Err(corrupt("its mask and values disagree"));
+        }
+        Ok(changed
+            .into_iter()
+            .enumerate()
+            .map(|(k, i)| (i, u32::from_le_bytes([planes[k], planes[n + k], planes[2 * n + k], planes[3 * n + k]])))
+            .collect())
+    }
+
+    /// Applies the patch to a chunk's generated samples.
+    pub fn apply(&self, generated: &mut [f32]) -> Result<(), StoreError> {
+        for (i, bits) in self.entries()? {
+            if let Some(s) = generated.get_mut(i as usize) {
+                *s = f32::from_bits(bits);
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether no sample differs (checked without decompressing the values).
+    pub fn is_unchanged(&self) -> bool {
+        *self == Self::unchanged()
+    }
+
+    /// Wraps bytes read back from storage (checked when used).
+    pub fn from_bytes(bytes: Vec<u8>) -> Self {
+        Self(bytes)
+    }
+
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.0
+    }
+
+    /// Compressed bytes.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+/// Edited chunks that are not on the GPU, by coordinate.
+#[derive(Debug, Default)]
+pub struct EditStore {
+    chunks: HashMap<ChunkCoord, ChunkPatch>,
+    bytes: usize,
+}
+
+impl EditStore {
+    /// Keeps a chunk's patch; an unchanged one removes the chunk (it is generated again).
+    pub fn insert(&mut self, coord: ChunkCoord, patch: ChunkPatch) {
+        let old = if patch.is_unchanged() {
+            self.chunks.remove(&coord)
+        } else {
+            self.bytes += patch.len();
+            self.chunks.insert(coord, patch)
+        };
+        if let Some(old) = old {
+            self.bytes -= old.len();
+        }
+    }
+
+    pub fn get(&self, coord: ChunkCoord) -> Option<&ChunkPatch> {
+        self.chunks.get(&coord)
+    }
+
+    pub fn contains(&self, coord: ChunkCoord) -> bool {
+        self.chunks.contains_key(&coord)
+    }
+
+    /// Chunks held.
+    pub fn len(&self) -> usize {
+        self.chunks.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.chunks.is_empty()
+    }
+
+    /// Compressed bytes held.
+    pub fn bytes(&self) -> usize {
+        self.bytes
+    }
+
+    /// Every stored chunk (for writing the store out).
+    pub fn iter(&self) -> impl Iterator<Item = (ChunkCoord, &ChunkPatch)> {
+        self.chunks.iter().map(|(&c, p)| (c, p))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::density::params::DensityParams;
+
+    fn edited() -> (Vec<f32>, Vec<f32>) {
+        let generated = DensityParams::terrain(3).chunk_field(ChunkCoord::new(0, 0, 0));
+        let mut edited = generated.clone();
+        for (i, s) in edited.iter_mut().enumerate().skip(1000).take(3000) {
+            *s = (i as f32 * 0.37).sin() * 9.0;
+        }
+        edited[5] = -0.0;
+        edited[SAMPLES - 1] = f32::MIN_POSITIVE / 2.0;
+        (edited, generated)
+    }
+
+    #[test]
+    fn a_patch_restores_every_bit_and_is_small() {
+        let (edited, generated) = edited();
+        let patch = ChunkPatch::diff(&edited, &generated);
+        let mut back = generated.clone();
+        patch.apply(&mut back).expect("applies");
+        assert!(edited.iter().zip(&back).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert_eq!(patch.entries().expect("decodes").len(), 3002);
+        assert!(patch.len() < 3002 * 4 + 600, "{} bytes for 3002 changed samples", patch.len());
+        assert!(ChunkPatch::diff(&generated, &generated).is_unchanged());
+        assert!(ChunkPatch::unchanged().len() < 64);
+    }
+
+    #[test]
+    fn truncated_corrupt_or_hostile_bytes_are_errors_not_panics() {
+        let (edited, generated) = edited();
+        let bytes = ChunkPatch::diff(&edited, &generated).as_bytes().to_vec();
+        assert!(ChunkPatch::from_bytes(bytes[..bytes.len() / 2].to_vec()).entries().is_err());
+        assert!(ChunkPatch::from_bytes(bytes[..2].to_vec()).entries().is_err());
+        let huge = [u32::MAX.to_le_bytes().as_slice(), &bytes[4..]].concat();
+        assert!(ChunkPatch::from_bytes(huge).entries().is_err());
+        // LZ4 blocks carry no checksum: flipped bytes may decode to other samples, but never panic.
+        for step in [3, 7, 11] {
+            let mut flipped = bytes.clone();
+            for b in flipped.iter_mut().skip(4).step_by(step) {
+                *b ^= 0x5a;
+            }
+            let _ = ChunkPatch::from_bytes(flipped).entries();
+        }
+        // A mask claiming more samples than there are values is refused.
+        let mut mask = vec![0xffu8; MASK_BYTES];
+        mask.extend([0; 8]);
+        assert!(ChunkPatch::from_bytes(lz4_flex::compress_prepend_size(&mask)).entries().is_err());
+    }
+
+    #[test]
+    fn the_store_drops_unchanged_chunks_and_counts_its_bytes() {
+        let (edited, generated) = edited();
+        let mut store = EditStore::default();
+        let (a, b) = (ChunkCoord::new(1, 2, 3), ChunkCoord::new(0, 0, 0));
+        store.insert(a, ChunkPatch::diff(&edited, &generated));
+        store.insert(b, ChunkPatch::diff(&edited, &generated));
+        store.insert(a, ChunkPatch::unchanged());
+        assert_eq!((store.len(), store.contains(a), store.bytes()), (1, false, ChunkPatch::diff(&edited, &generated).len()));
+    }
+}

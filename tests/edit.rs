@@ -1,0 +1,454 @@
+//! Sculpting on lavapipe: the GPU brush against the CPU reference, what each mode does to the
+//! terrain, seams at a corner of eight chunks, undo and redo bit for bit, far coordinates, and
+//! edits surviving flights far away and back.
+
+mod common;
+
+use glam::{DVec3, IVec3, Vec3};
+use std::collections::HashMap;
+use strata::density::params::DensityParams;
+use strata::edit::Editor;
+use strata::edit::brush::{Brush, BrushMode, BrushShape, Dab, Plane, apply_cpu};
+use strata::edit::pick::Picker;
+use strata::edit::script::{ScriptedStroke, settle};
+use strata::export::ExportMesh;
+use strata::gpu::Gpu;
+use strata::mesh::Mesh;
+use strata::render::RenderTarget;
+use strata::scene::{Scene, SceneOptions};
+use strata::world::World;
+use strata::world::chunk::{CHUNK_CELLS, ChunkCoord, sample_index};
+use strata::world::ring::RingLayout;
+
+const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
+
+fn dab(mode: BrushMode, shape: BrushShape, centre: DVec3, radius: f32, amount: f32) -> Dab {
+    Dab { brush: Brush { mode, shape, radius, strength: 1.0 }, centre, amount, plane: None }
+}
+
+/// A point on the terrain surface above `(x, z)`.
+fn surface(params: &DensityParams, x: f64, z: f64) -> DVec3 {
+    let y = params.ground_level(x as f32, z as f32).expect("the terrain has a surface here");
+    DVec3::new(x, f64::from(y), z)
+}
+
+fn world_at(gpu: &Gpu, params: DensityParams, at: DVec3) -> World {
+    let mut world = World::new(gpu, params, LAYOUT);
+    world.build_all(gpu, at).expect("the world builds");
+    world
+}
+
+fn density_of(gpu: &Gpu, editor: &mut Editor, coords: &[ChunkCoord]) -> HashMap<ChunkCoord, Vec<f32>> {
+    coords.iter().map(|&c| (c, editor.density(gpu, c).expect("density reads back"))).collect()
+}
+
+fn bits(d: &HashMap<ChunkCoord, Vec<f32>>) -> HashMap<ChunkCoord, Vec<u32>> {
+    d.iter().map(|(c, v)| (*c, v.iter().map(|f| f.to_bits()).collect())).collect()
+}
+
+/// Every world sample of the chunks once (from its owner chunk): position and density.
+fn owned_samples(d: &HashMap<ChunkCoord, Vec<f32>>) -> impl Iterator<Item = (IVec3, f32)> + '_ {
+    d.iter().flat_map(|(c, s)| {
+        (1..=CHUNK_CELLS).flat_map(move |z| {
+            (1..=CHUNK_CELLS).flat_map(move |y| {
+                (1..=CHUNK_CELLS)
+                    .map(move |x| (c.0 * CHUNK_CELLS as i32 - 1 + IVec3::new(x as i32, y as i32, z as i32), s[sample_index(x, y, z)]))
+            })
+        })
+    })
+}
+
+fn meshes(gpu: &Gpu, world: &World) -> HashMap<ChunkCoord, Mesh> {
+    world
+        .built()
+        .map(|c| (c.coord, c.mesh.as_ref().map(|a| world.pool.read_mesh(gpu, a).expect("reads back")).unwrap_or_default()))
+        .collect()
+}
+
+#[test]
+fn the_gpu_brush_equals_the_cpu_reference_for_every_mode_and_shape() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    // Near a chunk border in x and z, so every dab spans several chunks.
+    let centre = surface(&params, 31.6, -32.3) + DVec3::new(0.0, 0.37, 0.0);
+    let tilted = Plane { point: centre, normal: Vec3::new(0.3, 1.0, -0.2).normalize() };
+    let mut compared = 0;
+    for mode in BrushMode::ALL {
+        for shape in BrushShape::ALL {
+            let mut editor = Editor::new(&gpu, &params);
+            let d = Dab { plane: (mode == BrushMode::Flatten).then_some(tilted), ..dab(mode, shape, centre, 7.5, 1.5) };
+            let chunks = d.chunks();
+            let mut expected = density_of(&gpu, &mut editor, &chunks);
+            let before = expected.clone();
+            for _ in 0..3 {
+                editor.dab(&gpu, &d).expect("dab applies");
+                apply_cpu(&d, &mut expected);
+            }
+            let got = density_of(&gpu, &mut editor, &chunks);
+            let mut changed = 0;
+            for c in &chunks {
+                for ((g, e), b) in got[c].iter().zip(&expected[c]).zip(&before[c]) {
+                    assert!((g - e).abs() <= 2e-4 * (1.0 + e.abs()), "{mode:?} {shape:?} chunk {c:?}: GPU {g} vs CPU {e}");
+                    changed += usize::from(g != b);
+                }
+            }
+            assert!(changed > 500, "{mode:?} {shape:?} changed only {changed} samples");
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 8);
+}
+
+#[test]
+fn raise_grows_the_volume_dig_shrinks_it_and_smooth_lowers_roughness() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    let centre = surface(&params, 10.0, 20.0);
+    let solid = |d: &HashMap<ChunkCoord, Vec<f32>>| owned_samples(d).filter(|(_, v)| *v > 0.0).count();
+    for (mode, grows) in [(BrushMode::Raise, true), (BrushMode::Dig, false)] {
+        let mut editor = Editor::new(&gpu, &params);
+        let d = dab(mode, BrushShape::Sphere, centre, 6.0, 2.0);
+        let before = solid(&density_of(&gpu, &mut editor, &d.chunks()));
+        for _ in 0..4 {
+            editor.dab(&gpu, &d).expect("dab applies");
+        }
+        let after = solid(&density_of(&gpu, &mut editor, &d.chunks()));
+        assert_eq!(after > before + 100, grows, "{mode:?}: {before} -> {after} solid samples");
+        assert_eq!(after + 100 < before, !grows, "{mode:?}: {before} -> {after} solid samples");
+    }
+    // Roughness: the squared discrete Laplacian summed over the inner half of the brush, after
+    // roughening the surface with small raises and digs.
+    let mut editor = Editor::new(&gpu, &params);
+    for (i, o) in [(-3.0, 0.0), (3.0, 1.0), (0.0, -3.0), (1.0, 3.0)].into_iter().enumerate() {
+        let mode = if i % 2 == 0 { BrushMode::Raise } else { BrushMode::Dig };
+        editor.dab(&gpu, &dab(mode, BrushShape::Cube, centre + DVec3::new(o.0, 0.0, o.1), 2.0, 3.0)).expect("dab applies");
+    }
+    let smooth = dab(BrushMode::Smooth, BrushShape::Sphere, centre, 8.0, 2.0);
+    let roughness = |d: &HashMap<ChunkCoord, Vec<f32>>| {
+        let at: HashMap<IVec3, f32> = owned_samples(d).collect();
+        let mut sum = 0.0;
+        for (&p, &v) in &at {
+            if p.as_dvec3().distance(centre) > 4.0 {
+                continue;
+            }
+            let n: f32 = [IVec3::X, IVec3::Y, IVec3::Z].iter().map(|&a| at[&(p + a)] + at[&(p - a)]).sum();
+            sum += f64::from(n - 6.0 * v).powi(2);
+        }
+        sum
+    };
+    let before = roughness(&density_of(&gpu, &mut editor, &smooth.chunks()));
+    for _ in 0..5 {
+        editor.dab(&gpu, &smooth).expect("dab applies");
+    }
+    let after = roughness(&density_of(&gpu, &mut editor, &smooth.chunks()));
+    assert!(after < before * 0.5, "roughness {before:.1} -> {after:.1}");
+}
+
+/// World positions (as bits) of a mesh's vertices on the plane `axis = value`.
+fn on_plane(coord: ChunkCoord, mesh: &Mesh, axis: usize, value: f64) -> Vec<[u64; 3]> {
+    let mut v: Vec<[u64; 3]> = mesh
+        .vertices
+        .iter()
+        .map(|v| coord.origin() + v.position().as_dvec3())
+        .filter(|p| p[axis] == value)
+        .map(|p| p.to_array().map(f64::to_bits))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_dig_at_a_corner_of_eight_chunks_leaves_no_crack() {
+    let gpu = common::gpu();
+    let params = DensityParams::parse("plane:height=0.5", 1).expect("preset");
+    let corner = DVec3::ZERO;
+    let mut world = world_at(&gpu, params, corner);
+    let before = meshes(&gpu, &world);
+    for mode in [BrushMode::Dig, BrushMode::Smooth, BrushMode::Dig] {
+        world.dab(&gpu, &dab(mode, BrushShape::Sphere, corner + DVec3::new(0.0, 0.3, 0.0), 8.0, 3.0)).expect("dab applies");
+    }
+    world.build_all(&gpu, corner).expect("re-meshes");
+    let after = meshes(&gpu, &world);
+    let coords: Vec<ChunkCoord> = ChunkCoord::all_in(IVec3::splat(-1), IVec3::ZERO).collect();
+    assert!(coords.iter().all(|c| before[c] != after[c]), "the dig changes all eight chunks");
+    let mut compared = 0;
+    for a in &coords {
+        for b in &coords {
+            let d = b.0 - a.0;
+            let Some(axis) = (0..3).find(|&k| d[k] == 1 && d.abs().element_sum() == 1) else { continue };
+            let plane = b.origin()[axis];
+            let (va, vb) = (on_plane(*a, &after[a], axis, plane), on_plane(*b, &after[b], axis, plane));
+            assert_eq!(va, vb, "chunks {a:?} and {b:?} disagree on their shared face");
+            compared += va.len();
+        }
+    }
+    assert!(compared > 20, "{compared} shared-face vertices compared");
+    // Welded, the crater is closed everywhere but at the region's outer faces.
+    let welded = ExportMesh::weld(&coords.iter().map(|c| (*c, after[c].clone())).collect::<Vec<_>>());
+    let mut uses: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in welded.indices.chunks(3) {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            *uses.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    for ((a, b), n) in uses {
+        let (pa, pb) = (welded.origin + welded.positions[a as usize].as_dvec3(), welded.origin + welded.positions[b as usize].as_dvec3());
+        let outside = (0..3).any(|k| (pa[k] == -32.0 && pb[k] == -32.0) || (pa[k] == 32.0 && pb[k] == 32.0));
+        assert!(n == 2 || (n == 1 && outside), "edge {pa}-{pb} is used {n} times: a crack");
+    }
+}
+
+#[test]
+fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    let at = surface(&params, 31.0, 31.0);
+    let mut world = world_at(&gpu, params, at);
+    let original_meshes = meshes(&gpu, &world);
+    let strokes = [
+        ScriptedStroke {
+            mode: BrushMode::Dig,
+            shape: BrushShape::Sphere,
+            centre: at.to_array(),
+            radius: 7.0,
+            strength: 2.0,
+            steps: 3,
+            normal: None,
+        },
+        ScriptedStroke {
+            mode: BrushMode::Smooth,
+            shape: BrushShape::Cube,
+            centre: (at + 3.0).to_array(),
+            radius: 9.0,
+            strength: 1.0,
+            steps: 4,
+            normal: None,
+        },
+        ScriptedStroke {
+            mode: BrushMode::Raise,
+            shape: BrushShape::Sphere,
+            centre: (at - 4.0).to_array(),
+            radius: 5.0,
+            strength: 3.0,
+            steps: 2,
+            normal: None,
+        },
+        ScriptedStroke {
+            mode: BrushMode::Flatten,
+            shape: BrushShape::Sphere,
+            centre: at.to_array(),
+            radius: 6.0,
+            strength: 1.0,
+            steps: 2,
+            normal: Some([0.2, 1.0, 0.0]),
+        },
+    ];
+    let touched: Vec<ChunkCoord> = {
+        let mut t: Vec<ChunkCoord> = strokes.iter().flat_map(|s| s.dabs()[0].chunks()).collect();
+        t.sort_by_key(|c| c.0.to_array());
+        t.dedup();
+        t
+    };
+    let before = bits(&density_of(&gpu, &mut world.edits, &touched));
+    world.apply_strokes(&gpu, &strokes).expect("strokes apply");
+    world.build_all(&gpu, at).expect("re-meshes");
+    let after = bits(&density_of(&gpu, &mut world.edits, &touched));
+    let edited_meshes = meshes(&gpu, &world);
+    assert_ne!(before, after);
+    assert_eq!(world.edits.stats().undo_steps, strokes.len());
+    for _ in &strokes {
+        world.edits.undo();
+    }
+    world.build_all(&gpu, at).expect("re-meshes");
+    assert!(bits(&density_of(&gpu, &mut world.edits, &touched)) == before, "undo restores every bit");
+    assert!(meshes(&gpu, &world) == original_meshes, "and the original meshes");
+    for _ in &strokes {
+        world.edits.redo();
+    }
+    world.build_all(&gpu, at).expect("re-meshes");
+    assert!(bits(&density_of(&gpu, &mut world.edits, &touched)) == after, "redo reapplies every bit");
+    assert!(meshes(&gpu, &world) == edited_meshes, "and the edited meshes");
+    // Undo one, then a new stroke: the undone one can no longer be redone.
+    world.edits.undo();
+    world.apply_strokes(&gpu, &strokes[..1]).expect("stroke applies");
+    world.build_all(&gpu, at).expect("settles");
+    assert_eq!((world.edits.stats().undo_steps, world.edits.stats().redo_steps), (strokes.len(), 0));
+}
+
+#[test]
+fn a_stroke_a_million_voxels_out_equals_one_at_the_origin() {
+    let gpu = common::gpu();
+    let params = DensityParams::parse("plane:height=0.5", 1).expect("preset");
+    // 1 000 000 voxels is 31 250 chunks.
+    let far = IVec3::new(31_250, 0, 0);
+    let mut results = Vec::new();
+    for offset in [IVec3::ZERO, far] {
+        let mut editor = Editor::new(&gpu, &params);
+        let base = (offset * CHUNK_CELLS as i32).as_dvec3();
+        for (mode, p) in [
+            (BrushMode::Dig, DVec3::new(0.37, 0.5, 0.2)),
+            (BrushMode::Smooth, DVec3::new(5.1, 0.0, -3.3)),
+            (BrushMode::Raise, DVec3::new(-9.4, 1.0, 30.7)),
+        ] {
+            editor.dab(&gpu, &dab(mode, BrushShape::Sphere, base + p, 6.0, 2.0)).expect("dab applies");
+        }
+        let coords: Vec<ChunkCoord> =
+            ChunkCoord::all_in(IVec3::new(-2, -1, -2), IVec3::new(1, 0, 2)).map(|c| ChunkCoord(c.0 + offset)).collect();
+        let d = density_of(&gpu, &mut editor, &coords);
+        results.push(coords.iter().map(|c| d[c].iter().map(|v| v.to_bits()).collect::<Vec<u32>>()).collect::<Vec<_>>());
+    }
+    assert!(results[0] == results[1], "the far edit differs from the one at the origin");
+    let plain = DensityParams::parse("plane:height=0.5", 1).expect("preset").chunk_field(ChunkCoord::new(0, 0, 0));
+    assert!(results[0][13] != plain.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "the edit reached the chunk at the origin");
+}
+
+#[test]
+fn a_hole_survives_flying_fifty_chunks_away_and_back() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    let home = surface(&params, 16.0, 16.0);
+    let mut world = world_at(&gpu, params, home);
+    let hole = dab(BrushMode::Dig, BrushShape::Sphere, home, 9.0, 4.0);
+    world.edits.begin_stroke();
+    world.dab(&gpu, &hole).expect("dab applies");
+    world.edits.end_stroke();
+    world.build_all(&gpu, home).expect("re-meshes");
+    let dug = bits(&density_of(&gpu, &mut world.edits, &hole.chunks()));
+    let dug_meshes = meshes(&gpu, &world);
+    for step in 1..=10 {
+        world.build_all(&gpu, home + DVec3::new(160.0 * f64::from(step), 0.0, 0.0)).expect("flies");
+    }
+    assert!(world.edits.store().len() >= hole.chunks().len() / 2, "the edited chunks were saved when they left");
+    assert_eq!(world.edits.stats().resident_chunks, 0, "and left the GPU");
+    world.build_all(&gpu, home).expect("flies back");
+    assert!(meshes(&gpu, &world) == dug_meshes, "the hole is meshed as before");
+    assert!(bits(&density_of(&gpu, &mut world.edits, &hole.chunks())) == dug, "its density is byte for byte what it was");
+}
+
+/// A small deterministic generator (xorshift), so the property test is reproducible.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next() % 10_000) as f64 / 10_000.0
+    }
+}
+
+#[test]
+fn random_strokes_between_random_far_flights_never_lose_an_edit() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(11);
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut camera = surface(&params, 0.0, 0.0);
+    let mut world = world_at(&gpu, params, camera);
+    let mut model: HashMap<ChunkCoord, Vec<u32>> = HashMap::new();
+    let (mut strokes, mut flights) = (0, 0);
+    for step in 0..24 {
+        if rng.next() % 3 == 0 {
+            // Far away, or back to one of the places edited before.
+            let home = rng.next() % 2 == 0;
+            camera =
+                if home { surface(&params, 0.0, 0.0) } else { surface(&params, rng.range(-3000.0, 3000.0), rng.range(-3000.0, 3000.0)) };
+            world.build_all(&gpu, camera).expect("flies");
+            flights += 1;
+        } else {
+            let centre = surface(&params, camera.x + rng.range(-40.0, 40.0), camera.z + rng.range(-40.0, 40.0));
+            let mode = BrushMode::ALL[(rng.next() % 4) as usize];
+            let shape = BrushShape::ALL[(rng.next() % 2) as usize];
+            let stroke = ScriptedStroke {
+                mode,
+                shape,
+                centre: centre.to_array(),
+                radius: rng.range(2.0, 12.0) as f32,
+                strength: rng.range(0.5, 3.0) as f32,
+                steps: 1 + (rng.next() % 3) as u32,
+                normal: None,
+            };
+            world.apply_strokes(&gpu, std::slice::from_ref(&stroke)).expect("stroke applies");
+            world.build_all(&gpu, camera).expect("re-meshes");
+            let touched = stroke.dabs()[0].chunks();
+            model.extend(bits(&density_of(&gpu, &mut world.edits, &touched)));
+            strokes += 1;
+        }
+        settle(&gpu, &mut world.edits).expect("settles");
+        for (c, expected) in &model {
+            let got: Vec<u32> = world.edits.density(&gpu, *c).expect("reads").iter().map(|v| v.to_bits()).collect();
+            assert!(&got == expected, "step {step}: chunk {c:?} lost its edit");
+        }
+    }
+    assert!(strokes >= 8 && flights >= 4, "{strokes} strokes, {flights} flights");
+    assert!(world.edits.store().len() > 0);
+}
+
+#[test]
+fn picking_finds_the_surface_under_the_cursor() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(7);
+    let layout = RingLayout { radius: 3, below: 2, above: 1 };
+    let mut scene = Scene::new(&gpu, &SceneOptions { density: params, layout, camera: None });
+    scene.camera.pitch = -0.9;
+    scene.world.build_all(&gpu, scene.camera.position).expect("the world builds");
+    let target = RenderTarget::new(&gpu, 320, 180);
+    let mut picker = Picker::new(&gpu);
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    scene.render(&gpu, &mut encoder, &target);
+    assert!(picker.request(&gpu, &mut encoder, &target, &scene.camera, [160, 90]));
+    gpu.queue.submit([encoder.finish()]);
+    picker.submitted();
+    gpu.finish().expect("GPU finishes");
+    let hit = picker.poll().expect("the pick arrived").expect("the centre of the view is on the terrain");
+    // March the centre ray through the CPU density to its first crossing.
+    let ray = scene.camera.forward().as_dvec3();
+    let crossing = (1..20_000)
+        .map(|i| f64::from(i) * 0.02)
+        .find(|&t| params.eval((scene.camera.position + ray * t).as_vec3()) > 0.0)
+        .expect("the ray meets the ground");
+    let expected = scene.camera.position + ray * crossing;
+    assert!(hit.position.distance(expected) < 0.5, "picked {} but the surface is at {expected}", hit.position);
+    let e = 0.5;
+    let p = expected.as_vec3();
+    let gradient = Vec3::new(
+        params.eval(p + Vec3::X * e) - params.eval(p - Vec3::X * e),
+        params.eval(p + Vec3::Y * e) - params.eval(p - Vec3::Y * e),
+        params.eval(p + Vec3::Z * e) - params.eval(p - Vec3::Z * e),
+    );
+    // Density grows into the ground, so the outward normal is against its gradient.
+    let outward = -gradient.normalize();
+    assert!(hit.normal.dot(outward) > 0.8, "picked normal {} vs the surface's {outward}", hit.normal);
+    // The sky gives no hit.
+    scene.camera.pitch = 1.2;
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    scene.render(&gpu, &mut encoder, &target);
+    picker.request(&gpu, &mut encoder, &target, &scene.camera, [160, 10]);
+    gpu.queue.submit([encoder.finish()]);
+    picker.submitted();
+    gpu.finish().expect("GPU finishes");
+    assert_eq!(picker.poll(), Some(None));
+}
+
+#[test]
+fn bad_dabs_are_refused_in_one_sentence_and_change_nothing() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    let mut editor = Editor::new(&gpu, &params);
+    let good = dab(BrushMode::Dig, BrushShape::Sphere, DVec3::new(0.0, 10.0, 0.0), 4.0, 1.0);
+    for bad in [
+        Dab { brush: Brush { radius: 0.5, ..good.brush }, ..good },
+        Dab { brush: Brush { radius: f32::NAN, ..good.brush }, ..good },
+        Dab { amount: f32::INFINITY, ..good },
+        Dab { centre: DVec3::new(f64::NAN, 0.0, 0.0), ..good },
+        Dab { centre: DVec3::new(3.0e9, 0.0, 0.0), ..good },
+        Dab { plane: Some(Plane { point: DVec3::ZERO, normal: Vec3::ZERO }), ..good },
+    ] {
+        let e = editor.dab(&gpu, &bad).expect_err("refused").to_string();
+        assert!(e.starts_with("a brush stroke needs") && !e.contains('\n'), "{e}");
+    }
+    assert_eq!(editor.stats().resident_chunks, 0, "nothing was loaded");
+    assert!(!editor.has_edits(ChunkCoord::new(0, 0, 0)));
+}
