@@ -73,6 +73,8 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
             scene.world.update(&gpu, position, forward)?;
             gpu.wait()?;
         }
+        // Waited for: the emit the last update submitted.
+        gpu.wait()?;
         gpu.errors.check()?;
         // The first strokes warm up (first-use allocations); they are not counted.
         if i >= 3 {
@@ -106,8 +108,8 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         let dab =
             Dab { brush: brush(BrushMode::Dig), centre: corner + DVec3::new(along, 0.0, 0.0), amount: BRUSH_RATE * FRAME_DT, plane: None };
         dragging.push(frame(&mut scene, Some(dab))?);
-        // Visible in the next frame means nothing is left waiting after this frame's update.
-        behind += usize::from(scene.world.queued() > 0);
+        // Visible in the next frame: every chunk the dab touched went into this frame's batch.
+        behind += usize::from(scene.world.remesh_waiting() > 0);
     }
     scene.world.edits.end_stroke();
     let (med, p95) = (median(&edit_ms), percentile(&edit_ms, 0.95));
@@ -118,7 +120,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         median(&brush_ms)
     );
     println!(
-        "frame while dragging: median {drag_med:.1} ms vs {still_med:.1} ms standing still ({:+.1} ms); {behind} of {DRAG_FRAMES} frames ended with a re-mesh still queued",
+        "frame while dragging: median {drag_med:.1} ms vs {still_med:.1} ms standing still ({:+.1} ms); {behind} of {DRAG_FRAMES} frames left a touched chunk waiting for a later batch",
         drag_med - still_med
     );
     if args.json {

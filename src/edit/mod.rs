@@ -75,6 +75,10 @@ struct OpenStroke {
     id: u64,
     dabs: Vec<Dab>,
     before: Vec<(ChunkCoord, ChunkPatch)>,
+    /// Prior density read back, waiting for its generated reference to become a patch. The
+    /// reference is generated off the edit's critical path: once a batch of priors is full, or
+    /// when the stroke has ended.
+    priors: Vec<(ChunkCoord, Vec<f32>)>,
     /// Chunks whose prior density is kept or asked for.
     saved: HashSet<ChunkCoord>,
     /// Readbacks still on their way.
@@ -89,10 +93,11 @@ enum Purpose {
     Save(Vec<(u32, u64)>),
     /// Prior density for the stroke with this id.
     Snapshot(u64),
+    /// The generated reference of these priors of the stroke with this id.
+    Reference(u64, Vec<Vec<f32>>),
 }
 
-/// Chunk samples copied out of cache slots, each followed (after all of them) by its generated
-/// density, mapping.
+/// Chunk samples copied out of cache slots and/or generated for reference, mapping.
 #[derive(Debug)]
 struct Readback {
     coords: Vec<ChunkCoord>,
@@ -219,7 +224,7 @@ impl Editor {
 
     fn open_stroke(&mut self, redone: bool) -> OpenStroke {
         self.strokes += 1;
-        OpenStroke { id: self.strokes, dabs: Vec::new(), before: Vec::new(), saved: HashSet::new(), waiting: 0, redone }
+        OpenStroke { id: self.strokes, dabs: Vec::new(), before: Vec::new(), priors: Vec::new(), saved: HashSet::new(), waiting: 0, redone }
     }
 
     /// Ends the stroke; it becomes undoable once its prior density has come back.
@@ -291,7 +296,7 @@ impl Editor {
                 snapshot = Some((read, s.id));
             }
         }
-        let staging = snapshot.as_ref().map(|(read, _)| self.copy_out(gpu, &mut encoder, read));
+        let staging = snapshot.as_ref().map(|(read, _)| self.copy_out(gpu, &mut encoder, read, false));
         let uniform = dab.uniform();
         gpu.queue.write_buffer(&self.dab, 0, bytemuck::bytes_of(&uniform));
         gpu.queue.write_buffer(&self.table, 0, bytemuck::cast_slice(&table));
@@ -374,24 +379,60 @@ impl Editor {
         Ok(slots)
     }
 
-    /// Records copies of at most `MAX_DAB_CHUNKS` cache slots into a new staging buffer, then
-    /// the same chunks' generated density (the reference their patches are taken against).
-    fn copy_out(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, chunks: &[(ChunkCoord, u32)]) -> wgpu::Buffer {
+    /// Records copies of at most `MAX_DAB_CHUNKS` cache slots into a new staging buffer, then,
+    /// with `reference`, the same chunks' generated density (what patches are taken against).
+    fn copy_out(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, chunks: &[(ChunkCoord, u32)], reference: bool) -> wgpu::Buffer {
         let n = chunks.len() as u64;
-        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("density readback"),
-            size: 2 * n * CHUNK_BYTES,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        let jobs: Vec<ChunkJob> = chunks.iter().zip(0..).map(|(&(c, _), i)| ChunkJob::at(c, i)).collect();
-        gpu.queue.write_buffer(&self.reference_jobs, 0, bytemuck::cast_slice(&jobs));
-        self.density_pass.record(gpu, encoder, &self.reference_jobs, &self.reference, n as u32, None);
+        let staging = self.staging(gpu, if reference { 2 * n } else { n });
         for (i, (_, slot)) in (0..).zip(chunks) {
             encoder.copy_buffer_to_buffer(&self.cache, u64::from(*slot) * CHUNK_BYTES, &staging, i * CHUNK_BYTES, CHUNK_BYTES);
         }
-        encoder.copy_buffer_to_buffer(&self.reference, 0, &staging, n * CHUNK_BYTES, n * CHUNK_BYTES);
+        if reference {
+            let coords: Vec<ChunkCoord> = chunks.iter().map(|&(c, _)| c).collect();
+            self.copy_reference(gpu, encoder, &coords, &staging, n * CHUNK_BYTES);
+        }
         staging
+    }
+
+    fn staging(&self, gpu: &Gpu, chunks: u64) -> wgpu::Buffer {
+        gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("density readback"),
+            size: chunks * CHUNK_BYTES,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// Records the generated density of at most `MAX_DAB_CHUNKS` chunks, copied into `staging`
+    /// at `offset`.
+    fn copy_reference(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, coords: &[ChunkCoord], staging: &wgpu::Buffer, offset: u64) {
+        let jobs: Vec<ChunkJob> = coords.iter().zip(0..).map(|(&c, i)| ChunkJob::at(c, i)).collect();
+        gpu.queue.write_buffer(&self.reference_jobs, 0, bytemuck::cast_slice(&jobs));
+        self.density_pass.record(gpu, encoder, &self.reference_jobs, &self.reference, jobs.len() as u32, None);
+        encoder.copy_buffer_to_buffer(&self.reference, 0, staging, offset, jobs.len() as u64 * CHUNK_BYTES);
+    }
+
+    /// Turns read-back priors into patches, at most `MAX_DAB_CHUNKS` of one stroke per submit:
+    /// those of finished strokes when `quiet`, and of the stroke being drawn once a batch is full.
+    fn request_references(&mut self, gpu: &Gpu, quiet: bool) {
+        let full = self.stroke.iter_mut().filter(|s| s.priors.len() >= MAX_DAB_CHUNKS);
+        let strokes = full.chain(self.closing.iter_mut().filter(|_| quiet));
+        let mut requests = Vec::new();
+        for s in strokes {
+            while !s.priors.is_empty() {
+                let part: Vec<(ChunkCoord, Vec<f32>)> = s.priors.drain(..s.priors.len().min(MAX_DAB_CHUNKS)).collect();
+                s.waiting += 1;
+                requests.push((s.id, part));
+            }
+        }
+        for (id, part) in requests {
+            let (coords, priors): (Vec<ChunkCoord>, Vec<Vec<f32>>) = part.into_iter().unzip();
+            let staging = self.staging(gpu, coords.len() as u64);
+            let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("undo reference") });
+            self.copy_reference(gpu, &mut encoder, &coords, &staging, 0);
+            gpu.queue.submit([encoder.finish()]);
+            self.start_readback(coords, staging, Purpose::Reference(id, priors));
+        }
     }
 
     /// Maps a staging buffer whose copies have been submitted.
@@ -413,7 +454,7 @@ impl Editor {
         for part in saves.chunks(MAX_DAB_CHUNKS) {
             let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("edit save") });
             let chunks: Vec<(ChunkCoord, u32)> = part.iter().map(|&(c, s, _)| (c, s)).collect();
-            let staging = self.copy_out(gpu, &mut encoder, &chunks);
+            let staging = self.copy_out(gpu, &mut encoder, &chunks, true);
             gpu.queue.submit([encoder.finish()]);
             let purpose = Purpose::Save(part.iter().map(|&(_, s, id)| (s, id)).collect());
             self.start_readback(part.iter().map(|&(c, _, _)| c).collect(), staging, purpose);
@@ -422,13 +463,16 @@ impl Editor {
 
     /// Picks up readbacks that have arrived, finishes strokes, runs undo/redo requests and saves
     /// old edits when the cache runs low. Returns the chunks whose density changed (to re-mesh).
-    pub fn poll(&mut self, gpu: &Gpu) -> Result<Vec<ChunkCoord>, EditError> {
+    /// `quiet`: no re-mesh is waiting on the GPU, so finished strokes' undo references (a
+    /// density pass per chunk) may be generated now without delaying an edit from showing.
+    pub fn poll(&mut self, gpu: &Gpu, quiet: bool) -> Result<Vec<ChunkCoord>, EditError> {
         while let Some(ready) = self.readbacks.front().and_then(|r| r.mapped.take()) {
             let Some(r) = self.readbacks.pop_front() else { break };
             ready?;
             self.land(r)?;
         }
-        while self.closing.front().is_some_and(|s| s.waiting == 0) {
+        self.request_references(gpu, quiet);
+        while self.closing.front().is_some_and(|s| s.waiting == 0 && s.priors.is_empty()) {
             let Some(s) = self.closing.pop_front() else { break };
             let record = StrokeRecord { dabs: s.dabs, before: s.before };
             if s.redone { self.history.push_redone(record) } else { self.history.push(record) }
@@ -453,29 +497,38 @@ impl Editor {
 
     /// A readback that arrived: into the store, or into its stroke's prior density.
     fn land(&mut self, r: Readback) -> Result<(), EditError> {
-        let patches: Vec<ChunkPatch> = {
+        let chunks: Vec<Vec<f32>> = {
             let view = r.staging.get_mapped_range(..).map_err(|e| GpuError::Readback(e.to_string()))?;
-            let chunks: Vec<Vec<f32>> = view.chunks_exact(CHUNK_BYTES as usize).map(bytemuck::pod_collect_to_vec::<u8, f32>).collect();
-            let (edited, generated) = chunks.split_at(r.coords.len());
-            edited.iter().zip(generated).map(|(e, g)| ChunkPatch::diff(e, g)).collect()
+            view.chunks_exact(CHUNK_BYTES as usize).map(bytemuck::pod_collect_to_vec::<u8, f32>).collect()
         };
         r.staging.unmap();
         match r.purpose {
             Purpose::Save(slots) => {
-                for ((coord, p), (slot, id)) in r.coords.into_iter().zip(patches).zip(slots) {
-                    self.store.insert(coord, p);
+                let (edited, generated) = chunks.split_at(r.coords.len());
+                for (((coord, e), g), (slot, id)) in r.coords.into_iter().zip(edited).zip(generated).zip(slots) {
+                    self.store.insert(coord, ChunkPatch::diff(e, g));
                     self.slots.finish_eviction(slot, id);
                 }
             }
             Purpose::Snapshot(id) => {
-                let stroke = self.stroke.iter_mut().chain(self.closing.iter_mut()).find(|s| s.id == id);
-                if let Some(s) = stroke {
-                    s.before.extend(r.coords.into_iter().zip(patches));
+                if let Some(s) = self.open_stroke_mut(id) {
+                    s.priors.extend(r.coords.into_iter().zip(chunks));
+                    s.waiting -= 1;
+                }
+            }
+            Purpose::Reference(id, priors) => {
+                if let Some(s) = self.open_stroke_mut(id) {
+                    s.before.extend(r.coords.into_iter().zip(priors.iter().zip(&chunks).map(|(p, g)| ChunkPatch::diff(p, g))));
                     s.waiting -= 1;
                 }
             }
         }
         Ok(())
+    }
+
+    /// The stroke being drawn or closing with this id.
+    fn open_stroke_mut(&mut self, id: u64) -> Option<&mut OpenStroke> {
+        self.stroke.iter_mut().chain(self.closing.iter_mut()).find(|s| s.id == id)
     }
 
     /// Writes back as much of the undo in progress as the cache has room for.

@@ -134,7 +134,7 @@ pub fn dab_waiting(gpu: &Gpu, editor: &mut Editor, dab: &Dab) -> Result<Vec<Chun
         match editor.dab(gpu, dab) {
             Err(EditError::CacheFull(_) | EditError::Undoing) if editor.is_busy() => {
                 gpu.wait()?;
-                changed.extend(editor.poll(gpu)?);
+                changed.extend(editor.poll(gpu, true)?);
             }
             Ok(touched) => return Ok([changed, touched].concat()),
             Err(e) => return Err(e),
@@ -144,10 +144,10 @@ pub fn dab_waiting(gpu: &Gpu, editor: &mut Editor, dab: &Dab) -> Result<Vec<Chun
 
 /// Waits until every readback and request has landed; returns the chunks that changed.
 pub fn settle(gpu: &Gpu, editor: &mut Editor) -> Result<Vec<ChunkCoord>, EditError> {
-    let mut changed = editor.poll(gpu)?;
+    let mut changed = editor.poll(gpu, true)?;
     while editor.is_busy() {
         gpu.wait()?;
-        changed.extend(editor.poll(gpu)?);
+        changed.extend(editor.poll(gpu, true)?);
     }
     Ok(changed)
 }

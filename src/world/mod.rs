@@ -106,6 +106,8 @@ pub struct World {
     /// The chunks of the batch on the GPU, and the edit epoch it was submitted in.
     in_flight: Vec<ChunkCoord>,
     in_flight_epoch: u64,
+    /// Whether that batch re-meshes edited chunks.
+    in_flight_edits: bool,
     /// The brush, the density cache, the edit store and undo.
     pub edits: Editor,
     /// Edited chunks in the ring waiting to be re-meshed from the density cache (first).
@@ -132,6 +134,7 @@ impl World {
             queue: Vec::new(),
             in_flight: Vec::new(),
             in_flight_epoch: 0,
+            in_flight_edits: false,
             edits: Editor::new(gpu, &params),
             remesh: Vec::new(),
             leaving: Vec::new(),
@@ -218,13 +221,14 @@ impl World {
     /// its counts are back, and starts the next one. Call once a frame.
     pub fn update(&mut self, gpu: &Gpu, position: DVec3, forward: Vec3) -> Result<(), WorldError> {
         self.follow(position);
+        // No edit is on its way to the screen: the editor may do its deferred work.
+        let quiet = self.remesh.is_empty() && !self.in_flight_edits;
         let leaving = std::mem::take(&mut self.leaving);
         self.edits.release(gpu, &leaving);
-        let changed = self.edits.poll(gpu)?;
-        self.changed(changed);
         let mut full = None;
         if let Some(done) = self.builder.poll(gpu, &mut self.pool) {
             let batch = std::mem::take(&mut self.in_flight);
+            self.in_flight_edits = false;
             let done = done.inspect_err(|_| self.requeue(batch))?;
             for chunk in done.built {
                 let slot = &mut self.slots[self.layout.slot_of(chunk.coord)];
@@ -248,6 +252,10 @@ impl World {
         if !self.builder.is_busy() && !self.remesh.is_empty() {
             self.submit_remesh(gpu)?;
         }
+        // After the edits' batch: the editor's saves and undo references queue behind it; what an
+        // undo changed is re-meshed from the next frame.
+        let changed = self.edits.poll(gpu, quiet)?;
+        self.changed(changed);
         if !self.builder.is_busy() && !self.queue.is_empty() {
             self.prioritise(position, forward);
             // However slow the frames, a long queue drains within about two dozen batches.
@@ -261,6 +269,7 @@ impl World {
             self.stats.generated += batch.len() as u64;
             self.in_flight = batch;
             self.in_flight_epoch = self.epoch;
+            self.in_flight_edits = false;
         }
         full.map_or(Ok(()), |e| Err(BuildError::from(e).into()))
     }
@@ -284,6 +293,7 @@ impl World {
         }
         self.in_flight = batch;
         self.in_flight_epoch = self.epoch;
+        self.in_flight_edits = true;
         Ok(())
     }
 
@@ -354,6 +364,11 @@ impl World {
     /// Chunks waiting to be generated or re-meshed, and in the batch on the GPU.
     pub fn queued(&self) -> usize {
         self.queue.len() + self.remesh.len() + self.in_flight.len()
+    }
+
+    /// Edited chunks waiting for the builder (not yet in a batch on the GPU).
+    pub fn remesh_waiting(&self) -> usize {
+        self.remesh.len()
     }
 
     /// Every chunk of the ring is built and every edit is meshed.

@@ -142,6 +142,52 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
   }
 });
 
+test('a person sculpts with the brush, sees its preview, undoes and redoes the stroke', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, `${base}?radius=3`);
+    const data = (k) => page.evaluate((key) => document.body.dataset[key], k);
+    const settled = (undo, redo) => page.waitForFunction(([u, r]) => {
+      const d = document.body.dataset;
+      return d.strataReady === 'true' && d.strataUndo === u && d.strataRedo === r;
+    }, [String(undo), String(redo)], { timeout: 120_000, polling: 250 });
+    await settled(0, 0);
+    // Point at the ground in the lower middle of the view and wait for the pick to land.
+    await page.mouse.move(690, 420);
+    await page.waitForFunction(() => document.body.dataset.strataHit === 'true', null, { timeout: 60_000 });
+    const frames = Number(await data('strataFrames'));
+    await page.waitForFunction((n) => Number(document.body.dataset.strataFrames) > n + 2, frames, { timeout: 60_000 });
+    const hover = await page.screenshot();
+    await writeFile(join(artifacts, 'brush-preview.png'), hover);
+    // The preview's rim is a bright green no terrain colour comes near.
+    const { width, rgba } = await pixels(browser, hover);
+    let rim = 0;
+    for (let y = 300; y < 540; y++) for (let x = 560; x < 820; x++) {
+      const i = (y * width + x) * 4;
+      if (rgba[i + 1] > 170 && rgba[i] < 150 && rgba[i + 2] < 160) rim++;
+    }
+    assert.ok(rim > 40, `the brush preview shows around the cursor (${rim} rim pixels)`);
+    const before = Number(await data('strataTriangles'));
+    // Hold the left button: the brush raises the ground for as long as it is held.
+    await page.mouse.down();
+    await page.waitForTimeout(2500);
+    await page.mouse.up();
+    await settled(1, 0);
+    const sculpted = Number(await data('strataTriangles'));
+    assert.notEqual(sculpted, before, 'the stroke changed the terrain');
+    await writeFile(join(artifacts, 'sculpt.png'), await page.screenshot());
+    await page.keyboard.press('Control+z');
+    await settled(0, 1);
+    assert.equal(Number(await data('strataTriangles')), before, 'undo restores the terrain');
+    await page.keyboard.press('Control+Shift+z');
+    await settled(1, 0);
+    assert.equal(Number(await data('strataTriangles')), sculpted, 'redo brings the stroke back');
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
 test('bad URL parameters get a one-sentence message in the page', { timeout: 120_000 }, async () => {
   const browser = await launch(true);
   try {
