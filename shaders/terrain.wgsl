@@ -74,10 +74,10 @@ fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
     let sun = max(dot(n, frame.sun_dir.xyz), 0.0);
     // Hemisphere ambient: sky from above, warm bounce from below.
     let ambient = mix(vec3<f32>(0.11, 0.09, 0.07), vec3<f32>(0.30, 0.36, 0.45), n.y * 0.5 + 0.5);
-    var lit = ground_color(n, in.height, in.detail) * (vec3<f32>(1.25, 1.12, 0.95) * sun + ambient);
+    let lit = ground_color(n, in.height, in.detail) * (vec3<f32>(1.25, 1.12, 0.95) * sun + ambient);
     let dist = length(in.relative);
-    lit = mix(lit, frame.brush_style.rgb, brush_mark(in.relative, dist));
     let fog = smoothstep(frame.fog.x, frame.fog.y, dist);
     let color = mix(lit, sky_color(in.relative / max(dist, 1e-4)), fog);
-    return vec4<f32>(color, 1.0);
+    // The brush preview is drawn over the fog: it must show wherever the cursor points.
+    return vec4<f32>(mix(color, frame.brush_style.rgb, brush_mark(in.relative, dist)), 1.0);
 }

@@ -250,17 +250,23 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
         t
     };
     let before = bits(&density_of(&gpu, &mut world.edits, &touched));
-    world.apply_strokes(&gpu, &strokes).expect("strokes apply");
+    // The density after each stroke: later strokes overlap earlier ones, so their prior density
+    // is itself edited.
+    let mut states = vec![before.clone()];
+    for stroke in &strokes {
+        world.apply_strokes(&gpu, std::slice::from_ref(stroke)).expect("stroke applies");
+        states.push(bits(&density_of(&gpu, &mut world.edits, &touched)));
+    }
     world.build_all(&gpu, at).expect("re-meshes");
     let after = bits(&density_of(&gpu, &mut world.edits, &touched));
     let edited_meshes = meshes(&gpu, &world);
     assert_ne!(before, after);
     assert_eq!(world.edits.stats().undo_steps, strokes.len());
-    for _ in &strokes {
+    for n in (0..strokes.len()).rev() {
         world.edits.undo();
+        world.build_all(&gpu, at).expect("re-meshes");
+        assert!(bits(&density_of(&gpu, &mut world.edits, &touched)) == states[n], "undo back to {n} strokes restores every bit");
     }
-    world.build_all(&gpu, at).expect("re-meshes");
-    assert!(bits(&density_of(&gpu, &mut world.edits, &touched)) == before, "undo restores every bit");
     assert!(meshes(&gpu, &world) == original_meshes, "and the original meshes");
     for _ in &strokes {
         world.edits.redo();

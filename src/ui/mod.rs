@@ -53,48 +53,53 @@ pub struct Status<'a> {
 
 pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
     egui::Panel::left("strata-panel").resizable(false).default_size(230.0).show(ui, |ui| {
-        ui.heading("Strata");
-        ui.label(egui::RichText::new(s.adapter).small());
-        ui.separator();
-        egui::Grid::new("stats").num_columns(2).show(ui, |ui| {
-            let mut row = |k: &str, v: String| {
-                ui.label(k);
-                ui.monospace(v);
-                ui.end_row();
-            };
-            row("frame", format!("{:.1} ms", s.frame_ms));
-            row("chunks", format!("{} built, {} queued", s.chunks, s.queued));
-            row("drawn", format!("{} ({} culled)", s.drawn.chunks_drawn, s.drawn.chunks_culled));
-            row("triangles", format!("{:.2} M", s.triangles as f64 / 1e6));
-            let mib = |b: u64| b as f64 / (1 << 20) as f64;
-            let m = s.memory;
-            row("GPU memory", format!("{:.1} MiB", mib(m.total())));
-            row("  vertices", format!("{:.1} MiB", mib(m.vertices)));
-            row("  indices", format!("{:.1} MiB", mib(m.indices)));
-            row("  pool free", format!("{:.1} MiB", mib(m.pool_reserved - m.vertices - m.indices - m.draws)));
-            row("  batch", format!("{:.1} MiB", mib(m.scratch)));
-            row("  density", format!("{:.1} MiB", mib(m.density_cache)));
-            let p = s.camera.position;
-            row("position", format!("{:.0}, {:.0}, {:.0}", p.x, p.y, p.z));
-        });
-        ui.separator();
-        ui.add(egui::Slider::new(&mut controls.speed, 2.0..=400.0).logarithmic(true).text("speed"));
-        ui.horizontal(|ui| {
-            for (axis, v) in ["x", "y", "z"].iter().zip(controls.destination.iter_mut()) {
-                ui.label(*axis);
-                ui.add(egui::DragValue::new(v).speed(16.0).range(-1.0e7..=1.0e7).max_decimals(0));
-            }
-        });
-        if ui.button("Teleport").clicked() {
-            controls.teleport = true;
-        }
-        ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down\nShift faster · right-drag or arrows to look").small());
-        ui.separator();
-        brush_panel(ui, controls, &s.edits);
-        for e in s.errors.iter().rev().take(3) {
-            ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
+        egui::ScrollArea::vertical().show(ui, |ui| panel_contents(ui, controls, s));
+    });
+}
+
+fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
+    ui.heading("Strata");
+    ui.label(egui::RichText::new(s.adapter).small());
+    // Errors first, where they cannot scroll out of sight.
+    for e in s.errors.iter().rev().take(3) {
+        ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
+    }
+    ui.separator();
+    egui::Grid::new("stats").num_columns(2).show(ui, |ui| {
+        let mut row = |k: &str, v: String| {
+            ui.label(k);
+            ui.monospace(v);
+            ui.end_row();
+        };
+        row("frame", format!("{:.1} ms", s.frame_ms));
+        row("chunks", format!("{} built, {} queued", s.chunks, s.queued));
+        row("drawn", format!("{} ({} culled)", s.drawn.chunks_drawn, s.drawn.chunks_culled));
+        row("triangles", format!("{:.2} M", s.triangles as f64 / 1e6));
+        let mib = |b: u64| b as f64 / (1 << 20) as f64;
+        let m = s.memory;
+        row("GPU memory", format!("{:.1} MiB", mib(m.total())));
+        row("  vertices", format!("{:.1} MiB", mib(m.vertices)));
+        row("  indices", format!("{:.1} MiB", mib(m.indices)));
+        row("  pool free", format!("{:.1} MiB", mib(m.pool_reserved - m.vertices - m.indices - m.draws)));
+        row("  batch", format!("{:.1} MiB", mib(m.scratch)));
+        row("  density", format!("{:.1} MiB", mib(m.density_cache)));
+        let p = s.camera.position;
+        row("position", format!("{:.0}, {:.0}, {:.0}", p.x, p.y, p.z));
+    });
+    ui.separator();
+    ui.add(egui::Slider::new(&mut controls.speed, 2.0..=400.0).logarithmic(true).text("speed"));
+    ui.horizontal(|ui| {
+        for (axis, v) in ["x", "y", "z"].iter().zip(controls.destination.iter_mut()) {
+            ui.label(*axis);
+            ui.add(egui::DragValue::new(v).speed(16.0).range(-1.0e7..=1.0e7).max_decimals(0));
         }
     });
+    if ui.button("Teleport").clicked() {
+        controls.teleport = true;
+    }
+    ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down\nShift faster · right-drag or arrows to look").small());
+    ui.separator();
+    brush_panel(ui, controls, &s.edits);
 }
 
 fn brush_panel(ui: &mut egui::Ui, controls: &mut Controls, e: &EditStats) {

@@ -153,7 +153,7 @@ test('a person sculpts with the brush, sees its preview, undoes and redoes the s
     }, [String(undo), String(redo)], { timeout: 120_000, polling: 250 });
     await settled(0, 0);
     // Point at the ground in the lower middle of the view and wait for the pick to land.
-    await page.mouse.move(690, 420);
+    await page.mouse.move(690, 480);
     await page.waitForFunction(() => document.body.dataset.strataHit === 'true', null, { timeout: 60_000 });
     const frames = Number(await data('strataFrames'));
     await page.waitForFunction((n) => Number(document.body.dataset.strataFrames) > n + 2, frames, { timeout: 60_000 });
@@ -164,7 +164,7 @@ test('a person sculpts with the brush, sees its preview, undoes and redoes the s
     let rim = 0;
     for (let y = 300; y < 540; y++) for (let x = 560; x < 820; x++) {
       const i = (y * width + x) * 4;
-      if (rgba[i + 1] > 170 && rgba[i] < 150 && rgba[i + 2] < 160) rim++;
+      if (rgba[i + 1] > 200 && rgba[i + 1] - rgba[i] > 45 && rgba[i + 1] - rgba[i + 2] > 30) rim++;
     }
     assert.ok(rim > 40, `the brush preview shows around the cursor (${rim} rim pixels)`);
     const before = Number(await data('strataTriangles'));
