@@ -13,7 +13,6 @@ use strata::edit::pick::Picker;
 use strata::edit::script::{ScriptedStroke, settle};
 use strata::export::ExportMesh;
 use strata::gpu::Gpu;
-use strata::mesh::Mesh;
 use strata::render::RenderTarget;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::World;
@@ -56,13 +55,6 @@ fn owned_samples(d: &HashMap<ChunkCoord, Vec<f32>>) -> impl Iterator<Item = (IVe
             })
         })
     })
-}
-
-fn meshes(gpu: &Gpu, world: &World) -> HashMap<ChunkCoord, Mesh> {
-    world
-        .built()
-        .map(|c| (c.coord, c.mesh.as_ref().map(|a| world.pool.read_mesh(gpu, a).expect("reads back")).unwrap_or_default()))
-        .collect()
 }
 
 #[test]
@@ -144,31 +136,18 @@ fn raise_grows_the_volume_dig_shrinks_it_and_smooth_lowers_roughness() {
     assert!(after < before * 0.5, "roughness {before:.1} -> {after:.1}");
 }
 
-/// World positions (as bits) of a mesh's vertices on the plane `axis = value`.
-fn on_plane(coord: ChunkCoord, mesh: &Mesh, axis: usize, value: f64) -> Vec<[u64; 3]> {
-    let mut v: Vec<[u64; 3]> = mesh
-        .vertices
-        .iter()
-        .map(|v| coord.origin() + v.position().as_dvec3())
-        .filter(|p| p[axis] == value)
-        .map(|p| p.to_array().map(f64::to_bits))
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn a_dig_at_a_corner_of_eight_chunks_leaves_no_crack() {
     let gpu = common::gpu();
     let params = DensityParams::parse("plane:height=0.5", 1).expect("preset");
     let corner = DVec3::ZERO;
     let mut world = world_at(&gpu, params, corner);
-    let before = meshes(&gpu, &world);
+    let before = common::world_meshes(&gpu, &world);
     for mode in [BrushMode::Dig, BrushMode::Smooth, BrushMode::Dig] {
         world.dab(&gpu, &dab(mode, BrushShape::Sphere, corner + DVec3::new(0.0, 0.3, 0.0), 8.0, 3.0)).expect("dab applies");
     }
     world.build_all(&gpu, corner).expect("re-meshes");
-    let after = meshes(&gpu, &world);
+    let after = common::world_meshes(&gpu, &world);
     let coords: Vec<ChunkCoord> = ChunkCoord::all_in(IVec3::splat(-1), IVec3::ZERO).collect();
     assert!(coords.iter().all(|c| before[c] != after[c]), "the dig changes all eight chunks");
     let mut compared = 0;
@@ -177,7 +156,7 @@ fn a_dig_at_a_corner_of_eight_chunks_leaves_no_crack() {
             let d = b.0 - a.0;
             let Some(axis) = (0..3).find(|&k| d[k] == 1 && d.abs().element_sum() == 1) else { continue };
             let plane = b.origin()[axis];
-            let (va, vb) = (on_plane(*a, &after[a], axis, plane), on_plane(*b, &after[b], axis, plane));
+            let (va, vb) = (common::on_plane(*a, &after[a], axis, plane), common::on_plane(*b, &after[b], axis, plane));
             assert_eq!(va, vb, "chunks {a:?} and {b:?} disagree on their shared face");
             compared += va.len();
         }
@@ -204,7 +183,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
     let params = DensityParams::terrain(4);
     let at = surface(&params, 31.0, 31.0);
     let mut world = world_at(&gpu, params, at);
-    let original_meshes = meshes(&gpu, &world);
+    let original_meshes = common::world_meshes(&gpu, &world);
     let strokes = [
         ScriptedStroke {
             mode: BrushMode::Dig,
@@ -259,7 +238,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
     }
     world.build_all(&gpu, at).expect("re-meshes");
     let after = bits(&density_of(&gpu, &mut world.edits, &touched));
-    let edited_meshes = meshes(&gpu, &world);
+    let edited_meshes = common::world_meshes(&gpu, &world);
     assert_ne!(before, after);
     assert_eq!(world.edits.stats().undo_steps, strokes.len());
     for n in (0..strokes.len()).rev() {
@@ -267,13 +246,13 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
         world.build_all(&gpu, at).expect("re-meshes");
         assert!(bits(&density_of(&gpu, &mut world.edits, &touched)) == states[n], "undo back to {n} strokes restores every bit");
     }
-    assert!(meshes(&gpu, &world) == original_meshes, "and the original meshes");
+    assert!(common::world_meshes(&gpu, &world) == original_meshes, "and the original meshes");
     for _ in &strokes {
         world.edits.redo();
     }
     world.build_all(&gpu, at).expect("re-meshes");
     assert!(bits(&density_of(&gpu, &mut world.edits, &touched)) == after, "redo reapplies every bit");
-    assert!(meshes(&gpu, &world) == edited_meshes, "and the edited meshes");
+    assert!(common::world_meshes(&gpu, &world) == edited_meshes, "and the edited meshes");
     // Undo one, then a new stroke: the undone one can no longer be redone.
     world.edits.undo();
     world.apply_strokes(&gpu, &strokes[..1]).expect("stroke applies");
@@ -320,14 +299,14 @@ fn a_hole_survives_flying_fifty_chunks_away_and_back() {
     world.edits.end_stroke();
     world.build_all(&gpu, home).expect("re-meshes");
     let dug = bits(&density_of(&gpu, &mut world.edits, &hole.chunks()));
-    let dug_meshes = meshes(&gpu, &world);
+    let dug_meshes = common::world_meshes(&gpu, &world);
     for step in 1..=10 {
         world.build_all(&gpu, home + DVec3::new(160.0 * f64::from(step), 0.0, 0.0)).expect("flies");
     }
     assert!(world.edits.store().len() >= hole.chunks().len() / 2, "the edited chunks were saved when they left");
     assert_eq!(world.edits.stats().resident_chunks, 0, "and left the GPU");
     world.build_all(&gpu, home).expect("flies back");
-    assert!(meshes(&gpu, &world) == dug_meshes, "the hole is meshed as before");
+    assert!(common::world_meshes(&gpu, &world) == dug_meshes, "the hole is meshed as before");
     assert!(bits(&density_of(&gpu, &mut world.edits, &hole.chunks())) == dug, "its density is byte for byte what it was");
 }
 
@@ -356,9 +335,9 @@ fn random_strokes_between_random_far_flights_never_lose_an_edit() {
     let mut model: HashMap<ChunkCoord, Vec<u32>> = HashMap::new();
     let (mut strokes, mut flights) = (0, 0);
     for step in 0..24 {
-        if rng.next() % 3 == 0 {
+        if rng.next().is_multiple_of(3) {
             // Far away, or back to one of the places edited before.
-            let home = rng.next() % 2 == 0;
+            let home = rng.next().is_multiple_of(2);
             camera =
                 if home { surface(&params, 0.0, 0.0) } else { surface(&params, rng.range(-3000.0, 3000.0), rng.range(-3000.0, 3000.0)) };
             world.build_all(&gpu, camera).expect("flies");
@@ -389,7 +368,7 @@ fn random_strokes_between_random_far_flights_never_lose_an_edit() {
         }
     }
     assert!(strokes >= 8 && flights >= 4, "{strokes} strokes, {flights} flights");
-    assert!(world.edits.store().len() > 0);
+    assert!(!world.edits.store().is_empty());
 }
 
 #[test]

@@ -141,19 +141,6 @@ fn sphere_is_closed_manifold_with_the_right_area_volume_and_normals() {
     assert!(worst > 0.98, "a vertex normal is {:.1}° off the analytic gradient", worst.acos().to_degrees());
 }
 
-/// World positions of a mesh's vertices that lie on the plane `axis = value` (world voxels).
-fn on_plane(coord: ChunkCoord, mesh: &Mesh, axis: usize, value: f64) -> Vec<[u64; 3]> {
-    let mut v: Vec<[u64; 3]> = mesh
-        .vertices
-        .iter()
-        .map(|v| coord.origin() + v.position().as_dvec3())
-        .filter(|p| p[axis] == value)
-        .map(|p| p.to_array().map(f64::to_bits))
-        .collect();
-    v.sort();
-    v
-}
-
 /// The 8 chunks meeting at the corner `base + (1, 1, 1)` share faces whose vertices must coincide.
 fn assert_seamless_corner(base: ChunkCoord) {
     let gpu = gpu();
@@ -166,7 +153,7 @@ fn assert_seamless_corner(base: ChunkCoord) {
             let d = b.0 - a.0;
             let Some(axis) = (0..3).find(|&k| d[k] == 1 && d.abs().element_sum() == 1) else { continue };
             let plane = b.origin()[axis];
-            let (va, vb) = (on_plane(*a, ma, axis, plane), on_plane(*b, mb, axis, plane));
+            let (va, vb) = (common::on_plane(*a, ma, axis, plane), common::on_plane(*b, mb, axis, plane));
             assert_eq!(va, vb, "chunks {a:?} and {b:?} disagree on their shared face");
             compared += va.len();
         }

@@ -4,10 +4,7 @@
 mod common;
 
 use glam::{DVec3, IVec3, Vec3};
-use std::collections::HashMap;
 use strata::density::params::DensityParams;
-use strata::gpu::Gpu;
-use strata::mesh::Mesh;
 use strata::world::World;
 use strata::world::chunk::{CHUNK_CELLS, ChunkCoord};
 use strata::world::ring::RingLayout;
@@ -16,14 +13,6 @@ const LAYOUT: RingLayout = RingLayout { radius: 2, below: 1, above: 1 };
 
 fn centre_of(c: IVec3) -> DVec3 {
     (c.as_dvec3() + 0.5) * f64::from(CHUNK_CELLS)
-}
-
-/// Every resident chunk's mesh, read back.
-fn resident(gpu: &Gpu, world: &World) -> HashMap<ChunkCoord, Mesh> {
-    world
-        .built()
-        .map(|c| (c.coord, c.mesh.as_ref().map(|a| world.pool.read_mesh(gpu, a).expect("reads back")).unwrap_or_default()))
-        .collect()
 }
 
 #[test]
@@ -40,7 +29,7 @@ fn after_a_flight_the_resident_meshes_equal_a_fresh_start() {
     }
     let mut fresh = World::new(&gpu, params, LAYOUT);
     fresh.build_all(&gpu, centre_of(at)).unwrap();
-    let (a, b) = (resident(&gpu, &flown), resident(&gpu, &fresh));
+    let (a, b) = (common::world_meshes(&gpu, &flown), common::world_meshes(&gpu, &fresh));
     assert_eq!(a.len(), LAYOUT.slot_count(), "every slot holds a built chunk");
     let mut keys_a: Vec<_> = a.keys().map(|c| c.0.to_array()).collect();
     let mut keys_b: Vec<_> = b.keys().map(|c| c.0.to_array()).collect();

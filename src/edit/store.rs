@@ -56,7 +56,7 @@ impl ChunkPatch {
         let corrupt = |why: &str| StoreError::Corrupt(why.to_string());
         let header = self.0.get(..4).ok_or(corrupt("shorter than its size header"))?;
         let size = u32::from_le_bytes([header[0], header[1], header[2], header[3]]) as usize;
-        if size < MASK_BYTES || size > MASK_BYTES + SAMPLES * 4 {
+        if !(MASK_BYTES..=MASK_BYTES + SAMPLES * 4).contains(&size) {
             return Err(corrupt("its size header is out of range"));
         }
         let bytes = lz4_flex::decompress_size_prepended(&self.0).map_err(|e| StoreError::Corrupt(e.to_string()))?;

@@ -1,9 +1,11 @@
 //! Shared by the native tests: the lavapipe device, and meshing helpers.
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
+use std::collections::HashMap;
 use strata::gpu::Gpu;
 use strata::mesh::Mesh;
 use strata::mesh::pool::MeshPool;
+use strata::world::World;
 use strata::world::build::{ChunkBuilder, ChunkMesh, DensitySource};
 use strata::world::chunk::ChunkCoord;
 
@@ -40,4 +42,25 @@ pub fn assert_same_mesh(gpu: &Mesh, cpu: &Mesh, tol: f32, what: &str) {
     if let Some(i) = gpu.indices.iter().zip(&cpu.indices).position(|(a, b)| a != b) {
         panic!("{what}: index {i} differs: {} vs {}", gpu.indices[i], cpu.indices[i]);
     }
+}
+
+/// Every built chunk's mesh in a world, read back (empty chunks give empty meshes).
+pub fn world_meshes(gpu: &Gpu, world: &World) -> HashMap<ChunkCoord, Mesh> {
+    world
+        .built()
+        .map(|c| (c.coord, c.mesh.as_ref().map(|a| world.pool.read_mesh(gpu, a).expect("mesh reads back")).unwrap_or_default()))
+        .collect()
+}
+
+/// World positions (as bits, sorted) of a chunk mesh's vertices on the plane `axis = value`.
+pub fn on_plane(coord: ChunkCoord, mesh: &Mesh, axis: usize, value: f64) -> Vec<[u64; 3]> {
+    let mut v: Vec<[u64; 3]> = mesh
+        .vertices
+        .iter()
+        .map(|v| coord.origin() + v.position().as_dvec3())
+        .filter(|p| p[axis] == value)
+        .map(|p| p.to_array().map(f64::to_bits))
+        .collect();
+    v.sort();
+    v
 }
