@@ -437,3 +437,24 @@ fn bad_dabs_are_refused_in_one_sentence_and_change_nothing() {
     assert_eq!(editor.stats().resident_chunks, 0, "nothing was loaded");
     assert!(!editor.has_edits(ChunkCoord::new(0, 0, 0)));
 }
+
+#[test]
+fn a_dab_above_the_ring_is_kept_and_meshed_once_its_chunk_enters() {
+    let gpu = common::gpu();
+    let params = DensityParams::parse("plane:height=0.5", 1).expect("preset");
+    let layout = RingLayout { radius: 1, below: 1, above: 3 };
+    let mut world = World::new(&gpu, params, layout);
+    world.build_all(&gpu, DVec3::splat(16.0)).expect("the world builds");
+    // A solid ball in the sky, in chunk (0, 4, 0): above the ring's top row (3).
+    let sky = ChunkCoord::new(0, 4, 0);
+    let ball = dab(BrushMode::Raise, BrushShape::Sphere, DVec3::new(16.0, 150.0, 16.0), 8.0, 200.0);
+    assert_eq!(ball.chunks(), vec![sky]);
+    world.dab(&gpu, &ball).expect("dab applies");
+    world.build_all(&gpu, DVec3::splat(16.0)).expect("settles");
+    assert!(world.built().all(|c| c.coord != sky), "the chunk is not in the ring yet");
+    assert!(world.edits.has_edits(sky));
+    // Fly up: the ring keeps the ground and now reaches the ball, which was never generated sky.
+    world.build_all(&gpu, DVec3::new(16.0, 150.0, 16.0)).expect("flies up");
+    let shown = world.meshes().find(|c| c.coord == sky).map(|c| c.triangles());
+    assert!(shown.is_some_and(|t| t > 100), "the ball is meshed: {shown:?} triangles");
+}
