@@ -458,3 +458,42 @@ fn a_dab_above_the_ring_is_kept_and_meshed_once_its_chunk_enters() {
     let shown = world.meshes().find(|c| c.coord == sky).map(|c| c.triangles());
     assert!(shown.is_some_and(|t| t > 100), "the ball is meshed: {shown:?} triangles");
 }
+
+#[test]
+fn a_stroke_over_more_chunks_than_the_cache_holds_is_saved_and_undone_exactly() {
+    let gpu = common::gpu();
+    let params = DensityParams::parse("plane:height=0.5", 1).expect("preset");
+    let mut editor = Editor::new(&gpu, &params);
+    // One stroke of 96 dabs, each writing 8 chunks: 384 chunk edits, more than the 320 slots.
+    let dabs: Vec<Dab> = (0..96)
+        .map(|i| dab(BrushMode::Dig, BrushShape::Cube, DVec3::new(f64::from(i % 12) * 64.0, 0.0, f64::from(i / 12) * 64.0), 6.0, 3.0))
+        .collect();
+    let chunks: Vec<ChunkCoord> = {
+        let mut c: Vec<ChunkCoord> = dabs.iter().flat_map(Dab::chunks).collect();
+        c.sort_by_key(|c| c.0.to_array());
+        c.dedup();
+        c
+    };
+    assert!(chunks.len() > strata::edit::cache::CACHE_SLOTS as usize);
+    editor.begin_stroke();
+    for d in &dabs {
+        strata::edit::script::dab_waiting(&gpu, &mut editor, d).expect("dab applies");
+    }
+    editor.end_stroke();
+    settle(&gpu, &mut editor).expect("settles");
+    assert!(editor.store().len() > chunks.len() - strata::edit::cache::CACHE_SLOTS as usize, "edits were saved to make room");
+    let generated = DensityParams::parse("plane:height=0.5", 1).expect("preset");
+    let mut fresh = Editor::new(&gpu, &generated);
+    let sample = [chunks[0], chunks[chunks.len() / 2], chunks[chunks.len() - 1]];
+    for &c in &sample {
+        let edited = editor.density(&gpu, c).expect("reads");
+        assert!(edited != fresh.density(&gpu, c).expect("reads"), "chunk {c:?} is dug");
+    }
+    assert_eq!(editor.stats().undo_steps, 1);
+    editor.undo();
+    settle(&gpu, &mut editor).expect("the undo lands");
+    for &c in &chunks {
+        let (a, b) = (editor.density(&gpu, c).expect("reads"), fresh.density(&gpu, c).expect("reads"));
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "chunk {c:?} is back to generated");
+    }
+}

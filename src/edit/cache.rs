@@ -133,6 +133,12 @@ impl SlotMap {
         }
     }
 
+    /// Whether `n` chunks can be claimed in this tick (free slots, or clean ones not used in it).
+    pub fn can_claim(&self, n: usize) -> bool {
+        let recyclable = self.entries.iter().flatten().filter(|e| !e.dirty && e.evicting.is_none() && e.used < self.tick).count();
+        self.free.len() + recyclable >= n
+    }
+
     /// Slots free or clean (claimable without a save).
     pub fn claimable(&self) -> usize {
         self.entries.iter().filter(|e| e.is_none_or(|e| !e.dirty && e.evicting.is_none())).count()
@@ -170,9 +176,11 @@ mod tests {
         let a = m.claim(c(0)).expect("free slot");
         m.claim(c(1)).expect("free slot");
         assert_eq!(m.claim(c(2)), Err(CacheFull), "both are in use this tick");
+        assert!(!m.can_claim(1));
         m.next_tick();
         m.get(c(1));
         m.next_tick();
+        assert!(m.can_claim(2) && !m.can_claim(3));
         assert_eq!(m.claim(c(2)), Ok(a), "chunk 0 was used longest ago");
         assert!(!m.contains(c(0)) && m.contains(c(1)));
     }

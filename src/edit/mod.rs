@@ -278,17 +278,18 @@ impl Editor {
         self.slots.next_tick();
         let chunks = dab.chunks();
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("dab") });
-        let (table, generated) = self.resident(gpu, &mut encoder, &chunks)?;
+        let pristine: Vec<bool> = chunks.iter().map(|&c| !self.has_edits(c)).collect();
+        let table = self.resident(gpu, &mut encoder, &chunks)?;
         // The prior density of chunks this stroke writes for the first time: nothing to read
-        // back for those generated just now.
+        // back for those without edits.
         let mut snapshot = None;
         if let Some(s) = &mut self.stroke {
             let mut read = Vec::new();
-            for ((&c, &slot), &fresh) in chunks.iter().zip(&table).zip(&generated) {
+            for ((&c, &slot), &pristine) in chunks.iter().zip(&table).zip(&pristine) {
                 if !s.saved.insert(c) {
                     continue;
                 }
-                if fresh { s.before.push((c, ChunkPatch::unchanged())) } else { read.push((c, slot)) }
+                if pristine { s.before.push((c, ChunkPatch::unchanged())) } else { read.push((c, slot)) }
             }
             s.dabs.push(*dab);
             if !read.is_empty() {
@@ -318,30 +319,26 @@ impl Editor {
     }
 
     /// The cache slots of at most `MAX_DAB_CHUNKS` chunks (one operation: none of them is
-    /// recycled for another), and for each whether it was generated just now without edits.
-    /// Chunks not resident are generated, with their stored patch applied.
-    fn resident(
-        &mut self,
-        gpu: &Gpu,
-        encoder: &mut wgpu::CommandEncoder,
-        coords: &[ChunkCoord],
-    ) -> Result<(Vec<u32>, Vec<bool>), EditError> {
-        let (mut slots, mut fresh) = (Vec::with_capacity(coords.len()), Vec::with_capacity(coords.len()));
-        let mut generation = Generation::default();
-        for &c in coords {
-            if let Some(s) = self.slots.get(c) {
-                slots.push(s);
-                fresh.push(false);
-                continue;
-            }
+    /// recycled for another). Chunks not resident are generated, with their stored patch
+    /// applied. Nothing is claimed unless all of them fit.
+    fn resident(&mut self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, coords: &[ChunkCoord]) -> Result<Vec<u32>, EditError> {
+        let mut slots: Vec<Option<u32>> = coords.iter().map(|&c| self.slots.get(c)).collect();
+        let mut missing = Vec::new();
+        for (i, &c) in coords.iter().enumerate().filter(|(i, _)| slots[*i].is_none()) {
             let patch = self.store.get(c).map(|p| p.entries().map_err(|source| EditError::Store { coord: c, source })).transpose()?;
+            missing.push((i, c, patch.unwrap_or_default()));
+        }
+        if !self.slots.can_claim(missing.len()) {
+            return Err(CacheFull.into());
+        }
+        let mut generation = Generation::default();
+        for (i, c, patch) in missing {
             let s = self.slots.claim(c)?;
-            generation.add(c, s, patch.as_deref().unwrap_or_default());
-            slots.push(s);
-            fresh.push(patch.is_none());
+            generation.add(c, s, &patch);
+            slots[i] = Some(s);
         }
         self.record_generation(gpu, encoder, generation);
-        Ok((slots, fresh))
+        Ok(slots.into_iter().flatten().collect())
     }
 
     /// Records the density pass into cache slots, then the patch pass. One per submit: the
@@ -373,7 +370,7 @@ impl Editor {
         let mut slots = Vec::with_capacity(coords.len());
         for part in coords.chunks(MAX_DAB_CHUNKS) {
             let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("edit restore") });
-            slots.extend(self.resident(gpu, &mut encoder, part)?.0);
+            slots.extend(self.resident(gpu, &mut encoder, part)?);
             gpu.queue.submit([encoder.finish()]);
         }
         Ok(slots)

@@ -132,11 +132,17 @@ pub fn dab_waiting(gpu: &Gpu, editor: &mut Editor, dab: &Dab) -> Result<Vec<Chun
     let mut changed = Vec::new();
     loop {
         match editor.dab(gpu, dab) {
-            Err(EditError::CacheFull(_) | EditError::Undoing) if editor.is_busy() => {
+            Ok(touched) => return Ok([changed, touched].concat()),
+            Err(e @ (EditError::CacheFull(_) | EditError::Undoing)) => {
+                // Polling starts the saves a low cache needs; if nothing is on its way, nothing
+                // will free a slot.
+                changed.extend(editor.poll(gpu, true)?);
+                if !editor.is_busy() {
+                    return Err(e);
+                }
                 gpu.wait()?;
                 changed.extend(editor.poll(gpu, true)?);
             }
-            Ok(touched) => return Ok([changed, touched].concat()),
             Err(e) => return Err(e),
         }
     }
