@@ -485,9 +485,11 @@ fn a_stroke_over_more_chunks_than_the_cache_holds_is_saved_and_undone_exactly() 
     let generated = DensityParams::parse("plane:height=0.5", 1).expect("preset");
     let mut fresh = Editor::new(&gpu, &generated);
     let sample = [chunks[0], chunks[chunks.len() / 2], chunks[chunks.len() - 1]];
+    let mut dug = Vec::new();
     for &c in &sample {
         let edited = editor.density(&gpu, c).expect("reads");
         assert!(edited != fresh.density(&gpu, c).expect("reads"), "chunk {c:?} is dug");
+        dug.push(edited.iter().map(|v| v.to_bits()).collect::<Vec<u32>>());
     }
     assert_eq!(editor.stats().undo_steps, 1);
     editor.undo();
@@ -496,4 +498,42 @@ fn a_stroke_over_more_chunks_than_the_cache_holds_is_saved_and_undone_exactly() 
         let (a, b) = (editor.density(&gpu, c).expect("reads"), fresh.density(&gpu, c).expect("reads"));
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "chunk {c:?} is back to generated");
     }
+    // The redo too needs more slots than there are: it goes on as saves free them.
+    editor.redo();
+    settle(&gpu, &mut editor).expect("the redo lands");
+    for (&c, bits) in sample.iter().zip(&dug) {
+        let again: Vec<u32> = editor.density(&gpu, c).expect("reads").iter().map(|v| v.to_bits()).collect();
+        assert!(&again == bits, "chunk {c:?} is dug again, bit for bit");
+    }
+    assert_eq!((editor.stats().undo_steps, editor.stats().redo_steps), (1, 0));
+}
+
+#[test]
+fn undo_during_a_drag_undoes_the_drag_so_far_and_the_brush_goes_on() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    let centre = surface(&params, 8.0, 8.0);
+    let first = dab(BrushMode::Dig, BrushShape::Sphere, centre, 6.0, 3.0);
+    let second = dab(BrushMode::Raise, BrushShape::Sphere, centre + DVec3::new(4.0, 0.0, 0.0), 6.0, 2.0);
+    let mut dragged = Editor::new(&gpu, &params);
+    dragged.begin_stroke();
+    dragged.dab(&gpu, &first).expect("dab applies");
+    dragged.undo();
+    assert!(matches!(dragged.dab(&gpu, &second), Err(strata::edit::EditError::Undoing)), "the brush waits for the undo");
+    strata::edit::script::dab_waiting(&gpu, &mut dragged, &second).expect("then goes on");
+    dragged.end_stroke();
+    settle(&gpu, &mut dragged).expect("settles");
+    // Only the second dab remains: the same as applying it alone.
+    let mut alone = Editor::new(&gpu, &params);
+    alone.dab(&gpu, &second).expect("dab applies");
+    let chunks: Vec<ChunkCoord> = {
+        let mut c = first.chunks();
+        c.extend(second.chunks());
+        c.sort_by_key(|c| c.0.to_array());
+        c.dedup();
+        c
+    };
+    assert!(bits(&density_of(&gpu, &mut dragged, &chunks)) == bits(&density_of(&gpu, &mut alone, &chunks)));
+    // The rest of the drag is a new stroke: undoable, and what was undone can no longer be redone.
+    assert_eq!((dragged.stats().undo_steps, dragged.stats().redo_steps), (1, 0));
 }

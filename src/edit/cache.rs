@@ -8,7 +8,7 @@
 use crate::world::chunk::ChunkCoord;
 use std::collections::HashMap;
 
-/// Chunks whose density the GPU holds at once: a dab of the largest radius touches at most 125,
+/// Chunks whose density the GPU holds at once: a dab of the largest radius touches at most 64,
 /// a rebuild batch 64. 320 × 171.5 KB = 55 MB.
 pub const CACHE_SLOTS: u32 = 320;
 
@@ -126,6 +126,13 @@ impl SlotMap {
         }
     }
 
+    /// The readback of eviction `id` failed: the chunk stays, dirty, to be saved again later.
+    pub fn abort_eviction(&mut self, slot: u32, id: u64) {
+        if let Some(e) = self.entries[slot as usize].as_mut().filter(|e| e.evicting == Some(id)) {
+            e.evicting = None;
+        }
+    }
+
     fn release(&mut self, slot: u32) {
         if let Some(e) = self.entries[slot as usize].take() {
             self.index.remove(&e.coord);
@@ -214,6 +221,12 @@ mod tests {
         assert!(m.contains(c(0)));
         m.finish_eviction(slot, second);
         assert!(!m.contains(c(0)));
+        // A failed save keeps the chunk, still dirty.
+        m.claim(c(2)).expect("free slot");
+        m.mark_dirty(c(2));
+        let Some(Eviction::Save { slot, id }) = m.evict(c(2)) else { panic!("dirty") };
+        m.abort_eviction(slot, id);
+        assert!(m.is_dirty(c(2)) && m.evict(c(2)).is_some());
         assert_eq!(m.evict(c(1)), None);
         m.claim(c(1)).expect("free slot");
         assert_eq!(m.evict(c(1)), Some(Eviction::Freed));

@@ -85,6 +85,8 @@ struct OpenStroke {
     waiting: usize,
     /// A redo: it goes back on the undo stack without clearing redo.
     redone: bool,
+    /// A readback of its prior density failed: it cannot be undone.
+    lost: bool,
 }
 
 #[derive(Debug)]
@@ -149,6 +151,11 @@ pub struct Editor {
     /// The prior density of an undo still being written back (a long stroke may need several
     /// operations, waiting for cache slots in between).
     undoing: VecDeque<(ChunkCoord, ChunkPatch)>,
+    /// A redo being replayed, and its dabs still to go (it too may wait for cache slots).
+    redoing: Option<(OpenStroke, VecDeque<Dab>)>,
+    /// Chunks whose density changed, for the next [`poll`](Self::poll) to hand out; kept across
+    /// an error so that nothing goes unmeshed.
+    changed: Vec<ChunkCoord>,
     strokes: u64,
 }
 
@@ -185,6 +192,8 @@ impl Editor {
             closing: VecDeque::new(),
             requests: VecDeque::new(),
             undoing: VecDeque::new(),
+            redoing: None,
+            changed: Vec::new(),
             strokes: 0,
         }
     }
@@ -224,7 +233,16 @@ impl Editor {
 
     fn open_stroke(&mut self, redone: bool) -> OpenStroke {
         self.strokes += 1;
-        OpenStroke { id: self.strokes, dabs: Vec::new(), before: Vec::new(), priors: Vec::new(), saved: HashSet::new(), waiting: 0, redone }
+        OpenStroke {
+            id: self.strokes,
+            dabs: Vec::new(),
+            before: Vec::new(),
+            priors: Vec::new(),
+            saved: HashSet::new(),
+            waiting: 0,
+            redone,
+            lost: false,
+        }
     }
 
     /// Ends the stroke; it becomes undoable once its prior density has come back.
@@ -241,25 +259,40 @@ impl Editor {
     }
 
     /// Asks to undo the last stroke; done by [`poll`](Self::poll) once every stroke is saved.
+    /// Pressed during a drag, it undoes the drag so far; the brush goes on after it.
     pub fn undo(&mut self) {
+        self.split_stroke();
         self.requests.push_back(Request::Undo);
     }
 
     pub fn redo(&mut self) {
+        self.split_stroke();
         self.requests.push_back(Request::Redo);
     }
 
-    /// Whether undo/redo requests can run: no stroke has dabs in flight or unsaved priors.
-    fn can_run_requests(&self) -> bool {
-        self.stroke.as_ref().is_none_or(|s| s.dabs.is_empty()) && self.closing.is_empty() && self.undoing.is_empty()
+    /// Ends a stroke with dabs and opens an empty one in its place.
+    fn split_stroke(&mut self) {
+        if self.stroke.as_ref().is_some_and(|s| !s.dabs.is_empty()) {
+            self.end_stroke();
+            self.stroke = Some(self.open_stroke(false));
+        }
     }
 
-    /// Whether readbacks, finished strokes, undos or their requests are still on their way
-    /// (requests wait while a stroke is being drawn).
+    /// Whether undo/redo requests can run: no stroke has dabs in flight or unsaved priors, and
+    /// no undo or redo is still being applied.
+    fn can_run_requests(&self) -> bool {
+        self.stroke.as_ref().is_none_or(|s| s.dabs.is_empty())
+            && self.closing.is_empty()
+            && self.undoing.is_empty()
+            && self.redoing.is_none()
+    }
+
+    /// Whether readbacks, finished strokes, undos, redos or their requests are on their way.
     pub fn is_busy(&self) -> bool {
         !self.readbacks.is_empty()
             || !self.closing.is_empty()
             || !self.undoing.is_empty()
+            || self.redoing.is_some()
             || (!self.requests.is_empty() && self.can_run_requests())
     }
 
@@ -268,13 +301,17 @@ impl Editor {
     pub fn dab(&mut self, gpu: &Gpu, dab: &Dab) -> Result<Vec<ChunkCoord>, EditError> {
         check(dab)?;
         // Undo and redo asked for before this dab go first.
-        if !self.undoing.is_empty() || !self.requests.is_empty() {
+        if !self.undoing.is_empty() || !self.requests.is_empty() || self.redoing.is_some() {
             return Err(EditError::Undoing);
         }
-        self.apply_dab(gpu, dab)
+        let mut stroke = self.stroke.take();
+        let result = self.apply_dab(gpu, dab, stroke.as_mut());
+        self.stroke = stroke;
+        result
     }
 
-    fn apply_dab(&mut self, gpu: &Gpu, dab: &Dab) -> Result<Vec<ChunkCoord>, EditError> {
+    /// A dab, its prior density kept for `stroke`'s undo.
+    fn apply_dab(&mut self, gpu: &Gpu, dab: &Dab, stroke: Option<&mut OpenStroke>) -> Result<Vec<ChunkCoord>, EditError> {
         self.slots.next_tick();
         let chunks = dab.chunks();
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("dab") });
@@ -283,7 +320,7 @@ impl Editor {
         // The prior density of chunks this stroke writes for the first time: nothing to read
         // back for those without edits.
         let mut snapshot = None;
-        if let Some(s) = &mut self.stroke {
+        if let Some(s) = stroke {
             let mut read = Vec::new();
             for ((&c, &slot), &pristine) in chunks.iter().zip(&table).zip(&pristine) {
                 if !s.saved.insert(c) {
@@ -463,33 +500,64 @@ impl Editor {
     /// `quiet`: no re-mesh is waiting on the GPU, so finished strokes' undo references (a
     /// density pass per chunk) may be generated now without delaying an edit from showing.
     pub fn poll(&mut self, gpu: &Gpu, quiet: bool) -> Result<Vec<ChunkCoord>, EditError> {
+        self.advance(gpu, quiet)?;
+        Ok(std::mem::take(&mut self.changed))
+    }
+
+    fn advance(&mut self, gpu: &Gpu, quiet: bool) -> Result<(), EditError> {
         while let Some(ready) = self.readbacks.front().and_then(|r| r.mapped.take()) {
             let Some(r) = self.readbacks.pop_front() else { break };
-            ready?;
+            if let Err(e) = ready {
+                self.abandon(r);
+                return Err(e.into());
+            }
             self.land(r)?;
         }
         self.request_references(gpu, quiet);
         while self.closing.front().is_some_and(|s| s.waiting == 0 && s.priors.is_empty()) {
             let Some(s) = self.closing.pop_front() else { break };
+            if s.lost {
+                continue;
+            }
             let record = StrokeRecord { dabs: s.dabs, before: s.before };
             if s.redone { self.history.push_redone(record) } else { self.history.push(record) }
         }
-        let mut changed = self.restore_undo(gpu)?;
+        self.restore_undo(gpu)?;
+        self.continue_redo(gpu)?;
         while self.can_run_requests() {
             let Some(request) = self.requests.pop_front() else { break };
             match request {
                 Request::Undo => {
                     self.undoing.extend(self.history.undo().map(|s| s.before).unwrap_or_default());
-                    changed.extend(self.restore_undo(gpu)?);
+                    self.restore_undo(gpu)?;
                 }
-                Request::Redo => changed.extend(self.apply_redo(gpu)?),
+                Request::Redo => {
+                    if let Some(dabs) = self.history.redo() {
+                        self.redoing = Some((self.open_stroke(true), dabs.into()));
+                        self.continue_redo(gpu)?;
+                    }
+                }
             }
         }
         if self.slots.claimable() < LOW_WATER {
             let oldest = self.slots.oldest_dirty(MAX_DAB_CHUNKS);
             self.release(gpu, &oldest);
         }
-        Ok(changed)
+        Ok(())
+    }
+
+    /// A readback that failed: evicted chunks stay resident (and dirty, to be saved again), a
+    /// stroke whose prior density is lost can no longer be undone.
+    fn abandon(&mut self, r: Readback) {
+        match r.purpose {
+            Purpose::Save(slots) => slots.into_iter().for_each(|(slot, id)| self.slots.abort_eviction(slot, id)),
+            Purpose::Snapshot(id) | Purpose::Reference(id, _) => {
+                if let Some(s) = self.open_stroke_mut(id) {
+                    s.waiting -= 1;
+                    s.lost = true;
+                }
+            }
+        }
     }
 
     /// A readback that arrived: into the store, or into its stroke's prior density.
@@ -523,14 +591,14 @@ impl Editor {
         Ok(())
     }
 
-    /// The stroke being drawn or closing with this id.
+    /// The stroke being drawn, redone or closing with this id.
     fn open_stroke_mut(&mut self, id: u64) -> Option<&mut OpenStroke> {
-        self.stroke.iter_mut().chain(self.closing.iter_mut()).find(|s| s.id == id)
+        let redoing = self.redoing.as_mut().map(|(s, _)| s);
+        self.stroke.iter_mut().chain(redoing).chain(self.closing.iter_mut()).find(|s| s.id == id)
     }
 
     /// Writes back as much of the undo in progress as the cache has room for.
-    fn restore_undo(&mut self, gpu: &Gpu) -> Result<Vec<ChunkCoord>, EditError> {
-        let mut changed = Vec::new();
+    fn restore_undo(&mut self, gpu: &Gpu) -> Result<(), EditError> {
         while !self.undoing.is_empty() {
             self.slots.next_tick();
             let mut generation = Generation::default();
@@ -558,23 +626,31 @@ impl Editor {
             let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("undo") });
             self.record_generation(gpu, &mut encoder, generation);
             gpu.queue.submit([encoder.finish()]);
-            changed.extend(part);
+            self.changed.extend(part);
         }
-        Ok(changed)
+        Ok(())
     }
 
-    fn apply_redo(&mut self, gpu: &Gpu) -> Result<Vec<ChunkCoord>, EditError> {
-        let Some(dabs) = self.history.redo() else { return Ok(Vec::new()) };
-        // A stroke just begun (no dabs yet) resumes after the redo.
-        let redo = self.open_stroke(true);
-        let open = self.stroke.replace(redo);
-        let mut changed = Vec::new();
-        for d in &dabs {
-            changed.extend(self.apply_dab(gpu, d)?);
+    /// Replays as much of the redo in progress as the cache has room for.
+    fn continue_redo(&mut self, gpu: &Gpu) -> Result<(), EditError> {
+        let Some((mut stroke, mut dabs)) = self.redoing.take() else { return Ok(()) };
+        while let Some(d) = dabs.front().copied() {
+            match self.apply_dab(gpu, &d, Some(&mut stroke)) {
+                Ok(touched) => {
+                    self.changed.extend(touched);
+                    dabs.pop_front();
+                }
+                Err(e) => {
+                    self.redoing = Some((stroke, dabs));
+                    // A full cache frees up as its saves land: the redo goes on in a later poll.
+                    return if matches!(e, EditError::CacheFull(_)) { Ok(()) } else { Err(e) };
+                }
+            }
         }
-        self.end_stroke();
-        self.stroke = open;
-        Ok(changed)
+        if !stroke.dabs.is_empty() {
+            self.closing.push_back(stroke);
+        }
+        Ok(())
     }
 
     /// A chunk's current density, waiting for the GPU (native: tests and tools).
@@ -599,9 +675,9 @@ fn check(dab: &Dab) -> Result<(), EditError> {
         return Err(EditError::BadDab(format!("a centre within ±{limit} voxels, not {}", dab.centre)));
     }
     if let Some(p) = dab.plane
-        && (!p.normal.is_finite() || p.normal.length_squared() < 1e-12 || !p.point.is_finite())
+        && (!p.normal.is_finite() || p.normal.length_squared() < 1e-12 || !((p.point - dab.centre).length() <= 1.0e6))
     {
-        return Err(EditError::BadDab("a finite flatten plane with a non-zero normal".into()));
+        return Err(EditError::BadDab("a flatten plane with a non-zero normal through a point within 10⁶ voxels".into()));
     }
     Ok(())
 }

@@ -130,18 +130,18 @@ pub fn apply(gpu: &Gpu, editor: &mut Editor, strokes: &[ScriptedStroke]) -> Resu
 /// been applied. Returns the chunks it wrote and any the undo changed.
 pub fn dab_waiting(gpu: &Gpu, editor: &mut Editor, dab: &Dab) -> Result<Vec<ChunkCoord>, EditError> {
     let mut changed = Vec::new();
+    let mut idle = false;
     loop {
         match editor.dab(gpu, dab) {
             Ok(touched) => return Ok([changed, touched].concat()),
-            Err(e @ (EditError::CacheFull(_) | EditError::Undoing)) => {
-                // Polling starts the saves a low cache needs; if nothing is on its way, nothing
-                // will free a slot.
+            // Polling runs pending undos and starts the saves a low cache needs. Refused again
+            // after a poll that left nothing on its way, the dab never will go.
+            Err(EditError::CacheFull(_) | EditError::Undoing) if !idle => {
                 changed.extend(editor.poll(gpu, true)?);
-                if !editor.is_busy() {
-                    return Err(e);
+                idle = !editor.is_busy();
+                if !idle {
+                    gpu.wait()?;
                 }
-                gpu.wait()?;
-                changed.extend(editor.poll(gpu, true)?);
             }
             Err(e) => return Err(e),
         }

@@ -60,6 +60,9 @@ impl ChunkPatch {
             return Err(corrupt("its size header is out of range"));
         }
         let bytes = lz4_flex::decompress_size_prepended(&self.0).map_err(|e| StoreError::Corrupt(e.to_string()))?;
+        if bytes.len() != size {
+            return Err(corrupt("it decompresses to fewer bytes than its header says"));
+        }
         let (mask, planes) = bytes.split_at(MASK_BYTES);
         let changed: Vec<u32> = (0..SAMPLES as u32).filter(|&i| mask[i as usize / 8] & (1 << (i % 8)) != 0).collect();
         let n = changed.len();
@@ -193,6 +196,8 @@ mod tests {
         assert!(ChunkPatch::from_bytes(bytes[..2].to_vec()).entries().is_err());
         let huge = [u32::MAX.to_le_bytes().as_slice(), &bytes[4..]].concat();
         assert!(ChunkPatch::from_bytes(huge).entries().is_err());
+        // A valid header over a block holding one byte.
+        assert!(ChunkPatch::from_bytes(vec![0xf0, 0x14, 0, 0, 0x10, 0x00]).entries().is_err());
         // LZ4 blocks carry no checksum: flipped bytes may decode to other samples, but never panic.
         for step in [3, 7, 11] {
             let mut flipped = bytes.clone();
