@@ -121,6 +121,9 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
     await page.keyboard.down('ArrowUp');
     await page.waitForTimeout(200);
     await page.keyboard.up('ArrowUp');
+    // Shift flies 4× faster: frames on software WebGPU take longer than the 0.1 s a frame may
+    // move, so at the normal speed a slow machine would not cross the chunk borders in 8 s.
+    await page.keyboard.down('Shift');
     await page.keyboard.down('w');
     let last = await frames();
     for (let i = 0; i < 16; i++) {
@@ -130,6 +133,7 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
       last = now;
     }
     await page.keyboard.up('w');
+    await page.keyboard.up('Shift');
     const end = await position();
     const moved = Math.hypot(end[0] - start[0], end[2] - start[2]);
     assert.ok(moved > 80, `the camera flew ${moved.toFixed(0)} voxels, across chunk borders`);
