@@ -2,7 +2,8 @@
 //! sculpt where the cursor points, render the scene into its offscreen target, and show it with
 //! the panels.
 
-use crate::edit::brush::{BRUSH_RATE, BrushMode, Dab, Plane, RADIUS_RANGE};
+use crate::edit::EditError;
+use crate::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab, Plane, RADIUS_RANGE};
 use crate::edit::pick::{Hit, Picker};
 use crate::gpu::Gpu;
 use crate::render::RenderTarget;
@@ -113,7 +114,7 @@ impl StrataApp {
         self.scene.renderer.brush = self.hover.filter(|_| over).map(|h| BrushPreview {
             centre: h.position,
             radius: brush.radius,
-            cube: brush.shape == crate::edit::brush::BrushShape::Cube,
+            cube: brush.shape == BrushShape::Cube,
             color: mode_color(mode),
         });
         let Some(hit) = self.hover.filter(|_| held) else { return };
@@ -123,14 +124,14 @@ impl StrataApp {
             self.stroke_plane = Some(Plane { point: hit.position, normal });
         }
         let dab = Dab {
-            brush: crate::edit::brush::Brush { mode, ..*brush },
+            brush: Brush { mode, ..*brush },
             centre: hit.position,
             amount: brush.strength * BRUSH_RATE * dt,
             plane: self.stroke_plane,
         };
         match self.scene.world.dab(&self.gpu, &dab) {
             // The undo or redo asked for first is still landing: this frame's dab waits.
-            Ok(()) | Err(crate::edit::EditError::Undoing) => {}
+            Ok(()) | Err(EditError::Undoing) => {}
             Err(e) => self.errors.push(e.to_string()),
         }
     }

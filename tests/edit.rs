@@ -430,6 +430,7 @@ fn bad_dabs_are_refused_in_one_sentence_and_change_nothing() {
         Dab { centre: DVec3::new(f64::NAN, 0.0, 0.0), ..good },
         Dab { centre: DVec3::new(3.0e9, 0.0, 0.0), ..good },
         Dab { plane: Some(Plane { point: DVec3::ZERO, normal: Vec3::ZERO }), ..good },
+        Dab { plane: Some(Plane { point: DVec3::new(1.0e300, 0.0, 0.0), normal: Vec3::Y }), ..good },
     ] {
         let e = editor.dab(&gpu, &bad).expect_err("refused").to_string();
         assert!(e.starts_with("a brush stroke needs") && !e.contains('\n'), "{e}");

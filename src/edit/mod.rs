@@ -26,7 +26,7 @@ use crate::density::params::DensityParams;
 use crate::gpu::{Gpu, GpuError, PendingMap, bind_buffers, compute_pipeline, shaders, storage_buffer};
 use crate::world::build::ChunkJob;
 use crate::world::chunk::{ChunkCoord, SAMPLES_PER_CHUNK};
-use brush::{BRUSH_WORKGROUP, Dab, DabUniform, RADIUS_RANGE};
+use brush::{BRUSH_WORKGROUP, Dab, DabUniform, Plane, RADIUS_RANGE};
 use cache::{CACHE_SLOTS, CacheFull, Eviction, SlotMap};
 use history::{History, StrokeRecord};
 use std::collections::{HashSet, VecDeque};
@@ -674,8 +674,12 @@ fn check(dab: &Dab) -> Result<(), EditError> {
     if !dab.centre.is_finite() || dab.centre.abs().max_element() > limit {
         return Err(EditError::BadDab(format!("a centre within ±{limit} voxels, not {}", dab.centre)));
     }
+    let far = |p: &Plane| {
+        let d = (p.point - dab.centre).length();
+        !d.is_finite() || d > 1.0e6
+    };
     if let Some(p) = dab.plane
-        && (!p.normal.is_finite() || p.normal.length_squared() < 1e-12 || !((p.point - dab.centre).length() <= 1.0e6))
+        && (!p.normal.is_finite() || p.normal.length_squared() < 1e-12 || far(&p))
     {
         return Err(EditError::BadDab("a flatten plane with a non-zero normal through a point within 10⁶ voxels".into()));
     }

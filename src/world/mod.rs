@@ -201,12 +201,24 @@ impl World {
             return;
         }
         self.epoch += 1;
-        for c in coords {
-            if self.holds(c) && !self.remesh.contains(&c) {
-                self.queue.retain(|&q| q != c);
-                self.remesh.push(c);
-            }
+        let held: Vec<ChunkCoord> = coords.into_iter().filter(|&c| self.holds(c)).collect();
+        for c in held {
+            self.queue.retain(|&q| q != c);
+            self.queue_remesh(c);
         }
+    }
+
+    fn queue_remesh(&mut self, coord: ChunkCoord) {
+        if !self.remesh.contains(&coord) {
+            self.remesh.push(coord);
+        }
+    }
+
+    /// A batch is on the GPU now.
+    fn started(&mut self, batch: Vec<ChunkCoord>, edits: bool) {
+        self.in_flight = batch;
+        self.in_flight_epoch = self.epoch;
+        self.in_flight_edits = edits;
     }
 
     /// Applies one brush dab; the chunks it touched are re-meshed by the next
@@ -267,9 +279,7 @@ impl World {
                 return Err(e.into());
             }
             self.stats.generated += batch.len() as u64;
-            self.in_flight = batch;
-            self.in_flight_epoch = self.epoch;
-            self.in_flight_edits = false;
+            self.started(batch, false);
         }
         full.map_or(Ok(()), |e| Err(BuildError::from(e).into()))
     }
@@ -291,9 +301,7 @@ impl World {
             self.remesh.splice(0..0, batch);
             return Err(e.into());
         }
-        self.in_flight = batch;
-        self.in_flight_epoch = self.epoch;
-        self.in_flight_edits = true;
+        self.started(batch, true);
         Ok(())
     }
 
@@ -306,9 +314,7 @@ impl World {
                 continue;
             }
             if self.edits.has_edits(c) {
-                if !self.remesh.contains(&c) {
-                    self.remesh.push(c);
-                }
+                self.queue_remesh(c);
             } else if slot.built.is_none() && !self.queue.contains(&c) {
                 self.queue.push(c);
             }
