@@ -205,61 +205,54 @@ fn owner(p: IVec3) -> (ChunkCoord, usize) {
 pub fn apply_cpu(dab: &Dab, chunks: &mut HashMap<ChunkCoord, Vec<f32>>) {
     let u = dab.uniform();
     let lo = IVec3::from_slice(&u.box_lo[..3]);
-    let [sx, sy, sz, _] = u.box_size;
+    let [sx, sy, _, samples] = u.box_size;
+    // The box sample with flat index i, as `box_local` in brush_common.wgsl.
+    let box_local = |i: u32| glam::UVec3::new(i % sx, i / sx % sy, i / (sx * sy));
     let read = |chunks: &HashMap<ChunkCoord, Vec<f32>>, p: IVec3| {
         let (c, i) = owner(p);
         chunks.get(&c).map_or(0.0, |s| s[i])
     };
     let centre = Vec3::from_slice(&u.centre[..3]);
     let normal = Vec3::from_slice(&u.plane[..3]);
-    let mut out = Vec::with_capacity((sx * sy * sz) as usize);
-    for z in 0..sz {
-        for y in 0..sy {
-            for x in 0..sx {
-                let local = glam::UVec3::new(x, y, z);
-                let p = lo + local.as_ivec3();
-                let old = read(chunks, p);
-                let rel = local.as_vec3();
-                let w = weight(&u, rel - centre);
-                if w <= 0.0 {
-                    out.push(old);
-                    continue;
-                }
-                let blend = 1.0 - (-u.amount * w).exp();
-                let new = match dab.brush.mode {
-                    BrushMode::Raise => old + u.amount * w,
-                    BrushMode::Dig => old - u.amount * w,
-                    BrushMode::Smooth => {
-                        let mut sum = old;
-                        for axis in [IVec3::X, IVec3::Y, IVec3::Z] {
-                            sum += read(chunks, p + axis) + read(chunks, p - axis);
-                        }
-                        old + (sum / 7.0 - old) * blend
-                    }
-                    BrushMode::Flatten => old + ((u.plane[3] - normal.dot(rel)) - old) * blend,
-                };
-                out.push(new.clamp(old.min(-u.limit), old.max(u.limit)));
+    // The brush pass: every new value from the old ones.
+    let out: Vec<f32> = (0..samples)
+        .map(|i| {
+            let local = box_local(i);
+            let p = lo + local.as_ivec3();
+            let old = read(chunks, p);
+            let rel = local.as_vec3();
+            let w = weight(&u, rel - centre);
+            if w <= 0.0 {
+                return old;
             }
-        }
-    }
+            let blend = 1.0 - (-u.amount * w).exp();
+            let new = match dab.brush.mode {
+                BrushMode::Raise => old + u.amount * w,
+                BrushMode::Dig => old - u.amount * w,
+                BrushMode::Smooth => {
+                    let mut sum = old;
+                    for axis in [IVec3::X, IVec3::Y, IVec3::Z] {
+                        sum += read(chunks, p + axis) + read(chunks, p - axis);
+                    }
+                    old + (sum / 7.0 - old) * blend
+                }
+                BrushMode::Flatten => old + ((u.plane[3] - normal.dot(rel)) - old) * blend,
+            };
+            new.clamp(old.min(-u.limit), old.max(u.limit))
+        })
+        .collect();
     // The store pass: each value into every chunk holding its sample.
     let (cells, edge) = (IVec3::splat(CHUNK_CELLS as i32), CHUNK_SAMPLES as i32 - 1);
-    let mut i = 0;
-    for z in 0..sz as i32 {
-        for y in 0..sy as i32 {
-            for x in 0..sx as i32 {
-                let p = lo + IVec3::new(x, y, z);
-                for c in ChunkCoord::all_in((p - 2).div_euclid(cells), (p + 1).div_euclid(cells)) {
-                    let l = p - c.0 * CHUNK_CELLS as i32 + 1;
-                    if l.min_element() >= 0
-                        && l.max_element() <= edge
-                        && let Some(s) = chunks.get_mut(&c)
-                    {
-                        let l = l.as_uvec3();
-                        s[sample_index(l.x, l.y, l.z)] = out[i];
-                    }
-                }
-                i += 1;
+    for (i, &v) in (0..).zip(&out) {
+        let p = lo + box_local(i).as_ivec3();
+        for c in ChunkCoord::all_in((p - 2).div_euclid(cells), (p + 1).div_euclid(cells)) {
+            let l = p - c.0 * CHUNK_CELLS as i32 + 1;
+            if l.min_element() >= 0
+                && l.max_element() <= edge
+                && let Some(s) = chunks.get_mut(&c)
+            {
+                let l = l.as_uvec3();
+                s[sample_index(l.x, l.y, l.z)] = v;
             }
         }
     }
