@@ -8,6 +8,7 @@ use crate::edit::pick::{Hit, Picker};
 use crate::gpu::Gpu;
 use crate::render::RenderTarget;
 use crate::render::renderer::BrushPreview;
+use crate::save::{SaveContext, WorldRequest, WorldStorage};
 use crate::scene::{Scene, SceneOptions};
 use crate::ui::{self, Controls, Status};
 use eframe::egui;
@@ -23,6 +24,8 @@ pub struct StrataApp {
     hover: Option<Hit>,
     /// Flatten's plane, fixed at the stroke's first hit.
     stroke_plane: Option<Plane>,
+    /// Where the world is saved: its file natively, IndexedDB in the browser.
+    storage: Box<dyn WorldStorage>,
     frames: u64,
     frame_ms: f32,
     errors: Vec<String>,
@@ -37,6 +40,10 @@ pub struct FrameReport<'a> {
     pub triangles: u64,
     pub undo_steps: usize,
     pub redo_steps: usize,
+    /// Every edit is in storage.
+    pub saved: bool,
+    /// Why the last save failed, in one sentence.
+    pub storage_error: Option<&'a str>,
     /// Whether the cursor is on the terrain.
     pub hit: bool,
     pub error: Option<&'a str>,
@@ -60,21 +67,26 @@ pub fn wgpu_options() -> egui_wgpu::WgpuConfiguration {
 }
 
 impl StrataApp {
-    pub fn new(cc: &eframe::CreationContext<'_>, options: &SceneOptions) -> Result<Self, String> {
+    pub fn new(cc: &eframe::CreationContext<'_>, options: &SceneOptions, storage: Box<dyn WorldStorage>) -> Result<Self, String> {
         let rs = cc.wgpu_render_state.as_ref().ok_or("eframe started without its wgpu renderer")?;
         let gpu = Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info());
         log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
         cc.egui_ctx.set_theme(egui::Theme::Dark);
         let scene = Scene::new(&gpu, options);
         let picker = Picker::new(&gpu);
+        let mut controls = Controls::default();
+        if let Some(w) = &options.world {
+            controls.brush = w.header.brush;
+        }
         Ok(Self {
             gpu,
             scene,
             target: None,
-            controls: Controls::default(),
+            controls,
             picker,
             hover: None,
             stroke_plane: None,
+            storage,
             frames: 0,
             frame_ms: 0.0,
             errors: Vec::new(),
@@ -133,6 +145,35 @@ impl StrataApp {
             // The undo or redo asked for first is still landing: this frame's dab waits.
             Ok(()) | Err(EditError::Undoing) => {}
             Err(e) => self.errors.push(e.to_string()),
+        }
+    }
+
+    /// Saving and opening: the storage's own pace (autosaves), Ctrl+S, the panel's requests and
+    /// world files dropped on the window.
+    fn keep(&mut self, ui: &egui::Ui) {
+        use egui::{Key, KeyboardShortcut, Modifiers};
+        let mut requests: Vec<WorldRequest> = self.controls.world_request.take().into_iter().collect();
+        if ui.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S))) {
+            requests.push(WorldRequest::Save);
+        }
+        for f in ui.input(|i| i.raw.dropped_files.clone()) {
+            requests.extend(self.storage.dropped(f));
+        }
+        let stroking = self.scene.world.edits.is_stroking();
+        let mut cx = SaveContext {
+            world: &mut self.scene.world,
+            gpu: &self.gpu,
+            camera: &self.scene.camera,
+            brush: &self.controls.brush,
+            now: ui.input(|i| i.time),
+            stroking,
+        };
+        let opened = self.storage.update(&mut cx);
+        let opened = opened.or_else(|| requests.into_iter().find_map(|r| self.storage.request(r, &mut cx)));
+        if let Some(opened) = opened {
+            self.scene.camera = opened.camera;
+            self.controls.brush = opened.brush;
+            self.hover = None;
         }
     }
 
@@ -198,7 +239,10 @@ impl eframe::App for StrataApp {
         // The panel shows the latest few; an error repeated every frame must not grow without bound.
         let excess = self.errors.len().saturating_sub(8);
         self.errors.drain(..excess);
+        self.keep(ui);
+        let storage = self.storage.status(&self.scene.world);
         let status = Status {
+            storage: &storage,
             adapter: &self.gpu.info.name,
             frame_ms: self.frame_ms,
             chunks: self.scene.world.built().count(),
@@ -250,6 +294,8 @@ impl eframe::App for StrataApp {
             triangles: self.scene.world.triangles(),
             undo_steps: self.scene.world.edits.stats().undo_steps,
             redo_steps: self.scene.world.edits.stats().redo_steps,
+            saved: storage.saved,
+            storage_error: storage.error.as_deref(),
             hit: self.hover.is_some(),
             error: self.errors.last().map(String::as_str),
         });
@@ -257,14 +303,14 @@ impl eframe::App for StrataApp {
     }
 }
 
-/// Opens the native window.
+/// Opens the native window; its world is saved to `storage`.
 #[cfg(not(target_arch = "wasm32"))]
-pub fn run_window(options: SceneOptions) -> Result<(), String> {
+pub fn run_window(options: SceneOptions, storage: crate::save::file::DiskStorage) -> Result<(), String> {
     let native = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default().with_title("Strata").with_inner_size([1280.0, 800.0]),
         wgpu_options: wgpu_options(),
         ..Default::default()
     };
-    eframe::run_native("Strata", native, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options)?))))
+    eframe::run_native("Strata", native, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options, Box::new(storage))?))))
         .map_err(|e| format!("the window could not be opened: {e}"))
 }

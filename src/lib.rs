@@ -8,6 +8,7 @@ pub mod edit;
 pub mod gpu;
 pub mod mesh;
 pub mod render;
+pub mod save;
 pub mod scene;
 pub mod ui;
 pub mod world;

@@ -8,9 +8,7 @@ fn main() -> std::process::ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn,strata=info")).init();
     let cli = Cli::parse();
     let result = match &cli.command {
-        None => cli.world.density().and_then(|density| {
-            strata::app::run_window(strata::scene::SceneOptions { density, ..Default::default() }).map_err(strata::cli::CliError::Window)
-        }),
+        None => window(&cli),
         Some(_) => run(&cli),
     };
     match result {
@@ -20,6 +18,22 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::from(e.exit_code())
         }
     }
+}
+
+/// The window, on the world file `--world` names (made on its first save when missing).
+#[cfg(not(target_arch = "wasm32"))]
+fn window(cli: &strata::cli::Cli) -> Result<(), strata::cli::CliError> {
+    use strata::save::SavedMarks;
+    use strata::save::file::DiskStorage;
+    let file = match &cli.world_file {
+        Some(path) if path.exists() => Some(cli.world.open(path)?),
+        _ => None,
+    };
+    let saved = file.as_ref().map(|f| SavedMarks::all_saved(&strata::edit::store::EditStore::from_chunks(f.chunks.clone())));
+    let density = file.as_ref().map_or_else(|| cli.world.density(), |f| Ok(f.header.params))?;
+    let storage = DiskStorage::new(cli.world_file.clone(), saved.unwrap_or_default());
+    let options = strata::scene::SceneOptions { density, world: file, ..Default::default() };
+    strata::app::run_window(options, storage).map_err(strata::cli::CliError::Window)
 }
 
 #[cfg(target_arch = "wasm32")]

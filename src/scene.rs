@@ -5,6 +5,7 @@ use crate::density::params::DensityParams;
 use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
+use crate::save::format::WorldFile;
 use crate::world::World;
 use crate::world::chunk::CHUNK_CELLS;
 use crate::world::ring::RingLayout;
@@ -15,13 +16,15 @@ use glam::DVec3;
 pub struct SceneOptions {
     pub density: DensityParams,
     pub layout: RingLayout,
-    /// `None`: start above the surface near the origin.
+    /// `None`: start above the surface near the origin (or where `world` was saved).
     pub camera: Option<Camera>,
+    /// A saved world to show: its parameters and edits replace `density`.
+    pub world: Option<WorldFile>,
 }
 
 impl Default for SceneOptions {
     fn default() -> Self {
-        Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None }
+        Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None, world: None }
     }
 }
 
@@ -40,8 +43,12 @@ pub struct Scene {
 
 impl Scene {
     pub fn new(gpu: &Gpu, options: &SceneOptions) -> Self {
-        let camera = options.camera.unwrap_or_else(|| start_camera(&options.density, 0.0, 0.0));
-        let world = World::new(gpu, options.density, options.layout);
+        let saved = options.world.as_ref().map(|w| w.header.camera.camera());
+        let camera = options.camera.or(saved).unwrap_or_else(|| start_camera(&options.density, 0.0, 0.0));
+        let mut world = World::new(gpu, options.density, options.layout);
+        if let Some(file) = &options.world {
+            crate::save::open(&mut world, gpu, file.clone());
+        }
         let mut renderer = Renderer::new(gpu);
         // Fog hides the edge of the resident world: it is thick by the nearest edge.
         let edge = (options.layout.radius as f32 + 0.5) * CHUNK_CELLS as f32;

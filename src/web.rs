@@ -3,6 +3,8 @@
 
 use crate::app::{StrataApp, wgpu_options};
 use crate::density::params::DensityParams;
+use crate::save::SavedMarks;
+use crate::save::browser::{self, BrowserStorage};
 use crate::scene::SceneOptions;
 use wasm_bindgen::JsCast;
 
@@ -69,9 +71,22 @@ pub fn report_frame(r: &crate::app::FrameReport) {
         ("data-strata-undo", r.undo_steps.to_string()),
         ("data-strata-redo", r.redo_steps.to_string()),
         ("data-strata-hit", r.hit.to_string()),
+        ("data-strata-saved", r.saved.to_string()),
     ];
     for (k, v) in attributes {
         let _ = body.set_attribute(k, &v);
+    }
+    // A storage failure is shown in the panel (the edits stay in memory); tests read it here.
+    match r.storage_error {
+        Some(e) => {
+            if body.get_attribute("data-strata-storage-error").as_deref() != Some(e) {
+                log::warn!("{e}");
+                let _ = body.set_attribute("data-strata-storage-error", e);
+            }
+        }
+        None => {
+            let _ = body.remove_attribute("data-strata-storage-error");
+        }
     }
     if let Some(e) = r.error {
         show_message(e);
@@ -109,20 +124,43 @@ fn options_from_url(search: &str) -> Result<SceneOptions, String> {
     Ok(options)
 }
 
+/// The world the page opens, and its storage: the world saved last in this browser, unless the
+/// URL asks for other generation parameters (then a new world with those).
+async fn storage(options: &mut SceneOptions, url_sets_world: bool) -> BrowserStorage {
+    let db = match browser::open_database().await {
+        Ok(db) => db,
+        Err(e) => return BrowserStorage::new(None, None, None, SavedMarks::default(), Some(e)),
+    };
+    match browser::restore(&db).await {
+        Some(Ok((id, name, file))) if !url_sets_world || file.header.params == options.density => {
+            let marks = browser::saved_marks(&file);
+            options.density = file.header.params;
+            options.world = Some(file);
+            BrowserStorage::new(Some(db), Some(id), Some(name), marks, None)
+        }
+        Some(Err(e)) => BrowserStorage::new(Some(db), None, None, SavedMarks::default(), Some(format!("{e}; a new world was started"))),
+        _ => BrowserStorage::new(Some(db), None, None, SavedMarks::default(), None),
+    }
+}
+
 async fn run() -> Result<(), String> {
     let window = web_sys::window().ok_or("no browser window is available")?;
     check_webgpu(&window).await?;
-    let options = options_from_url(&window.location().search().unwrap_or_default())?;
+    let search = window.location().search().unwrap_or_default();
+    let mut options = options_from_url(&search)?;
+    let url_sets_world = search.contains("seed=") || search.contains("density=");
+    let storage = storage(&mut options, url_sets_world).await;
     let document = window.document().ok_or("the page has no document")?;
     let canvas = document
         .get_element_by_id("strata-canvas")
         .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
         .ok_or("the page has no <canvas id=\"strata-canvas\">")?;
     let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
-    eframe::WebRunner::new().start(canvas, web_options, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options)?)))).await.map_err(
-        |e| {
+    eframe::WebRunner::new()
+        .start(canvas, web_options, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options, Box::new(storage))?))))
+        .await
+        .map_err(|e| {
             let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
             format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")
-        },
-    )
+        })
 }

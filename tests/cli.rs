@@ -198,3 +198,85 @@ fn scripted_edits_sculpt_renders_and_exports_and_bad_scripts_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     assert!(error_line(&o).contains("cannot read the strokes file"), "{}", error_line(&o));
 }
+
+#[test]
+fn edit_makes_and_extends_a_world_file_that_info_render_and_export_read() {
+    let dir = out_dir().join("world");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let world = dir.join("cave.strata");
+    let w = world.to_str().unwrap();
+    let strokes = dir.join("dig.json");
+    std::fs::write(&strokes, r#"[{"mode": "dig", "centre": [0, 20, 0], "radius": 8, "strength": 4, "steps": 3}]"#).expect("writes");
+    let more = dir.join("raise.json");
+    std::fs::write(&more, r#"[{"mode": "raise", "shape": "cube", "centre": [20, 0, 0], "radius": 5, "strength": 3, "steps": 2}]"#)
+        .expect("writes");
+    // Made when missing, with the given generation.
+    let o = strata(&["edit", w, "--edits", strokes.to_str().unwrap(), "--density", "sphere:radius=20"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let info = |w: &str| {
+        let o = strata(&["world", "info", w, "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).expect("one JSON object")
+    };
+    let first = info(w);
+    assert_eq!((first["format"].as_u64(), first["kind"].as_str()), (Some(1), Some("sphere")));
+    let dug = first["edited_chunks"].as_u64().expect("a count");
+    assert!(dug >= 4, "{first}");
+    // Extended: the world keeps its generation, and more chunks are edited.
+    let o = strata(&["edit", w, "--edits", more.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let second = info(w);
+    assert!(second["edited_chunks"].as_u64().expect("a count") > dug, "{second}");
+    assert_eq!(second["params"]["shape"], first["params"]["shape"]);
+    let text = String::from_utf8_lossy(&strata(&["world", "info", w]).stdout).into_owned();
+    assert!(text.contains("format 1") && text.contains("sphere") && text.contains("edited chunks"), "{text}");
+    // Export and render read it: the dig shows.
+    let obj = dir.join("cave.obj");
+    let o = strata(&["export", "--world", w, "--out", obj.to_str().unwrap(), "--chunks", "-1,-1,-1:0,0,0"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let top = std::fs::read_to_string(&obj)
+        .expect("the OBJ")
+        .lines()
+        .filter_map(|l| l.strip_prefix("v ")?.split(' ').nth(1)?.parse::<f64>().ok())
+        .fold(f64::MIN, f64::max);
+    assert!(top < 19.0, "the saved dig lowers the top to {top}");
+    let png = dir.join("cave.png");
+    let o = strata(&["render", "--world", w, "--out", png.to_str().unwrap(), "--width", "96", "--height", "64", "--radius", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Another generation than the world's is refused, and the world is left as it was.
+    let before = std::fs::read(&world).expect("reads");
+    let o = strata(&["edit", w, "--edits", more.to_str().unwrap(), "--seed", "3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(error_line(&o).contains("other generation parameters"), "{}", error_line(&o));
+    assert_eq!(std::fs::read(&world).expect("reads"), before);
+}
+
+#[test]
+fn bad_world_files_get_one_sentence_and_exit_status_2() {
+    let dir = out_dir().join("bad-worlds");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let text = dir.join("notes.strata");
+    std::fs::write(&text, "these are my notes\n").expect("writes");
+    let empty = dir.join("empty.strata");
+    std::fs::write(&empty, "").expect("writes");
+    let strokes = dir.join("s.json");
+    std::fs::write(&strokes, r#"[{"mode": "dig", "centre": [0, 0, 0], "radius": 4}]"#).expect("writes");
+    let (t, e) = (text.to_str().unwrap(), empty.to_str().unwrap());
+    let cases: &[(&[&str], &str)] = &[
+        (&["world", "info", t], "notes.strata` cannot be opened: it is not a Strata world"),
+        (&["world", "info", e], "empty.strata` cannot be opened: it is empty"),
+        (&["world", "info", "/no/such.strata"], "such.strata` cannot be read"),
+        (&["render", "--world", t, "--out", "never.png"], "it is not a Strata world"),
+        (&["export", "--world", e, "--out", "never.obj"], "it is empty"),
+        (&["edit", t, "--edits", strokes.to_str().unwrap()], "it is not a Strata world"),
+    ];
+    for (args, expected) in cases {
+        let o = strata(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        let line = error_line(&o);
+        assert!(line.contains(expected), "{args:?}: `{line}` should mention `{expected}`");
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    }
+    assert_eq!(std::fs::read_to_string(&text).expect("reads"), "these are my notes\n", "a refused world is left as it was");
+}

@@ -2,20 +2,25 @@
 //! Every bad argument becomes one sentence on stderr and exit status 2; GPU failures exit 1.
 
 use crate::density::params::{DensityError, DensityParams};
+use crate::edit::brush::Brush;
 use crate::edit::script::{self, ScriptError};
+use crate::edit::store::EditStore;
 use crate::edit::{EditError, Editor};
 use crate::export::{ExportError, ExportMesh};
 use crate::gpu::{Gpu, GpuError};
 use crate::render::Camera;
+use crate::save::Snapshot;
+use crate::save::file::{self, FileError};
+use crate::save::format::{self, CameraPose, WorldFile};
 use crate::scene::{Scene, SceneOptions, start_camera};
 use crate::world::BATCH_CHUNKS;
 use crate::world::WorldError;
 use crate::world::build::BuildError;
-use crate::world::chunk::ChunkCoord;
+use crate::world::chunk::{ChunkCoord, WORLD_LIMIT};
 use crate::world::ring::RingLayout;
 use clap::{Args, Parser, Subcommand};
 use glam::{DVec3, IVec3};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Parser, Debug)]
 #[command(name = "strata", version, about = "An infinite, editable voxel terrain on WebGPU. With no command, opens the window.")]
@@ -24,6 +29,9 @@ pub struct Cli {
     pub command: Option<Command>,
     #[command(flatten)]
     pub world: WorldArgs,
+    /// Open this world file in the window (it is created on the first save).
+    #[arg(long = "world")]
+    pub world_file: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -34,16 +42,41 @@ pub enum Command {
     Export(ExportArgs),
     /// Measure performance (prints figures; `--json` ends with one JSON object).
     Bench(BenchArgs),
+    /// Sculpt a world file with scripted strokes and save it (created from --density/--seed when missing).
+    Edit(EditArgs),
+    /// Inspect world files.
+    #[command(subcommand)]
+    World(WorldCommand),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum WorldCommand {
+    /// Print a world file's format version, generation parameters, edited chunks and sizes.
+    Info {
+        path: PathBuf,
+        /// Print one JSON object instead.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct EditArgs {
+    /// The world file (`.strata`).
+    pub path: PathBuf,
+    /// A JSON list of strokes (see `src/edit/script.rs`).
+    #[arg(long)]
+    pub edits: PathBuf,
 }
 
 #[derive(Args, Debug, Clone)]
 pub struct WorldArgs {
-    /// Terrain seed.
-    #[arg(long, default_value_t = 7, global = true)]
-    pub seed: u32,
-    /// Density function: `terrain`, `sphere`, `torus`, `gyroid` or `plane`, with parameters, e.g. `sphere:radius=20`.
-    #[arg(long, default_value = "terrain", global = true)]
-    pub density: String,
+    /// Terrain seed [default: 7].
+    #[arg(long, global = true)]
+    pub seed: Option<u32>,
+    /// Density function: `terrain`, `sphere`, `torus`, `gyroid` or `plane`, with parameters, e.g. `sphere:radius=20` [default: terrain].
+    #[arg(long, global = true)]
+    pub density: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -66,6 +99,9 @@ pub struct RenderArgs {
     /// Sculpt first: a JSON list of strokes (see `src/edit/script.rs`).
     #[arg(long)]
     pub edits: Option<PathBuf>,
+    /// Render this world file: its generation, its edits and (without --at/--look) its camera.
+    #[arg(long)]
+    pub world: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -83,6 +119,9 @@ pub struct ExportArgs {
     /// Sculpt first: a JSON list of strokes (see `src/edit/script.rs`).
     #[arg(long)]
     pub edits: Option<PathBuf>,
+    /// Export from this world file: its generation and its edits.
+    #[arg(long)]
+    pub world: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -123,6 +162,8 @@ pub enum CliError {
     Script(#[from] ScriptError),
     #[error(transparent)]
     Export(#[from] ExportError),
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("cannot write `{path}`: {reason}")]
     Write { path: String, reason: String },
     #[error("{0}")]
@@ -133,7 +174,11 @@ impl CliError {
     /// 2 for input the person can fix, 1 for everything else.
     pub fn exit_code(&self) -> u8 {
         match self {
-            Self::Usage(_) | Self::Density(_) | Self::Script(_) | Self::Export(ExportError::UnknownFormat(_)) => 2,
+            Self::Usage(_)
+            | Self::Density(_)
+            | Self::Script(_)
+            | Self::Export(ExportError::UnknownFormat(_))
+            | Self::File(FileError::Format { .. } | FileError::Read { .. } | FileError::TooLarge { .. }) => 2,
             _ => 1,
         }
     }
@@ -142,9 +187,6 @@ impl CliError {
 fn usage(msg: String) -> CliError {
     CliError::Usage(msg)
 }
-
-/// World coordinates are limited to where f32 sample positions stay exact integers (2^24).
-const WORLD_LIMIT: f64 = 1.0e7;
 
 /// Parses `N` comma-separated finite numbers within ±`limit`.
 fn numbers<const N: usize>(flag: &str, text: &str, what: &str, limit: f64) -> Result<[f64; N], CliError> {
@@ -162,13 +204,31 @@ fn numbers<const N: usize>(flag: &str, text: &str, what: &str, limit: f64) -> Re
 
 impl WorldArgs {
     pub fn density(&self) -> Result<DensityParams, CliError> {
-        Ok(DensityParams::parse(&self.density, self.seed)?)
+        Ok(DensityParams::parse(self.density.as_deref().unwrap_or("terrain"), self.seed.unwrap_or(7))?)
+    }
+
+    /// Whether `--seed` or `--density` was given.
+    fn given(&self) -> bool {
+        self.seed.is_some() || self.density.is_some()
+    }
+
+    /// The world file at `path`, which must agree with `--seed`/`--density` where they are given.
+    pub fn open(&self, path: &Path) -> Result<WorldFile, CliError> {
+        let file = file::read(path)?;
+        if self.given() && self.density()? != file.header.params {
+            return Err(usage(format!(
+                "`{}` was made with other generation parameters than --seed/--density give; leave them out to use the world's own",
+                path.display()
+            )));
+        }
+        Ok(file)
     }
 }
 
-/// The camera for `render`: `--at` and `--look`, defaulting to above the surface.
-pub fn camera(density: &DensityParams, at: Option<&str>, look: Option<&str>) -> Result<Camera, CliError> {
-    let mut camera = start_camera(density, 0.0, 0.0);
+/// The camera for `render`: `--at` and `--look`, over a world's saved camera or one above the
+/// surface.
+pub fn camera(density: &DensityParams, saved: Option<Camera>, at: Option<&str>, look: Option<&str>) -> Result<Camera, CliError> {
+    let mut camera = saved.unwrap_or_else(|| start_camera(density, 0.0, 0.0));
     if let Some(at) = at {
         let [x, y, z] = numbers::<3>("at", at, "three numbers `x,y,z` within ±10000000", WORLD_LIMIT)?;
         camera = Camera { position: DVec3::new(x, y, z), ..camera };
@@ -192,12 +252,14 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
     if !(0..=16).contains(&args.radius) {
         return Err(usage(format!("`--radius {}` is not valid: expected 0 to 16 chunks", args.radius)));
     }
-    let density = world.density()?;
-    let camera = camera(&density, args.at.as_deref(), args.look.as_deref())?;
+    let file = args.world.as_deref().map(|p| world.open(p)).transpose()?;
+    let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
+    let saved = file.as_ref().map(|f| f.header.camera.camera());
+    let camera = camera(&density, saved, args.at.as_deref(), args.look.as_deref())?;
     let strokes = args.edits.as_deref().map(script::load).transpose()?;
     let layout = RingLayout { radius: args.radius, ..RingLayout::default() };
     let gpu = Gpu::headless(false)?;
-    let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera) });
+    let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera), world: file });
     if let Some(strokes) = &strokes {
         scene.world.apply_strokes(&gpu, strokes)?;
     }
@@ -246,12 +308,16 @@ pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
 }
 
 fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
-    let density = world.density()?;
+    let file = args.world.as_deref().map(|p| world.open(p)).transpose()?;
+    let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
     crate::export::MeshFormat::from_path(&args.out)?;
     let coords = export_region(args)?;
     let strokes = args.edits.as_deref().map(script::load).transpose()?;
     let gpu = Gpu::headless(false)?;
     let mut editor = Editor::new(&gpu, &density);
+    if let Some(file) = file {
+        editor.reset(&gpu, &density, EditStore::from_chunks(file.chunks));
+    }
     if let Some(strokes) = &strokes {
         script::apply(&gpu, &mut editor, strokes)?;
     }
@@ -268,11 +334,97 @@ fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// `strata edit`: opens the world (or makes it), applies the strokes, waits until every edit is
+/// in the store, and saves atomically.
+fn edit(world: &WorldArgs, args: &EditArgs) -> Result<(), CliError> {
+    let strokes = script::load(&args.edits)?;
+    let file = if args.path.exists() { Some(world.open(&args.path)?) } else { None };
+    let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
+    let gpu = Gpu::headless(false)?;
+    let mut editor = Editor::new(&gpu, &density);
+    let (camera, brush) = match file {
+        Some(f) => {
+            editor.reset(&gpu, &density, EditStore::from_chunks(f.chunks));
+            (f.header.camera, f.header.brush)
+        }
+        None => (CameraPose::of(&start_camera(&density, 0.0, 0.0)), Brush::default()),
+    };
+    script::apply(&gpu, &mut editor, &strokes)?;
+    let ticket = editor.flush(&gpu);
+    script::settle(&gpu, &mut editor)?;
+    let flushed = editor.flushed(ticket).map_err(crate::world::WorldError::from)?;
+    debug_assert!(flushed, "settling waits for every readback");
+    let snapshot = Snapshot::new(&density, editor.store(), camera, brush);
+    let bytes = snapshot.encode();
+    file::write_atomic(&args.path, &bytes)?;
+    println!("wrote {} ({} edited chunks, {} bytes)", args.path.display(), snapshot.chunks.len(), bytes.len());
+    Ok(())
+}
+
+/// `strata world info`.
+fn world_info(path: &Path, json: bool) -> Result<(), CliError> {
+    let world = file::read(path)?;
+    let bytes = std::fs::read(path).map_err(|e| FileError::Read { path: path.display().to_string(), reason: e.to_string() })?;
+    let sections = format::sections(&bytes).map_err(|source| FileError::Format { path: path.display().to_string(), source })?;
+    let version = u16::from_le_bytes([bytes[8], bytes[9]]);
+    let patch_bytes: usize = world.chunks.iter().map(|(_, p)| p.len()).sum();
+    let h = world.header;
+    let tag = |t: [u8; 4]| String::from_utf8_lossy(&t).into_owned();
+    if json {
+        let value = serde_json::json!({
+            "path": path.display().to_string(),
+            "format": version,
+            "bytes": bytes.len(),
+            "params": h.params,
+            "kind": h.params.kind().name(),
+            "edited_chunks": world.chunks.len(),
+            "patch_bytes": patch_bytes,
+            "sections": sections.iter().map(|s| serde_json::json!({ "tag": tag(s.tag), "bytes": s.length })).collect::<Vec<_>>(),
+            "camera": h.camera,
+            "brush": h.brush,
+        });
+        println!("{value}");
+        return Ok(());
+    }
+    let p = h.params;
+    println!("{}: Strata world, format {version}, {} bytes", path.display(), bytes.len());
+    println!(
+        "  generation: {} seed {} (octaves {}, frequency {}, lacunarity {}, gain {}, detail {}, surface {}, height {}, mountains {}, caves {})",
+        p.kind().name(),
+        p.seed,
+        p.octaves,
+        p.frequency,
+        p.lacunarity,
+        p.gain,
+        p.detail_amplitude,
+        p.surface_level,
+        p.height_amplitude,
+        p.mountains,
+        p.cave_amount
+    );
+    println!("  edited chunks: {} ({patch_bytes} bytes of patches)", world.chunks.len());
+    let list: Vec<String> = sections.iter().map(|s| format!("{} {} bytes", tag(s.tag), s.length)).collect();
+    println!("  sections: {}", list.join(", "));
+    let c = h.camera;
+    println!(
+        "  camera: {:.1}, {:.1}, {:.1} looking {:.0}°, {:.0}°",
+        c.position[0],
+        c.position[1],
+        c.position[2],
+        c.yaw.to_degrees(),
+        c.pitch.to_degrees()
+    );
+    println!("  brush: {} {} radius {} strength {}", h.brush.mode.name(), h.brush.shape.name(), h.brush.radius, h.brush.strength);
+    Ok(())
+}
+
 /// Runs a headless command.
 pub fn run(cli: &Cli) -> Result<(), CliError> {
     match &cli.command {
         Some(Command::Render(args)) => render(&cli.world, args),
         Some(Command::Export(args)) => export(&cli.world, args),
+        Some(Command::Edit(args)) => edit(&cli.world, args),
+        Some(Command::World(WorldCommand::Info { path, json })) => world_info(path, *json),
         Some(Command::Bench(args)) => {
             if args.batch == 0 || args.batch > 256 || args.batches == 0 || args.batches > 1000 {
                 return Err(usage("`--batch` must be from 1 to 256 chunks and `--batches` from 1 to 1000".into()));

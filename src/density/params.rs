@@ -57,7 +57,7 @@ impl DensityKind {
 
 /// Every parameter of the density function, laid out as the WGSL uniform `DensityParams`
 /// (`tests/shaders.rs` checks the two agree). Preset shapes use `shape`/`center`.
-#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct DensityParams {
     pub kind: u32,
@@ -78,7 +78,9 @@ pub struct DensityParams {
     pub shape: [f32; 2],
     pub center: [f32; 3],
     /// Derived by [`with_detail_reach`](Self::with_detail_reach): how far from the heightmap
-    /// surface the detail noise can matter. Stored so that the CPU and the GPU use one value.
+    /// surface the detail noise can matter. Stored so that the CPU and the GPU use one value;
+    /// derived again when read from a world file, never trusted from one.
+    #[serde(skip)]
     pub detail_reach: f32,
 }
 
@@ -159,40 +161,31 @@ impl DensityParams {
 
     fn set(&mut self, kind: DensityKind, key: &str, value: &str) -> Result<(), DensityError> {
         let bad = |reason| DensityError::BadValue { key: key.to_string(), value: value.to_string(), reason };
-        let int = |lo: u32, hi: u32, reason| value.parse::<u32>().ok().filter(|v| (lo..=hi).contains(v)).ok_or_else(|| bad(reason));
-        let num = |ok: fn(f32) -> bool, reason| value.parse::<f32>().ok().filter(|v| v.is_finite() && ok(*v)).ok_or_else(|| bad(reason));
-        let positive = |v: f32| v > 0.0;
-        let coord = |v: f32| v.abs() <= 1.0e7;
-        match (kind, key) {
-            (_, "seed") => self.seed = value.parse().map_err(|_| bad("expected a whole number from 0 to 4294967295"))?,
-            (_, "octaves") => self.octaves = int(1, 12, "expected a whole number of octaves from 1 to 12")?,
-            (_, "height_octaves") => self.height_octaves = int(1, 12, "expected a whole number of octaves from 1 to 12")?,
-            (_, "frequency") => {
-                self.frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?
+        if key == "seed" {
+            self.seed = value.parse().map_err(|_| bad("expected a whole number from 0 to 4294967295"))?;
+            return Ok(());
+        }
+        let rule = rule(kind, key).ok_or_else(|| bad("it does not apply to this preset"))?;
+        let v = value.parse::<f64>().ok().filter(|v| v.is_finite() && (rule.ok)(*v)).ok_or_else(|| bad(rule.reason))?;
+        rule.field.set(self, v);
+        Ok(())
+    }
+
+    /// Checks every parameter against the rules `--density` enforces (a world file's parameters
+    /// get no more trust than typed ones). The derived `detail_reach` is recomputed by the caller.
+    pub fn check(&self) -> Result<(), DensityError> {
+        let kind = DensityKind::ALL.get(self.kind as usize).copied().ok_or_else(|| DensityError::BadValue {
+            key: "kind".into(),
+            value: self.kind.to_string(),
+            reason: "expected a density preset from 0 to 4",
+        })?;
+        let terrain = DensityKind::Terrain.keys().iter().filter(|k| **k != "seed");
+        for &key in terrain.chain(kind.keys().iter().filter(|k| !DensityKind::Terrain.keys().contains(k))) {
+            let Some(rule) = rule(kind, key).or_else(|| rule(DensityKind::Terrain, key)) else { continue };
+            let v = rule.field.get(self);
+            if !(v.is_finite() && (rule.ok)(v)) {
+                return Err(DensityError::BadValue { key: key.to_string(), value: v.to_string(), reason: rule.reason });
             }
-            (_, "height_frequency") => {
-                self.height_frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?
-            }
-            (_, "cave_frequency") => {
-                self.cave_frequency = num(|v| v > 0.0 && v <= 1.0, "expected a frequency above 0 and at most 1 (cycles per voxel)")?
-            }
-            (_, "lacunarity") => self.lacunarity = num(|v| (1.0..=4.0).contains(&v), "expected a lacunarity from 1 to 4")?,
-            (_, "gain") => self.gain = num(|v| v > 0.0 && v <= 1.0, "expected a gain above 0 and at most 1")?,
-            (_, "detail") => self.detail_amplitude = num(|v| (0.0..=256.0).contains(&v), "expected an amplitude from 0 to 256 voxels")?,
-            (_, "height") if kind == DensityKind::Terrain => {
-                self.height_amplitude = num(|v| (0.0..=4096.0).contains(&v), "expected an amplitude from 0 to 4096 voxels")?
-            }
-            (_, "height") => self.shape[0] = num(coord, "expected a height within ±10000000")?,
-            (_, "surface") => self.surface_level = num(coord, "expected a level within ±10000000")?,
-            (_, "mountains") => self.mountains = num(|v| (0.0..=8.0).contains(&v), "expected a mountain lift from 0 to 8")?,
-            (_, "caves") => self.cave_amount = num(|v| (0.0..=4.0).contains(&v), "expected a cave amount from 0 (none) to 4")?,
-            (_, "radius" | "major" | "period") => self.shape[0] = num(positive, "expected a size above 0")?,
-            (DensityKind::Gyroid, "thickness") => self.shape[1] = num(|v| v > 0.0 && v < 3.0, "expected a thickness above 0 and below 3")?,
-            (_, "minor") => self.shape[1] = num(positive, "expected a size above 0")?,
-            (_, "x") => self.center[0] = num(coord, "expected a coordinate within ±10000000")?,
-            (_, "y") => self.center[1] = num(coord, "expected a coordinate within ±10000000")?,
-            (_, "z") => self.center[2] = num(coord, "expected a coordinate within ±10000000")?,
-            _ => return Err(bad("it does not apply to this preset")),
         }
         Ok(())
     }
@@ -329,6 +322,114 @@ impl DensityParams {
 
 /// Heightmap (lowest, highest) per chunk column `(x, z)`.
 pub type ColumnBounds = std::collections::HashMap<(i32, i32), (f32, f32)>;
+
+/// A parameter of [`DensityParams`] that `--density` sets and world files carry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Field {
+    Octaves,
+    HeightOctaves,
+    Frequency,
+    HeightFrequency,
+    CaveFrequency,
+    Lacunarity,
+    Gain,
+    Detail,
+    Height,
+    Surface,
+    Mountains,
+    Caves,
+    Shape0,
+    Shape1,
+    Center(usize),
+}
+
+impl Field {
+    fn get(self, p: &DensityParams) -> f64 {
+        match self {
+            Self::Octaves => f64::from(p.octaves),
+            Self::HeightOctaves => f64::from(p.height_octaves),
+            Self::Frequency => f64::from(p.frequency),
+            Self::HeightFrequency => f64::from(p.height_frequency),
+            Self::CaveFrequency => f64::from(p.cave_frequency),
+            Self::Lacunarity => f64::from(p.lacunarity),
+            Self::Gain => f64::from(p.gain),
+            Self::Detail => f64::from(p.detail_amplitude),
+            Self::Height => f64::from(p.height_amplitude),
+            Self::Surface => f64::from(p.surface_level),
+            Self::Mountains => f64::from(p.mountains),
+            Self::Caves => f64::from(p.cave_amount),
+            Self::Shape0 => f64::from(p.shape[0]),
+            Self::Shape1 => f64::from(p.shape[1]),
+            Self::Center(i) => f64::from(p.center[i]),
+        }
+    }
+
+    /// Sets a value its rule accepted (whole numbers for octaves, within f32 for the rest).
+    fn set(self, p: &mut DensityParams, v: f64) {
+        let f = v as f32;
+        match self {
+            Self::Octaves => p.octaves = v as u32,
+            Self::HeightOctaves => p.height_octaves = v as u32,
+            Self::Frequency => p.frequency = f,
+            Self::HeightFrequency => p.height_frequency = f,
+            Self::CaveFrequency => p.cave_frequency = f,
+            Self::Lacunarity => p.lacunarity = f,
+            Self::Gain => p.gain = f,
+            Self::Detail => p.detail_amplitude = f,
+            Self::Height => p.height_amplitude = f,
+            Self::Surface => p.surface_level = f,
+            Self::Mountains => p.mountains = f,
+            Self::Caves => p.cave_amount = f,
+            Self::Shape0 => p.shape[0] = f,
+            Self::Shape1 => p.shape[1] = f,
+            Self::Center(i) => p.center[i] = f,
+        }
+    }
+}
+
+/// What a parameter accepts, and the sentence that says so.
+struct Rule {
+    field: Field,
+    ok: fn(f64) -> bool,
+    reason: &'static str,
+}
+
+/// The rule for `key` in a preset of `kind` (the terrain keys apply to every preset's terrain fields).
+fn rule(kind: DensityKind, key: &str) -> Option<Rule> {
+    let r = |field, ok: fn(f64) -> bool, reason| Some(Rule { field, ok, reason });
+    const OCTAVES: &str = "expected a whole number of octaves from 1 to 12";
+    const FREQUENCY: &str = "expected a frequency above 0 and at most 1 (cycles per voxel)";
+    const SIZE: &str = "expected a size above 0";
+    const COORD: &str = "expected a coordinate within ±10000000";
+    let octaves = |v: f64| v.fract() == 0.0 && (1.0..=12.0).contains(&v);
+    let frequency = |v: f64| v > 0.0 && v <= 1.0;
+    let positive = |v: f64| v > 0.0 && v <= f64::from(f32::MAX);
+    let coord = |v: f64| v.abs() <= 1.0e7;
+    match (kind, key) {
+        (_, "octaves") => r(Field::Octaves, octaves, OCTAVES),
+        (_, "height_octaves") => r(Field::HeightOctaves, octaves, OCTAVES),
+        (_, "frequency") => r(Field::Frequency, frequency, FREQUENCY),
+        (_, "height_frequency") => r(Field::HeightFrequency, frequency, FREQUENCY),
+        (_, "cave_frequency") => r(Field::CaveFrequency, frequency, FREQUENCY),
+        (_, "lacunarity") => r(Field::Lacunarity, |v| (1.0..=4.0).contains(&v), "expected a lacunarity from 1 to 4"),
+        (_, "gain") => r(Field::Gain, |v| v > 0.0 && v <= 1.0, "expected a gain above 0 and at most 1"),
+        (_, "detail") => r(Field::Detail, |v| (0.0..=256.0).contains(&v), "expected an amplitude from 0 to 256 voxels"),
+        (DensityKind::Terrain, "height") => {
+            r(Field::Height, |v| (0.0..=4096.0).contains(&v), "expected an amplitude from 0 to 4096 voxels")
+        }
+        (_, "height") => r(Field::Shape0, coord, "expected a height within ±10000000"),
+        (_, "surface") => r(Field::Surface, coord, "expected a level within ±10000000"),
+        (_, "mountains") => r(Field::Mountains, |v| (0.0..=8.0).contains(&v), "expected a mountain lift from 0 to 8"),
+        (_, "caves") => r(Field::Caves, |v| (0.0..=4.0).contains(&v), "expected a cave amount from 0 (none) to 4"),
+        (_, "radius" | "major" | "period") => r(Field::Shape0, positive, SIZE),
+        (DensityKind::Gyroid, "thickness") => r(Field::Shape1, |v| v > 0.0 && v < 3.0, "expected a thickness above 0 and below 3"),
+        (_, "minor") => r(Field::Shape1, positive, SIZE),
+        (_, "x") => r(Field::Center(0), coord, COORD),
+        (_, "y") => r(Field::Center(1), coord, COORD),
+        (_, "z") => r(Field::Center(2), coord, COORD),
+        _ => None,
+    }
+}
 
 /// Extra distance from the surface (voxels) inside which the detail noise is always evaluated.
 pub const DETAIL_MARGIN: f32 = 8.0;

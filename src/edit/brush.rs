@@ -20,8 +20,8 @@ pub const BRUSH_RATE: f32 = 8.0;
 pub const BRUSH_WORKGROUP: u32 = 64;
 
 /// What a brush does. The discriminants are shared with WGSL.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[cfg_attr(not(target_arch = "wasm32"), derive(serde::Deserialize), serde(rename_all = "lowercase"))]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 #[repr(u32)]
 pub enum BrushMode {
     /// Adds density: the surface grows outwards.
@@ -57,8 +57,8 @@ impl BrushMode {
 }
 
 /// The brush's shape. The discriminants are shared with WGSL.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[cfg_attr(not(target_arch = "wasm32"), derive(serde::Deserialize), serde(rename_all = "lowercase"))]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 #[repr(u32)]
 pub enum BrushShape {
     Sphere = 0,
@@ -76,8 +76,8 @@ impl BrushShape {
     }
 }
 
-/// The brush a person holds.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The brush a person holds (saved with a world).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Brush {
     pub mode: BrushMode,
     pub shape: BrushShape,

@@ -21,6 +21,8 @@ struct Entry {
     used: u64,
     /// The eviction whose readback is on its way, if any.
     evicting: Option<u64>,
+    /// Counts writes, so that a flush whose readback lands after a newer write leaves it dirty.
+    writes: u64,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -91,7 +93,7 @@ impl SlotMap {
                 slot
             }
         };
-        self.entries[slot as usize] = Some(Entry { coord, dirty: false, used: self.tick, evicting: None });
+        self.entries[slot as usize] = Some(Entry { coord, dirty: false, used: self.tick, evicting: None, writes: 0 });
         self.index.insert(coord, slot);
         Ok(slot)
     }
@@ -99,7 +101,31 @@ impl SlotMap {
     pub fn mark_dirty(&mut self, coord: ChunkCoord) {
         if let Some(e) = self.index.get(&coord).and_then(|&s| self.entries[s as usize].as_mut()) {
             e.dirty = true;
+            e.writes += 1;
         }
+    }
+
+    /// Dirty chunks not being evicted, to copy into the store while they stay resident:
+    /// `(chunk, slot, writes so far)` each.
+    pub fn flushable(&self) -> Vec<(ChunkCoord, u32, u64)> {
+        let mut out: Vec<(ChunkCoord, u32, u64)> = (0..)
+            .zip(&self.entries)
+            .filter_map(|(slot, e)| e.filter(|e| e.dirty && e.evicting.is_none()).map(|e| (e.coord, slot, e.writes)))
+            .collect();
+        out.sort_by_key(|(c, _, _)| c.0.to_array());
+        out
+    }
+
+    /// A flush's readback of `coord` reached the store: it is clean unless written since.
+    pub fn finish_flush(&mut self, slot: u32, coord: ChunkCoord, writes: u64) {
+        if let Some(e) = self.entries[slot as usize].as_mut().filter(|e| e.coord == coord && e.writes == writes) {
+            e.dirty = false;
+        }
+    }
+
+    /// Whether any resident chunk holds edits the store does not have yet.
+    pub fn any_dirty(&self) -> bool {
+        self.entries.iter().flatten().any(|e| e.dirty)
     }
 
     /// Takes a chunk out of the cache: clean ones at once, dirty ones once saved.
@@ -204,6 +230,27 @@ mod tests {
         assert_eq!(m.claim(c(1)), Err(CacheFull), "its readback is still on the way");
         m.finish_eviction(slot, id);
         assert!(m.claim(c(1)).is_ok());
+    }
+
+    #[test]
+    fn a_flush_cleans_a_chunk_only_if_it_was_not_written_since() {
+        let mut m = SlotMap::new(4);
+        let a = m.claim(c(0)).expect("free slot");
+        let b = m.claim(c(1)).expect("free slot");
+        m.mark_dirty(c(0));
+        m.mark_dirty(c(1));
+        let flush = m.flushable();
+        assert_eq!(flush, vec![(c(0), a, 1), (c(1), b, 1)]);
+        m.mark_dirty(c(1));
+        for (coord, slot, writes) in flush {
+            m.finish_flush(slot, coord, writes);
+        }
+        assert!(!m.is_dirty(c(0)) && m.contains(c(0)), "flushed and still resident");
+        assert!(m.is_dirty(c(1)), "written after its flush began");
+        assert_eq!(m.flushable(), vec![(c(1), b, 2)]);
+        // A chunk being evicted is saved by its eviction, not flushed.
+        assert!(matches!(m.evict(c(1)), Some(Eviction::Save { .. })));
+        assert!(m.flushable().is_empty() && m.any_dirty());
     }
 
     #[test]

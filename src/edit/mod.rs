@@ -93,6 +93,8 @@ struct OpenStroke {
 enum Purpose {
     /// Edited chunks leaving the cache: `(slot, eviction id)` each, into the store.
     Save(Vec<(u32, u64)>),
+    /// Edited chunks copied into the store while they stay resident: `(slot, writes)` each.
+    Flush(Vec<(u32, u64)>),
     /// Prior density for the stroke with this id.
     Snapshot(u64),
     /// The generated reference of these priors of the stroke with this id.
@@ -102,6 +104,8 @@ enum Purpose {
 /// Chunk samples copied out of cache slots and/or generated for reference, mapping.
 #[derive(Debug)]
 struct Readback {
+    /// Readbacks land in the order they started; this is their place in it.
+    seq: u64,
     coords: Vec<ChunkCoord>,
     staging: wgpu::Buffer,
     mapped: PendingMap,
@@ -157,7 +161,22 @@ pub struct Editor {
     /// an error so that nothing goes unmeshed.
     changed: Vec<ChunkCoord>,
     strokes: u64,
+    /// Readbacks started so far.
+    readbacks_started: u64,
+    /// Save and flush readbacks that failed so far (their chunks stay dirty).
+    save_failures: u64,
 }
+
+/// A flush on its way: done once every readback started before it has landed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FlushTicket {
+    upto: u64,
+    failures: u64,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("some edits could not be read back from the GPU; they are kept on it, so try saving again")]
+pub struct FlushFailed;
 
 impl Editor {
     pub fn new(gpu: &Gpu, params: &DensityParams) -> Self {
@@ -195,7 +214,53 @@ impl Editor {
             redoing: None,
             changed: Vec::new(),
             strokes: 0,
+            readbacks_started: 0,
+            save_failures: 0,
         }
+    }
+
+    /// Starts again on new generation parameters with these edits (a world opened, or a new
+    /// one): the cache, undo and every readback on its way are dropped.
+    pub fn reset(&mut self, gpu: &Gpu, params: &DensityParams, store: EditStore) {
+        self.density_pass.set_params(gpu, params);
+        self.slots = SlotMap::new(CACHE_SLOTS);
+        self.store = store;
+        self.history = History::default();
+        self.readbacks.clear();
+        self.stroke = None;
+        self.closing.clear();
+        self.requests.clear();
+        self.undoing.clear();
+        self.redoing = None;
+        self.changed.clear();
+    }
+
+    /// Whether a resident chunk holds edits that the store does not have yet.
+    pub fn has_unflushed(&self) -> bool {
+        self.slots.any_dirty()
+    }
+
+    /// Whether any chunk holds edits: the world is more than its generation parameters.
+    pub fn is_edited(&self) -> bool {
+        !self.store.is_empty() || self.slots.any_dirty()
+    }
+
+    /// Starts copying every edited chunk on the GPU into the store, where it stays resident and
+    /// is marked clean once its copy has landed (unless written again meanwhile). With the
+    /// readbacks already on their way, that puts every edit made so far into the store.
+    pub fn flush(&mut self, gpu: &Gpu) -> FlushTicket {
+        let dirty = self.slots.flushable();
+        self.read_out(gpu, dirty, Purpose::Flush);
+        FlushTicket { upto: self.readbacks_started, failures: self.save_failures }
+    }
+
+    /// Whether a flush has landed: then the store holds every edit made before it. A save or
+    /// flush readback that failed meanwhile fails it (its chunks stay dirty, to flush again).
+    pub fn flushed(&self, ticket: FlushTicket) -> Result<bool, FlushFailed> {
+        if self.save_failures != ticket.failures {
+            return Err(FlushFailed);
+        }
+        Ok(self.readbacks.front().is_none_or(|r| r.seq > ticket.upto))
     }
 
     /// The density cache buffer (`SAMPLES_PER_CHUNK` f32 per slot).
@@ -472,7 +537,8 @@ impl Editor {
     /// Maps a staging buffer whose copies have been submitted.
     fn start_readback(&mut self, coords: Vec<ChunkCoord>, staging: wgpu::Buffer, purpose: Purpose) {
         let mapped = PendingMap::read(&staging, staging.size());
-        self.readbacks.push_back(Readback { coords, staging, mapped, purpose });
+        self.readbacks_started += 1;
+        self.readbacks.push_back(Readback { seq: self.readbacks_started, coords, staging, mapped, purpose });
     }
 
     /// Chunks that left the world: clean ones leave the cache now, edited ones once their
@@ -485,13 +551,19 @@ impl Editor {
                 _ => None,
             })
             .collect();
-        for part in saves.chunks(MAX_DAB_CHUNKS) {
+        self.read_out(gpu, saves, Purpose::Save);
+    }
+
+    /// Reads `(chunk, slot, tag)` back with the generated reference, `MAX_DAB_CHUNKS` per
+    /// readback, for the store.
+    fn read_out(&mut self, gpu: &Gpu, items: Vec<(ChunkCoord, u32, u64)>, purpose: fn(Vec<(u32, u64)>) -> Purpose) {
+        for part in items.chunks(MAX_DAB_CHUNKS) {
             let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("edit save") });
             let chunks: Vec<(ChunkCoord, u32)> = part.iter().map(|&(c, s, _)| (c, s)).collect();
             let staging = self.copy_out(gpu, &mut encoder, &chunks, true);
             gpu.queue.submit([encoder.finish()]);
-            let purpose = Purpose::Save(part.iter().map(|&(_, s, id)| (s, id)).collect());
-            self.start_readback(part.iter().map(|&(c, _, _)| c).collect(), staging, purpose);
+            let tags = part.iter().map(|&(_, s, tag)| (s, tag)).collect();
+            self.start_readback(part.iter().map(|&(c, _, _)| c).collect(), staging, purpose(tags));
         }
     }
 
@@ -550,7 +622,12 @@ impl Editor {
     /// stroke whose prior density is lost can no longer be undone.
     fn abandon(&mut self, r: Readback) {
         match r.purpose {
-            Purpose::Save(slots) => slots.into_iter().for_each(|(slot, id)| self.slots.abort_eviction(slot, id)),
+            Purpose::Save(slots) => {
+                self.save_failures += 1;
+                slots.into_iter().for_each(|(slot, id)| self.slots.abort_eviction(slot, id));
+            }
+            // The chunks simply stay dirty.
+            Purpose::Flush(_) => self.save_failures += 1,
             Purpose::Snapshot(id) | Purpose::Reference(id, _) => {
                 if let Some(s) = self.open_stroke_mut(id) {
                     s.waiting -= 1;
@@ -568,11 +645,14 @@ impl Editor {
         };
         r.staging.unmap();
         match r.purpose {
-            Purpose::Save(slots) => {
+            Purpose::Save(ref tags) | Purpose::Flush(ref tags) => {
                 let (edited, generated) = chunks.split_at(r.coords.len());
-                for (((coord, e), g), (slot, id)) in r.coords.into_iter().zip(edited).zip(generated).zip(slots) {
+                for (((&coord, e), g), &(slot, tag)) in r.coords.iter().zip(edited).zip(generated).zip(tags) {
                     self.store.insert(coord, ChunkPatch::diff(e, g));
-                    self.slots.finish_eviction(slot, id);
+                    match r.purpose {
+                        Purpose::Save(_) => self.slots.finish_eviction(slot, tag),
+                        _ => self.slots.finish_flush(slot, coord, tag),
+                    }
                 }
             }
             Purpose::Snapshot(id) => {

@@ -76,6 +76,15 @@ impl ChunkPatch {
             .collect())
     }
 
+    /// Checks the patch the way a file's patches must be checked: it decodes, and every value it
+    /// holds is a finite number (density the passes can mesh).
+    pub fn check(&self) -> Result<(), StoreError> {
+        if self.entries()?.iter().any(|&(_, bits)| !f32::from_bits(bits).is_finite()) {
+            return Err(StoreError::Corrupt("a sample value is not a finite number".into()));
+        }
+        Ok(())
+    }
+
     /// Applies the patch to a chunk's generated samples.
     pub fn apply(&self, generated: &mut [f32]) -> Result<(), StoreError> {
         for (i, bits) in self.entries()? {
@@ -110,16 +119,33 @@ impl ChunkPatch {
     }
 }
 
-/// Edited chunks that are not on the GPU, by coordinate.
+/// Edited chunks whose density is not (only) on the GPU, by coordinate: those that left it, and
+/// those a flush copied for a save. Each change of a chunk gets a new revision, so that a save
+/// knows which chunks it still has to write (see `save::SavedMarks`).
 #[derive(Debug, Default)]
 pub struct EditStore {
     chunks: HashMap<ChunkCoord, ChunkPatch>,
     bytes: usize,
+    /// The revision of each chunk's last change, removals included.
+    revisions: HashMap<ChunkCoord, u64>,
+    revision: u64,
 }
 
 impl EditStore {
+    /// A store holding these chunks (a world read from storage).
+    pub fn from_chunks(chunks: impl IntoIterator<Item = (ChunkCoord, ChunkPatch)>) -> Self {
+        let mut store = Self::default();
+        for (c, p) in chunks {
+            store.insert(c, p);
+        }
+        store
+    }
+
     /// Keeps a chunk's patch; an unchanged one removes the chunk (it is generated again).
     pub fn insert(&mut self, coord: ChunkCoord, patch: ChunkPatch) {
+        if self.chunks.get(&coord) == Some(&patch) || (patch.is_unchanged() && !self.chunks.contains_key(&coord)) {
+            return;
+        }
         let old = if patch.is_unchanged() {
             self.chunks.remove(&coord)
         } else {
@@ -129,6 +155,13 @@ impl EditStore {
         if let Some(old) = old {
             self.bytes -= old.len();
         }
+        self.revision += 1;
+        self.revisions.insert(coord, self.revision);
+    }
+
+    /// Every chunk that ever changed, with the revision of its last change (held or removed).
+    pub fn revisions(&self) -> impl Iterator<Item = (ChunkCoord, u64)> + '_ {
+        self.revisions.iter().map(|(&c, &r)| (c, r))
     }
 
     pub fn get(&self, coord: ChunkCoord) -> Option<&ChunkPatch> {
@@ -221,5 +254,11 @@ mod tests {
         store.insert(b, ChunkPatch::diff(&edited, &generated));
         store.insert(a, ChunkPatch::unchanged());
         assert_eq!((store.len(), store.contains(a), store.bytes()), (1, false, ChunkPatch::diff(&edited, &generated).len()));
+        // Each change has a revision, removals too; putting the same patch again is no change.
+        let revisions: HashMap<ChunkCoord, u64> = store.revisions().collect();
+        assert_eq!(revisions, HashMap::from([(b, 2), (a, 3)]));
+        store.insert(b, ChunkPatch::diff(&edited, &generated));
+        store.insert(ChunkCoord::new(9, 9, 9), ChunkPatch::unchanged());
+        assert_eq!(store.revisions().count(), 2);
     }
 }

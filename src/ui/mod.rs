@@ -4,6 +4,7 @@ use crate::edit::EditStats;
 use crate::edit::brush::{Brush, BrushMode, BrushShape, RADIUS_RANGE};
 use crate::render::Camera;
 use crate::render::renderer::FrameStats;
+use crate::save::{StorageStatus, WorldRequest};
 use eframe::egui;
 
 /// Settings the person changes from the panel.
@@ -21,6 +22,12 @@ pub struct Controls {
     /// Set by the Undo and Redo buttons; the app acts and clears them.
     pub undo: bool,
     pub redo: bool,
+    /// What the World section asked for; the app acts and clears it.
+    pub world_request: Option<WorldRequest>,
+    /// The path typed under Save as / Open (native).
+    pub world_path: String,
+    /// Opening another world or starting a new one may drop unsaved edits: asked first.
+    pub discard_unsaved: bool,
 }
 
 impl Default for Controls {
@@ -33,12 +40,16 @@ impl Default for Controls {
             flatten_level: false,
             undo: false,
             redo: false,
+            world_request: None,
+            world_path: String::new(),
+            discard_unsaved: false,
         }
     }
 }
 
 /// What the panel shows.
 pub struct Status<'a> {
+    pub storage: &'a StorageStatus,
     pub adapter: &'a str,
     pub frame_ms: f32,
     pub chunks: usize,
@@ -100,6 +111,77 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
     ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down\nShift faster · right-drag or arrows to look").small());
     ui.separator();
     brush_panel(ui, controls, &s.edits);
+    ui.separator();
+    world_panel(ui, controls, s.storage);
+}
+
+/// Saving and opening worlds: the state of the save, and the actions this platform has.
+fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
+    let state = if s.saving {
+        "saving…"
+    } else if s.saved {
+        "saved"
+    } else {
+        "unsaved edits"
+    };
+    ui.horizontal_wrapped(|ui| {
+        ui.strong("World");
+        ui.label(&s.name);
+        let color = if s.saved { egui::Color32::from_rgb(140, 210, 140) } else { egui::Color32::from_rgb(240, 200, 110) };
+        ui.colored_label(color, state);
+    });
+    if let Some(e) = &s.error {
+        ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
+    }
+    let mut ask = |r: WorldRequest| controls.world_request = Some(r);
+    let web = cfg!(target_arch = "wasm32");
+    ui.horizontal_wrapped(|ui| {
+        if ui.button("Save").on_hover_text("Ctrl+S").clicked() {
+            ask(WorldRequest::Save);
+        }
+        if web {
+            if ui.button("Download world").clicked() {
+                ask(WorldRequest::Download);
+            }
+            if ui.button("Open file…").clicked() {
+                ask(WorldRequest::Pick);
+            }
+        }
+    });
+    // Opening or starting another world drops edits that are not saved: ask first.
+    let may_leave = s.saved || {
+        ui.checkbox(&mut controls.discard_unsaved, "discard unsaved edits to open another world");
+        controls.discard_unsaved
+    };
+    if web {
+        if ui.add_enabled(may_leave, egui::Button::new("New world")).clicked() {
+            controls.world_request = Some(WorldRequest::New);
+        }
+    } else {
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut controls.world_path).hint_text("cave.strata").desired_width(120.0));
+            if ui.button("Save as").clicked() {
+                controls.world_request = Some(WorldRequest::SaveAs(controls.world_path.clone()));
+            }
+            if ui.add_enabled(may_leave, egui::Button::new("Open")).clicked() {
+                controls.world_request = Some(WorldRequest::Open(controls.world_path.clone()));
+            }
+        });
+    }
+    for (id, name) in &s.worlds {
+        ui.horizontal(|ui| {
+            if ui.add_enabled(may_leave, egui::Button::new(format!("Open {name}")).small()).clicked() {
+                controls.world_request = Some(WorldRequest::Open(id.clone()));
+            }
+            if web && ui.small_button("Delete").clicked() {
+                controls.world_request = Some(WorldRequest::Delete(id.clone()));
+            }
+        });
+    }
+    if let Some(a) = &s.autosave {
+        ui.label(egui::RichText::new(format!("autosave: {a}")).small());
+    }
+    ui.label(egui::RichText::new("Drop a .strata file on the window to open it").small());
 }
 
 fn brush_panel(ui: &mut egui::Ui, controls: &mut Controls, e: &EditStats) {

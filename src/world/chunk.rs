@@ -17,6 +17,10 @@ pub const SAMPLES_PER_CHUNK: u32 = CHUNK_SAMPLES * CHUNK_SAMPLES * CHUNK_SAMPLES
 /// Grid points in one chunk.
 pub const POINTS_PER_CHUNK: u32 = CHUNK_POINTS * CHUNK_POINTS * CHUNK_POINTS;
 
+/// How far from the origin (voxels, on every axis) the command line, scripts and world files may
+/// place things: f32 sample positions stay exact integers well beyond it (2²⁴).
+pub const WORLD_LIMIT: f64 = 1.0e7;
+
 /// Integer coordinate of a chunk; chunk `c` covers world cells `c * CHUNK_CELLS ..`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct ChunkCoord(pub IVec3);

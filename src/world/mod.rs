@@ -8,7 +8,8 @@ pub mod ring;
 
 use crate::density::params::{ColumnBounds, DensityParams};
 use crate::edit::brush::Dab;
-use crate::edit::{EditError, Editor};
+use crate::edit::store::EditStore;
+use crate::edit::{EditError, Editor, FlushFailed, FlushTicket};
 use crate::gpu::{Gpu, GpuError};
 use crate::mesh::pool::MeshPool;
 use build::{BuildError, ChunkBuilder, ChunkMesh, DensitySource};
@@ -74,6 +75,11 @@ pub enum WorldError {
     Build(#[from] BuildError),
     #[error(transparent)]
     Edit(#[from] EditError),
+    #[error(transparent)]
+    Flush(#[from] FlushFailed),
+    /// Edits are differences from the density they were made on: new parameters need a new world.
+    #[error("this world has edits made on its generation parameters; changing them starts a new world (save this one first)")]
+    EditsBelongToParams,
 }
 
 impl From<GpuError> for WorldError {
@@ -92,9 +98,10 @@ struct Slot {
     epoch: u64,
 }
 
-/// The chunks around the camera, generated and meshed on the GPU as they come into range.
+/// The chunks around the camera, generated and meshed on the GPU as they come into range. The
+/// world is the one owner of its generation parameters: every pass gets them from here.
 pub struct World {
-    pub params: DensityParams,
+    params: DensityParams,
     pub layout: RingLayout,
     pub pool: MeshPool,
     pub budget: BuildBudget,
@@ -106,6 +113,10 @@ pub struct World {
     /// The chunks of the batch on the GPU, and the edit epoch it was submitted in.
     in_flight: Vec<ChunkCoord>,
     in_flight_epoch: u64,
+    /// The world's generation when that batch started: results of an older one are dropped.
+    in_flight_generation: u64,
+    /// Counts resets (new parameters, a world opened).
+    generation: u64,
     /// Whether that batch re-meshes edited chunks.
     in_flight_edits: bool,
     /// The brush, the density cache, the edit store and undo.
@@ -134,6 +145,8 @@ impl World {
             queue: Vec::new(),
             in_flight: Vec::new(),
             in_flight_epoch: 0,
+            in_flight_generation: 0,
+            generation: 0,
             in_flight_edits: false,
             edits: Editor::new(gpu, &params),
             remesh: Vec::new(),
@@ -141,6 +154,51 @@ impl World {
             epoch: 0,
             columns: ColumnBounds::default(),
         }
+    }
+
+    /// The generation parameters every chunk is made from (edits are differences from them).
+    pub fn params(&self) -> &DensityParams {
+        &self.params
+    }
+
+    /// New generation parameters: every chunk is made again, nearest first. A world with
+    /// edits refuses, since its edits belong to the parameters they were made on; use
+    /// [`replace`](Self::replace) to start a new world instead.
+    pub fn set_params(&mut self, gpu: &Gpu, params: DensityParams) -> Result<(), WorldError> {
+        if self.edits.is_edited() {
+            return Err(WorldError::EditsBelongToParams);
+        }
+        self.replace(gpu, params, EditStore::default());
+        Ok(())
+    }
+
+    /// Becomes another world: these parameters and these edits (a world opened, or a new one).
+    /// The current edits and undo history are dropped; every chunk is made again.
+    pub fn replace(&mut self, gpu: &Gpu, params: DensityParams, store: EditStore) {
+        self.params = params;
+        self.edits.reset(gpu, &params, store);
+        self.generation += 1;
+        for slot in &mut self.slots {
+            if let Some(a) = slot.built.take().and_then(|b| b.mesh) {
+                self.pool.release(a);
+            }
+            *slot = Slot::default();
+        }
+        self.centre = None;
+        self.queue.clear();
+        self.remesh.clear();
+        self.leaving.clear();
+        self.columns.clear();
+    }
+
+    /// Starts copying every edit still only on the GPU into the edit store (asynchronously):
+    /// once [`flushed`](Self::flushed), the store holds every edit made before.
+    pub fn flush(&mut self, gpu: &Gpu) -> FlushTicket {
+        self.edits.flush(gpu)
+    }
+
+    pub fn flushed(&self, ticket: FlushTicket) -> Result<bool, FlushFailed> {
+        self.edits.flushed(ticket)
     }
 
     /// The ring's centre for a camera: its chunk, but when the camera is high above the ground,
@@ -218,6 +276,7 @@ impl World {
     fn started(&mut self, batch: Vec<ChunkCoord>, edits: bool) {
         self.in_flight = batch;
         self.in_flight_epoch = self.epoch;
+        self.in_flight_generation = self.generation;
         self.in_flight_edits = edits;
     }
 
@@ -242,7 +301,15 @@ impl World {
             let batch = std::mem::take(&mut self.in_flight);
             self.in_flight_edits = false;
             let done = done.inspect_err(|_| self.requeue(batch))?;
+            let stale = self.in_flight_generation != self.generation;
             for chunk in done.built {
+                if stale {
+                    // Made from another world's parameters or edits.
+                    if let Some(a) = chunk.mesh {
+                        self.pool.release(a);
+                    }
+                    continue;
+                }
                 let slot = &mut self.slots[self.layout.slot_of(chunk.coord)];
                 if slot.coord == Some(chunk.coord) && slot.epoch <= self.in_flight_epoch {
                     // It may have left and come back while on the GPU: then it is queued again too.
@@ -258,7 +325,9 @@ impl World {
                 }
             }
             // Chunks the full pool could not take wait for space (the panel shows why).
-            self.requeue(done.unplaced);
+            if !stale {
+                self.requeue(done.unplaced);
+            }
             full = done.full;
         }
         if !self.builder.is_busy() && !self.remesh.is_empty() {

@@ -1,0 +1,538 @@
+//! Worlds in the browser: IndexedDB (through rexie) holds each world's header and its edited
+//! chunks, one record per chunk, so an autosave writes only what changed. A chunk counts as
+//! saved only once its transaction's `complete` event has fired; a failed or refused write (a
+//! full quota) leaves it pending, keeps every edit in memory and says so in one sentence.
+//! Worlds download as the same world files the native build writes, and open from them.
+//!
+//! Database `strata`, version 1:
+//! - `worlds`: key = world id → `[name, header, saved at (ms)]`, the header a world file with
+//!   no chunks (`format::encode`), so it is checked like any file when read;
+//! - `chunks`: key = `[world id, x, y, z]` → the chunk's `ChunkPatch` bytes.
+//!
+//! `localStorage["strata.world"]` names the world the page opens.
+
+use super::format::{self, WorldFile, WorldHeader};
+use super::saver::{PendingWrite, Saver, StartWrite};
+use super::{CameraPose, Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
+use crate::edit::store::{ChunkPatch, EditStore};
+use crate::world::chunk::ChunkCoord;
+use eframe::egui;
+use glam::IVec3;
+use js_sys::{Array, Uint8Array};
+use rexie::{ObjectStore, Rexie, TransactionMode, TransactionResult};
+use std::cell::RefCell;
+use std::rc::Rc;
+use wasm_bindgen::{JsCast, JsValue};
+
+const DATABASE: &str = "strata";
+const WORLDS: &str = "worlds";
+const CHUNKS: &str = "chunks";
+const CURRENT: &str = "strata.world";
+/// An autosave starts this long after the last change (and after a stroke ends).
+const AUTOSAVE_DELAY: f64 = 0.75;
+/// After a failed write, the next try waits this long.
+const RETRY_SECONDS: f64 = 10.0;
+/// The camera alone is written at most this often.
+const CAMERA_SECONDS: f64 = 5.0;
+
+const QUOTA: &str = "The browser's storage for this page is full, so your latest edits are kept in memory only: \
+    use Download world to keep them.";
+
+const NO_STORAGE: &str = "the browser's storage is not available; use Download world to keep your edits";
+
+/// Opens the database (made on first use).
+pub async fn open_database() -> Result<Rc<Rexie>, String> {
+    Rexie::builder(DATABASE)
+        .version(1)
+        .add_object_store(ObjectStore::new(WORLDS))
+        .add_object_store(ObjectStore::new(CHUNKS))
+        .build()
+        .await
+        .map(Rc::new)
+        .map_err(|e| format!("the browser's storage could not be opened ({e}), so edits last only until the page closes"))
+}
+
+fn chunk_key(world: &str, c: ChunkCoord) -> JsValue {
+    let key = Array::of4(&world.into(), &c.0.x.into(), &c.0.y.into(), &c.0.z.into());
+    key.into()
+}
+
+/// Every chunk key of a world: `[id] <= key < [id, []]` (numbers sort before arrays).
+fn world_range(world: &str) -> Result<rexie::KeyRange, String> {
+    let lo: JsValue = Array::of1(&world.into()).into();
+    let hi: JsValue = Array::of2(&world.into(), &Array::new()).into();
+    rexie::KeyRange::bound(&lo, &hi, None, None).map_err(|e| e.to_string())
+}
+
+/// Whether a failed write was the quota.
+fn is_quota(e: &rexie::Error) -> bool {
+    let named = |d: &web_sys::DomException| d.name() == "QuotaExceededError";
+    match e {
+        rexie::Error::IdbError(idb::Error::DomException(d)) => named(d),
+        rexie::Error::IdbError(idb::Error::UpdateFailed(v)) => v.dyn_ref::<web_sys::DomException>().is_some_and(named),
+        rexie::Error::IdbError(idb::Error::UnexpectedJsType(_, v)) => {
+            v.dyn_ref::<web_sys::IdbRequest>().and_then(|r| r.error().ok().flatten()).is_some_and(|d| named(&d))
+        }
+        _ => false,
+    }
+}
+
+fn write_error(e: &rexie::Error) -> String {
+    if is_quota(e) { QUOTA.to_string() } else { format!("Saving to the browser's storage failed ({e}); your edits are kept in memory.") }
+}
+
+/// One transaction: the world's header, then its changed chunks (puts and deletes). Resolves
+/// once `complete` has fired; an aborted transaction (Chromium's answer to a full quota) fails.
+async fn write_world(
+    db: Rc<Rexie>,
+    id: String,
+    name: String,
+    header: Vec<u8>,
+    chunks: Vec<(ChunkCoord, Option<Vec<u8>>)>,
+) -> Result<(), String> {
+    let run = async {
+        let tx = db.transaction(&[WORLDS, CHUNKS], TransactionMode::ReadWrite)?;
+        let worlds = tx.store(WORLDS)?;
+        let store = tx.store(CHUNKS)?;
+        let meta = Array::of3(&name.into(), &Uint8Array::from(&header[..]), &js_sys::Date::now().into());
+        worlds.put(&meta, Some(&id.as_str().into())).await?;
+        for (c, bytes) in chunks {
+            match bytes {
+                Some(b) => store.put(&Uint8Array::from(&b[..]), Some(&chunk_key(&id, c))).await.map(|_| ())?,
+                None => store.delete(chunk_key(&id, c)).await?,
+            }
+        }
+        // Straight after the last request: `done` listens from now on.
+        tx.done().await
+    };
+    match run.await {
+        Ok(TransactionResult::Committed) => Ok(()),
+        Ok(TransactionResult::Aborted) => Err(QUOTA.to_string()),
+        Err(e) => Err(write_error(&e)),
+    }
+}
+
+/// Reads a world: its header and every chunk, checked like a file's.
+pub async fn read_world(db: &Rexie, id: &str) -> Result<(String, WorldFile), String> {
+    let unreadable = |e: &dyn std::fmt::Display| format!("the saved world could not be read from the browser's storage ({e})");
+    let tx = db.transaction(&[WORLDS, CHUNKS], TransactionMode::ReadOnly).map_err(|e| unreadable(&e))?;
+    let meta = tx.store(WORLDS).map_err(|e| unreadable(&e))?.get(id.into()).await.map_err(|e| unreadable(&e))?;
+    let meta = meta.ok_or_else(|| "that world is no longer in the browser's storage".to_string())?;
+    let store = tx.store(CHUNKS).map_err(|e| unreadable(&e))?;
+    let range = world_range(id)?;
+    let keys = store.get_all_keys(Some(range.clone()), None).await.map_err(|e| unreadable(&e))?;
+    let values = store.get_all(Some(range), None).await.map_err(|e| unreadable(&e))?;
+    let meta = Array::from(&meta);
+    let name = meta.get(0).as_string().unwrap_or_default();
+    let header = Uint8Array::new(&meta.get(1)).to_vec();
+    let header = format::decode(&header).map_err(|e| format!("the saved world is damaged: {e}"))?.header;
+    let mut chunks = Vec::with_capacity(keys.len());
+    for (key, value) in keys.iter().zip(values) {
+        let key = Array::from(key);
+        let n = |i: u32| key.get(i).as_f64().filter(|v| v.fract() == 0.0 && v.abs() < 1e9).map(|v| v as i32);
+        let (Some(x), Some(y), Some(z)) = (n(1), n(2), n(3)) else { return Err("the saved world has a damaged chunk key".into()) };
+        let patch = ChunkPatch::from_bytes(Uint8Array::new(&value).to_vec());
+        patch.check().map_err(|e| format!("the saved world's chunk {x},{y},{z} is damaged: {e}"))?;
+        chunks.push((ChunkCoord(IVec3::new(x, y, z)), patch));
+    }
+    Ok((name, WorldFile { header, chunks }))
+}
+
+/// The saved worlds, `(id, name)`, newest first.
+async fn list_worlds(db: &Rexie) -> Vec<(String, String)> {
+    let Ok(tx) = db.transaction(&[WORLDS], TransactionMode::ReadOnly) else { return Vec::new() };
+    let Ok(store) = tx.store(WORLDS) else { return Vec::new() };
+    let (Ok(keys), Ok(values)) = (store.get_all_keys(None, None).await, store.get_all(None, None).await) else { return Vec::new() };
+    let mut worlds: Vec<(f64, String, String)> = keys
+        .into_iter()
+        .zip(values)
+        .filter_map(|(k, v)| {
+            let meta = Array::from(&v);
+            Some((meta.get(2).as_f64().unwrap_or(0.0), k.as_string()?, meta.get(0).as_string().unwrap_or_default()))
+        })
+        .collect();
+    worlds.sort_by(|a, b| b.0.total_cmp(&a.0));
+    worlds.into_iter().map(|(_, id, name)| (id, name)).collect()
+}
+
+async fn delete_world(db: &Rexie, id: &str) -> Result<(), String> {
+    let run = async {
+        let tx = db.transaction(&[WORLDS, CHUNKS], TransactionMode::ReadWrite)?;
+        tx.store(WORLDS)?.delete(id.into()).await?;
+        let chunks = tx.store(CHUNKS)?;
+        let keys = chunks.get_all_keys(Some(world_range(id).map_err(|_| rexie::Error::TransactionAbortFailed)?), None).await?;
+        for k in keys {
+            chunks.delete(k).await?;
+        }
+        tx.done().await
+    };
+    match run.await {
+        Ok(TransactionResult::Committed) => Ok(()),
+        Ok(TransactionResult::Aborted) => Err("the world could not be deleted".into()),
+        Err(e) => Err(format!("the world could not be deleted ({e})")),
+    }
+}
+
+fn local_storage() -> Option<web_sys::Storage> {
+    web_sys::window()?.local_storage().ok().flatten()
+}
+
+/// The id of the world the page opens, if one was saved.
+pub fn current_world() -> Option<String> {
+    local_storage()?.get_item(CURRENT).ok().flatten()
+}
+
+fn set_current_world(id: &str) {
+    if let Some(s) = local_storage() {
+        let _ = s.set_item(CURRENT, id);
+    }
+}
+
+fn new_id() -> String {
+    format!("w{}", js_sys::Date::now() as u64)
+}
+
+fn world_name(header: &WorldHeader) -> String {
+    let date: String = js_sys::Date::new_0().to_iso_string().as_string().unwrap_or_default().chars().take(16).collect();
+    format!("{} seed {} · {}", header.params.kind().name(), header.params.seed, date.replace('T', " "))
+}
+
+/// A value another task fills in.
+type Slot<T> = Rc<RefCell<Option<T>>>;
+
+/// An IndexedDB transaction on its way.
+pub struct IdbWrite(Slot<Result<(), String>>);
+
+impl PendingWrite for IdbWrite {
+    fn poll(&mut self) -> Option<Result<(), String>> {
+        self.0.borrow_mut().take()
+    }
+}
+
+/// A download, done as soon as it is started.
+pub struct Downloaded(Option<Result<(), String>>);
+
+impl PendingWrite for Downloaded {
+    fn poll(&mut self) -> Option<Result<(), String>> {
+        self.0.take()
+    }
+}
+
+/// Offers `bytes` as a file download.
+fn download(name: &str, bytes: &[u8]) -> Result<(), String> {
+    let fail = |e: JsValue| format!("the download could not start ({e:?})");
+    let document = web_sys::window().and_then(|w| w.document()).ok_or("the page has no document")?;
+    let parts = Array::of1(&Uint8Array::from(bytes));
+    let options = web_sys::BlobPropertyBag::new();
+    options.set_type("application/octet-stream");
+    let blob = web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options).map_err(fail)?;
+    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(fail)?;
+    let a: web_sys::HtmlAnchorElement = document.create_element("a").map_err(fail)?.dyn_into().map_err(|_| "no anchor element")?;
+    a.set_href(&url);
+    a.set_download(name);
+    document.body().ok_or("the page has no body")?.append_child(&a).map_err(fail)?;
+    a.click();
+    a.remove();
+    // The download has its own reference to the blob once it started.
+    let _ = web_sys::Url::revoke_object_url(&url);
+    Ok(())
+}
+
+/// Something finished elsewhere that the next frame acts on.
+enum Arrival {
+    /// A world file's bytes (picked or dropped).
+    File {
+        name: String,
+        bytes: Vec<u8>,
+    },
+    /// A world read from storage.
+    Stored {
+        id: String,
+        name: String,
+        file: WorldFile,
+    },
+    Worlds(Vec<(String, String)>),
+    Failed(String),
+}
+
+/// The page's storage.
+pub struct BrowserStorage {
+    db: Option<Rc<Rexie>>,
+    id: String,
+    name: String,
+    saver: Saver<IdbWrite>,
+    downloads: Saver<Downloaded>,
+    error: Option<String>,
+    /// When the brush was last seen drawing, seconds.
+    last_stroke: f64,
+    /// When a write last failed, to wait before trying again.
+    failed_at: f64,
+    /// The camera last written, and when.
+    camera_saved: (CameraPose, f64),
+    persisted: bool,
+    worlds: Vec<(String, String)>,
+    arrivals: Rc<RefCell<Vec<Arrival>>>,
+}
+
+impl BrowserStorage {
+    /// Storage for the world `id` (read from the database, or new), which holds `saved`.
+    pub fn new(db: Option<Rc<Rexie>>, id: Option<String>, name: Option<String>, saved: SavedMarks, error: Option<String>) -> Self {
+        let storage = Self {
+            db,
+            id: id.unwrap_or_else(new_id),
+            name: name.unwrap_or_default(),
+            saver: Saver::new(saved),
+            downloads: Saver::new(SavedMarks::default()),
+            error,
+            last_stroke: f64::NEG_INFINITY,
+            failed_at: f64::NEG_INFINITY,
+            camera_saved: (CameraPose { position: [f64::NAN; 3], yaw: 0.0, pitch: 0.0 }, f64::NEG_INFINITY),
+            persisted: false,
+            worlds: Vec::new(),
+            arrivals: Rc::default(),
+        };
+        storage.refresh_list();
+        storage
+    }
+
+    fn refresh_list(&self) {
+        let Some(db) = self.db.clone() else { return };
+        let arrivals = self.arrivals.clone();
+        wasm_bindgen_futures::spawn_local(async move {
+            let worlds = list_worlds(&db).await;
+            arrivals.borrow_mut().push(Arrival::Worlds(worlds));
+        });
+    }
+
+    /// Starts writing the world's header and changed chunks.
+    fn start_write(&self, camera: CameraPose, brush: crate::edit::brush::Brush) -> StartWrite<IdbWrite> {
+        let (db, id, name) = (self.db.clone(), self.id.clone(), self.name.clone());
+        Box::new(move |world, marks| {
+            let db = db.ok_or(NO_STORAGE)?;
+            let header = WorldHeader { params: *world.params(), camera, brush };
+            let store = world.edits.store();
+            let pending = marks.pending(store);
+            let chunks = pending.iter().map(|&(c, _, p)| (c, p.map(|p| p.as_bytes().to_vec()))).collect();
+            let revisions = store.revisions().collect();
+            let slot: Slot<Result<(), String>> = Rc::default();
+            let done = slot.clone();
+            let name = if name.is_empty() { world_name(&header) } else { name };
+            wasm_bindgen_futures::spawn_local(async move {
+                let result = write_world(db, id, name, format::encode(&header, []), chunks).await;
+                *done.borrow_mut() = Some(result);
+            });
+            Ok((IdbWrite(slot), revisions))
+        })
+    }
+
+    /// Becomes a world opened from a file: a new id, its every chunk to be written.
+    fn adopt(&mut self, file: WorldFile, id: Option<String>, name: String, saved: bool, cx: &mut SaveContext) -> Opened {
+        let opened = super::open(cx.world, cx.gpu, file);
+        let marks = if saved { SavedMarks::all_saved(cx.world.edits.store()) } else { SavedMarks::default() };
+        let db = self.db.take();
+        *self = Self::new(db, id, Some(name), marks, None);
+        set_current_world(&self.id);
+        opened
+    }
+
+    fn arrive(&mut self, arrival: Arrival, cx: &mut SaveContext) -> Option<Opened> {
+        match arrival {
+            Arrival::Worlds(w) => self.worlds = w,
+            Arrival::Failed(e) => self.error = Some(e),
+            Arrival::File { name, bytes } => match format::decode(&bytes) {
+                Ok(file) => return Some(self.adopt(file, None, name.trim_end_matches(".strata").to_string(), false, cx)),
+                Err(e) => self.error = Some(format!("`{name}` cannot be opened: {e}")),
+            },
+            Arrival::Stored { id, name, file } => return Some(self.adopt(file, Some(id), name, true, cx)),
+        }
+        None
+    }
+
+    /// Asks the browser to keep this page's storage (best effort until granted).
+    fn persist(&mut self) {
+        if std::mem::replace(&mut self.persisted, true) {
+            return;
+        }
+        let Some(promise) = web_sys::window().and_then(|w| w.navigator().storage().persist().ok()) else { return };
+        wasm_bindgen_futures::spawn_local(async move {
+            let granted = wasm_bindgen_futures::JsFuture::from(promise).await.ok().and_then(|v| v.as_bool());
+            log::info!("persistent storage granted: {granted:?}");
+        });
+    }
+
+    fn pick(&self) {
+        let arrivals = self.arrivals.clone();
+        let picked = (|| {
+            let document = web_sys::window()?.document()?;
+            let input: web_sys::HtmlInputElement = document.create_element("input").ok()?.dyn_into().ok()?;
+            input.set_type("file");
+            input.set_accept(".strata");
+            let chosen = input.clone();
+            let on_change = wasm_bindgen::closure::Closure::once(move || {
+                let Some(file) = chosen.files().and_then(|l| l.get(0)) else { return };
+                let name = file.name();
+                let promise = file.array_buffer();
+                wasm_bindgen_futures::spawn_local(async move {
+                    let arrival = match wasm_bindgen_futures::JsFuture::from(promise).await {
+                        Ok(buffer) => Arrival::File { name, bytes: Uint8Array::new(&buffer).to_vec() },
+                        Err(_) => Arrival::Failed(format!("`{name}` could not be read")),
+                    };
+                    arrivals.borrow_mut().push(arrival);
+                });
+            });
+            input.set_onchange(Some(on_change.as_ref().unchecked_ref()));
+            on_change.forget();
+            input.click();
+            Some(())
+        })();
+        if picked.is_none() {
+            self.arrivals.borrow_mut().push(Arrival::Failed("the file chooser could not be opened".into()));
+        }
+    }
+}
+
+impl WorldStorage for BrowserStorage {
+    fn dropped(&mut self, file: egui::DroppedFileHandle) -> Option<WorldRequest> {
+        let arrivals = self.arrivals.clone();
+        wasm_bindgen_futures::spawn_local(async move {
+            let name = file.path().display().to_string();
+            let arrival = match file.bytes_async().await {
+                Ok(bytes) => Arrival::File { name, bytes },
+                Err(e) => Arrival::Failed(format!("`{name}` could not be read: {e}")),
+            };
+            arrivals.borrow_mut().push(arrival);
+        });
+        None
+    }
+
+    fn update(&mut self, cx: &mut SaveContext) -> Option<Opened> {
+        let arrivals = std::mem::take(&mut *self.arrivals.borrow_mut());
+        let mut opened = None;
+        for a in arrivals {
+            opened = self.arrive(a, cx).or(opened);
+        }
+        if let Some(Err(e)) = self.downloads.update(cx.world) {
+            self.error = Some(e);
+        }
+        match self.saver.update(cx.world) {
+            Some(Ok(())) => {
+                self.error = None;
+                if self.worlds.iter().all(|(id, _)| *id != self.id) {
+                    set_current_world(&self.id);
+                    self.refresh_list();
+                }
+            }
+            Some(Err(e)) => {
+                self.error = Some(e);
+                self.failed_at = cx.now;
+            }
+            None => {}
+        }
+        if cx.stroking {
+            self.last_stroke = cx.now;
+        }
+        let unsaved = !self.saver.is_saved(cx.world);
+        if unsaved {
+            self.persist();
+        }
+        // The camera alone is worth writing for a world that is stored.
+        let pose = CameraPose::of(cx.camera);
+        let stored = cx.world.edits.is_edited() || self.worlds.iter().any(|(id, _)| *id == self.id);
+        let camera_due = stored && pose != self.camera_saved.0 && cx.now - self.camera_saved.1 >= CAMERA_SECONDS;
+        let quiet = !cx.stroking && cx.now - self.last_stroke >= AUTOSAVE_DELAY && cx.now - self.failed_at >= RETRY_SECONDS;
+        if quiet && (unsaved || camera_due) && !self.saver.is_busy() {
+            let start = self.start_write(pose, *cx.brush);
+            if self.saver.request(cx.world, cx.gpu, start) {
+                self.camera_saved = (pose, cx.now);
+            }
+        }
+        opened
+    }
+
+    fn request(&mut self, request: WorldRequest, cx: &mut SaveContext) -> Option<Opened> {
+        match request {
+            WorldRequest::Save => {
+                let start = self.start_write(CameraPose::of(cx.camera), *cx.brush);
+                if !self.saver.request(cx.world, cx.gpu, start) {
+                    self.error = Some("a save is already on its way; try again in a moment".into());
+                }
+            }
+            WorldRequest::Download => {
+                let (camera, brush) = (*cx.camera, *cx.brush);
+                let name = if self.name.is_empty() { "world".to_string() } else { self.name.replace([' ', '·', ':'], "-") };
+                let start: StartWrite<Downloaded> = Box::new(move |world, _| {
+                    let snapshot = Snapshot::of(world, &camera, &brush);
+                    let done = download(&format!("{name}.strata"), &snapshot.encode());
+                    Ok((Downloaded(Some(done)), Vec::new()))
+                });
+                self.downloads.request(cx.world, cx.gpu, start);
+            }
+            WorldRequest::Pick => self.pick(),
+            WorldRequest::OpenBytes { name, bytes } => return self.arrive(Arrival::File { name, bytes }, cx),
+            WorldRequest::Open(id) => {
+                let Some(db) = self.db.clone() else {
+                    self.error = Some(NO_STORAGE.into());
+                    return None;
+                };
+                let arrivals = self.arrivals.clone();
+                wasm_bindgen_futures::spawn_local(async move {
+                    let arrival = match read_world(&db, &id).await {
+                        Ok((name, file)) => Arrival::Stored { id, name, file },
+                        Err(e) => Arrival::Failed(e),
+                    };
+                    arrivals.borrow_mut().push(arrival);
+                });
+            }
+            WorldRequest::New => {
+                let params = *cx.world.params();
+                let camera = crate::scene::start_camera(&params, 0.0, 0.0);
+                let file =
+                    WorldFile { header: WorldHeader { params, camera: CameraPose::of(&camera), brush: *cx.brush }, chunks: Vec::new() };
+                return Some(self.adopt(file, None, String::new(), false, cx));
+            }
+            WorldRequest::Delete(id) => {
+                if id == self.id {
+                    self.error = Some("this is the world you are in: open another one before deleting it".into());
+                    return None;
+                }
+                let Some(db) = self.db.clone() else {
+                    self.error = Some(NO_STORAGE.into());
+                    return None;
+                };
+                let arrivals = self.arrivals.clone();
+                wasm_bindgen_futures::spawn_local(async move {
+                    if let Err(e) = delete_world(&db, &id).await {
+                        arrivals.borrow_mut().push(Arrival::Failed(e));
+                    }
+                    let worlds = list_worlds(&db).await;
+                    arrivals.borrow_mut().push(Arrival::Worlds(worlds));
+                });
+            }
+            WorldRequest::SaveAs(_) => self.error = Some("in the browser, use Download world to keep a copy as a file".into()),
+        }
+        None
+    }
+
+    fn status(&self, world: &crate::world::World) -> StorageStatus {
+        let others = self.worlds.iter().filter(|(id, _)| *id != self.id).cloned().collect();
+        StorageStatus {
+            name: if self.name.is_empty() { "this world".into() } else { self.name.clone() },
+            saved: self.saver.is_saved(world),
+            saving: self.saver.is_busy(),
+            error: self.error.clone(),
+            autosave: Some("in this browser, within a second or two of each edit".into()),
+            worlds: others,
+        }
+    }
+}
+
+/// The world the page opens: the one saved last in this browser.
+pub async fn restore(db: &Rexie) -> Option<Result<(String, String, WorldFile), String>> {
+    let id = current_world()?;
+    Some(read_world(db, &id).await.map(|(name, file)| (id, name, file)))
+}
+
+/// What a world read from storage holds for [`BrowserStorage::new`].
+pub fn saved_marks(file: &WorldFile) -> SavedMarks {
+    SavedMarks::all_saved(&EditStore::from_chunks(file.chunks.clone()))
+}

@@ -1,0 +1,220 @@
+//! Worlds that last: the world file format (shared by the native file and the browser's
+//! storage), what a save has still to write, and the saving itself — atomically to a file
+//! natively, into IndexedDB in the browser.
+//!
+//! A save never blocks a frame and never loses an edit: it flushes the edits still only on the
+//! GPU into the edit store (asynchronously), then writes; a chunk counts as saved only once its
+//! write is confirmed (the file renamed into place, the IndexedDB transaction complete).
+
+pub mod format;
+pub mod saver;
+
+#[cfg(target_arch = "wasm32")]
+pub mod browser;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod file;
+
+use crate::density::params::DensityParams;
+use crate::edit::brush::Brush;
+use crate::edit::store::{ChunkPatch, EditStore};
+use crate::render::Camera;
+use crate::world::World;
+use crate::world::chunk::ChunkCoord;
+use eframe::egui;
+use format::{CameraPose, WorldFile, WorldHeader};
+use std::collections::HashMap;
+
+impl CameraPose {
+    pub fn of(camera: &Camera) -> Self {
+        Self { position: camera.position.to_array(), yaw: camera.yaw, pitch: camera.pitch }
+    }
+
+    pub fn camera(&self) -> Camera {
+        Camera { position: glam::DVec3::from_array(self.position), yaw: self.yaw, pitch: self.pitch, ..Camera::default() }
+    }
+}
+
+/// What a save writes: the header, every edited chunk, and the revision each chunk had (to
+/// confirm once the write has landed).
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    pub header: WorldHeader,
+    pub chunks: Vec<(ChunkCoord, ChunkPatch)>,
+    pub revisions: Vec<(ChunkCoord, u64)>,
+}
+
+impl Snapshot {
+    /// The world's edit store as it is now, with its camera and brush. Take it once a
+    /// [`World::flush`] has landed, so that it holds every edit.
+    pub fn of(world: &World, camera: &Camera, brush: &Brush) -> Self {
+        Self::new(world.params(), world.edits.store(), CameraPose::of(camera), *brush)
+    }
+
+    pub fn new(params: &DensityParams, store: &EditStore, camera: CameraPose, brush: Brush) -> Self {
+        Self {
+            header: WorldHeader { params: *params, camera, brush },
+            chunks: store.iter().map(|(c, p)| (c, p.clone())).collect(),
+            revisions: store.revisions().collect(),
+        }
+    }
+
+    /// The world file's bytes.
+    pub fn encode(&self) -> Vec<u8> {
+        format::encode(&self.header, self.chunks.iter().map(|(c, p)| (*c, p)))
+    }
+}
+
+/// What a person asks of the world's storage (the panel, shortcuts, dropped files).
+#[derive(Clone, Debug, PartialEq)]
+pub enum WorldRequest {
+    /// Save where the world lives (natively, asks for a path the first time).
+    Save,
+    /// Save to this path (native) and live there from now on.
+    SaveAs(String),
+    /// Open the world at this path (native) or with this id (browser).
+    Open(String),
+    /// Open a world file's bytes (dropped on the window, or picked).
+    OpenBytes { name: String, bytes: Vec<u8> },
+    /// Download the world as a file (browser).
+    Download,
+    /// Pick a world file to open (browser: the file chooser).
+    Pick,
+    /// A new world with the current generation parameters and no edits (browser).
+    New,
+    /// Forget a saved world (browser).
+    Delete(String),
+}
+
+/// Where saving stands, for the panel.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StorageStatus {
+    /// The world's name (its file, or its name in the browser's list).
+    pub name: String,
+    /// Every edit is in storage.
+    pub saved: bool,
+    pub saving: bool,
+    /// The last failure, in one sentence; cleared by the next successful save.
+    pub error: Option<String>,
+    /// Where autosaves go and whether one is newer than the world.
+    pub autosave: Option<String>,
+    /// Saved worlds to open: `(id, name)` (browser: its list; native: world files beside this one).
+    pub worlds: Vec<(String, String)>,
+}
+
+/// The world opened by a request: the camera and brush it was saved with.
+pub struct Opened {
+    pub camera: Camera,
+    pub brush: Brush,
+}
+
+/// What the app's storage works on, once a frame.
+pub struct SaveContext<'a> {
+    pub world: &'a mut World,
+    pub gpu: &'a crate::gpu::Gpu,
+    pub camera: &'a Camera,
+    pub brush: &'a Brush,
+    /// Seconds since the app started.
+    pub now: f64,
+    /// A stroke is being drawn (autosaves wait for it to end).
+    pub stroking: bool,
+}
+
+/// The app's storage: world files natively ([`file::DiskStorage`]), IndexedDB in the browser.
+pub trait WorldStorage {
+    /// Advances saves and starts the autosaves that are due; a world that finished opening
+    /// (a file read asynchronously) comes back.
+    fn update(&mut self, cx: &mut SaveContext) -> Option<Opened>;
+    /// A file dropped on the window: what to do with it, now or (browser) once it is read.
+    fn dropped(&mut self, file: egui::DroppedFileHandle) -> Option<WorldRequest>;
+    /// Acts on a request; an opened world's camera and brush come back.
+    fn request(&mut self, request: WorldRequest, cx: &mut SaveContext) -> Option<Opened>;
+    fn status(&self, world: &World) -> StorageStatus;
+}
+
+/// Opens a world into `world`: its parameters and edits replace the current ones. Returns the
+/// camera and brush it was saved with.
+pub fn open(world: &mut World, gpu: &crate::gpu::Gpu, file: WorldFile) -> Opened {
+    world.replace(gpu, file.header.params, EditStore::from_chunks(file.chunks));
+    Opened { camera: file.header.camera.camera(), brush: file.header.brush }
+}
+
+/// Which revision of each chunk a place of storage is known to hold: a chunk whose store
+/// revision differs still has to be written there (or deleted, if the store no longer holds
+/// it). Marks change only when a write is confirmed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SavedMarks {
+    confirmed: HashMap<ChunkCoord, u64>,
+}
+
+impl SavedMarks {
+    /// Everything in `store` is saved (it was just read from storage).
+    pub fn all_saved(store: &EditStore) -> Self {
+        Self { confirmed: store.revisions().collect() }
+    }
+
+    /// The chunks still to write: `(chunk, revision, patch)`, `None` for a chunk to delete.
+    pub fn pending<'a>(&self, store: &'a EditStore) -> Vec<(ChunkCoord, u64, Option<&'a ChunkPatch>)> {
+        store
+            .revisions()
+            .filter(|(c, r)| self.confirmed.get(c) != Some(r))
+            .filter_map(|(c, r)| match store.get(c) {
+                Some(p) => Some((c, r, Some(p))),
+                // Removed before it was ever saved: nothing to delete.
+                None => self.confirmed.contains_key(&c).then_some((c, r, None)),
+            })
+            .collect()
+    }
+
+    /// Whether `store` has nothing left to write here.
+    pub fn is_saved(&self, store: &EditStore) -> bool {
+        self.pending(store).is_empty()
+    }
+
+    /// Writes of these revisions were confirmed.
+    pub fn confirm(&mut self, written: &[(ChunkCoord, u64)]) {
+        self.confirmed.extend(written.iter().copied());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::density::params::DensityParams;
+
+    fn patch(seed: u32) -> ChunkPatch {
+        let generated = DensityParams::terrain(seed).chunk_field(ChunkCoord::new(0, 0, 0));
+        let mut edited = generated.clone();
+        edited[100] += 1.0;
+        ChunkPatch::diff(&edited, &generated)
+    }
+
+    #[test]
+    fn a_chunk_is_pending_until_the_write_of_its_latest_revision_is_confirmed() {
+        let (a, b) = (ChunkCoord::new(0, 0, 0), ChunkCoord::new(1, 0, 0));
+        let mut store = EditStore::default();
+        let mut marks = SavedMarks::default();
+        store.insert(a, patch(1));
+        store.insert(b, patch(2));
+        let pending = marks.pending(&store);
+        assert_eq!(pending.len(), 2);
+        // A write of a's first revision is confirmed after a was edited again: still pending.
+        let first: Vec<(ChunkCoord, u64)> = pending.iter().map(|&(c, r, _)| (c, r)).collect();
+        store.insert(a, patch(3));
+        marks.confirm(&first);
+        assert_eq!(marks.pending(&store).iter().map(|p| p.0).collect::<Vec<_>>(), vec![a]);
+        // Undone to the generated density, a saved chunk must be deleted from storage.
+        store.insert(b, ChunkPatch::unchanged());
+        let mut pending: Vec<(ChunkCoord, bool)> = marks.pending(&store).iter().map(|&(c, _, p)| (c, p.is_some())).collect();
+        pending.sort_by_key(|(c, _)| c.0.x);
+        assert_eq!(pending, vec![(a, true), (b, false)]);
+        let all: Vec<(ChunkCoord, u64)> = marks.pending(&store).iter().map(|&(c, r, _)| (c, r)).collect();
+        marks.confirm(&all);
+        assert!(marks.is_saved(&store));
+        // A chunk made and undone between two saves needs nothing.
+        let c = ChunkCoord::new(5, 0, 0);
+        store.insert(c, patch(4));
+        store.insert(c, ChunkPatch::unchanged());
+        assert!(marks.is_saved(&store));
+        assert!(SavedMarks::all_saved(&store).is_saved(&store));
+    }
+}

@@ -1,0 +1,227 @@
+//! Worlds that last, on lavapipe: a flush puts every edit into the store without evicting it,
+//! a saved and reopened world is the same density, meshes and frame, and random strokes,
+//! flights and saves and loads at random points never lose a bit.
+
+mod common;
+
+use glam::DVec3;
+use std::collections::HashMap;
+use strata::density::params::DensityParams;
+use strata::edit::brush::{Brush, BrushMode, BrushShape, Dab};
+use strata::edit::script::{ScriptedStroke, settle};
+use strata::gpu::Gpu;
+use strata::render::Camera;
+use strata::save::format::{self, WorldFile};
+use strata::save::{SavedMarks, Snapshot};
+use strata::scene::{Scene, SceneOptions};
+use strata::world::World;
+use strata::world::chunk::ChunkCoord;
+use strata::world::ring::RingLayout;
+
+const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
+
+fn surface(params: &DensityParams, x: f64, z: f64) -> DVec3 {
+    let y = params.ground_level(x as f32, z as f32).expect("the terrain has a surface here");
+    DVec3::new(x, f64::from(y), z)
+}
+
+fn stroke(mode: BrushMode, centre: DVec3, radius: f32, steps: u32) -> ScriptedStroke {
+    ScriptedStroke { mode, shape: BrushShape::Sphere, centre: centre.to_array(), radius, strength: 2.0, steps, normal: None }
+}
+
+fn bits(v: &[f32]) -> Vec<u32> {
+    v.iter().map(|f| f.to_bits()).collect()
+}
+
+/// Flushes the world's edits into its store, waits, and writes the world file's bytes.
+fn save(gpu: &Gpu, world: &mut World, camera: &Camera) -> Vec<u8> {
+    let ticket = world.flush(gpu);
+    settle(gpu, &mut world.edits).expect("settles");
+    assert_eq!(world.flushed(ticket), Ok(true), "the flush landed");
+    Snapshot::of(world, camera, &Brush::default()).encode()
+}
+
+fn open(bytes: &[u8]) -> WorldFile {
+    format::decode(bytes).expect("the saved world opens")
+}
+
+#[test]
+fn a_flush_puts_every_edit_in_the_store_and_keeps_the_chunks_resident() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    let at = surface(&params, 31.0, 31.0);
+    let mut world = World::new(&gpu, params, LAYOUT);
+    world.build_all(&gpu, at).expect("builds");
+    world.apply_strokes(&gpu, &[stroke(BrushMode::Dig, at, 8.0, 3)]).expect("stroke applies");
+    let touched = Dab { brush: Brush { radius: 8.0, ..Brush::default() }, centre: at, amount: 1.0, plane: None }.chunks();
+    settle(&gpu, &mut world.edits).expect("settles");
+    assert!(world.edits.store().is_empty() && world.edits.has_unflushed(), "the edits are only on the GPU");
+    let resident = world.edits.stats().resident_chunks;
+    let ticket = world.flush(&gpu);
+    assert_eq!(world.flushed(ticket), Ok(false), "the copies are on their way");
+    // A dab between the flush and its landing keeps its chunks dirty: it is newer than the copy.
+    world
+        .dab(&gpu, &Dab { brush: Brush { mode: BrushMode::Raise, radius: 3.0, ..Brush::default() }, centre: at, amount: 1.0, plane: None })
+        .expect("dab applies");
+    settle(&gpu, &mut world.edits).expect("settles");
+    assert_eq!(world.flushed(ticket), Ok(true));
+    assert_eq!(world.edits.stats().resident_chunks, resident, "nothing was evicted");
+    assert!(touched.iter().all(|c| world.edits.store().contains(*c)), "every touched chunk is in the store");
+    assert!(world.edits.has_unflushed(), "the dab after the flush is not in the store yet");
+    // The store's patch of each chunk is exactly its density at the flush: a fresh world made
+    // from the store alone reads the same bits (the later dab aside, flushed again first).
+    let ticket = world.flush(&gpu);
+    settle(&gpu, &mut world.edits).expect("settles");
+    assert_eq!(world.flushed(ticket), Ok(true));
+    assert!(!world.edits.has_unflushed());
+    let bytes = save(&gpu, &mut world, &Camera::default());
+    let mut reopened = World::new(&gpu, params, LAYOUT);
+    strata::save::open(&mut reopened, &gpu, open(&bytes));
+    for c in touched {
+        let (a, b) = (world.edits.density(&gpu, c).expect("reads"), reopened.edits.density(&gpu, c).expect("reads"));
+        assert!(bits(&a) == bits(&b), "chunk {c:?} reopens bit for bit");
+    }
+}
+
+#[test]
+fn a_saved_world_reopens_with_the_same_density_meshes_and_frame() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(7);
+    let layout = RingLayout { radius: 2, below: 1, above: 1 };
+    let mut scene = Scene::new(&gpu, &SceneOptions { density: params, layout, ..Default::default() });
+    scene.camera.pitch = -0.6;
+    let ground = surface(&params, scene.camera.position.x + 30.0, scene.camera.position.z - 40.0);
+    let strokes = [
+        stroke(BrushMode::Dig, ground, 12.0, 4),
+        stroke(BrushMode::Raise, ground + DVec3::new(20.0, 0.0, 5.0), 6.0, 3),
+        stroke(BrushMode::Smooth, ground + DVec3::new(8.0, 0.0, 0.0), 9.0, 2),
+    ];
+    scene.world.apply_strokes(&gpu, &strokes).expect("strokes apply");
+    let frame = scene.render_headless(&gpu, 320, 180).expect("renders");
+    let meshes = common::world_meshes(&gpu, &scene.world);
+    let camera = scene.camera;
+    let bytes = save(&gpu, &mut scene.world, &camera);
+    let file = open(&bytes);
+    assert!(file.chunks.len() >= 4, "{} edited chunks saved", file.chunks.len());
+    let coords: Vec<ChunkCoord> = file.chunks.iter().map(|(c, _)| *c).collect();
+    let density: HashMap<ChunkCoord, Vec<u32>> =
+        coords.iter().map(|&c| (c, bits(&scene.world.edits.density(&gpu, c).expect("reads")))).collect();
+    let mut reopened = Scene::new(&gpu, &SceneOptions { density: DensityParams::terrain(1), layout, world: Some(file), camera: None });
+    assert_eq!(reopened.camera, camera, "the camera comes back");
+    assert_eq!(*reopened.world.params(), params, "the generation parameters come back");
+    let again = reopened.render_headless(&gpu, 320, 180).expect("renders");
+    for &c in &coords {
+        assert!(bits(&reopened.world.edits.density(&gpu, c).expect("reads")) == density[&c], "chunk {c:?} density");
+    }
+    assert!(common::world_meshes(&gpu, &reopened.world) == meshes, "the same meshes");
+    let differing = frame.chunks(4).zip(again.chunks(4)).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "the same frame ({differing} pixels differ)");
+    // Saving the reopened world gives the same bytes: nothing was lost or added.
+    assert!(save(&gpu, &mut reopened.world, &camera) == bytes, "a reopened world saves to the same bytes");
+}
+
+/// A small deterministic generator (xorshift), so the property test is reproducible.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next() % 10_000) as f64 / 10_000.0
+    }
+}
+
+#[test]
+fn random_strokes_flights_saves_and_loads_never_lose_a_bit() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(11);
+    let mut rng = Rng(0x51a7_a5a7_e5ed_0001);
+    let mut camera = surface(&params, 0.0, 0.0);
+    let mut world = World::new(&gpu, params, LAYOUT);
+    world.build_all(&gpu, camera).expect("builds");
+    let mut model: HashMap<ChunkCoord, Vec<u32>> = HashMap::new();
+    let (mut strokes, mut flights, mut reloads) = (0, 0, 0);
+    for step in 0..30 {
+        match rng.next() % 5 {
+            0 => {
+                // Far away (beyond what the cache holds) or back home.
+                let home = rng.next().is_multiple_of(2);
+                camera = if home {
+                    surface(&params, 0.0, 0.0)
+                } else {
+                    surface(&params, rng.range(-4000.0, 4000.0), rng.range(-4000.0, 4000.0))
+                };
+                world.build_all(&gpu, camera).expect("flies");
+                flights += 1;
+            }
+            1 => {
+                // Save, then carry on in a world opened from the file.
+                let bytes = save(&gpu, &mut world, &Camera { position: camera, ..Camera::default() });
+                let file = open(&bytes);
+                world = World::new(&gpu, DensityParams::terrain(99), LAYOUT);
+                strata::save::open(&mut world, &gpu, file);
+                assert!(SavedMarks::all_saved(world.edits.store()).is_saved(world.edits.store()));
+                world.build_all(&gpu, camera).expect("builds");
+                reloads += 1;
+            }
+            _ => {
+                let centre = surface(&params, camera.x + rng.range(-40.0, 40.0), camera.z + rng.range(-40.0, 40.0));
+                let s = ScriptedStroke {
+                    mode: BrushMode::ALL[(rng.next() % 4) as usize],
+                    shape: BrushShape::ALL[(rng.next() % 2) as usize],
+                    centre: centre.to_array(),
+                    radius: rng.range(2.0, 12.0) as f32,
+                    strength: rng.range(0.5, 3.0) as f32,
+                    steps: 1 + (rng.next() % 3) as u32,
+                    normal: None,
+                };
+                world.apply_strokes(&gpu, std::slice::from_ref(&s)).expect("stroke applies");
+                world.build_all(&gpu, camera).expect("re-meshes");
+                for c in s.dabs()[0].chunks() {
+                    model.insert(c, bits(&world.edits.density(&gpu, c).expect("reads")));
+                }
+                strokes += 1;
+            }
+        }
+        settle(&gpu, &mut world.edits).expect("settles");
+        for (c, expected) in &model {
+            let got = bits(&world.edits.density(&gpu, *c).expect("reads"));
+            assert!(&got == expected, "step {step}: chunk {c:?} lost its edit");
+        }
+    }
+    assert!(strokes >= 8 && flights >= 3 && reloads >= 3, "{strokes} strokes, {flights} flights, {reloads} reloads");
+}
+
+#[test]
+fn new_parameters_need_a_new_world_once_there_are_edits() {
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(4);
+    let at = surface(&params, 8.0, 8.0);
+    let mut world = World::new(&gpu, params, LAYOUT);
+    world.build_all(&gpu, at).expect("builds");
+    let triangles = world.triangles();
+    // Without edits, new parameters regenerate every chunk through every pass.
+    let other = DensityParams::terrain(5);
+    world.set_params(&gpu, other).expect("no edits yet");
+    world.build_all(&gpu, at).expect("builds");
+    assert_eq!(*world.params(), other);
+    assert_ne!(world.triangles(), triangles, "the other seed is another terrain");
+    let mut fresh = World::new(&gpu, other, LAYOUT);
+    fresh.build_all(&gpu, at).expect("builds");
+    assert!(common::world_meshes(&gpu, &world) == common::world_meshes(&gpu, &fresh), "the same as a world made with them");
+    let c = ChunkCoord::containing(at);
+    let generated = other.chunk_field(c);
+    let cached = world.edits.density(&gpu, c).expect("reads");
+    assert!(cached.iter().zip(&generated).all(|(a, b)| (a - b).abs() < 1e-3), "the editor's density pass uses them too");
+    // With edits, the world refuses: they belong to the parameters they were made on.
+    let at = surface(&other, 8.0, 8.0);
+    world.apply_strokes(&gpu, &[stroke(BrushMode::Dig, at, 6.0, 2)]).expect("stroke applies");
+    let e = world.set_params(&gpu, params).expect_err("refused").to_string();
+    assert!(e.contains("starts a new world"), "{e}");
+    assert_eq!(*world.params(), other);
+    assert!(world.edits.is_edited());
+}
