@@ -153,6 +153,12 @@ impl StrataApp {
     fn keep(&mut self, ui: &egui::Ui) {
         use egui::{Key, KeyboardShortcut, Modifiers};
         let mut requests: Vec<WorldRequest> = self.controls.world_request.take().into_iter().collect();
+        // In the browser, Ctrl+Shift+S downloads the world as a file.
+        if cfg!(target_arch = "wasm32")
+            && ui.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::S)))
+        {
+            requests.push(WorldRequest::Download);
+        }
         if ui.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S))) {
             requests.push(WorldRequest::Save);
         }

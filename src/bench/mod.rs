@@ -4,6 +4,7 @@
 mod edit;
 mod flight;
 mod mesh;
+mod world;
 
 use crate::cli::{BenchArgs, CliError};
 use crate::density::params::DensityParams;
@@ -16,6 +17,8 @@ pub enum Benchmark {
     Flight,
     /// Sculpt at a corner of 8 chunks: stroke-to-visible latency, and frame time while dragging.
     Edit,
+    /// Save and open worlds of 100 and 1000 edited chunks; frame times while autosaving.
+    World,
 }
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
@@ -23,6 +26,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         Benchmark::Mesh => mesh::run(density, args),
         Benchmark::Flight => flight::run(density, args),
         Benchmark::Edit => edit::run(density, args),
+        Benchmark::World => world::run(density, args),
     }
 }
 

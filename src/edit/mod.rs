@@ -17,18 +17,21 @@ pub mod brush;
 pub mod cache;
 pub mod history;
 pub mod pick;
+mod readback;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod script;
 pub mod store;
 
 use crate::density::gpu::DensityPass;
 use crate::density::params::DensityParams;
-use crate::gpu::{Gpu, GpuError, PendingMap, bind_buffers, compute_pipeline, shaders, storage_buffer};
+use crate::gpu::{Gpu, GpuError, bind_buffers, compute_pipeline, shaders, storage_buffer};
 use crate::world::build::ChunkJob;
 use crate::world::chunk::{ChunkCoord, SAMPLES_PER_CHUNK};
 use brush::{BRUSH_WORKGROUP, Dab, DabUniform, Plane, RADIUS_RANGE};
 use cache::{CACHE_SLOTS, CacheFull, Eviction, SlotMap};
 use history::{History, StrokeRecord};
+pub use readback::{FlushFailed, FlushTicket};
+use readback::{Purpose, Readback, Readbacks};
 use std::collections::{HashSet, VecDeque};
 use store::{ChunkPatch, EditStore, StoreError};
 use wgpu::util::DeviceExt;
@@ -89,29 +92,6 @@ struct OpenStroke {
     lost: bool,
 }
 
-#[derive(Debug)]
-enum Purpose {
-    /// Edited chunks leaving the cache: `(slot, eviction id)` each, into the store.
-    Save(Vec<(u32, u64)>),
-    /// Edited chunks copied into the store while they stay resident: `(slot, writes)` each.
-    Flush(Vec<(u32, u64)>),
-    /// Prior density for the stroke with this id.
-    Snapshot(u64),
-    /// The generated reference of these priors of the stroke with this id.
-    Reference(u64, Vec<Vec<f32>>),
-}
-
-/// Chunk samples copied out of cache slots and/or generated for reference, mapping.
-#[derive(Debug)]
-struct Readback {
-    /// Readbacks land in the order they started; this is their place in it.
-    seq: u64,
-    coords: Vec<ChunkCoord>,
-    staging: wgpu::Buffer,
-    mapped: PendingMap,
-    purpose: Purpose,
-}
-
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Request {
     Undo,
@@ -148,7 +128,7 @@ pub struct Editor {
     brush: wgpu::ComputePipeline,
     brush_store: wgpu::ComputePipeline,
     patch: wgpu::ComputePipeline,
-    readbacks: VecDeque<Readback>,
+    readbacks: Readbacks,
     stroke: Option<OpenStroke>,
     closing: VecDeque<OpenStroke>,
     requests: VecDeque<Request>,
@@ -161,22 +141,7 @@ pub struct Editor {
     /// an error so that nothing goes unmeshed.
     changed: Vec<ChunkCoord>,
     strokes: u64,
-    /// Readbacks started so far.
-    readbacks_started: u64,
-    /// Save and flush readbacks that failed so far (their chunks stay dirty).
-    save_failures: u64,
 }
-
-/// A flush on its way: done once every readback started before it has landed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct FlushTicket {
-    upto: u64,
-    failures: u64,
-}
-
-#[derive(Debug, thiserror::Error, PartialEq)]
-#[error("some edits could not be read back from the GPU; they are kept on it, so try saving again")]
-pub struct FlushFailed;
 
 impl Editor {
     pub fn new(gpu: &Gpu, params: &DensityParams) -> Self {
@@ -206,7 +171,7 @@ impl Editor {
             brush: compute_pipeline(d, &shaders::BRUSH),
             brush_store: compute_pipeline(d, &shaders::BRUSH_STORE),
             patch: compute_pipeline(d, &shaders::DENSITY_PATCH),
-            readbacks: VecDeque::new(),
+            readbacks: Readbacks::default(),
             stroke: None,
             closing: VecDeque::new(),
             requests: VecDeque::new(),
@@ -214,8 +179,6 @@ impl Editor {
             redoing: None,
             changed: Vec::new(),
             strokes: 0,
-            readbacks_started: 0,
-            save_failures: 0,
         }
     }
 
@@ -251,16 +214,13 @@ impl Editor {
     pub fn flush(&mut self, gpu: &Gpu) -> FlushTicket {
         let dirty = self.slots.flushable();
         self.read_out(gpu, dirty, Purpose::Flush);
-        FlushTicket { upto: self.readbacks_started, failures: self.save_failures }
+        self.readbacks.ticket()
     }
 
     /// Whether a flush has landed: then the store holds every edit made before it. A save or
     /// flush readback that failed meanwhile fails it (its chunks stay dirty, to flush again).
     pub fn flushed(&self, ticket: FlushTicket) -> Result<bool, FlushFailed> {
-        if self.save_failures != ticket.failures {
-            return Err(FlushFailed);
-        }
-        Ok(self.readbacks.front().is_none_or(|r| r.seq > ticket.upto))
+        self.readbacks.landed(ticket)
     }
 
     /// The density cache buffer (`SAMPLES_PER_CHUNK` f32 per slot).
@@ -414,7 +374,7 @@ impl Editor {
         }
         gpu.queue.submit([encoder.finish()]);
         if let (Some((read, id)), Some(staging)) = (snapshot, staging) {
-            self.start_readback(read.into_iter().map(|(c, _)| c).collect(), staging, Purpose::Snapshot(id));
+            self.readbacks.start(read.into_iter().map(|(c, _)| c).collect(), staging, Purpose::Snapshot(id));
         }
         chunks.iter().for_each(|&c| self.slots.mark_dirty(c));
         Ok(chunks)
@@ -482,7 +442,7 @@ impl Editor {
     /// with `reference`, the same chunks' generated density (what patches are taken against).
     fn copy_out(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, chunks: &[(ChunkCoord, u32)], reference: bool) -> wgpu::Buffer {
         let n = chunks.len() as u64;
-        let staging = self.staging(gpu, if reference { 2 * n } else { n });
+        let staging = Readbacks::staging(gpu, if reference { 2 * n } else { n });
         for (i, (_, slot)) in (0..).zip(chunks) {
             encoder.copy_buffer_to_buffer(&self.cache, u64::from(*slot) * CHUNK_BYTES, &staging, i * CHUNK_BYTES, CHUNK_BYTES);
         }
@@ -491,15 +451,6 @@ impl Editor {
             self.copy_reference(gpu, encoder, &coords, &staging, n * CHUNK_BYTES);
         }
         staging
-    }
-
-    fn staging(&self, gpu: &Gpu, chunks: u64) -> wgpu::Buffer {
-        gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("density readback"),
-            size: chunks * CHUNK_BYTES,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        })
     }
 
     /// Records the generated density of at most `MAX_DAB_CHUNKS` chunks, copied into `staging`
@@ -526,19 +477,12 @@ impl Editor {
         }
         for (id, part) in requests {
             let (coords, priors): (Vec<ChunkCoord>, Vec<Vec<f32>>) = part.into_iter().unzip();
-            let staging = self.staging(gpu, coords.len() as u64);
+            let staging = Readbacks::staging(gpu, coords.len() as u64);
             let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("undo reference") });
             self.copy_reference(gpu, &mut encoder, &coords, &staging, 0);
             gpu.queue.submit([encoder.finish()]);
-            self.start_readback(coords, staging, Purpose::Reference(id, priors));
+            self.readbacks.start(coords, staging, Purpose::Reference(id, priors));
         }
-    }
-
-    /// Maps a staging buffer whose copies have been submitted.
-    fn start_readback(&mut self, coords: Vec<ChunkCoord>, staging: wgpu::Buffer, purpose: Purpose) {
-        let mapped = PendingMap::read(&staging, staging.size());
-        self.readbacks_started += 1;
-        self.readbacks.push_back(Readback { seq: self.readbacks_started, coords, staging, mapped, purpose });
     }
 
     /// Chunks that left the world: clean ones leave the cache now, edited ones once their
@@ -563,7 +507,7 @@ impl Editor {
             let staging = self.copy_out(gpu, &mut encoder, &chunks, true);
             gpu.queue.submit([encoder.finish()]);
             let tags = part.iter().map(|&(_, s, tag)| (s, tag)).collect();
-            self.start_readback(part.iter().map(|&(c, _, _)| c).collect(), staging, purpose(tags));
+            self.readbacks.start(part.iter().map(|&(c, _, _)| c).collect(), staging, purpose(tags));
         }
     }
 
@@ -577,9 +521,8 @@ impl Editor {
     }
 
     fn advance(&mut self, gpu: &Gpu, quiet: bool) -> Result<(), EditError> {
-        while let Some(ready) = self.readbacks.front().and_then(|r| r.mapped.take()) {
-            let Some(r) = self.readbacks.pop_front() else { break };
-            if let Err(e) = ready {
+        while let Some((r, outcome)) = self.readbacks.next_landed() {
+            if let Err(e) = outcome {
                 self.abandon(r);
                 return Err(e.into());
             }
@@ -622,12 +565,9 @@ impl Editor {
     /// stroke whose prior density is lost can no longer be undone.
     fn abandon(&mut self, r: Readback) {
         match r.purpose {
-            Purpose::Save(slots) => {
-                self.save_failures += 1;
-                slots.into_iter().for_each(|(slot, id)| self.slots.abort_eviction(slot, id));
-            }
+            Purpose::Save(slots) => slots.into_iter().for_each(|(slot, id)| self.slots.abort_eviction(slot, id)),
             // The chunks simply stay dirty.
-            Purpose::Flush(_) => self.save_failures += 1,
+            Purpose::Flush(_) => {}
             Purpose::Snapshot(id) | Purpose::Reference(id, _) => {
                 if let Some(s) = self.open_stroke_mut(id) {
                     s.waiting -= 1;
@@ -639,11 +579,7 @@ impl Editor {
 
     /// A readback that arrived: into the store, or into its stroke's prior density.
     fn land(&mut self, r: Readback) -> Result<(), EditError> {
-        let chunks: Vec<Vec<f32>> = {
-            let view = r.staging.get_mapped_range(..).map_err(|e| GpuError::Readback(e.to_string()))?;
-            view.chunks_exact(CHUNK_BYTES as usize).map(bytemuck::pod_collect_to_vec::<u8, f32>).collect()
-        };
-        r.staging.unmap();
+        let chunks = r.chunks()?;
         match r.purpose {
             Purpose::Save(ref tags) | Purpose::Flush(ref tags) => {
                 let (edited, generated) = chunks.split_at(r.coords.len());

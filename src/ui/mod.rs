@@ -140,7 +140,7 @@ fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
             ask(WorldRequest::Save);
         }
         if web {
-            if ui.button("Download world").clicked() {
+            if ui.button("Download world").on_hover_text("Ctrl+Shift+S").clicked() {
                 ask(WorldRequest::Download);
             }
             if ui.button("Open file…").clicked() {

@@ -192,6 +192,119 @@ test('a person sculpts with the brush, sees its preview, undoes and redoes the s
   }
 });
 
+/** Waits until the world is built, `undo` strokes are undoable and every edit is saved. */
+const settledAndSaved = (page, undo) => page.waitForFunction((u) => {
+  const d = document.body.dataset;
+  return d.strataReady === 'true' && d.strataUndo === u && d.strataSaved === 'true';
+}, String(undo), { timeout: 120_000, polling: 250 });
+
+/** Holds the left button on the ground in the lower middle of the view for 2.5 s. */
+async function sculpt(page) {
+  await page.mouse.move(690, 480);
+  await page.waitForFunction(() => document.body.dataset.strataHit === 'true', null, { timeout: 60_000 });
+  await page.mouse.down();
+  await page.waitForTimeout(2500);
+  await page.mouse.up();
+}
+
+/** Drops a file on the canvas, as a person dragging it from their desktop. */
+async function dropFile(page, name, bytes) {
+  await page.evaluate(async ([n, b64]) => {
+    const data = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    const transfer = new DataTransfer();
+    transfer.items.add(new File([data], n));
+    const canvas = document.getElementById('strata-canvas');
+    for (const type of ['dragenter', 'dragover', 'drop']) {
+      canvas.dispatchEvent(new DragEvent(type, { dataTransfer: transfer, bubbles: true, cancelable: true }));
+    }
+  }, [name, bytes.toString('base64')]);
+}
+
+test('a sculpted world comes back after a reload, and downloads and reopens the same', { timeout: 420_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
+    const page = await context.newPage();
+    const errors = [];
+    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    page.on('pageerror', (e) => errors.push(String(e)));
+    await page.goto(`${base}?radius=3`);
+    const data = (k) => page.evaluate((key) => document.body.dataset[key], k);
+    await settledAndSaved(page, 0);
+    const before = Number(await data('strataTriangles'));
+    await sculpt(page);
+    // The autosave lands within a couple of seconds of the stroke's end.
+    const released = Date.now();
+    await settledAndSaved(page, 1);
+    const sculpted = Number(await data('strataTriangles'));
+    assert.notEqual(sculpted, before, 'the stroke changed the terrain');
+    assert.ok(Date.now() - released < 20_000, `saved ${Date.now() - released} ms after the stroke`);
+    await page.reload();
+    await page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+    assert.equal(Number(await data('strataTriangles')), sculpted, 'after a reload the sculpted terrain is back, triangle for triangle');
+    assert.equal(await data('strataSaved'), 'true');
+    await writeFile(join(artifacts, 'reloaded.png'), await page.screenshot());
+    // Downloaded as a world file, and opened in a browser that has never seen it.
+    const [download] = await Promise.all([page.waitForEvent('download'), page.keyboard.press('Control+Shift+S')]);
+    const file = join(artifacts, 'downloaded.strata');
+    await download.saveAs(file);
+    const bytes = await readFile(file);
+    assert.deepEqual([...bytes.subarray(0, 8)], [0x89, 0x53, 0x54, 0x52, 0x41, 0x54, 0x41, 0x0a], 'a Strata world file');
+    const fresh = await (await browser.newContext({ viewport: { width: 960, height: 540 } })).newPage();
+    fresh.on('pageerror', (e) => errors.push(String(e)));
+    await fresh.goto(`${base}?radius=3`);
+    await fresh.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+    assert.notEqual(Number(await fresh.evaluate(() => document.body.dataset.strataTriangles)), sculpted, 'a fresh browser starts unsculpted');
+    await dropFile(fresh, 'downloaded.strata', bytes);
+    await fresh.waitForFunction((n) => document.body.dataset.strataReady === 'true'
+      && Number(document.body.dataset.strataTriangles) === n, sculpted, { timeout: 200_000, polling: 250 });
+    await writeFile(join(artifacts, 'reopened.png'), await fresh.screenshot());
+    // A file that is not a world is refused in one sentence, and the world stays.
+    await dropFile(fresh, 'notes.strata', Buffer.from('these are my notes'));
+    await fresh.waitForFunction(() => (document.body.dataset.strataStorageError ?? '').includes('not a Strata world'), null, { timeout: 60_000 });
+    assert.equal(Number(await fresh.evaluate(() => document.body.dataset.strataTriangles)), sculpted);
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('a full storage quota is said in one sentence and the edits stay', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
+    // Every write to IndexedDB fails as a full quota does.
+    await context.addInitScript(() => {
+      IDBObjectStore.prototype.put = function put() {
+        throw new DOMException('The quota has been exceeded.', 'QuotaExceededError');
+      };
+    });
+    const page = await context.newPage();
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(String(e)));
+    await page.goto(`${base}?radius=3`);
+    await page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+    const before = Number(await page.evaluate(() => document.body.dataset.strataTriangles));
+    await sculpt(page);
+    await page.waitForFunction(() => document.body.dataset.strataStorageError, null, { timeout: 60_000, polling: 250 });
+    const message = await page.evaluate(() => document.body.dataset.strataStorageError);
+    assert.match(message, /storage for this page is full/);
+    assert.match(message, /Download world/);
+    assert.ok(!message.includes('\n'), 'one sentence');
+    await page.waitForFunction(() => document.body.dataset.strataUndo === '1' && document.body.dataset.strataReady === 'true',
+      null, { timeout: 120_000 });
+    assert.notEqual(Number(await page.evaluate(() => document.body.dataset.strataTriangles)), before, 'the edit is still there');
+    assert.equal(await page.evaluate(() => document.body.dataset.strataSaved), 'false');
+    await writeFile(join(artifacts, 'quota.png'), await page.screenshot());
+    // The offered way out works.
+    const [download] = await Promise.all([page.waitForEvent('download'), page.keyboard.press('Control+Shift+S')]);
+    assert.ok((await readFile(await download.path())).length > 100, 'the world downloads');
+    assert.deepEqual(errors, [], 'no uncaught errors');
+  } finally {
+    await browser.close();
+  }
+});
+
 test('bad URL parameters get a one-sentence message in the page', { timeout: 120_000 }, async () => {
   const browser = await launch(true);
   try {
