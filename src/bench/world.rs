@@ -139,10 +139,14 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     };
     let mut phases = Vec::new();
     for (name, flying) in [("drag", false), ("flight", true)] {
+        // Each run starts from the same place with the ring built, so the two are alike.
         let start = scene.camera.position;
+        scene.world.build_all(&gpu, start)?;
         let plain = run_frames(&mut scene, false, flying)?;
         scene.camera.position = start;
+        scene.world.build_all(&gpu, start)?;
         let saving = run_frames(&mut scene, true, flying)?;
+        scene.camera.position = start;
         let (m, worst) = (median(&plain), saving.iter().copied().fold(0.0, f64::max));
         println!(
             "{name}: {FRAMES} frames, median {m:.1} ms without autosave; with one every {AUTOSAVE_EVERY} frames median {:.1} ms, p99 {:.1} ms, worst {worst:.1} ms ({:.2}× the median without)",

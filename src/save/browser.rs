@@ -192,9 +192,10 @@ fn new_id() -> String {
     format!("w{}", js_sys::Date::now() as u64)
 }
 
-fn world_name(header: &WorldHeader) -> String {
+/// A name for a new world: its kind, seed and when it was made.
+fn world_name(params: &crate::density::params::DensityParams) -> String {
     let date: String = js_sys::Date::new_0().to_iso_string().as_string().unwrap_or_default().chars().take(16).collect();
-    format!("{} seed {} · {}", header.params.kind().name(), header.params.seed, date.replace('T', " "))
+    format!("{} seed {} · {}", params.kind().name(), params.seed, date.replace('T', " "))
 }
 
 /// A value another task fills in.
@@ -304,8 +305,11 @@ impl BrowserStorage {
         });
     }
 
-    /// Starts writing the world's header and changed chunks.
-    fn start_write(&self, camera: CameraPose, brush: crate::edit::brush::Brush) -> StartWrite<IdbWrite> {
+    /// Starts writing the world's header and changed chunks (naming a new world first).
+    fn start_write(&mut self, world: &crate::world::World, camera: CameraPose, brush: crate::edit::brush::Brush) -> StartWrite<IdbWrite> {
+        if self.name.is_empty() {
+            self.name = world_name(world.params());
+        }
         let (db, id, name) = (self.db.clone(), self.id.clone(), self.name.clone());
         Box::new(move |world, marks| {
             let db = db.ok_or(NO_STORAGE)?;
@@ -316,7 +320,6 @@ impl BrowserStorage {
             let revisions = store.revisions().collect();
             let slot: Slot<Result<(), String>> = Rc::default();
             let done = slot.clone();
-            let name = if name.is_empty() { world_name(&header) } else { name };
             wasm_bindgen_futures::spawn_local(async move {
                 let result = write_world(db, id, name, format::encode(&header, []), chunks).await;
                 *done.borrow_mut() = Some(result);
@@ -441,7 +444,7 @@ impl WorldStorage for BrowserStorage {
         let camera_due = stored && pose != self.camera_saved.0 && cx.now - self.camera_saved.1 >= CAMERA_SECONDS;
         let quiet = !cx.stroking && cx.now - self.last_stroke >= AUTOSAVE_DELAY && cx.now - self.failed_at >= RETRY_SECONDS;
         if quiet && (unsaved || camera_due) && !self.saver.is_busy() {
-            let start = self.start_write(pose, *cx.brush);
+            let start = self.start_write(cx.world, pose, *cx.brush);
             if self.saver.request(cx.world, cx.gpu, start) {
                 self.camera_saved = (pose, cx.now);
             }
@@ -452,7 +455,7 @@ impl WorldStorage for BrowserStorage {
     fn request(&mut self, request: WorldRequest, cx: &mut SaveContext) -> Option<Opened> {
         match request {
             WorldRequest::Save => {
-                let start = self.start_write(CameraPose::of(cx.camera), *cx.brush);
+                let start = self.start_write(cx.world, CameraPose::of(cx.camera), *cx.brush);
                 if !self.saver.request(cx.world, cx.gpu, start) {
                     self.error = Some("a save is already on its way; try again in a moment".into());
                 }

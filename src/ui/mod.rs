@@ -75,6 +75,7 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
     for e in s.errors.iter().rev().take(3) {
         ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
     }
+    world_status(ui, controls, s.storage);
     ui.separator();
     egui::Grid::new("stats").num_columns(2).show(ui, |ui| {
         let mut row = |k: &str, v: String| {
@@ -115,8 +116,8 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
     world_panel(ui, controls, s.storage);
 }
 
-/// Saving and opening worlds: the state of the save, and the actions this platform has.
-fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
+/// The world's name and whether it is saved, at the top; a storage failure with its way out.
+fn world_status(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
     let state = if s.saving {
         "saving…"
     } else if s.saved {
@@ -132,7 +133,15 @@ fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
     });
     if let Some(e) = &s.error {
         ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
+        if cfg!(target_arch = "wasm32") && ui.button("Download world").clicked() {
+            controls.world_request = Some(WorldRequest::Download);
+        }
     }
+}
+
+/// Saving and opening worlds: the actions this platform has.
+fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
+    ui.strong("World");
     let mut ask = |r: WorldRequest| controls.world_request = Some(r);
     let web = cfg!(target_arch = "wasm32");
     ui.horizontal_wrapped(|ui| {

@@ -220,7 +220,9 @@ async function dropFile(page, name, bytes) {
   }, [name, bytes.toString('base64')]);
 }
 
-test('a sculpted world comes back after a reload, and downloads and reopens the same', { timeout: 420_000 }, async () => {
+const ready = (page) => page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+
+test('a sculpted world comes back after a reload, and downloads and reopens the same', { timeout: 720_000 }, async () => {
   const browser = await launch(true);
   try {
     const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
@@ -228,8 +230,10 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     const errors = [];
     page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
     page.on('pageerror', (e) => errors.push(String(e)));
-    await page.goto(`${base}?radius=3`);
+    // Radius 2: three ring fills on software WebGPU.
+    await page.goto(`${base}?radius=2`);
     const data = (k) => page.evaluate((key) => document.body.dataset[key], k);
+    await ready(page);
     await settledAndSaved(page, 0);
     const before = Number(await data('strataTriangles'));
     await sculpt(page);
@@ -240,11 +244,12 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     assert.notEqual(sculpted, before, 'the stroke changed the terrain');
     assert.ok(Date.now() - released < 20_000, `saved ${Date.now() - released} ms after the stroke`);
     await page.reload();
-    await page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+    await ready(page);
     assert.equal(Number(await data('strataTriangles')), sculpted, 'after a reload the sculpted terrain is back, triangle for triangle');
     assert.equal(await data('strataSaved'), 'true');
     await writeFile(join(artifacts, 'reloaded.png'), await page.screenshot());
     // Downloaded as a world file, and opened in a browser that has never seen it.
+    await page.mouse.move(690, 480);
     const [download] = await Promise.all([page.waitForEvent('download'), page.keyboard.press('Control+Shift+S')]);
     const file = join(artifacts, 'downloaded.strata');
     await download.saveAs(file);
@@ -252,8 +257,8 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     assert.deepEqual([...bytes.subarray(0, 8)], [0x89, 0x53, 0x54, 0x52, 0x41, 0x54, 0x41, 0x0a], 'a Strata world file');
     const fresh = await (await browser.newContext({ viewport: { width: 960, height: 540 } })).newPage();
     fresh.on('pageerror', (e) => errors.push(String(e)));
-    await fresh.goto(`${base}?radius=3`);
-    await fresh.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+    await fresh.goto(`${base}?radius=2`);
+    await ready(fresh);
     assert.notEqual(Number(await fresh.evaluate(() => document.body.dataset.strataTriangles)), sculpted, 'a fresh browser starts unsculpted');
     await dropFile(fresh, 'downloaded.strata', bytes);
     await fresh.waitForFunction((n) => document.body.dataset.strataReady === 'true'
@@ -282,8 +287,8 @@ test('a full storage quota is said in one sentence and the edits stay', { timeou
     const page = await context.newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
-    await page.goto(`${base}?radius=3`);
-    await page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+    await page.goto(`${base}?radius=2`);
+    await ready(page);
     const before = Number(await page.evaluate(() => document.body.dataset.strataTriangles));
     await sculpt(page);
     await page.waitForFunction(() => document.body.dataset.strataStorageError, null, { timeout: 60_000, polling: 250 });
@@ -297,6 +302,7 @@ test('a full storage quota is said in one sentence and the edits stay', { timeou
     assert.equal(await page.evaluate(() => document.body.dataset.strataSaved), 'false');
     await writeFile(join(artifacts, 'quota.png'), await page.screenshot());
     // The offered way out works.
+    await page.mouse.move(690, 480);
     const [download] = await Promise.all([page.waitForEvent('download'), page.keyboard.press('Control+Shift+S')]);
     assert.ok((await readFile(await download.path())).length > 100, 'the world downloads');
     assert.deepEqual(errors, [], 'no uncaught errors');
