@@ -4,6 +4,8 @@
 
 mod common;
 
+use common::{Rng, surface};
+
 use glam::{DVec3, IVec3, Vec3};
 use std::collections::HashMap;
 use strata::density::params::DensityParams;
@@ -23,12 +25,6 @@ const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
 
 fn dab(mode: BrushMode, shape: BrushShape, centre: DVec3, radius: f32, amount: f32) -> Dab {
     Dab { brush: Brush { mode, shape, radius, strength: 1.0 }, centre, amount, plane: None }
-}
-
-/// A point on the terrain surface above `(x, z)`.
-fn surface(params: &DensityParams, x: f64, z: f64) -> DVec3 {
-    let y = params.ground_level(x as f32, z as f32).expect("the terrain has a surface here");
-    DVec3::new(x, f64::from(y), z)
 }
 
 fn world_at(gpu: &Gpu, params: DensityParams, at: DVec3) -> World {
@@ -308,21 +304,6 @@ fn a_hole_survives_flying_fifty_chunks_away_and_back() {
     world.build_all(&gpu, home).expect("flies back");
     assert!(common::world_meshes(&gpu, &world) == dug_meshes, "the hole is meshed as before");
     assert!(bits(&density_of(&gpu, &mut world.edits, &hole.chunks())) == dug, "its density is byte for byte what it was");
-}
-
-/// A small deterministic generator (xorshift), so the property test is reproducible.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next() % 10_000) as f64 / 10_000.0
-    }
 }
 
 #[test]

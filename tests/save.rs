@@ -4,11 +4,13 @@
 
 mod common;
 
+use common::{Rng, surface};
+
 use glam::DVec3;
 use std::collections::HashMap;
 use strata::density::params::DensityParams;
 use strata::edit::brush::{Brush, BrushMode, BrushShape, Dab};
-use strata::edit::script::{ScriptedStroke, settle};
+use strata::edit::script::{ScriptedStroke, flush_all, settle};
 use strata::gpu::Gpu;
 use strata::render::Camera;
 use strata::save::format::{self, WorldFile};
@@ -20,11 +22,6 @@ use strata::world::ring::RingLayout;
 
 const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
 
-fn surface(params: &DensityParams, x: f64, z: f64) -> DVec3 {
-    let y = params.ground_level(x as f32, z as f32).expect("the terrain has a surface here");
-    DVec3::new(x, f64::from(y), z)
-}
-
 fn stroke(mode: BrushMode, centre: DVec3, radius: f32, steps: u32) -> ScriptedStroke {
     ScriptedStroke { mode, shape: BrushShape::Sphere, centre: centre.to_array(), radius, strength: 2.0, steps, normal: None }
 }
@@ -35,9 +32,7 @@ fn bits(v: &[f32]) -> Vec<u32> {
 
 /// Flushes the world's edits into its store, waits, and writes the world file's bytes.
 fn save(gpu: &Gpu, world: &mut World, camera: &Camera) -> Vec<u8> {
-    let ticket = world.flush(gpu);
-    settle(gpu, &mut world.edits).expect("settles");
-    assert_eq!(world.flushed(ticket), Ok(true), "the flush landed");
+    flush_all(gpu, &mut world.edits).expect("the flush lands");
     Snapshot::of(world, camera, &Brush::default()).encode()
 }
 
@@ -118,21 +113,6 @@ fn a_saved_world_reopens_with_the_same_density_meshes_and_frame() {
     assert_eq!(differing, 0, "the same frame ({differing} pixels differ)");
     // Saving the reopened world gives the same bytes: nothing was lost or added.
     assert!(save(&gpu, &mut reopened.world, &camera) == bytes, "a reopened world saves to the same bytes");
-}
-
-/// A small deterministic generator (xorshift), so the property test is reproducible.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next() % 10_000) as f64 / 10_000.0
-    }
 }
 
 #[test]

@@ -8,7 +8,7 @@ use super::{median, percentile};
 use crate::cli::{BenchArgs, CliError};
 use crate::density::params::DensityParams;
 use crate::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab};
-use crate::edit::script::settle;
+use crate::edit::script::flush_all;
 use crate::edit::store::EditStore;
 use crate::gpu::Gpu;
 use crate::render::RenderTarget;
@@ -50,9 +50,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         while scene.world.edits.store().len() < target {
             crate::edit::script::dab_waiting(&gpu, &mut scene.world.edits, &dig(corner(density, dabs), 2.0))?;
             dabs += 1;
-            let ticket = scene.world.flush(&gpu);
-            settle(&gpu, &mut scene.world.edits)?;
-            scene.world.flushed(ticket).map_err(crate::world::WorldError::from)?;
+            flush_all(&gpu, &mut scene.world.edits)?;
         }
         let store = scene.world.edits.store();
         let path = dir.join(format!("w{target}.strata"));
@@ -84,9 +82,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let mut one = Scene::new(&gpu, &SceneOptions { density: *density, ..SceneOptions::default() });
     let d = dig(corner(density, 0), 2.0);
     one.world.dab(&gpu, &d)?;
-    let ticket = one.world.flush(&gpu);
-    settle(&gpu, &mut one.world.edits)?;
-    one.world.flushed(ticket).map_err(crate::world::WorldError::from)?;
+    flush_all(&gpu, &mut one.world.edits)?;
     let one_bytes = one.world.edits.store().bytes();
     let per_touched = one_bytes as f64 / d.chunks().len() as f64;
     println!("one radius-{RADIUS} dab: {} chunks touched, {per_touched:.0} bytes of patch per chunk", d.chunks().len());

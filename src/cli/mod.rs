@@ -350,10 +350,7 @@ fn edit(world: &WorldArgs, args: &EditArgs) -> Result<(), CliError> {
         None => (CameraPose::of(&start_camera(&density, 0.0, 0.0)), Brush::default()),
     };
     script::apply(&gpu, &mut editor, &strokes)?;
-    let ticket = editor.flush(&gpu);
-    script::settle(&gpu, &mut editor)?;
-    let flushed = editor.flushed(ticket).map_err(crate::world::WorldError::from)?;
-    debug_assert!(flushed, "settling waits for every readback");
+    script::flush_all(&gpu, &mut editor)?;
     let snapshot = Snapshot::new(&density, editor.store(), camera, brush);
     let bytes = snapshot.encode();
     file::write_atomic(&args.path, &bytes)?;

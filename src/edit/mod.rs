@@ -54,6 +54,8 @@ pub enum EditError {
     Store { coord: ChunkCoord, source: StoreError },
     #[error("a brush stroke needs {0}")]
     BadDab(String),
+    #[error(transparent)]
+    Flush(#[from] FlushFailed),
     /// Not an error a person sees: the brush waits a frame for an undo or redo to go first.
     #[error("an undo or redo is still being applied; the brush waits for it")]
     Undoing,

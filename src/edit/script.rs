@@ -148,6 +148,17 @@ pub fn dab_waiting(gpu: &Gpu, editor: &mut Editor, dab: &Dab) -> Result<Vec<Chun
     }
 }
 
+/// Flushes every edit into the store and waits for it (a save from the command line, tests):
+/// afterwards the store holds every edit made before.
+pub fn flush_all(gpu: &Gpu, editor: &mut Editor) -> Result<(), EditError> {
+    let ticket = editor.flush(gpu);
+    settle(gpu, editor)?;
+    match editor.flushed(ticket)? {
+        true => Ok(()),
+        false => Err(EditError::Gpu(crate::gpu::GpuError::Readback("a flush did not land after the GPU settled".into()))),
+    }
+}
+
 /// Waits until every readback and request has landed; returns the chunks that changed.
 pub fn settle(gpu: &Gpu, editor: &mut Editor) -> Result<Vec<ChunkCoord>, EditError> {
     let mut changed = editor.poll(gpu, true)?;

@@ -1,7 +1,9 @@
 //! Shared by the native tests: the lavapipe device, and meshing helpers.
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
+use glam::DVec3;
 use std::collections::HashMap;
+use strata::density::params::DensityParams;
 use strata::gpu::Gpu;
 use strata::mesh::Mesh;
 use strata::mesh::pool::MeshPool;
@@ -63,4 +65,26 @@ pub fn on_plane(coord: ChunkCoord, mesh: &Mesh, axis: usize, value: f64) -> Vec<
         .collect();
     v.sort();
     v
+}
+
+/// A point on the terrain surface above `(x, z)`.
+pub fn surface(params: &DensityParams, x: f64, z: f64) -> DVec3 {
+    let y = params.ground_level(x as f32, z as f32).expect("the terrain has a surface here");
+    DVec3::new(x, f64::from(y), z)
+}
+
+/// A small deterministic generator (xorshift), so property tests are reproducible.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next() % 10_000) as f64 / 10_000.0
+    }
 }
