@@ -243,6 +243,25 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     const sculpted = Number(await data('strataTriangles'));
     assert.notEqual(sculpted, before, 'the stroke changed the terrain');
     assert.ok(Date.now() - released < 20_000, `saved ${Date.now() - released} ms after the stroke`);
+    // In IndexedDB: one world, the page's current one, with its edited chunks one record each.
+    const stored = await page.evaluate(() => new Promise((ok, fail) => {
+      const request = indexedDB.open('strata');
+      request.onerror = () => fail(String(request.error));
+      request.onsuccess = () => {
+        const db = request.result;
+        const tx = db.transaction(['worlds', 'chunks']);
+        const worlds = tx.objectStore('worlds').getAllKeys();
+        const chunks = tx.objectStore('chunks').getAllKeys();
+        tx.oncomplete = () => {
+          ok({ worlds: worlds.result, chunks: chunks.result, current: localStorage.getItem('strata.world') });
+          db.close();
+        };
+      };
+    }));
+    assert.equal(stored.worlds.length, 1, `one world stored: ${stored.worlds}`);
+    assert.equal(stored.current, stored.worlds[0], 'the page opens it next time');
+    assert.ok(stored.chunks.length >= 1 && stored.chunks.every((k) => k[0] === stored.current && k.length === 4),
+      `its chunks are keyed [world, x, y, z]: ${JSON.stringify(stored.chunks)}`);
     await page.reload();
     await ready(page);
     assert.equal(Number(await data('strataTriangles')), sculpted, 'after a reload the sculpted terrain is back, triangle for triangle');
