@@ -179,6 +179,7 @@ impl StrataApp {
         if let Some(opened) = opened {
             self.scene.camera = opened.camera;
             self.controls.brush = opened.brush;
+            self.controls.discard_unsaved = false;
             self.hover = None;
         }
     }

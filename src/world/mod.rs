@@ -75,8 +75,6 @@ pub enum WorldError {
     Build(#[from] BuildError),
     #[error(transparent)]
     Edit(#[from] EditError),
-    #[error(transparent)]
-    Flush(#[from] FlushFailed),
     /// Edits are differences from the density they were made on: new parameters need a new world.
     #[error("this world has edits made on its generation parameters; changing them starts a new world (save this one first)")]
     EditsBelongToParams,

@@ -222,7 +222,7 @@ async function dropFile(page, name, bytes) {
 
 const ready = (page) => page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
 
-test('a sculpted world comes back after a reload, and downloads and reopens the same', { timeout: 720_000 }, async () => {
+test('a sculpted world comes back after a reload, and downloads and reopens the same', { timeout: 720_000 }, async (t) => {
   const browser = await launch(true);
   try {
     const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
@@ -242,7 +242,9 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     await settledAndSaved(page, 1);
     const sculpted = Number(await data('strataTriangles'));
     assert.notEqual(sculpted, before, 'the stroke changed the terrain');
-    assert.ok(Date.now() - released < 20_000, `saved ${Date.now() - released} ms after the stroke`);
+    const savedAfter = Date.now() - released;
+    t.diagnostic(`saved in IndexedDB ${savedAfter} ms after the stroke ended (software WebGPU)`);
+    assert.ok(savedAfter < 20_000, `saved ${savedAfter} ms after the stroke`);
     // In IndexedDB: one world, the page's current one, with its edited chunks one record each.
     const stored = await page.evaluate(() => new Promise((ok, fail) => {
       const request = indexedDB.open('strata');
