@@ -29,7 +29,7 @@ fn window(cli: &strata::cli::Cli) -> Result<(), strata::cli::CliError> {
         Some(path) if path.exists() => Some(cli.world.open(path)?),
         _ => None,
     };
-    let saved = file.as_ref().map(|f| SavedMarks::all_saved(&strata::edit::store::EditStore::from_chunks(f.chunks.clone())));
+    let saved = file.as_ref().map(SavedMarks::of_file);
     let density = file.as_ref().map_or_else(|| cli.world.density(), |f| Ok(f.header.params))?;
     let storage = DiskStorage::new(cli.world_file.clone(), saved.unwrap_or_default());
     let options = strata::scene::SceneOptions { density, world: file, ..Default::default() };

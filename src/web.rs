@@ -133,7 +133,7 @@ async fn storage(options: &mut SceneOptions, url_sets_world: bool) -> BrowserSto
     };
     match browser::restore(&db).await {
         Some(Ok((id, name, file))) if !url_sets_world || file.header.params == options.density => {
-            let marks = browser::saved_marks(&file);
+            let marks = SavedMarks::of_file(&file);
             options.density = file.header.params;
             options.world = Some(file);
             BrowserStorage::new(Some(db), Some(id), Some(name), marks, None)

@@ -325,17 +325,7 @@ fn random_strokes_between_random_far_flights_never_lose_an_edit() {
             flights += 1;
         } else {
             let centre = surface(&params, camera.x + rng.range(-40.0, 40.0), camera.z + rng.range(-40.0, 40.0));
-            let mode = BrushMode::ALL[(rng.next() % 4) as usize];
-            let shape = BrushShape::ALL[(rng.next() % 2) as usize];
-            let stroke = ScriptedStroke {
-                mode,
-                shape,
-                centre: centre.to_array(),
-                radius: rng.range(2.0, 12.0) as f32,
-                strength: rng.range(0.5, 3.0) as f32,
-                steps: 1 + (rng.next() % 3) as u32,
-                normal: None,
-            };
+            let stroke = rng.stroke(centre);
             world.apply_strokes(&gpu, std::slice::from_ref(&stroke)).expect("stroke applies");
             world.build_all(&gpu, camera).expect("re-meshes");
             let touched = stroke.dabs()[0].chunks();

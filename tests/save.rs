@@ -150,15 +150,7 @@ fn random_strokes_flights_saves_and_loads_never_lose_a_bit() {
             }
             _ => {
                 let centre = surface(&params, camera.x + rng.range(-40.0, 40.0), camera.z + rng.range(-40.0, 40.0));
-                let s = ScriptedStroke {
-                    mode: BrushMode::ALL[(rng.next() % 4) as usize],
-                    shape: BrushShape::ALL[(rng.next() % 2) as usize],
-                    centre: centre.to_array(),
-                    radius: rng.range(2.0, 12.0) as f32,
-                    strength: rng.range(0.5, 3.0) as f32,
-                    steps: 1 + (rng.next() % 3) as u32,
-                    normal: None,
-                };
+                let s = rng.stroke(centre);
                 world.apply_strokes(&gpu, std::slice::from_ref(&s)).expect("stroke applies");
                 world.build_all(&gpu, camera).expect("re-meshes");
                 for c in s.dabs()[0].chunks() {

@@ -14,7 +14,7 @@
 use super::format::{self, WorldFile, WorldHeader};
 use super::saver::{PendingWrite, Saver, StartWrite};
 use super::{CameraPose, Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
-use crate::edit::store::{ChunkPatch, EditStore};
+use crate::edit::store::ChunkPatch;
 use crate::world::chunk::ChunkCoord;
 use eframe::egui;
 use glam::IVec3;
@@ -533,9 +533,4 @@ impl WorldStorage for BrowserStorage {
 pub async fn restore(db: &Rexie) -> Option<Result<(String, String, WorldFile), String>> {
     let id = current_world()?;
     Some(read_world(db, &id).await.map(|(name, file)| (id, name, file)))
-}
-
-/// What a world read from storage holds for [`BrowserStorage::new`].
-pub fn saved_marks(file: &WorldFile) -> SavedMarks {
-    SavedMarks::all_saved(&EditStore::from_chunks(file.chunks.clone()))
 }

@@ -152,6 +152,11 @@ impl SavedMarks {
         Self { confirmed: store.revisions().collect() }
     }
 
+    /// What storage holds once `file` was read from it.
+    pub fn of_file(file: &WorldFile) -> Self {
+        Self::all_saved(&EditStore::from_chunks(file.chunks.clone()))
+    }
+
     /// The chunks still to write: `(chunk, revision, patch)`, `None` for a chunk to delete.
     pub fn pending<'a>(&self, store: &'a EditStore) -> Vec<(ChunkCoord, u64, Option<&'a ChunkPatch>)> {
         store

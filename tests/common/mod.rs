@@ -4,6 +4,8 @@
 use glam::DVec3;
 use std::collections::HashMap;
 use strata::density::params::DensityParams;
+use strata::edit::brush::{BrushMode, BrushShape};
+use strata::edit::script::ScriptedStroke;
 use strata::gpu::Gpu;
 use strata::mesh::Mesh;
 use strata::mesh::pool::MeshPool;
@@ -86,5 +88,20 @@ impl Rng {
 
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * (self.next() % 10_000) as f64 / 10_000.0
+    }
+
+    /// A stroke of any mode and shape at `centre`: radius 2–12, strength 0.5–3, 1–3 steps.
+    pub fn stroke(&mut self, centre: DVec3) -> ScriptedStroke {
+        let mode = BrushMode::ALL[(self.next() % 4) as usize];
+        let shape = BrushShape::ALL[(self.next() % 2) as usize];
+        ScriptedStroke {
+            mode,
+            shape,
+            centre: centre.to_array(),
+            radius: self.range(2.0, 12.0) as f32,
+            strength: self.range(0.5, 3.0) as f32,
+            steps: 1 + (self.next() % 3) as u32,
+            normal: None,
+        }
     }
 }
