@@ -12,11 +12,16 @@ chmod 700 "$XDG_RUNTIME_DIR"
 echo "== formatting (cargo fmt --check)"
 cargo fmt --check
 
-echo "== native tests (cargo test --release)"
-cargo test --release --locked
+echo "== native tests (cargo test --release, the library, the command and the web crate)"
+cargo test --release --locked --workspace
+
+echo "== the headless example (examples/headless.rs), and the library's documentation"
+cargo run --release --locked --example headless -- target/example
+test -s target/example/terrain.png && test -s target/example/crater.glb
+RUSTDOCFLAGS="-D warnings" cargo doc --release --locked --no-deps -p strata
 
 echo "== web build (trunk build)"
 trunk build
 
-echo "== browser and export tests (node --test, Chromium under Xvfb)"
+echo "== browser, embed, size and export tests (node --test, Chromium under Xvfb)"
 xvfb-run -a node --test --test-reporter=spec web/tests/

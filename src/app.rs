@@ -1,14 +1,19 @@
 //! The frame loop inside eframe (window and browser): advance generation, move the camera,
 //! sculpt where the cursor points, render the scene into its offscreen target, and show it with
-//! the panels.
+//! the panels. A host (the web page, an embedding page) drives it with [`Command`]s and hears
+//! from it through a [`FrameSink`]; the app knows nothing of pages or elements.
 
-use crate::edit::EditError;
+use crate::density::params::DensityParams;
 use crate::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab, Plane, RADIUS_RANGE};
 use crate::edit::pick::{Hit, Picker};
+use crate::edit::script::{ScriptRun, ScriptedStroke};
+use crate::edit::{EditError, FlushTicket};
 use crate::gpu::Gpu;
-use crate::render::RenderTarget;
 use crate::render::renderer::BrushPreview;
-use crate::save::{SaveContext, WorldRequest, WorldStorage};
+use crate::render::scale::{RenderScale, ResolutionGovernor};
+use crate::render::target::Capture;
+use crate::render::{Camera, RenderTarget};
+use crate::save::{SaveContext, Snapshot, WorldRequest, WorldStorage, format};
 use crate::scene::{Scene, SceneOptions};
 use crate::ui::{self, Controls, Status};
 use eframe::egui;
@@ -26,18 +31,100 @@ pub struct StrataApp {
     stroke_plane: Option<Plane>,
     /// Where the world is saved: its file natively, IndexedDB in the browser.
     storage: Box<dyn WorldStorage>,
+    panel: bool,
+    resolution: ResolutionGovernor,
+    sink: Option<FrameSink>,
+    /// Commands from the host, acted on at the next frame.
+    inbox: Vec<Command>,
+    scripts: Vec<(ScriptRun, Reply<()>)>,
+    /// Scripts applied, waiting for their chunks to be re-meshed.
+    applied: Vec<Reply<()>>,
+    /// Screenshots asked for, taken from the next frame rendered.
+    capture_next: Vec<Reply<Screenshot>>,
+    captures: Vec<(Capture, Reply<Screenshot>)>,
+    saves: Vec<(FlushTicket, Reply<Vec<u8>>)>,
+    /// The mouse is captured (pointer lock): it looks around, the brush works at the centre.
+    locked: bool,
+    /// Movement of the captured mouse since the last frame, in pixels.
+    look: egui::Vec2,
+    /// A click on the view asks the host to capture the mouse.
+    wants_lock: bool,
+    /// Finished edits: strokes, undos, redos and scripts (a host's `edit` events count them).
+    edits: u64,
+    /// The first ring is filling and the camera has not moved from where it started.
+    loading: bool,
+    /// When the scene was last drawn (seconds).
+    drawn_at: f64,
+    start_camera: Camera,
     frames: u64,
     frame_ms: f32,
     errors: Vec<String>,
 }
 
-/// What a frame reports to the page (browser tests read it from the body's data attributes).
-#[derive(Clone, Debug, Default)]
+/// How the app is hosted: what it shows and who hears about its frames.
+pub struct Hosting {
+    /// The side panel (stats, brush, world).
+    pub panel: bool,
+    pub render_scale: RenderScale,
+    pub sink: Option<FrameSink>,
+}
+
+impl Default for Hosting {
+    fn default() -> Self {
+        Self { panel: true, render_scale: RenderScale::Fixed(1.0), sink: None }
+    }
+}
+
+/// Hears the [`FrameReport`] after every frame.
+pub type FrameSink = Box<dyn FnMut(&FrameReport)>;
+
+/// How a [`Command`] ended: `Err` holds one sentence for the person.
+pub type Reply<T> = Box<dyn FnOnce(Result<T, String>)>;
+
+/// A frame as RGBA8 (sRGB) rows, top first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Screenshot {
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
+}
+
+/// What a host asks of the app; each is acted on at the next frame, and those with a reply
+/// answer once done.
+pub enum Command {
+    Camera(Camera),
+    Brush(Brush),
+    /// New generation parameters (refused once the world has edits: they belong to the old ones).
+    Params(DensityParams, Reply<()>),
+    /// Scripted strokes; answered once they are applied and re-meshed.
+    Strokes(Vec<ScriptedStroke>, Reply<()>),
+    /// The next frame's terrain view.
+    Screenshot(Reply<Screenshot>),
+    /// The world file's bytes, with every edit flushed from the GPU first.
+    Save(Reply<Vec<u8>>),
+    /// Opens a world file's bytes in place of the world.
+    Open(Vec<u8>, Reply<()>),
+}
+
+/// What a frame reports to its host (the page turns it into events and data attributes).
+#[derive(Clone, Debug)]
 pub struct FrameReport<'a> {
     pub frames: u64,
     pub ready: bool,
-    pub position: glam::DVec3,
+    pub camera: Camera,
+    /// Chunks built and waiting to be.
+    pub chunks: usize,
+    pub queued: usize,
     pub triangles: u64,
+    /// The last frame's real duration (ms), and the resolution it was drawn at (per axis).
+    pub frame_ms: f32,
+    pub render_scale: f32,
+    /// Finished edits so far (strokes, undos, redos, scripts).
+    pub edits: u64,
+    /// The mouse is captured by the view.
+    pub locked: bool,
+    /// A click on the view asks to capture the mouse (the host requests pointer lock).
+    pub wants_pointer_lock: bool,
     pub undo_steps: usize,
     pub redo_steps: usize,
     /// Every edit is in storage.
@@ -47,6 +134,14 @@ pub struct FrameReport<'a> {
     /// Whether the cursor is on the terrain.
     pub hit: bool,
     pub error: Option<&'a str>,
+}
+
+/// How often the scene is drawn while the first ring fills (seconds).
+const LOADING_DRAW_SECONDS: f64 = 0.5;
+
+/// What the storage works on this frame.
+fn save_context<'a>(scene: &'a mut Scene, gpu: &'a Gpu, brush: &'a Brush, now: f64) -> SaveContext<'a> {
+    SaveContext { stroking: scene.world.edits.is_stroking(), world: &mut scene.world, gpu, camera: &scene.camera, brush, now }
 }
 
 /// The preview colour of each mode.
@@ -67,12 +162,18 @@ pub fn wgpu_options() -> egui_wgpu::WgpuConfiguration {
 }
 
 impl StrataApp {
-    pub fn new(cc: &eframe::CreationContext<'_>, options: &SceneOptions, storage: Box<dyn WorldStorage>) -> Result<Self, String> {
+    pub fn new(
+        cc: &eframe::CreationContext<'_>,
+        options: &SceneOptions,
+        storage: Box<dyn WorldStorage>,
+        hosting: Hosting,
+    ) -> Result<Self, String> {
         let rs = cc.wgpu_render_state.as_ref().ok_or("eframe started without its wgpu renderer")?;
         let gpu = Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info());
         log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
         cc.egui_ctx.set_theme(egui::Theme::Dark);
         let scene = Scene::new(&gpu, options);
+        let scene_camera = scene.camera;
         let picker = Picker::new(&gpu);
         let mut controls = Controls::default();
         if let Some(w) = &options.world {
@@ -87,10 +188,128 @@ impl StrataApp {
             hover: None,
             stroke_plane: None,
             storage,
+            panel: hosting.panel,
+            resolution: ResolutionGovernor::new(hosting.render_scale),
+            sink: hosting.sink,
+            inbox: Vec::new(),
+            scripts: Vec::new(),
+            applied: Vec::new(),
+            capture_next: Vec::new(),
+            captures: Vec::new(),
+            saves: Vec::new(),
+            locked: false,
+            look: egui::Vec2::ZERO,
+            wants_lock: false,
+            edits: 0,
+            loading: true,
+            drawn_at: f64::NEG_INFINITY,
+            start_camera: scene_camera,
             frames: 0,
             frame_ms: 0.0,
             errors: Vec::new(),
         })
+    }
+
+    /// Queues a host's command for the next frame.
+    pub fn command(&mut self, command: Command) {
+        self.inbox.push(command);
+    }
+
+    /// The mouse was captured by (or released from) the view.
+    pub fn set_pointer_locked(&mut self, locked: bool) {
+        self.locked = locked;
+    }
+
+    /// Movement of the captured mouse, in pixels.
+    pub fn look(&mut self, dx: f32, dy: f32) {
+        if self.locked {
+            self.look += egui::vec2(dx, dy);
+        }
+    }
+
+    /// The query string of a link that reproduces this view (see [`crate::options::view_query`]).
+    pub fn view_query(&self) -> String {
+        crate::options::view_query(self.scene.world.params(), &self.scene.camera, self.scene.world.layout.radius)
+    }
+
+    /// Acts on the host's commands, and answers those whose work has finished.
+    fn serve(&mut self) {
+        for command in std::mem::take(&mut self.inbox) {
+            match command {
+                Command::Camera(c) => self.scene.camera = c,
+                Command::Brush(b) => self.controls.brush = b,
+                Command::Params(p, reply) => reply(self.scene.world.set_params(&self.gpu, p).map_err(|e| e.to_string())),
+                Command::Strokes(strokes, reply) => self.scripts.push((ScriptRun::new(&strokes), reply)),
+                Command::Screenshot(reply) => self.capture_next.push(reply),
+                Command::Save(reply) => self.saves.push((self.scene.world.flush(&self.gpu), reply)),
+                Command::Open(bytes, reply) => match format::decode(&bytes) {
+                    Err(e) => reply(Err(format!("this is not a world Strata can open: {e}"))),
+                    Ok(_) => {
+                        let request = WorldRequest::OpenBytes { name: "world".into(), bytes };
+                        let mut cx = save_context(&mut self.scene, &self.gpu, &self.controls.brush, 0.0);
+                        let opened = self.storage.request(request, &mut cx);
+                        match opened {
+                            Some(o) => {
+                                self.adopt(o);
+                                reply(Ok(()));
+                            }
+                            None => reply(Err(self
+                                .storage
+                                .status(&self.scene.world)
+                                .error
+                                .unwrap_or_else(|| "the world could not be opened".into()))),
+                        }
+                    }
+                },
+            }
+        }
+        let mut scripts = std::mem::take(&mut self.scripts);
+        if let Some((run, _)) = scripts.first_mut() {
+            match run.advance(&mut self.scene.world, &self.gpu) {
+                Ok(false) => {}
+                Ok(true) => {
+                    let (_, reply) = scripts.remove(0);
+                    self.applied.push(reply);
+                    self.edits += 1;
+                }
+                Err(e) => {
+                    let (_, reply) = scripts.remove(0);
+                    reply(Err(e.to_string()));
+                }
+            }
+        }
+        self.scripts = scripts;
+        if self.scene.world.is_settled() {
+            for reply in self.applied.drain(..) {
+                reply(Ok(()));
+            }
+        }
+        let (world, camera, brush) = (&self.scene.world, &self.scene.camera, &self.controls.brush);
+        self.saves.retain_mut(|(ticket, reply)| match world.flushed(*ticket) {
+            Ok(false) => true,
+            done => {
+                let reply = std::mem::replace(reply, Box::new(|_| {}));
+                reply(done.map(|_| Snapshot::of(world, camera, brush).encode()).map_err(|e| e.to_string()));
+                false
+            }
+        });
+        self.captures.retain_mut(|(capture, reply)| match capture.poll() {
+            None => true,
+            Some(rgba) => {
+                let reply = std::mem::replace(reply, Box::new(|_| {}));
+                let (width, height) = (capture.width, capture.height);
+                reply(rgba.map(|rgba| Screenshot { width, height, rgba }).map_err(|e| e.to_string()));
+                false
+            }
+        });
+    }
+
+    /// A world was opened: its camera and brush come with it.
+    fn adopt(&mut self, opened: crate::save::Opened) {
+        self.scene.camera = opened.camera;
+        self.controls.brush = opened.brush;
+        self.controls.discard_unsaved = false;
+        self.hover = None;
     }
 
     /// The brush: held left button sculpts at the cursor, Alt inverts raise/dig, the wheel or
@@ -110,19 +329,27 @@ impl StrataApp {
         });
         let undo = ui.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Z)));
         let edits = &mut self.scene.world.edits;
-        if undo || std::mem::take(&mut self.controls.undo) {
+        let undo = undo || std::mem::take(&mut self.controls.undo);
+        let redo = redo || std::mem::take(&mut self.controls.redo);
+        if undo {
             edits.undo();
         }
-        if redo || std::mem::take(&mut self.controls.redo) {
+        if redo {
             edits.redo();
         }
         let mode = if invert { brush.mode.inverted() } else { brush.mode };
-        let held = response.is_pointer_button_down_on() && ui.input(|i| i.pointer.primary_down());
+        // A click captures the mouse (where the host offers it); a press held or dragged sculpts.
+        // With the mouse captured, any press sculpts at the centre.
+        let primary = ui.input(|i| i.pointer.primary_down());
+        let held = primary && (self.locked || response.dragged_by(egui::PointerButton::Primary));
+        self.wants_lock = !self.locked && response.clicked();
+        let ended = !held && edits.is_stroking();
+        self.edits += u64::from(undo) + u64::from(redo) + u64::from(ended);
         if !held {
             edits.end_stroke();
             self.stroke_plane = None;
         }
-        let over = response.hovered() || held;
+        let over = response.hovered() || held || self.locked;
         self.scene.renderer.brush = self.hover.filter(|_| over).map(|h| BrushPreview {
             centre: h.position,
             radius: brush.radius,
@@ -165,27 +392,18 @@ impl StrataApp {
         for f in ui.input(|i| i.raw.dropped_files.clone()) {
             requests.extend(self.storage.dropped(f));
         }
-        let stroking = self.scene.world.edits.is_stroking();
-        let mut cx = SaveContext {
-            world: &mut self.scene.world,
-            gpu: &self.gpu,
-            camera: &self.scene.camera,
-            brush: &self.controls.brush,
-            now: ui.input(|i| i.time),
-            stroking,
-        };
+        let now = ui.input(|i| i.time);
+        let mut cx = save_context(&mut self.scene, &self.gpu, &self.controls.brush, now);
         let opened = self.storage.update(&mut cx);
         let opened = opened.or_else(|| requests.into_iter().find_map(|r| self.storage.request(r, &mut cx)));
         if let Some(opened) = opened {
-            self.scene.camera = opened.camera;
-            self.controls.brush = opened.brush;
-            self.controls.discard_unsaved = false;
-            self.hover = None;
+            self.adopt(opened);
         }
     }
 
     fn fly(&mut self, ui: &egui::Ui, look: egui::Vec2, dt: f32) {
         use egui::Key;
+        let look = look + std::mem::take(&mut self.look);
         let cam = &mut self.scene.camera;
         cam.yaw += look.x * 0.004;
         cam.pitch -= look.y * 0.004;
@@ -230,83 +448,136 @@ impl StrataApp {
         }
         self.gpu.queue.submit([encoder.finish()]);
         self.picker.submitted();
+        for reply in self.capture_next.drain(..) {
+            self.captures.push((target.capture(&self.gpu), reply));
+        }
         Some(*id)
     }
 }
 
 impl eframe::App for StrataApp {
+    /// Lets the web handle reach the app inside eframe's runner.
+    #[cfg(target_arch = "wasm32")]
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(&mut *self)
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
-        let dt = ui.input(|i| i.stable_dt).min(0.1);
-        self.frame_ms = self.frame_ms * 0.9 + dt * 1000.0 * 0.1;
+        // Motion steps are clamped (a stall must not fling the camera); the figures are real.
+        let (dt, real_ms) = ui.input(|i| (i.stable_dt.min(0.1), i.unstable_dt * 1000.0));
+        self.frame_ms = self.frame_ms * 0.9 + real_ms * 0.1;
+        self.resolution.adapt(real_ms);
         if let Some(hit) = self.picker.poll() {
             self.hover = hit;
         }
         self.scene.world.budget.adapt(dt * 1000.0);
+        if self.loading {
+            // Before the person moves, the first ring may take whole frames: a generous budget.
+            self.loading = self.scene.camera == self.start_camera && !self.scene.world.is_complete();
+            self.scene.world.budget.chunks = self.scene.world.budget.max_chunks;
+        }
         self.errors.extend(self.gpu.errors.take());
         // The panel shows the latest few; an error repeated every frame must not grow without bound.
         let excess = self.errors.len().saturating_sub(8);
         self.errors.drain(..excess);
+        self.serve();
         self.keep(ui);
         let storage = self.storage.status(&self.scene.world);
-        let status = Status {
-            storage: &storage,
-            adapter: &self.gpu.info.name,
-            frame_ms: self.frame_ms,
-            chunks: self.scene.world.built().count(),
-            queued: self.scene.world.queued(),
-            triangles: self.scene.world.triangles(),
-            drawn: self.scene.last_frame,
-            memory: self.scene.world.memory(),
-            edits: self.scene.world.edits.stats(),
-            camera: self.scene.camera,
-            errors: &self.errors,
-        };
-        ui::side_panel(ui, &mut self.controls, &status);
+        if self.panel {
+            let status = Status {
+                storage: &storage,
+                adapter: &self.gpu.info.name,
+                frame_ms: self.frame_ms,
+                render_scale: self.resolution.scale(),
+                chunks: self.scene.world.built().count(),
+                queued: self.scene.world.queued(),
+                triangles: self.scene.world.triangles(),
+                drawn: self.scene.last_frame,
+                memory: self.scene.world.memory(),
+                edits: self.scene.world.edits.stats(),
+                camera: self.scene.camera,
+                errors: &self.errors,
+            };
+            ui::side_panel(ui, &mut self.controls, &status);
+        }
         if std::mem::take(&mut self.controls.teleport) {
             self.scene.camera.position = glam::DVec3::from_array(self.controls.destination);
         }
-        egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| {
-            let size = ui.available_size();
-            let ppp = ui.ctx().pixels_per_point();
-            let pixels = [(size.x * ppp).round().max(1.0) as u32, (size.y * ppp).round().max(1.0) as u32];
-            let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
-            let look = if response.dragged_by(egui::PointerButton::Secondary) { response.drag_delta() } else { egui::Vec2::ZERO };
-            if response.hovered() || response.has_focus() {
-                self.fly(ui, look, dt);
-            }
-            self.sculpt(ui, &response, dt);
-            let cursor = response.hover_pos().or(response.interact_pointer_pos()).map(|p| {
-                let d = (p - rect.min) * ppp;
-                [d.x.max(0.0) as u32, d.y.max(0.0) as u32]
-            });
-            if cursor.is_none() {
-                self.hover = None;
-            }
-            // After the brush, so a dab's chunks start re-meshing this frame and show in the next.
-            let (position, forward) = (self.scene.camera.position, self.scene.camera.forward());
-            if let Err(e) = self.scene.world.update(&self.gpu, position, forward) {
-                self.errors.push(e.to_string());
-            }
-            if let Some(id) = self.render_scene(frame, pixels, cursor) {
-                let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
-                ui.painter().image(id, rect, uv, egui::Color32::WHITE);
-            }
-        });
+        egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| self.view(ui, frame, dt));
         self.frames += 1;
-        #[cfg(target_arch = "wasm32")]
-        crate::web::report_frame(&FrameReport {
-            frames: self.frames,
-            ready: self.scene.world.is_complete(),
-            position: self.scene.camera.position,
-            triangles: self.scene.world.triangles(),
-            undo_steps: self.scene.world.edits.stats().undo_steps,
-            redo_steps: self.scene.world.edits.stats().redo_steps,
-            saved: storage.saved,
-            storage_error: storage.error.as_deref(),
-            hit: self.hover.is_some(),
-            error: self.errors.last().map(String::as_str),
-        });
+        if let Some(sink) = &mut self.sink {
+            let world = &self.scene.world;
+            let edits = world.edits.stats();
+            sink(&FrameReport {
+                frames: self.frames,
+                ready: world.is_complete(),
+                camera: self.scene.camera,
+                chunks: world.built().count(),
+                queued: world.queued(),
+                triangles: world.triangles(),
+                frame_ms: real_ms,
+                render_scale: self.resolution.scale(),
+                edits: self.edits,
+                locked: self.locked,
+                wants_pointer_lock: self.wants_lock,
+                undo_steps: edits.undo_steps,
+                redo_steps: edits.redo_steps,
+                saved: storage.saved,
+                storage_error: storage.error.as_deref(),
+                hit: self.hover.is_some(),
+                error: self.errors.last().map(String::as_str),
+            });
+        }
         ui.ctx().request_repaint();
+    }
+}
+
+impl StrataApp {
+    /// The terrain view: flying, sculpting, generation, and the frame itself (at the render
+    /// scale; egui stretches it over the view).
+    fn view(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame, dt: f32) {
+        let size = ui.available_size();
+        let ppp = ui.ctx().pixels_per_point() * self.resolution.scale();
+        let side = self.gpu.device.limits().max_texture_dimension_2d as f32;
+        let pixels = [(size.x * ppp).round().clamp(1.0, side) as u32, (size.y * ppp).round().clamp(1.0, side) as u32];
+        let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+        let look = if response.dragged_by(egui::PointerButton::Secondary) { response.drag_delta() } else { egui::Vec2::ZERO };
+        if response.hovered() || response.has_focus() || self.locked {
+            self.fly(ui, look, dt);
+        }
+        self.sculpt(ui, &response, dt);
+        // A captured mouse aims with the centre of the view.
+        let pointer = if self.locked { Some(rect.center()) } else { response.hover_pos().or(response.interact_pointer_pos()) };
+        let cursor = pointer.map(|p| {
+            let d = (p - rect.min) * ppp;
+            [d.x.max(0.0) as u32, d.y.max(0.0) as u32]
+        });
+        if cursor.is_none() {
+            self.hover = None;
+        }
+        // After the brush, so a dab's chunks start re-meshing this frame and show in the next.
+        let (position, forward) = (self.scene.camera.position, self.scene.camera.forward());
+        if let Err(e) = self.scene.world.update(&self.gpu, position, forward) {
+            self.errors.push(e.to_string());
+        }
+        // While the first ring fills and nobody moves, the GPU's time goes to building it: the
+        // terrain is drawn twice a second (a software GPU builds several times faster so).
+        let now = ui.input(|i| i.time);
+        let drawn = if self.loading && self.target.is_some() && now - self.drawn_at < LOADING_DRAW_SECONDS && self.capture_next.is_empty() {
+            self.target.as_ref().map(|(_, id)| *id)
+        } else {
+            self.drawn_at = now;
+            self.render_scene(frame, pixels, cursor)
+        };
+        if let Some(id) = drawn {
+            let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
+            ui.painter().image(id, rect, uv, egui::Color32::WHITE);
+        }
+        if self.locked {
+            let (c, stroke) = (rect.center(), egui::Stroke::new(1.5, egui::Color32::from_white_alpha(200)));
+            ui.painter().line_segment([c - egui::vec2(7.0, 0.0), c + egui::vec2(7.0, 0.0)], stroke);
+            ui.painter().line_segment([c - egui::vec2(0.0, 7.0), c + egui::vec2(0.0, 7.0)], stroke);
+        }
     }
 }
 
@@ -318,6 +589,7 @@ pub fn run_window(options: SceneOptions, storage: crate::save::file::DiskStorage
         wgpu_options: wgpu_options(),
         ..Default::default()
     };
-    eframe::run_native("Strata", native, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options, Box::new(storage))?))))
+    let app = move |cc: &eframe::CreationContext<'_>| StrataApp::new(cc, &options, Box::new(storage), Hosting::default());
+    eframe::run_native("Strata", native, Box::new(move |cc| Ok(Box::new(app(cc)?))))
         .map_err(|e| format!("the window could not be opened: {e}"))
 }

@@ -159,6 +159,23 @@ impl DensityParams {
         Ok(p.with_detail_reach())
     }
 
+    /// The spec that [`parse`](Self::parse) turns back into these parameters (with `seed`):
+    /// the preset's name and every parameter that differs from it, e.g. `terrain:caves=0`.
+    /// A link to a view carries its world this way.
+    pub fn spec(&self) -> String {
+        let kind = self.kind();
+        let preset = Self { seed: self.seed, ..Self::preset(kind) };
+        let changed: Vec<String> = kind
+            .keys()
+            .iter()
+            .filter_map(|&key| {
+                let field = rule(kind, key)?.field;
+                (field.get(self) != field.get(&preset)).then(|| format!("{key}={}", field.get(self)))
+            })
+            .collect();
+        if changed.is_empty() { kind.name().to_string() } else { format!("{}:{}", kind.name(), changed.join(",")) }
+    }
+
     fn set(&mut self, kind: DensityKind, key: &str, value: &str) -> Result<(), DensityError> {
         let bad = |reason| DensityError::BadValue { key: key.to_string(), value: value.to_string(), reason };
         if key == "seed" {
@@ -445,6 +462,22 @@ pub const CAVE_SEED_B: u32 = 0x7475_6e6c;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_spec_parses_back_to_the_same_parameters() {
+        for spec in [
+            "terrain",
+            "terrain:caves=0,octaves=6,frequency=0.03",
+            "sphere:radius=20.5",
+            "torus:major=30,minor=5",
+            "gyroid",
+            "plane:height=12",
+        ] {
+            let p = DensityParams::parse(spec, 11).expect(spec);
+            assert_eq!(DensityParams::parse(&p.spec(), 11).expect("its own spec parses"), p, "{spec} -> {}", p.spec());
+        }
+        assert_eq!(DensityParams::terrain(3).spec(), "terrain");
+    }
 
     #[test]
     fn presets_parse_with_parameters() {

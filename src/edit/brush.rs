@@ -93,6 +93,22 @@ impl Default for Brush {
     }
 }
 
+/// The strongest a brush may be (100 times the normal rate).
+pub const STRENGTH_LIMIT: f32 = 100.0;
+
+impl Brush {
+    /// What the brush needs to be usable, if it is not (a world file's or a host's brush).
+    pub fn problem(&self) -> Option<String> {
+        if !RADIUS_RANGE.contains(&self.radius) {
+            return Some(format!("a radius from {} to {} voxels", RADIUS_RANGE.start(), RADIUS_RANGE.end()));
+        }
+        if !(self.strength.is_finite() && self.strength > 0.0 && self.strength <= STRENGTH_LIMIT) {
+            return Some(format!("a strength above 0 and at most {STRENGTH_LIMIT}"));
+        }
+        None
+    }
+}
+
 /// The plane flatten blends towards: through `point`, solid on the side away from `normal`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Plane {

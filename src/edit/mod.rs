@@ -18,7 +18,6 @@ pub mod cache;
 pub mod history;
 pub mod pick;
 mod readback;
-#[cfg(not(target_arch = "wasm32"))]
 pub mod script;
 pub mod store;
 

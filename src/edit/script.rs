@@ -6,12 +6,15 @@
 //!  { "mode": "flatten", "centre": [40, 12, 0], "radius": 10, "normal": [0, 1, 0.2] }]
 //! ```
 
+use super::EditError;
+#[cfg(not(target_arch = "wasm32"))]
+use super::Editor;
 use super::brush::{Brush, BrushMode, BrushShape, Dab, Plane, RADIUS_RANGE};
-use super::{EditError, Editor};
 use crate::gpu::Gpu;
+use crate::world::World;
+#[cfg(not(target_arch = "wasm32"))]
 use crate::world::chunk::ChunkCoord;
 use glam::{DVec3, Vec3};
-use std::path::Path;
 
 /// One stroke of a script.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize)]
@@ -44,22 +47,12 @@ fn one_step() -> u32 {
     1
 }
 
-#[derive(Debug, thiserror::Error)]
-pub enum ScriptError {
-    #[error("cannot read the strokes file `{path}`: {reason}")]
-    Read { path: String, reason: String },
-    #[error("the strokes file `{path}` is not a valid list of strokes: {reason}")]
-    Parse { path: String, reason: String },
-    #[error("stroke {index} of `{path}` is not valid: it needs {why}")]
-    Invalid { path: String, index: usize, why: String },
-}
-
 /// The most steps one scripted stroke may take.
 pub const MAX_STEPS: u32 = 10_000;
 
 impl ScriptedStroke {
-    /// Why the stroke cannot be applied, if it cannot.
-    fn problem(&self) -> Option<String> {
+    /// Why the stroke cannot be applied, if it cannot: what it needs, as "it needs …" ends.
+    pub fn problem(&self) -> Option<String> {
         let limit = 1.0e7;
         if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= limit) {
             return Some(format!("a centre within ±{limit} voxels"));
@@ -90,25 +83,64 @@ impl ScriptedStroke {
     }
 }
 
-/// Parses a script; `path` names it in errors.
-pub fn parse(text: &str, path: &str) -> Result<Vec<ScriptedStroke>, ScriptError> {
-    let strokes: Vec<ScriptedStroke> =
-        serde_json::from_str(text).map_err(|e| ScriptError::Parse { path: path.into(), reason: e.to_string() })?;
-    for (index, s) in strokes.iter().enumerate() {
-        if let Some(why) = s.problem() {
-            return Err(ScriptError::Invalid { path: path.into(), index: index + 1, why });
-        }
+/// The first stroke that cannot be applied, as `(its number from 1, what it needs)`.
+pub fn check(strokes: &[ScriptedStroke]) -> Result<(), (usize, String)> {
+    match strokes.iter().enumerate().find_map(|(i, s)| s.problem().map(|why| (i + 1, why))) {
+        Some(bad) => Err(bad),
+        None => Ok(()),
     }
-    Ok(strokes)
 }
 
-/// Reads and parses a strokes file.
-pub fn load(path: &Path) -> Result<Vec<ScriptedStroke>, ScriptError> {
-    let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ScriptError::Read { path: name.clone(), reason: e.to_string() })?;
-    parse(&text, &name)
+/// Strokes applied from the frame loop, where nothing may wait for the GPU (the browser's
+/// handle): as many dabs a frame as the editor takes; a refused one is tried again next frame.
+#[derive(Clone, Debug)]
+pub struct ScriptRun {
+    /// Each dab, and whether it begins and ends its stroke.
+    dabs: std::collections::VecDeque<(Dab, bool, bool)>,
 }
 
+impl ScriptRun {
+    /// The most dabs one frame applies, so a long script never stalls a frame.
+    const DABS_PER_FRAME: usize = 32;
+
+    pub fn new(strokes: &[ScriptedStroke]) -> Self {
+        let dabs = strokes
+            .iter()
+            .flat_map(|s| {
+                let dabs = s.dabs();
+                let last = dabs.len() - 1;
+                dabs.into_iter().enumerate().map(move |(i, d)| (d, i == 0, i == last))
+            })
+            .collect();
+        Self { dabs }
+    }
+
+    /// Applies this frame's dabs (the world re-meshes what they touch); returns whether every
+    /// dab is applied.
+    pub fn advance(&mut self, world: &mut World, gpu: &Gpu) -> Result<bool, EditError> {
+        for _ in 0..Self::DABS_PER_FRAME {
+            let Some(&(dab, begins, ends)) = self.dabs.front() else { break };
+            if begins && !world.edits.is_stroking() {
+                world.edits.begin_stroke();
+            }
+            match world.dab(gpu, &dab) {
+                Ok(()) => {}
+                Err(EditError::CacheFull(_) | EditError::Undoing) => return Ok(false),
+                Err(e) => {
+                    world.edits.end_stroke();
+                    return Err(e);
+                }
+            }
+            if ends {
+                world.edits.end_stroke();
+            }
+            self.dabs.pop_front();
+        }
+        Ok(self.dabs.is_empty())
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
 /// Applies strokes, each one undo step, waiting for the GPU where the cache must save first.
 /// Returns every chunk written.
 pub fn apply(gpu: &Gpu, editor: &mut Editor, strokes: &[ScriptedStroke]) -> Result<Vec<ChunkCoord>, EditError> {
@@ -126,6 +158,7 @@ pub fn apply(gpu: &Gpu, editor: &mut Editor, strokes: &[ScriptedStroke]) -> Resu
     Ok(touched)
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// A dab, retried once the cache's saves have landed (when it is full) or a pending undo has
 /// been applied. Returns the chunks it wrote and any the undo changed.
 pub fn dab_waiting(gpu: &Gpu, editor: &mut Editor, dab: &Dab) -> Result<Vec<ChunkCoord>, EditError> {
@@ -148,6 +181,7 @@ pub fn dab_waiting(gpu: &Gpu, editor: &mut Editor, dab: &Dab) -> Result<Vec<Chun
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// Flushes every edit into the store and waits for it (a save from the command line, tests):
 /// afterwards the store holds every edit made before.
 pub fn flush_all(gpu: &Gpu, editor: &mut Editor) -> Result<(), EditError> {
@@ -159,6 +193,7 @@ pub fn flush_all(gpu: &Gpu, editor: &mut Editor) -> Result<(), EditError> {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// Waits until every readback and request has landed; returns the chunks that changed.
 pub fn settle(gpu: &Gpu, editor: &mut Editor) -> Result<Vec<ChunkCoord>, EditError> {
     let mut changed = editor.poll(gpu, true)?;
@@ -167,43 +202,4 @@ pub fn settle(gpu: &Gpu, editor: &mut Editor) -> Result<Vec<ChunkCoord>, EditErr
         changed.extend(editor.poll(gpu, true)?);
     }
     Ok(changed)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_script_parses_with_defaults() {
-        let s = parse(r#"[{"mode": "dig", "centre": [1, 2, 3], "radius": 8}, {"mode": "flatten", "shape": "cube", "centre": [0, 0, 0], "radius": 4, "steps": 3, "normal": [0, 2, 0]}]"#, "s.json")
-            .expect("valid");
-        assert_eq!((s[0].shape, s[0].strength, s[0].steps), (BrushShape::Sphere, 1.0, 1));
-        let dabs = s[1].dabs();
-        assert_eq!(dabs.len(), 3);
-        assert_eq!(dabs[0].plane.map(|p| p.normal), Some(Vec3::Y));
-    }
-
-    #[test]
-    fn bad_scripts_name_the_problem_in_one_sentence() {
-        let cases = [
-            (r#"[{"mode": "dgi", "centre": [0, 0, 0], "radius": 8}]"#, "unknown variant `dgi`"),
-            (r#"[{"mode": "dig", "centre": [0, 0], "radius": 8}]"#, "not a valid list"),
-            (
-                r#"[{"mode": "dig", "centre": [0, 0, 0], "radius": 80}]"#,
-                "stroke 1 of `s.json` is not valid: it needs a radius from 1 to 32",
-            ),
-            (r#"[{"mode": "dig", "centre": [0, 0, 0], "radius": 8, "steps": 0}]"#, "from 1 to 10000 steps"),
-            (r#"[{"mode": "dig", "centre": [0, 0, 0], "radius": 8, "strength": -1}]"#, "a strength above 0"),
-            (r#"[{"mode": "dig", "centre": [0, 0, 1e300], "radius": 8}]"#, "a centre within"),
-            (r#"[{"mode": "flatten", "centre": [0, 0, 0], "radius": 8, "normal": [0, 0, 0]}]"#, "non-zero normal"),
-            (r#"[{"mode": "dig", "centre": [0, 0, 0], "radius": 8, "colour": 3}]"#, "unknown field `colour`"),
-            (r#"{"mode": "dig"}"#, "not a valid list"),
-            ("", "not a valid list"),
-        ];
-        for (text, expected) in cases {
-            let e = parse(text, "s.json").expect_err(text).to_string();
-            assert!(e.contains(expected), "{text}: {e}");
-            assert!(!e.contains('\n'), "{e}");
-        }
-    }
 }

@@ -3,6 +3,7 @@
 
 pub mod camera;
 pub mod renderer;
+pub mod scale;
 pub mod target;
 
 pub use camera::Camera;

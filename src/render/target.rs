@@ -1,6 +1,6 @@
 //! The offscreen colour and depth textures a frame is rendered into, and their readback.
 
-use crate::gpu::Gpu;
+use crate::gpu::{Gpu, GpuError, PendingMap};
 
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -53,14 +53,14 @@ impl RenderTarget {
         self.width as f32 / self.height as f32
     }
 
-    /// Reads the colour texture back as tightly packed RGBA8 (sRGB) rows.
-    #[cfg(not(target_arch = "wasm32"))]
-    pub fn read_rgba(&self, gpu: &Gpu) -> Result<Vec<u8>, crate::gpu::GpuError> {
+    /// Starts copying the colour texture out; the capture lands without blocking a frame.
+    pub fn capture(&self, gpu: &Gpu) -> Capture {
         let row = self.width * 4;
         let padded = row.next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let size = u64::from(padded) * u64::from(self.height);
         let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame readback"),
-            size: u64::from(padded) * u64::from(self.height),
+            size,
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
@@ -74,7 +74,39 @@ impl RenderTarget {
             self.color.size(),
         );
         gpu.queue.submit([encoder.finish()]);
-        let bytes = crate::gpu::readback::map_and_copy(gpu, &staging)?;
-        Ok(bytes.chunks(padded as usize).flat_map(|r| &r[..row as usize]).copied().collect())
+        let mapped = PendingMap::read(&staging, size);
+        Capture { staging, mapped, width: self.width, height: self.height, padded }
+    }
+
+    /// Reads the colour texture back as tightly packed RGBA8 (sRGB) rows, waiting for it.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn read_rgba(&self, gpu: &Gpu) -> Result<Vec<u8>, GpuError> {
+        let capture = self.capture(gpu);
+        gpu.finish()?;
+        capture.poll().unwrap_or_else(|| Err(GpuError::Readback("the frame did not land after the GPU finished".into())))
+    }
+}
+
+/// A frame on its way back from the GPU.
+pub struct Capture {
+    staging: wgpu::Buffer,
+    mapped: PendingMap,
+    pub width: u32,
+    pub height: u32,
+    padded: u32,
+}
+
+impl Capture {
+    /// The frame as tightly packed RGBA8 (sRGB) rows, once it has landed.
+    pub fn poll(&self) -> Option<Result<Vec<u8>, GpuError>> {
+        let landed = self.mapped.take()?;
+        Some(landed.and_then(|()| {
+            let row = self.width as usize * 4;
+            let view = self.staging.get_mapped_range(..).map_err(|e| GpuError::Readback(e.to_string()))?;
+            let rgba = view.chunks(self.padded as usize).flat_map(|r| &r[..row]).copied().collect();
+            drop(view);
+            self.staging.unmap();
+            Ok(rgba)
+        }))
     }
 }

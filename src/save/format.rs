@@ -8,7 +8,7 @@
 //! rules typed input gets. Pure logic, shared by the native file and the browser's storage.
 
 use crate::density::params::DensityParams;
-use crate::edit::brush::{Brush, RADIUS_RANGE};
+use crate::edit::brush::Brush;
 use crate::edit::store::ChunkPatch;
 use crate::world::chunk::{CHUNK_CELLS, ChunkCoord, WORLD_LIMIT};
 use glam::IVec3;
@@ -240,8 +240,7 @@ pub fn decode_header(data: &[u8]) -> Result<WorldHeader, FormatError> {
     if !(c.yaw.is_finite() && c.pitch.is_finite() && c.pitch.abs() <= 1.56) {
         return Err(invalid("a camera direction that is not valid"));
     }
-    let b = header.brush;
-    if !(RADIUS_RANGE.contains(&b.radius) && b.strength.is_finite() && b.strength > 0.0 && b.strength <= 100.0) {
+    if header.brush.problem().is_some() {
         return Err(invalid("brush settings that are not valid"));
     }
     Ok(header)

@@ -131,6 +131,47 @@ pub trait WorldStorage {
     fn status(&self, world: &World) -> StorageStatus;
 }
 
+/// A world kept only in memory, for a host that saves and loads it itself (an embedded
+/// instance, through its handle). World files handed to it open.
+#[derive(Debug, Default)]
+pub struct HostStorage {
+    error: Option<String>,
+}
+
+impl WorldStorage for HostStorage {
+    fn update(&mut self, _: &mut SaveContext) -> Option<Opened> {
+        None
+    }
+
+    fn dropped(&mut self, _: egui::DroppedFileHandle) -> Option<WorldRequest> {
+        self.error = Some("this page keeps its world itself: open files through the page".into());
+        None
+    }
+
+    fn request(&mut self, request: WorldRequest, cx: &mut SaveContext) -> Option<Opened> {
+        match request {
+            WorldRequest::OpenBytes { name, bytes } => match format::decode(&bytes) {
+                Ok(file) => {
+                    self.error = None;
+                    Some(open(cx.world, cx.gpu, file))
+                }
+                Err(e) => {
+                    self.error = Some(format!("`{name}` cannot be opened: {e}"));
+                    None
+                }
+            },
+            _ => {
+                self.error = Some("this page keeps its world itself: save and open it through the page".into());
+                None
+            }
+        }
+    }
+
+    fn status(&self, world: &World) -> StorageStatus {
+        StorageStatus { name: "embedded world".into(), saved: !world.edits.is_edited(), error: self.error.clone(), ..Default::default() }
+    }
+}
+
 /// Opens a world into `world`: its parameters and edits replace the current ones. Returns the
 /// camera and brush it was saved with.
 pub fn open(world: &mut World, gpu: &crate::gpu::Gpu, file: WorldFile) -> Opened {

@@ -52,6 +52,8 @@ pub struct Status<'a> {
     pub storage: &'a StorageStatus,
     pub adapter: &'a str,
     pub frame_ms: f32,
+    /// The resolution the view is drawn at, per axis.
+    pub render_scale: f32,
     pub chunks: usize,
     pub queued: usize,
     pub triangles: u64,
@@ -83,7 +85,8 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
             ui.monospace(v);
             ui.end_row();
         };
-        row("frame", format!("{:.1} ms", s.frame_ms));
+        row("frame", format!("{:.1} ms ({:.0} fps)", s.frame_ms, 1000.0 / s.frame_ms.max(0.1)));
+        row("resolution", format!("{:.0} %", s.render_scale * 100.0));
         row("chunks", format!("{} built, {} queued", s.chunks, s.queued));
         row("drawn", format!("{} ({} culled)", s.drawn.chunks_drawn, s.drawn.chunks_culled));
         row("triangles", format!("{:.2} M", s.triangles as f64 / 1e6));

@@ -1,86 +1,28 @@
-// Browser tests: the Trunk build in dist/ served on 127.0.0.1, driven in Debian's Chromium.
-// Run by scripts/test.sh under `xvfb-run -a` (a headed Chromium shows the WebGPU canvas in
-// screenshots; a headless one shows it blank). Screenshots are kept in target/browser/.
+// Browser tests of Strata's own page (index.html): it renders, flies, sculpts, keeps worlds,
+// and explains failures; run by scripts/test.sh in Chromium under Xvfb (see harness.mjs).
 
-import { test, before, after } from 'node:test';
+import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { createServer } from 'node:http';
-import { readFile, mkdir, writeFile } from 'node:fs/promises';
-import { extname, join, normalize } from 'node:path';
-import { chromium } from 'playwright-core';
+import { readFile, writeFile } from 'node:fs/promises';
+import { join } from 'node:path';
+import { artifacts, base, launch, open, pixels, serve, spread } from './harness.mjs';
 
-const root = new URL('../..', import.meta.url).pathname;
-const dist = join(root, 'dist');
-const artifacts = join(root, 'target', 'browser');
-const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css' };
+serve();
 
-let server;
-let base;
+/** Waits until the first ring is built. */
+const ready = (page) => page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
 
-before(async () => {
-  await mkdir(artifacts, { recursive: true });
-  server = createServer(async (req, res) => {
-    const path = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname)).replace(/^(\.\.[/\\])+/, '');
-    const file = join(dist, path.endsWith('/') ? join(path, 'index.html') : path);
-    try {
-      const body = await readFile(file);
-      res.writeHead(200, { 'content-type': types[extname(file)] ?? 'application/octet-stream' });
-      res.end(body);
-    } catch {
-      res.writeHead(404).end('not found');
-    }
-  });
-  await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
-  base = `http://127.0.0.1:${server.address().port}/`;
-});
-
-after(() => server?.close());
-
-const quiet = ['--no-sandbox', '--no-first-run', '--disable-background-networking', '--disable-component-update',
-  '--disable-sync', '--disable-quic', '--disable-default-apps'];
-
-async function launch(webgpu) {
-  const args = webgpu ? [...quiet, '--enable-unsafe-webgpu', '--ignore-gpu-blocklist'] : quiet;
-  return chromium.launch({ executablePath: '/usr/bin/chromium', headless: !webgpu, args });
-}
-
-/** Loads `url`, collecting console errors and uncaught exceptions. */
-async function open(browser, url) {
-  const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
-  const errors = [];
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
-  page.on('pageerror', (e) => errors.push(String(e)));
-  await page.goto(url);
-  return { page, errors };
-}
-
-/** Decodes a PNG screenshot into RGBA pixels with the browser's own image decoder. */
-async function pixels(browser, png) {
-  const page = await browser.newPage();
-  const data = await page.evaluate(async (b64) => {
-    const img = new Image();
-    img.src = `data:image/png;base64,${b64}`;
-    await img.decode();
-    const c = new OffscreenCanvas(img.width, img.height);
-    const g = c.getContext('2d');
-    g.drawImage(img, 0, 0);
-    return { width: img.width, height: img.height, rgba: Array.from(g.getImageData(0, 0, img.width, img.height).data) };
-  }, png.toString('base64'));
-  await page.close();
-  return data;
-}
-
-test('the app renders the terrain on WebGPU with no console errors', { timeout: 240_000 }, async () => {
+test('the page renders the terrain on WebGPU under a strict CSP with no console errors', { timeout: 240_000 }, async () => {
   const browser = await launch(true);
   try {
     // Radius 4: Chromium's software WebGPU (SwiftShader) fills the default radius-8 ring slowly.
     const { page, errors } = await open(browser, `${base}?radius=4`);
-    await page.waitForFunction(() => document.body.dataset.strataReady === 'true' || document.body.dataset.strataError,
+    await page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true' || document.getElementById('strata').dataset.strataError,
       null, { timeout: 200_000, polling: 250 });
-    const failure = await page.evaluate(() => document.body.dataset.strataError);
+    const failure = await page.evaluate(() => document.getElementById('strata').dataset.strataError);
     assert.equal(failure, undefined, `the page reported: ${failure}`);
-    const frames = Number(await page.evaluate(() => document.body.dataset.strataFrames));
-    await page.waitForFunction((n) => Number(document.body.dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
+    const frames = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
+    await page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
     const png = await page.screenshot();
     await writeFile(join(artifacts, 'strata.png'), png);
     const { width, height, rgba } = await pixels(browser, png);
@@ -97,11 +39,8 @@ test('the app renders the terrain on WebGPU with no console errors', { timeout: 
     assert.ok(sky[2] > sky[0] + 20 && sky[2] > 150, `the top of the view is sky blue, got ${sky}`);
     assert.ok(ground[1] > ground[2], `the bottom of the view is terrain, not sky, got ${ground}`);
     // A blank canvas is one flat colour; the rendered terrain has light and shade.
-    const luma = [];
-    for (let y = 0; y < height; y += 3) for (let x = 420; x < width; x += 3) { const [r, g, b] = at(x, y); luma.push(0.3 * r + 0.59 * g + 0.11 * b); }
-    const mean = luma.reduce((a, b) => a + b) / luma.length;
-    const spread = Math.sqrt(luma.reduce((a, b) => a + (b - mean) ** 2, 0) / luma.length);
-    assert.ok(spread > 15, `the frame is a rendered scene, not a blank canvas (luminance spread ${spread.toFixed(1)})`);
+    const s = spread({ width, height, rgba }, 420);
+    assert.ok(s > 15, `the frame is a rendered scene, not a blank canvas (luminance spread ${s.toFixed(1)})`);
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
@@ -112,9 +51,9 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, `${base}?radius=3`);
-    await page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
-    const position = async () => (await page.evaluate(() => document.body.dataset.strataPosition)).split(',').map(Number);
-    const frames = async () => Number(await page.evaluate(() => document.body.dataset.strataFrames));
+    await page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+    const position = async () => (await page.evaluate(() => document.getElementById('strata').dataset.strataPosition)).split(',').map(Number);
+    const frames = async () => Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
     const start = await position();
     await page.mouse.move(640, 270);
     // Level the view (the arrow keys turn it), then fly straight ahead.
@@ -138,7 +77,7 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
     const moved = Math.hypot(end[0] - start[0], end[2] - start[2]);
     assert.ok(moved > 80, `the camera flew ${moved.toFixed(0)} voxels, across chunk borders`);
     // The chunks that entered the ring get built: the world catches up with the camera.
-    await page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 120_000 });
+    await page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 120_000 });
     await writeFile(join(artifacts, 'flight.png'), await page.screenshot());
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
@@ -150,17 +89,17 @@ test('a person sculpts with the brush, sees its preview, undoes and redoes the s
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, `${base}?radius=3`);
-    const data = (k) => page.evaluate((key) => document.body.dataset[key], k);
+    const data = (k) => page.evaluate((key) => document.getElementById('strata').dataset[key], k);
     const settled = (undo, redo) => page.waitForFunction(([u, r]) => {
-      const d = document.body.dataset;
+      const d = document.getElementById('strata').dataset;
       return d.strataReady === 'true' && d.strataUndo === u && d.strataRedo === r;
     }, [String(undo), String(redo)], { timeout: 120_000, polling: 250 });
     await settled(0, 0);
     // Point at the ground in the lower middle of the view and wait for the pick to land.
     await page.mouse.move(690, 480);
-    await page.waitForFunction(() => document.body.dataset.strataHit === 'true', null, { timeout: 60_000 });
+    await page.waitForFunction(() => document.getElementById('strata').dataset.strataHit === 'true', null, { timeout: 60_000 });
     const frames = Number(await data('strataFrames'));
-    await page.waitForFunction((n) => Number(document.body.dataset.strataFrames) > n + 2, frames, { timeout: 60_000 });
+    await page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) > n + 2, frames, { timeout: 60_000 });
     const hover = await page.screenshot();
     await writeFile(join(artifacts, 'brush-preview.png'), hover);
     // The preview's rim is a bright green no terrain colour comes near.
@@ -194,14 +133,14 @@ test('a person sculpts with the brush, sees its preview, undoes and redoes the s
 
 /** Waits until the world is built, `undo` strokes are undoable and every edit is saved. */
 const settledAndSaved = (page, undo) => page.waitForFunction((u) => {
-  const d = document.body.dataset;
+  const d = document.getElementById('strata').dataset;
   return d.strataReady === 'true' && d.strataUndo === u && d.strataSaved === 'true';
 }, String(undo), { timeout: 120_000, polling: 250 });
 
 /** Holds the left button on the ground in the lower middle of the view for 2.5 s. */
 async function sculpt(page) {
   await page.mouse.move(690, 480);
-  await page.waitForFunction(() => document.body.dataset.strataHit === 'true', null, { timeout: 60_000 });
+  await page.waitForFunction(() => document.getElementById('strata').dataset.strataHit === 'true', null, { timeout: 60_000 });
   await page.mouse.down();
   await page.waitForTimeout(2500);
   await page.mouse.up();
@@ -213,14 +152,13 @@ async function dropFile(page, name, bytes) {
     const data = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
     const transfer = new DataTransfer();
     transfer.items.add(new File([data], n));
-    const canvas = document.getElementById('strata-canvas');
+    const canvas = document.querySelector('#strata canvas');
     for (const type of ['dragenter', 'dragover', 'drop']) {
       canvas.dispatchEvent(new DragEvent(type, { dataTransfer: transfer, bubbles: true, cancelable: true }));
     }
   }, [name, bytes.toString('base64')]);
 }
 
-const ready = (page) => page.waitForFunction(() => document.body.dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
 
 test('a sculpted world comes back after a reload, and downloads and reopens the same', { timeout: 720_000 }, async (t) => {
   const browser = await launch(true);
@@ -232,7 +170,7 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     page.on('pageerror', (e) => errors.push(String(e)));
     // Radius 2: three ring fills on software WebGPU.
     await page.goto(`${base}?radius=2`);
-    const data = (k) => page.evaluate((key) => document.body.dataset[key], k);
+    const data = (k) => page.evaluate((key) => document.getElementById('strata').dataset[key], k);
     await ready(page);
     await settledAndSaved(page, 0);
     const before = Number(await data('strataTriangles'));
@@ -280,15 +218,15 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     fresh.on('pageerror', (e) => errors.push(String(e)));
     await fresh.goto(`${base}?radius=2`);
     await ready(fresh);
-    assert.notEqual(Number(await fresh.evaluate(() => document.body.dataset.strataTriangles)), sculpted, 'a fresh browser starts unsculpted');
+    assert.notEqual(Number(await fresh.evaluate(() => document.getElementById('strata').dataset.strataTriangles)), sculpted, 'a fresh browser starts unsculpted');
     await dropFile(fresh, 'downloaded.strata', bytes);
-    await fresh.waitForFunction((n) => document.body.dataset.strataReady === 'true'
-      && Number(document.body.dataset.strataTriangles) === n, sculpted, { timeout: 200_000, polling: 250 });
+    await fresh.waitForFunction((n) => document.getElementById('strata').dataset.strataReady === 'true'
+      && Number(document.getElementById('strata').dataset.strataTriangles) === n, sculpted, { timeout: 200_000, polling: 250 });
     await writeFile(join(artifacts, 'reopened.png'), await fresh.screenshot());
     // A file that is not a world is refused in one sentence, and the world stays.
     await dropFile(fresh, 'notes.strata', Buffer.from('these are my notes'));
-    await fresh.waitForFunction(() => (document.body.dataset.strataStorageError ?? '').includes('not a Strata world'), null, { timeout: 60_000 });
-    assert.equal(Number(await fresh.evaluate(() => document.body.dataset.strataTriangles)), sculpted);
+    await fresh.waitForFunction(() => (document.getElementById('strata').dataset.strataStorageError ?? '').includes('not a Strata world'), null, { timeout: 60_000 });
+    assert.equal(Number(await fresh.evaluate(() => document.getElementById('strata').dataset.strataTriangles)), sculpted);
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
@@ -310,17 +248,17 @@ test('a full storage quota is said in one sentence and the edits stay', { timeou
     page.on('pageerror', (e) => errors.push(String(e)));
     await page.goto(`${base}?radius=2`);
     await ready(page);
-    const before = Number(await page.evaluate(() => document.body.dataset.strataTriangles));
+    const before = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles));
     await sculpt(page);
-    await page.waitForFunction(() => document.body.dataset.strataStorageError, null, { timeout: 60_000, polling: 250 });
-    const message = await page.evaluate(() => document.body.dataset.strataStorageError);
+    await page.waitForFunction(() => document.getElementById('strata').dataset.strataStorageError, null, { timeout: 60_000, polling: 250 });
+    const message = await page.evaluate(() => document.getElementById('strata').dataset.strataStorageError);
     assert.match(message, /storage for this page is full/);
     assert.match(message, /Download world/);
     assert.ok(!message.includes('\n'), 'one sentence');
-    await page.waitForFunction(() => document.body.dataset.strataUndo === '1' && document.body.dataset.strataReady === 'true',
+    await page.waitForFunction(() => document.getElementById('strata').dataset.strataUndo === '1' && document.getElementById('strata').dataset.strataReady === 'true',
       null, { timeout: 120_000 });
-    assert.notEqual(Number(await page.evaluate(() => document.body.dataset.strataTriangles)), before, 'the edit is still there');
-    assert.equal(await page.evaluate(() => document.body.dataset.strataSaved), 'false');
+    assert.notEqual(Number(await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles)), before, 'the edit is still there');
+    assert.equal(await page.evaluate(() => document.getElementById('strata').dataset.strataSaved), 'false');
     await writeFile(join(artifacts, 'quota.png'), await page.screenshot());
     // The offered way out works.
     await page.mouse.move(690, 480);
@@ -332,15 +270,167 @@ test('a full storage quota is said in one sentence and the edits stay', { timeou
   }
 });
 
+/** Records the instance events every element sends, in order, as `[element id, type, phase]`. */
+async function recordEvents(page) {
+  await page.addInitScript(() => {
+    window.strataEvents = [];
+    for (const type of ['progress', 'ready', 'stats', 'edit', 'error']) {
+      document.addEventListener(type, (e) => {
+        if (e instanceof CustomEvent) window.strataEvents.push([e.target.id, type, e.detail?.phase ?? '']);
+      }, true);
+    }
+  });
+}
+
+test('the page shows a loading bar, then the terrain, then the help card once', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
+    const errors = [];
+    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    await recordEvents(page);
+    await page.goto(`${base}?radius=2`);
+    await page.waitForSelector('#strata progress.strata-progress', { state: 'visible', timeout: 30_000 });
+    await writeFile(join(artifacts, 'loading.png'), await page.screenshot());
+    await ready(page);
+    assert.ok(!(await page.isVisible('#strata progress')), 'the loading bar goes once the ring is built');
+    await page.waitForSelector('#strata-help', { state: 'visible', timeout: 10_000 });
+    await writeFile(join(artifacts, 'help.png'), await page.screenshot());
+    const events = (await page.evaluate(() => window.strataEvents)).filter(([, type]) => type !== 'stats');
+    const kinds = events.map(([, type, phase]) => `${type}${phase ? `:${phase}` : ''}`);
+    assert.equal(kinds[0], 'progress:download', `the download reports first: ${kinds.slice(0, 5)}`);
+    const readyAt = kinds.indexOf('ready');
+    assert.ok(readyAt > kinds.indexOf('progress:build'), `build progress comes before ready: ${kinds.join(' ')}`);
+    assert.equal(kinds.lastIndexOf('progress:build') < readyAt, true, 'no progress after ready');
+    assert.equal(kinds.filter((k) => k === 'ready').length, 1, 'ready comes once');
+    await page.click('#strata-help button');
+    assert.ok(!(await page.isVisible('#strata-help')));
+    await page.reload();
+    await ready(page);
+    await page.waitForTimeout(1000);
+    assert.ok(!(await page.isVisible('#strata-help')), 'the help card shows once');
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
+/** The terrain view of the page (right of the panel, below the Copy link button). */
+const VIEW = { x: 280, y: 60, width: 660, height: 460 };
+
+/** Mean absolute difference of two same-sized RGBA images, 0 to 255. */
+function difference(a, b) {
+  let sum = 0;
+  for (let i = 0; i < a.rgba.length; i += 4) {
+    for (let c = 0; c < 3; c++) sum += Math.abs(a.rgba[i + c] - b.rgba[i + c]);
+  }
+  return sum / (a.rgba.length / 4 * 3);
+}
+
+/** Waits for the first ring and a few frames drawn after it, then shoots the terrain view. */
+async function view(page, browser, name) {
+  await ready(page);
+  const frames = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
+  await page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) > n + 4, frames, { timeout: 60_000 });
+  const png = await page.screenshot({ clip: VIEW });
+  await writeFile(join(artifacts, `${name}.png`), png);
+  return pixels(browser, png);
+}
+
+test('the same URL gives the same image twice, and Copy link reproduces the view', { timeout: 400_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const url = `${base}?seed=5&radius=3&look=200,-30&render-scale=1`;
+    const first = await open(browser, url);
+    const second = await open(browser, url);
+    const a = await view(first.page, browser, 'same-url-1');
+    const b = await view(second.page, browser, 'same-url-2');
+    assert.ok(spread(a) > 10, 'the view shows terrain');
+    const d = difference(a, b);
+    assert.ok(d < 1.5, `the same URL renders the same image (mean difference ${d.toFixed(2)})`);
+    await second.page.close();
+
+    // Fly and turn a little, then copy the link to this view.
+    const { page, errors } = first;
+    await page.mouse.move(600, 300);
+    await page.keyboard.down('d');
+    await page.keyboard.down('ArrowLeft');
+    await page.waitForTimeout(1200);
+    await page.keyboard.up('ArrowLeft');
+    await page.keyboard.up('d');
+    await page.waitForTimeout(500);
+    await page.click('#strata-copy-link');
+    const link = await page.waitForFunction(() => document.getElementById('strata-copy-link').dataset.strataLink, null, { timeout: 10_000 });
+    const href = await link.jsonValue();
+    assert.ok(href.startsWith(base) && href.includes('position=') && href.includes('look=') && href.includes('seed=5'), href);
+    const here = await page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
+    assert.ok(here.strataLook !== "200.0,-30.0", `the camera turned before the link was made (${here.strataLook})`);
+    const there = await open(browser, href);
+    const shown = await view(there.page, browser, 'copied-link');
+    const arrived = await there.page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
+    const near = (p, q, tol) => p.split(',').every((v, i) => Math.abs(Number(v) - Number(q.split(',')[i])) <= tol);
+    assert.ok(near(arrived.strataPosition, here.strataPosition, 0.11), `${arrived.strataPosition} vs ${here.strataPosition}`);
+    assert.ok(near(arrived.strataLook, here.strataLook, 0.11), `${arrived.strataLook} vs ${here.strataLook}`);
+    const original = await view(page, browser, 'link-source');
+    const dl = difference(original, shown);
+    assert.ok(dl < 12, `the link shows the same view (mean difference ${dl.toFixed(2)}; the render scale may differ)`);
+    assert.deepEqual([...errors, ...there.errors], [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('a click on the terrain asks for pointer lock, and the captured mouse looks around', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
+    await page.addInitScript(() => {
+      localStorage.setItem('strata.help-seen', 'yes');
+      window.lockRequests = 0;
+      const request = Element.prototype.requestPointerLock;
+      Element.prototype.requestPointerLock = function lock(...args) {
+        window.lockRequests++;
+        return request.apply(this, args);
+      };
+    });
+    await page.goto(`${base}?radius=2`);
+    await ready(page);
+    // A click on the panel, or a drag on the view (a brush stroke), does not ask.
+    await page.mouse.click(30, 12);
+    await page.mouse.move(640, 300);
+    await page.mouse.down();
+    await page.mouse.move(700, 320, { steps: 8 });
+    await page.mouse.up();
+    await page.waitForTimeout(1500);
+    assert.equal(await page.evaluate(() => window.lockRequests), 0, 'only a click on the view asks for the mouse');
+    await page.mouse.click(640, 300);
+    await page.waitForFunction(() => window.lockRequests > 0, null, { timeout: 30_000 });
+    const requestedBy = await page.evaluate(() => document.pointerLockElement?.className ?? 'not granted');
+    // Under Xvfb the browser may or may not grant it; where it does, the app follows.
+    if (requestedBy !== 'not granted') {
+      await page.waitForFunction(() => document.getElementById('strata').dataset.strataLocked === 'true', null, { timeout: 30_000 });
+      const look = await page.evaluate(() => document.getElementById('strata').dataset.strataLook);
+      await page.mouse.move(800, 300, { steps: 5 });
+      await page.waitForFunction((l) => document.getElementById('strata').dataset.strataLook !== l, look, { timeout: 30_000 });
+      // Esc is the browser's own (a synthetic key press does not reach it): release as it does.
+      await page.evaluate(() => document.exitPointerLock());
+      await page.waitForFunction(() => document.getElementById('strata').dataset.strataLocked === 'false', null, { timeout: 30_000 });
+    }
+    assert.equal(await page.evaluate(() => window.lockRequests), 1, 'one click, one request');
+  } finally {
+    await browser.close();
+  }
+});
+
 test('bad URL parameters get a one-sentence message in the page', { timeout: 120_000 }, async () => {
   const browser = await launch(true);
   try {
     for (const [query, expected] of [['?density=cube', 'unknown density preset `cube`'], ['?seed=-4', '`seed=-4` is not valid'], ['?radius=99', '`radius=99`']]) {
       const { page } = await open(browser, base + query);
-      await page.waitForFunction(() => document.body.dataset.strataError, null, { timeout: 60_000 });
-      const text = await page.textContent('#strata-message');
+      await page.waitForFunction(() => document.getElementById('strata').dataset.strataError, null, { timeout: 60_000 });
+      const text = await page.textContent('#strata .strata-message');
       assert.ok(text.includes(expected), `${query}: ${text}`);
-      assert.ok(await page.isVisible('#strata-message'));
+      assert.ok(await page.isVisible('#strata .strata-message'));
       await page.close();
     }
   } finally {
@@ -352,11 +442,11 @@ test('without WebGPU the page says what is missing and which browsers work', { t
   const browser = await launch(false);
   try {
     const { page } = await open(browser, base);
-    await page.waitForFunction(() => document.body.dataset.strataError, null, { timeout: 60_000 });
-    const text = await page.textContent('#strata-message');
+    await page.waitForFunction(() => document.getElementById('strata').dataset.strataError, null, { timeout: 60_000 });
+    const text = await page.textContent('#strata .strata-message');
     assert.match(text, /WebGPU/);
     assert.match(text, /Chrome|Chromium/);
-    assert.ok(await page.isVisible('#strata-message'));
+    assert.ok(await page.isVisible('#strata .strata-message'));
     await writeFile(join(artifacts, 'no-webgpu.png'), await page.screenshot());
   } finally {
     await browser.close();

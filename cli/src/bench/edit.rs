@@ -5,14 +5,14 @@
 
 use super::{median, percentile};
 use crate::cli::{BenchArgs, CliError};
-use crate::density::params::DensityParams;
-use crate::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab};
-use crate::gpu::Gpu;
-use crate::render::RenderTarget;
-use crate::scene::{Scene, SceneOptions};
-use crate::world::chunk::CHUNK_CELLS;
 use glam::DVec3;
 use std::time::Instant;
+use strata::density::params::DensityParams;
+use strata::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab};
+use strata::gpu::Gpu;
+use strata::render::RenderTarget;
+use strata::scene::{Scene, SceneOptions};
+use strata::world::chunk::CHUNK_CELLS;
 
 const RADIUS: f32 = 8.0;
 const STROKES: usize = 40;
@@ -82,7 +82,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
             brush_ms.push(brushed);
         }
         touched = dab.chunks().len();
-        crate::edit::script::settle(&gpu, &mut scene.world.edits)?;
+        strata::edit::script::settle(&gpu, &mut scene.world.edits)?;
     }
     let target = RenderTarget::new(&gpu, width, height);
     let frame = |scene: &mut Scene, dab: Option<Dab>| -> Result<f64, CliError> {

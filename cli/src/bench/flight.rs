@@ -4,14 +4,14 @@
 
 use super::{median, percentile};
 use crate::cli::{BenchArgs, CliError};
-use crate::density::params::DensityParams;
-use crate::gpu::Gpu;
-use crate::render::Camera;
-use crate::render::RenderTarget;
-use crate::scene::{Scene, SceneOptions};
-use crate::world::chunk::CHUNK_CELLS;
 use glam::DVec3;
 use std::time::Instant;
+use strata::density::params::DensityParams;
+use strata::gpu::Gpu;
+use strata::render::Camera;
+use strata::render::RenderTarget;
+use strata::scene::{Scene, SceneOptions};
+use strata::world::chunk::CHUNK_CELLS;
 
 /// Simulated speed: chunks per second.
 const SPEED_CHUNKS: f64 = 2.0;

@@ -4,16 +4,16 @@
 
 use super::median;
 use crate::cli::{BenchArgs, CliError};
-use crate::density::params::DensityParams;
-use crate::gpu::Gpu;
-use crate::mesh::pool::MeshPool;
-use crate::mesh::{Vertex, cpu};
-use crate::world::build::{ChunkBuilder, DensitySource, PASS_NAMES};
-use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord};
 use fast_surface_nets::ndshape::ConstShape3u32;
 use fast_surface_nets::{SurfaceNetsBuffer, surface_nets};
 use rayon::prelude::*;
 use std::time::Instant;
+use strata::density::params::DensityParams;
+use strata::gpu::Gpu;
+use strata::mesh::pool::MeshPool;
+use strata::mesh::{Vertex, cpu};
+use strata::world::build::{ChunkBuilder, DensitySource, PASS_NAMES};
+use strata::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord};
 
 type SampleShape = ConstShape3u32<CHUNK_SAMPLES, CHUNK_SAMPLES, CHUNK_SAMPLES>;
 
@@ -38,7 +38,7 @@ fn time_ms(f: impl FnOnce()) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-fn cpu_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>) -> crate::mesh::Mesh {
+fn cpu_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>) -> strata::mesh::Mesh {
     density.fill_chunk(c, field);
     cpu::mesh_chunk(field)
 }

@@ -6,19 +6,19 @@
 
 use super::{median, percentile};
 use crate::cli::{BenchArgs, CliError};
-use crate::density::params::DensityParams;
-use crate::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab};
-use crate::edit::script::flush_all;
-use crate::edit::store::EditStore;
-use crate::gpu::Gpu;
-use crate::render::RenderTarget;
-use crate::save::file::{self, FileSave};
-use crate::save::saver::{Saver, StartWrite};
-use crate::save::{SavedMarks, Snapshot};
-use crate::scene::{Scene, SceneOptions};
-use crate::world::chunk::CHUNK_CELLS;
 use glam::DVec3;
 use std::time::Instant;
+use strata::density::params::DensityParams;
+use strata::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab};
+use strata::edit::script::flush_all;
+use strata::edit::store::EditStore;
+use strata::gpu::Gpu;
+use strata::render::RenderTarget;
+use strata::save::file::{self, FileSave};
+use strata::save::saver::{Saver, StartWrite};
+use strata::save::{SavedMarks, Snapshot};
+use strata::scene::{Scene, SceneOptions};
+use strata::world::chunk::CHUNK_CELLS;
 
 const RADIUS: f32 = 8.0;
 const REPEATS: usize = 5;
@@ -48,7 +48,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let mut dabs = 0;
     for target in [100, 1000] {
         while scene.world.edits.store().len() < target {
-            crate::edit::script::dab_waiting(&gpu, &mut scene.world.edits, &dig(corner(density, dabs), 2.0))?;
+            strata::edit::script::dab_waiting(&gpu, &mut scene.world.edits, &dig(corner(density, dabs), 2.0))?;
             dabs += 1;
             flush_all(&gpu, &mut scene.world.edits)?;
         }
@@ -57,7 +57,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         let (mut save_ms, mut load_ms, mut bytes) = (Vec::new(), Vec::new(), 0);
         for _ in 0..REPEATS {
             let t = Instant::now();
-            let encoded = Snapshot::new(density, store, crate::save::format::CameraPose::of(&scene.camera), Brush::default()).encode();
+            let encoded = Snapshot::new(density, store, strata::save::format::CameraPose::of(&scene.camera), Brush::default()).encode();
             file::write_atomic(&path, &encoded)?;
             save_ms.push(t.elapsed().as_secs_f64() * 1e3);
             bytes = encoded.len();

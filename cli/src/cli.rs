@@ -1,26 +1,28 @@
 //! The command line: `strata` opens the window; `render`, `export` and `bench` run headless.
 //! Every bad argument becomes one sentence on stderr and exit status 2; GPU failures exit 1.
 
-use crate::density::params::{DensityError, DensityParams};
-use crate::edit::brush::Brush;
-use crate::edit::script::{self, ScriptError};
-use crate::edit::store::EditStore;
-use crate::edit::{EditError, Editor};
-use crate::export::{ExportError, ExportMesh};
-use crate::gpu::{Gpu, GpuError};
-use crate::render::Camera;
-use crate::save::Snapshot;
-use crate::save::file::{self, FileError};
-use crate::save::format::{self, CameraPose, WorldFile};
-use crate::scene::{Scene, SceneOptions, start_camera};
-use crate::world::BATCH_CHUNKS;
-use crate::world::WorldError;
-use crate::world::build::BuildError;
-use crate::world::chunk::{ChunkCoord, WORLD_LIMIT};
-use crate::world::ring::RingLayout;
+use crate::strokes::{self, ScriptError};
 use clap::{Args, Parser, Subcommand};
 use glam::{DVec3, IVec3};
 use std::path::{Path, PathBuf};
+use strata::density::params::{DensityError, DensityParams};
+use strata::edit::brush::Brush;
+use strata::edit::script;
+use strata::edit::store::EditStore;
+use strata::edit::{EditError, Editor};
+use strata::export::{ExportError, ExportMesh};
+use strata::gpu::{Gpu, GpuError};
+use strata::options;
+use strata::render::Camera;
+use strata::save::Snapshot;
+use strata::save::file::{self, FileError};
+use strata::save::format::{self, CameraPose, WorldFile};
+use strata::scene::{Scene, SceneOptions, start_camera};
+use strata::world::BATCH_CHUNKS;
+use strata::world::WorldError;
+use strata::world::build::BuildError;
+use strata::world::chunk::{ChunkCoord, WORLD_LIMIT};
+use strata::world::ring::RingLayout;
 
 #[derive(Parser, Debug)]
 #[command(name = "strata", version, about = "An infinite, editable voxel terrain on WebGPU. With no command, opens the window.")]
@@ -230,16 +232,10 @@ impl WorldArgs {
 pub fn camera(density: &DensityParams, saved: Option<Camera>, at: Option<&str>, look: Option<&str>) -> Result<Camera, CliError> {
     let mut camera = saved.unwrap_or_else(|| start_camera(density, 0.0, 0.0));
     if let Some(at) = at {
-        let [x, y, z] = numbers::<3>("at", at, "three numbers `x,y,z` within ±10000000", WORLD_LIMIT)?;
-        camera = Camera { position: DVec3::new(x, y, z), ..camera };
+        camera.position = options::position(at).map_err(|why| usage(format!("`--at {at}` is not valid: {why}")))?;
     }
     if let Some(look) = look {
-        let [yaw, pitch] = numbers::<2>("look", look, "two angles in degrees `yaw,pitch`", 3600.0)?;
-        if pitch.abs() > 89.0 {
-            return Err(usage(format!("`--look {look}` is not valid: the pitch must be within ±89 degrees")));
-        }
-        camera.yaw = (yaw as f32).to_radians();
-        camera.pitch = (pitch as f32).to_radians();
+        (camera.yaw, camera.pitch) = options::look(look).map_err(|why| usage(format!("`--look {look}` is not valid: {why}")))?;
     }
     Ok(camera)
 }
@@ -249,14 +245,14 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
     if !(1..=max).contains(&args.width) || !(1..=max).contains(&args.height) {
         return Err(usage(format!("the image size {}x{} is not valid: width and height must be from 1 to {max}", args.width, args.height)));
     }
-    if !(0..=16).contains(&args.radius) {
+    if !(0..=options::RADIUS_LIMIT).contains(&args.radius) {
         return Err(usage(format!("`--radius {}` is not valid: expected 0 to 16 chunks", args.radius)));
     }
     let file = args.world.as_deref().map(|p| world.open(p)).transpose()?;
     let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
     let saved = file.as_ref().map(|f| f.header.camera.camera());
     let camera = camera(&density, saved, args.at.as_deref(), args.look.as_deref())?;
-    let strokes = args.edits.as_deref().map(script::load).transpose()?;
+    let strokes = args.edits.as_deref().map(strokes::load).transpose()?;
     let layout = RingLayout { radius: args.radius, ..RingLayout::default() };
     let gpu = Gpu::headless(false)?;
     let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera), world: file });
@@ -293,7 +289,7 @@ pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
             None => [0.0; 3],
         };
         let radius = args.radius.unwrap_or(2);
-        if !(0..=16).contains(&radius) {
+        if !(0..=options::RADIUS_LIMIT).contains(&radius) {
             return Err(usage(format!("`--radius {radius}` is not valid: expected 0 to 16 chunks")));
         }
         let c = ChunkCoord::containing(DVec3::from_array(centre)).0;
@@ -310,9 +306,9 @@ pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
 fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
     let file = args.world.as_deref().map(|p| world.open(p)).transpose()?;
     let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
-    crate::export::MeshFormat::from_path(&args.out)?;
+    strata::export::MeshFormat::from_path(&args.out)?;
     let coords = export_region(args)?;
-    let strokes = args.edits.as_deref().map(script::load).transpose()?;
+    let strokes = args.edits.as_deref().map(strokes::load).transpose()?;
     let gpu = Gpu::headless(false)?;
     let mut editor = Editor::new(&gpu, &density);
     if let Some(file) = file {
@@ -321,7 +317,7 @@ fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
     if let Some(strokes) = &strokes {
         script::apply(&gpu, &mut editor, strokes)?;
     }
-    let meshes = crate::export::mesh_region(&gpu, &density, &coords, &mut editor)?;
+    let meshes = strata::export::mesh_region(&gpu, &density, &coords, &mut editor)?;
     let mesh = ExportMesh::weld(&meshes);
     mesh.write(&args.out)?;
     println!(
@@ -337,7 +333,7 @@ fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
 /// `strata edit`: opens the world (or makes it), applies the strokes, waits until every edit is
 /// in the store, and saves atomically.
 fn edit(world: &WorldArgs, args: &EditArgs) -> Result<(), CliError> {
-    let strokes = script::load(&args.edits)?;
+    let strokes = strokes::load(&args.edits)?;
     let file = if args.path.exists() { Some(world.open(&args.path)?) } else { None };
     let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
     let gpu = Gpu::headless(false)?;

@@ -7,7 +7,7 @@ mod mesh;
 mod world;
 
 use crate::cli::{BenchArgs, CliError};
-use crate::density::params::DensityParams;
+use strata::density::params::DensityParams;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Benchmark {

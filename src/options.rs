@@ -1,0 +1,231 @@
+//! What a host sets when it starts Strata — the page's URL parameters, an embedding page's
+//! options and attributes — and the rule every value follows. The command line's flags use the
+//! same rules, so every door says the same thing about the same mistake, in one sentence.
+
+use crate::density::params::DensityParams;
+use crate::render::Camera;
+use crate::render::scale::RenderScale;
+use crate::scene::{SceneOptions, start_camera};
+use crate::world::chunk::WORLD_LIMIT;
+use crate::world::ring::RingLayout;
+use glam::DVec3;
+
+/// The view radius a host may ask for, in chunks.
+pub const RADIUS_LIMIT: i32 = 16;
+
+/// Parses `N` comma-separated finite numbers within ±`limit`; `Err` says what was expected.
+fn numbers<const N: usize>(text: &str, limit: f64) -> Option<[f64; N]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let mut out = [0.0; N];
+    if parts.len() != N {
+        return None;
+    }
+    for (o, p) in out.iter_mut().zip(parts) {
+        *o = p.parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= limit)?;
+    }
+    Some(out)
+}
+
+/// `x,y,z` in voxels, within the world limit.
+pub fn position(text: &str) -> Result<DVec3, String> {
+    numbers::<3>(text, WORLD_LIMIT).map(DVec3::from_array).ok_or_else(|| format!("expected three numbers `x,y,z` within ±{WORLD_LIMIT}"))
+}
+
+/// `yaw,pitch` in degrees (yaw 0 looks north, along -Z; pitch within ±89) into radians.
+pub fn look(text: &str) -> Result<(f32, f32), String> {
+    let [yaw, pitch] = numbers::<2>(text, 3600.0).ok_or("expected two angles in degrees `yaw,pitch`")?;
+    if pitch.abs() > 89.0 {
+        return Err("the pitch must be within ±89 degrees".into());
+    }
+    Ok(((yaw as f32).to_radians(), (pitch as f32).to_radians()))
+}
+
+/// The view radius in chunks.
+pub fn radius(text: &str) -> Result<i32, String> {
+    text.trim().parse::<i32>().ok().filter(|r| (0..=RADIUS_LIMIT).contains(r)).ok_or_else(|| format!("expected 0 to {RADIUS_LIMIT} chunks"))
+}
+
+pub fn seed(text: &str) -> Result<u32, String> {
+    text.trim().parse::<u32>().map_err(|_| "expected a whole number from 0 to 4294967295".into())
+}
+
+fn switch(text: &str) -> Result<bool, String> {
+    match text.trim() {
+        "true" | "on" | "1" | "" => Ok(true),
+        "false" | "off" | "0" => Ok(false),
+        _ => Err("expected true or false".into()),
+    }
+}
+
+/// Where a hosted world is kept.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Keep {
+    /// In the browser's storage, reopened on the next visit (Strata's own page).
+    Browser,
+    /// Only in memory; the host saves and loads it through the handle (embedded instances).
+    Host,
+}
+
+/// Everything a host may set, with its defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HostOptions {
+    pub seed: u32,
+    /// A density spec (see [`DensityParams::parse`]).
+    pub density: String,
+    pub radius: i32,
+    pub position: Option<DVec3>,
+    /// Yaw and pitch in radians.
+    pub look: Option<(f32, f32)>,
+    pub keep: Keep,
+    /// The side panel with stats, brush and world controls.
+    pub panel: bool,
+    pub render_scale: RenderScale,
+}
+
+impl Default for HostOptions {
+    fn default() -> Self {
+        Self {
+            seed: 7,
+            density: "terrain".into(),
+            radius: RingLayout::default().radius,
+            position: None,
+            look: None,
+            keep: Keep::Host,
+            panel: true,
+            render_scale: RenderScale::Auto,
+        }
+    }
+}
+
+impl HostOptions {
+    /// Every key a host may give.
+    pub const KEYS: [&str; 8] = ["seed", "density", "radius", "position", "look", "storage", "panel", "render-scale"];
+
+    /// Sets `key` from text; `Err` says what the value should have been.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
+        match key {
+            "seed" => self.seed = seed(value)?,
+            "density" => {
+                DensityParams::parse(value, self.seed).map_err(|e| e.to_string())?;
+                self.density = value.trim().to_string();
+            }
+            "radius" => self.radius = radius(value)?,
+            "position" => self.position = Some(position(value)?),
+            "look" => self.look = Some(look(value)?),
+            "storage" => {
+                self.keep = match value.trim() {
+                    "browser" => Keep::Browser,
+                    "none" => Keep::Host,
+                    _ => return Err("expected `browser` or `none`".into()),
+                }
+            }
+            "panel" => self.panel = switch(value)?,
+            "render-scale" => self.render_scale = RenderScale::parse(value)?,
+            _ => return Err(format!("it is not an option (Strata takes {})", Self::KEYS.join(", "))),
+        }
+        Ok(())
+    }
+
+    /// Reads `(key, value)` pairs over the defaults; a failure names the pair as `subject`
+    /// words it (e.g. "URL parameter `seed=x`") and says what was expected, in one sentence.
+    pub fn parse<'a>(pairs: impl IntoIterator<Item = (&'a str, &'a str)>, subject: impl Fn(&str, &str) -> String) -> Result<Self, String> {
+        let mut options = Self::default();
+        let mut pairs: Vec<(&str, &str)> = pairs.into_iter().collect();
+        // The seed first: a density spec is checked against it.
+        pairs.sort_by_key(|(k, _)| *k != "seed");
+        for (key, value) in pairs {
+            options.set(key, value).map_err(|why| format!("{} is not valid: {why}", subject(key, value)))?;
+        }
+        Ok(options)
+    }
+
+    /// The generation parameters these options give.
+    pub fn params(&self) -> DensityParams {
+        DensityParams::parse(&self.density, self.seed).unwrap_or_else(|_| DensityParams::terrain(self.seed))
+    }
+
+    /// The scene they describe.
+    pub fn scene(&self) -> SceneOptions {
+        let density = self.params();
+        let layout = RingLayout { radius: self.radius, ..RingLayout::default() };
+        let camera = (self.position.is_some() || self.look.is_some()).then(|| self.camera(&density));
+        SceneOptions { density, layout, camera, world: None }
+    }
+
+    fn camera(&self, density: &DensityParams) -> Camera {
+        let mut camera = start_camera(density, 0.0, 0.0);
+        if let Some(p) = self.position {
+            camera.position = p;
+        }
+        if let Some((yaw, pitch)) = self.look {
+            (camera.yaw, camera.pitch) = (yaw, pitch);
+        }
+        camera
+    }
+}
+
+/// The query string (without `?`) that reproduces a view: its world's generation, the camera
+/// and the view radius. Angles in whole tenths of degrees, positions in tenths of voxels.
+pub fn view_query(params: &DensityParams, camera: &Camera, radius: i32) -> String {
+    let p = camera.position;
+    let spec = params.spec().replace('=', "%3D").replace(',', "%2C").replace(':', "%3A");
+    format!(
+        "seed={}&density={spec}&position={:.1}%2C{:.1}%2C{:.1}&look={:.1}%2C{:.1}&radius={radius}",
+        params.seed,
+        p.x,
+        p.y,
+        p.z,
+        camera.yaw.to_degrees().rem_euclid(360.0),
+        camera.pitch.to_degrees(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn url(query: &str) -> Result<HostOptions, String> {
+        let pairs: Vec<(String, String)> = query
+            .split('&')
+            .filter_map(|kv| kv.split_once('='))
+            .map(|(k, v)| (k.to_string(), v.replace("%3D", "=").replace("%2C", ",").replace("%3A", ":")))
+            .collect();
+        HostOptions::parse(pairs.iter().map(|(k, v)| (k.as_str(), v.as_str())), |k, v| format!("URL parameter `{k}={v}`"))
+    }
+
+    #[test]
+    fn a_view_link_reproduces_the_view() {
+        let params = DensityParams::parse("terrain:caves=0", 42).expect("valid");
+        let camera = Camera { position: DVec3::new(120.25, 64.0, -3000.5), yaw: 1.2, pitch: -0.3, ..Camera::default() };
+        let options = url(&view_query(&params, &camera, 5)).expect("its own link parses");
+        assert_eq!(options.params(), params);
+        assert_eq!(options.radius, 5);
+        let scene = options.scene();
+        let back = scene.camera.expect("a camera");
+        assert!((back.position - camera.position).length() < 0.06, "within a tenth of a voxel: {:?}", back.position);
+        assert!((back.yaw - 1.2).abs() < 0.002 && (back.pitch + 0.3).abs() < 0.002);
+    }
+
+    #[test]
+    fn a_bad_value_is_named_with_what_it_should_be() {
+        let cases = [
+            ("seed=-1", "URL parameter `seed=-1` is not valid: expected a whole number"),
+            ("radius=40", "expected 0 to 16 chunks"),
+            ("position=1,2", "expected three numbers `x,y,z` within ±10000000"),
+            ("position=0,0,1e9", "within ±10000000"),
+            ("look=10,95", "the pitch must be within ±89 degrees"),
+            ("density=blob", "unknown density preset"),
+            ("storage=cloud", "expected `browser` or `none`"),
+            ("panel=maybe", "expected true or false"),
+            ("render-scale=3", "expected `auto` or a scale from 0.25 to 1"),
+            ("colour=red", "URL parameter `colour=red` is not valid: it is not an option (Strata takes seed, density"),
+        ];
+        for (query, expected) in cases {
+            let e = url(query).expect_err(query);
+            assert!(e.contains(expected), "{query}: {e}");
+            assert!(!e.contains('\n'), "{e}");
+        }
+        let ok = url("density=sphere:radius=20&seed=3&render-scale=0.5&panel=false&storage=browser").expect("valid");
+        assert_eq!((ok.seed, ok.render_scale, ok.panel, ok.keep), (3, RenderScale::Fixed(0.5), false, Keep::Browser));
+    }
+}

@@ -1,0 +1,269 @@
+//! The handle a page holds on one instance: camera, generation, brush, scripted strokes,
+//! screenshots, saving and loading, and `destroy()`. Methods that act on the next frame return
+//! promises; bad input rejects (or throws) with one sentence and changes nothing.
+
+use crate::report::Reporter;
+use js_sys::{Promise, Uint8Array};
+use strata::app::{Command, Reply, Screenshot, StrataApp};
+use strata::density::params::DensityParams;
+use strata::edit::brush::{Brush, BrushMode, BrushShape};
+use strata::edit::script::{self, ScriptedStroke};
+use strata::options;
+use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
+
+/// Adds the canvas an instance draws on, filling `element`.
+pub fn add_canvas(element: &web_sys::HtmlElement) -> Result<web_sys::HtmlCanvasElement, String> {
+    let document = element.owner_document().ok_or("the element is not in a document")?;
+    let canvas: web_sys::HtmlCanvasElement =
+        document.create_element("canvas").ok().and_then(|c| c.dyn_into().ok()).ok_or("a canvas could not be made")?;
+    let style = canvas.style();
+    for (k, v) in [("display", "block"), ("width", "100%"), ("height", "100%"), ("outline", "none"), ("touch-action", "none")] {
+        let _ = style.set_property(k, v);
+    }
+    canvas.set_class_name("strata-canvas");
+    element.append_child(&canvas).map_err(|_| "the canvas could not be added to the element")?;
+    Ok(canvas)
+}
+
+/// While the mouse is captured (pointer lock, asked for by a click on the view and released
+/// by Esc), its movement looks around and the brush works at the centre.
+fn follow_captured_mouse(runner: &eframe::WebRunner, canvas: &web_sys::HtmlCanvasElement) -> Result<(), JsValue> {
+    let document = canvas.owner_document().ok_or("the canvas is not in a document")?;
+    let locked = {
+        let (document, canvas) = (document.clone(), canvas.clone());
+        move || document.pointer_lock_element().is_some_and(|e| e == **canvas)
+    };
+    let is_locked = locked.clone();
+    runner.add_event_listener(&document, "pointerlockchange", move |_: web_sys::Event, runner| {
+        runner.app_mut::<StrataApp>().set_pointer_locked(is_locked());
+    })?;
+    runner.add_event_listener(&document, "mousemove", move |e: web_sys::MouseEvent, runner| {
+        if locked() {
+            runner.app_mut::<StrataApp>().look(e.movement_x() as f32, e.movement_y() as f32);
+        }
+    })?;
+    Ok(())
+}
+
+/// One running instance.
+#[wasm_bindgen]
+pub struct Handle {
+    runner: Option<eframe::WebRunner>,
+    canvas: web_sys::HtmlCanvasElement,
+    report: Reporter,
+}
+
+/// A promise and the reply that settles it; `finish` turns the app's answer into its value.
+fn promise<T: 'static>(finish: impl FnOnce(T) -> Result<JsValue, String> + 'static) -> (Promise, Reply<T>) {
+    let mut settle = None;
+    let promise = Promise::new(&mut |resolve, reject| settle = Some((resolve, reject)));
+    let Some((resolve, reject)) = settle else {
+        return (promise, Box::new(|_| {}));
+    };
+    let reply: Reply<T> = Box::new(move |answer| {
+        let _ = match answer.and_then(finish) {
+            Ok(v) => resolve.call1(&JsValue::NULL, &v),
+            Err(e) => reject.call1(&JsValue::NULL, &js_sys::Error::new(&e)),
+        };
+    });
+    (promise, reply)
+}
+
+fn rejected(message: &str) -> Promise {
+    Promise::reject(&js_sys::Error::new(message))
+}
+
+/// A field of an options object, as text (numbers and lists of numbers too).
+fn field(object: &JsValue, key: &str) -> Option<String> {
+    let v = js_sys::Reflect::get(object, &key.into()).ok().filter(|v| !v.is_undefined() && !v.is_null())?;
+    if js_sys::Array::is_array(&v) {
+        let items: Vec<String> = js_sys::Array::from(&v).iter().map(|i| i.as_f64().map_or_else(|| "?".into(), |n| n.to_string())).collect();
+        return Some(items.join(","));
+    }
+    v.as_string().or_else(|| v.as_f64().map(|n| n.to_string()))
+}
+
+/// A brush given in part; the rest is the default brush.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BrushOptions {
+    mode: Option<BrushMode>,
+    shape: Option<BrushShape>,
+    radius: Option<f32>,
+    strength: Option<f32>,
+}
+
+impl Handle {
+    pub fn new(runner: eframe::WebRunner, canvas: web_sys::HtmlCanvasElement, report: Reporter) -> Result<Self, String> {
+        follow_captured_mouse(&runner, &canvas).map_err(|_| "the mouse could not be listened to".to_string())?;
+        Ok(Self { runner: Some(runner), canvas, report })
+    }
+
+    /// Hands a command to the app for its next frame.
+    fn send(&self, command: Command) -> Result<(), String> {
+        let runner = self.runner.as_ref().ok_or("this Strata instance was destroyed")?;
+        let mut app = runner.app_mut::<StrataApp>().ok_or("this Strata instance stopped after an error")?;
+        app.command(command);
+        Ok(())
+    }
+
+    fn ask<T: 'static>(
+        &self,
+        command: impl FnOnce(Reply<T>) -> Command,
+        finish: impl FnOnce(T) -> Result<JsValue, String> + 'static,
+    ) -> Promise {
+        let (promise, reply) = promise(finish);
+        match self.send(command(reply)) {
+            Ok(()) => promise,
+            Err(e) => rejected(&e),
+        }
+    }
+}
+
+#[wasm_bindgen]
+impl Handle {
+    /// Stops the instance: frees its GPU resources and listeners and removes its canvas.
+    /// Other instances on the page go on.
+    pub fn destroy(&mut self) {
+        if let Some(runner) = self.runner.take() {
+            runner.destroy();
+            self.canvas.remove();
+            let _ = self.report.element().set_attribute("data-strata-destroyed", "true");
+        }
+    }
+
+    /// Moves the camera: `{ position: [x, y, z] or "x,y,z", look: [yaw, pitch] or "yaw,pitch" }`
+    /// (degrees; either may be left out). Throws on a bad value.
+    #[wasm_bindgen(js_name = setCamera)]
+    pub fn set_camera(&self, camera: JsValue) -> Result<(), JsValue> {
+        let stats = self.report.stats();
+        let mut c = strata::render::Camera {
+            position: glam::DVec3::from_array(stats.position),
+            yaw: stats.yaw.to_radians(),
+            pitch: stats.pitch.to_radians(),
+            ..Default::default()
+        };
+        if let Some(p) = field(&camera, "position") {
+            c.position = options::position(&p).map_err(|why| bad(&format!("camera position `{p}` is not valid: {why}")))?;
+        }
+        if let Some(l) = field(&camera, "look") {
+            (c.yaw, c.pitch) = options::look(&l).map_err(|why| bad(&format!("camera look `{l}` is not valid: {why}")))?;
+        }
+        self.send(Command::Camera(c)).map_err(|e| bad(&e))
+    }
+
+    /// New generation parameters, `{ seed, density }`; rejects once the world has edits.
+    #[wasm_bindgen(js_name = setParams)]
+    pub fn set_params(&self, params: JsValue) -> Promise {
+        let seed = match field(&params, "seed").map(|s| options::seed(&s)).transpose() {
+            Ok(s) => s.unwrap_or(7),
+            Err(why) => return rejected(&format!("seed is not valid: {why}")),
+        };
+        let spec = field(&params, "density").unwrap_or_else(|| "terrain".into());
+        match DensityParams::parse(&spec, seed) {
+            Ok(p) => self.ask(|reply| Command::Params(p, reply), |()| Ok(JsValue::UNDEFINED)),
+            Err(e) => rejected(&e.to_string()),
+        }
+    }
+
+    /// Chooses the brush: `{ mode: "raise" | "dig" | "smooth" | "flatten", shape: "sphere" |
+    /// "cube", radius, strength }` (left-out fields take the defaults).
+    #[wasm_bindgen(js_name = setBrush)]
+    pub fn set_brush(&self, brush: JsValue) -> Result<(), JsValue> {
+        let given: BrushOptions = serde_wasm_bindgen::from_value(brush).map_err(|e| bad(&format!("the brush is not valid: {e}")))?;
+        let d = Brush::default();
+        let b = Brush {
+            mode: given.mode.unwrap_or(d.mode),
+            shape: given.shape.unwrap_or(d.shape),
+            radius: given.radius.unwrap_or(d.radius),
+            strength: given.strength.unwrap_or(d.strength),
+        };
+        if let Some(why) = b.problem() {
+            return Err(bad(&format!("the brush is not valid: it needs {why}")));
+        }
+        self.send(Command::Brush(b)).map_err(|e| bad(&e))
+    }
+
+    /// Applies scripted strokes (the same list as `strata --edits`); resolves once they show.
+    #[wasm_bindgen(js_name = applyStrokes)]
+    pub fn apply_strokes(&self, strokes: JsValue) -> Promise {
+        let strokes: Vec<ScriptedStroke> = match serde_wasm_bindgen::from_value(strokes) {
+            Ok(s) => s,
+            Err(e) => return rejected(&format!("the strokes are not a valid list of strokes: {e}")),
+        };
+        if let Err((index, why)) = script::check(&strokes) {
+            return rejected(&format!("stroke {index} is not valid: it needs {why}"));
+        }
+        self.ask(|reply| Command::Strokes(strokes, reply), |()| Ok(JsValue::UNDEFINED))
+    }
+
+    /// The next frame's terrain view as a PNG `Blob`.
+    pub fn screenshot(&self) -> Promise {
+        self.ask(Command::Screenshot, |shot: Screenshot| png(&shot).map_err(|_| "the screenshot could not be encoded".to_string()))
+    }
+
+    /// The world as a `.strata` file's bytes, in a `Blob` (every edit included).
+    pub fn save(&self) -> Promise {
+        self.ask(Command::Save, |bytes: Vec<u8>| blob(&bytes).map_err(|_| "the world could not be packed into a Blob".to_string()))
+    }
+
+    /// Opens a world file (a `Blob`, an `ArrayBuffer` or a `Uint8Array`) in place of the world.
+    pub fn load(&self, file: JsValue) -> Promise {
+        let bytes = if let Some(b) = file.dyn_ref::<web_sys::Blob>() {
+            b.array_buffer()
+        } else if file.is_instance_of::<js_sys::ArrayBuffer>() || file.is_instance_of::<Uint8Array>() {
+            Promise::resolve(&file)
+        } else {
+            return rejected("load takes a Blob, an ArrayBuffer or a Uint8Array holding a .strata file");
+        };
+        let this = self.runner.clone();
+        let future = async move {
+            let buffer = wasm_bindgen_futures::JsFuture::from(bytes).await.map_err(|_| bad("the file could not be read"))?;
+            let bytes = Uint8Array::new(&buffer).to_vec();
+            let runner = this.ok_or_else(|| bad("this Strata instance was destroyed"))?;
+            let (promise, reply) = promise(|()| Ok(JsValue::UNDEFINED));
+            runner
+                .app_mut::<StrataApp>()
+                .ok_or_else(|| bad("this Strata instance stopped after an error"))?
+                .command(Command::Open(bytes, reply));
+            wasm_bindgen_futures::JsFuture::from(promise).await
+        };
+        wasm_bindgen_futures::future_to_promise(future)
+    }
+
+    /// The query string (without `?`) of a link that reproduces this view.
+    #[wasm_bindgen(js_name = viewQuery)]
+    pub fn view_query(&self) -> Result<String, JsValue> {
+        let runner = self.runner.as_ref().ok_or_else(|| bad("this Strata instance was destroyed"))?;
+        let app = runner.app_mut::<StrataApp>().ok_or_else(|| bad("this Strata instance stopped after an error"))?;
+        Ok(app.view_query())
+    }
+
+    /// The latest figures (as the `stats` event carries them).
+    pub fn stats(&self) -> JsValue {
+        serde_wasm_bindgen::to_value(&self.report.stats()).unwrap_or(JsValue::NULL)
+    }
+}
+
+fn bad(message: &str) -> JsValue {
+    js_sys::Error::new(message).into()
+}
+
+fn blob(bytes: &[u8]) -> Result<JsValue, JsValue> {
+    let parts = js_sys::Array::of1(&Uint8Array::from(bytes));
+    let options = web_sys::BlobPropertyBag::new();
+    options.set_type("application/octet-stream");
+    Ok(web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options)?.into())
+}
+
+/// Encodes RGBA rows as a PNG `Blob` with the browser's own encoder.
+fn png(shot: &Screenshot) -> Result<JsValue, JsValue> {
+    let data = web_sys::ImageData::new_with_u8_clamped_array_and_sh(wasm_bindgen::Clamped(&shot.rgba), shot.width, shot.height)?;
+    let canvas = web_sys::OffscreenCanvas::new(shot.width, shot.height)?;
+    let context: web_sys::OffscreenCanvasRenderingContext2d = canvas.get_context("2d")?.ok_or_else(|| bad("no 2D context"))?.dyn_into()?;
+    context.put_image_data(&data, 0.0, 0.0)?;
+    let options = web_sys::ImageEncodeOptions::new();
+    options.set_type("image/png");
+    Ok(canvas.convert_to_blob_with_options(&options)?.into())
+}

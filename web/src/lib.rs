@@ -1,0 +1,165 @@
+//! Strata in the browser. `mount(element, options)` starts an instance inside any element of
+//! any page and resolves to its `Handle`; `mountPage(element)` is Strata's own page (URL
+//! parameters, worlds kept in the browser's storage). Each instance reports through DOM events
+//! on its element (`progress`, `ready`, `stats`, `edit`, `error`) and mirrors its state in
+//! `data-strata-*` attributes there; nothing is global or tied to an element id.
+//! `web/strata.js` wraps this module for pages, with the `<strata-terrain>` element.
+#![cfg(target_arch = "wasm32")]
+
+mod handle;
+mod report;
+
+use handle::Handle;
+use report::Reporter;
+use strata::app::{Hosting, StrataApp, wgpu_options};
+use strata::options::{HostOptions, Keep};
+use strata::save::browser::{self, BrowserStorage};
+use strata::save::{HostStorage, SavedMarks, WorldStorage};
+use strata::scene::SceneOptions;
+use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
+
+const WHERE_IT_WORKS: &str = "Use a recent Chrome or Edge (113 or later), Safari 26, or Firefox 141 \
+    on Windows; on Linux, start Chromium with --enable-unsafe-webgpu --ignore-gpu-blocklist.";
+
+#[wasm_bindgen(start)]
+fn start() {
+    console_error_panic_hook::set_once();
+    let _ = console_log::init_with_level(log::Level::Info);
+}
+
+/// Starts Strata inside `element` (a canvas is added to it). `options` is a plain object with
+/// any of `seed`, `density`, `radius`, `position`, `look`, `storage`, `panel` and
+/// `render-scale` (strings, numbers, booleans or arrays of numbers). Rejects with one sentence,
+/// also sent as an `error` event on the element.
+#[wasm_bindgen]
+pub async fn mount(element: web_sys::HtmlElement, options: JsValue) -> Result<Handle, JsValue> {
+    let report = Reporter::new(element.clone());
+    let parsed = option_pairs(&options)
+        .and_then(|pairs| HostOptions::parse(pairs.iter().map(|(k, v)| (k.as_str(), v.as_str())), |k, v| format!("option `{k}: {v}`")));
+    match parsed {
+        Ok(host) => launch(element, host, false, report).await,
+        Err(e) => Err(report.fail(&e)),
+    }
+}
+
+/// Strata's own page: the URL's parameters, and the world saved last in this browser.
+#[wasm_bindgen(js_name = mountPage)]
+pub async fn mount_page(element: web_sys::HtmlElement) -> Result<Handle, JsValue> {
+    let report = Reporter::new(element.clone());
+    let search = web_sys::window().and_then(|w| w.location().search().ok()).unwrap_or_default();
+    let Ok(params) = web_sys::UrlSearchParams::new_with_str(&search) else {
+        return Err(report.fail("the page address could not be read"));
+    };
+    let mut pairs = vec![("storage".to_string(), "browser".to_string())];
+    for key in js_sys::Array::from(&params.keys().into()).iter().filter_map(|k| k.as_string()) {
+        let value = params.get(&key).unwrap_or_default();
+        pairs.push((key, value));
+    }
+    let url_sets_world = pairs.iter().any(|(k, _)| k == "seed" || k == "density");
+    match HostOptions::parse(pairs.iter().map(|(k, v)| (k.as_str(), v.as_str())), |k, v| format!("URL parameter `{k}={v}`")) {
+        Ok(host) => launch(element, host, url_sets_world, report).await,
+        Err(e) => Err(report.fail(&e)),
+    }
+}
+
+/// An options object as `(key, text)` pairs: numbers and booleans as text, arrays of numbers
+/// joined with commas (`position: [0, 60, 0]`).
+fn option_pairs(options: &JsValue) -> Result<Vec<(String, String)>, String> {
+    if options.is_undefined() || options.is_null() {
+        return Ok(Vec::new());
+    }
+    if !options.is_object() || options.is_function() || js_sys::Array::is_array(options) {
+        return Err("the options must be a plain object, e.g. { seed: 7, radius: 6 }".into());
+    }
+    let entries = js_sys::Object::entries(options.unchecked_ref());
+    let mut pairs = Vec::new();
+    for entry in entries.iter() {
+        let entry = js_sys::Array::from(&entry);
+        let key = entry.get(0).as_string().unwrap_or_default();
+        let value = entry.get(1);
+        let text = if let Some(s) = value.as_string() {
+            s
+        } else if let Some(n) = value.as_f64() {
+            n.to_string()
+        } else if let Some(b) = value.as_bool() {
+            b.to_string()
+        } else if js_sys::Array::is_array(&value) {
+            let items = js_sys::Array::from(&value);
+            let numbers: Option<Vec<String>> = items.iter().map(|v| v.as_f64().map(|n| n.to_string())).collect();
+            numbers.ok_or_else(|| format!("option `{key}` is not valid: expected a list of numbers"))?.join(",")
+        } else {
+            return Err(format!("option `{key}` is not valid: expected a string, a number or a list of numbers"));
+        };
+        pairs.push((key, text));
+    }
+    Ok(pairs)
+}
+
+/// Whether the browser has WebGPU and will hand out an adapter; `Err` says which is missing.
+async fn check_webgpu() -> Result<(), String> {
+    use js_sys::{Function, Promise, Reflect};
+    let navigator = web_sys::window().ok_or("no browser window is available")?.navigator();
+    let gpu = Reflect::get(&navigator, &"gpu".into()).unwrap_or(JsValue::UNDEFINED);
+    if gpu.is_undefined() || gpu.is_null() {
+        return Err(format!("Strata needs WebGPU, and this browser does not offer it. {WHERE_IT_WORKS}"));
+    }
+    let no_adapter = || {
+        format!(
+            "Strata needs WebGPU, and this browser has it but offered no GPU adapter (WebGPU may be switched off for this GPU, or hardware acceleration disabled). {WHERE_IT_WORKS}"
+        )
+    };
+    let request = Reflect::get(&gpu, &"requestAdapter".into()).ok().and_then(|f| f.dyn_into::<Function>().ok()).ok_or_else(no_adapter)?;
+    let promise = request.call0(&gpu).ok().and_then(|p| p.dyn_into::<Promise>().ok()).ok_or_else(no_adapter)?;
+    let adapter = wasm_bindgen_futures::JsFuture::from(promise).await.map_err(|_| no_adapter())?;
+    if adapter.is_null() || adapter.is_undefined() {
+        return Err(no_adapter());
+    }
+    Ok(())
+}
+
+/// The world the page opens, and its storage: the world saved last in this browser, unless the
+/// URL asks for other generation parameters (then a new world with those).
+async fn browser_storage(options: &mut SceneOptions, url_sets_world: bool) -> BrowserStorage {
+    let db = match browser::open_database().await {
+        Ok(db) => db,
+        Err(e) => return BrowserStorage::new(None, None, None, SavedMarks::default(), Some(e)),
+    };
+    match browser::restore(&db).await {
+        Some(Ok((id, name, file))) if !url_sets_world || file.header.params == options.density => {
+            let marks = SavedMarks::of_file(&file);
+            options.density = file.header.params;
+            // A camera in the URL wins over the saved one.
+            options.world = Some(file);
+            BrowserStorage::new(Some(db), Some(id), Some(name), marks, None)
+        }
+        Some(Err(e)) => BrowserStorage::new(Some(db), None, None, SavedMarks::default(), Some(format!("{e}; a new world was started"))),
+        _ => BrowserStorage::new(Some(db), None, None, SavedMarks::default(), None),
+    }
+}
+
+async fn launch(element: web_sys::HtmlElement, host: HostOptions, url_sets_world: bool, report: Reporter) -> Result<Handle, JsValue> {
+    if let Err(e) = check_webgpu().await {
+        return Err(report.fail(&e));
+    }
+    let mut scene = host.scene();
+    let storage: Box<dyn WorldStorage> = match host.keep {
+        Keep::Browser => Box::new(browser_storage(&mut scene, url_sets_world).await),
+        Keep::Host => Box::new(HostStorage::default()),
+    };
+    let canvas = match handle::add_canvas(&element) {
+        Ok(c) => c,
+        Err(e) => return Err(report.fail(&e)),
+    };
+    let hosting = Hosting { panel: host.panel, render_scale: host.render_scale, sink: Some(report.sink()) };
+    let runner = eframe::WebRunner::new();
+    let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
+    let started =
+        runner.start(canvas.clone(), web_options, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &scene, storage, hosting)?)))).await;
+    if let Err(e) = started {
+        canvas.remove();
+        let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
+        return Err(report.fail(&format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")));
+    }
+    Handle::new(runner, canvas, report).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
+}

@@ -1,0 +1,249 @@
+// Strata for any page: `mount(element, options)` starts an infinite, editable terrain inside
+// an element and resolves to its handle; `<strata-terrain seed="7" radius="6">` does the same
+// declaratively. One script tag loads it:
+//
+//   <script type="module" src="https://…/strata.js"></script>
+//   <strata-terrain seed="7" radius="4" style="height: 400px"></strata-terrain>
+//
+// Events on the element: `progress` (detail.phase "download", then "build"), `ready`, `stats`,
+// `edit`, `error` (detail.message, one sentence). Works under a strict Content-Security-Policy
+// (`script-src 'self' 'wasm-unsafe-eval'`): no inline script, no eval, styles set through CSSOM.
+
+import init, * as wasm from './strata-web.js';
+
+const downloads = new Set();
+let loading;
+
+/** Downloads and starts the WebAssembly once for the page, reporting its progress. */
+function load() {
+  loading ??= (async () => {
+    const url = new URL('./strata-web_bg.wasm', import.meta.url);
+    const response = await fetch(url);
+    if (!response.ok) {
+      throw new Error(`Strata's WebAssembly could not be downloaded (${response.status} ${response.statusText}); check that strata-web_bg.wasm and strata-web.js are served beside strata.js.`);
+    }
+    const total = Number(response.headers.get('content-length')) || 0;
+    let loaded = 0;
+    const counted = new TransformStream({
+      transform(chunk, controller) {
+        loaded += chunk.byteLength;
+        for (const report of downloads) report(loaded, total);
+        controller.enqueue(chunk);
+      },
+    });
+    const body = response.body ? response.body.pipeThrough(counted) : await response.arrayBuffer();
+    await init({ module_or_path: new Response(body, { headers: { 'content-type': 'application/wasm' } }) });
+  })();
+  return loading;
+}
+
+function style(element, properties) {
+  for (const [k, v] of Object.entries(properties)) element.style.setProperty(k, v);
+}
+
+/** The loading bar and the message box an instance shows over its canvas. */
+function overlay(element) {
+  if (getComputedStyle(element).position === 'static') style(element, { position: 'relative' });
+  const box = document.createElement('div');
+  box.className = 'strata-overlay';
+  style(box, {
+    position: 'absolute', inset: '0', display: 'flex', 'flex-direction': 'column', 'align-items': 'center',
+    'justify-content': 'center', gap: '0.6em', 'pointer-events': 'none', font: '15px system-ui, sans-serif',
+    color: '#e8edf2', 'text-shadow': '0 1px 3px #000a',
+  });
+  const label = document.createElement('div');
+  label.className = 'strata-progress-label';
+  label.textContent = 'Downloading Strata…';
+  const bar = document.createElement('progress');
+  bar.className = 'strata-progress';
+  bar.max = 1;
+  bar.value = 0;
+  style(bar, { height: '0.6em' });
+  const message = document.createElement('div');
+  message.className = 'strata-message';
+  message.setAttribute('role', 'alert');
+  style(message, {
+    display: 'none', 'max-width': '34em', margin: '1em', padding: '1.2em 1.6em', 'border-radius': '10px',
+    background: '#f6efe4', color: '#2a1d12', 'text-shadow': 'none', 'line-height': '1.5', 'pointer-events': 'auto',
+    'box-shadow': '0 8px 30px #0006',
+  });
+  const card = document.createElement('div');
+  card.className = 'strata-progress-card';
+  style(card, {
+    display: 'flex', 'flex-direction': 'column', 'align-items': 'center', gap: '0.6em', padding: '0.9em 1.4em',
+    'border-radius': '10px', background: '#101820b3', width: 'min(24em, 80%)',
+  });
+  style(bar, { width: '100%' });
+  card.append(label, bar);
+  box.append(card, message);
+  element.append(box);
+
+  const show = (fraction, text) => {
+    bar.value = Math.max(bar.value, Math.min(1, fraction));
+    label.textContent = text;
+  };
+  const listeners = {
+    progress: ({ detail }) => {
+      if (detail.phase === 'download') {
+        const part = detail.total ? detail.loaded / detail.total : 0;
+        show(0.3 * part, `Downloading Strata… ${(detail.loaded / 1e6).toFixed(1)} MB`);
+      } else {
+        const all = detail.chunks + detail.queued;
+        show(0.3 + 0.7 * (all ? detail.chunks / all : 0), `Building the terrain… ${detail.chunks} of ${all} chunks`);
+      }
+    },
+    ready: () => style(box, { display: 'none' }),
+    error: ({ detail }) => {
+      style(box, { display: 'flex' });
+      style(card, { display: 'none' });
+      message.textContent = detail.message;
+      style(message, { display: 'block' });
+      if (/device was lost/.test(detail.message)) {
+        const reload = document.createElement('button');
+        reload.textContent = 'Reload';
+        reload.addEventListener('click', () => location.reload());
+        message.append(document.createElement('br'), reload);
+      }
+    },
+  };
+  for (const [name, f] of Object.entries(listeners)) element.addEventListener(name, f);
+  return () => {
+    for (const [name, f] of Object.entries(listeners)) element.removeEventListener(name, f);
+    box.remove();
+  };
+}
+
+function fail(element, message) {
+  element.setAttribute('data-strata-error', message);
+  element.dispatchEvent(new CustomEvent('error', { detail: { message } }));
+  return new Error(message);
+}
+
+async function start(element, begin) {
+  if (!(element instanceof HTMLElement)) throw new TypeError('Strata needs an element to draw in, e.g. mount(document.querySelector("#terrain"))');
+  const removeOverlay = overlay(element);
+  const report = (loaded, total) => element.dispatchEvent(new CustomEvent('progress', { detail: { phase: 'download', loaded, total } }));
+  downloads.add(report);
+  try {
+    await load();
+  } catch (e) {
+    throw fail(element, e.message);
+  } finally {
+    downloads.delete(report);
+  }
+  const handle = await begin();
+  const destroy = handle.destroy.bind(handle);
+  handle.destroy = () => {
+    removeOverlay();
+    destroy();
+  };
+  return handle;
+}
+
+/**
+ * Starts Strata inside `element`. Options (all optional): seed, density ("terrain",
+ * "sphere:radius=20", …), radius (chunks, 0–16), position ([x, y, z]), look ([yaw, pitch] in
+ * degrees), storage ("none", or "browser" to keep the world in this browser), panel (false
+ * hides the side panel), "render-scale" ("auto" or 0.25–1). A bad option rejects with one
+ * sentence and sends an `error` event.
+ */
+export function mount(element, options = {}) {
+  return start(element, () => wasm.mount(element, options));
+}
+
+/** Strata's own page: URL parameters, and the world kept in this browser. */
+export function mountPage(element) {
+  return start(element, () => wasm.mountPage(element));
+}
+
+const ATTRIBUTES = ['seed', 'density', 'radius', 'position', 'look', 'storage', 'panel', 'render-scale'];
+
+/** `<strata-terrain>`: its attributes are `mount`'s options, reflected as properties. */
+export class StrataTerrain extends HTMLElement {
+  static observedAttributes = ATTRIBUTES;
+  #handle = null;
+  #mounting = null;
+  #restart = false;
+
+  /** The instance's handle once it runs (see `mount`), else null. */
+  get handle() {
+    return this.#handle;
+  }
+
+  /** Resolves to the handle once the instance runs (null if it could not start). */
+  get started() {
+    return this.#mounting ?? Promise.resolve(null);
+  }
+
+  connectedCallback() {
+    if (getComputedStyle(this).display === 'inline') style(this, { display: 'block' });
+    this.#start();
+  }
+
+  disconnectedCallback() {
+    this.#stop();
+  }
+
+  attributeChangedCallback(name, old, value) {
+    if (!this.#mounting || old === value) return;
+    if (this.#handle && (name === 'position' || name === 'look') && value !== null) {
+      try {
+        this.#handle.setCamera({ [name]: value });
+      } catch (e) {
+        fail(this, e.message);
+      }
+      return;
+    }
+    // Other options make a new instance; several changes in one task make one.
+    if (!this.#restart) {
+      this.#restart = true;
+      queueMicrotask(() => {
+        this.#restart = false;
+        this.#stop();
+        if (this.isConnected) this.#start();
+      });
+    }
+  }
+
+  #start() {
+    const options = {};
+    for (const a of ATTRIBUTES) if (this.hasAttribute(a)) options[a] = this.getAttribute(a);
+    this.removeAttribute('data-strata-error');
+    const mounting = mount(this, options).then(
+      (handle) => {
+        if (this.#mounting !== mounting) {
+          handle.destroy();
+          return null;
+        }
+        this.#handle = handle;
+        return handle;
+      },
+      () => null,
+    );
+    this.#mounting = mounting;
+  }
+
+  #stop() {
+    const mounting = this.#mounting;
+    this.#mounting = null;
+    this.#handle?.destroy();
+    this.#handle = null;
+    // One still starting is destroyed as it arrives (see #start); its overlay goes now.
+    if (mounting) for (const o of this.querySelectorAll(':scope > .strata-overlay')) o.remove();
+  }
+}
+
+for (const a of ATTRIBUTES) {
+  const property = a.replace(/-(\w)/g, (_, c) => c.toUpperCase());
+  Object.defineProperty(StrataTerrain.prototype, property, {
+    get() {
+      return this.getAttribute(a);
+    },
+    set(v) {
+      if (v === null || v === undefined) this.removeAttribute(a);
+      else this.setAttribute(a, Array.isArray(v) ? v.join(',') : String(v));
+    },
+  });
+}
+
+if (!customElements.get('strata-terrain')) customElements.define('strata-terrain', StrataTerrain);

@@ -1,0 +1,157 @@
+// Browser tests of embedding (web/examples/embed.html): two instances on one page, each driven
+// through its handle and heard through its events, under the strict CSP; see harness.mjs.
+
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { writeFile } from 'node:fs/promises';
+import { join } from 'node:path';
+import { artifacts, base, launch, open, pixels, serve, spread } from './harness.mjs';
+
+serve();
+
+const example = () => `${base}examples/embed.html`;
+
+/** Both instances of the example have built their first ring. */
+const bothReady = (page) => page.waitForFunction(() => ['left', 'right'].every((id) => document.getElementById(id)?.dataset.strataReady === 'true'),
+  null, { timeout: 200_000, polling: 250 });
+
+const data = (page, id) => page.evaluate((i) => ({ ...document.getElementById(i).dataset }), id);
+
+/** A handle's screenshot, as a PNG on disk and as pixels. */
+async function shoot(page, browser, which, name) {
+  const b64 = await page.evaluate(async (w) => {
+    const handle = w === 'left' ? await document.getElementById('left').started : await (await import('./embed.js')).rightHandle;
+    const blob = await handle.screenshot();
+    const bytes = new Uint8Array(await blob.arrayBuffer());
+    return [blob.type, btoa(String.fromCharCode(...bytes))];
+  }, which);
+  assert.equal(b64[0], 'image/png');
+  const png = Buffer.from(b64[1], 'base64');
+  await writeFile(join(artifacts, `${name}.png`), png);
+  return pixels(browser, png);
+}
+
+test('two instances render on one page and report progress, then ready, in order', { timeout: 400_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const page = await browser.newPage({ viewport: { width: 1000, height: 600 } });
+    const errors = [];
+    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    await page.addInitScript(() => {
+      window.strataEvents = [];
+      for (const type of ['progress', 'ready', 'stats', 'edit', 'error']) {
+        document.addEventListener(type, (e) => {
+          if (e instanceof CustomEvent) window.strataEvents.push([e.target.id, type, e.detail?.phase ?? '']);
+        }, true);
+      }
+    });
+    await page.goto(example());
+    await bothReady(page);
+    await page.waitForTimeout(1500);
+    await writeFile(join(artifacts, 'embed.png'), await page.screenshot());
+    for (const id of ['left', 'right']) {
+      const shot = await shoot(page, browser, id, `embed-${id}`);
+      assert.ok(spread(shot) > 10, `${id} shows terrain (luminance spread ${spread(shot).toFixed(1)})`);
+      const kinds = (await page.evaluate(() => window.strataEvents)).filter(([target, type]) => target === id && type !== 'stats')
+        .map(([, type, phase]) => `${type}${phase ? `:${phase}` : ''}`);
+      assert.equal(kinds[0], 'progress:download', `${id}: ${kinds.slice(0, 4)}`);
+      const readyAt = kinds.indexOf('ready');
+      assert.ok(readyAt > 0 && kinds.indexOf('progress:build') < readyAt, `${id}: ${kinds.join(' ')}`);
+      assert.ok(kinds.lastIndexOf('progress:build') < readyAt, `${id}: no progress after ready`);
+      assert.ok(!kinds.includes('error'), `${id}: no error event`);
+    }
+    const stats = await page.evaluate(() => window.strataEvents.filter(([, type]) => type === 'stats').length);
+    assert.ok(stats >= 2, 'stats events arrive');
+    assert.deepEqual(errors, [], 'no console errors (CSP violations included)');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('a stroke through one handle changes that instance only, and destroying one leaves the other running', { timeout: 400_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
+    await bothReady(page);
+    const before = { left: await data(page, 'left'), right: await data(page, 'right') };
+    // The same JSON as `strata --edits`: a crater in front of the right instance's camera.
+    await page.evaluate(async () => {
+      const handle = await (await import('./embed.js')).rightHandle;
+      const [x, y, z] = handle.stats().position;
+      await handle.applyStrokes([{ mode: 'dig', centre: [x, y - 30, z + 30], radius: 16, strength: 4, steps: 6 }]);
+    });
+    const after = { left: await data(page, 'left'), right: await data(page, 'right') };
+    assert.notEqual(after.right.strataTriangles, before.right.strataTriangles, 'the stroke changed the right terrain');
+    assert.equal(after.right.strataEdits, '1');
+    assert.equal(after.left.strataTriangles, before.left.strataTriangles, 'the left terrain is untouched');
+    assert.equal(after.left.strataEdits, '0');
+    // The world comes back out of the handle as a .strata file.
+    const saved = await page.evaluate(async () => (await (await (await import('./embed.js')).rightHandle).save()).size);
+    assert.ok(saved > 1000, `the sculpted world saves (${saved} bytes)`);
+
+    // Removing the <strata-terrain> element destroys its instance; the other goes on.
+    await page.click('#remove');
+    await page.waitForFunction(() => !document.getElementById('left'), null, { timeout: 10_000 });
+    const frames = Number((await data(page, 'right')).strataFrames);
+    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 5, frames, { timeout: 60_000 });
+    const right = await shoot(page, browser, 'right', 'embed-right-after-destroy');
+    assert.ok(spread(right) > 10, 'the right instance still renders');
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('bad options and attributes give an error event and a rejected promise, and nothing crashes', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
+    await bothReady(page);
+    const outcome = await page.evaluate(async () => {
+      const { mount } = await import('../strata.js');
+      const tries = [{ radius: 99 }, { seed: 'seven' }, { density: 'cube' }, { colour: 'red' }, { position: [0, 1] }, 'not an object'];
+      const results = [];
+      for (const options of tries) {
+        const div = document.createElement('div');
+        document.body.append(div);
+        const events = [];
+        div.addEventListener('error', (e) => events.push(e.detail.message));
+        const rejected = await mount(div, options).then(() => 'mounted', (e) => e.message);
+        results.push({ rejected, events, canvas: div.querySelector('canvas') !== null });
+        div.remove();
+      }
+      const element = document.createElement('strata-terrain');
+      element.setAttribute('seed', 'minus one');
+      const events = [];
+      element.addEventListener('error', (e) => events.push(e.detail.message));
+      document.body.append(element);
+      await element.started;
+      results.push({ rejected: await element.started, events, canvas: element.querySelector('canvas') !== null });
+      const handle = await (await import('./embed.js')).rightHandle;
+      const strokes = await handle.applyStrokes([{ mode: 'dig', centre: [0, 0, 0], radius: 500 }]).then(() => 'applied', (e) => e.message);
+      const brush = (() => { try { handle.setBrush({ mode: 'explode' }); return 'set'; } catch (e) { return e.message; } })();
+      return { results, strokes, brush };
+    });
+    const expected = ['option `radius: 99` is not valid: expected 0 to 16 chunks', 'option `seed: seven` is not valid', 'unknown density preset `cube`',
+      'option `colour: red` is not valid: it is not an option', 'expected three numbers `x,y,z`', 'the options must be a plain object'];
+    outcome.results.slice(0, expected.length).forEach((r, i) => {
+      assert.ok(r.rejected.includes(expected[i]), `${i}: ${r.rejected}`);
+      assert.deepEqual(r.events, [r.rejected], 'one error event with the same sentence');
+      assert.equal(r.canvas, false, 'no canvas for an instance that did not start');
+      assert.ok(!r.rejected.includes('\n'));
+    });
+    const element = outcome.results.at(-1);
+    assert.equal(element.rejected, null, 'the element did not start');
+    assert.equal(element.events.length, 1);
+    assert.ok(element.events[0].includes('option `seed: minus one` is not valid'), element.events[0]);
+    assert.ok(outcome.strokes.includes('stroke 1 is not valid: it needs a radius from 1 to 32'), outcome.strokes);
+    assert.ok(outcome.brush.includes('the brush is not valid'), outcome.brush);
+    // The instances on the page go on.
+    const frames = Number((await data(page, 'right')).strataFrames);
+    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
+    assert.deepEqual(errors.filter((e) => !e.includes('is not valid') && !e.includes('plain object') && !e.includes('unknown density')), [],
+      'no console errors beyond the refused options, logged once each');
+  } finally {
+    await browser.close();
+  }
+});

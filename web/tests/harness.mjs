@@ -1,0 +1,96 @@
+// What the browser tests share: the Trunk build in dist/ served on 127.0.0.1 under Strata's
+// strict Content-Security-Policy, Debian's Chromium (headed under Xvfb: a headless one shows
+// the WebGPU canvas blank in screenshots), and reading pixels. Screenshots go to target/browser/.
+
+import { before, after } from 'node:test';
+import { createServer } from 'node:http';
+import { readFile, mkdir } from 'node:fs/promises';
+import { extname, join, normalize } from 'node:path';
+import { chromium } from 'playwright-core';
+
+const root = new URL('../..', import.meta.url).pathname;
+const dist = join(root, 'dist');
+export const artifacts = join(root, 'target', 'browser');
+const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css' };
+
+/** The policy a careful host serves Strata under: no inline script, no eval. */
+export const CSP = "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; style-src 'self'; img-src 'self' data: blob:; object-src 'none'; base-uri 'none'";
+
+let server;
+/** The served build's address, e.g. `http://127.0.0.1:40123/`. */
+export let base;
+
+/** Serves dist/ (with the CSP header) for the tests of the calling file. */
+export function serve() {
+  before(async () => {
+    await mkdir(artifacts, { recursive: true });
+    server = createServer(async (req, res) => {
+      const path = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname)).replace(/^(\.\.[/\\])+/, '');
+      const file = join(dist, path.endsWith('/') ? join(path, 'index.html') : path);
+      try {
+        const body = await readFile(file);
+        res.writeHead(200, { 'content-type': types[extname(file)] ?? 'application/octet-stream', 'content-security-policy': CSP });
+        res.end(body);
+      } catch {
+        res.writeHead(404).end('not found');
+      }
+    });
+    await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
+    base = `http://127.0.0.1:${server.address().port}/`;
+  });
+  after(() => server?.close());
+}
+
+const quiet = ['--no-sandbox', '--no-first-run', '--disable-background-networking', '--disable-component-update',
+  '--disable-sync', '--disable-quic', '--disable-default-apps'];
+
+export async function launch(webgpu) {
+  const args = webgpu ? [...quiet, '--enable-unsafe-webgpu', '--ignore-gpu-blocklist'] : quiet;
+  return chromium.launch({ executablePath: '/usr/bin/chromium', headless: !webgpu, args });
+}
+
+/**
+ * Loads `url`, collecting console errors, uncaught exceptions and CSP violations. Unless
+ * `help` is set, the page's help card counts as seen (it would cover the view).
+ */
+export async function open(browser, url, { help = false, viewport = { width: 960, height: 540 } } = {}) {
+  const page = await browser.newPage({ viewport });
+  const errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  await page.addInitScript((seen) => {
+    if (seen) localStorage.setItem('strata.help-seen', 'yes');
+    document.addEventListener('securitypolicyviolation', (e) => console.error(`CSP violation: ${e.violatedDirective} ${e.blockedURI}`));
+  }, !help);
+  await page.goto(url);
+  return { page, errors };
+}
+
+/** Decodes a PNG into RGBA pixels with the browser's own image decoder. */
+export async function pixels(browser, png) {
+  const page = await browser.newPage();
+  const data = await page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = new OffscreenCanvas(img.width, img.height);
+    const g = c.getContext('2d');
+    g.drawImage(img, 0, 0);
+    return { width: img.width, height: img.height, rgba: Array.from(g.getImageData(0, 0, img.width, img.height).data) };
+  }, png.toString('base64'));
+  await page.close();
+  return data;
+}
+
+/** The standard deviation of luminance: a blank canvas is near 0, a rendered scene is not. */
+export function spread({ width, height, rgba }, x0 = 0) {
+  const luma = [];
+  for (let y = 0; y < height; y += 3) {
+    for (let x = x0; x < width; x += 3) {
+      const i = (y * width + x) * 4;
+      luma.push(0.3 * rgba[i] + 0.59 * rgba[i + 1] + 0.11 * rgba[i + 2]);
+    }
+  }
+  const mean = luma.reduce((a, b) => a + b) / luma.length;
+  return Math.sqrt(luma.reduce((a, b) => a + (b - mean) ** 2, 0) / luma.length);
+}
