@@ -6,6 +6,7 @@ use crate::density::params::DensityParams;
 use crate::render::Camera;
 use crate::render::scale::RenderScale;
 use crate::scene::{SceneOptions, start_camera};
+use crate::world::GpuMemory;
 use crate::world::chunk::WORLD_LIMIT;
 use crate::world::ring::RingLayout;
 use glam::DVec3;
@@ -80,6 +81,7 @@ pub struct HostOptions {
     /// The side panel with stats, brush and world controls.
     pub panel: bool,
     pub render_scale: RenderScale,
+    pub memory: GpuMemory,
 }
 
 impl Default for HostOptions {
@@ -93,13 +95,14 @@ impl Default for HostOptions {
             keep: Keep::Host,
             panel: true,
             render_scale: RenderScale::Auto,
+            memory: GpuMemory::Normal,
         }
     }
 }
 
 impl HostOptions {
     /// Every key a host may give.
-    pub const KEYS: [&str; 8] = ["seed", "density", "radius", "position", "look", "storage", "panel", "render-scale"];
+    pub const KEYS: [&str; 9] = ["seed", "density", "radius", "position", "look", "storage", "panel", "render-scale", "memory"];
 
     /// Sets `key` from text; `Err` says what the value should have been.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
@@ -121,6 +124,13 @@ impl HostOptions {
             }
             "panel" => self.panel = switch(value)?,
             "render-scale" => self.render_scale = RenderScale::parse(value)?,
+            "memory" => {
+                self.memory = match value.trim() {
+                    "normal" => GpuMemory::Normal,
+                    "small" => GpuMemory::Small,
+                    _ => return Err("expected `normal` (about 100 MiB of GPU memory) or `small` (about 38 MiB)".into()),
+                }
+            }
             _ => return Err(format!("it is not an option (Strata takes {})", Self::KEYS.join(", "))),
         }
         Ok(())
@@ -149,7 +159,7 @@ impl HostOptions {
         let density = self.params();
         let layout = RingLayout { radius: self.radius, ..RingLayout::default() };
         let camera = (self.position.is_some() || self.look.is_some()).then(|| self.camera(&density));
-        SceneOptions { density, layout, camera, world: None }
+        SceneOptions { density, layout, camera, world: None, memory: self.memory }
     }
 
     fn camera(&self, density: &DensityParams) -> Camera {
@@ -218,6 +228,7 @@ mod tests {
             ("storage=cloud", "expected `browser` or `none`"),
             ("panel=maybe", "expected true or false"),
             ("render-scale=3", "expected `auto` or a scale from 0.25 to 1"),
+            ("memory=lots", "expected `normal`"),
             ("colour=red", "URL parameter `colour=red` is not valid: it is not an option (Strata takes seed, density"),
         ];
         for (query, expected) in cases {
@@ -225,7 +236,8 @@ mod tests {
             assert!(e.contains(expected), "{query}: {e}");
             assert!(!e.contains('\n'), "{e}");
         }
-        let ok = url("density=sphere:radius=20&seed=3&render-scale=0.5&panel=false&storage=browser").expect("valid");
+        let ok = url("density=sphere:radius=20&seed=3&render-scale=0.5&panel=false&storage=browser&memory=small").expect("valid");
         assert_eq!((ok.seed, ok.render_scale, ok.panel, ok.keep), (3, RenderScale::Fixed(0.5), false, Keep::Browser));
+        assert_eq!(ok.scene().memory, GpuMemory::Small);
     }
 }

@@ -6,7 +6,7 @@ use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
 use crate::save::format::WorldFile;
-use crate::world::World;
+use crate::world::{GpuMemory, World};
 use crate::world::chunk::CHUNK_CELLS;
 use crate::world::ring::RingLayout;
 use glam::DVec3;
@@ -20,11 +20,12 @@ pub struct SceneOptions {
     pub camera: Option<Camera>,
     /// A saved world to show: its parameters and edits replace `density`.
     pub world: Option<WorldFile>,
+    pub memory: GpuMemory,
 }
 
 impl Default for SceneOptions {
     fn default() -> Self {
-        Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None, world: None }
+        Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None, world: None, memory: GpuMemory::Normal }
     }
 }
 
@@ -45,7 +46,7 @@ impl Scene {
     pub fn new(gpu: &Gpu, options: &SceneOptions) -> Self {
         let saved = options.world.as_ref().map(|w| w.header.camera.camera());
         let camera = options.camera.or(saved).unwrap_or_else(|| start_camera(&options.density, 0.0, 0.0));
-        let mut world = World::new(gpu, options.density, options.layout);
+        let mut world = World::with_memory(gpu, options.density, options.layout, options.memory);
         if let Some(file) = &options.world {
             crate::save::open(&mut world, gpu, file.clone());
         }

@@ -109,3 +109,39 @@ fn a_far_teleport_refills_progressively_nearest_first() {
     }
     assert!(world.built().all(|c| (c.coord.0 - target).abs().max_element() <= 3), "nothing from the old place is left");
 }
+
+#[test]
+fn a_small_gpu_memory_world_builds_and_sculpts_the_same_terrain_in_well_under_half_the_memory() {
+    use strata::edit::brush::{BrushMode, BrushShape};
+    use strata::edit::script::ScriptedStroke;
+    use strata::world::GpuMemory;
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(9);
+    let at = centre_of(IVec3::ZERO);
+    // The largest brush, so its dab touches as many chunks as a dab can.
+    let dig = ScriptedStroke {
+        mode: BrushMode::Dig,
+        shape: BrushShape::Cube,
+        centre: [0.0, 10.0, 0.0],
+        radius: 32.0,
+        strength: 4.0,
+        steps: 3,
+        normal: None,
+    };
+    let mut worlds = [GpuMemory::Normal, GpuMemory::Small].map(|memory| {
+        let mut w = World::with_memory(&gpu, params, LAYOUT, memory);
+        w.build_all(&gpu, at).unwrap();
+        w.apply_strokes(&gpu, std::slice::from_ref(&dig)).unwrap();
+        w.build_all(&gpu, at).unwrap();
+        w
+    });
+    let [normal, small] = &mut worlds;
+    let fixed = |w: &World| w.memory().scratch + w.memory().density_cache;
+    assert!(fixed(small) * 5 < fixed(normal) * 2, "small {} vs normal {} bytes", fixed(small), fixed(normal));
+    assert!(fixed(small) < 40 << 20, "the small world's fixed buffers stay under 40 MiB ({} bytes)", fixed(small));
+    let (a, b) = (common::world_meshes(&gpu, normal), common::world_meshes(&gpu, small));
+    assert_eq!(a.len(), b.len());
+    for (coord, mesh) in &a {
+        assert_eq!(mesh.indices, b[coord].indices, "chunk {coord:?} meshes the same");
+    }
+}

@@ -144,8 +144,9 @@ async function start(element, begin) {
  * Starts Strata inside `element`. Options (all optional): seed, density ("terrain",
  * "sphere:radius=20", …), radius (chunks, 0–16), position ([x, y, z]), look ([yaw, pitch] in
  * degrees), storage ("none", or "browser" to keep the world in this browser), panel (false
- * hides the side panel), "render-scale" ("auto" or 0.25–1). A bad option rejects with one
- * sentence and sends an `error` event.
+ * hides the side panel), "render-scale" ("auto" or 0.25–1), memory ("normal", about 100 MiB of
+ * GPU memory, or "small", about 38 MiB). A bad option rejects with one sentence and sends an
+ * `error` event.
  */
 export function mount(element, options = {}) {
   return start(element, () => wasm.mount(element, options));
@@ -156,7 +157,7 @@ export function mountPage(element) {
   return start(element, () => wasm.mountPage(element));
 }
 
-const ATTRIBUTES = ['seed', 'density', 'radius', 'position', 'look', 'storage', 'panel', 'render-scale'];
+const ATTRIBUTES = ['seed', 'density', 'radius', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory'];
 
 /** `<strata-terrain>`: its attributes are `mount`'s options, reflected as properties. */
 export class StrataTerrain extends HTMLElement {

@@ -255,7 +255,7 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
     let strokes = args.edits.as_deref().map(strokes::load).transpose()?;
     let layout = RingLayout { radius: args.radius, ..RingLayout::default() };
     let gpu = Gpu::headless(false)?;
-    let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera), world: file });
+    let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera), world: file, ..SceneOptions::default() });
     if let Some(strokes) = &strokes {
         scene.world.apply_strokes(&gpu, strokes)?;
     }

@@ -26,7 +26,7 @@ struct Entry {
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
-#[error("all {CACHE_SLOTS} density cache slots are in use; edits wait for their saves to finish")]
+#[error("every slot of the density cache is in use; edits wait for their saves to finish")]
 pub struct CacheFull;
 
 /// What a chunk leaving the cache needs.
@@ -183,6 +183,11 @@ impl SlotMap {
             self.entries.iter().flatten().filter(|e| e.dirty && e.evicting.is_none() && e.used < self.tick).copied().collect();
         dirty.sort_by_key(|e| e.used);
         dirty.into_iter().take(n).map(|e| e.coord).collect()
+    }
+
+    /// How many chunks it holds at most.
+    pub fn capacity(&self) -> u32 {
+        self.entries.len() as u32
     }
 
     /// Resident chunks.

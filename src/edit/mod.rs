@@ -38,6 +38,9 @@ use wgpu::util::DeviceExt;
 /// The most chunks one dab touches: a box of at most 66 samples spans at most 4 chunks a side.
 /// Every GPU operation of the editor handles at most this many chunks.
 pub const MAX_DAB_CHUNKS: usize = 64;
+
+/// The smallest density cache that works: the largest dab's chunks and a small re-mesh batch.
+pub const MIN_CACHE_SLOTS: u32 = MAX_DAB_CHUNKS as u32 + 48;
 /// Below this many claimable slots, the least recently used edited chunks are saved to the store.
 const LOW_WATER: usize = 2 * MAX_DAB_CHUNKS + 16;
 /// Bytes of one chunk's samples.
@@ -146,15 +149,21 @@ pub struct Editor {
 
 impl Editor {
     pub fn new(gpu: &Gpu, params: &DensityParams) -> Self {
+        Self::with_cache(gpu, params, CACHE_SLOTS)
+    }
+
+    /// An editor whose density cache holds `slots` chunks (at least [`MIN_CACHE_SLOTS`]).
+    pub fn with_cache(gpu: &Gpu, params: &DensityParams, slots: u32) -> Self {
         use wgpu::BufferUsages as U;
+        let slots = slots.max(MIN_CACHE_SLOTS);
         let d = &gpu.device;
         let density_pass = DensityPass::new(gpu);
         density_pass.set_params(gpu, params);
         let max_box = (2.0 * RADIUS_RANGE.end()) as u64 + 2;
         let jobs_bytes = (MAX_DAB_CHUNKS * std::mem::size_of::<ChunkJob>()) as u64;
         Self {
-            slots: SlotMap::new(CACHE_SLOTS),
-            cache: storage_buffer(d, "density cache", u64::from(CACHE_SLOTS) * CHUNK_BYTES, U::COPY_SRC | U::COPY_DST),
+            slots: SlotMap::new(slots),
+            cache: storage_buffer(d, "density cache", u64::from(slots) * CHUNK_BYTES, U::COPY_SRC | U::COPY_DST),
             store: EditStore::default(),
             history: History::default(),
             density_pass,
@@ -187,7 +196,7 @@ impl Editor {
     /// one): the cache, undo and every readback on its way are dropped.
     pub fn reset(&mut self, gpu: &Gpu, params: &DensityParams, store: EditStore) {
         self.density_pass.set_params(gpu, params);
-        self.slots = SlotMap::new(CACHE_SLOTS);
+        self.slots = SlotMap::new(self.slots.capacity());
         self.store = store;
         self.history = History::default();
         self.readbacks.clear();

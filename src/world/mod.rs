@@ -23,6 +23,33 @@ const DRAIN_BATCHES: usize = 24;
 /// The most chunks one batch may hold.
 pub const BATCH_CHUNKS: usize = 64;
 
+/// How much GPU memory a world's fixed buffers take: the density cache and the batch buffers
+/// (the mesh pool grows with what is resident). Several instances on one page each take theirs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GpuMemory {
+    /// A 64-chunk batch and 320 cache slots: about 100 MiB, the quickest to fill a ring.
+    #[default]
+    Normal,
+    /// A 16-chunk batch and the smallest cache: about 38 MiB.
+    Small,
+}
+
+impl GpuMemory {
+    pub fn batch_chunks(self) -> usize {
+        match self {
+            Self::Normal => BATCH_CHUNKS,
+            Self::Small => 16,
+        }
+    }
+
+    pub fn cache_slots(self) -> u32 {
+        match self {
+            Self::Normal => crate::edit::cache::CACHE_SLOTS,
+            Self::Small => crate::edit::MIN_CACHE_SLOTS,
+        }
+    }
+}
+
 /// How many chunks a batch takes: grows while frames are quick, halves when one is slow, so that
 /// generation adds at most `headroom` to the quickest recent frame and never stalls one.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -131,13 +158,18 @@ pub struct World {
 
 impl World {
     pub fn new(gpu: &Gpu, params: DensityParams, layout: RingLayout) -> Self {
+        Self::with_memory(gpu, params, layout, GpuMemory::Normal)
+    }
+
+    /// A world whose fixed GPU buffers are sized by `memory`.
+    pub fn with_memory(gpu: &Gpu, params: DensityParams, layout: RingLayout, memory: GpuMemory) -> Self {
         Self {
             params,
             layout,
             pool: MeshPool::new(&gpu.device, 1 << 20, 1 << 22, layout.slot_count() as u32 / 2),
             budget: BuildBudget::default(),
             stats: WorldStats::default(),
-            builder: ChunkBuilder::new(gpu, BATCH_CHUNKS),
+            builder: ChunkBuilder::new(gpu, memory.batch_chunks()),
             centre: None,
             slots: vec![Slot::default(); layout.slot_count()],
             queue: Vec::new(),
@@ -146,7 +178,7 @@ impl World {
             in_flight_generation: 0,
             generation: 0,
             in_flight_edits: false,
-            edits: Editor::new(gpu, &params),
+            edits: Editor::with_cache(gpu, &params, memory.cache_slots()),
             remesh: Vec::new(),
             leaving: Vec::new(),
             epoch: 0,

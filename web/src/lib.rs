@@ -29,8 +29,8 @@ fn start() {
 }
 
 /// Starts Strata inside `element` (a canvas is added to it). `options` is a plain object with
-/// any of `seed`, `density`, `radius`, `position`, `look`, `storage`, `panel` and
-/// `render-scale` (strings, numbers, booleans or arrays of numbers). Rejects with one sentence,
+/// any of `seed`, `density`, `radius`, `position`, `look`, `storage`, `panel`, `render-scale`
+/// and `memory` (strings, numbers, booleans or arrays of numbers). Rejects with one sentence,
 /// also sent as an `error` event on the element.
 #[wasm_bindgen]
 pub async fn mount(element: web_sys::HtmlElement, options: JsValue) -> Result<Handle, JsValue> {

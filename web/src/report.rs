@@ -181,7 +181,7 @@ impl Reporter {
             (send_progress, send_ready, send_stats, s.started_at)
         };
         if send_progress {
-            self.emit("progress", &Progress { phase: "build", chunks: r.chunks, queued: r.queued });
+            self.emit("progress", &Progress { phase: "build", chunks: r.chunks, queued: r.queued, triangles: r.triangles });
         }
         if send_ready {
             self.emit("ready", &Ready { chunks: r.chunks, triangles: r.triangles, ms: t - started_at });
@@ -205,6 +205,7 @@ struct Progress {
     phase: &'static str,
     chunks: usize,
     queued: usize,
+    triangles: u64,
 }
 
 #[derive(Serialize)]
