@@ -71,7 +71,7 @@ pub struct Hosting {
 
 impl Default for Hosting {
     fn default() -> Self {
-        Self { panel: true, render_scale: RenderScale::Fixed(1.0), sink: None }
+        Self { panel: true, render_scale: RenderScale::Auto, sink: None }
     }
 }
 
@@ -175,7 +175,7 @@ impl StrataApp {
         let scene = Scene::new(&gpu, options);
         let scene_camera = scene.camera;
         let picker = Picker::new(&gpu);
-        let mut controls = Controls::default();
+        let mut controls = Controls { render_scale: hosting.render_scale, ..Controls::default() };
         if let Some(w) = &options.world {
             controls.brush = w.header.brush;
         }
@@ -341,7 +341,8 @@ impl StrataApp {
         // A click captures the mouse (where the host offers it); a press held or dragged sculpts.
         // With the mouse captured, any press sculpts at the centre.
         let primary = ui.input(|i| i.pointer.primary_down());
-        let held = primary && (self.locked || response.dragged_by(egui::PointerButton::Primary));
+        let touching = ui.input(|i| i.any_touches());
+        let held = primary && !touching && (self.locked || response.dragged_by(egui::PointerButton::Primary));
         self.wants_lock = !self.locked && response.clicked();
         let ended = !held && edits.is_stroking();
         self.edits += u64::from(undo) + u64::from(redo) + u64::from(ended);
@@ -401,7 +402,9 @@ impl StrataApp {
         }
     }
 
-    fn fly(&mut self, ui: &egui::Ui, look: egui::Vec2, dt: f32) {
+    /// Moves the camera: `look` turns it (pixels of mouse or finger), `glide` moves it (pixels
+    /// of two fingers: up is forward), the keys fly it.
+    fn fly(&mut self, ui: &egui::Ui, look: egui::Vec2, glide: egui::Vec2, dt: f32) {
         use egui::Key;
         let look = look + std::mem::take(&mut self.look);
         let cam = &mut self.scene.camera;
@@ -421,6 +424,8 @@ impl StrataApp {
         cam.clamp_pitch();
         let speed = self.controls.speed * if fast { 4.0 } else { 1.0 };
         cam.position += (dir.normalize_or_zero() * speed * dt).as_dvec3();
+        let level = Vec3::new(cam.forward().x, 0.0, cam.forward().z).normalize_or_zero();
+        cam.position += ((cam.right() * glide.x - level * glide.y) * 0.01 * self.controls.speed).as_dvec3();
     }
 
     /// Renders the scene at `size` physical pixels and returns the texture egui shows; picks the
@@ -466,6 +471,9 @@ impl eframe::App for StrataApp {
         // Motion steps are clamped (a stall must not fling the camera); the figures are real.
         let (dt, real_ms) = ui.input(|i| (i.stable_dt.min(0.1), i.unstable_dt * 1000.0));
         self.frame_ms = self.frame_ms * 0.9 + real_ms * 0.1;
+        if self.controls.render_scale != self.resolution.setting {
+            self.resolution = ResolutionGovernor::new(self.controls.render_scale);
+        }
         self.resolution.adapt(real_ms);
         if let Some(hit) = self.picker.poll() {
             self.hover = hit;
@@ -541,9 +549,12 @@ impl StrataApp {
         let side = self.gpu.device.limits().max_texture_dimension_2d as f32;
         let pixels = [(size.x * ppp).round().clamp(1.0, side) as u32, (size.y * ppp).round().clamp(1.0, side) as u32];
         let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
-        let look = if response.dragged_by(egui::PointerButton::Secondary) { response.drag_delta() } else { egui::Vec2::ZERO };
-        if response.hovered() || response.has_focus() || self.locked {
-            self.fly(ui, look, dt);
+        // Touch: one finger drags the view around, two move the camera (and do not sculpt).
+        let (touching, glide) = ui.input(|i| (i.any_touches(), i.multi_touch().map(|m| m.translation_delta)));
+        let one_finger = touching && glide.is_none() && response.dragged_by(egui::PointerButton::Primary);
+        let look = if response.dragged_by(egui::PointerButton::Secondary) || one_finger { response.drag_delta() } else { egui::Vec2::ZERO };
+        if response.hovered() || response.has_focus() || self.locked || touching {
+            self.fly(ui, look, glide.unwrap_or_default(), dt);
         }
         self.sculpt(ui, &response, dt);
         // A captured mouse aims with the centre of the view.

@@ -6,9 +6,9 @@ use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
 use crate::save::format::WorldFile;
-use crate::world::{GpuMemory, World};
 use crate::world::chunk::CHUNK_CELLS;
 use crate::world::ring::RingLayout;
+use crate::world::{GpuMemory, World};
 use glam::DVec3;
 
 /// What a scene shows; parsed from the CLI, URL parameters or embed options.

@@ -85,7 +85,8 @@ fn a_frame_far_from_the_origin_matches_the_same_world_at_the_origin() {
     let frame = |offset: f64| {
         let density = strata::density::params::DensityParams::parse(&format!("sphere:radius=40,x={offset}"), 0).unwrap();
         let camera = Camera { position: DVec3::new(offset + 23.7, 31.3, 75.1), yaw: -0.3, pitch: -0.35, ..Camera::default() };
-        let options = SceneOptions { density, layout: RingLayout { radius: 3, below: 2, above: 1 }, camera: Some(camera), ..SceneOptions::default() };
+        let options =
+            SceneOptions { density, layout: RingLayout { radius: 3, below: 2, above: 1 }, camera: Some(camera), ..SceneOptions::default() };
         render(options, 256, 160).1
     };
     // A multiple of the surface-detail period (2048), so the two worlds are the same.

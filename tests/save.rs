@@ -101,7 +101,8 @@ fn a_saved_world_reopens_with_the_same_density_meshes_and_frame() {
     let coords: Vec<ChunkCoord> = file.chunks.iter().map(|(c, _)| *c).collect();
     let density: HashMap<ChunkCoord, Vec<u32>> =
         coords.iter().map(|&c| (c, bits(&scene.world.edits.density(&gpu, c).expect("reads")))).collect();
-    let mut reopened = Scene::new(&gpu, &SceneOptions { density: DensityParams::terrain(1), layout, world: Some(file), ..SceneOptions::default() });
+    let mut reopened =
+        Scene::new(&gpu, &SceneOptions { density: DensityParams::terrain(1), layout, world: Some(file), ..SceneOptions::default() });
     assert_eq!(reopened.camera, camera, "the camera comes back");
     assert_eq!(*reopened.world.params(), params, "the generation parameters come back");
     let again = reopened.render_headless(&gpu, 320, 180).expect("renders");

@@ -4,6 +4,7 @@ use crate::edit::EditStats;
 use crate::edit::brush::{Brush, BrushMode, BrushShape, RADIUS_RANGE};
 use crate::render::Camera;
 use crate::render::renderer::FrameStats;
+use crate::render::scale::RenderScale;
 use crate::save::{StorageStatus, WorldRequest};
 use eframe::egui;
 
@@ -12,6 +13,8 @@ use eframe::egui;
 pub struct Controls {
     /// Fly speed in voxels per second.
     pub speed: f32,
+    /// How the view's resolution follows the GPU.
+    pub render_scale: RenderScale,
     /// Where the teleport fields point.
     pub destination: [f64; 3],
     /// Set by the Go button; the app moves the camera and clears it.
@@ -34,6 +37,7 @@ impl Default for Controls {
     fn default() -> Self {
         Self {
             speed: 24.0,
+            render_scale: RenderScale::Auto,
             destination: [0.0, 60.0, 0.0],
             teleport: false,
             brush: Brush::default(),
@@ -103,6 +107,7 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
     });
     ui.separator();
     ui.add(egui::Slider::new(&mut controls.speed, 2.0..=400.0).logarithmic(true).text("speed"));
+    resolution_choice(ui, &mut controls.render_scale);
     ui.horizontal(|ui| {
         for (axis, v) in ["x", "y", "z"].iter().zip(controls.destination.iter_mut()) {
             ui.label(*axis);
@@ -117,6 +122,21 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
     brush_panel(ui, controls, &s.edits);
     ui.separator();
     world_panel(ui, controls, s.storage);
+}
+
+/// The view's resolution: automatic (lowered while frames are slow) or fixed.
+fn resolution_choice(ui: &mut egui::Ui, scale: &mut RenderScale) {
+    let name = |s: RenderScale| match s {
+        RenderScale::Auto => "auto".to_string(),
+        RenderScale::Fixed(f) => format!("{:.0} %", f * 100.0),
+    };
+    egui::ComboBox::from_label("resolution").selected_text(name(*scale)).show_ui(ui, |ui| {
+        for choice in
+            [RenderScale::Auto, RenderScale::Fixed(1.0), RenderScale::Fixed(0.75), RenderScale::Fixed(0.5), RenderScale::Fixed(0.25)]
+        {
+            ui.selectable_value(scale, choice, name(choice));
+        }
+    });
 }
 
 /// The world's name and whether it is saved, at the top; a storage failure with its way out.

@@ -164,6 +164,7 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
   const browser = await launch(true);
   try {
     const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
+    await context.addInitScript(() => localStorage.setItem('strata.help-seen', 'yes'));
     const page = await context.newPage();
     const errors = [];
     page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
@@ -243,6 +244,7 @@ test('a full storage quota is said in one sentence and the edits stay', { timeou
         throw new DOMException('The quota has been exceeded.', 'QuotaExceededError');
       };
     });
+    await context.addInitScript(() => localStorage.setItem('strata.help-seen', 'yes'));
     const page = await context.newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
@@ -417,6 +419,40 @@ test('a click on the terrain asks for pointer lock, and the captured mouse looks
       await page.waitForFunction(() => document.getElementById('strata').dataset.strataLocked === 'false', null, { timeout: 30_000 });
     }
     assert.equal(await page.evaluate(() => window.lockRequests), 1, 'one click, one request');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('on a touch screen one finger looks around and two fingers move the camera', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, `${base}?radius=2`);
+    await ready(page);
+    const cdp = await page.context().newCDPSession(page);
+    const touch = (type, points) => cdp.send('Input.dispatchTouchEvent', { type, touchPoints: points.map(([x, y], id) => ({ x, y, id })) });
+    const frames = async () => Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
+    /** Moves fingers from `from` by (dx, dy) over several frames. */
+    async function swipe(from, dx, dy) {
+      await touch('touchStart', from);
+      for (let i = 1; i <= 8; i++) {
+        const n = await frames();
+        await touch('touchMove', from.map(([x, y]) => [x + (dx * i) / 8, y + (dy * i) / 8]));
+        await page.waitForFunction((m) => Number(document.getElementById('strata').dataset.strataFrames) > m, n, { timeout: 30_000 });
+      }
+      await touch('touchEnd', []);
+    }
+    const state = () => page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
+    const before = await state();
+    await swipe([[600, 300]], 160, 0);
+    const turned = await state();
+    assert.notEqual(turned.strataLook, before.strataLook, 'one finger turned the view');
+    assert.equal(turned.strataPosition, before.strataPosition, 'one finger does not move the camera');
+    assert.equal(turned.strataEdits, '0', 'nor sculpt');
+    await swipe([[560, 360], [660, 360]], 0, -120);
+    const moved = await state();
+    assert.notEqual(moved.strataPosition, turned.strataPosition, 'two fingers moved the camera');
+    assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
   }

@@ -127,10 +127,16 @@ test('bad options and attributes give an error event and a rejected promise, and
       document.body.append(element);
       await element.started;
       results.push({ rejected: await element.started, events, canvas: element.querySelector('canvas') !== null });
+      // Attributes are reflected as properties; fixing them starts the instance (once for both).
+      element.radius = 1;
+      element.seed = 5;
+      const reflected = [element.getAttribute('seed'), element.getAttribute('radius'), element.seed, element.renderScale];
+      await new Promise((ok) => element.addEventListener('ready', ok, { once: true }));
+      const restarted = { reflected, canvases: element.querySelectorAll('canvas').length, chunks: element.dataset.strataChunks };
       const handle = await (await import('./embed.js')).rightHandle;
       const strokes = await handle.applyStrokes([{ mode: 'dig', centre: [0, 0, 0], radius: 500 }]).then(() => 'applied', (e) => e.message);
       const brush = (() => { try { handle.setBrush({ mode: 'explode' }); return 'set'; } catch (e) { return e.message; } })();
-      return { results, strokes, brush };
+      return { results, strokes, brush, restarted };
     });
     const expected = ['option `radius: 99` is not valid: expected 0 to 16 chunks', 'option `seed: seven` is not valid', 'unknown density preset `cube`',
       'option `colour: red` is not valid: it is not an option', 'expected three numbers `x,y,z`', 'the options must be a plain object'];
@@ -146,6 +152,9 @@ test('bad options and attributes give an error event and a rejected promise, and
     assert.ok(element.events[0].includes('option `seed: minus one` is not valid'), element.events[0]);
     assert.ok(outcome.strokes.includes('stroke 1 is not valid: it needs a radius from 1 to 32'), outcome.strokes);
     assert.ok(outcome.brush.includes('the brush is not valid'), outcome.brush);
+    assert.deepEqual(outcome.restarted.reflected, ['5', '1', '5', null]);
+    assert.equal(outcome.restarted.canvases, 1, 'one instance after the fix');
+    assert.equal(outcome.restarted.chunks, String(3 * 3 * 7), 'the radius-1 ring');
     // The instances on the page go on.
     const frames = Number((await data(page, 'right')).strataFrames);
     await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
