@@ -5,7 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFile, writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, launch, open, pixels, serve, spread } from './harness.mjs';
+import { artifacts, base, launch, open, pixels, recordEvents, serve, spread } from './harness.mjs';
 
 serve();
 
@@ -271,18 +271,6 @@ test('a full storage quota is said in one sentence and the edits stay', { timeou
     await browser.close();
   }
 });
-
-/** Records the instance events every element sends, in order, as `[element id, type, phase]`. */
-async function recordEvents(page) {
-  await page.addInitScript(() => {
-    window.strataEvents = [];
-    for (const type of ['progress', 'ready', 'stats', 'edit', 'error']) {
-      document.addEventListener(type, (e) => {
-        if (e instanceof CustomEvent) window.strataEvents.push([e.target.id, type, e.detail?.phase ?? '']);
-      }, true);
-    }
-  });
-}
 
 test('the page shows a loading bar, then the terrain, then the help card once', { timeout: 300_000 }, async () => {
   const browser = await launch(true);

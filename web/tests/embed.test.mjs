@@ -5,7 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, launch, open, pixels, serve, spread } from './harness.mjs';
+import { artifacts, base, launch, open, pixels, recordEvents, serve, spread } from './harness.mjs';
 
 serve();
 
@@ -37,14 +37,7 @@ test('two instances render on one page and report progress, then ready, in order
     const page = await browser.newPage({ viewport: { width: 1000, height: 600 } });
     const errors = [];
     page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
-    await page.addInitScript(() => {
-      window.strataEvents = [];
-      for (const type of ['progress', 'ready', 'stats', 'edit', 'error']) {
-        document.addEventListener(type, (e) => {
-          if (e instanceof CustomEvent) window.strataEvents.push([e.target.id, type, e.detail?.phase ?? '']);
-        }, true);
-      }
-    });
+    await recordEvents(page);
     await page.goto(example());
     await bothReady(page);
     await page.waitForTimeout(1500);

@@ -66,6 +66,18 @@ export async function open(browser, url, { help = false, viewport = { width: 960
   return { page, errors };
 }
 
+/** Records the instance events every element sends, in order, as `[element id, type, phase]`. */
+export async function recordEvents(page) {
+  await page.addInitScript(() => {
+    window.strataEvents = [];
+    for (const type of ['progress', 'ready', 'stats', 'edit', 'error']) {
+      document.addEventListener(type, (e) => {
+        if (e instanceof CustomEvent) window.strataEvents.push([e.target.id, type, e.detail?.phase ?? '']);
+      }, true);
+    }
+  });
+}
+
 /** Decodes a PNG into RGBA pixels with the browser's own image decoder. */
 export async function pixels(browser, png) {
   const page = await browser.newPage();
