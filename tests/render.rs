@@ -99,3 +99,25 @@ fn a_frame_far_from_the_origin_matches_the_same_world_at_the_origin() {
     eprintln!("far vs near frame: mean difference {mean:.4}, worst {worst}");
     assert!(mean < 0.05 && worst <= 4, "frames differ: mean {mean:.3}, worst {worst}");
 }
+
+#[test]
+fn chunks_beyond_the_fog_are_left_out_without_changing_the_frame() {
+    // A low camera over the default terrain: the ring's corners lie wholly in the fog.
+    let gpu = common::gpu();
+    let options = SceneOptions { layout: RingLayout { radius: 5, below: 1, above: 1 }, ..SceneOptions::default() };
+    let mut scene = Scene::new(&gpu, &options);
+    scene.camera.pitch = -0.05;
+    let culled = scene.render_headless(&gpu, 320, 180).expect("frame renders");
+    let with_fog_culling = scene.last_frame;
+    scene.renderer.look.cull_fogged = false;
+    let drawn = scene.render_headless(&gpu, 320, 180).expect("frame renders");
+    let all = scene.last_frame;
+    assert!(
+        all.chunks_drawn > with_fog_culling.chunks_drawn,
+        "some chunks lie beyond the fog ({} vs {})",
+        all.chunks_drawn,
+        with_fog_culling.chunks_drawn
+    );
+    let worst = culled.iter().zip(&drawn).map(|(a, b)| a.abs_diff(*b)).max().unwrap_or(0);
+    assert!(worst <= 1, "leaving them out changes no pixel by more than 1 ({worst})");
+}

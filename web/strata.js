@@ -12,6 +12,8 @@
 import init, * as wasm from './strata-web.js';
 
 const downloads = new Set();
+/** Elements that show an instance (or are starting one): one each. */
+const hosts = new WeakSet();
 let loading;
 
 /** Downloads and starts the WebAssembly once for the page, reporting its progress. */
@@ -121,21 +123,32 @@ function fail(element, message) {
 
 async function start(element, begin) {
   if (!(element instanceof HTMLElement)) throw new TypeError('Strata needs an element to draw in, e.g. mount(document.querySelector("#terrain"))');
+  if (hosts.has(element)) throw fail(element, 'this element already shows Strata: destroy its handle before mounting another');
+  hosts.add(element);
   const removeOverlay = overlay(element);
   const report = (loaded, total) => element.dispatchEvent(new CustomEvent('progress', { detail: { phase: 'download', loaded, total } }));
   downloads.add(report);
   try {
     await load();
   } catch (e) {
+    hosts.delete(element);
     throw fail(element, e.message);
   } finally {
     downloads.delete(report);
   }
-  const handle = await begin();
+  let handle;
+  try {
+    handle = await begin();
+  } catch (e) {
+    // The wasm has said why (an `error` event, a one-sentence Error).
+    hosts.delete(element);
+    throw e;
+  }
   const destroy = handle.destroy.bind(handle);
   handle.destroy = () => {
     removeOverlay();
     destroy();
+    hosts.delete(element);
   };
   return handle;
 }
@@ -164,6 +177,8 @@ export class StrataTerrain extends HTMLElement {
   static observedAttributes = ATTRIBUTES;
   #handle = null;
   #mounting = null;
+  /** Settles once an instance stopped while starting is gone: the next one waits for it. */
+  #stopped = Promise.resolve();
   #restart = false;
 
   /** The instance's handle once it runs (see `mount`), else null. */
@@ -210,7 +225,7 @@ export class StrataTerrain extends HTMLElement {
     const options = {};
     for (const a of ATTRIBUTES) if (this.hasAttribute(a)) options[a] = this.getAttribute(a);
     this.removeAttribute('data-strata-error');
-    const mounting = mount(this, options).then(
+    const mounting = this.#stopped.then(() => mount(this, options)).then(
       (handle) => {
         if (this.#mounting !== mounting) {
           handle.destroy();
@@ -230,7 +245,10 @@ export class StrataTerrain extends HTMLElement {
     this.#handle?.destroy();
     this.#handle = null;
     // One still starting is destroyed as it arrives (see #start); its overlay goes now.
-    if (mounting) for (const o of this.querySelectorAll(':scope > .strata-overlay')) o.remove();
+    if (mounting) {
+      this.#stopped = mounting.then(() => undefined);
+      for (const o of this.querySelectorAll(':scope > .strata-overlay')) o.remove();
+    }
   }
 }
 

@@ -49,6 +49,8 @@ pub struct Look {
     pub sky_horizon: Vec3,
     pub fog_start: f32,
     pub fog_end: f32,
+    /// Leave out chunks wholly beyond the fog's end: they would be drawn in the sky's colour.
+    pub cull_fogged: bool,
 }
 
 impl Default for Look {
@@ -59,6 +61,7 @@ impl Default for Look {
             sky_horizon: Vec3::new(0.66, 0.76, 0.88),
             fog_start: 120.0,
             fog_end: 260.0,
+            cull_fogged: true,
         }
     }
 }
@@ -196,7 +199,8 @@ impl Renderer {
         (buffer, bind)
     }
 
-    /// Records the frame into `encoder`: the sky, then every chunk inside the view frustum.
+    /// Records the frame into `encoder`: the sky, then every chunk inside the view frustum and
+    /// nearer than the end of the fog (beyond it a chunk is drawn in the sky's own colour).
     pub fn render<'a>(
         &mut self,
         gpu: &Gpu,
@@ -226,7 +230,9 @@ impl Renderer {
         for chunk in chunks {
             let Some(mesh) = &chunk.mesh else { continue };
             let origin = (chunk.coord.origin() - camera.position).as_vec3();
-            if !frustum.intersects_box(origin, origin + Vec3::splat(CHUNK_CELLS as f32)) {
+            let far = origin + Vec3::splat(CHUNK_CELLS as f32);
+            let nearest = Vec3::ZERO.clamp(origin, far);
+            if (look.cull_fogged && nearest.length() > look.fog_end) || !frustum.intersects_box(origin, far) {
                 stats.chunks_culled += 1;
                 continue;
             }

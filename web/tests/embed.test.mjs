@@ -126,6 +126,17 @@ test('bad options and attributes give an error event and a rejected promise, and
       const reflected = [element.getAttribute('seed'), element.getAttribute('radius'), element.seed, element.renderScale];
       await new Promise((ok) => element.addEventListener('ready', ok, { once: true }));
       const restarted = { reflected, canvases: element.querySelectorAll('canvas').length, chunks: element.dataset.strataChunks };
+      element.remove();
+      // An attribute changed while the instance is still starting: one instance, the new one.
+      const quick = document.createElement('strata-terrain');
+      quick.radius = 1;
+      document.body.append(quick);
+      quick.seed = 3;
+      await new Promise((ok) => quick.addEventListener('ready', ok, { once: true }));
+      restarted.quick = [quick.querySelectorAll('canvas').length, quick.handle?.viewQuery().includes('seed=3')];
+      quick.remove();
+      // One element shows one instance.
+      restarted.twice = await mount(document.getElementById('right'), {}).then(() => 'mounted', (e) => e.message);
       const handle = await (await import('./embed.js')).rightHandle;
       const strokes = await handle.applyStrokes([{ mode: 'dig', centre: [0, 0, 0], radius: 500 }]).then(() => 'applied', (e) => e.message);
       const brush = (() => { try { handle.setBrush({ mode: 'explode' }); return 'set'; } catch (e) { return e.message; } })();
@@ -148,10 +159,12 @@ test('bad options and attributes give an error event and a rejected promise, and
     assert.deepEqual(outcome.restarted.reflected, ['5', '1', '5', null]);
     assert.equal(outcome.restarted.canvases, 1, 'one instance after the fix');
     assert.equal(outcome.restarted.chunks, String(3 * 3 * 7), 'the radius-1 ring');
+    assert.deepEqual(outcome.restarted.quick, [1, true], 'a change while starting leaves one instance, with the change');
+    assert.ok(outcome.restarted.twice.includes('already shows Strata'), outcome.restarted.twice);
     // The instances on the page go on.
     const frames = Number((await data(page, 'right')).strataFrames);
     await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
-    assert.deepEqual(errors.filter((e) => !e.includes('is not valid') && !e.includes('plain object') && !e.includes('unknown density')), [],
+    assert.deepEqual(errors.filter((e) => !/is not valid|plain object|unknown density|already shows Strata/.test(e)), [],
       'no console errors beyond the refused options, logged once each');
   } finally {
     await browser.close();
