@@ -29,6 +29,9 @@ pub struct ErrorLog(Arc<Mutex<Vec<String>>>);
 
 impl ErrorLog {
     pub fn push(&self, message: String) {
+        // In the browser the page reports each distinct error once (web/src/report.rs); an
+        // error raised every frame must not flood its console.
+        #[cfg(not(target_arch = "wasm32"))]
         log::error!("{message}");
         if let Ok(mut list) = self.0.lock() {
             list.push(message);
@@ -85,7 +88,7 @@ impl Gpu {
         let sink = errors.clone();
         device.set_device_lost_callback(move |reason, message| {
             if reason != wgpu::DeviceLostReason::Destroyed {
-                sink.push(format!("the GPU device was lost ({reason:?}): {message}"));
+                sink.push(format!("the GPU device was lost ({reason:?}: {message}); reload to start again"));
             }
         });
         Self { device, queue, info, errors }

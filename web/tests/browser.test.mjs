@@ -446,6 +446,41 @@ test('on a touch screen one finger looks around and two fingers move the camera'
   }
 });
 
+test('a lost GPU device is said once, with a Reload button', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
+    const errors = [];
+    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    // The browser loses a device only when its GPU fails; here the device's `lost` promise is
+    // one the test settles, as a GPU reset would.
+    await page.addInitScript(() => {
+      localStorage.setItem('strata.help-seen', 'yes');
+      const request = GPUAdapter.prototype.requestDevice;
+      GPUAdapter.prototype.requestDevice = async function requestDevice(...args) {
+        const device = await request.apply(this, args);
+        const lost = new Promise((resolve) => { window.loseDevice = () => resolve({ reason: 'unknown', message: 'the GPU process was reset' }); });
+        Object.defineProperty(device, 'lost', { value: lost });
+        return device;
+      };
+    });
+    await page.goto(`${base}?radius=1`);
+    await ready(page);
+    await page.evaluate(() => window.loseDevice());
+    await page.waitForSelector('#strata .strata-message button', { state: 'visible', timeout: 30_000 });
+    const text = await page.textContent('#strata .strata-message');
+    assert.match(text, /the GPU device was lost/);
+    assert.match(text, /Reload/);
+    await writeFile(join(artifacts, 'device-lost.png'), await page.screenshot());
+    await page.waitForTimeout(3000);
+    const logged = errors.filter((e) => e.includes('device was lost'));
+    assert.equal(logged.length, 1, `logged once, not every frame: ${logged.length}`);
+    assert.equal(await page.locator('#strata .strata-message button').count(), 1, 'one Reload button');
+  } finally {
+    await browser.close();
+  }
+});
+
 test('bad URL parameters get a one-sentence message in the page', { timeout: 120_000 }, async () => {
   const browser = await launch(true);
   try {
