@@ -78,9 +78,26 @@ test('a stroke through one handle changes that instance only, and destroying one
     assert.equal(after.right.strataEdits, '1');
     assert.equal(after.left.strataTriangles, before.left.strataTriangles, 'the left terrain is untouched');
     assert.equal(after.left.strataEdits, '0');
-    // The world comes back out of the handle as a .strata file.
-    const saved = await page.evaluate(async () => (await (await (await import('./embed.js')).rightHandle).save()).size);
-    assert.ok(saved > 1000, `the sculpted world saves (${saved} bytes)`);
+    // An unedited world takes new parameters.
+    await page.evaluate(async () => (await document.getElementById('left').started).setParams({ seed: 8, density: 'terrain:caves=0' }));
+    await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
+      && document.getElementById('left').dataset.strataTriangles !== n, after.left.strataTriangles, { timeout: 120_000, polling: 250 });
+    // The world comes back out of the handle as a .strata file, and opens in the other instance.
+    const moved = await page.evaluate(async () => {
+      const right = await (await import('./embed.js')).rightHandle;
+      const left = await document.getElementById('left').started;
+      const file = await right.save();
+      const refused = await right.setParams({ seed: 5 }).then(() => 'changed', (e) => e.message);
+      const junk = await left.load(new Blob(['not a world'])).then(() => 'opened', (e) => e.message);
+      await left.load(file);
+      return { size: file.size, refused, junk };
+    });
+    assert.ok(moved.size > 1000, `the sculpted world saves (${moved.size} bytes)`);
+    assert.ok(moved.refused.includes('edit'), `new parameters are refused once edited: ${moved.refused}`);
+    assert.ok(moved.junk.includes('not a world Strata can open'), moved.junk);
+    await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
+      && document.getElementById('left').dataset.strataTriangles === n, after.right.strataTriangles, { timeout: 120_000, polling: 250 });
+    assert.equal((await data(page, 'left')).strataPosition, (await data(page, 'right')).strataPosition, 'with its camera');
 
     // Removing the <strata-terrain> element destroys its instance; the other goes on.
     await page.click('#remove');
