@@ -229,7 +229,8 @@ impl StrataApp {
 
     /// The query string of a link that reproduces this view (see [`crate::options::view_query`]).
     pub fn view_query(&self) -> String {
-        crate::options::view_query(self.scene.world.params(), &self.scene.camera, self.scene.world.layout.radius)
+        let stored = self.storage.status(&self.scene.world).id;
+        crate::options::view_query(self.scene.world.params(), &self.scene.camera, self.scene.world.layout.radius, stored.as_deref())
     }
 
     /// Acts on the host's commands, and answers those whose work has finished.

@@ -82,6 +82,8 @@ pub struct HostOptions {
     pub panel: bool,
     pub render_scale: RenderScale,
     pub memory: GpuMemory,
+    /// A world saved in this browser, by its id (a link's).
+    pub world: Option<String>,
 }
 
 impl Default for HostOptions {
@@ -96,13 +98,14 @@ impl Default for HostOptions {
             panel: true,
             render_scale: RenderScale::Auto,
             memory: GpuMemory::Normal,
+            world: None,
         }
     }
 }
 
 impl HostOptions {
     /// Every key a host may give.
-    pub const KEYS: [&str; 9] = ["seed", "density", "radius", "position", "look", "storage", "panel", "render-scale", "memory"];
+    pub const KEYS: [&str; 10] = ["seed", "density", "radius", "position", "look", "storage", "panel", "render-scale", "memory", "world"];
 
     /// Sets `key` from text; `Err` says what the value should have been.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
@@ -130,6 +133,14 @@ impl HostOptions {
                     "small" => GpuMemory::Small,
                     _ => return Err("expected `normal` (about 100 MiB of GPU memory) or `small` (about 38 MiB)".into()),
                 }
+            }
+            "world" => {
+                let id = value.trim();
+                let fine = (1..=64).contains(&id.len()) && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+                if !fine {
+                    return Err("expected the id of a world saved in this browser (up to 64 letters, digits, - or _)".into());
+                }
+                self.world = Some(id.to_string());
             }
             _ => return Err(format!("it is not an option (Strata takes {})", Self::KEYS.join(", "))),
         }
@@ -174,13 +185,16 @@ impl HostOptions {
     }
 }
 
-/// The query string (without `?`) that reproduces a view: its world's generation, the camera
-/// and the view radius. Angles in whole tenths of degrees, positions in tenths of voxels.
-pub fn view_query(params: &DensityParams, camera: &Camera, radius: i32) -> String {
+/// The query string (without `?`) that reproduces a view: its world's generation, the camera,
+/// the view radius and, for a world stored in this browser, its id (the edits come with it
+/// there; elsewhere the link still shows the same generation). Angles in tenths of degrees,
+/// positions in tenths of voxels.
+pub fn view_query(params: &DensityParams, camera: &Camera, radius: i32, world: Option<&str>) -> String {
     let p = camera.position;
     let spec = params.spec().replace('=', "%3D").replace(',', "%2C").replace(':', "%3A");
+    let world = world.map(|id| format!("&world={id}")).unwrap_or_default();
     format!(
-        "seed={}&density={spec}&position={:.1}%2C{:.1}%2C{:.1}&look={:.1}%2C{:.1}&radius={radius}",
+        "seed={}&density={spec}&position={:.1}%2C{:.1}%2C{:.1}&look={:.1}%2C{:.1}&radius={radius}{world}",
         params.seed,
         p.x,
         p.y,
@@ -207,7 +221,8 @@ mod tests {
     fn a_view_link_reproduces_the_view() {
         let params = DensityParams::parse("terrain:caves=0", 42).expect("valid");
         let camera = Camera { position: DVec3::new(120.25, 64.0, -3000.5), yaw: 1.2, pitch: -0.3, ..Camera::default() };
-        let options = url(&view_query(&params, &camera, 5)).expect("its own link parses");
+        let options = url(&view_query(&params, &camera, 5, Some("w1765"))).expect("its own link parses");
+        assert_eq!(options.world.as_deref(), Some("w1765"));
         assert_eq!(options.params(), params);
         assert_eq!(options.radius, 5);
         let scene = options.scene();
@@ -229,6 +244,7 @@ mod tests {
             ("panel=maybe", "expected true or false"),
             ("render-scale=3", "expected `auto` or a scale from 0.25 to 1"),
             ("memory=lots", "expected `normal`"),
+            ("world=../x", "expected the id of a world saved in this browser"),
             ("colour=red", "URL parameter `colour=red` is not valid: it is not an option (Strata takes seed, density"),
         ];
         for (query, expected) in cases {

@@ -518,8 +518,10 @@ impl WorldStorage for BrowserStorage {
 
     fn status(&self, world: &crate::world::World) -> StorageStatus {
         let others = self.worlds.iter().filter(|(id, _)| *id != self.id).cloned().collect();
+        let stored = self.worlds.iter().any(|(id, _)| *id == self.id);
         StorageStatus {
             name: if self.name.is_empty() { "this world".into() } else { self.name.clone() },
+            id: stored.then(|| self.id.clone()),
             saved: self.saver.is_saved(world),
             saving: self.saver.is_busy(),
             error: self.error.clone(),
@@ -529,8 +531,8 @@ impl WorldStorage for BrowserStorage {
     }
 }
 
-/// The world the page opens: the one saved last in this browser.
-pub async fn restore(db: &Rexie) -> Option<Result<(String, String, WorldFile), String>> {
-    let id = current_world()?;
+/// The world the page opens: the one `asked` for (a link's), or the one saved last here.
+pub async fn restore(db: &Rexie, asked: Option<&str>) -> Option<Result<(String, String, WorldFile), String>> {
+    let id = asked.map(str::to_string).or_else(current_world)?;
     Some(read_world(db, &id).await.map(|(name, file)| (id, name, file)))
 }

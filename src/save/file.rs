@@ -306,6 +306,7 @@ impl WorldStorage for DiskStorage {
             error: self.error.clone(),
             autosave: Some(if self.newer_autosave { format!("{autosave} (newer than the world: open it to recover)") } else { autosave }),
             worlds: self.listed.1.clone(),
+            id: None,
         }
     }
 }

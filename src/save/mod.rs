@@ -90,6 +90,8 @@ pub enum WorldRequest {
 pub struct StorageStatus {
     /// The world's name (its file, or its name in the browser's list).
     pub name: String,
+    /// Its id in the browser's storage, once it is stored there (a link can name it).
+    pub id: Option<String>,
     /// Every edit is in storage.
     pub saved: bool,
     pub saving: bool,

@@ -118,15 +118,20 @@ async fn check_webgpu() -> Result<(), String> {
     Ok(())
 }
 
-/// The world the page opens, and its storage: the world saved last in this browser, unless the
-/// URL asks for other generation parameters (then a new world with those).
-async fn browser_storage(options: &mut SceneOptions, url_sets_world: bool) -> BrowserStorage {
+/// The world the page opens, and its storage: the world a link names, or else the world saved
+/// last in this browser unless the URL asks for other generation parameters (then a new world
+/// with those).
+async fn browser_storage(options: &mut SceneOptions, url_sets_world: bool, linked: Option<&str>) -> BrowserStorage {
     let db = match browser::open_database().await {
         Ok(db) => db,
         Err(e) => return BrowserStorage::new(None, None, None, SavedMarks::default(), Some(e)),
     };
-    match browser::restore(&db).await {
-        Some(Ok((id, name, file))) if !url_sets_world || file.header.params == options.density => {
+    match browser::restore(&db, linked).await {
+        Some(Err(_)) if linked.is_some() => {
+            let e = "the world in this link is not saved in this browser (it was made in another one); a new world with the link's generation was started";
+            BrowserStorage::new(Some(db), None, None, SavedMarks::default(), Some(e.into()))
+        }
+        Some(Ok((id, name, file))) if linked.is_some() || !url_sets_world || file.header.params == options.density => {
             let marks = SavedMarks::of_file(&file);
             options.density = file.header.params;
             // A camera in the URL wins over the saved one.
@@ -144,7 +149,7 @@ async fn launch(element: web_sys::HtmlElement, host: HostOptions, url_sets_world
     }
     let mut scene = host.scene();
     let storage: Box<dyn WorldStorage> = match host.keep {
-        Keep::Browser => Box::new(browser_storage(&mut scene, url_sets_world).await),
+        Keep::Browser => Box::new(browser_storage(&mut scene, url_sets_world, host.world.as_deref()).await),
         Keep::Host => Box::new(HostStorage::default()),
     };
     let canvas = match handle::add_canvas(&element) {

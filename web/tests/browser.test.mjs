@@ -234,6 +234,44 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
   }
 });
 
+test('Copy link on a sculpted world reopens it, edits and all, in this browser, and says so elsewhere', { timeout: 500_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const context = await browser.newContext({ viewport: { width: 960, height: 540 } });
+    await context.addInitScript(() => localStorage.setItem('strata.help-seen', 'yes'));
+    const page = await context.newPage();
+    const errors = [];
+    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    await page.goto(`${base}?radius=2`);
+    await ready(page);
+    await settledAndSaved(page, 0);
+    const before = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles));
+    await sculpt(page);
+    await settledAndSaved(page, 1);
+    const sculpted = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles));
+    assert.notEqual(sculpted, before);
+    await page.click('#strata-copy-link');
+    const link = await (await page.waitForFunction(() => document.getElementById('strata-copy-link').dataset.strataLink, null, { timeout: 10_000 })).jsonValue();
+    assert.match(link, /[?&]world=w\d+/, link);
+    const shows = (p, n) => p.waitForFunction((t) => document.getElementById('strata').dataset.strataReady === 'true'
+      && Number(document.getElementById('strata').dataset.strataTriangles) === t, n, { timeout: 200_000, polling: 250 });
+    // Here (the same browser's storage): the sculpted world, at the link's view.
+    const here = await context.newPage();
+    await here.goto(link);
+    await shows(here, sculpted);
+    // Elsewhere: the generation, and a sentence saying the edits live in another browser.
+    const elsewhere = await (await browser.newContext({ viewport: { width: 960, height: 540 } })).newPage();
+    await elsewhere.goto(link);
+    await elsewhere.waitForFunction(() => (document.getElementById('strata').dataset.strataStorageError ?? '').includes('not saved in this browser'),
+      null, { timeout: 120_000, polling: 250 });
+    await shows(elsewhere, before);
+    await writeFile(join(artifacts, 'link-elsewhere.png'), await elsewhere.screenshot());
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
 test('a full storage quota is said in one sentence and the edits stay', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
