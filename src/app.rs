@@ -92,7 +92,11 @@ pub struct Screenshot {
 /// What a host asks of the app; each is acted on at the next frame, and those with a reply
 /// answer once done.
 pub enum Command {
-    Camera(Camera),
+    /// Moves the camera and/or turns it (yaw and pitch in radians); what is left out stays.
+    Camera {
+        position: Option<glam::DVec3>,
+        look: Option<(f32, f32)>,
+    },
     Brush(Brush),
     /// New generation parameters (refused once the world has edits: they belong to the old ones).
     Params(DensityParams, Reply<()>),
@@ -237,7 +241,11 @@ impl StrataApp {
     fn serve(&mut self) {
         for command in std::mem::take(&mut self.inbox) {
             match command {
-                Command::Camera(c) => self.scene.camera = c,
+                Command::Camera { position, look } => {
+                    let c = &mut self.scene.camera;
+                    c.position = position.unwrap_or(c.position);
+                    (c.yaw, c.pitch) = look.unwrap_or((c.yaw, c.pitch));
+                }
                 Command::Brush(b) => self.controls.brush = b,
                 Command::Params(p, reply) => reply(self.scene.world.set_params(&self.gpu, p).map_err(|e| e.to_string())),
                 Command::Strokes(strokes, reply) => self.scripts.push((ScriptRun::new(&strokes), reply)),
@@ -245,8 +253,8 @@ impl StrataApp {
                 Command::Save(reply) => self.saves.push((self.scene.world.flush(&self.gpu), reply)),
                 Command::Open(bytes, reply) => match format::decode(&bytes) {
                     Err(e) => reply(Err(format!("this is not a world Strata can open: {e}"))),
-                    Ok(_) => {
-                        let request = WorldRequest::OpenBytes { name: "world".into(), bytes };
+                    Ok(file) => {
+                        let request = WorldRequest::OpenFile { name: "world".into(), file };
                         let mut cx = save_context(&mut self.scene, &self.gpu, &self.controls.brush, 0.0);
                         let opened = self.storage.request(request, &mut cx);
                         match opened {
@@ -264,45 +272,43 @@ impl StrataApp {
                 },
             }
         }
-        let mut scripts = std::mem::take(&mut self.scripts);
-        if let Some((run, _)) = scripts.first_mut() {
-            match run.advance(&mut self.scene.world, &self.gpu) {
-                Ok(false) => {}
-                Ok(true) => {
-                    let (_, reply) = scripts.remove(0);
-                    self.applied.push(reply);
-                    self.edits += 1;
-                }
-                Err(e) => {
-                    let (_, reply) = scripts.remove(0);
-                    reply(Err(e.to_string()));
-                }
+        // One script at a time, in the order they came.
+        let advanced = self.scripts.first_mut().map(|(run, _)| run.advance(&mut self.scene.world, &self.gpu));
+        match advanced {
+            Some(Ok(true)) => {
+                let (_, reply) = self.scripts.remove(0);
+                self.applied.push(reply);
+                self.edits += 1;
             }
+            Some(Err(e)) => {
+                let (_, reply) = self.scripts.remove(0);
+                reply(Err(e.to_string()));
+            }
+            Some(Ok(false)) | None => {}
         }
-        self.scripts = scripts;
         if self.scene.world.is_settled() {
             for reply in self.applied.drain(..) {
                 reply(Ok(()));
             }
         }
-        let (world, camera, brush) = (&self.scene.world, &self.scene.camera, &self.controls.brush);
-        self.saves.retain_mut(|(ticket, reply)| match world.flushed(*ticket) {
-            Ok(false) => true,
-            done => {
-                let reply = std::mem::replace(reply, Box::new(|_| {}));
-                reply(done.map(|_| Snapshot::of(world, camera, brush).encode()).map_err(|e| e.to_string()));
-                false
+        for (ticket, reply) in std::mem::take(&mut self.saves) {
+            let world = &self.scene.world;
+            match world.flushed(ticket) {
+                Ok(false) => self.saves.push((ticket, reply)),
+                done => {
+                    reply(done.map(|_| Snapshot::of(world, &self.scene.camera, &self.controls.brush).encode()).map_err(|e| e.to_string()))
+                }
             }
-        });
-        self.captures.retain_mut(|(capture, reply)| match capture.poll() {
-            None => true,
-            Some(rgba) => {
-                let reply = std::mem::replace(reply, Box::new(|_| {}));
-                let (width, height) = (capture.width, capture.height);
-                reply(rgba.map(|rgba| Screenshot { width, height, rgba }).map_err(|e| e.to_string()));
-                false
+        }
+        for (capture, reply) in std::mem::take(&mut self.captures) {
+            match capture.poll() {
+                None => self.captures.push((capture, reply)),
+                Some(rgba) => {
+                    let (width, height) = (capture.width, capture.height);
+                    reply(rgba.map(|rgba| Screenshot { width, height, rgba }).map_err(|e| e.to_string()));
+                }
             }
-        });
+        }
     }
 
     /// A world was opened: its camera and brush come with it.
@@ -601,7 +607,10 @@ pub fn run_window(options: SceneOptions, storage: crate::save::file::DiskStorage
         wgpu_options: wgpu_options(),
         ..Default::default()
     };
-    let app = move |cc: &eframe::CreationContext<'_>| StrataApp::new(cc, &options, Box::new(storage), Hosting::default());
-    eframe::run_native("Strata", native, Box::new(move |cc| Ok(Box::new(app(cc)?))))
-        .map_err(|e| format!("the window could not be opened: {e}"))
+    eframe::run_native(
+        "Strata",
+        native,
+        Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &options, Box::new(storage), Hosting::default())?))),
+    )
+    .map_err(|e| format!("the window could not be opened: {e}"))
 }

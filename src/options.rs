@@ -14,8 +14,8 @@ use glam::DVec3;
 /// The view radius a host may ask for, in chunks.
 pub const RADIUS_LIMIT: i32 = 16;
 
-/// Parses `N` comma-separated finite numbers within ±`limit`; `Err` says what was expected.
-fn numbers<const N: usize>(text: &str, limit: f64) -> Option<[f64; N]> {
+/// Parses `N` comma-separated finite numbers within ±`limit`.
+pub fn numbers<const N: usize>(text: &str, limit: f64) -> Option<[f64; N]> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let mut out = [0.0; N];
     if parts.len() != N {
@@ -43,11 +43,20 @@ pub fn look(text: &str) -> Result<(f32, f32), String> {
 
 /// The view radius in chunks.
 pub fn radius(text: &str) -> Result<i32, String> {
-    text.trim().parse::<i32>().ok().filter(|r| (0..=RADIUS_LIMIT).contains(r)).ok_or_else(|| format!("expected 0 to {RADIUS_LIMIT} chunks"))
+    text.trim().parse::<i32>().map_err(|_| radius_rule()).and_then(view_radius)
+}
+
+/// A view radius within the limit.
+pub fn view_radius(r: i32) -> Result<i32, String> {
+    if (0..=RADIUS_LIMIT).contains(&r) { Ok(r) } else { Err(radius_rule()) }
+}
+
+fn radius_rule() -> String {
+    format!("expected 0 to {RADIUS_LIMIT} chunks")
 }
 
 pub fn seed(text: &str) -> Result<u32, String> {
-    text.trim().parse::<u32>().map_err(|_| "expected a whole number from 0 to 4294967295".into())
+    crate::density::params::parse_seed(text).map_err(String::from)
 }
 
 fn switch(text: &str) -> Result<bool, String> {

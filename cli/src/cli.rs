@@ -192,16 +192,12 @@ fn usage(msg: String) -> CliError {
 
 /// Parses `N` comma-separated finite numbers within ±`limit`.
 fn numbers<const N: usize>(flag: &str, text: &str, what: &str, limit: f64) -> Result<[f64; N], CliError> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    let bad = || usage(format!("`--{flag} {text}` is not valid: expected {what}"));
-    if parts.len() != N {
-        return Err(bad());
-    }
-    let mut out = [0.0; N];
-    for (o, p) in out.iter_mut().zip(parts) {
-        *o = p.parse::<f64>().ok().filter(|v| v.is_finite() && v.abs() <= limit).ok_or_else(bad)?;
-    }
-    Ok(out)
+    options::numbers::<N>(text, limit).ok_or_else(|| usage(format!("`--{flag} {text}` is not valid: expected {what}")))
+}
+
+/// `--radius` within the view radius limit.
+fn radius(r: i32) -> Result<i32, CliError> {
+    options::view_radius(r).map_err(|why| usage(format!("`--radius {r}` is not valid: {why}")))
 }
 
 impl WorldArgs {
@@ -245,9 +241,7 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
     if !(1..=max).contains(&args.width) || !(1..=max).contains(&args.height) {
         return Err(usage(format!("the image size {}x{} is not valid: width and height must be from 1 to {max}", args.width, args.height)));
     }
-    if !(0..=options::RADIUS_LIMIT).contains(&args.radius) {
-        return Err(usage(format!("`--radius {}` is not valid: expected 0 to 16 chunks", args.radius)));
-    }
+    radius(args.radius)?;
     let file = args.world.as_deref().map(|p| world.open(p)).transpose()?;
     let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
     let saved = file.as_ref().map(|f| f.header.camera.camera());
@@ -285,14 +279,11 @@ pub fn export_region(args: &ExportArgs) -> Result<Vec<ChunkCoord>, CliError> {
         (v(a).min(v(b)), v(a).max(v(b)))
     } else {
         let centre = match &args.centre {
-            Some(c) => numbers::<3>("centre", c, "three numbers `x,y,z` within ±10000000", WORLD_LIMIT)?,
-            None => [0.0; 3],
+            Some(c) => options::position(c).map_err(|why| usage(format!("`--centre {c}` is not valid: {why}")))?,
+            None => DVec3::ZERO,
         };
-        let radius = args.radius.unwrap_or(2);
-        if !(0..=options::RADIUS_LIMIT).contains(&radius) {
-            return Err(usage(format!("`--radius {radius}` is not valid: expected 0 to 16 chunks")));
-        }
-        let c = ChunkCoord::containing(DVec3::from_array(centre)).0;
+        let radius = radius(args.radius.unwrap_or(2))?;
+        let c = ChunkCoord::containing(centre).0;
         (c - IVec3::splat(radius), c + IVec3::splat(radius))
     };
     let size = (hi - lo + IVec3::ONE).as_i64vec3();

@@ -179,7 +179,7 @@ impl DensityParams {
     fn set(&mut self, kind: DensityKind, key: &str, value: &str) -> Result<(), DensityError> {
         let bad = |reason| DensityError::BadValue { key: key.to_string(), value: value.to_string(), reason };
         if key == "seed" {
-            self.seed = value.parse().map_err(|_| bad("expected a whole number from 0 to 4294967295"))?;
+            self.seed = parse_seed(value).map_err(bad)?;
             return Ok(());
         }
         let rule = rule(kind, key).ok_or_else(|| bad("it does not apply to this preset"))?;
@@ -335,6 +335,11 @@ impl DensityParams {
             }
         }
     }
+}
+
+/// A seed written as text; `Err` says what it should be.
+pub fn parse_seed(text: &str) -> Result<u32, &'static str> {
+    text.trim().parse().map_err(|_| "expected a whole number from 0 to 4294967295")
 }
 
 /// Heightmap (lowest, highest) per chunk column `(x, z)`.

@@ -9,11 +9,12 @@
 use super::EditError;
 #[cfg(not(target_arch = "wasm32"))]
 use super::Editor;
-use super::brush::{Brush, BrushMode, BrushShape, Dab, Plane, RADIUS_RANGE};
+use super::brush::{Brush, BrushMode, BrushShape, Dab, Plane};
 use crate::gpu::Gpu;
 use crate::world::World;
 #[cfg(not(target_arch = "wasm32"))]
 use crate::world::chunk::ChunkCoord;
+use crate::world::chunk::WORLD_LIMIT;
 use glam::{DVec3, Vec3};
 
 /// One stroke of a script.
@@ -53,15 +54,11 @@ pub const MAX_STEPS: u32 = 10_000;
 impl ScriptedStroke {
     /// Why the stroke cannot be applied, if it cannot: what it needs, as "it needs …" ends.
     pub fn problem(&self) -> Option<String> {
-        let limit = 1.0e7;
-        if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= limit) {
-            return Some(format!("a centre within ±{limit} voxels"));
+        if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= WORLD_LIMIT) {
+            return Some(format!("a centre within ±{WORLD_LIMIT} voxels"));
         }
-        if !RADIUS_RANGE.contains(&self.radius) {
-            return Some(format!("a radius from {} to {}", RADIUS_RANGE.start(), RADIUS_RANGE.end()));
-        }
-        if !(self.strength.is_finite() && self.strength > 0.0 && self.strength <= 100.0) {
-            return Some("a strength above 0 and at most 100".into());
+        if let Some(why) = self.brush().problem() {
+            return Some(why);
         }
         if !(1..=MAX_STEPS).contains(&self.steps) {
             return Some(format!("from 1 to {MAX_STEPS} steps"));
@@ -74,10 +71,15 @@ impl ScriptedStroke {
         None
     }
 
+    /// The brush the stroke holds.
+    pub fn brush(&self) -> Brush {
+        Brush { mode: self.mode, shape: self.shape, radius: self.radius, strength: self.strength }
+    }
+
     /// The stroke's dabs, one per step.
     pub fn dabs(&self) -> Vec<Dab> {
         let centre = DVec3::from_array(self.centre);
-        let brush = Brush { mode: self.mode, shape: self.shape, radius: self.radius, strength: self.strength };
+        let brush = self.brush();
         let plane = self.normal.map(|n| Plane { point: centre, normal: Vec3::from_array(n).normalize() });
         vec![Dab { brush, centre, amount: self.strength, plane }; self.steps as usize]
     }

@@ -471,7 +471,7 @@ impl WorldStorage for BrowserStorage {
                 self.downloads.request(cx.world, cx.gpu, start);
             }
             WorldRequest::Pick => self.pick(),
-            WorldRequest::OpenBytes { name, bytes } => return self.arrive(Arrival::File { name, bytes }, cx),
+            WorldRequest::OpenFile { name, file } => return Some(self.adopt(file, None, name, false, cx)),
             WorldRequest::Open(id) => {
                 let Some(db) = self.db.clone() else {
                     self.error = Some(NO_STORAGE.into());

@@ -281,14 +281,11 @@ impl WorldStorage for DiskStorage {
                 self.save_to(path, cx);
             }
             WorldRequest::Open(p) => return self.open(PathBuf::from(p), cx),
-            WorldRequest::OpenBytes { name, bytes } => match format::decode(&bytes) {
-                Ok(file) => {
-                    let opened = super::open(cx.world, cx.gpu, file);
-                    *self = Self::new(None, SavedMarks::default());
-                    return Some(opened);
-                }
-                Err(e) => self.error = Some(format!("`{name}` cannot be opened: {e}")),
-            },
+            WorldRequest::OpenFile { file, .. } => {
+                let opened = super::open(cx.world, cx.gpu, file);
+                *self = Self::new(None, SavedMarks::default());
+                return Some(opened);
+            }
             WorldRequest::Download | WorldRequest::Pick | WorldRequest::New | WorldRequest::Delete(_) => {
                 self.error = Some("that is for worlds in the browser; natively, use Save as and Open".into());
             }

@@ -73,8 +73,8 @@ pub enum WorldRequest {
     SaveAs(String),
     /// Open the world at this path (native) or with this id (browser).
     Open(String),
-    /// Open a world file's bytes (dropped on the window, or picked).
-    OpenBytes { name: String, bytes: Vec<u8> },
+    /// Open a world file already read and checked (a host handed it over).
+    OpenFile { name: String, file: WorldFile },
     /// Download the world as a file (browser).
     Download,
     /// Pick a world file to open (browser: the file chooser).
@@ -152,16 +152,10 @@ impl WorldStorage for HostStorage {
 
     fn request(&mut self, request: WorldRequest, cx: &mut SaveContext) -> Option<Opened> {
         match request {
-            WorldRequest::OpenBytes { name, bytes } => match format::decode(&bytes) {
-                Ok(file) => {
-                    self.error = None;
-                    Some(open(cx.world, cx.gpu, file))
-                }
-                Err(e) => {
-                    self.error = Some(format!("`{name}` cannot be opened: {e}"));
-                    None
-                }
-            },
+            WorldRequest::OpenFile { file, .. } => {
+                self.error = None;
+                Some(open(cx.world, cx.gpu, file))
+            }
             _ => {
                 self.error = Some("this page keeps its world itself: save and open it through the page".into());
                 None

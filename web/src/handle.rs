@@ -2,6 +2,7 @@
 //! screenshots, saving and loading, and `destroy()`. Methods that act on the next frame return
 //! promises; bad input rejects (or throws) with one sentence and changes nothing.
 
+use crate::option_field;
 use crate::report::Reporter;
 use js_sys::{Promise, Uint8Array};
 use strata::app::{Command, Reply, Screenshot, StrataApp};
@@ -74,14 +75,10 @@ fn rejected(message: &str) -> Promise {
     Promise::reject(&js_sys::Error::new(message))
 }
 
-/// A field of an options object, as text (numbers and lists of numbers too).
-fn field(object: &JsValue, key: &str) -> Option<String> {
-    let v = js_sys::Reflect::get(object, &key.into()).ok().filter(|v| !v.is_undefined() && !v.is_null())?;
-    if js_sys::Array::is_array(&v) {
-        let items: Vec<String> = js_sys::Array::from(&v).iter().map(|i| i.as_f64().map_or_else(|| "?".into(), |n| n.to_string())).collect();
-        return Some(items.join(","));
-    }
-    v.as_string().or_else(|| v.as_f64().map(|n| n.to_string()))
+/// The app inside a runner, or why there is none.
+fn app_of(runner: Option<&eframe::WebRunner>) -> Result<std::cell::RefMut<'_, StrataApp>, String> {
+    let runner = runner.ok_or("this Strata instance was destroyed")?;
+    runner.app_mut::<StrataApp>().ok_or_else(|| "this Strata instance stopped after an error".into())
 }
 
 /// A brush given in part; the rest is the default brush.
@@ -102,9 +99,7 @@ impl Handle {
 
     /// Hands a command to the app for its next frame.
     fn send(&self, command: Command) -> Result<(), String> {
-        let runner = self.runner.as_ref().ok_or("this Strata instance was destroyed")?;
-        let mut app = runner.app_mut::<StrataApp>().ok_or("this Strata instance stopped after an error")?;
-        app.command(command);
+        app_of(self.runner.as_ref())?.command(command);
         Ok(())
     }
 
@@ -137,30 +132,28 @@ impl Handle {
     /// (degrees; either may be left out). Throws on a bad value.
     #[wasm_bindgen(js_name = setCamera)]
     pub fn set_camera(&self, camera: JsValue) -> Result<(), JsValue> {
-        let stats = self.report.stats();
-        let mut c = strata::render::Camera {
-            position: glam::DVec3::from_array(stats.position),
-            yaw: stats.yaw.to_radians(),
-            pitch: stats.pitch.to_radians(),
-            ..Default::default()
-        };
-        if let Some(p) = field(&camera, "position") {
-            c.position = options::position(&p).map_err(|why| bad(&format!("camera position `{p}` is not valid: {why}")))?;
-        }
-        if let Some(l) = field(&camera, "look") {
-            (c.yaw, c.pitch) = options::look(&l).map_err(|why| bad(&format!("camera look `{l}` is not valid: {why}")))?;
-        }
-        self.send(Command::Camera(c)).map_err(|e| bad(&e))
+        let position = option_field(&camera, "position")
+            .map_err(|e| bad(&format!("camera {e}")))?
+            .map(|p| options::position(&p).map_err(|why| bad(&format!("camera position `{p}` is not valid: {why}"))))
+            .transpose()?;
+        let look = option_field(&camera, "look")
+            .map_err(|e| bad(&format!("camera {e}")))?
+            .map(|l| options::look(&l).map_err(|why| bad(&format!("camera look `{l}` is not valid: {why}"))))
+            .transpose()?;
+        self.send(Command::Camera { position, look }).map_err(|e| bad(&e))
     }
 
     /// New generation parameters, `{ seed, density }`; rejects once the world has edits.
     #[wasm_bindgen(js_name = setParams)]
     pub fn set_params(&self, params: JsValue) -> Promise {
-        let seed = match field(&params, "seed").map(|s| options::seed(&s)).transpose() {
+        let (seed, spec) = match (option_field(&params, "seed"), option_field(&params, "density")) {
+            (Ok(seed), Ok(spec)) => (seed, spec.unwrap_or_else(|| "terrain".into())),
+            (Err(e), _) | (_, Err(e)) => return rejected(&e),
+        };
+        let seed = match seed.map(|s| options::seed(&s)).transpose() {
             Ok(s) => s.unwrap_or(7),
             Err(why) => return rejected(&format!("seed is not valid: {why}")),
         };
-        let spec = field(&params, "density").unwrap_or_else(|| "terrain".into());
         match DensityParams::parse(&spec, seed) {
             Ok(p) => self.ask(|reply| Command::Params(p, reply), |()| Ok(JsValue::UNDEFINED)),
             Err(e) => rejected(&e.to_string()),
@@ -221,12 +214,8 @@ impl Handle {
         let future = async move {
             let buffer = wasm_bindgen_futures::JsFuture::from(bytes).await.map_err(|_| bad("the file could not be read"))?;
             let bytes = Uint8Array::new(&buffer).to_vec();
-            let runner = this.ok_or_else(|| bad("this Strata instance was destroyed"))?;
             let (promise, reply) = promise(|()| Ok(JsValue::UNDEFINED));
-            runner
-                .app_mut::<StrataApp>()
-                .ok_or_else(|| bad("this Strata instance stopped after an error"))?
-                .command(Command::Open(bytes, reply));
+            app_of(this.as_ref()).map_err(|e| bad(&e))?.command(Command::Open(bytes, reply));
             wasm_bindgen_futures::JsFuture::from(promise).await
         };
         wasm_bindgen_futures::future_to_promise(future)
@@ -235,9 +224,7 @@ impl Handle {
     /// The query string (without `?`) of a link that reproduces this view.
     #[wasm_bindgen(js_name = viewQuery)]
     pub fn view_query(&self) -> Result<String, JsValue> {
-        let runner = self.runner.as_ref().ok_or_else(|| bad("this Strata instance was destroyed"))?;
-        let app = runner.app_mut::<StrataApp>().ok_or_else(|| bad("this Strata instance stopped after an error"))?;
-        Ok(app.view_query())
+        Ok(app_of(self.runner.as_ref()).map_err(|e| bad(&e))?.view_query())
     }
 
     /// The latest figures (as the `stats` event carries them).

@@ -77,23 +77,35 @@ fn option_pairs(options: &JsValue) -> Result<Vec<(String, String)>, String> {
     for entry in entries.iter() {
         let entry = js_sys::Array::from(&entry);
         let key = entry.get(0).as_string().unwrap_or_default();
-        let value = entry.get(1);
-        let text = if let Some(s) = value.as_string() {
-            s
-        } else if let Some(n) = value.as_f64() {
-            n.to_string()
-        } else if let Some(b) = value.as_bool() {
-            b.to_string()
-        } else if js_sys::Array::is_array(&value) {
-            let items = js_sys::Array::from(&value);
-            let numbers: Option<Vec<String>> = items.iter().map(|v| v.as_f64().map(|n| n.to_string())).collect();
-            numbers.ok_or_else(|| format!("option `{key}` is not valid: expected a list of numbers"))?.join(",")
-        } else {
-            return Err(format!("option `{key}` is not valid: expected a string, a number or a list of numbers"));
-        };
+        let text = option_text(&entry.get(1)).map_err(|why| format!("option `{key}` is not valid: {why}"))?;
         pairs.push((key, text));
     }
     Ok(pairs)
+}
+
+/// An option's value as text, for the rules in `strata::options`: strings as they are, numbers
+/// and booleans written out, lists of numbers joined with commas (`position: [0, 60, 0]`).
+fn option_text(value: &JsValue) -> Result<String, &'static str> {
+    if let Some(s) = value.as_string() {
+        Ok(s)
+    } else if let Some(n) = value.as_f64() {
+        Ok(n.to_string())
+    } else if let Some(b) = value.as_bool() {
+        Ok(b.to_string())
+    } else if js_sys::Array::is_array(value) {
+        let numbers: Option<Vec<String>> = js_sys::Array::from(value).iter().map(|v| v.as_f64().map(|n| n.to_string())).collect();
+        numbers.map(|n| n.join(",")).ok_or("expected a list of numbers")
+    } else {
+        Err("expected a string, a number or a list of numbers")
+    }
+}
+
+/// A field of an options object as text (see [`option_text`]); `None` when it is left out.
+fn option_field(object: &JsValue, key: &str) -> Result<Option<String>, String> {
+    match js_sys::Reflect::get(object, &key.into()) {
+        Ok(v) if !v.is_undefined() && !v.is_null() => option_text(&v).map(Some).map_err(|why| format!("`{key}` is not valid: {why}")),
+        _ => Ok(None),
+    }
 }
 
 /// Whether the browser has WebGPU and will hand out an adapter; `Err` says which is missing.

@@ -5,7 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, launch, open, pixels, recordEvents, serve, spread } from './harness.mjs';
+import { artifacts, base, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
 
@@ -35,8 +35,7 @@ test('two instances render on one page and report progress, then ready, in order
   const browser = await launch(true);
   try {
     const page = await browser.newPage({ viewport: { width: 1000, height: 600 } });
-    const errors = [];
-    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    const errors = watch(page);
     await recordEvents(page);
     await page.goto(example());
     await bothReady(page);
@@ -178,6 +177,17 @@ test('bad options and attributes give an error event and a rejected promise, and
     assert.equal(outcome.restarted.chunks, String(3 * 3 * 7), 'the radius-1 ring');
     assert.deepEqual(outcome.restarted.quick, [1, true], 'a change while starting leaves one instance, with the change');
     assert.ok(outcome.restarted.twice.includes('already shows Strata'), outcome.restarted.twice);
+    // The camera moves through the handle, what is left out stays, and a bad value throws.
+    const look = (await data(page, 'right')).strataLook;
+    const camera = await page.evaluate(async () => {
+      const handle = await (await import('./embed.js')).rightHandle;
+      handle.setCamera({ position: [10, 80, -10] });
+      const bad = (() => { try { handle.setCamera({ look: [0, 120] }); return 'moved'; } catch (e) { return e.message; } })();
+      return bad;
+    });
+    assert.ok(camera.includes('camera look `0,120` is not valid: the pitch must be within ±89 degrees'), camera);
+    await page.waitForFunction(() => document.getElementById('right').dataset.strataPosition === '10.0,80.0,-10.0', null, { timeout: 30_000 });
+    assert.equal((await data(page, 'right')).strataLook, look, 'the direction stays');
     // The instances on the page go on.
     const frames = Number((await data(page, 'right')).strataFrames);
     await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
