@@ -5,7 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFile, writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, launch, open, pixels, recordEvents, serve, spread } from './harness.mjs';
+import { artifacts, base, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
 
@@ -166,9 +166,7 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
     await context.addInitScript(() => localStorage.setItem('strata.help-seen', 'yes'));
     const page = await context.newPage();
-    const errors = [];
-    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
-    page.on('pageerror', (e) => errors.push(String(e)));
+    const errors = watch(page);
     // Radius 2: three ring fills on software WebGPU.
     await page.goto(`${base}?radius=2`);
     const data = (k) => page.evaluate((key) => document.getElementById('strata').dataset[key], k);
@@ -240,8 +238,7 @@ test('Copy link on a sculpted world reopens it, edits and all, in this browser, 
     const context = await browser.newContext({ viewport: { width: 960, height: 540 } });
     await context.addInitScript(() => localStorage.setItem('strata.help-seen', 'yes'));
     const page = await context.newPage();
-    const errors = [];
-    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    const errors = watch(page);
     await page.goto(`${base}?radius=2`);
     await ready(page);
     await settledAndSaved(page, 0);
@@ -314,8 +311,7 @@ test('the page shows a loading bar, then the terrain, then the help card once', 
   const browser = await launch(true);
   try {
     const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
-    const errors = [];
-    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    const errors = watch(page);
     await recordEvents(page);
     await page.goto(`${base}?radius=2`);
     await page.waitForSelector('#strata progress.strata-progress', { state: 'visible', timeout: 30_000 });
@@ -488,8 +484,7 @@ test('a lost GPU device is said once, with a Reload button', { timeout: 300_000 
   const browser = await launch(true);
   try {
     const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
-    const errors = [];
-    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    const errors = watch(page);
     // The browser loses a device only when its GPU fails; here the device's `lost` promise is
     // one the test settles, as a GPU reset would.
     await page.addInitScript(() => {

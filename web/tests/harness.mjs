@@ -49,15 +49,21 @@ export async function launch(webgpu) {
   return chromium.launch({ executablePath: '/usr/bin/chromium', headless: !webgpu, args });
 }
 
+/** The page's console errors and uncaught exceptions, as they come. */
+export function watch(page) {
+  const errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  return errors;
+}
+
 /**
  * Loads `url`, collecting console errors, uncaught exceptions and CSP violations. Unless
  * `help` is set, the page's help card counts as seen (it would cover the view).
  */
 export async function open(browser, url, { help = false, viewport = { width: 960, height: 540 } } = {}) {
   const page = await browser.newPage({ viewport });
-  const errors = [];
-  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
-  page.on('pageerror', (e) => errors.push(String(e)));
+  const errors = watch(page);
   await page.addInitScript((seen) => {
     if (seen) localStorage.setItem('strata.help-seen', 'yes');
     document.addEventListener('securitypolicyviolation', (e) => console.error(`CSP violation: ${e.violatedDirective} ${e.blockedURI}`));

@@ -7,7 +7,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, launch, serve } from './harness.mjs';
+import { artifacts, base, launch, serve, watch } from './harness.mjs';
 
 serve();
 
@@ -25,8 +25,7 @@ test('start-up at the default radius: first terrain, then the full ring, at a me
       document.addEventListener('ready', (e) => { window.startup.readyMs = at(); window.startup.chunks = e.detail.chunks; }, true);
       document.addEventListener('stats', (e) => { if (window.startup.readyMs) window.startup.fps.push([e.detail.fps, e.detail.renderScale]); }, true);
     });
-    const errors = [];
-    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    const errors = watch(page);
     await page.goto(base);
     await page.waitForFunction(() => window.startup.readyMs, null, { timeout: 300_000, polling: 500 });
     await page.waitForFunction(() => window.startup.fps.length >= 12, null, { timeout: 60_000, polling: 500 });
