@@ -12,6 +12,7 @@ use strata::edit::brush::{BrushMode, BrushShape};
 use strata::edit::script::ScriptedStroke;
 use strata::export::{ExportMesh, mesh_region};
 use strata::gpu::Gpu;
+use strata::material::Material;
 use strata::render::Camera;
 use strata::scene::{Scene, SceneOptions, start_camera};
 use strata::world::chunk::ChunkCoord;
@@ -40,6 +41,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         strength: 4.0,
         steps: 6,
         normal: None,
+        material: Material::Auto,
     };
     scene.world.apply_strokes(&gpu, std::slice::from_ref(&crater))?;
 

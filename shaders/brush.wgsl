@@ -10,6 +10,16 @@ fn sample_at(p: vec3<i32>) -> f32 {
     return cache[cache_index(floor_div(p, i32(CHUNK_CELLS)), p)];
 }
 
+// Paint's dither threshold of world sample p, in 0..1 (paint_threshold in src/edit/brush.rs).
+fn paint_threshold(p: vec3<i32>) -> f32 {
+    let q = vec3<u32>(p);
+    var h = (q.x * 0x8da6b343u) ^ (q.y * 0xd8163841u) ^ (q.z * 0xcb1ab31fu);
+    h ^= h >> 16u;
+    h *= 0x7feb352du;
+    h ^= h >> 15u;
+    return f32(h >> 8u) / 16777216.0;
+}
+
 // 1 over the inner half of the radius, a smoothstep down to 0 at the rim.
 fn weight(q: vec3<f32>) -> f32 {
     var d = length(q);
@@ -51,9 +61,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             sum += sample_at(p + vec3<i32>(0, 0, 1)) + sample_at(p - vec3<i32>(0, 0, 1));
             edited = old + (sum / 7.0 - old) * blend;
         }
-        default: {
+        case BRUSH_FLATTEN: {
             edited = old + ((dab.plane.w - dot(dab.plane.xyz, rel)) - old) * blend;
         }
+        default: {
+            // Paint: the material where the coverage passes the sample's threshold; the density
+            // stays.
+            let covered = min(dab.amount * w, 1.0) > paint_threshold(p);
+            box_out[i] = select(old, with_material(old, dab.material), covered);
+            return;
+        }
     }
-    box_out[i] = clamp(edited, min(old, -dab.limit), max(old, dab.limit));
+    // Shaping keeps each sample's material.
+    box_out[i] = with_material(clamp(edited, min(old, -dab.limit), max(old, dab.limit)), material_of(old));
 }

@@ -14,6 +14,8 @@ struct Dab {
     shape: u32,
     amount: f32,
     limit: f32,
+    // What paint lays down.
+    material: u32,
 }
 
 @group(0) @binding(0) var<uniform> dab: Dab;

@@ -101,6 +101,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let first = u32(jobs[chunk].coord.w) * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
     for (var y = 0u; y < CHUNK_SAMPLES; y++) {
         let p = vec3<f32>(base + vec3<i32>(0, i32(y), 0));
-        density[first + CHUNK_SAMPLES * y] = density_at(p, height);
+        // Generated samples carry no painted material.
+        density[first + CHUNK_SAMPLES * y] = with_material(density_at(p, height), MATERIAL_AUTO);
     }
 }

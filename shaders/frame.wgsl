@@ -1,5 +1,6 @@
-// Per-frame uniforms shared by the sky and terrain passes, and the sky colour both use (the
-// terrain fades into it with distance). Mirrors FrameUniforms in src/render/renderer.rs.
+// Per-frame uniforms shared by the sky, terrain and water passes, and the sky colour all of them
+// use (the terrain and the sea fade into it with distance). Mirrors FrameUniforms in
+// src/render/renderer.rs.
 
 struct Frame {
     // Camera-relative: the camera sits at the origin, so far worlds keep f32 precision.
@@ -14,6 +15,17 @@ struct Frame {
     brush: vec4<f32>,
     // Its colour; w: 1 for a cube, 0 for a sphere.
     brush_style: vec4<f32>,
+    // The automatic material choice (MaterialRules): beach, snow line, dirt slope, cliff slope;
+    // snow slope, height blend, slope blend, sea level (world height).
+    rules: array<vec4<f32>, 2>,
+    // Per material of MATERIAL_GRASS..=MATERIAL_SNOW: its dark and its light colour.
+    palette: array<vec4<f32>, 10>,
+    // x: the sea's height relative to the camera; y: seconds, for the waves; zw: the camera's
+    // x and z wrapped to the surface-detail period.
+    water: vec4<f32>,
+    // x: what the terrain shows (VIEW_SHADED, VIEW_NORMALS, VIEW_MATERIALS); y: 1 to mark chunk
+    // borders.
+    view: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -24,7 +36,14 @@ fn sky_color(dir: vec3<f32>) -> vec3<f32> {
     var c = mix(frame.sky_horizon.rgb, frame.sky_zenith.rgb, t);
     // Below the horizon: a slightly darker haze so the ground never shows a hard edge.
     c = mix(c, frame.sky_horizon.rgb * 0.85, clamp(-up * 4.0, 0.0, 1.0));
+    // The sun: a disc with a soft rim, and a wide glow that warms the haze around it.
     let sun = max(dot(dir, frame.sun_dir.xyz), 0.0);
-    c += vec3<f32>(1.0, 0.9, 0.7) * (pow(sun, 900.0) * 4.0 + pow(sun, 12.0) * 0.12);
-    return c;
+    let disc = smoothstep(0.99965, 0.99985, sun);
+    c += vec3<f32>(1.0, 0.82, 0.55) * (pow(sun, 12.0) * 0.18 + pow(sun, 200.0) * 0.35);
+    return mix(c, vec3<f32>(1.6, 1.5, 1.3), disc);
+}
+
+// The fog's share of a point `dist` away: the sky's colour takes over by the fog's end.
+fn fog_amount(dist: f32) -> f32 {
+    return smoothstep(frame.fog.x, frame.fog.y, dist);
 }

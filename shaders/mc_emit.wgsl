@@ -34,15 +34,20 @@ fn first_vertex(chunk: u32, i: u32, packed: u32) -> u32 {
     return (packed & OFFSET_BITS) + block_sum(chunk, i / SCAN_BLOCK).x;
 }
 
-fn gradient(chunk: u32, p: vec3<i32>) -> vec3<f32> {
+// The density's gradient (xyz) and Laplacian (w) at p, by central differences (as
+// derivatives in src/mesh/cpu.rs).
+fn derivatives(chunk: u32, p: vec3<i32>) -> vec4<f32> {
     let dx = vec3<i32>(1, 0, 0);
     let dy = vec3<i32>(0, 1, 0);
     let dz = vec3<i32>(0, 0, 1);
-    return vec3<f32>(
-        sample_at(chunk, p + dx) - sample_at(chunk, p - dx),
-        sample_at(chunk, p + dy) - sample_at(chunk, p - dy),
-        sample_at(chunk, p + dz) - sample_at(chunk, p - dz),
-    ) * 0.5;
+    let x0 = sample_at(chunk, p - dx);
+    let x1 = sample_at(chunk, p + dx);
+    let y0 = sample_at(chunk, p - dy);
+    let y1 = sample_at(chunk, p + dy);
+    let z0 = sample_at(chunk, p - dz);
+    let z1 = sample_at(chunk, p + dz);
+    let sum = (x0 + x1) + (y0 + y1) + (z0 + z1);
+    return vec4<f32>((x1 - x0) * 0.5, (y1 - y0) * 0.5, (z1 - z0) * 0.5, sum - 6.0 * sample_at(chunk, p));
 }
 
 fn edge_vertex(chunk: u32, p: vec3<i32>, axis: u32) -> MeshVertex {
@@ -52,11 +57,15 @@ fn edge_vertex(chunk: u32, p: vec3<i32>, axis: u32) -> MeshVertex {
     let t = d0 / (d0 - d1);
     var pos = vec3<f32>(p);
     pos[axis] += t;
-    let g0 = gradient(chunk, p);
-    let g = g0 + (gradient(chunk, q) - g0) * t;
-    let len = length(g);
-    let n = select(vec3<f32>(0.0, 1.0, 0.0), -g / len, len > 0.0);
-    return MeshVertex(pos.x, pos.y, pos.z, pack4x8snorm(vec4<f32>(n, 0.0)));
+    let g0 = derivatives(chunk, p);
+    let g = g0 + (derivatives(chunk, q) - g0) * t;
+    let len = length(g.xyz);
+    let n = select(vec3<f32>(0.0, 1.0, 0.0), -g.xyz / len, len > 0.0);
+    // The fourth byte: the solid end's material, and the occlusion from the curvature.
+    let material = material_of(select(d1, d0, is_solid(d0)));
+    let occlusion = clamp(0.5 + OCCLUSION_SCALE * g.w / max(len, 1e-3), 0.0, 1.0);
+    let fourth = material | (u32(round(occlusion * f32(OCCLUSION_LEVELS))) << MATERIAL_BITS);
+    return MeshVertex(pos.x, pos.y, pos.z, (pack4x8snorm(vec4<f32>(n, 0.0)) & 0xffffffu) | (fourth << 24u));
 }
 
 fn emit_point(chunk: u32, i: u32, job: ChunkJob) {

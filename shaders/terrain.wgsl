@@ -1,6 +1,9 @@
-// Terrain pass: chunk meshes from the pool, lit by the sun, coloured by height and slope with
-// banded rock strata on steep faces, and faded into the sky with distance. Mirrors ChunkDraw in
-// src/render/renderer.rs.
+// Terrain pass: chunk meshes from the pool, textured by material and lit by the sun, faded into
+// the sky with distance. Materials come from slope and height (material_weights, the twin of
+// MaterialRules::weights in src/material/mod.rs) unless a vertex carries a painted one; the two
+// strongest at each pixel are sampled triplanar from the generated texture array (only the
+// projections that matter: one on flat ground) and blended by their height maps. Mirrors
+// ChunkDraw in src/render/renderer.rs.
 
 struct ChunkDraw {
     // xyz: the chunk origin relative to the camera; w: the chunk origin's world height.
@@ -10,45 +13,107 @@ struct ChunkDraw {
 }
 
 @group(1) @binding(0) var<uniform> chunk: ChunkDraw;
+@group(2) @binding(0) var material_textures: texture_2d_array<f32>;
+@group(2) @binding(1) var material_sampler: sampler;
 
 struct TerrainOut {
     @builtin(position) position: vec4<f32>,
     @location(0) relative: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) height: f32,
+    // World position wrapped to the surface-detail period: texture coordinates, exact anywhere.
     @location(3) detail: vec3<f32>,
+    // The painted share of grass, rock, dirt, sand (xyzw) and snow (x); y: the automatic share;
+    // z: the occlusion.
+    @location(4) painted: vec4<f32>,
+    @location(5) rest: vec3<f32>,
 }
 
 @vertex
-fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec4<f32>) -> TerrainOut {
+fn vs_main(@location(0) position: vec3<f32>, @location(1) packed: u32) -> TerrainOut {
     let relative = chunk.origin.xyz + position;
+    let fourth = packed >> 24u;
+    let material = fourth & ((1u << MATERIAL_BITS) - 1u);
+    let m = vec4<u32>(MATERIAL_GRASS, MATERIAL_ROCK, MATERIAL_DIRT, MATERIAL_SAND);
     var out: TerrainOut;
     out.position = frame.view_proj * vec4<f32>(relative, 1.0);
     out.relative = relative;
-    out.normal = normal.xyz;
+    out.normal = unpack4x8snorm(packed).xyz;
     out.height = chunk.origin.w + position.y;
     out.detail = chunk.wrapped.xyz + position;
+    out.painted = vec4<f32>(vec4<u32>(material) == m);
+    out.rest = vec3<f32>(
+        f32(material == MATERIAL_SNOW),
+        f32(material == MATERIAL_AUTO || material > MATERIAL_SNOW),
+        f32(fourth >> MATERIAL_BITS) / f32(OCCLUSION_LEVELS),
+    );
     return out;
 }
 
-// Height and slope bands: sand low down, grass, dry grass higher up, layered rock on steep faces,
-// snow on high flat ground; a little noise so that no band is a flat colour.
-fn ground_color(n: vec3<f32>, height: f32, detail: vec3<f32>) -> vec3<f32> {
-    let blotch = perlin3(detail * 0.045, 17u);
-    let grain = perlin3(detail * 0.35, 23u);
-    let grass = mix(vec3<f32>(0.15, 0.29, 0.07), vec3<f32>(0.24, 0.34, 0.09), blotch * 0.5 + 0.5);
-    let dry = vec3<f32>(0.36, 0.34, 0.15);
-    let sand = vec3<f32>(0.64, 0.57, 0.40);
-    let snow = vec3<f32>(0.90, 0.92, 0.96);
-    // Strata: rock bands by height, bent a little by noise.
-    let band = sin(height * 0.55 + blotch * 4.0) * 0.5 + 0.5;
-    let rock = mix(vec3<f32>(0.33, 0.28, 0.24), vec3<f32>(0.50, 0.44, 0.37), band) * (0.9 + 0.2 * grain);
-    let slope = 1.0 - n.y;
-    var c = mix(grass, dry, smoothstep(30.0, 75.0, height + blotch * 12.0));
-    c = mix(sand, c, smoothstep(-14.0, -6.0, height + blotch * 4.0));
-    c = mix(c, rock, smoothstep(0.26, 0.42, slope + grain * 0.05));
-    let snowy = smoothstep(95.0, 115.0, height + blotch * 15.0) * (1.0 - smoothstep(0.25, 0.4, slope));
-    return mix(c, snow, snowy) * (0.93 + 0.14 * grain);
+fn soft_step(edge: f32, width: f32, x: f32) -> f32 {
+    let t = clamp((x - edge) / max(width, 1e-4) + 0.5, 0.0, 1.0);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+// Layer `layer` takes share t of the point from the others.
+fn take(w: ptr<function, array<f32, 5>>, layer: u32, t: f32) {
+    for (var i = 0u; i < 5u; i++) {
+        (*w)[i] = select((*w)[i] * (1.0 - t), (*w)[i] + (1.0 - (*w)[i]) * t, i == layer);
+    }
+}
+
+// Grass, rock, dirt, sand, snow by slope (1 - normal.y) and world height.
+fn material_weights(slope: f32, height: f32) -> array<f32, 5> {
+    let a = frame.rules[0];
+    let b = frame.rules[1];
+    var w = array<f32, 5>(1.0, 0.0, 0.0, 0.0, 0.0);
+    take(&w, 2u, soft_step(a.z, b.z, slope));
+    take(&w, 3u, 1.0 - soft_step(b.w + a.x, b.y, height));
+    take(&w, 1u, soft_step(a.w, b.z, slope));
+    take(&w, 4u, soft_step(a.y, b.y, height) * (1.0 - soft_step(b.x, b.z, slope)));
+    return w;
+}
+
+struct Surface {
+    albedo: vec3<f32>,
+    // The normal's tilt from the texture, in world space (added to the geometric normal).
+    tilt: vec3<f32>,
+    height: f32,
+}
+
+// One texture tile covers TEXTURE_VOXELS; the gradients are the pixel's footprint in world
+// units (taken once, in uniform control flow, so that sampling may branch).
+fn sample_layer(layer: u32, uv: vec2<f32>, gx: vec2<f32>, gy: vec2<f32>) -> vec4<f32> {
+    let s = 1.0 / TEXTURE_VOXELS;
+    return textureSampleGrad(material_textures, material_sampler, uv * s, layer, gx * s, gy * s);
+}
+
+// A material's surface, projected along the axes the normal faces (triplanar, weights tri).
+fn surface(layer: u32, p: vec3<f32>, tri: vec3<f32>, n: vec3<f32>, dx: vec3<f32>, dy: vec3<f32>) -> Surface {
+    var t = vec4<f32>(0.0);
+    var tilt = vec3<f32>(0.0);
+    if tri.x > 0.02 {
+        let s = sample_layer(layer, p.zy, dx.zy, dy.zy);
+        let tn = s.yz * 2.0 - 1.0;
+        t += s * tri.x;
+        tilt += vec3<f32>(0.0, tn.y, tn.x * sign(n.x)) * tri.x;
+    }
+    if tri.y > 0.02 {
+        let s = sample_layer(layer, p.xz, dx.xz, dy.xz);
+        let tn = s.yz * 2.0 - 1.0;
+        t += s * tri.y;
+        tilt += vec3<f32>(tn.x, 0.0, tn.y * sign(n.y)) * tri.y;
+    }
+    if tri.z > 0.02 {
+        let s = sample_layer(layer, p.xy, dx.xy, dy.xy);
+        let tn = s.yz * 2.0 - 1.0;
+        t += s * tri.z;
+        tilt += vec3<f32>(tn.x * sign(n.z), tn.y, 0.0) * tri.z;
+    }
+    t /= max(tri.x * f32(tri.x > 0.02) + tri.y * f32(tri.y > 0.02) + tri.z * f32(tri.z > 0.02), 1e-4);
+    let dark = frame.palette[layer * 2u].rgb;
+    let light = frame.palette[layer * 2u + 1u].rgb;
+    return Surface(mix(dark, light, t.x), tilt, t.w);
 }
 
 // How strongly the brush preview marks this point: a bright rim where the brush's surface meets
@@ -70,14 +135,71 @@ fn brush_mark(relative: vec3<f32>, dist: f32) -> f32 {
 
 @fragment
 fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
+    let dx = dpdx(in.detail);
+    let dy = dpdy(in.detail);
     let n = normalize(in.normal);
-    let sun = max(dot(n, frame.sun_dir.xyz), 0.0);
+    // Large-scale variation (a coarse mip of the dirt layer, 8 tiles across) moves the
+    // thresholds, so that no border between materials runs along a contour line.
+    let patchy = textureSampleLevel(material_textures, material_sampler, in.detail.xz / (TEXTURE_VOXELS * 8.0), 2u, 4.0).x - 0.5;
+    let chosen = material_weights(1.0 - n.y + patchy * 0.1, in.height + patchy * 14.0);
+    var w = array<f32, 5>(in.painted.x, in.painted.y, in.painted.z, in.painted.w, in.rest.x);
+    // The two strongest materials here.
+    var first = 0u;
+    var second = 1u;
+    for (var i = 0u; i < 5u; i++) {
+        w[i] += chosen[i] * in.rest.y;
+    }
+    if w[1] > w[0] {
+        first = 1u;
+        second = 0u;
+    }
+    for (var i = 2u; i < 5u; i++) {
+        if w[i] > w[first] {
+            second = first;
+            first = i;
+        } else if w[i] > w[second] {
+            second = i;
+        }
+    }
+    var tri = pow(abs(n), vec3<f32>(4.0));
+    tri /= tri.x + tri.y + tri.z;
+    let a = surface(first, in.detail, tri, n, dx, dy);
+    var s = a;
+    let share = w[second] / max(w[first] + w[second], 1e-4);
+    if share > 0.01 {
+        // Height blend: the higher texel wins near the border, as stones poke through grass.
+        let b = surface(second, in.detail, tri, n, dx, dy);
+        let ha = a.height + (1.0 - share);
+        let hb = b.height + share;
+        let top = max(ha, hb) - 0.25;
+        let ka = max(ha - top, 0.0);
+        let kb = max(hb - top, 0.0);
+        let k = kb / max(ka + kb, 1e-4);
+        s = Surface(mix(a.albedo, b.albedo, k), mix(a.tilt, b.tilt, k), mix(a.height, b.height, k));
+    }
+    let bumped = normalize(n + s.tilt * 0.6);
+    // Occlusion from the ground's curvature (0.5: flat) and from the texture's own crevices.
+    let occlusion = clamp(1.35 - in.rest.z * 0.9, 0.45, 1.2) * (0.75 + 0.25 * s.height);
+    let sun = max(dot(bumped, frame.sun_dir.xyz), 0.0);
     // Hemisphere ambient: sky from above, warm bounce from below.
-    let ambient = mix(vec3<f32>(0.11, 0.09, 0.07), vec3<f32>(0.30, 0.36, 0.45), n.y * 0.5 + 0.5);
-    let lit = ground_color(n, in.height, in.detail) * (vec3<f32>(1.25, 1.12, 0.95) * sun + ambient);
+    let ambient = mix(vec3<f32>(0.10, 0.08, 0.06), vec3<f32>(0.26, 0.32, 0.42), bumped.y * 0.5 + 0.5) * occlusion;
+    var lit = s.albedo * (vec3<f32>(1.3, 1.17, 1.0) * sun * min(occlusion, 1.0) + ambient);
+    let view = u32(frame.view.x);
+    if view == VIEW_NORMALS {
+        lit = bumped * 0.5 + 0.5;
+    } else if view == VIEW_MATERIALS {
+        lit = frame.palette[first * 2u + 1u].rgb * (0.6 + 0.4 * sun);
+    }
+    if frame.view.y > 0.5 {
+        // Chunk borders: thin lines where the world position crosses a multiple of the chunk.
+        let cell = abs(fract(in.detail / f32(CHUNK_CELLS) + 0.5) - 0.5) * f32(CHUNK_CELLS);
+        let line = fwidth(in.detail) * 1.5;
+        if any((cell < line) & (abs(n) < vec3<f32>(0.9))) {
+            lit = mix(lit, vec3<f32>(1.0, 0.9, 0.2), 0.7);
+        }
+    }
     let dist = length(in.relative);
-    let fog = smoothstep(frame.fog.x, frame.fog.y, dist);
-    let color = mix(lit, sky_color(in.relative / max(dist, 1e-4)), fog);
+    let color = mix(lit, sky_color(in.relative / max(dist, 1e-4)), fog_amount(dist));
     // The brush preview is drawn over the fog: it must show wherever the cursor points.
     return vec4<f32>(mix(color, frame.brush_style.rgb, brush_mark(in.relative, dist)), 1.0);
 }

@@ -3,19 +3,24 @@
 //! the panels. A host (the web page, an embedding page) drives it with [`Command`]s and hears
 //! from it through a [`FrameSink`]; the app knows nothing of pages or elements.
 
+use crate::density::params::DensityKind;
 use crate::density::params::DensityParams;
 use crate::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab, Plane, RADIUS_RANGE};
 use crate::edit::pick::{Hit, Picker};
 use crate::edit::script::{ScriptRun, ScriptedStroke};
 use crate::edit::{EditError, FlushTicket};
 use crate::gpu::Gpu;
+use crate::material::Material;
 use crate::render::renderer::BrushPreview;
 use crate::render::scale::{RenderScale, ResolutionGovernor};
+use crate::render::screenshot;
 use crate::render::target::Capture;
 use crate::render::{Camera, RenderTarget};
 use crate::save::{SaveContext, Snapshot, WorldRequest, WorldStorage, format};
 use crate::scene::{Scene, SceneOptions};
-use crate::ui::{self, Controls, Status};
+use crate::ui::generation::GenerationRequest;
+use crate::ui::{self, Controls, Settings, Status};
+use crate::world::chunk::CHUNK_CELLS;
 use eframe::egui;
 use glam::Vec3;
 
@@ -42,6 +47,11 @@ pub struct StrataApp {
     /// Screenshots asked for, taken from the next frame rendered.
     capture_next: Vec<Reply<Screenshot>>,
     captures: Vec<(Capture, Reply<Screenshot>)>,
+    /// The screenshot key's captures, kept as PNGs when they land.
+    screenshots: Vec<Capture>,
+    /// Build throughput while chunks are queued: (chunks generated, seconds), decaying.
+    build_rate: (f32, f32),
+    generated: u64,
     saves: Vec<(FlushTicket, Reply<Vec<u8>>)>,
     /// The mouse is captured (pointer lock): it looks around, the brush works at the centre.
     locked: bool,
@@ -148,13 +158,14 @@ fn save_context<'a>(scene: &'a mut Scene, gpu: &'a Gpu, brush: &'a Brush, now: f
     SaveContext { stroking: scene.world.edits.is_stroking(), world: &mut scene.world, gpu, camera: &scene.camera, brush, now }
 }
 
-/// The preview colour of each mode.
-fn mode_color(mode: BrushMode) -> Vec3 {
+/// The preview colour of each mode; paint shows the colour it lays down.
+fn mode_color(mode: BrushMode, paint: Material) -> Vec3 {
     match mode {
         BrushMode::Raise => Vec3::new(0.35, 0.95, 0.45),
         BrushMode::Dig => Vec3::new(1.0, 0.45, 0.25),
         BrushMode::Smooth => Vec3::new(0.4, 0.7, 1.0),
         BrushMode::Flatten => Vec3::new(1.0, 0.9, 0.3),
+        BrushMode::Paint => paint.swatch(),
     }
 }
 
@@ -180,6 +191,9 @@ impl StrataApp {
         let scene_camera = scene.camera;
         let picker = Picker::new(&gpu);
         let mut controls = Controls { render_scale: hosting.render_scale, ..Controls::default() };
+        if let Some(settings) = cc.storage.and_then(|s| eframe::get_value::<Settings>(s, Settings::KEY)) {
+            settings.apply(&mut controls);
+        }
         if let Some(w) = &options.world {
             controls.brush = w.header.brush;
         }
@@ -200,6 +214,9 @@ impl StrataApp {
             applied: Vec::new(),
             capture_next: Vec::new(),
             captures: Vec::new(),
+            screenshots: Vec::new(),
+            build_rate: (0.0, 0.0),
+            generated: 0,
             saves: Vec::new(),
             locked: false,
             look: egui::Vec2::ZERO,
@@ -309,6 +326,16 @@ impl StrataApp {
                 }
             }
         }
+        for capture in std::mem::take(&mut self.screenshots) {
+            match capture.poll() {
+                None => self.screenshots.push(capture),
+                Some(rgba) => match rgba.map_err(|e| e.to_string()).and_then(|rgba| screenshot::keep(capture.width, capture.height, &rgba))
+                {
+                    Ok(name) => log::info!("screenshot: {name}"),
+                    Err(e) => self.errors.push(e),
+                },
+            }
+        }
     }
 
     /// A world was opened: its camera and brush come with it.
@@ -316,7 +343,43 @@ impl StrataApp {
         self.scene.camera = opened.camera;
         self.controls.brush = opened.brush;
         self.controls.discard_unsaved = false;
+        self.controls.generation = None;
         self.hover = None;
+    }
+
+    /// The Generation section's request: this world made again, or a new one.
+    fn regenerate(&mut self) {
+        match self.controls.generation_request.take() {
+            Some(GenerationRequest::Regenerate(params)) => {
+                if let Err(e) = self.scene.world.set_params(&self.gpu, params) {
+                    self.errors.push(e.to_string());
+                }
+                self.controls.generation = None;
+            }
+            Some(GenerationRequest::NewWorld(params)) => self.controls.world_request = Some(WorldRequest::New(params)),
+            None => {}
+        }
+    }
+
+    /// Keys that are not the brush's or the camera's: mode 1–5, the minimap (M), help (F1, H),
+    /// screenshot (F2), the panel (Tab). None while a text field has the keyboard.
+    fn shortcuts(&mut self, ui: &egui::Ui) {
+        use egui::Key;
+        if ui.ctx().egui_wants_keyboard_input() {
+            return;
+        }
+        ui.input(|i| {
+            let c = &mut self.controls;
+            for (key, mode) in [Key::Num1, Key::Num2, Key::Num3, Key::Num4, Key::Num5].into_iter().zip(BrushMode::ALL) {
+                if i.key_pressed(key) {
+                    c.brush.mode = mode;
+                }
+            }
+            c.view.minimap ^= i.key_pressed(Key::M);
+            c.help ^= i.key_pressed(Key::F1) || i.key_pressed(Key::H);
+            c.screenshot |= i.key_pressed(Key::F2);
+            self.panel ^= i.key_pressed(Key::Tab);
+        });
     }
 
     /// The brush: held left button sculpts at the cursor, Alt inverts raise/dig, the wheel or
@@ -362,7 +425,7 @@ impl StrataApp {
             centre: h.position,
             radius: brush.radius,
             cube: brush.shape == BrushShape::Cube,
-            color: mode_color(mode),
+            color: mode_color(mode, self.controls.paint),
         });
         let Some(hit) = self.hover.filter(|_| held) else { return };
         if !edits.is_stroking() {
@@ -375,6 +438,7 @@ impl StrataApp {
             centre: hit.position,
             amount: brush.strength * BRUSH_RATE * dt,
             plane: self.stroke_plane,
+            material: self.controls.paint,
         };
         match self.scene.world.dab(&self.gpu, &dab) {
             // The undo or redo asked for first is still landing: this frame's dab waits.
@@ -463,11 +527,18 @@ impl StrataApp {
         for reply in self.capture_next.drain(..) {
             self.captures.push((target.capture(&self.gpu), reply));
         }
+        if std::mem::take(&mut self.controls.screenshot) {
+            self.screenshots.push(target.capture(&self.gpu));
+        }
         Some(*id)
     }
 }
 
 impl eframe::App for StrataApp {
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::set_value(storage, Settings::KEY, &Settings::of(&self.controls));
+    }
+
     /// Lets the web handle reach the app inside eframe's runner.
     #[cfg(target_arch = "wasm32")]
     fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
@@ -496,7 +567,14 @@ impl eframe::App for StrataApp {
         let excess = self.errors.len().saturating_sub(8);
         self.errors.drain(..excess);
         self.serve();
+        self.shortcuts(ui);
+        self.regenerate();
         self.keep(ui);
+        let world = &self.scene.world;
+        let reach = (world.layout.radius as f32 + 0.5) * CHUNK_CELLS as f32;
+        self.controls.view.apply(&mut self.scene.renderer.look, reach, world.params().kind() == DensityKind::Terrain);
+        self.scene.renderer.look.time = ui.input(|i| i.time) as f32;
+        self.measure_builds(dt);
         let storage = self.storage.status(&self.scene.world);
         if self.panel {
             let status = Status {
@@ -512,9 +590,13 @@ impl eframe::App for StrataApp {
                 edits: self.scene.world.edits.stats(),
                 camera: self.scene.camera,
                 errors: &self.errors,
+                params: *self.scene.world.params(),
+                edited: self.scene.world.edits.is_edited(),
+                chunk_ms: (self.build_rate.0 > 4.0).then(|| self.build_rate.1 * 1000.0 / self.build_rate.0),
             };
             ui::side_panel(ui, &mut self.controls, &status);
         }
+        ui::view::help_window(ui.ctx(), &mut self.controls.help);
         if std::mem::take(&mut self.controls.teleport) {
             self.scene.camera.position = glam::DVec3::from_array(self.controls.destination);
         }
@@ -548,6 +630,18 @@ impl eframe::App for StrataApp {
 }
 
 impl StrataApp {
+    /// Seconds and chunks generated while the queue is busy: the build time per chunk the
+    /// panel shows (decaying, so it follows the GPU's present pace).
+    fn measure_builds(&mut self, dt: f32) {
+        let generated = self.scene.world.stats.generated;
+        let new = generated.saturating_sub(self.generated) as f32;
+        self.generated = generated;
+        if self.scene.world.queued() > 0 || new > 0.0 {
+            let (chunks, seconds) = self.build_rate;
+            self.build_rate = (chunks * 0.98 + new, seconds * 0.98 + dt);
+        }
+    }
+
     /// The terrain view: flying, sculpting, generation, and the frame itself (at the render
     /// scale; egui stretches it over the view).
     fn view(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame, dt: f32) {
@@ -581,7 +675,12 @@ impl StrataApp {
         // While the first ring fills and nobody moves, the GPU's time goes to building it: the
         // terrain is drawn twice a second (a software GPU builds several times faster so).
         let now = ui.input(|i| i.time);
-        let drawn = if self.loading && self.target.is_some() && now - self.drawn_at < LOADING_DRAW_SECONDS && self.capture_next.is_empty() {
+        let drawn = if self.loading
+            && self.target.is_some()
+            && now - self.drawn_at < LOADING_DRAW_SECONDS
+            && self.capture_next.is_empty()
+            && !self.controls.screenshot
+        {
             self.target.as_ref().map(|(_, id)| *id)
         } else {
             self.drawn_at = now;

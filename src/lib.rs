@@ -11,6 +11,7 @@
 //! use strata::edit::brush::{BrushMode, BrushShape};
 //! use strata::edit::script::ScriptedStroke;
 //! use strata::gpu::Gpu;
+//! use strata::material::Material;
 //! use strata::scene::{Scene, SceneOptions};
 //! use strata::world::ring::RingLayout;
 //!
@@ -32,6 +33,7 @@
 //!     strength: 4.0,
 //!     steps: 3,
 //!     normal: None,
+//!     material: Material::Auto,
 //! };
 //! scene.world.apply_strokes(&gpu, &[dig])?;
 //! let rgba = scene.render_headless(&gpu, 64, 48)?; // RGBA8 rows, ready for a PNG encoder
@@ -48,6 +50,7 @@ pub mod app;
 pub mod density;
 pub mod edit;
 pub mod gpu;
+pub mod material;
 pub mod mesh;
 pub mod options;
 pub mod render;

@@ -1,7 +1,7 @@
 //! The scene: the world, the camera looking at it and the renderer drawing it. The window, the
 //! browser and the headless commands all draw a frame through this one type.
 
-use crate::density::params::DensityParams;
+use crate::density::params::{DensityKind, DensityParams};
 use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
@@ -32,7 +32,7 @@ impl Default for SceneOptions {
 /// A camera above the surface near `(x, z)`, looking out over the terrain.
 pub fn start_camera(density: &DensityParams, x: f64, z: f64) -> Camera {
     let ground = density.ground_level(x as f32, z as f32).unwrap_or(0);
-    Camera { position: DVec3::new(x, f64::from(ground) + 45.0, z), yaw: 0.6, pitch: -0.22, ..Camera::default() }
+    Camera { position: DVec3::new(x, f64::from(ground) + 45.0, z), yaw: 1.85, pitch: -0.2, ..Camera::default() }
 }
 
 pub struct Scene {
@@ -55,6 +55,10 @@ impl Scene {
         let edge = (options.layout.radius as f32 + 0.5) * CHUNK_CELLS as f32;
         renderer.look.fog_end = edge.max(48.0);
         renderer.look.fog_start = renderer.look.fog_end * 0.4;
+        // The shapes of the other presets float in the air: a sea is the terrain's alone.
+        if world.params().kind() != DensityKind::Terrain {
+            renderer.look.sea_level = None;
+        }
         Self { world, camera, renderer, last_frame: FrameStats::default() }
     }
 

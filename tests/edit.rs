@@ -15,6 +15,7 @@ use strata::edit::pick::Picker;
 use strata::edit::script::{ScriptedStroke, settle};
 use strata::export::ExportMesh;
 use strata::gpu::Gpu;
+use strata::material::{Material, material_of, with_material};
 use strata::render::RenderTarget;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::World;
@@ -23,8 +24,9 @@ use strata::world::ring::RingLayout;
 
 const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
 
+/// A dab of `mode` (paint lays down rock).
 fn dab(mode: BrushMode, shape: BrushShape, centre: DVec3, radius: f32, amount: f32) -> Dab {
-    Dab { brush: Brush { mode, shape, radius, strength: 1.0 }, centre, amount, plane: None }
+    Dab { brush: Brush { mode, shape, radius, strength: 1.0 }, centre, amount, plane: None, material: Material::Rock }
 }
 
 fn world_at(gpu: &Gpu, params: DensityParams, at: DVec3) -> World {
@@ -73,18 +75,26 @@ fn the_gpu_brush_equals_the_cpu_reference_for_every_mode_and_shape() {
                 apply_cpu(&d, &mut expected);
             }
             let got = density_of(&gpu, &mut editor, &chunks);
-            let mut changed = 0;
+            let (mut changed, mut other_material) = (0, 0);
             for c in &chunks {
                 for ((g, e), b) in got[c].iter().zip(&expected[c]).zip(&before[c]) {
                     assert!((g - e).abs() <= 2e-4 * (1.0 + e.abs()), "{mode:?} {shape:?} chunk {c:?}: GPU {g} vs CPU {e}");
                     changed += usize::from(g != b);
+                    other_material += usize::from(material_of(*g) != material_of(*e));
+                    if mode == BrushMode::Paint {
+                        assert_eq!(*g, with_material(*b, material_of(*g)), "paint changes the material, never the density");
+                    } else {
+                        assert_eq!(material_of(*g), material_of(*b), "{mode:?} keeps each sample's material");
+                    }
                 }
             }
             assert!(changed > 500, "{mode:?} {shape:?} changed only {changed} samples");
+            // A sample whose dither threshold ties with its coverage may round either way.
+            assert!(other_material <= 2, "{mode:?} {shape:?}: {other_material} samples differ in material");
             compared += 1;
         }
     }
-    assert_eq!(compared, 8);
+    assert_eq!(compared, 10);
 }
 
 #[test]
@@ -189,6 +199,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             strength: 2.0,
             steps: 3,
             normal: None,
+            material: Material::Auto,
         },
         ScriptedStroke {
             mode: BrushMode::Smooth,
@@ -198,6 +209,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             strength: 1.0,
             steps: 4,
             normal: None,
+            material: Material::Auto,
         },
         ScriptedStroke {
             mode: BrushMode::Raise,
@@ -207,6 +219,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             strength: 3.0,
             steps: 2,
             normal: None,
+            material: Material::Auto,
         },
         ScriptedStroke {
             mode: BrushMode::Flatten,
@@ -216,6 +229,27 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             strength: 1.0,
             steps: 2,
             normal: Some([0.2, 1.0, 0.0]),
+            material: Material::Auto,
+        },
+        ScriptedStroke {
+            mode: BrushMode::Paint,
+            shape: BrushShape::Sphere,
+            centre: (at + 1.0).to_array(),
+            radius: 8.0,
+            strength: 1.5,
+            steps: 2,
+            normal: None,
+            material: Material::Rock,
+        },
+        ScriptedStroke {
+            mode: BrushMode::Paint,
+            shape: BrushShape::Cube,
+            centre: (at - 2.0).to_array(),
+            radius: 4.0,
+            strength: 0.5,
+            steps: 1,
+            normal: None,
+            material: Material::Snow,
         },
     ];
     let touched: Vec<ChunkCoord> = {

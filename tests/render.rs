@@ -16,7 +16,10 @@ fn sky_color(look: &Look, dir: Vec3) -> Vec3 {
     let mut c = look.sky_horizon.lerp(look.sky_zenith, t);
     c = c.lerp(look.sky_horizon * 0.85, (-up * 4.0).clamp(0.0, 1.0));
     let sun = dir.dot(look.sun_dir).max(0.0);
-    c + Vec3::new(1.0, 0.9, 0.7) * (sun.powf(900.0) * 4.0 + sun.powf(12.0) * 0.12)
+    let t = ((sun - 0.99965) / (0.99985 - 0.99965)).clamp(0.0, 1.0);
+    let disc = t * t * (3.0 - 2.0 * t);
+    c += Vec3::new(1.0, 0.82, 0.55) * (sun.powf(12.0) * 0.18 + sun.powf(200.0) * 0.35);
+    c.lerp(Vec3::new(1.6, 1.5, 1.3), disc)
 }
 
 fn srgb(linear: f32) -> f32 {
@@ -70,10 +73,20 @@ fn the_default_view_shows_lit_terrain_under_the_sky() {
     assert!(scene.last_frame.chunks_culled > 0, "chunks behind the camera are culled");
     let sky = pixel(&rgba, w, w / 2, 2);
     assert!(sky.z > sky.x + 20.0, "the top of the frame is sky: {sky:?}");
-    // The lower third is terrain: greener than the sky, and shaded (not one flat colour).
-    let ground: Vec<Vec3> = (0..w).step_by(8).map(|x| pixel(&rgba, w, x, h - 10)).collect();
+    // The bottom row is ground and sea, not the sky the formula gives there, and shaded (not
+    // one flat colour).
+    let inverse = scene.camera.view_proj(w as f32 / h as f32).inverse();
+    let y = h - 10;
+    let ground: Vec<Vec3> = (0..w).step_by(8).map(|x| pixel(&rgba, w, x, y)).collect();
+    let from_sky = (0..w).step_by(8).zip(&ground).map(|(x, got)| {
+        let ndc = Vec4::new((x as f32 + 0.5) / w as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / h as f32 * 2.0, 1.0, 1.0);
+        let p = inverse * ndc;
+        let sky = Vec3::from_array(sky_color(&scene.renderer.look, (p.truncate() / p.w).normalize()).to_array().map(srgb));
+        (*got - sky).abs().max_element()
+    });
+    let mean_from_sky = from_sky.sum::<f32>() / ground.len() as f32;
+    assert!(mean_from_sky > 40.0, "the bottom of the frame is not sky: {mean_from_sky} from the sky's colour");
     let mean = ground.iter().copied().sum::<Vec3>() / ground.len() as f32;
-    assert!(mean.y > mean.z, "the bottom of the frame is terrain, not sky: {mean:?}");
     let spread = ground.iter().map(|c| (c.y - mean.y).abs()).sum::<f32>() / ground.len() as f32;
     assert!(spread > 2.0, "the terrain is lit and shaded, not flat: spread {spread}");
 }

@@ -12,6 +12,7 @@ use strata::density::params::DensityParams;
 use strata::edit::brush::{Brush, BrushMode, BrushShape, Dab};
 use strata::edit::script::{ScriptedStroke, flush_all, settle};
 use strata::gpu::Gpu;
+use strata::material::Material;
 use strata::render::Camera;
 use strata::save::format::{self, WorldFile};
 use strata::save::{SavedMarks, Snapshot};
@@ -23,7 +24,16 @@ use strata::world::ring::RingLayout;
 const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
 
 fn stroke(mode: BrushMode, centre: DVec3, radius: f32, steps: u32) -> ScriptedStroke {
-    ScriptedStroke { mode, shape: BrushShape::Sphere, centre: centre.to_array(), radius, strength: 2.0, steps, normal: None }
+    ScriptedStroke {
+        mode,
+        shape: BrushShape::Sphere,
+        centre: centre.to_array(),
+        radius,
+        strength: 2.0,
+        steps,
+        normal: None,
+        material: Material::Auto,
+    }
 }
 
 fn bits(v: &[f32]) -> Vec<u32> {
@@ -48,7 +58,8 @@ fn a_flush_puts_every_edit_in_the_store_and_keeps_the_chunks_resident() {
     let mut world = World::new(&gpu, params, LAYOUT);
     world.build_all(&gpu, at).expect("builds");
     world.apply_strokes(&gpu, &[stroke(BrushMode::Dig, at, 8.0, 3)]).expect("stroke applies");
-    let touched = Dab { brush: Brush { radius: 8.0, ..Brush::default() }, centre: at, amount: 1.0, plane: None }.chunks();
+    let touched =
+        Dab { brush: Brush { radius: 8.0, ..Brush::default() }, centre: at, amount: 1.0, plane: None, material: Material::Auto }.chunks();
     settle(&gpu, &mut world.edits).expect("settles");
     assert!(world.edits.store().is_empty() && world.edits.has_unflushed(), "the edits are only on the GPU");
     let resident = world.edits.stats().resident_chunks;
@@ -56,7 +67,16 @@ fn a_flush_puts_every_edit_in_the_store_and_keeps_the_chunks_resident() {
     assert_eq!(world.flushed(ticket), Ok(false), "the copies are on their way");
     // A dab between the flush and its landing keeps its chunks dirty: it is newer than the copy.
     world
-        .dab(&gpu, &Dab { brush: Brush { mode: BrushMode::Raise, radius: 3.0, ..Brush::default() }, centre: at, amount: 1.0, plane: None })
+        .dab(
+            &gpu,
+            &Dab {
+                brush: Brush { mode: BrushMode::Raise, radius: 3.0, ..Brush::default() },
+                centre: at,
+                amount: 1.0,
+                plane: None,
+                material: Material::Auto,
+            },
+        )
         .expect("dab applies");
     settle(&gpu, &mut world.edits).expect("settles");
     assert_eq!(world.flushed(ticket), Ok(true));
@@ -90,6 +110,7 @@ fn a_saved_world_reopens_with_the_same_density_meshes_and_frame() {
         stroke(BrushMode::Dig, ground, 12.0, 4),
         stroke(BrushMode::Raise, ground + DVec3::new(20.0, 0.0, 5.0), 6.0, 3),
         stroke(BrushMode::Smooth, ground + DVec3::new(8.0, 0.0, 0.0), 9.0, 2),
+        ScriptedStroke { material: Material::Snow, ..stroke(BrushMode::Paint, ground + DVec3::new(-6.0, 0.0, 3.0), 10.0, 1) },
     ];
     scene.world.apply_strokes(&gpu, &strokes).expect("strokes apply");
     let frame = scene.render_headless(&gpu, 320, 180).expect("renders");

@@ -5,6 +5,7 @@ mod common;
 
 use glam::{DVec3, IVec3, Vec3};
 use strata::density::params::DensityParams;
+use strata::material::Material;
 use strata::world::World;
 use strata::world::chunk::{CHUNK_CELLS, ChunkCoord};
 use strata::world::ring::RingLayout;
@@ -127,6 +128,7 @@ fn a_small_gpu_memory_world_builds_and_sculpts_the_same_terrain_in_well_under_ha
         strength: 4.0,
         steps: 3,
         normal: None,
+        material: Material::Auto,
     };
     let mut worlds = [GpuMemory::Normal, GpuMemory::Small].map(|memory| {
         let mut w = World::with_memory(&gpu, params, LAYOUT, memory);

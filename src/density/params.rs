@@ -2,6 +2,7 @@
 //! `shaders/density.wgsl`. Positive density is solid, negative is air, the surface is zero.
 
 use super::noise::{fbm2, fbm3, perlin3};
+use crate::material::{Material, with_material};
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, sample_index};
 use glam::{IVec3, Vec2, Vec3};
 
@@ -330,7 +331,7 @@ impl DensityParams {
                 let height = self.column_height(column.x, column.z);
                 for y in 0..CHUNK_SAMPLES {
                     let p = (base + IVec3::new(x as i32, y as i32, z as i32)).as_vec3();
-                    out[sample_index(x, y, z)] = self.eval_in_column(p, height);
+                    out[sample_index(x, y, z)] = with_material(self.eval_in_column(p, height), Material::Auto);
                 }
             }
         }

@@ -6,6 +6,7 @@
 //! (interiors and aprons alike). Duplicated samples therefore stay bit-identical across chunk
 //! borders, whatever the mode — smoothing included, which reads beyond a chunk's apron.
 
+use crate::material::{Material, material_of, with_material};
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, sample_index};
 use glam::{DVec3, IVec3, Vec3};
 use std::collections::HashMap;
@@ -32,10 +33,14 @@ pub enum BrushMode {
     Smooth = 2,
     /// Blends the density towards the signed distance of a plane.
     Flatten = 3,
+    /// Paints a material onto the samples (the shape stays). The strength is the coverage: a
+    /// sample takes the paint where strength × weight passes a dither threshold of its own, so
+    /// a light brush speckles, a strong one covers, and the rim always frays softly.
+    Paint = 4,
 }
 
 impl BrushMode {
-    pub const ALL: [BrushMode; 4] = [Self::Raise, Self::Dig, Self::Smooth, Self::Flatten];
+    pub const ALL: [BrushMode; 5] = [Self::Raise, Self::Dig, Self::Smooth, Self::Flatten, Self::Paint];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -43,6 +48,7 @@ impl BrushMode {
             Self::Dig => "dig",
             Self::Smooth => "smooth",
             Self::Flatten => "flatten",
+            Self::Paint => "paint",
         }
     }
 
@@ -122,11 +128,14 @@ pub struct Dab {
     pub brush: Brush,
     pub centre: DVec3,
     /// Raise/dig: density added at full weight (voxels). Smooth/flatten: the blend is
-    /// `1 - exp(-amount * weight)`. A drag uses `strength * BRUSH_RATE * frame time`, so the
-    /// result does not depend on the frame rate.
+    /// `1 - exp(-amount * weight)`. Paint ignores it (its coverage is the strength). A drag
+    /// uses `strength * BRUSH_RATE * frame time`, so the result does not depend on the frame
+    /// rate.
     pub amount: f32,
     /// Flatten's plane; `None` is the horizontal plane through the centre.
     pub plane: Option<Plane>,
+    /// What paint lays down (the other modes keep each sample's material).
+    pub material: Material,
 }
 
 /// `Dab` in `shaders/brush_common.wgsl`.
@@ -149,6 +158,8 @@ pub struct DabUniform {
     pub shape: u32,
     pub amount: f32,
     pub limit: f32,
+    pub material: u32,
+    pub pad: [u32; 3],
 }
 
 impl Dab {
@@ -194,8 +205,11 @@ impl Dab {
             plane: normal.extend(offset).to_array(),
             mode: self.brush.mode as u32,
             shape: self.brush.shape as u32,
-            amount: self.amount,
+            // Paint does not build up with time: its coverage is the brush's strength.
+            amount: if self.brush.mode == BrushMode::Paint { self.brush.strength } else { self.amount },
             limit: DENSITY_LIMIT,
+            material: self.material as u32,
+            pad: [0; 3],
         }
     }
 }
@@ -205,6 +219,17 @@ fn weight(u: &DabUniform, q: Vec3) -> f32 {
     let d = if u.shape == BrushShape::Cube as u32 { q.abs().max_element() } else { q.length() };
     let s = ((d / u.centre[3] - 0.5) * 2.0).clamp(0.0, 1.0);
     1.0 - s * s * (3.0 - 2.0 * s)
+}
+
+/// Paint's dither threshold of world sample `p`, in 0..1: a sample takes the paint once the
+/// dab's coverage passes it, so a light stroke speckles and a held one covers. As
+/// `paint_threshold` in `shaders/brush.wgsl`.
+pub fn paint_threshold(p: IVec3) -> f32 {
+    let mut h = (p.x as u32).wrapping_mul(0x8da6_b343) ^ (p.y as u32).wrapping_mul(0xd816_3841) ^ (p.z as u32).wrapping_mul(0xcb1a_b31f);
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x7feb_352d);
+    h ^= h >> 15;
+    (h >> 8) as f32 / (1u32 << 24) as f32
 }
 
 /// The chunk owning world sample `p` (each chunk owns its cells' first corners), and the index
@@ -253,8 +278,12 @@ pub fn apply_cpu(dab: &Dab, chunks: &mut HashMap<ChunkCoord, Vec<f32>>) {
                     old + (sum / 7.0 - old) * blend
                 }
                 BrushMode::Flatten => old + ((u.plane[3] - normal.dot(rel)) - old) * blend,
+                BrushMode::Paint => {
+                    let covered = (u.amount * w).min(1.0) > paint_threshold(p);
+                    return if covered { with_material(old, dab.material) } else { old };
+                }
             };
-            new.clamp(old.min(-u.limit), old.max(u.limit))
+            with_material(new.clamp(old.min(-u.limit), old.max(u.limit)), material_of(old))
         })
         .collect();
     // The store pass: each value into every chunk holding its sample.
@@ -280,10 +309,17 @@ mod tests {
     use crate::world::chunk::SAMPLES_PER_CHUNK;
 
     fn dab(mode: BrushMode, centre: DVec3, radius: f32) -> Dab {
-        Dab { brush: Brush { mode, shape: BrushShape::Sphere, radius, strength: 1.0 }, centre, amount: 2.0, plane: None }
+        Dab {
+            brush: Brush { mode, shape: BrushShape::Sphere, radius, strength: 1.0 },
+            centre,
+            amount: 2.0,
+            plane: None,
+            material: Material::Rock,
+        }
     }
 
-    /// Chunks filled with a plane's density plus a ripple, keyed by coordinate.
+    /// Chunks filled with a plane's density plus a ripple (unpainted, as generated density is),
+    /// keyed by coordinate.
     fn field(d: &Dab) -> HashMap<ChunkCoord, Vec<f32>> {
         d.chunks()
             .into_iter()
@@ -293,7 +329,8 @@ mod tests {
                     for y in 0..CHUNK_SAMPLES {
                         for x in 0..CHUNK_SAMPLES {
                             let p = c.0 * 32 - 1 + glam::UVec3::new(x, y, z).as_ivec3();
-                            s[sample_index(x, y, z)] = 3.0 - p.y as f32 + ((p.x * 7 + p.z * 13) % 5) as f32 * 0.3;
+                            let d = 3.0 - p.y as f32 + ((p.x * 7 + p.z * 13) % 5) as f32 * 0.3;
+                            s[sample_index(x, y, z)] = with_material(d, Material::Auto);
                         }
                     }
                 }

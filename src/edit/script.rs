@@ -11,6 +11,7 @@ use super::EditError;
 use super::Editor;
 use super::brush::{Brush, BrushMode, BrushShape, Dab, Plane};
 use crate::gpu::Gpu;
+use crate::material::Material;
 use crate::world::World;
 #[cfg(not(target_arch = "wasm32"))]
 use crate::world::chunk::ChunkCoord;
@@ -34,6 +35,9 @@ pub struct ScriptedStroke {
     /// Flatten's plane normal (default straight up); the plane goes through the centre.
     #[serde(default)]
     pub normal: Option<[f32; 3]>,
+    /// What paint lays down (`auto` takes paint off again).
+    #[serde(default)]
+    pub material: Material,
 }
 
 fn sphere() -> BrushShape {
@@ -81,7 +85,7 @@ impl ScriptedStroke {
         let centre = DVec3::from_array(self.centre);
         let brush = self.brush();
         let plane = self.normal.map(|n| Plane { point: centre, normal: Vec3::from_array(n).normalize() });
-        vec![Dab { brush, centre, amount: self.strength, plane }; self.steps as usize]
+        vec![Dab { brush, centre, amount: self.strength, plane, material: self.material }; self.steps as usize]
     }
 }
 

@@ -2,6 +2,7 @@
 //! generated density, compressed, so that an edit is never lost and comes back bit for bit. It is
 //! plain data keyed by chunk, so it can be written to a file or browser storage as it is.
 
+use crate::material::{Material, with_material};
 use crate::world::chunk::{ChunkCoord, SAMPLES_PER_CHUNK};
 use std::collections::HashMap;
 
@@ -83,6 +84,19 @@ impl ChunkPatch {
             return Err(StoreError::Corrupt("a sample value is not a finite number".into()));
         }
         Ok(())
+    }
+
+    /// The same patch with every value's material bits cleared: a patch written before samples
+    /// carried materials (world format 1), whose low bits were only density.
+    pub fn without_materials(&self) -> Result<Self, StoreError> {
+        // Against a generated chunk of NaNs every (finite) value of the patch differs, so the
+        // new patch keeps exactly the old one's samples.
+        let generated = vec![f32::NAN; SAMPLES];
+        let mut edited = generated.clone();
+        for (i, bits) in self.entries()? {
+            edited[i as usize] = with_material(f32::from_bits(bits), Material::Auto);
+        }
+        Ok(Self::diff(&edited, &generated))
     }
 
     /// Applies the patch to a chunk's generated samples.
@@ -196,6 +210,7 @@ impl EditStore {
 mod tests {
     use super::*;
     use crate::density::params::DensityParams;
+    use crate::material::material_of;
 
     fn edited() -> (Vec<f32>, Vec<f32>) {
         let generated = DensityParams::terrain(3).chunk_field(ChunkCoord::new(0, 0, 0));
@@ -219,6 +234,21 @@ mod tests {
         assert!(patch.len() < 3002 * 4 + 600, "{} bytes for 3002 changed samples", patch.len());
         assert!(ChunkPatch::diff(&generated, &generated).is_unchanged());
         assert!(ChunkPatch::unchanged().len() < 64);
+    }
+
+    #[test]
+    fn a_patch_from_before_materials_keeps_its_samples_and_loses_only_their_low_bits() {
+        let (edited, generated) = edited();
+        let old = ChunkPatch::diff(&edited, &generated);
+        let new = old.without_materials().expect("converts");
+        let (a, b) = (old.entries().expect("decodes"), new.entries().expect("decodes"));
+        assert_eq!(a.len(), b.len(), "the same samples");
+        for (&(i, x), &(j, y)) in a.iter().zip(&b) {
+            assert_eq!(i, j);
+            let (x, y) = (f32::from_bits(x), f32::from_bits(y));
+            assert_eq!(material_of(y), Material::Auto);
+            assert_eq!(y.to_bits(), with_material(x, Material::Auto).to_bits());
+        }
     }
 
     #[test]

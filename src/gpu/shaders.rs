@@ -7,7 +7,11 @@
 use crate::density::gpu::DENSITY_WORKGROUP;
 use crate::density::params::{CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED};
 use crate::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
+use crate::material::textures::TEXTURE_VOXELS;
+use crate::material::{MATERIAL_BITS, Material};
 use crate::mesh::gpu::{BLOCKS_PER_CHUNK, SCAN_BLOCK, SCAN_THREADS};
+use crate::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE};
+use crate::render::renderer::TerrainView;
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
 
 /// A shader: its name (the pass) and the source files it is made of, in order.
@@ -23,19 +27,22 @@ macro_rules! file {
     };
 }
 
-pub const DENSITY: Shader = Shader { name: "density", files: &[file!("noise.wgsl"), file!("chunk_job.wgsl"), file!("density.wgsl")] };
+pub const DENSITY: Shader =
+    Shader { name: "density", files: &[file!("noise.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("density.wgsl")] };
 pub const MC_COUNT: Shader = Shader { name: "mc_count", files: &[file!("mc_common.wgsl"), file!("mc_count.wgsl")] };
 pub const MC_BLOCKS: Shader = Shader { name: "mc_blocks", files: &[file!("mc_blocks.wgsl")] };
-pub const MC_EMIT: Shader = Shader { name: "mc_emit", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_emit.wgsl")] };
-pub const BRUSH: Shader = Shader { name: "brush", files: &[file!("brush_common.wgsl"), file!("brush.wgsl")] };
+pub const MC_EMIT: Shader =
+    Shader { name: "mc_emit", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("mc_emit.wgsl")] };
+pub const BRUSH: Shader = Shader { name: "brush", files: &[file!("brush_common.wgsl"), file!("material.wgsl"), file!("brush.wgsl")] };
 pub const BRUSH_STORE: Shader = Shader { name: "brush_store", files: &[file!("brush_common.wgsl"), file!("brush_store.wgsl")] };
 pub const DENSITY_PATCH: Shader = Shader { name: "density_patch", files: &[file!("density_patch.wgsl")] };
 pub const PICK: Shader = Shader { name: "pick", files: &[file!("pick.wgsl")] };
 pub const SKY: Shader = Shader { name: "sky", files: &[file!("frame.wgsl"), file!("sky.wgsl")] };
-pub const TERRAIN: Shader = Shader { name: "terrain", files: &[file!("frame.wgsl"), file!("noise.wgsl"), file!("terrain.wgsl")] };
+pub const TERRAIN: Shader = Shader { name: "terrain", files: &[file!("frame.wgsl"), file!("terrain.wgsl")] };
+pub const WATER: Shader = Shader { name: "water", files: &[file!("frame.wgsl"), file!("water.wgsl")] };
 
 /// Every shader Strata builds, for validation.
-pub const ALL: [Shader; 10] = [DENSITY, MC_COUNT, MC_BLOCKS, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN];
+pub const ALL: [Shader; 11] = [DENSITY, MC_COUNT, MC_BLOCKS, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN, WATER];
 
 /// WGSL constants generated from their Rust definitions.
 pub fn prelude() -> String {
@@ -63,7 +70,17 @@ pub fn prelude() -> String {
     for shape in BrushShape::ALL {
         u(&format!("BRUSH_{}", shape.name().to_uppercase()), shape as u32);
     }
+    u("MATERIAL_BITS", MATERIAL_BITS);
+    for m in Material::ALL {
+        u(&format!("MATERIAL_{}", m.name().to_uppercase()), m as u32);
+    }
+    u("OCCLUSION_LEVELS", OCCLUSION_LEVELS);
+    for view in TerrainView::ALL {
+        u(&format!("VIEW_{}", view.name().to_uppercase()), view as u32);
+    }
+    s.push_str(&format!("const TEXTURE_VOXELS: f32 = {TEXTURE_VOXELS:?};\n"));
     s.push_str(&format!("const CAVE_ROOF: f32 = {CAVE_ROOF:?};\n"));
+    s.push_str(&format!("const OCCLUSION_SCALE: f32 = {OCCLUSION_SCALE:?};\n"));
     s
 }
 

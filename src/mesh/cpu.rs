@@ -7,9 +7,10 @@
 //! per-point counts, exactly what the GPU scan computes.
 
 use super::tables::{edge_start, triangle_table};
-use super::{Mesh, Vertex};
+use super::{Mesh, Vertex, occlusion};
+use crate::material::material_of;
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, POINTS_PER_CHUNK, sample_index};
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// Density at local grid point `p` (the apron makes `-1..=CHUNK_POINTS` valid).
 fn at(field: &[f32], x: i32, y: i32, z: i32) -> f32 {
@@ -44,16 +45,18 @@ fn cell_case(field: &[f32], p: [i32; 3]) -> usize {
     })
 }
 
-fn gradient(field: &[f32], p: [i32; 3]) -> Vec3 {
+/// The density's gradient (xyz) and Laplacian (w) at `p`, by central differences.
+fn derivatives(field: &[f32], p: [i32; 3]) -> Vec4 {
     let [x, y, z] = p;
-    Vec3::new(
-        at(field, x + 1, y, z) - at(field, x - 1, y, z),
-        at(field, x, y + 1, z) - at(field, x, y - 1, z),
-        at(field, x, y, z + 1) - at(field, x, y, z - 1),
-    ) * 0.5
+    let (x0, x1) = (at(field, x - 1, y, z), at(field, x + 1, y, z));
+    let (y0, y1) = (at(field, x, y - 1, z), at(field, x, y + 1, z));
+    let (z0, z1) = (at(field, x, y, z - 1), at(field, x, y, z + 1));
+    let sum = (x0 + x1) + (y0 + y1) + (z0 + z1);
+    Vec4::new((x1 - x0) * 0.5, (y1 - y0) * 0.5, (z1 - z0) * 0.5, sum - 6.0 * at(field, x, y, z))
 }
 
-/// The vertex on `axis`'s edge out of point `p`: interpolated position, normal from the gradient.
+/// The vertex on `axis`'s edge out of point `p`: interpolated position, normal from the
+/// gradient, the solid end's material, occlusion from the curvature.
 fn edge_vertex(field: &[f32], p: [i32; 3], axis: usize) -> Vertex {
     let mut q = p;
     q[axis] += 1;
@@ -61,8 +64,10 @@ fn edge_vertex(field: &[f32], p: [i32; 3], axis: usize) -> Vertex {
     let t = d0 / (d0 - d1);
     let mut pos = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
     pos[axis] += t;
-    let g = gradient(field, p).lerp(gradient(field, q), t);
-    Vertex::new(pos, -g)
+    let g0 = derivatives(field, p);
+    let g = g0 + (derivatives(field, q) - g0) * t;
+    let material = material_of(if solid(d0) { d0 } else { d1 });
+    Vertex::new(pos, -g.truncate(), material, occlusion(g.w, g.truncate().length()))
 }
 
 /// Meshes one chunk's density samples (`SAMPLES_PER_CHUNK` of them, apron included).

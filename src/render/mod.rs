@@ -4,6 +4,7 @@
 pub mod camera;
 pub mod renderer;
 pub mod scale;
+pub mod screenshot;
 pub mod target;
 
 pub use camera::Camera;

@@ -4,6 +4,8 @@
 use super::camera::Camera;
 use super::target::{COLOR_FORMAT, DEPTH_FORMAT, RenderTarget};
 use crate::gpu::{Gpu, shaders};
+use crate::material::MaterialRules;
+use crate::material::textures::{self, PALETTE, TEXTURE_SIZE};
 use crate::mesh::Vertex;
 use crate::mesh::pool::{DRAW_ARGS_SIZE, MeshPool};
 use crate::world::build::ChunkMesh;
@@ -24,6 +26,14 @@ pub struct FrameUniforms {
     pub brush: [f32; 4],
     /// The preview's colour; w: 1 for a cube, 0 for a sphere.
     pub brush_style: [f32; 4],
+    /// [`MaterialRules`], and the sea level (world height) last.
+    pub rules: [[f32; 4]; 2],
+    /// Each material's dark and light colour ([`PALETTE`]).
+    pub palette: [[f32; 4]; 10],
+    /// The sea's height relative to the camera; seconds; the camera's x and z wrapped.
+    pub water: [f32; 4],
+    /// What the terrain shows ([`TerrainView`]); 1 to mark chunk borders.
+    pub view: [f32; 4],
 }
 
 /// `ChunkDraw` in `shaders/terrain.wgsl`; one per drawn chunk at a 256-byte stride.
@@ -41,7 +51,33 @@ const SURFACE_PERIOD: f64 = 2048.0;
 
 const CHUNK_DRAW_STRIDE: u64 = 256;
 
-/// How the frame looks: light, sky and fog.
+/// What the terrain pass shows: the landscape, or one of its inputs for looking at the mesh.
+/// The discriminants are shared with WGSL.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+#[repr(u32)]
+pub enum TerrainView {
+    #[default]
+    Shaded = 0,
+    /// The (texture-bent) normal as a colour.
+    Normals = 1,
+    /// The strongest material at each pixel, flat coloured.
+    Materials = 2,
+}
+
+impl TerrainView {
+    pub const ALL: [TerrainView; 3] = [Self::Shaded, Self::Normals, Self::Materials];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Shaded => "shaded",
+            Self::Normals => "normals",
+            Self::Materials => "materials",
+        }
+    }
+}
+
+/// How the frame looks: light, sky, fog, sea and the materials' rules.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Look {
     pub sun_dir: Vec3,
@@ -51,7 +87,17 @@ pub struct Look {
     pub fog_end: f32,
     /// Leave out chunks wholly beyond the fog's end: they would be drawn in the sky's colour.
     pub cull_fogged: bool,
+    /// The sea's surface (world height); `None`: no sea.
+    pub sea_level: Option<f32>,
+    pub materials: MaterialRules,
+    pub view: TerrainView,
+    pub chunk_borders: bool,
+    /// Seconds the waves have moved (a host advances it; fixed for a still frame).
+    pub time: f32,
 }
+
+/// The sea level of the default terrain: low ground becomes bays, lakes and beaches.
+pub const SEA_LEVEL: f32 = 0.0;
 
 impl Default for Look {
     fn default() -> Self {
@@ -62,7 +108,27 @@ impl Default for Look {
             fog_start: 120.0,
             fog_end: 260.0,
             cull_fogged: true,
+            sea_level: Some(SEA_LEVEL),
+            materials: MaterialRules::default(),
+            view: TerrainView::Shaded,
+            chunk_borders: false,
+            time: 0.0,
         }
+    }
+}
+
+impl Look {
+    /// The sun's direction from its compass bearing (degrees clockwise from north, −z) and its
+    /// elevation above the horizon (degrees).
+    pub fn sun_from(bearing: f32, elevation: f32) -> Vec3 {
+        let (b, e) = (bearing.to_radians(), elevation.to_radians());
+        Vec3::new(b.sin() * e.cos(), e.sin(), -b.cos() * e.cos())
+    }
+
+    /// The sun's bearing and elevation in degrees (the inverse of [`sun_from`](Self::sun_from)).
+    pub fn sun_angles(&self) -> (f32, f32) {
+        let d = self.sun_dir.normalize_or(Vec3::Y);
+        (d.x.atan2(-d.z).to_degrees().rem_euclid(360.0), d.y.clamp(-1.0, 1.0).asin().to_degrees())
     }
 }
 
@@ -86,6 +152,11 @@ pub struct FrameStats {
 pub struct Renderer {
     sky: wgpu::RenderPipeline,
     terrain: wgpu::RenderPipeline,
+    water: wgpu::RenderPipeline,
+    /// The generated material textures and their sampler (terrain group 2).
+    materials_bind: wgpu::BindGroup,
+    /// Layout of the water pass's view of the frame's depth (made per target).
+    depth_layout: wgpu::BindGroupLayout,
     frame_buffer: wgpu::Buffer,
     frame_bind: wgpu::BindGroup,
     chunk_layout: wgpu::BindGroupLayout,
@@ -127,17 +198,19 @@ impl Renderer {
             layout: &frame_layout,
             entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_buffer.as_entire_binding() }],
         });
-        let depth = |write: bool| wgpu::DepthStencilState {
+        // Reverse-Z: nearer is greater. The sky is drawn behind everything, the terrain writes
+        // depth, the water tests against it without writing (it reads it as a texture).
+        let depth = |pass: Pass| wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
-            depth_write_enabled: Some(write),
-            depth_compare: Some(if write { wgpu::CompareFunction::Greater } else { wgpu::CompareFunction::Always }),
+            depth_write_enabled: Some(pass == Pass::Terrain),
+            depth_compare: Some(if pass == Pass::Sky { wgpu::CompareFunction::Always } else { wgpu::CompareFunction::Greater }),
             stencil: Default::default(),
             bias: Default::default(),
         };
         let pipeline = |shader: &shaders::Shader,
                         layouts: &[Option<&wgpu::BindGroupLayout>],
                         buffers: &[Option<wgpu::VertexBufferLayout>],
-                        write_depth: bool| {
+                        pass: Pass| {
             let module = shader.module(d);
             let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(shader.name),
@@ -153,14 +226,18 @@ impl Renderer {
                     compilation_options: Default::default(),
                     buffers,
                 },
-                primitive: wgpu::PrimitiveState { cull_mode: write_depth.then_some(wgpu::Face::Back), ..Default::default() },
-                depth_stencil: Some(depth(write_depth)),
+                primitive: wgpu::PrimitiveState { cull_mode: (pass == Pass::Terrain).then_some(wgpu::Face::Back), ..Default::default() },
+                depth_stencil: Some(depth(pass)),
                 multisample: Default::default(),
                 fragment: Some(wgpu::FragmentState {
                     module: &module,
                     entry_point: Some("fs_main"),
                     compilation_options: Default::default(),
-                    targets: &[Some(COLOR_FORMAT.into())],
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: COLOR_FORMAT,
+                        blend: (pass == Pass::Water).then_some(wgpu::BlendState::ALPHA_BLENDING),
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -169,12 +246,63 @@ impl Renderer {
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: Vertex::SIZE,
             step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Snorm8x4],
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32],
         };
-        let sky = pipeline(&shaders::SKY, &[Some(&frame_layout)], &[], false);
-        let terrain = pipeline(&shaders::TERRAIN, &[Some(&frame_layout), Some(&chunk_layout)], &[Some(vertex_layout)], true);
+        let fragment_entry = |binding: u32, ty: wgpu::BindingType| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty,
+            count: None,
+        };
+        let materials_layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("material textures"),
+            entries: &[
+                fragment_entry(
+                    0,
+                    wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                ),
+                fragment_entry(1, wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering)),
+            ],
+        });
+        let depth_layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("scene depth"),
+            entries: &[fragment_entry(
+                0,
+                wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+            )],
+        });
+        let sky = pipeline(&shaders::SKY, &[Some(&frame_layout)], &[], Pass::Sky);
+        let terrain = pipeline(
+            &shaders::TERRAIN,
+            &[Some(&frame_layout), Some(&chunk_layout), Some(&materials_layout)],
+            &[Some(vertex_layout)],
+            Pass::Terrain,
+        );
+        let water = pipeline(&shaders::WATER, &[Some(&frame_layout), Some(&depth_layout)], &[], Pass::Water);
+        let materials_bind = material_textures(gpu, &materials_layout);
         let (chunk_buffer, chunk_bind) = Self::chunk_uniforms(d, &chunk_layout, 64);
-        Self { sky, terrain, frame_buffer, frame_bind, chunk_layout, chunk_buffer, chunk_bind, look: Look::default(), brush: None }
+        Self {
+            sky,
+            terrain,
+            water,
+            materials_bind,
+            depth_layout,
+            frame_buffer,
+            frame_bind,
+            chunk_layout,
+            chunk_buffer,
+            chunk_bind,
+            look: Look::default(),
+            brush: None,
+        }
     }
 
     fn chunk_uniforms(d: &wgpu::Device, layout: &wgpu::BindGroupLayout, capacity: u64) -> (wgpu::Buffer, wgpu::BindGroup) {
@@ -221,6 +349,20 @@ impl Renderer {
             fog: [look.fog_start, look.fog_end, 0.0, 0.0],
             brush: self.brush.map_or([0.0; 4], |b| (b.centre - camera.position).as_vec3().extend(b.radius).to_array()),
             brush_style: self.brush.map_or([0.0; 4], |b| b.color.extend(if b.cube { 1.0 } else { 0.0 }).to_array()),
+            rules: {
+                let r = look.materials;
+                [
+                    [r.beach, r.snow_line, r.dirt_slope, r.cliff_slope],
+                    [r.snow_slope, r.height_blend, r.slope_blend, look.sea_level.unwrap_or(-1.0e9)],
+                ]
+            },
+            palette: std::array::from_fn(|i| PALETTE[i / 2][i % 2].extend(1.0).to_array()),
+            water: {
+                let wrapped = camera.position.rem_euclid(glam::DVec3::splat(SURFACE_PERIOD));
+                let sea = look.sea_level.map_or(0.0, |level| (f64::from(level) - camera.position.y) as f32);
+                [sea, look.time, wrapped.x as f32, wrapped.z as f32]
+            },
+            view: [look.view as u32 as f32, if look.chunk_borders { 1.0 } else { 0.0 }, 0.0, 0.0],
         };
         gpu.queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&frame));
 
@@ -278,12 +420,107 @@ impl Renderer {
         pass.set_pipeline(&self.terrain);
         pass.set_vertex_buffer(0, pool.vertex_buffer().slice(..));
         pass.set_index_buffer(pool.index_buffer().slice(..), wgpu::IndexFormat::Uint32);
+        pass.set_bind_group(2, &self.materials_bind, &[]);
         for (i, (_, slot)) in draws.iter().enumerate() {
             pass.set_bind_group(1, &self.chunk_bind, &[(i as u64 * CHUNK_DRAW_STRIDE) as u32]);
             pass.draw_indexed_indirect(pool.draw_buffer(), u64::from(*slot) * DRAW_ARGS_SIZE);
         }
+        drop(pass);
+        if look.sea_level.is_some() {
+            self.draw_water(gpu, encoder, target);
+        }
         stats
     }
+
+    /// The sea over the terrain: a pass of its own, since it reads the depth the terrain wrote.
+    fn draw_water(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, target: &RenderTarget) {
+        let depth = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("scene depth"),
+            layout: &self.depth_layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&target.depth_view) }],
+        });
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("water"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &target.color_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+            })],
+            // Read-only: tested against, and sampled by the shader at the same time.
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &target.depth_view,
+                depth_ops: None,
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.water);
+        pass.set_bind_group(0, &self.frame_bind, &[]);
+        pass.set_bind_group(1, &depth, &[]);
+        pass.draw(0..6, 0..1);
+    }
+}
+
+/// Which pass a pipeline draws: it decides depth, culling and blending.
+#[derive(Clone, Copy, PartialEq)]
+enum Pass {
+    Sky,
+    Terrain,
+    Water,
+}
+
+/// Uploads the generated material textures (every mip of every layer) and binds them with a
+/// repeating, trilinear sampler.
+fn material_textures(gpu: &Gpu, layout: &wgpu::BindGroupLayout) -> wgpu::BindGroup {
+    let layers = textures::generate();
+    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("material textures"),
+        size: wgpu::Extent3d { width: TEXTURE_SIZE, height: TEXTURE_SIZE, depth_or_array_layers: layers.len() as u32 },
+        mip_level_count: textures::mip_count(),
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (z, layer) in (0u32..).zip(&layers) {
+        for (level, mip) in (0u32..).zip(&layer.mips) {
+            let size = TEXTURE_SIZE >> level;
+            gpu.queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: level,
+                    origin: wgpu::Origin3d { x: 0, y: 0, z },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                bytemuck::cast_slice(mip),
+                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(size * 4), rows_per_image: Some(size) },
+                wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
+            );
+        }
+    }
+    let view =
+        texture.create_view(&wgpu::TextureViewDescriptor { dimension: Some(wgpu::TextureViewDimension::D2Array), ..Default::default() });
+    let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("material textures"),
+        address_mode_u: wgpu::AddressMode::Repeat,
+        address_mode_v: wgpu::AddressMode::Repeat,
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        ..Default::default()
+    });
+    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("material textures"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
+        ],
+    })
 }
 
 /// The five finite planes of a view frustum (camera-relative; the far plane is at infinity).

@@ -124,15 +124,16 @@ pub async fn read_world(db: &Rexie, id: &str) -> Result<(String, WorldFile), Str
     let values = store.get_all(Some(range), None).await.map_err(|e| unreadable(&e))?;
     let meta = Array::from(&meta);
     let name = meta.get(0).as_string().unwrap_or_default();
-    let header = Uint8Array::new(&meta.get(1)).to_vec();
-    let header = format::decode(&header).map_err(|e| format!("the saved world is damaged: {e}"))?.header;
+    let header_file = Uint8Array::new(&meta.get(1)).to_vec();
+    let header = format::decode(&header_file).map_err(|e| format!("the saved world is damaged: {e}"))?.header;
+    let encoding = format::patch_version(&header_file);
     let mut chunks = Vec::with_capacity(keys.len());
     for (key, value) in keys.iter().zip(values) {
         let key = Array::from(key);
         let n = |i: u32| key.get(i).as_f64().filter(|v| v.fract() == 0.0 && v.abs() < 1e9).map(|v| v as i32);
         let (Some(x), Some(y), Some(z)) = (n(1), n(2), n(3)) else { return Err("the saved world has a damaged chunk key".into()) };
-        let patch = ChunkPatch::from_bytes(Uint8Array::new(&value).to_vec());
-        patch.check().map_err(|e| format!("the saved world's chunk {x},{y},{z} is damaged: {e}"))?;
+        let patch = format::upgrade(ChunkPatch::from_bytes(Uint8Array::new(&value).to_vec()), encoding)
+            .map_err(|e| format!("the saved world's chunk {x},{y},{z} is damaged: {e}"))?;
         chunks.push((ChunkCoord(IVec3::new(x, y, z)), patch));
     }
     Ok((name, WorldFile { header, chunks }))
@@ -220,7 +221,7 @@ impl PendingWrite for Downloaded {
 }
 
 /// Offers `bytes` as a file download.
-fn download(name: &str, bytes: &[u8]) -> Result<(), String> {
+pub fn download(name: &str, bytes: &[u8]) -> Result<(), String> {
     let fail = |e: JsValue| format!("the download could not start ({e:?})");
     let document = web_sys::window().and_then(|w| w.document()).ok_or("the page has no document")?;
     let parts = Array::of1(&Uint8Array::from(bytes));
@@ -486,12 +487,8 @@ impl WorldStorage for BrowserStorage {
                     arrivals.borrow_mut().push(arrival);
                 });
             }
-            WorldRequest::New => {
-                let params = *cx.world.params();
-                let camera = crate::scene::start_camera(&params, 0.0, 0.0);
-                let file =
-                    WorldFile { header: WorldHeader { params, camera: CameraPose::of(&camera), brush: *cx.brush }, chunks: Vec::new() };
-                return Some(self.adopt(file, None, String::new(), false, cx));
+            WorldRequest::New(params) => {
+                return Some(self.adopt(super::new_world(params, *cx.brush), None, String::new(), false, cx));
             }
             WorldRequest::Delete(id) => {
                 if id == self.id {

@@ -286,7 +286,12 @@ impl WorldStorage for DiskStorage {
                 *self = Self::new(None, SavedMarks::default());
                 return Some(opened);
             }
-            WorldRequest::Download | WorldRequest::Pick | WorldRequest::New | WorldRequest::Delete(_) => {
+            WorldRequest::New(params) => {
+                let opened = super::open(cx.world, cx.gpu, super::new_world(params, *cx.brush));
+                *self = Self::new(None, SavedMarks::default());
+                return Some(opened);
+            }
+            WorldRequest::Download | WorldRequest::Pick | WorldRequest::Delete(_) => {
                 self.error = Some("that is for worlds in the browser; natively, use Save as and Open".into());
             }
         }

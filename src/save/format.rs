@@ -1,7 +1,9 @@
 //! The world file, byte for byte as `docs/WORLD_FORMAT.md` describes it: a signature, the format
 //! version, a table of sections (tag, offset, length, CRC-32) with a CRC of its own, then the
 //! sections. `HEAD` holds the [`WorldHeader`] in postcard; `CHNK` every edited chunk's
-//! [`ChunkPatch`] behind a version byte. A new kind of data (materials) is one more section.
+//! [`ChunkPatch`] behind a version byte. Painted materials ride in the density samples' low
+//! bits (`crate::material`), so they need no section of their own: format 2 says the bits mean
+//! materials, and a format 1 file's patches are read with those bits cleared.
 //!
 //! Reading trusts nothing: every length is checked against the bytes that are really there
 //! before anything is allocated, every section against its checksum, every value against the
@@ -9,17 +11,20 @@
 
 use crate::density::params::DensityParams;
 use crate::edit::brush::Brush;
-use crate::edit::store::ChunkPatch;
+use crate::edit::store::{ChunkPatch, StoreError};
 use crate::world::chunk::{CHUNK_CELLS, ChunkCoord, WORLD_LIMIT};
 use glam::IVec3;
 use std::collections::HashSet;
 
 /// The first eight bytes of every world file. The high first byte tells it from text.
 pub const MAGIC: [u8; 8] = *b"\x89STRATA\n";
-/// The format this build writes and the newest it reads.
-pub const FORMAT_VERSION: u16 = 1;
-/// The encoding of a chunk's patch: mask and byte planes, LZ4 (`ChunkPatch`).
-pub const PATCH_VERSION: u8 = 1;
+/// The format this build writes and the newest it reads. 2: density samples carry materials.
+pub const FORMAT_VERSION: u16 = 2;
+/// The encoding of a chunk's patch: mask and byte planes, LZ4 (`ChunkPatch`); 2: its values'
+/// low bits are the painted material.
+pub const PATCH_VERSION: u8 = 2;
+/// Patches of this encoding have no materials: their values' low bits are cleared on reading.
+pub const PATCH_BEFORE_MATERIALS: u8 = 1;
 /// Bytes before the section table: magic, version, section count, table CRC.
 const PREAMBLE: usize = 16;
 /// Bytes of one section table entry: tag, offset, length, CRC.
@@ -246,6 +251,19 @@ pub fn decode_header(data: &[u8]) -> Result<WorldHeader, FormatError> {
     Ok(header)
 }
 
+/// A patch read from storage in encoding `version`, checked, in this build's encoding.
+pub fn upgrade(patch: ChunkPatch, version: u8) -> Result<ChunkPatch, StoreError> {
+    patch.check()?;
+    if version == PATCH_BEFORE_MATERIALS { patch.without_materials() } else { Ok(patch) }
+}
+
+/// The encoding of the patches stored beside a world whose header is this (chunk-less) world
+/// file: the browser keeps patches without a version byte of their own.
+pub fn patch_version(header_file: &[u8]) -> u8 {
+    let format = header_file.get(8..10).map_or(FORMAT_VERSION, |v| u16::from_le_bytes([v[0], v[1]]));
+    if format < 2 { PATCH_BEFORE_MATERIALS } else { PATCH_VERSION }
+}
+
 /// The `CHNK` section: a count, then per chunk its coordinate, patch version, length and patch.
 pub fn decode_chunks(data: &[u8]) -> Result<Vec<(ChunkCoord, ChunkPatch)>, FormatError> {
     let short = |what: &str| corrupt(format!("its chunk section ends inside {what}"));
@@ -267,7 +285,7 @@ pub fn decode_chunks(data: &[u8]) -> Result<Vec<(ChunkCoord, ChunkPatch)>, Forma
         if coord.0.abs().max_element() > CHUNK_LIMIT || coord.0.min_element() == i32::MIN {
             return Err(invalid(format!("chunk {:?}, beyond the world limit of ±{WORLD_LIMIT} voxels", coord.0.to_array())));
         }
-        if version != PATCH_VERSION {
+        if version != PATCH_VERSION && version != PATCH_BEFORE_MATERIALS {
             return Err(invalid(format!("chunk {:?} in an unknown encoding ({version})", coord.0.to_array())));
         }
         let bytes = data.get(at..at + length).ok_or_else(|| short(&format!("the data of chunk {:?}", coord.0.to_array())))?;
@@ -275,8 +293,8 @@ pub fn decode_chunks(data: &[u8]) -> Result<Vec<(ChunkCoord, ChunkPatch)>, Forma
         if !seen.insert(coord) {
             return Err(invalid(format!("chunk {:?} twice", coord.0.to_array())));
         }
-        let patch = ChunkPatch::from_bytes(bytes.to_vec());
-        patch.check().map_err(|e| invalid(format!("chunk {:?}, whose {e}", coord.0.to_array())))?;
+        let patch = upgrade(ChunkPatch::from_bytes(bytes.to_vec()), version)
+            .map_err(|e| invalid(format!("chunk {:?}, whose {e}", coord.0.to_array())))?;
         chunks.push((coord, patch));
     }
     if at != data.len() {
@@ -426,6 +444,33 @@ mod tests {
         out.extend(chnk);
         reseal(&mut out);
         out
+    }
+
+    #[test]
+    fn a_format_1_world_opens_with_its_edits_and_no_stray_materials() {
+        let old = patches(3);
+        let records: Vec<(IVec3, u8, Vec<u8>)> = old.iter().map(|(c, p)| (c.0, PATCH_BEFORE_MATERIALS, p.as_bytes().to_vec())).collect();
+        let mut bytes = with_chunks(&records);
+        bytes[8..10].copy_from_slice(&1u16.to_le_bytes());
+        reseal(&mut bytes);
+        assert_eq!(patch_version(&bytes), PATCH_BEFORE_MATERIALS);
+        let back = decode(&bytes).expect("a format 1 world still opens");
+        assert_eq!(back.chunks.len(), 3);
+        for ((c, before), (d, after)) in old.iter().zip(&back.chunks) {
+            assert_eq!(c, d);
+            let (before, after) = (before.entries().expect("decodes"), after.entries().expect("decodes"));
+            assert_eq!(before.len(), after.len(), "every edited sample is kept");
+            for (&(i, x), &(j, y)) in before.iter().zip(&after) {
+                assert_eq!((i, y), (j, crate::material::with_material(f32::from_bits(x), crate::material::Material::Auto).to_bits()));
+            }
+        }
+        // This build's files keep their bits as they are.
+        assert_eq!(patch_version(&file(0)), PATCH_VERSION);
+        assert_eq!(decode(&file(3)).expect("decodes").chunks, {
+            let mut p = patches(3);
+            p.sort_by_key(|(c, _)| c.0.to_array());
+            p
+        });
     }
 
     #[test]

@@ -79,8 +79,8 @@ pub enum WorldRequest {
     Download,
     /// Pick a world file to open (browser: the file chooser).
     Pick,
-    /// A new world with the current generation parameters and no edits (browser).
-    New,
+    /// A new world with these generation parameters and no edits (natively: untitled).
+    New(DensityParams),
     /// Forget a saved world (browser).
     Delete(String),
 }
@@ -166,6 +166,12 @@ impl WorldStorage for HostStorage {
     fn status(&self, world: &World) -> StorageStatus {
         StorageStatus { name: "embedded world".into(), saved: !world.edits.is_edited(), error: self.error.clone(), ..Default::default() }
     }
+}
+
+/// A world with these parameters and no edits, seen from above the origin.
+pub fn new_world(params: DensityParams, brush: Brush) -> WorldFile {
+    let camera = crate::scene::start_camera(&params, 0.0, 0.0);
+    WorldFile { header: WorldHeader { params, camera: CameraPose::of(&camera), brush }, chunks: Vec::new() }
 }
 
 /// Opens a world into `world`: its parameters and edits replace the current ones. Returns the

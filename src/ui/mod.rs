@@ -1,12 +1,19 @@
 //! The egui panels: read plain status values and edit plain settings; no GPU state lives here.
 
+pub mod generation;
+pub mod view;
+
+use crate::density::params::DensityParams;
 use crate::edit::EditStats;
 use crate::edit::brush::{Brush, BrushMode, BrushShape, RADIUS_RANGE};
+use crate::material::Material;
 use crate::render::Camera;
 use crate::render::renderer::FrameStats;
 use crate::render::scale::RenderScale;
 use crate::save::{StorageStatus, WorldRequest};
 use eframe::egui;
+use generation::GenerationRequest;
+use view::ViewSettings;
 
 /// Settings the person changes from the panel.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,6 +27,8 @@ pub struct Controls {
     /// Set by the Go button; the app moves the camera and clears it.
     pub teleport: bool,
     pub brush: Brush,
+    /// What the paint brush lays down.
+    pub paint: Material,
     /// Flatten towards a level plane instead of the surface's own slope.
     pub flatten_level: bool,
     /// Set by the Undo and Redo buttons; the app acts and clears them.
@@ -31,6 +40,14 @@ pub struct Controls {
     pub world_path: String,
     /// Opening another world or starting a new one may drop unsaved edits: asked first.
     pub discard_unsaved: bool,
+    /// Generation parameters being changed in the panel, not yet applied.
+    pub generation: Option<DensityParams>,
+    /// What the Generation section asked for; the app acts and clears it.
+    pub generation_request: Option<GenerationRequest>,
+    pub view: ViewSettings,
+    pub help: bool,
+    /// Set by the Screenshot button and F2; the app takes one and clears it.
+    pub screenshot: bool,
 }
 
 impl Default for Controls {
@@ -41,12 +58,61 @@ impl Default for Controls {
             destination: [0.0, 60.0, 0.0],
             teleport: false,
             brush: Brush::default(),
+            paint: Material::Rock,
             flatten_level: false,
             undo: false,
             redo: false,
             world_request: None,
             world_path: String::new(),
             discard_unsaved: false,
+            generation: None,
+            generation_request: None,
+            view: ViewSettings::default(),
+            help: false,
+            screenshot: false,
+        }
+    }
+}
+
+/// The part of the controls remembered between sessions (eframe keeps it: in a file natively,
+/// in the browser's local storage on the web).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    pub speed: f32,
+    pub brush: Brush,
+    pub paint: Material,
+    pub flatten_level: bool,
+    pub view: ViewSettings,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self::of(&Controls::default())
+    }
+}
+
+impl Settings {
+    /// The key they are kept under.
+    pub const KEY: &'static str = "strata.settings";
+
+    pub fn of(c: &Controls) -> Self {
+        Self { speed: c.speed, brush: c.brush, paint: c.paint, flatten_level: c.flatten_level, view: c.view }
+    }
+
+    /// Puts remembered settings into the controls; values that are out of range are left as
+    /// they are (a settings file is input like any other).
+    pub fn apply(&self, c: &mut Controls) {
+        if self.speed.is_finite() && (2.0..=400.0).contains(&self.speed) {
+            c.speed = self.speed;
+        }
+        if self.brush.problem().is_none() {
+            c.brush = self.brush;
+        }
+        c.paint = self.paint;
+        c.flatten_level = self.flatten_level;
+        if self.view.is_valid() {
+            c.view = self.view;
         }
     }
 }
@@ -66,6 +132,11 @@ pub struct Status<'a> {
     pub edits: EditStats,
     pub camera: Camera,
     pub errors: &'a [String],
+    pub params: DensityParams,
+    /// The world has edits (its generation can no longer change).
+    pub edited: bool,
+    /// Milliseconds of GPU work per generated chunk (density and meshing), when measured.
+    pub chunk_ms: Option<f32>,
 }
 
 pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
@@ -94,6 +165,9 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
         row("chunks", format!("{} built, {} queued", s.chunks, s.queued));
         row("drawn", format!("{} ({} culled)", s.drawn.chunks_drawn, s.drawn.chunks_culled));
         row("triangles", format!("{:.2} M", s.triangles as f64 / 1e6));
+        if let Some(ms) = s.chunk_ms {
+            row("per chunk", format!("{ms:.2} ms"));
+        }
         let mib = |b: u64| b as f64 / (1 << 20) as f64;
         let m = s.memory;
         row("GPU memory", format!("{:.1} MiB", mib(m.total())));
@@ -114,14 +188,25 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
             ui.add(egui::DragValue::new(v).speed(16.0).range(-1.0e7..=1.0e7).max_decimals(0));
         }
     });
-    if ui.button("Teleport").clicked() {
-        controls.teleport = true;
-    }
+    ui.horizontal(|ui| {
+        if ui.button("Teleport").clicked() {
+            controls.teleport = true;
+        }
+        if ui.button("Screenshot").on_hover_text("F2").clicked() {
+            controls.screenshot = true;
+        }
+        if ui.button("Help").on_hover_text("F1").clicked() {
+            controls.help = true;
+        }
+    });
     ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down\nShift faster · right-drag or arrows to look").small());
     ui.separator();
     brush_panel(ui, controls, &s.edits);
     ui.separator();
-    world_panel(ui, controls, s.storage);
+    ui.collapsing("Generation", |ui| generation::generation_panel(ui, controls, &s.params, s.edited));
+    ui.collapsing("View", |ui| view::view_panel(ui, &mut controls.view));
+    ui.separator();
+    world_panel(ui, controls, s.storage, &s.params);
 }
 
 /// The view's resolution: automatic (lowered while frames are slow) or fixed.
@@ -163,7 +248,7 @@ fn world_status(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
 }
 
 /// Saving and opening worlds: the actions this platform has.
-fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
+fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus, params: &DensityParams) {
     ui.strong("World");
     let mut ask = |r: WorldRequest| controls.world_request = Some(r);
     let web = cfg!(target_arch = "wasm32");
@@ -187,7 +272,7 @@ fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
     };
     if web {
         if ui.add_enabled(may_leave, egui::Button::new("New world")).clicked() {
-            controls.world_request = Some(WorldRequest::New);
+            controls.world_request = Some(WorldRequest::New(*params));
         }
     } else {
         ui.horizontal(|ui| {
@@ -231,6 +316,19 @@ fn brush_panel(ui: &mut egui::Ui, controls: &mut Controls, e: &EditStats) {
             ui.checkbox(&mut controls.flatten_level, "level");
         }
     });
+    if brush.mode == BrushMode::Paint {
+        ui.horizontal_wrapped(|ui| {
+            for m in Material::ALL {
+                let c = m.swatch().powf(1.0 / 2.2) * 255.0;
+                let text = egui::RichText::new(m.name()).color(egui::Color32::from_rgb(c.x as u8, c.y as u8, c.z as u8));
+                ui.selectable_value(&mut controls.paint, m, text).on_hover_text(if m == Material::Auto {
+                    "takes paint off: slope and height choose again"
+                } else {
+                    "paints this material"
+                });
+            }
+        });
+    }
     ui.add(egui::Slider::new(&mut brush.radius, RADIUS_RANGE).logarithmic(true).text("radius"));
     ui.add(egui::Slider::new(&mut brush.strength, 0.1..=4.0).logarithmic(true).text("strength"));
     ui.horizontal(|ui| {

@@ -7,6 +7,7 @@ use strata::density::params::DensityParams;
 use strata::edit::brush::{BrushMode, BrushShape};
 use strata::edit::script::ScriptedStroke;
 use strata::gpu::Gpu;
+use strata::material::Material;
 use strata::mesh::Mesh;
 use strata::mesh::pool::MeshPool;
 use strata::world::World;
@@ -33,7 +34,8 @@ pub fn read_back(gpu: &Gpu, pool: &MeshPool, built: &[ChunkMesh]) -> Vec<Mesh> {
     built.iter().map(|c| c.mesh.as_ref().map(|a| pool.read_mesh(gpu, a).expect("mesh reads back")).unwrap_or_default()).collect()
 }
 
-/// Asserts two meshes are the same: vertices in the same order within `tol`, identical indices.
+/// Asserts two meshes are the same: vertices in the same order within `tol` (materials exact),
+/// identical indices.
 pub fn assert_same_mesh(gpu: &Mesh, cpu: &Mesh, tol: f32, what: &str) {
     assert_eq!(gpu.vertices.len(), cpu.vertices.len(), "{what}: vertex counts differ");
     assert_eq!(gpu.indices.len(), cpu.indices.len(), "{what}: index counts differ");
@@ -42,6 +44,10 @@ pub fn assert_same_mesh(gpu: &Mesh, cpu: &Mesh, tol: f32, what: &str) {
         assert!(d <= tol, "{what}: vertex {i} at {:?} vs {:?}", g.position(), c.position());
         let n = (g.normal() - c.normal()).abs().max_element();
         assert!(n <= 0.02, "{what}: normal {i} {:?} vs {:?}", g.normal(), c.normal());
+        assert_eq!(g.material(), c.material(), "{what}: material of vertex {i}");
+        // One step of occlusion either way: the GPU rounds halves to even.
+        let o = (g.occlusion() - c.occlusion()).abs();
+        assert!(o <= 1.01 / strata::mesh::OCCLUSION_LEVELS as f32, "{what}: occlusion {i} {} vs {}", g.occlusion(), c.occlusion());
     }
     if let Some(i) = gpu.indices.iter().zip(&cpu.indices).position(|(a, b)| a != b) {
         panic!("{what}: index {i} differs: {} vs {}", gpu.indices[i], cpu.indices[i]);
@@ -90,10 +96,12 @@ impl Rng {
         lo + (hi - lo) * (self.next() % 10_000) as f64 / 10_000.0
     }
 
-    /// A stroke of any mode and shape at `centre`: radius 2–12, strength 0.5–3, 1–3 steps.
+    /// A stroke of any mode and shape at `centre` (paint with any material): radius 2–12,
+    /// strength 0.5–3, 1–3 steps.
     pub fn stroke(&mut self, centre: DVec3) -> ScriptedStroke {
-        let mode = BrushMode::ALL[(self.next() % 4) as usize];
+        let mode = BrushMode::ALL[(self.next() % BrushMode::ALL.len() as u64) as usize];
         let shape = BrushShape::ALL[(self.next() % 2) as usize];
+        let material = Material::ALL[(self.next() % Material::ALL.len() as u64) as usize];
         ScriptedStroke {
             mode,
             shape,
@@ -102,6 +110,7 @@ impl Rng {
             strength: self.range(0.5, 3.0) as f32,
             steps: 1 + (self.next() % 3) as u32,
             normal: None,
+            material,
         }
     }
 }

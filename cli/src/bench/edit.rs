@@ -10,6 +10,7 @@ use std::time::Instant;
 use strata::density::params::DensityParams;
 use strata::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab};
 use strata::gpu::Gpu;
+use strata::material::Material;
 use strata::render::RenderTarget;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::chunk::CHUNK_CELLS;
@@ -62,7 +63,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     for i in 0..STROKES + 3 {
         // Dig and raise in turn so the ground stays near the corner.
         let mode = if i % 2 == 0 { BrushMode::Dig } else { BrushMode::Raise };
-        let dab = Dab { brush: brush(mode), centre: corner, amount: 2.0, plane: None };
+        let dab = Dab { brush: brush(mode), centre: corner, amount: 2.0, plane: None, material: Material::Auto };
         let t = Instant::now();
         scene.world.edits.begin_stroke();
         scene.world.dab(&gpu, &dab)?;
@@ -105,8 +106,13 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     for f in 0..DRAG_FRAMES {
         // Along the chunk border in x and back, digging at the default rate.
         let along = (f as f64 / DRAG_FRAMES as f64 * std::f64::consts::TAU).sin() * 12.0;
-        let dab =
-            Dab { brush: brush(BrushMode::Dig), centre: corner + DVec3::new(along, 0.0, 0.0), amount: BRUSH_RATE * FRAME_DT, plane: None };
+        let dab = Dab {
+            brush: brush(BrushMode::Dig),
+            centre: corner + DVec3::new(along, 0.0, 0.0),
+            amount: BRUSH_RATE * FRAME_DT,
+            plane: None,
+            material: Material::Auto,
+        };
         dragging.push(frame(&mut scene, Some(dab))?);
         // Visible in the next frame: every chunk the dab touched went into this frame's batch.
         behind += usize::from(scene.world.remesh_waiting() > 0);

@@ -13,6 +13,7 @@ use strata::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab};
 use strata::edit::script::flush_all;
 use strata::edit::store::EditStore;
 use strata::gpu::Gpu;
+use strata::material::Material;
 use strata::render::RenderTarget;
 use strata::save::file::{self, FileSave};
 use strata::save::saver::{Saver, StartWrite};
@@ -26,7 +27,13 @@ const FRAMES: usize = 120;
 const AUTOSAVE_EVERY: usize = 20;
 
 fn dig(centre: DVec3, amount: f32) -> Dab {
-    Dab { brush: Brush { mode: BrushMode::Dig, shape: BrushShape::Sphere, radius: RADIUS, strength: 1.0 }, centre, amount, plane: None }
+    Dab {
+        brush: Brush { mode: BrushMode::Dig, shape: BrushShape::Sphere, radius: RADIUS, strength: 1.0 },
+        centre,
+        amount,
+        plane: None,
+        material: Material::Auto,
+    }
 }
 
 /// A corner where 8 chunks meet, `i` steps of two chunks along a grid, on the ground.

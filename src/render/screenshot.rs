@@ -1,0 +1,31 @@
+//! The screenshot key: the frame as a PNG, written beside the program natively and downloaded
+//! in the browser.
+
+/// The frame's RGBA8 rows as PNG bytes.
+pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, String> {
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, width, height);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let fail = |e: png::EncodingError| format!("the screenshot could not be encoded ({e})");
+    let mut writer = encoder.write_header().map_err(fail)?;
+    writer.write_image_data(rgba).map_err(fail)?;
+    writer.finish().map_err(fail)?;
+    Ok(out)
+}
+
+/// Keeps a screenshot: a file `strata-<unix seconds>.png` in the working folder natively, a
+/// download in the browser. Says where it went.
+pub fn keep(width: u32, height: u32, rgba: &[u8]) -> Result<String, String> {
+    let bytes = encode_png(width, height, rgba)?;
+    #[cfg(not(target_arch = "wasm32"))]
+    let seconds = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    #[cfg(target_arch = "wasm32")]
+    let seconds = (js_sys::Date::now() / 1000.0) as u64;
+    let name = format!("strata-{seconds}.png");
+    #[cfg(not(target_arch = "wasm32"))]
+    std::fs::write(&name, bytes).map_err(|e| format!("the screenshot could not be written to {name} ({e})"))?;
+    #[cfg(target_arch = "wasm32")]
+    crate::save::browser::download(&name, &bytes)?;
+    Ok(name)
+}
