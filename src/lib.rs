@@ -48,6 +48,7 @@ pub mod app;
 pub mod density;
 pub mod edit;
 pub mod gpu;
+pub mod map;
 pub mod mesh;
 pub mod options;
 pub mod render;

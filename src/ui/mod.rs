@@ -1,5 +1,7 @@
 //! The egui panels: read plain status values and edit plain settings; no GPU state lives here.
 
+pub mod minimap;
+
 use crate::edit::EditStats;
 use crate::edit::brush::{Brush, BrushMode, BrushShape, RADIUS_RANGE};
 use crate::render::Camera;
