@@ -50,6 +50,7 @@ pub mod app;
 pub mod density;
 pub mod edit;
 pub mod gpu;
+pub mod map;
 pub mod material;
 pub mod mesh;
 pub mod options;

@@ -1,6 +1,7 @@
 //! The egui panels: read plain status values and edit plain settings; no GPU state lives here.
 
 pub mod generation;
+pub mod minimap;
 pub mod view;
 
 use crate::density::params::DensityParams;
