@@ -116,6 +116,38 @@ fn surface(layer: u32, p: vec3<f32>, tri: vec3<f32>, n: vec3<f32>, dx: vec3<f32>
     return Surface(mix(dark, light, t.x), tilt, t.w);
 }
 
+struct Shaded {
+    color: vec3<f32>,
+    // The normal the light saw, bent by the textures.
+    normal: vec3<f32>,
+}
+
+// The two materials sampled triplanar, blended by height (the higher texel wins near the
+// border, as stones poke through grass), and lit: the sun, a hemisphere ambient, and occlusion
+// from the ground's curvature and the texture's own crevices.
+fn textured(in: TerrainOut, n: vec3<f32>, dx: vec3<f32>, dy: vec3<f32>, first: u32, second: u32, share: f32) -> Shaded {
+    var tri = pow(abs(n), vec3<f32>(4.0));
+    tri /= tri.x + tri.y + tri.z;
+    let a = surface(first, in.detail, tri, n, dx, dy);
+    var s = a;
+    if share > 0.01 {
+        let b = surface(second, in.detail, tri, n, dx, dy);
+        let ha = a.height + (1.0 - share);
+        let hb = b.height + share;
+        let top = max(ha, hb) - 0.25;
+        let ka = max(ha - top, 0.0);
+        let kb = max(hb - top, 0.0);
+        let k = kb / max(ka + kb, 1e-4);
+        s = Surface(mix(a.albedo, b.albedo, k), mix(a.tilt, b.tilt, k), mix(a.height, b.height, k));
+    }
+    let bumped = normalize(n + s.tilt * 0.6);
+    let occlusion = clamp(1.35 - in.rest.z * 0.9, 0.45, 1.2) * (0.75 + 0.25 * s.height);
+    let sun = max(dot(bumped, frame.sun_dir.xyz), 0.0);
+    // Hemisphere ambient: sky from above, warm bounce from below.
+    let ambient = mix(vec3<f32>(0.10, 0.08, 0.06), vec3<f32>(0.26, 0.32, 0.42), bumped.y * 0.5 + 0.5) * occlusion;
+    return Shaded(s.albedo * (vec3<f32>(1.3, 1.17, 1.0) * sun * min(occlusion, 1.0) + ambient), bumped);
+}
+
 // How strongly the brush preview marks this point: a bright rim where the brush's surface meets
 // the terrain, a light tint inside.
 fn brush_mark(relative: vec3<f32>, dist: f32) -> f32 {
@@ -141,7 +173,7 @@ fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
     // Large-scale variation (a coarse mip of the dirt layer, 8 tiles across) moves the
     // thresholds, so that no border between materials runs along a contour line.
     let patchy = textureSampleLevel(material_textures, material_sampler, in.detail.xz / (TEXTURE_VOXELS * 8.0), 2u, 4.0).x - 0.5;
-    let chosen = material_weights(1.0 - n.y + patchy * 0.1, in.height + patchy * 14.0);
+    let chosen = material_weights(1.0 - n.y + patchy * 0.1, in.height + patchy * 8.0);
     var w = array<f32, 5>(in.painted.x, in.painted.y, in.painted.z, in.painted.w, in.rest.x);
     // The two strongest materials here.
     var first = 0u;
@@ -161,39 +193,20 @@ fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
             second = i;
         }
     }
-    var tri = pow(abs(n), vec3<f32>(4.0));
-    tri /= tri.x + tri.y + tri.z;
-    let a = surface(first, in.detail, tri, n, dx, dy);
-    var s = a;
     let share = w[second] / max(w[first] + w[second], 1e-4);
-    if share > 0.01 {
-        // Height blend: the higher texel wins near the border, as stones poke through grass.
-        let b = surface(second, in.detail, tri, n, dx, dy);
-        let ha = a.height + (1.0 - share);
-        let hb = b.height + share;
-        let top = max(ha, hb) - 0.25;
-        let ka = max(ha - top, 0.0);
-        let kb = max(hb - top, 0.0);
-        let k = kb / max(ka + kb, 1e-4);
-        s = Surface(mix(a.albedo, b.albedo, k), mix(a.tilt, b.tilt, k), mix(a.height, b.height, k));
-    }
-    let bumped = normalize(n + s.tilt * 0.6);
-    // Occlusion from the ground's curvature (0.5: flat) and from the texture's own crevices.
-    let occlusion = clamp(1.35 - in.rest.z * 0.9, 0.45, 1.2) * (0.75 + 0.25 * s.height);
-    let sun = max(dot(bumped, frame.sun_dir.xyz), 0.0);
-    // Hemisphere ambient: sky from above, warm bounce from below.
-    let ambient = mix(vec3<f32>(0.10, 0.08, 0.06), vec3<f32>(0.26, 0.32, 0.42), bumped.y * 0.5 + 0.5) * occlusion;
-    var lit = s.albedo * (vec3<f32>(1.3, 1.17, 1.0) * sun * min(occlusion, 1.0) + ambient);
     let view = u32(frame.view.x);
-    if view == VIEW_NORMALS {
-        lit = bumped * 0.5 + 0.5;
-    } else if view == VIEW_MATERIALS {
-        lit = frame.palette[first * 2u + 1u].rgb * (0.6 + 0.4 * sun);
+    var lit: vec3<f32>;
+    if view == VIEW_MATERIALS {
+        // The strongest material, flat: no texture is sampled (the cheapest shading there is).
+        lit = frame.palette[first * 2u + 1u].rgb * (0.35 + 0.65 * max(dot(n, frame.sun_dir.xyz), 0.0));
+    } else {
+        let g = textured(in, n, dx, dy, first, second, share);
+        lit = select(g.color, g.normal * 0.5 + 0.5, view == VIEW_NORMALS);
     }
     if frame.view.y > 0.5 {
         // Chunk borders: thin lines where the world position crosses a multiple of the chunk.
         let cell = abs(fract(in.detail / f32(CHUNK_CELLS) + 0.5) - 0.5) * f32(CHUNK_CELLS);
-        let line = fwidth(in.detail) * 1.5;
+        let line = (abs(dx) + abs(dy)) * 1.5;
         if any((cell < line) & (abs(n) < vec3<f32>(0.9))) {
             lit = mix(lit, vec3<f32>(1.0, 0.9, 0.2), 0.7);
         }

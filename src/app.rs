@@ -10,6 +10,7 @@ use crate::edit::pick::{Hit, Picker};
 use crate::edit::script::{ScriptRun, ScriptedStroke};
 use crate::edit::{EditError, FlushTicket};
 use crate::gpu::Gpu;
+use crate::map::Minimap;
 use crate::material::Material;
 use crate::render::renderer::BrushPreview;
 use crate::render::scale::{RenderScale, ResolutionGovernor};
@@ -52,6 +53,8 @@ pub struct StrataApp {
     /// Build throughput while chunks are queued: (chunks generated, seconds), decaying.
     build_rate: (f32, f32),
     generated: u64,
+    /// The corner map's contours, traced a few rows a frame.
+    minimap: Minimap,
     saves: Vec<(FlushTicket, Reply<Vec<u8>>)>,
     /// The mouse is captured (pointer lock): it looks around, the brush works at the centre.
     locked: bool,
@@ -158,6 +161,15 @@ fn save_context<'a>(scene: &'a mut Scene, gpu: &'a Gpu, brush: &'a Brush, now: f
     SaveContext { stroking: scene.world.edits.is_stroking(), world: &mut scene.world, gpu, camera: &scene.camera, brush, now }
 }
 
+/// Heightmap rows the minimap samples per frame: about 25 µs each natively (a few times that in
+/// wasm), so a map takes a few frames and no frame more than a millisecond or two.
+const MINIMAP_ROWS: usize = 32;
+
+/// The sea level the minimap shades below (far below everything when there is no sea).
+fn controls_sea_level(c: &Controls) -> f32 {
+    c.view.sea_level.unwrap_or(-1.0e6)
+}
+
 /// The preview colour of each mode; paint shows the colour it lays down.
 fn mode_color(mode: BrushMode, paint: Material) -> Vec3 {
     match mode {
@@ -197,6 +209,7 @@ impl StrataApp {
         if let Some(w) = &options.world {
             controls.brush = w.header.brush;
         }
+        let minimap = Minimap::new(controls_sea_level(&controls));
         Ok(Self {
             gpu,
             scene,
@@ -217,6 +230,7 @@ impl StrataApp {
             screenshots: Vec::new(),
             build_rate: (0.0, 0.0),
             generated: 0,
+            minimap,
             saves: Vec::new(),
             locked: false,
             look: egui::Vec2::ZERO,
@@ -575,6 +589,14 @@ impl eframe::App for StrataApp {
         self.controls.view.apply(&mut self.scene.renderer.look, reach, world.params().kind() == DensityKind::Terrain);
         self.scene.renderer.look.time = ui.input(|i| i.time) as f32;
         self.measure_builds(dt);
+        if self.controls.view.minimap {
+            let sea = controls_sea_level(&self.controls);
+            if self.minimap.sea_level() != sea {
+                self.minimap = Minimap::new(sea);
+            }
+            let p = self.scene.camera.position;
+            self.minimap.update(self.scene.world.params(), glam::DVec2::new(p.x, p.z), MINIMAP_ROWS);
+        }
         let storage = self.storage.status(&self.scene.world);
         if self.panel {
             let status = Status {
@@ -689,6 +711,9 @@ impl StrataApp {
         if let Some(id) = drawn {
             let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
             ui.painter().image(id, rect, uv, egui::Color32::WHITE);
+        }
+        if self.controls.view.minimap {
+            ui::minimap::show(ui, rect, &self.minimap, self.scene.camera.position, self.scene.camera.yaw);
         }
         if self.locked {
             let (c, stroke) = (rect.center(), egui::Stroke::new(1.5, egui::Color32::from_white_alpha(200)));

@@ -125,8 +125,8 @@ fn texel(material: Material, uv: Vec2, seed: u32) -> (f32, f32) {
             let warp = fbm(4, 3, 8);
             let ripples = ((uv.x + uv.y * 0.3) * std::f32::consts::TAU * 9.0 + warp * 6.0).sin() * 0.5 + 0.5;
             let grain = value_noise(uv, 128, seed ^ 9);
-            let h = ripples * 0.7 + grain * 0.3;
-            (h, 0.45 + 0.35 * warp + 0.2 * grain)
+            let h = ripples * 0.35 + warp * 0.35 + grain * 0.3;
+            (h, 0.5 + 0.3 * warp + 0.1 * ripples + 0.1 * grain)
         }
         Material::Snow | Material::Auto => {
             // Soft drifts with a little sparkle.

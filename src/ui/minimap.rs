@@ -47,10 +47,11 @@ pub fn heading(yaw: f32) -> Vec2 {
     Vec2::new(sin, -cos)
 }
 
-/// Paints the map in the top-right corner of `view`, centred on the camera.
+/// Paints the map in the bottom-left corner of `view` (the page keeps the top-right for its
+/// Copy link button and the bottom-right for its help card), centred on the camera.
 pub fn show(ui: &egui::Ui, view: Rect, map: &Minimap, camera_position: DVec3, yaw: f32) {
     let side = SIDE.min(view.width() / 2.0).min(view.height() / 2.0);
-    let rect = Rect::from_min_size(egui::pos2(view.right() - MARGIN - side, view.top() + MARGIN), egui::vec2(side, side));
+    let rect = Rect::from_min_size(egui::pos2(view.left() + MARGIN, view.bottom() - MARGIN - side), egui::vec2(side, side));
     let frame = MapFrame { rect, centre: DVec2::new(camera_position.x, camera_position.z), radius: VIEW_RADIUS };
     let painter = ui.painter().with_clip_rect(rect);
     painter.rect_filled(rect, 4.0, BACKGROUND);

@@ -10,6 +10,7 @@ use strata::density::params::DensityParams;
 use strata::gpu::Gpu;
 use strata::render::Camera;
 use strata::render::RenderTarget;
+use strata::render::renderer::TerrainView;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::chunk::CHUNK_CELLS;
 
@@ -44,14 +45,25 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         gpu.wait()?;
         Ok(gpu.errors.check()?)
     };
-    // The render alone, standing still: the frame time generation is budgeted against.
-    let mut still = Vec::new();
-    for _ in 0..20 {
-        let t = Instant::now();
-        render(&mut scene)?;
-        still.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    let render_ms = median(&still);
+    // The render alone, standing still: the frame time generation is budgeted against. Also
+    // without the sea, and with the terrain flat-coloured by material (no texture sampling),
+    // to price the shading in the same run.
+    let still = |scene: &mut Scene, view: TerrainView, sea: Option<f32>| -> Result<f64, CliError> {
+        let look = scene.renderer.look;
+        (scene.renderer.look.view, scene.renderer.look.sea_level) = (view, sea);
+        let mut times = Vec::new();
+        for _ in 0..20 {
+            let t = Instant::now();
+            render(scene)?;
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        scene.renderer.look = look;
+        Ok(median(&times))
+    };
+    let sea = scene.renderer.look.sea_level;
+    let flat_ms = still(&mut scene, TerrainView::Materials, None)?;
+    let unwatered_ms = still(&mut scene, TerrainView::Shaded, None)?;
+    let render_ms = still(&mut scene, TerrainView::Shaded, sea)?;
     // Generation may add a quarter to a frame.
     scene.world.budget.headroom = 1.25;
 
@@ -83,6 +95,11 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let per_crossing = entered as f64 / crossings.max(1) as f64;
     let slab = options.layout.slab();
     println!("pipeline creation {pipeline_create_ms:.1} ms, initial fill {initial_fill_ms:.0} ms, render alone {render_ms:.1} ms/frame");
+    println!(
+        "render alone: shaded with the sea {render_ms:.1} ms, without the sea {unwatered_ms:.1} ms, flat-coloured {flat_ms:.1} ms (textured shading costs {:+.0} %, the sea {:+.0} %)",
+        100.0 * (unwatered_ms / flat_ms - 1.0),
+        100.0 * (render_ms / unwatered_ms - 1.0)
+    );
     println!("frame time: median {med:.1} ms, p95 {p95:.1} ms, p99 {p99:.1} ms (p99/median {:.2})", p99 / med);
     println!("stall frames (> 2x median): {stall_frames} of {frames} ({:.2}%)", 100.0 * stall_frames as f64 / frames as f64);
     println!(
@@ -104,6 +121,8 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
             "pipeline_create_ms": pipeline_create_ms,
             "initial_fill_ms": initial_fill_ms,
             "render_only_ms": render_ms,
+            "render_only_no_sea_ms": unwatered_ms,
+            "render_only_flat_ms": flat_ms,
             "frame_ms_median": med,
             "frame_ms_p95": p95,
             "frame_ms_p99": p99,
