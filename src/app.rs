@@ -106,11 +106,9 @@ pub struct Screenshot {
 /// answer once done.
 pub enum Command {
     /// Moves the camera and/or turns it (yaw and pitch in radians); what is left out stays.
-    Camera {
-        position: Option<glam::DVec3>,
-        look: Option<(f32, f32)>,
-    },
-    Brush(Brush),
+    Camera { position: Option<glam::DVec3>, look: Option<(f32, f32)> },
+    /// The brush, and what its paint mode lays down (`None`: as it was).
+    Brush(Brush, Option<Material>),
     /// New generation parameters (refused once the world has edits: they belong to the old ones).
     Params(DensityParams, Reply<()>),
     /// Scripted strokes; answered once they are applied and re-meshed.
@@ -277,7 +275,10 @@ impl StrataApp {
                     c.position = position.unwrap_or(c.position);
                     (c.yaw, c.pitch) = look.unwrap_or((c.yaw, c.pitch));
                 }
-                Command::Brush(b) => self.controls.brush = b,
+                Command::Brush(b, paint) => {
+                    self.controls.brush = b;
+                    self.controls.paint = paint.unwrap_or(self.controls.paint);
+                }
                 Command::Params(p, reply) => reply(self.scene.world.set_params(&self.gpu, p).map_err(|e| e.to_string())),
                 Command::Strokes(strokes, reply) => self.scripts.push((ScriptRun::new(&strokes), reply)),
                 Command::Screenshot(reply) => self.capture_next.push(reply),

@@ -77,7 +77,7 @@ fn density_params_match_their_rust_twin() {
     assert_layout(
         &module(&SKY),
         "Frame",
-        fields!(FrameUniforms: view_proj, inv_view_proj, sun_dir, sky_zenith, sky_horizon, fog, brush, brush_style),
+        fields!(FrameUniforms: view_proj, inv_view_proj, sun_dir, sky_zenith, sky_horizon, fog, brush, brush_style, rules, palette, water, view),
         size_of::<FrameUniforms>(),
     );
     assert_layout(&module(&TERRAIN), "ChunkDraw", fields!(ChunkDraw: origin, wrapped), size_of::<ChunkDraw>());

@@ -106,11 +106,11 @@ fn texel(material: Material, uv: Vec2, seed: u32) -> (f32, f32) {
             // Weathered stone: layered, lumpy, split by a few fine cracks.
             let (f1, f2) = voronoi(uv, 5, seed ^ 4);
             let crack = ((f2 - f1) * 10.0).min(1.0);
-            let lumps = fbm(4, 5, 5);
+            let lumps = fbm(8, 4, 5);
             let grain = value_noise(uv, 96, seed ^ 12);
             let layers = (uv.y * std::f32::consts::TAU * 4.0 + lumps * 5.0).sin() * 0.5 + 0.5;
-            let h = lumps * 0.6 + layers * 0.2 + crack * 0.15 + grain * 0.05;
-            (h, (0.15 + 0.55 * lumps + 0.2 * layers + 0.1 * grain) * (0.55 + 0.45 * crack))
+            let h = lumps * 0.65 + layers * 0.2 + crack * 0.1 + grain * 0.05;
+            (h, (0.1 + 0.55 * lumps + 0.15 * layers + 0.2 * grain) * (0.75 + 0.25 * crack))
         }
         Material::Dirt => {
             // Soil with pebbles.
@@ -125,8 +125,10 @@ fn texel(material: Material, uv: Vec2, seed: u32) -> (f32, f32) {
             let warp = fbm(4, 3, 8);
             let ripples = ((uv.x + uv.y * 0.3) * std::f32::consts::TAU * 9.0 + warp * 6.0).sin() * 0.5 + 0.5;
             let grain = value_noise(uv, 128, seed ^ 9);
-            let h = ripples * 0.35 + warp * 0.35 + grain * 0.3;
-            (h, 0.5 + 0.3 * warp + 0.1 * ripples + 0.1 * grain)
+            // Ripples only in the light, not the height: the height blend would draw them as
+            // stripes of sand across the grass.
+            let h = warp * 0.6 + grain * 0.4;
+            (h, 0.5 + 0.25 * warp + 0.12 * ripples + 0.13 * grain)
         }
         Material::Snow | Material::Auto => {
             // Soft drifts with a little sparkle.

@@ -9,6 +9,7 @@ use strata::app::{Command, Reply, Screenshot, StrataApp};
 use strata::density::params::DensityParams;
 use strata::edit::brush::{Brush, BrushMode, BrushShape};
 use strata::edit::script::{self, ScriptedStroke};
+use strata::material::Material;
 use strata::options;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
@@ -89,6 +90,7 @@ struct BrushOptions {
     shape: Option<BrushShape>,
     radius: Option<f32>,
     strength: Option<f32>,
+    material: Option<Material>,
 }
 
 impl Handle {
@@ -160,8 +162,9 @@ impl Handle {
         }
     }
 
-    /// Chooses the brush: `{ mode: "raise" | "dig" | "smooth" | "flatten", shape: "sphere" |
-    /// "cube", radius, strength }` (left-out fields take the defaults).
+    /// Chooses the brush: `{ mode: "raise" | "dig" | "smooth" | "flatten" | "paint", shape:
+    /// "sphere" | "cube", radius, strength, material: "grass" | "rock" | "dirt" | "sand" | "snow"
+    /// | "auto" }` (left-out fields take the defaults; a left-out material stays as it was).
     #[wasm_bindgen(js_name = setBrush)]
     pub fn set_brush(&self, brush: JsValue) -> Result<(), JsValue> {
         let given: BrushOptions = serde_wasm_bindgen::from_value(brush).map_err(|e| bad(&format!("the brush is not valid: {e}")))?;
@@ -175,7 +178,7 @@ impl Handle {
         if let Some(why) = b.problem() {
             return Err(bad(&format!("the brush is not valid: it needs {why}")));
         }
-        self.send(Command::Brush(b)).map_err(|e| bad(&e))
+        self.send(Command::Brush(b, given.material)).map_err(|e| bad(&e))
     }
 
     /// Applies scripted strokes (the same list as `strata --edits`); resolves once they show.
