@@ -42,6 +42,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         steps: 6,
         normal: None,
         material: Material::Auto,
+        falloff: 0.5,
     };
     scene.world.apply_strokes(&gpu, std::slice::from_ref(&crater))?;
 

@@ -20,13 +20,17 @@ fn paint_threshold(p: vec3<i32>) -> f32 {
     return f32(h >> 8u) / 16777216.0;
 }
 
-// 1 over the inner half of the radius, a smoothstep down to 0 at the rim.
+// 1 inside, a smoothstep down to 0 over the outer `falloff` of the radius (a hard edge at 0).
 fn weight(q: vec3<f32>) -> f32 {
     var d = length(q);
     if dab.shape == BRUSH_CUBE {
         d = max(abs(q.x), max(abs(q.y), abs(q.z)));
     }
-    let s = clamp((d / dab.centre.w - 0.5) * 2.0, 0.0, 1.0);
+    let r = d / dab.centre.w;
+    if dab.falloff <= 0.0 {
+        return select(0.0, 1.0, r <= 1.0);
+    }
+    let s = clamp((r - (1.0 - dab.falloff)) / dab.falloff, 0.0, 1.0);
     return 1.0 - s * s * (3.0 - 2.0 * s);
 }
 

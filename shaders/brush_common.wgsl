@@ -16,6 +16,8 @@ struct Dab {
     limit: f32,
     // What paint lays down.
     material: u32,
+    // The outer share of the radius over which the brush fades.
+    falloff: f32,
 }
 
 @group(0) @binding(0) var<uniform> dab: Dab;

@@ -47,3 +47,21 @@ fn sky_color(dir: vec3<f32>) -> vec3<f32> {
 fn fog_amount(dist: f32) -> f32 {
     return smoothstep(frame.fog.x, frame.fog.y, dist);
 }
+
+// How strongly the brush preview marks a terrain point (camera-relative, `dist` away): a bright
+// rim where the brush's surface meets the terrain, a light tint inside. The terrain pass draws
+// it, and the water pass again over the ground it covers.
+fn brush_mark(relative: vec3<f32>, dist: f32) -> f32 {
+    let r = frame.brush.w;
+    if r <= 0.0 {
+        return 0.0;
+    }
+    let q = relative - frame.brush.xyz;
+    var d = length(q);
+    if frame.brush_style.w > 0.5 {
+        d = max(abs(q.x), max(abs(q.y), abs(q.z)));
+    }
+    let width = max(0.3, dist * 0.004);
+    let rim = 1.0 - smoothstep(0.0, width, abs(d - r));
+    return max(rim * 0.85, select(0.0, 0.2, d < r));
+}

@@ -148,23 +148,6 @@ fn textured(in: TerrainOut, n: vec3<f32>, dx: vec3<f32>, dy: vec3<f32>, first: u
     return Shaded(s.albedo * (vec3<f32>(1.3, 1.17, 1.0) * sun * min(occlusion, 1.0) + ambient), bumped);
 }
 
-// How strongly the brush preview marks this point: a bright rim where the brush's surface meets
-// the terrain, a light tint inside.
-fn brush_mark(relative: vec3<f32>, dist: f32) -> f32 {
-    let r = frame.brush.w;
-    if r <= 0.0 {
-        return 0.0;
-    }
-    let q = relative - frame.brush.xyz;
-    var d = length(q);
-    if frame.brush_style.w > 0.5 {
-        d = max(abs(q.x), max(abs(q.y), abs(q.z)));
-    }
-    let width = max(0.3, dist * 0.004);
-    let rim = 1.0 - smoothstep(0.0, width, abs(d - r));
-    return max(rim * 0.85, select(0.0, 0.2, d < r));
-}
-
 @fragment
 fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
     let dx = dpdx(in.detail);

@@ -50,10 +50,12 @@ fn fs_main(in: WaterOut) -> @location(0) vec4<f32> {
     let size = vec2<f32>(textureDimensions(scene_depth));
     let depth = textureLoad(scene_depth, vec2<i32>(in.position.xy), 0);
     var behind = 1.0e6;
+    var ground = vec3<f32>(0.0);
     if depth > 0.0 {
         let ndc = vec2<f32>(in.position.x / size.x * 2.0 - 1.0, 1.0 - in.position.y / size.y * 2.0);
         let p = frame.inv_view_proj * vec4<f32>(ndc, depth, 1.0);
-        behind = length(p.xyz / p.w);
+        ground = p.xyz / p.w;
+        behind = length(ground);
     }
     let thickness = max(behind - dist, 0.0);
     // How far below the surface the ground lies (the ray's thickness times its steepness).
@@ -85,5 +87,8 @@ fn fs_main(in: WaterOut) -> @location(0) vec4<f32> {
     alpha = max(alpha, foam * 0.85);
     let fog = fog_amount(dist);
     color = mix(color, sky_color(view), fog);
-    return vec4<f32>(color, alpha * (1.0 - fog) + fog);
+    alpha = alpha * (1.0 - fog) + fog;
+    // The brush preview on the ground under the water shows through it.
+    let mark = select(0.0, brush_mark(ground, behind), depth > 0.0);
+    return vec4<f32>(mix(color, frame.brush_style.rgb, mark), max(alpha, mark));
 }

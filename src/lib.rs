@@ -34,6 +34,7 @@
 //!     steps: 3,
 //!     normal: None,
 //!     material: Material::Auto,
+//!     falloff: 0.5,
 //! };
 //! scene.world.apply_strokes(&gpu, &[dig])?;
 //! let rgba = scene.render_headless(&gpu, 64, 48)?; // RGBA8 rows, ready for a PNG encoder

@@ -26,7 +26,7 @@ const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
 
 /// A dab of `mode` (paint lays down rock).
 fn dab(mode: BrushMode, shape: BrushShape, centre: DVec3, radius: f32, amount: f32) -> Dab {
-    Dab { brush: Brush { mode, shape, radius, strength: 1.0 }, centre, amount, plane: None, material: Material::Rock }
+    Dab { brush: Brush { mode, shape, radius, ..Brush::default() }, centre, amount, plane: None, material: Material::Rock }
 }
 
 fn world_at(gpu: &Gpu, params: DensityParams, at: DVec3) -> World {
@@ -66,7 +66,9 @@ fn the_gpu_brush_equals_the_cpu_reference_for_every_mode_and_shape() {
     for mode in BrushMode::ALL {
         for shape in BrushShape::ALL {
             let mut editor = Editor::new(&gpu, &params);
-            let d = Dab { plane: (mode == BrushMode::Flatten).then_some(tilted), ..dab(mode, shape, centre, 7.5, 1.5) };
+            let mut d = Dab { plane: (mode == BrushMode::Flatten).then_some(tilted), ..dab(mode, shape, centre, 7.5, 1.5) };
+            // A harder and a softer edge than the default.
+            d.brush.falloff = if shape == BrushShape::Cube { 0.2 } else { 0.8 };
             let chunks = d.chunks();
             let mut expected = density_of(&gpu, &mut editor, &chunks);
             let before = expected.clone();
@@ -200,6 +202,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             steps: 3,
             normal: None,
             material: Material::Auto,
+            falloff: 0.5,
         },
         ScriptedStroke {
             mode: BrushMode::Smooth,
@@ -210,6 +213,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             steps: 4,
             normal: None,
             material: Material::Auto,
+            falloff: 0.5,
         },
         ScriptedStroke {
             mode: BrushMode::Raise,
@@ -220,6 +224,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             steps: 2,
             normal: None,
             material: Material::Auto,
+            falloff: 0.5,
         },
         ScriptedStroke {
             mode: BrushMode::Flatten,
@@ -230,6 +235,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             steps: 2,
             normal: Some([0.2, 1.0, 0.0]),
             material: Material::Auto,
+            falloff: 0.5,
         },
         ScriptedStroke {
             mode: BrushMode::Paint,
@@ -240,6 +246,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             steps: 2,
             normal: None,
             material: Material::Rock,
+            falloff: 0.5,
         },
         ScriptedStroke {
             mode: BrushMode::Paint,
@@ -250,6 +257,7 @@ fn undo_restores_the_density_bit_for_bit_and_redo_reapplies_it() {
             steps: 1,
             normal: None,
             material: Material::Snow,
+            falloff: 0.5,
         },
     ];
     let touched: Vec<ChunkCoord> = {

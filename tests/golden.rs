@@ -102,6 +102,7 @@ fn rock_painted_onto_grass_shows_as_rock() {
         steps: 1,
         normal: None,
         material,
+        falloff: 0.5,
     };
     let strokes = [
         paint(Material::Rock, [-10.0, 0.5, 10.0], BrushShape::Sphere),

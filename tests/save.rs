@@ -33,6 +33,7 @@ fn stroke(mode: BrushMode, centre: DVec3, radius: f32, steps: u32) -> ScriptedSt
         steps,
         normal: None,
         material: Material::Auto,
+        falloff: 0.5,
     }
 }
 

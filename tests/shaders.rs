@@ -86,7 +86,7 @@ fn density_params_match_their_rust_twin() {
         assert_layout(
             &module(shader),
             "Dab",
-            fields!(DabUniform: box_lo, box_size, table_lo, table_size, centre, plane, mode, shape, amount, limit, material),
+            fields!(DabUniform: box_lo, box_size, table_lo, table_size, centre, plane, mode, shape, amount, limit, material, falloff),
             size_of::<DabUniform>(),
         );
     }

@@ -129,6 +129,7 @@ fn a_small_gpu_memory_world_builds_and_sculpts_the_same_terrain_in_well_under_ha
         steps: 3,
         normal: None,
         material: Material::Auto,
+        falloff: 0.5,
     };
     let mut worlds = [GpuMemory::Normal, GpuMemory::Small].map(|memory| {
         let mut w = World::with_memory(&gpu, params, LAYOUT, memory);

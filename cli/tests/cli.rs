@@ -220,7 +220,7 @@ fn edit_makes_and_extends_a_world_file_that_info_render_and_export_read() {
         serde_json::from_slice::<serde_json::Value>(&o.stdout).expect("one JSON object")
     };
     let first = info(w);
-    assert_eq!((first["format"].as_u64(), first["kind"].as_str()), (Some(1), Some("sphere")));
+    assert_eq!((first["format"].as_u64(), first["kind"].as_str()), (Some(u64::from(strata::save::format::FORMAT_VERSION)), Some("sphere")));
     let dug = first["edited_chunks"].as_u64().expect("a count");
     assert!(dug >= 4, "{first}");
     // Extended: the world keeps its generation, and more chunks are edited.
@@ -230,7 +230,8 @@ fn edit_makes_and_extends_a_world_file_that_info_render_and_export_read() {
     assert!(second["edited_chunks"].as_u64().expect("a count") > dug, "{second}");
     assert_eq!(second["params"]["shape"], first["params"]["shape"]);
     let text = String::from_utf8_lossy(&strata(&["world", "info", w]).stdout).into_owned();
-    assert!(text.contains("format 1") && text.contains("sphere") && text.contains("edited chunks"), "{text}");
+    let format = format!("format {}", strata::save::format::FORMAT_VERSION);
+    assert!(text.contains(&format) && text.contains("sphere") && text.contains("edited chunks"), "{text}");
     // Export and render read it: the dig shows.
     let obj = dir.join("cave.obj");
     let o = strata(&["export", "--world", w, "--out", obj.to_str().unwrap(), "--chunks", "-1,-1,-1:0,0,0"]);

@@ -91,11 +91,17 @@ pub struct Brush {
     pub radius: f32,
     /// 1 is the normal rate; scales `amount` per second while dragging.
     pub strength: f32,
+    /// The outer share of the radius over which the brush fades to nothing (0 a hard edge, 1
+    /// soft from the centre). The last field: a format 1 world file's header ends before it.
+    pub falloff: f32,
 }
+
+/// The falloff of a brush that does not say (and of every brush before it could).
+pub const DEFAULT_FALLOFF: f32 = 0.5;
 
 impl Default for Brush {
     fn default() -> Self {
-        Self { mode: BrushMode::Raise, shape: BrushShape::Sphere, radius: 6.0, strength: 1.0 }
+        Self { mode: BrushMode::Raise, shape: BrushShape::Sphere, radius: 6.0, strength: 1.0, falloff: DEFAULT_FALLOFF }
     }
 }
 
@@ -110,6 +116,9 @@ impl Brush {
         }
         if !(self.strength.is_finite() && self.strength > 0.0 && self.strength <= STRENGTH_LIMIT) {
             return Some(format!("a strength above 0 and at most {STRENGTH_LIMIT}"));
+        }
+        if !(0.0..=1.0).contains(&self.falloff) {
+            return Some("a falloff from 0 to 1".into());
         }
         None
     }
@@ -159,7 +168,8 @@ pub struct DabUniform {
     pub amount: f32,
     pub limit: f32,
     pub material: u32,
-    pub pad: [u32; 3],
+    pub falloff: f32,
+    pub pad: [u32; 2],
 }
 
 impl Dab {
@@ -209,15 +219,21 @@ impl Dab {
             amount: if self.brush.mode == BrushMode::Paint { self.brush.strength } else { self.amount },
             limit: DENSITY_LIMIT,
             material: self.material as u32,
-            pad: [0; 3],
+            falloff: self.brush.falloff,
+            pad: [0; 2],
         }
     }
 }
 
-/// The brush weight at `q` from the centre: 1 over the inner half, a smoothstep to 0 at the rim.
+/// The brush weight at `q` from the centre: 1 inside, a smoothstep to 0 over the outer
+/// `falloff` of the radius (a hard edge at falloff 0).
 fn weight(u: &DabUniform, q: Vec3) -> f32 {
     let d = if u.shape == BrushShape::Cube as u32 { q.abs().max_element() } else { q.length() };
-    let s = ((d / u.centre[3] - 0.5) * 2.0).clamp(0.0, 1.0);
+    let r = d / u.centre[3];
+    if u.falloff <= 0.0 {
+        return if r <= 1.0 { 1.0 } else { 0.0 };
+    }
+    let s = ((r - (1.0 - u.falloff)) / u.falloff).clamp(0.0, 1.0);
     1.0 - s * s * (3.0 - 2.0 * s)
 }
 
@@ -310,7 +326,7 @@ mod tests {
 
     fn dab(mode: BrushMode, centre: DVec3, radius: f32) -> Dab {
         Dab {
-            brush: Brush { mode, shape: BrushShape::Sphere, radius, strength: 1.0 },
+            brush: Brush { mode, shape: BrushShape::Sphere, radius, ..Brush::default() },
             centre,
             amount: 2.0,
             plane: None,
@@ -337,6 +353,21 @@ mod tests {
                 (c, s)
             })
             .collect()
+    }
+
+    #[test]
+    fn the_falloff_sets_how_softly_the_brush_fades_to_its_rim() {
+        let at = |falloff: f32, r: f32| {
+            let d = Dab { brush: Brush { falloff, radius: 10.0, ..Brush::default() }, ..dab(BrushMode::Raise, DVec3::ZERO, 10.0) };
+            weight(&d.uniform(), Vec3::new(r * 10.0, 0.0, 0.0))
+        };
+        assert_eq!((at(0.0, 0.99), at(0.0, 1.01)), (1.0, 0.0), "a hard edge");
+        assert_eq!(at(0.5, 0.49), 1.0, "the inner half is full strength");
+        assert!((at(0.5, 0.75) - 0.5).abs() < 1e-5, "half way across the fade");
+        assert!(at(1.0, 0.3) < 1.0 && at(1.0, 0.3) > at(1.0, 0.6), "soft from the centre");
+        assert_eq!(at(1.0, 1.0), 0.0);
+        assert!(Brush { falloff: 1.5, ..Brush::default() }.problem().is_some());
+        assert!(Brush { falloff: f32::NAN, ..Brush::default() }.problem().is_some());
     }
 
     #[test]

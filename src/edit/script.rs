@@ -38,6 +38,13 @@ pub struct ScriptedStroke {
     /// What paint lays down (`auto` takes paint off again).
     #[serde(default)]
     pub material: Material,
+    /// The outer share of the radius over which the brush fades (default 0.5).
+    #[serde(default = "half")]
+    pub falloff: f32,
+}
+
+fn half() -> f32 {
+    super::brush::DEFAULT_FALLOFF
 }
 
 fn sphere() -> BrushShape {
@@ -77,7 +84,7 @@ impl ScriptedStroke {
 
     /// The brush the stroke holds.
     pub fn brush(&self) -> Brush {
-        Brush { mode: self.mode, shape: self.shape, radius: self.radius, strength: self.strength }
+        Brush { mode: self.mode, shape: self.shape, radius: self.radius, strength: self.strength, falloff: self.falloff }
     }
 
     /// The stroke's dabs, one per step.

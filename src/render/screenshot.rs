@@ -29,3 +29,17 @@ pub fn keep(width: u32, height: u32, rgba: &[u8]) -> Result<String, String> {
     crate::save::browser::download(&name, &bytes)?;
     Ok(name)
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_screenshot_is_a_png_of_exactly_the_frame() {
+        let (w, h) = (7u32, 3u32);
+        let rgba: Vec<u8> = (0..w * h * 4).map(|i| (i * 37 % 251) as u8).collect();
+        let bytes = super::encode_png(w, h, &rgba).expect("encodes");
+        let decoded = image::load_from_memory(&bytes).expect("a PNG").to_rgba8();
+        assert_eq!(decoded.dimensions(), (w, h));
+        assert_eq!(decoded.as_raw(), &rgba);
+        assert!(super::encode_png(w, h, &rgba[..10]).is_err(), "too few pixels is an error, not a panic");
+    }
+}

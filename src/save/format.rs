@@ -10,7 +10,7 @@
 //! rules typed input gets. Pure logic, shared by the native file and the browser's storage.
 
 use crate::density::params::DensityParams;
-use crate::edit::brush::Brush;
+use crate::edit::brush::{Brush, DEFAULT_FALLOFF};
 use crate::edit::store::{ChunkPatch, StoreError};
 use crate::world::chunk::{CHUNK_CELLS, ChunkCoord, WORLD_LIMIT};
 use glam::IVec3;
@@ -224,7 +224,12 @@ pub fn decode(bytes: &[u8]) -> Result<WorldFile, FormatError> {
             tag_name(s.tag)
         )));
     }
-    let header = decode_header(section(bytes, &table, HEAD)?)?;
+    let mut head = section(bytes, &table, HEAD)?.to_vec();
+    if format_version(bytes) < 2 {
+        // Format 1's brush ended before its falloff, the header's last field: the one it had.
+        head.extend(DEFAULT_FALLOFF.to_le_bytes());
+    }
+    let header = decode_header(&head)?;
     let chunks = decode_chunks(section(bytes, &table, CHNK)?)?;
     Ok(WorldFile { header, chunks })
 }
@@ -260,8 +265,12 @@ pub fn upgrade(patch: ChunkPatch, version: u8) -> Result<ChunkPatch, StoreError>
 /// The encoding of the patches stored beside a world whose header is this (chunk-less) world
 /// file: the browser keeps patches without a version byte of their own.
 pub fn patch_version(header_file: &[u8]) -> u8 {
-    let format = header_file.get(8..10).map_or(FORMAT_VERSION, |v| u16::from_le_bytes([v[0], v[1]]));
-    if format < 2 { PATCH_BEFORE_MATERIALS } else { PATCH_VERSION }
+    if format_version(header_file) < 2 { PATCH_BEFORE_MATERIALS } else { PATCH_VERSION }
+}
+
+/// The format version a world file says it has (this build's, for bytes too short to say).
+fn format_version(file: &[u8]) -> u16 {
+    file.get(8..10).map_or(FORMAT_VERSION, |v| u16::from_le_bytes([v[0], v[1]]))
 }
 
 /// The `CHNK` section: a count, then per chunk its coordinate, patch version, length and patch.
@@ -314,7 +323,7 @@ mod tests {
         WorldHeader {
             params: DensityParams::terrain(7),
             camera: CameraPose { position: [12.5, 40.0, -3.0], yaw: 0.6, pitch: -0.2 },
-            brush: Brush { mode: BrushMode::Dig, shape: BrushShape::Cube, radius: 7.0, strength: 1.5 },
+            brush: Brush { mode: BrushMode::Dig, shape: BrushShape::Cube, radius: 7.0, strength: 1.5, falloff: 0.5 },
         }
     }
 
@@ -452,9 +461,17 @@ mod tests {
         let records: Vec<(IVec3, u8, Vec<u8>)> = old.iter().map(|(c, p)| (c.0, PATCH_BEFORE_MATERIALS, p.as_bytes().to_vec())).collect();
         let mut bytes = with_chunks(&records);
         bytes[8..10].copy_from_slice(&1u16.to_le_bytes());
+        // Format 1's header: the brush had no falloff.
+        let head_len = u64::from_le_bytes(bytes[PREAMBLE + 12..PREAMBLE + 20].try_into().expect("8 bytes"));
+        let head_at = PREAMBLE + 2 * ENTRY;
+        bytes.drain(head_at + head_len as usize - 4..head_at + head_len as usize);
+        bytes[PREAMBLE + 12..PREAMBLE + 20].copy_from_slice(&(head_len - 4).to_le_bytes());
+        let chnk_offset = u64::from_le_bytes(bytes[PREAMBLE + ENTRY + 4..PREAMBLE + ENTRY + 12].try_into().expect("8 bytes"));
+        bytes[PREAMBLE + ENTRY + 4..PREAMBLE + ENTRY + 12].copy_from_slice(&(chnk_offset - 4).to_le_bytes());
         reseal(&mut bytes);
         assert_eq!(patch_version(&bytes), PATCH_BEFORE_MATERIALS);
         let back = decode(&bytes).expect("a format 1 world still opens");
+        assert_eq!(back.header, header(), "its header, with the falloff brushes had then");
         assert_eq!(back.chunks.len(), 3);
         for ((c, before), (d, after)) in old.iter().zip(&back.chunks) {
             assert_eq!(c, d);

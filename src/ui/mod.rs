@@ -331,7 +331,12 @@ fn brush_panel(ui: &mut egui::Ui, controls: &mut Controls, e: &EditStats) {
         });
     }
     ui.add(egui::Slider::new(&mut brush.radius, RADIUS_RANGE).logarithmic(true).text("radius"));
-    ui.add(egui::Slider::new(&mut brush.strength, 0.1..=4.0).logarithmic(true).text("strength"));
+    ui.add(egui::Slider::new(&mut brush.strength, 0.1..=4.0).logarithmic(true).text(if brush.mode == BrushMode::Paint {
+        "coverage"
+    } else {
+        "strength"
+    }));
+    ui.add(egui::Slider::new(&mut brush.falloff, 0.0..=1.0).text("falloff"));
     ui.horizontal(|ui| {
         controls.undo |= ui.add_enabled(e.undo_steps > 0, egui::Button::new(format!("Undo ({})", e.undo_steps))).clicked();
         controls.redo |= ui.add_enabled(e.redo_steps > 0, egui::Button::new(format!("Redo ({})", e.redo_steps))).clicked();
@@ -342,4 +347,81 @@ fn brush_panel(ui: &mut egui::Ui, controls: &mut Controls, e: &EditStats) {
     ui.label(
         egui::RichText::new("Left-drag sculpts · Alt inverts raise/dig\nwheel or [ ] radius · Ctrl+Z undo · Ctrl+Shift+Z redo").small(),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use eframe::Storage as _;
+    use std::collections::HashMap;
+
+    /// eframe's storage as a map (a file natively, local storage on the web).
+    #[derive(Default)]
+    struct Kept(HashMap<String, String>);
+
+    impl eframe::Storage for Kept {
+        fn get_string(&self, key: &str) -> Option<String> {
+            self.0.get(key).cloned()
+        }
+        fn set_string(&mut self, key: &str, value: String) {
+            self.0.insert(key.to_string(), value);
+        }
+        fn remove_string(&mut self, key: &str) {
+            self.0.remove(key);
+        }
+        fn flush(&mut self) {}
+    }
+
+    fn restored(kept: &Kept) -> Controls {
+        let mut controls = Controls::default();
+        if let Some(s) = eframe::get_value::<Settings>(kept, Settings::KEY) {
+            s.apply(&mut controls);
+        }
+        controls
+    }
+
+    #[test]
+    fn settings_survive_a_restart_and_bad_ones_are_left_out() {
+        let mut c = Controls::default();
+        c.speed = 80.0;
+        c.brush.mode = BrushMode::Paint;
+        c.brush.radius = 11.0;
+        c.paint = Material::Snow;
+        c.view.sea_level = Some(12.0);
+        c.view.sun = [200.0, 35.0];
+        c.view.minimap = false;
+        let mut kept = Kept::default();
+        eframe::set_value(&mut kept, Settings::KEY, &Settings::of(&c));
+        assert_eq!(Settings::of(&restored(&kept)), Settings::of(&c), "every remembered setting comes back");
+
+        // A hand-edited or damaged file: what is out of range is left at its default, the rest kept.
+        let bad = Settings {
+            speed: f32::NAN,
+            brush: Brush { radius: 900.0, ..c.brush },
+            view: ViewSettings { distance: 7.0, ..c.view },
+            ..Settings::of(&c)
+        };
+        eframe::set_value(&mut kept, Settings::KEY, &bad);
+        let back = restored(&kept);
+        let defaults = Controls::default();
+        assert_eq!((back.speed, back.brush, back.view), (defaults.speed, defaults.brush, defaults.view));
+        assert_eq!(back.paint, Material::Snow);
+        kept.set_string(Settings::KEY, "not settings at all".into());
+        assert_eq!(Settings::of(&restored(&kept)), Settings::of(&defaults), "unreadable settings are the defaults");
+    }
+
+    #[test]
+    fn view_settings_set_the_fog_sun_and_sea_of_a_frame() {
+        let mut look = crate::render::renderer::Look::default();
+        let v = ViewSettings { distance: 0.5, fog: 0.25, sun: [90.0, 30.0], sea_level: Some(5.0), ..ViewSettings::default() };
+        v.apply(&mut look, 272.0, true);
+        assert_eq!((look.fog_end, look.fog_start), (136.0, 34.0));
+        assert!((look.sun_dir - glam::Vec3::new(0.866, 0.5, 0.0)).length() < 1e-3, "east, 30° up: {}", look.sun_dir);
+        assert_eq!(look.sea_level, Some(5.0));
+        v.apply(&mut look, 272.0, false);
+        assert_eq!(look.sea_level, None, "no sea where the world has no heightmap");
+        let (bearing, elevation) = look.sun_angles();
+        assert!((bearing - 90.0).abs() < 1e-3 && (elevation - 30.0).abs() < 1e-3);
+        assert!(ViewSettings::default().is_valid() && !ViewSettings { fog: f32::INFINITY, ..v }.is_valid());
+    }
 }

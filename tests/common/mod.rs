@@ -111,6 +111,7 @@ impl Rng {
             steps: 1 + (self.next() % 3) as u32,
             normal: None,
             material,
+            falloff: 0.5,
         }
     }
 }

@@ -90,6 +90,7 @@ struct BrushOptions {
     shape: Option<BrushShape>,
     radius: Option<f32>,
     strength: Option<f32>,
+    falloff: Option<f32>,
     material: Option<Material>,
 }
 
@@ -163,7 +164,7 @@ impl Handle {
     }
 
     /// Chooses the brush: `{ mode: "raise" | "dig" | "smooth" | "flatten" | "paint", shape:
-    /// "sphere" | "cube", radius, strength, material: "grass" | "rock" | "dirt" | "sand" | "snow"
+    /// "sphere" | "cube", radius, strength, falloff, material: "grass" | "rock" | "dirt" | "sand" | "snow"
     /// | "auto" }` (left-out fields take the defaults; a left-out material stays as it was).
     #[wasm_bindgen(js_name = setBrush)]
     pub fn set_brush(&self, brush: JsValue) -> Result<(), JsValue> {
@@ -174,6 +175,7 @@ impl Handle {
             shape: given.shape.unwrap_or(d.shape),
             radius: given.radius.unwrap_or(d.radius),
             strength: given.strength.unwrap_or(d.strength),
+            falloff: given.falloff.unwrap_or(d.falloff),
         };
         if let Some(why) = b.problem() {
             return Err(bad(&format!("the brush is not valid: it needs {why}")));

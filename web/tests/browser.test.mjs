@@ -37,7 +37,11 @@ test('the page renders the terrain on WebGPU under a strict CSP with no console 
     const sky = region(500, 4, 950, 30);
     const ground = region(420, height - 90, 950, height - 4);
     assert.ok(sky[2] > sky[0] + 20 && sky[2] > 150, `the top of the view is sky blue, got ${sky}`);
-    assert.ok(ground[1] > ground[2], `the bottom of the view is terrain, not sky, got ${ground}`);
+    // The start view looks over the shore: the bottom is sand, grass and sea, far from the
+    // sky's pale blue at the horizon (about 212, 226, 241) and from the fog.
+    const horizon = region(500, 190, 950, 200);
+    const away = Math.max(...ground.map((v, i) => Math.abs(v - horizon[i])));
+    assert.ok(away > 30, `the bottom of the view is ground and sea, not sky or fog, got ${ground} against ${horizon}`);
     // A blank canvas is one flat colour; the rendered terrain has light and shade.
     const s = spread({ width, height, rgba }, 420);
     assert.ok(s > 15, `the frame is a rendered scene, not a blank canvas (luminance spread ${s.toFixed(1)})`);

@@ -56,7 +56,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         "bench edit: {STROKES} radius-{RADIUS} strokes at the chunk corner {corner} (8 chunks), then a {DRAG_FRAMES}-frame drag at {width}x{height}; ring radius {}, adapter {}",
         options.layout.radius, gpu.info.name
     );
-    let brush = |mode| Brush { mode, shape: BrushShape::Sphere, radius: RADIUS, strength: 1.0 };
+    let brush = |mode| Brush { mode, shape: BrushShape::Sphere, radius: RADIUS, ..Brush::default() };
     let mut edit_ms = Vec::new();
     let mut brush_ms = Vec::new();
     let mut touched = 0;

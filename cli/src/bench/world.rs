@@ -28,7 +28,7 @@ const AUTOSAVE_EVERY: usize = 20;
 
 fn dig(centre: DVec3, amount: f32) -> Dab {
     Dab {
-        brush: Brush { mode: BrushMode::Dig, shape: BrushShape::Sphere, radius: RADIUS, strength: 1.0 },
+        brush: Brush { mode: BrushMode::Dig, shape: BrushShape::Sphere, radius: RADIUS, ..Brush::default() },
         centre,
         amount,
         plane: None,
