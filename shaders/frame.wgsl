@@ -24,7 +24,7 @@ struct Frame {
     // x and z wrapped to the surface-detail period.
     water: vec4<f32>,
     // x: what the terrain shows (VIEW_SHADED, VIEW_NORMALS, VIEW_MATERIALS); y: 1 to mark chunk
-    // borders.
+    // borders; z: 1 for textured shading, 0 for the materials' plain colours (a slow GPU).
     view: vec4<f32>,
 }
 

@@ -123,9 +123,8 @@ struct Shaded {
 }
 
 // The two materials sampled triplanar, blended by height (the higher texel wins near the
-// border, as stones poke through grass), and lit: the sun, a hemisphere ambient, and occlusion
-// from the ground's curvature and the texture's own crevices.
-fn textured(in: TerrainOut, n: vec3<f32>, dx: vec3<f32>, dy: vec3<f32>, first: u32, second: u32, share: f32) -> Shaded {
+// border, as stones poke through grass), and lit.
+fn textured_surface(in: TerrainOut, n: vec3<f32>, dx: vec3<f32>, dy: vec3<f32>, first: u32, second: u32, share: f32) -> Shaded {
     var tri = pow(abs(n), vec3<f32>(4.0));
     tri /= tri.x + tri.y + tri.z;
     let a = surface(first, in.detail, tri, n, dx, dy);
@@ -141,11 +140,21 @@ fn textured(in: TerrainOut, n: vec3<f32>, dx: vec3<f32>, dy: vec3<f32>, first: u
         s = Surface(mix(a.albedo, b.albedo, k), mix(a.tilt, b.tilt, k), mix(a.height, b.height, k));
     }
     let bumped = normalize(n + s.tilt * 0.6);
-    let occlusion = clamp(1.35 - in.rest.z * 0.9, 0.45, 1.2) * (0.75 + 0.25 * s.height);
-    let sun = max(dot(bumped, frame.sun_dir.xyz), 0.0);
-    // Hemisphere ambient: sky from above, warm bounce from below.
-    let ambient = mix(vec3<f32>(0.10, 0.08, 0.06), vec3<f32>(0.26, 0.32, 0.42), bumped.y * 0.5 + 0.5) * occlusion;
-    return Shaded(s.albedo * (vec3<f32>(1.3, 1.17, 1.0) * sun * min(occlusion, 1.0) + ambient), bumped);
+    return Shaded(light(s.albedo, bumped, in.rest.z, s.height), bumped);
+}
+
+// The sun, a hemisphere ambient (sky from above, warm bounce from below) and occlusion from the
+// ground's curvature (0.5: flat) and the texture's own crevices (`height`).
+fn light(albedo: vec3<f32>, n: vec3<f32>, curvature: f32, height: f32) -> vec3<f32> {
+    let occlusion = clamp(1.35 - curvature * 0.9, 0.45, 1.2) * (0.75 + 0.25 * height);
+    let sun = max(dot(n, frame.sun_dir.xyz), 0.0);
+    let ambient = mix(vec3<f32>(0.10, 0.08, 0.06), vec3<f32>(0.26, 0.32, 0.42), n.y * 0.5 + 0.5) * occlusion;
+    return albedo * (vec3<f32>(1.3, 1.17, 1.0) * sun * min(occlusion, 1.0) + ambient);
+}
+
+// A material's colour half way between its dark and its light one.
+fn mid_color(layer: u32) -> vec3<f32> {
+    return mix(frame.palette[layer * 2u].rgb, frame.palette[layer * 2u + 1u].rgb, 0.5);
 }
 
 @fragment
@@ -155,7 +164,11 @@ fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
     let n = normalize(in.normal);
     // Large-scale variation (a coarse mip of the dirt layer, 8 tiles across) moves the
     // thresholds, so that no border between materials runs along a contour line.
-    let patchy = textureSampleLevel(material_textures, material_sampler, in.detail.xz / (TEXTURE_VOXELS * 8.0), 2u, 4.0).x - 0.5;
+    let textured = frame.view.z > 0.5;
+    var patchy = 0.0;
+    if textured {
+        patchy = textureSampleLevel(material_textures, material_sampler, in.detail.xz / (TEXTURE_VOXELS * 8.0), 2u, 4.0).x - 0.5;
+    }
     let chosen = material_weights(1.0 - n.y + patchy * 0.1, in.height + patchy * 8.0);
     var w = array<f32, 5>(in.painted.x, in.painted.y, in.painted.z, in.painted.w, in.rest.x);
     // The two strongest materials here.
@@ -182,9 +195,13 @@ fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
     if view == VIEW_MATERIALS {
         // The strongest material, flat: no texture is sampled (the cheapest shading there is).
         lit = frame.palette[first * 2u + 1u].rgb * (0.35 + 0.65 * max(dot(n, frame.sun_dir.xyz), 0.0));
-    } else {
-        let g = textured(in, n, dx, dy, first, second, share);
+    } else if textured {
+        let g = textured_surface(in, n, dx, dy, first, second, share);
         lit = select(g.color, g.normal * 0.5 + 0.5, view == VIEW_NORMALS);
+    } else {
+        // No texture sampled: the two materials' middle colours, lit the same way.
+        let albedo = mix(mid_color(first), mid_color(second), share);
+        lit = select(light(albedo, n, in.rest.z, 0.5), n * 0.5 + 0.5, view == VIEW_NORMALS);
     }
     if frame.view.y > 0.5 {
         // Chunk borders: thin lines where the world position crosses a multiple of the chunk.

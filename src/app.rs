@@ -589,6 +589,7 @@ impl eframe::App for StrataApp {
         let reach = (world.layout.radius as f32 + 0.5) * CHUNK_CELLS as f32;
         self.controls.view.apply(&mut self.scene.renderer.look, reach, world.params().kind() == DensityKind::Terrain);
         self.scene.renderer.look.time = ui.input(|i| i.time) as f32;
+        self.scene.renderer.look.textured = self.resolution.textured();
         self.measure_builds(dt);
         if self.controls.view.minimap {
             let sea = controls_sea_level(&self.controls);

@@ -32,7 +32,7 @@ pub struct FrameUniforms {
     pub palette: [[f32; 4]; 10],
     /// The sea's height relative to the camera; seconds; the camera's x and z wrapped.
     pub water: [f32; 4],
-    /// What the terrain shows ([`TerrainView`]); 1 to mark chunk borders.
+    /// What the terrain shows ([`TerrainView`]); 1 to mark chunk borders; 1 for textures.
     pub view: [f32; 4],
 }
 
@@ -91,6 +91,8 @@ pub struct Look {
     pub sea_level: Option<f32>,
     pub materials: MaterialRules,
     pub view: TerrainView,
+    /// Textured shading; off, each material's plain colours (a slow GPU's last resort).
+    pub textured: bool,
     pub chunk_borders: bool,
     /// Seconds the waves have moved (a host advances it; fixed for a still frame).
     pub time: f32,
@@ -111,6 +113,7 @@ impl Default for Look {
             sea_level: Some(SEA_LEVEL),
             materials: MaterialRules::default(),
             view: TerrainView::Shaded,
+            textured: true,
             chunk_borders: false,
             time: 0.0,
         }
@@ -362,7 +365,7 @@ impl Renderer {
                 let sea = look.sea_level.map_or(0.0, |level| (f64::from(level) - camera.position.y) as f32);
                 [sea, look.time, wrapped.x as f32, wrapped.z as f32]
             },
-            view: [look.view as u32 as f32, if look.chunk_borders { 1.0 } else { 0.0 }, 0.0, 0.0],
+            view: [look.view as u32 as f32, if look.chunk_borders { 1.0 } else { 0.0 }, if look.textured { 1.0 } else { 0.0 }, 0.0],
         };
         gpu.queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&frame));
 

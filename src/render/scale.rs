@@ -40,6 +40,8 @@ const AUTO_FLOOR: f32 = 0.5;
 pub struct ResolutionGovernor {
     pub setting: RenderScale,
     scale: f32,
+    /// Textured shading; dropped below the resolution's floor, when fewer pixels were not enough.
+    textured: bool,
     /// Consecutive slow (negative: quick) frames.
     run: i32,
 }
@@ -50,7 +52,7 @@ impl ResolutionGovernor {
             RenderScale::Auto => 1.0,
             RenderScale::Fixed(s) => s,
         };
-        Self { setting, scale, run: 0 }
+        Self { setting, scale, textured: true, run: 0 }
     }
 
     /// The scale per axis for the next frame.
@@ -58,8 +60,13 @@ impl ResolutionGovernor {
         self.scale
     }
 
-    /// Follows the last frame's real duration: ten slow frames in a row lower the scale by 15 %,
-    /// sixty quick ones raise it again.
+    /// Whether the terrain is drawn with its textures (else in its materials' plain colours).
+    pub fn textured(&self) -> bool {
+        self.textured
+    }
+
+    /// Follows the last frame's real duration: ten slow frames in a row lower the scale by 15 %
+    /// (at the floor, they turn the textures off), sixty quick ones take the last step back.
     pub fn adapt(&mut self, frame_ms: f32) {
         let RenderScale::Auto = self.setting else {
             return;
@@ -70,10 +77,14 @@ impl ResolutionGovernor {
             _ => 0,
         };
         if self.run >= 10 {
+            self.textured &= self.scale > AUTO_FLOOR;
             self.scale = (self.scale * 0.85).max(AUTO_FLOOR);
             self.run = 0;
         } else if self.run <= -60 {
-            self.scale = (self.scale / 0.85).min(1.0);
+            if self.textured {
+                self.scale = (self.scale / 0.85).min(1.0);
+            }
+            self.textured = true;
             self.run = 0;
         }
     }
@@ -90,6 +101,7 @@ mod tests {
             g.adapt(120.0);
         }
         assert_eq!(g.scale(), AUTO_FLOOR, "a slow GPU ends at the floor");
+        assert!(!g.textured(), "and, still slow there, without textures");
         for _ in 0..9 {
             g.adapt(30.0);
         }
@@ -98,6 +110,7 @@ mod tests {
             g.adapt(10.0);
         }
         assert_eq!(g.scale(), 1.0, "quick frames bring full resolution back");
+        assert!(g.textured(), "and the textures first");
         let mut fixed = ResolutionGovernor::new(RenderScale::Fixed(0.5));
         fixed.adapt(500.0);
         assert_eq!(fixed.scale(), 0.5);

@@ -382,14 +382,13 @@ mod tests {
 
     #[test]
     fn settings_survive_a_restart_and_bad_ones_are_left_out() {
-        let mut c = Controls::default();
-        c.speed = 80.0;
-        c.brush.mode = BrushMode::Paint;
-        c.brush.radius = 11.0;
-        c.paint = Material::Snow;
-        c.view.sea_level = Some(12.0);
-        c.view.sun = [200.0, 35.0];
-        c.view.minimap = false;
+        let c = Controls {
+            speed: 80.0,
+            brush: Brush { mode: BrushMode::Paint, radius: 11.0, ..Brush::default() },
+            paint: Material::Snow,
+            view: ViewSettings { sea_level: Some(12.0), sun: [200.0, 35.0], minimap: false, ..ViewSettings::default() },
+            ..Controls::default()
+        };
         let mut kept = Kept::default();
         eframe::set_value(&mut kept, Settings::KEY, &Settings::of(&c));
         assert_eq!(Settings::of(&restored(&kept)), Settings::of(&c), "every remembered setting comes back");

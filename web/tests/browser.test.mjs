@@ -260,6 +260,9 @@ test('Copy link on a sculpted world reopens it, edits and all, in this browser, 
     const here = await context.newPage();
     await here.goto(link);
     await shows(here, sculpted);
+    // Two software-GPU pages are enough for two cores: the third waits for them to go.
+    await here.close();
+    await page.close();
     // Elsewhere: the generation, and a sentence saying the edits live in another browser.
     const elsewhere = await (await browser.newContext({ viewport: { width: 960, height: 540 } })).newPage();
     await elsewhere.goto(link);

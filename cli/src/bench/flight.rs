@@ -10,7 +10,6 @@ use strata::density::params::DensityParams;
 use strata::gpu::Gpu;
 use strata::render::Camera;
 use strata::render::RenderTarget;
-use strata::render::renderer::TerrainView;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::chunk::CHUNK_CELLS;
 
@@ -46,11 +45,11 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         Ok(gpu.errors.check()?)
     };
     // The render alone, standing still: the frame time generation is budgeted against. Also
-    // without the sea, and with the terrain flat-coloured by material (no texture sampling),
-    // to price the shading in the same run.
-    let still = |scene: &mut Scene, view: TerrainView, sea: Option<f32>| -> Result<f64, CliError> {
+    // without the sea, and with the terrain in its materials' plain colours (no texture sampled,
+    // what a slow GPU falls back to), to price the shading in the same run.
+    let still = |scene: &mut Scene, textured: bool, sea: Option<f32>| -> Result<f64, CliError> {
         let look = scene.renderer.look;
-        (scene.renderer.look.view, scene.renderer.look.sea_level) = (view, sea);
+        (scene.renderer.look.textured, scene.renderer.look.sea_level) = (textured, sea);
         let mut times = Vec::new();
         for _ in 0..20 {
             let t = Instant::now();
@@ -61,9 +60,9 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         Ok(median(&times))
     };
     let sea = scene.renderer.look.sea_level;
-    let flat_ms = still(&mut scene, TerrainView::Materials, None)?;
-    let unwatered_ms = still(&mut scene, TerrainView::Shaded, None)?;
-    let render_ms = still(&mut scene, TerrainView::Shaded, sea)?;
+    let flat_ms = still(&mut scene, false, None)?;
+    let unwatered_ms = still(&mut scene, true, None)?;
+    let render_ms = still(&mut scene, true, sea)?;
     // Generation may add a quarter to a frame.
     scene.world.budget.headroom = 1.25;
 
@@ -96,7 +95,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let slab = options.layout.slab();
     println!("pipeline creation {pipeline_create_ms:.1} ms, initial fill {initial_fill_ms:.0} ms, render alone {render_ms:.1} ms/frame");
     println!(
-        "render alone: shaded with the sea {render_ms:.1} ms, without the sea {unwatered_ms:.1} ms, flat-coloured {flat_ms:.1} ms (textured shading costs {:+.0} %, the sea {:+.0} %)",
+        "render alone: textured with the sea {render_ms:.1} ms, without the sea {unwatered_ms:.1} ms, plain colours {flat_ms:.1} ms (the textures cost {:+.0} %, the sea {:+.0} %)",
         100.0 * (unwatered_ms / flat_ms - 1.0),
         100.0 * (render_ms / unwatered_ms - 1.0)
     );
@@ -122,7 +121,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
             "initial_fill_ms": initial_fill_ms,
             "render_only_ms": render_ms,
             "render_only_no_sea_ms": unwatered_ms,
-            "render_only_flat_ms": flat_ms,
+            "render_only_plain_ms": flat_ms,
             "frame_ms_median": med,
             "frame_ms_p95": p95,
             "frame_ms_p99": p99,
