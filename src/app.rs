@@ -68,6 +68,8 @@ pub struct StrataApp {
     loading: bool,
     /// When the scene was last drawn (seconds).
     drawn_at: f64,
+    /// The last frame drew the scene (its duration is what the resolution governor follows).
+    drew_scene: bool,
     start_camera: Camera,
     frames: u64,
     frame_ms: f32,
@@ -236,6 +238,7 @@ impl StrataApp {
             edits: 0,
             loading: true,
             drawn_at: f64::NEG_INFINITY,
+            drew_scene: false,
             start_camera: scene_camera,
             frames: 0,
             frame_ms: 0.0,
@@ -567,7 +570,10 @@ impl eframe::App for StrataApp {
         if self.controls.render_scale != self.resolution.setting {
             self.resolution = ResolutionGovernor::new(self.controls.render_scale);
         }
-        self.resolution.adapt(real_ms);
+        // Only frames that drew the scene say what drawing costs (while loading, most do not).
+        if std::mem::take(&mut self.drew_scene) {
+            self.resolution.adapt(real_ms);
+        }
         if let Some(hit) = self.picker.poll() {
             self.hover = hit;
         }
@@ -708,6 +714,7 @@ impl StrataApp {
             self.target.as_ref().map(|(_, id)| *id)
         } else {
             self.drawn_at = now;
+            self.drew_scene = true;
             self.render_scene(frame, pixels, cursor)
         };
         if let Some(id) = drawn {

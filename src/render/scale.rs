@@ -65,13 +65,16 @@ impl ResolutionGovernor {
         self.textured
     }
 
-    /// Follows the last frame's real duration: ten slow frames in a row lower the scale by 15 %
-    /// (at the floor, they turn the textures off), sixty quick ones take the last step back.
+    /// Follows the real duration of the last frame that drew the scene: ten slow frames in a row
+    /// (two far too slow ones) lower the scale by 15 % (at the floor, they turn the textures
+    /// off), sixty quick ones take the last step back.
     pub fn adapt(&mut self, frame_ms: f32) {
         let RenderScale::Auto = self.setting else {
             return;
         };
         self.run = match frame_ms {
+            // Far too slow (a software GPU at full resolution): act after two such frames.
+            t if t > 4.0 * SLOW_MS => self.run.max(0) + 5,
             t if t > SLOW_MS => self.run.max(0) + 1,
             t if t < QUICK_MS => self.run.min(0) - 1,
             _ => 0,
@@ -111,6 +114,11 @@ mod tests {
         }
         assert_eq!(g.scale(), 1.0, "quick frames bring full resolution back");
         assert!(g.textured(), "and the textures first");
+        let mut soft = ResolutionGovernor::new(RenderScale::Auto);
+        for _ in 0..2 {
+            soft.adapt(600.0);
+        }
+        assert!(soft.scale() < 1.0, "two frames of 0.6 s are enough to act on");
         let mut fixed = ResolutionGovernor::new(RenderScale::Fixed(0.5));
         fixed.adapt(500.0);
         assert_eq!(fixed.scale(), 0.5);
