@@ -52,7 +52,9 @@ impl ResolutionGovernor {
             RenderScale::Auto => 1.0,
             RenderScale::Fixed(s) => s,
         };
-        Self { setting, scale, textured: true, run: 0 }
+        // Automatic starts without textures: a second of quick frames turns them on, so a slow
+        // GPU's first frames (a software one takes over half a second) are never the dearest.
+        Self { setting, scale, textured: setting != RenderScale::Auto, run: 0 }
     }
 
     /// The scale per axis for the next frame.
@@ -100,6 +102,11 @@ mod tests {
     #[test]
     fn slow_frames_lower_the_resolution_and_quick_ones_raise_it_again() {
         let mut g = ResolutionGovernor::new(RenderScale::Auto);
+        assert!(!g.textured(), "it starts plain");
+        for _ in 0..60 {
+            g.adapt(10.0);
+        }
+        assert!(g.textured() && g.scale() == 1.0, "a second of quick frames turns the textures on");
         for _ in 0..200 {
             g.adapt(120.0);
         }
