@@ -28,9 +28,12 @@ pub struct Layer {
     pub mips: Vec<Vec<[u8; 4]>>,
 }
 
-/// Every material's layer, in the order of [`Material::PAINTED`].
-pub fn generate() -> Vec<Layer> {
-    Material::PAINTED.iter().map(|&m| layer(m)).collect()
+/// Every material's layer, in the order of [`Material::PAINTED`]: generated once per process
+/// (they are the same every time, and take a few hundred milliseconds), then shared by every
+/// renderer — each scene, each embedded instance, each test.
+pub fn layers() -> &'static [Layer] {
+    static LAYERS: std::sync::OnceLock<Vec<Layer>> = std::sync::OnceLock::new();
+    LAYERS.get_or_init(|| Material::PAINTED.iter().map(|&m| layer(m)).collect())
 }
 
 /// How many mips a layer has (down to 1×1).
@@ -203,7 +206,7 @@ mod tests {
 
     #[test]
     fn every_layer_tiles_has_a_full_mip_chain_and_is_not_flat() {
-        let layers = generate();
+        let layers = layers();
         assert_eq!(layers.len(), Material::PAINTED.len());
         let n = TEXTURE_SIZE as usize;
         for (layer, m) in layers.iter().zip(Material::PAINTED) {

@@ -478,7 +478,7 @@ enum Pass {
 /// Uploads the generated material textures (every mip of every layer) and binds them with a
 /// repeating, trilinear sampler.
 fn material_textures(gpu: &Gpu, layout: &wgpu::BindGroupLayout) -> wgpu::BindGroup {
-    let layers = textures::generate();
+    let layers = textures::layers();
     let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("material textures"),
         size: wgpu::Extent3d { width: TEXTURE_SIZE, height: TEXTURE_SIZE, depth_or_array_layers: layers.len() as u32 },
@@ -489,7 +489,7 @@ fn material_textures(gpu: &Gpu, layout: &wgpu::BindGroupLayout) -> wgpu::BindGro
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
-    for (z, layer) in (0u32..).zip(&layers) {
+    for (z, layer) in (0u32..).zip(layers) {
         for (level, mip) in (0u32..).zip(&layer.mips) {
             let size = TEXTURE_SIZE >> level;
             gpu.queue.write_texture(
