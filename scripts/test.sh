@@ -8,20 +8,25 @@ export PATH="$HOME/.cargo/bin:$PATH"
 # Mesa wants a private runtime directory; without one it prints a harmless warning per device.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d /tmp/strata-xdg.XXXXXX)}"
 chmod 700 "$XDG_RUNTIME_DIR"
+# Each stage says how long the run has taken so far, so a slow stage shows in CI's log.
+stage() { echo "== $1 (at $((SECONDS / 60)) min $((SECONDS % 60)) s)"; }
 
-echo "== formatting (cargo fmt --check)"
+stage "formatting (cargo fmt --check)"
 cargo fmt --check
 
-echo "== native tests (cargo test --release, the library, the command and the web crate)"
+stage "native tests (cargo test --release, the library, the command and the web crate)"
 cargo test --release --locked --workspace
 
-echo "== the headless example (examples/headless.rs), and the library's documentation"
+stage "the headless example (examples/headless.rs), and the library's documentation"
 cargo run --release --locked --example headless -- target/example
 test -s target/example/terrain.png && test -s target/example/crater.glb
 RUSTDOCFLAGS="-D warnings" cargo doc --release --locked --no-deps -p strata
 
-echo "== web build (trunk build)"
+stage "web build (trunk build)"
 trunk build
 
-echo "== browser, embed, size and export tests (node --test, Chromium under Xvfb)"
-xvfb-run -a node --test --test-reporter=spec web/tests/
+stage "browser, embed, size and export tests (node --test, Chromium under Xvfb)"
+# --test-force-exit: a test that times out must not keep its file's browser, and so the run, alive.
+# The bound is far above the ~15 minutes the browser tests take, and well inside CI's 90.
+timeout --kill-after=30s 45m xvfb-run -a node --test --test-force-exit --test-reporter=spec web/tests/
+stage "all tests passed"

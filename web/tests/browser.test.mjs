@@ -116,9 +116,7 @@ test('a person sculpts with the brush, sees its preview, undoes and redoes the s
     assert.ok(rim > 40, `the brush preview shows around the cursor (${rim} rim pixels)`);
     const before = Number(await data('strataTriangles'));
     // Hold the left button: the brush raises the ground for as long as it is held.
-    await page.mouse.down();
-    await page.waitForTimeout(2500);
-    await page.mouse.up();
+    await hold(page);
     await settled(1, 0);
     const sculpted = Number(await data('strataTriangles'));
     assert.notEqual(sculpted, before, 'the stroke changed the terrain');
@@ -141,13 +139,25 @@ const settledAndSaved = (page, undo) => page.waitForFunction((u) => {
   return d.strataReady === 'true' && d.strataUndo === u && d.strataSaved === 'true';
 }, String(undo), { timeout: 120_000, polling: 250 });
 
-/** Holds the left button on the ground in the lower middle of the view for 2.5 s. */
+/**
+ * Holds the left button for 2.5 s and at least 12 frames: the brush's rate is per second, but a
+ * frame's share is capped at 0.1 s, so on a slow software GPU the frames decide how far it gets.
+ */
+async function hold(page) {
+  const frames = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
+  await page.mouse.down();
+  await Promise.all([
+    page.waitForTimeout(2500),
+    page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) >= n + 12, frames, { timeout: 120_000, polling: 100 }),
+  ]);
+  await page.mouse.up();
+}
+
+/** Holds the left button on the ground in the lower middle of the view (see `hold`). */
 async function sculpt(page) {
   await page.mouse.move(690, 480);
   await page.waitForFunction(() => document.getElementById('strata').dataset.strataHit === 'true', null, { timeout: 60_000 });
-  await page.mouse.down();
-  await page.waitForTimeout(2500);
-  await page.mouse.up();
+  await hold(page);
 }
 
 /** Drops a file on the canvas, as a person dragging it from their desktop. */

@@ -140,7 +140,13 @@ test('bad options and attributes give an error event and a rejected promise, and
       element.radius = 1;
       element.seed = 5;
       const reflected = [element.getAttribute('seed'), element.getAttribute('radius'), element.seed, element.renderScale];
-      await new Promise((ok) => element.addEventListener('ready', ok, { once: true }));
+      // Ready, or the instance's own sentence for why not (rather than a silent wait).
+      const started = (e) => new Promise((ok, fail) => {
+        e.addEventListener('ready', ok, { once: true });
+        e.addEventListener('error', (event) => fail(new Error(event.detail.message)), { once: true });
+        setTimeout(() => fail(new Error(`not ready after 150 s: ${JSON.stringify({ ...e.dataset })}, ${e.querySelectorAll('canvas').length} canvases`)), 150_000);
+      });
+      await started(element);
       const restarted = { reflected, canvases: element.querySelectorAll('canvas').length, chunks: element.dataset.strataChunks };
       element.remove();
       // An attribute changed while the instance is still starting: one instance, the new one.
@@ -148,7 +154,7 @@ test('bad options and attributes give an error event and a rejected promise, and
       quick.radius = 1;
       document.body.append(quick);
       quick.seed = 3;
-      await new Promise((ok) => quick.addEventListener('ready', ok, { once: true }));
+      await started(quick);
       restarted.quick = [quick.querySelectorAll('canvas').length, quick.handle?.viewQuery().includes('seed=3')];
       quick.remove();
       // One element shows one instance.
