@@ -12,6 +12,7 @@ use crate::edit::{EditError, FlushTicket};
 use crate::gpu::Gpu;
 use crate::map::Minimap;
 use crate::material::Material;
+use crate::motion::{MotionInput, MotionMode, WorldMotion};
 use crate::render::renderer::BrushPreview;
 use crate::render::scale::{RenderScale, ResolutionGovernor};
 use crate::render::screenshot;
@@ -23,7 +24,7 @@ use crate::ui::generation::GenerationRequest;
 use crate::ui::{self, Controls, Settings, Status};
 use crate::world::chunk::CHUNK_CELLS;
 use eframe::egui;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 pub struct StrataApp {
     gpu: Gpu,
@@ -71,6 +72,8 @@ pub struct StrataApp {
     /// The last frame drew the scene (its duration is what the resolution governor follows).
     drew_scene: bool,
     start_camera: Camera,
+    /// Flies or walks the camera.
+    motion: WorldMotion,
     frames: u64,
     frame_ms: f32,
     errors: Vec<String>,
@@ -210,6 +213,7 @@ impl StrataApp {
             controls.brush = w.header.brush;
         }
         let minimap = Minimap::new(controls_sea_level(&controls));
+        let controls_speed = controls.speed;
         Ok(Self {
             gpu,
             scene,
@@ -240,6 +244,7 @@ impl StrataApp {
             drawn_at: f64::NEG_INFINITY,
             drew_scene: false,
             start_camera: scene_camera,
+            motion: WorldMotion::new(controls_speed),
             frames: 0,
             frame_ms: 0.0,
             errors: Vec::new(),
@@ -394,6 +399,12 @@ impl StrataApp {
                 }
             }
             c.view.minimap ^= i.key_pressed(Key::M);
+            if i.key_pressed(Key::G) {
+                c.motion = match c.motion {
+                    MotionMode::Fly => MotionMode::Walk,
+                    MotionMode::Walk => MotionMode::Fly,
+                };
+            }
             c.help ^= i.key_pressed(Key::F1) || i.key_pressed(Key::H);
             c.screenshot |= i.key_pressed(Key::F2);
             self.panel ^= i.key_pressed(Key::Tab);
@@ -491,30 +502,33 @@ impl StrataApp {
         }
     }
 
-    /// Moves the camera: `look` turns it (pixels of mouse or finger), `glide` moves it (pixels
-    /// of two fingers: up is forward), the keys fly it.
-    fn fly(&mut self, ui: &egui::Ui, look: egui::Vec2, glide: egui::Vec2, dt: f32) {
+    /// The person's motion input this frame: `look` turns (pixels of mouse or finger), `glide`
+    /// moves (pixels of two fingers: up is forward), the keys fly or walk.
+    fn motion_input(&mut self, ui: &egui::Ui, look: egui::Vec2, glide: egui::Vec2, dt: f32) -> MotionInput {
         use egui::Key;
         let look = look + std::mem::take(&mut self.look);
-        let cam = &mut self.scene.camera;
-        cam.yaw += look.x * 0.004;
-        cam.pitch -= look.y * 0.004;
-        cam.clamp_pitch();
-        let (mut dir, mut fast) = (Vec3::ZERO, false);
         ui.input(|i| {
             let key = |k: Key| if i.key_down(k) { 1.0 } else { 0.0 };
-            dir += cam.forward() * (key(Key::W) - key(Key::S));
-            dir += cam.right() * (key(Key::D) - key(Key::A));
-            dir.y += key(Key::Space) + key(Key::E) - key(Key::Q) - if i.modifiers.ctrl { 1.0 } else { 0.0 };
-            cam.yaw += (key(Key::ArrowRight) - key(Key::ArrowLeft)) * 1.5 * dt;
-            cam.pitch += (key(Key::ArrowUp) - key(Key::ArrowDown)) * 1.0 * dt;
-            fast = i.modifiers.shift;
-        });
-        cam.clamp_pitch();
-        let speed = self.controls.speed * if fast { 4.0 } else { 1.0 };
-        cam.position += (dir.normalize_or_zero() * speed * dt).as_dvec3();
-        let level = Vec3::new(cam.forward().x, 0.0, cam.forward().z).normalize_or_zero();
-        cam.position += ((cam.right() * glide.x - level * glide.y) * 0.01 * self.controls.speed).as_dvec3();
+            let up = key(Key::Space) + key(Key::E) - key(Key::Q) - if i.modifiers.ctrl { 1.0 } else { 0.0 };
+            MotionInput {
+                movement: Vec3::new(key(Key::D) - key(Key::A), up, key(Key::W) - key(Key::S)),
+                turn: Vec2::new(
+                    look.x * 0.004 + (key(Key::ArrowRight) - key(Key::ArrowLeft)) * 1.5 * dt,
+                    -look.y * 0.004 + (key(Key::ArrowUp) - key(Key::ArrowDown)) * dt,
+                ),
+                glide: Vec2::new(glide.x, glide.y),
+                fast: i.modifiers.shift,
+                jump: i.key_down(Key::Space),
+            }
+        })
+    }
+
+    /// Moves the camera: flying, or walking on what the world knows of its ground.
+    fn walk_or_fly(&mut self, input: &MotionInput, dt: f32) {
+        let controller = &mut self.motion.controller;
+        controller.fly_speed = self.controls.speed;
+        controller.set_mode(self.controls.motion);
+        self.motion.step(&self.gpu, &mut self.scene.world, &mut self.scene.camera, input, dt);
     }
 
     /// Renders the scene at `size` physical pixels and returns the texture egui shows; picks the
@@ -623,6 +637,7 @@ impl eframe::App for StrataApp {
                 params: *self.scene.world.params(),
                 edited: self.scene.world.edits.is_edited(),
                 chunk_ms: (self.build_rate.0 > 4.0).then(|| self.build_rate.1 * 1000.0 / self.build_rate.0),
+                waiting_for_ground: self.motion.controller.is_waiting(),
             };
             ui::side_panel(ui, &mut self.controls, &status);
         }
@@ -684,9 +699,13 @@ impl StrataApp {
         let (touching, glide) = ui.input(|i| (i.any_touches(), i.multi_touch().map(|m| m.translation_delta)));
         let one_finger = touching && glide.is_none() && response.dragged_by(egui::PointerButton::Primary);
         let look = if response.dragged_by(egui::PointerButton::Secondary) || one_finger { response.drag_delta() } else { egui::Vec2::ZERO };
-        if response.hovered() || response.has_focus() || self.locked || touching {
-            self.fly(ui, look, glide.unwrap_or_default(), dt);
-        }
+        // The person steers while the view has them; a walker keeps falling either way.
+        let input = if response.hovered() || response.has_focus() || self.locked || touching {
+            self.motion_input(ui, look, glide.unwrap_or_default(), dt)
+        } else {
+            MotionInput::default()
+        };
+        self.walk_or_fly(&input, dt);
         self.sculpt(ui, &response, dt);
         // A captured mouse aims with the centre of the view.
         let pointer = if self.locked { Some(rect.center()) } else { response.hover_pos().or(response.interact_pointer_pos()) };

@@ -54,6 +54,7 @@ pub mod gpu;
 pub mod map;
 pub mod material;
 pub mod mesh;
+pub mod motion;
 pub mod options;
 pub mod render;
 pub mod save;

@@ -140,7 +140,7 @@ pub struct BenchArgs {
     /// Batches timed (the median is reported).
     #[arg(long, default_value_t = 5)]
     pub batches: usize,
-    /// Frames flown (`bench flight`).
+    /// Frames flown or walked (`bench flight`, `bench walk`).
     #[arg(long, default_value_t = 600)]
     pub frames: usize,
 }

@@ -250,7 +250,7 @@ pub fn paint_threshold(p: IVec3) -> f32 {
 
 /// The chunk owning world sample `p` (each chunk owns its cells' first corners), and the index
 /// of `p` among that chunk's samples.
-fn owner(p: IVec3) -> (ChunkCoord, usize) {
+pub fn owner(p: IVec3) -> (ChunkCoord, usize) {
     let cells = IVec3::splat(CHUNK_CELLS as i32);
     let c = p.div_euclid(cells);
     let l = (p - c * cells + 1).as_uvec3();

@@ -6,6 +6,7 @@
 //! again meanwhile, it is simply taken back.
 
 use crate::world::chunk::ChunkCoord;
+use glam::IVec3;
 use std::collections::HashMap;
 
 /// Chunks whose density the GPU holds at once: a dab of the largest radius touches at most 64,
@@ -23,6 +24,9 @@ struct Entry {
     evicting: Option<u64>,
     /// Counts writes, so that a flush whose readback lands after a newer write leaves it dirty.
     writes: u64,
+    /// The world samples written since it was last clean (a box, inclusive): outside it the
+    /// store (or the generator) still has its density.
+    written: Option<(IVec3, IVec3)>,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -93,16 +97,24 @@ impl SlotMap {
                 slot
             }
         };
-        self.entries[slot as usize] = Some(Entry { coord, dirty: false, used: self.tick, evicting: None, writes: 0 });
+        self.entries[slot as usize] = Some(Entry { coord, dirty: false, used: self.tick, evicting: None, writes: 0, written: None });
         self.index.insert(coord, slot);
         Ok(slot)
     }
 
-    pub fn mark_dirty(&mut self, coord: ChunkCoord) {
+    /// The chunk's samples in the world box `written` (inclusive) were written.
+    pub fn mark_dirty(&mut self, coord: ChunkCoord, written: (IVec3, IVec3)) {
         if let Some(e) = self.index.get(&coord).and_then(|&s| self.entries[s as usize].as_mut()) {
             e.dirty = true;
             e.writes += 1;
+            e.written = Some(e.written.map_or(written, |(lo, hi)| (lo.min(written.0), hi.max(written.1))));
         }
+    }
+
+    /// Whether world sample `p` of the chunk was written since the chunk was last clean.
+    pub fn is_written(&self, coord: ChunkCoord, p: IVec3) -> bool {
+        let entry = self.index.get(&coord).and_then(|&s| self.entries[s as usize]);
+        entry.and_then(|e| e.written.filter(|_| e.dirty)).is_some_and(|(lo, hi)| p.cmpge(lo).all() && p.cmple(hi).all())
     }
 
     /// Dirty chunks not being evicted, to copy into the store while they stay resident:
@@ -120,6 +132,7 @@ impl SlotMap {
     pub fn finish_flush(&mut self, slot: u32, coord: ChunkCoord, writes: u64) {
         if let Some(e) = self.entries[slot as usize].as_mut().filter(|e| e.coord == coord && e.writes == writes) {
             e.dirty = false;
+            e.written = None;
         }
     }
 
@@ -208,6 +221,23 @@ mod tests {
         ChunkCoord::new(x, 0, 0)
     }
 
+    const EVERYWHERE: (IVec3, IVec3) = (IVec3::MIN, IVec3::MAX);
+
+    #[test]
+    fn a_dirty_chunk_knows_which_samples_were_written_until_it_is_clean_again() {
+        let mut m = SlotMap::new(4);
+        let slot = m.claim(c(0)).unwrap();
+        assert!(!m.is_written(c(0), IVec3::new(5, 5, 5)), "clean");
+        m.mark_dirty(c(0), (IVec3::new(0, 0, 0), IVec3::new(8, 8, 8)));
+        m.mark_dirty(c(0), (IVec3::new(20, 2, 2), IVec3::new(24, 4, 4)));
+        assert!(m.is_written(c(0), IVec3::new(5, 5, 5)));
+        assert!(m.is_written(c(0), IVec3::new(16, 3, 3)), "the box covers both writes");
+        assert!(!m.is_written(c(0), IVec3::new(16, 12, 3)));
+        let (_, _, writes) = m.flushable()[0];
+        m.finish_flush(slot, c(0), writes);
+        assert!(!m.is_written(c(0), IVec3::new(5, 5, 5)), "clean again once its copy landed");
+    }
+
     #[test]
     fn clean_chunks_are_recycled_least_recently_used_first_but_not_within_one_tick() {
         let mut m = SlotMap::new(2);
@@ -227,7 +257,7 @@ mod tests {
     fn dirty_chunks_are_never_recycled_before_they_are_saved() {
         let mut m = SlotMap::new(1);
         m.claim(c(0)).expect("free slot");
-        m.mark_dirty(c(0));
+        m.mark_dirty(c(0), EVERYWHERE);
         m.next_tick();
         assert_eq!(m.claim(c(1)), Err(CacheFull));
         assert_eq!(m.oldest_dirty(4), vec![c(0)]);
@@ -242,11 +272,11 @@ mod tests {
         let mut m = SlotMap::new(4);
         let a = m.claim(c(0)).expect("free slot");
         let b = m.claim(c(1)).expect("free slot");
-        m.mark_dirty(c(0));
-        m.mark_dirty(c(1));
+        m.mark_dirty(c(0), EVERYWHERE);
+        m.mark_dirty(c(1), EVERYWHERE);
         let flush = m.flushable();
         assert_eq!(flush, vec![(c(0), a, 1), (c(1), b, 1)]);
-        m.mark_dirty(c(1));
+        m.mark_dirty(c(1), EVERYWHERE);
         for (coord, slot, writes) in flush {
             m.finish_flush(slot, coord, writes);
         }
@@ -262,7 +292,7 @@ mod tests {
     fn a_chunk_taken_back_during_its_eviction_stays() {
         let mut m = SlotMap::new(4);
         m.claim(c(0)).expect("free slot");
-        m.mark_dirty(c(0));
+        m.mark_dirty(c(0), EVERYWHERE);
         let Some(Eviction::Save { slot, id }) = m.evict(c(0)) else { panic!("a dirty chunk is saved") };
         assert_eq!(m.get(c(0)), Some(slot));
         m.finish_eviction(slot, id);
@@ -275,7 +305,7 @@ mod tests {
         assert!(!m.contains(c(0)));
         // A failed save keeps the chunk, still dirty.
         m.claim(c(2)).expect("free slot");
-        m.mark_dirty(c(2));
+        m.mark_dirty(c(2), EVERYWHERE);
         let Some(Eviction::Save { slot, id }) = m.evict(c(2)) else { panic!("dirty") };
         m.abort_eviction(slot, id);
         assert!(m.is_dirty(c(2)) && m.evict(c(2)).is_some());

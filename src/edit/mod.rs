@@ -243,6 +243,13 @@ impl Editor {
         self.store.contains(coord) || self.slots.is_dirty(coord)
     }
 
+    /// Whether the store may not hold world sample `p`'s current density yet: it was written on
+    /// the GPU since its chunk's last copy, or an undo or redo is still on its way.
+    pub fn is_pending_at(&self, p: glam::IVec3) -> bool {
+        let (coord, _) = brush::owner(p);
+        self.slots.is_written(coord, p) || !self.requests.is_empty() || !self.undoing.is_empty() || self.redoing.is_some()
+    }
+
     pub fn store(&self) -> &EditStore {
         &self.store
     }
@@ -386,7 +393,8 @@ impl Editor {
         if let (Some((read, id)), Some(staging)) = (snapshot, staging) {
             self.readbacks.start(read.into_iter().map(|(c, _)| c).collect(), staging, Purpose::Snapshot(id));
         }
-        chunks.iter().for_each(|&c| self.slots.mark_dirty(c));
+        let written = dab.sample_box();
+        chunks.iter().for_each(|&c| self.slots.mark_dirty(c, written));
         Ok(chunks)
     }
 
@@ -642,7 +650,7 @@ impl Editor {
                     },
                 };
                 generation.add(coord, slot, &entries);
-                self.slots.mark_dirty(coord);
+                self.slots.mark_dirty(coord, coord.sample_box());
                 part.push(coord);
                 self.undoing.pop_front();
             }

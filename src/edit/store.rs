@@ -178,6 +178,11 @@ impl EditStore {
         self.revisions.iter().map(|(&c, &r)| (c, r))
     }
 
+    /// The revision of the chunk's last change, if it ever changed.
+    pub fn revision(&self, coord: ChunkCoord) -> Option<u64> {
+        self.revisions.get(&coord).copied()
+    }
+
     pub fn get(&self, coord: ChunkCoord) -> Option<&ChunkPatch> {
         self.chunks.get(&coord)
     }

@@ -8,6 +8,7 @@ use crate::density::params::DensityParams;
 use crate::edit::EditStats;
 use crate::edit::brush::{Brush, BrushMode, BrushShape, RADIUS_RANGE};
 use crate::material::Material;
+use crate::motion::MotionMode;
 use crate::render::Camera;
 use crate::render::renderer::FrameStats;
 use crate::render::scale::RenderScale;
@@ -21,6 +22,8 @@ use view::ViewSettings;
 pub struct Controls {
     /// Fly speed in voxels per second.
     pub speed: f32,
+    /// Flying, or walking on the ground (G).
+    pub motion: MotionMode,
     /// How the view's resolution follows the GPU.
     pub render_scale: RenderScale,
     /// Where the teleport fields point.
@@ -55,6 +58,7 @@ impl Default for Controls {
     fn default() -> Self {
         Self {
             speed: 24.0,
+            motion: MotionMode::Fly,
             render_scale: RenderScale::Auto,
             destination: [0.0, 60.0, 0.0],
             teleport: false,
@@ -138,6 +142,8 @@ pub struct Status<'a> {
     pub edited: bool,
     /// Milliseconds of GPU work per generated chunk (density and meshing), when measured.
     pub chunk_ms: Option<f32>,
+    /// The walker waits for ground that is not built (or not read back) yet.
+    pub waiting_for_ground: bool,
 }
 
 pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
@@ -181,7 +187,14 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
         row("position", format!("{:.0}, {:.0}, {:.0}", p.x, p.y, p.z));
     });
     ui.separator();
-    ui.add(egui::Slider::new(&mut controls.speed, 2.0..=400.0).logarithmic(true).text("speed"));
+    ui.horizontal(|ui| {
+        ui.selectable_value(&mut controls.motion, MotionMode::Fly, "Fly");
+        ui.selectable_value(&mut controls.motion, MotionMode::Walk, "Walk");
+        if s.waiting_for_ground {
+            ui.label(egui::RichText::new("waiting for the ground…").small());
+        }
+    });
+    ui.add(egui::Slider::new(&mut controls.speed, 2.0..=400.0).logarithmic(true).text("fly speed"));
     resolution_choice(ui, &mut controls.render_scale);
     ui.horizontal(|ui| {
         for (axis, v) in ["x", "y", "z"].iter().zip(controls.destination.iter_mut()) {

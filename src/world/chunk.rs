@@ -40,6 +40,12 @@ impl ChunkCoord {
         (lo.z..=hi.z).flat_map(move |z| (lo.y..=hi.y).flat_map(move |y| (lo.x..=hi.x).map(move |x| ChunkCoord::new(x, y, z))))
     }
 
+    /// The world positions of the chunk's density samples, aprons included (inclusive).
+    pub fn sample_box(self) -> (IVec3, IVec3) {
+        let base = self.0 * CHUNK_CELLS as i32 - IVec3::ONE;
+        (base, base + IVec3::splat(CHUNK_SAMPLES as i32 - 1))
+    }
+
     /// The chunk containing a world position.
     pub fn containing(p: DVec3) -> Self {
         let c = (p / f64::from(CHUNK_CELLS)).floor();

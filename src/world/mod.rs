@@ -461,6 +461,12 @@ impl World {
         self.slots.iter().filter_map(|s| s.built.as_ref()).filter(|b| b.mesh.is_some())
     }
 
+    /// Whether the chunk is in the ring and built (with or without triangles).
+    pub fn is_built(&self, coord: ChunkCoord) -> bool {
+        self.centre.is_some_and(|centre| self.layout.contains(centre, coord))
+            && self.slots[self.layout.slot_of(coord)].built.as_ref().is_some_and(|b| b.coord == coord)
+    }
+
     /// Every built chunk in the ring, with or without triangles.
     pub fn built(&self) -> impl Iterator<Item = &ChunkMesh> {
         self.slots.iter().filter_map(|s| s.built.as_ref())

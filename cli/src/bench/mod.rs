@@ -4,6 +4,7 @@
 mod edit;
 mod flight;
 mod mesh;
+mod walk;
 mod world;
 
 use crate::cli::{BenchArgs, CliError};
@@ -19,6 +20,8 @@ pub enum Benchmark {
     Edit,
     /// Save and open worlds of 100 and 1000 edited chunks; frame times while autosaving.
     World,
+    /// Walk over the terrain, digging ahead now and then: frame times and the walker's step.
+    Walk,
 }
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
@@ -27,6 +30,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         Benchmark::Flight => flight::run(density, args),
         Benchmark::Edit => edit::run(density, args),
         Benchmark::World => world::run(density, args),
+        Benchmark::Walk => walk::run(density, args),
     }
 }
 
