@@ -153,6 +153,9 @@ pub struct FrameReport<'a> {
     pub storage_error: Option<&'a str>,
     /// Whether the cursor is on the terrain.
     pub hit: bool,
+    /// Flying or walking, and whether the walker stands on the ground.
+    pub motion: MotionMode,
+    pub grounded: bool,
     pub error: Option<&'a str>,
 }
 
@@ -661,6 +664,8 @@ impl eframe::App for StrataApp {
                 render_scale: self.resolution.scale(),
                 edits: self.edits,
                 locked: self.locked,
+                motion: self.motion.controller.mode,
+                grounded: self.motion.controller.is_grounded(),
                 wants_pointer_lock: self.wants_lock,
                 undo_steps: edits.undo_steps,
                 redo_steps: edits.redo_steps,

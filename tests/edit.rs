@@ -19,7 +19,7 @@ use strata::material::{Material, material_of, with_material};
 use strata::render::RenderTarget;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::World;
-use strata::world::chunk::{CHUNK_CELLS, ChunkCoord, sample_index};
+use strata::world::chunk::{CHUNK_CELLS, ChunkCoord, WORLD_LIMIT, sample_index};
 use strata::world::ring::RingLayout;
 
 const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
@@ -442,6 +442,8 @@ fn bad_dabs_are_refused_in_one_sentence_and_change_nothing() {
         Dab { amount: f32::INFINITY, ..good },
         Dab { centre: DVec3::new(f64::NAN, 0.0, 0.0), ..good },
         Dab { centre: DVec3::new(3.0e9, 0.0, 0.0), ..good },
+        // Beyond the one world limit (the camera, the command line and files stop there too).
+        Dab { centre: DVec3::new(0.0, 0.0, -(WORLD_LIMIT + 1.0)), ..good },
         Dab { plane: Some(Plane { point: DVec3::ZERO, normal: Vec3::ZERO }), ..good },
         Dab { plane: Some(Plane { point: DVec3::new(1.0e300, 0.0, 0.0), normal: Vec3::Y }), ..good },
     ] {

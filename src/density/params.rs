@@ -3,7 +3,7 @@
 
 use super::noise::{fbm2, fbm3, perlin3};
 use crate::material::{Material, with_material};
-use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, sample_index};
+use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, WORLD_LIMIT, sample_index};
 use glam::{IVec3, Vec2, Vec3};
 
 /// Which density function a [`DensityParams`] describes. The discriminants are shared with WGSL.
@@ -427,7 +427,7 @@ fn rule(kind: DensityKind, key: &str) -> Option<Rule> {
     let octaves = |v: f64| v.fract() == 0.0 && (1.0..=12.0).contains(&v);
     let frequency = |v: f64| v > 0.0 && v <= 1.0;
     let positive = |v: f64| v > 0.0 && v <= f64::from(f32::MAX);
-    let coord = |v: f64| v.abs() <= 1.0e7;
+    let coord = |v: f64| v.abs() <= WORLD_LIMIT;
     match (kind, key) {
         (_, "octaves") => r(Field::Octaves, octaves, OCTAVES),
         (_, "height_octaves") => r(Field::HeightOctaves, octaves, OCTAVES),
@@ -468,6 +468,14 @@ pub const CAVE_SEED_B: u32 = 0x7475_6e6c;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn coordinates_stop_at_the_one_world_limit_and_say_so() {
+        let at = |x: f64| DensityParams::parse(&format!("sphere:x={x}"), 0);
+        assert!(at(WORLD_LIMIT).is_ok());
+        let e = at(WORLD_LIMIT + 1.0).expect_err("beyond the limit").to_string();
+        assert!(e.contains(&format!("±{WORLD_LIMIT}")), "the message names the limit: {e}");
+    }
 
     #[test]
     fn a_spec_parses_back_to_the_same_parameters() {

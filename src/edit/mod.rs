@@ -695,7 +695,7 @@ impl Editor {
     }
 }
 
-/// A dab the passes can run: finite, within the radius range and the i32 world.
+/// A dab the passes can run: finite, within the radius range and the world limit.
 fn check(dab: &Dab) -> Result<(), EditError> {
     let r = dab.brush.radius;
     if !RADIUS_RANGE.contains(&r) {
@@ -704,7 +704,7 @@ fn check(dab: &Dab) -> Result<(), EditError> {
     if !dab.amount.is_finite() || dab.amount < 0.0 {
         return Err(EditError::BadDab(format!("a finite, non-negative amount, not {}", dab.amount)));
     }
-    let limit = f64::from(1u32 << 30);
+    let limit = crate::world::chunk::WORLD_LIMIT;
     if !dab.centre.is_finite() || dab.centre.abs().max_element() > limit {
         return Err(EditError::BadDab(format!("a centre within ±{limit} voxels, not {}", dab.centre)));
     }

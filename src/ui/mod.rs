@@ -13,6 +13,7 @@ use crate::render::Camera;
 use crate::render::renderer::FrameStats;
 use crate::render::scale::RenderScale;
 use crate::save::{StorageStatus, WorldRequest};
+use crate::world::chunk::WORLD_LIMIT;
 use eframe::egui;
 use generation::GenerationRequest;
 use view::ViewSettings;
@@ -199,7 +200,7 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
     ui.horizontal(|ui| {
         for (axis, v) in ["x", "y", "z"].iter().zip(controls.destination.iter_mut()) {
             ui.label(*axis);
-            ui.add(egui::DragValue::new(v).speed(16.0).range(-1.0e7..=1.0e7).max_decimals(0));
+            ui.add(egui::DragValue::new(v).speed(16.0).range(-WORLD_LIMIT..=WORLD_LIMIT).max_decimals(0));
         }
     });
     ui.horizontal(|ui| {
@@ -213,7 +214,7 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
             controls.help = true;
         }
     });
-    ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down\nShift faster · right-drag or arrows to look").small());
+    ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down · G walk\nShift faster · right-drag or arrows to look").small());
     ui.separator();
     brush_panel(ui, controls, &s.edits);
     ui.separator();

@@ -7,6 +7,7 @@ use serde::Serialize;
 use std::cell::RefCell;
 use std::rc::Rc;
 use strata::app::{FrameReport, FrameSink};
+use strata::motion::MotionMode;
 use wasm_bindgen::JsValue;
 
 /// How often `stats` events go out (ms).
@@ -137,6 +138,8 @@ impl Reporter {
             ("data-strata-hit", r.hit.to_string()),
             ("data-strata-saved", r.saved.to_string()),
             ("data-strata-locked", r.locked.to_string()),
+            ("data-strata-motion", if r.motion == MotionMode::Walk { "walk" } else { "fly" }.to_string()),
+            ("data-strata-grounded", r.grounded.to_string()),
             ("data-strata-render-scale", format!("{:.2}", r.render_scale)),
         ];
         for (k, v) in attributes {

@@ -421,6 +421,44 @@ test('the same URL gives the same image twice, and Copy link reproduces the view
   }
 });
 
+test('G walks on the ground: the camera comes down, stands, walks, and flies again', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
+    const errors = watch(page);
+    await page.addInitScript(() => localStorage.setItem('strata.help-seen', 'yes'));
+    await page.goto(`${base}?radius=2`);
+    await ready(page);
+    const data = () => page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
+    const height = (d) => Number(d.strataPosition.split(',')[1]);
+    const flying = await data();
+    assert.equal(flying.strataMotion, 'fly');
+    await page.mouse.move(640, 300);
+    await page.keyboard.press('g');
+    await page.waitForFunction(() => {
+      const d = document.getElementById('strata').dataset;
+      return d.strataMotion === 'walk' && d.strataGrounded === 'true';
+    }, null, { timeout: 120_000, polling: 250 });
+    const standing = await data();
+    assert.ok(height(standing) < height(flying) - 3, `the walker came down: ${flying.strataPosition} → ${standing.strataPosition}`);
+    // Walking forward for a dozen frames moves it along the ground.
+    const frames = Number(standing.strataFrames);
+    await page.keyboard.down('w');
+    await page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) >= n + 12, frames, { timeout: 120_000, polling: 100 });
+    await page.keyboard.up('w');
+    const walked = await data();
+    const [x0, , z0] = standing.strataPosition.split(',').map(Number);
+    const [x1, , z1] = walked.strataPosition.split(',').map(Number);
+    assert.ok(Math.hypot(x1 - x0, z1 - z0) > 0.5, `it walked: ${standing.strataPosition} → ${walked.strataPosition}`);
+    await writeFile(join(artifacts, 'walking.png'), await page.screenshot());
+    await page.keyboard.press('g');
+    await page.waitForFunction(() => document.getElementById('strata').dataset.strataMotion === 'fly', null, { timeout: 60_000 });
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
 test('a click on the terrain asks for pointer lock, and the captured mouse looks around', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
