@@ -29,19 +29,20 @@ struct DensityParams {
 
 const TAU: f32 = 6.283185307179586;
 
-fn column_height(xz: vec2<f32>) -> f32 {
-    let h = fbm2(xz * params.height_frequency, params.height_octaves, params.lacunarity, params.gain,
+fn column_height(xz: vec2<i32>) -> f32 {
+    let h = fbm2(xz, params.height_frequency, params.height_octaves, params.lacunarity, params.gain,
         params.seed ^ HEIGHT_SEED);
     let lift = max(h, 0.0);
     return params.surface_level + params.height_amplitude * (h + params.mountains * lift * lift);
 }
 
-fn terrain(p: vec3<f32>, height: f32) -> f32 {
+fn terrain(ip: vec3<i32>, height: f32) -> f32 {
+    let p = vec3<f32>(ip);
     var d = height - p.y;
     // Far above or below the surface the detail cannot change the sign: skip it.
     if abs(d) <= params.detail_reach {
-        d += params.detail_amplitude * fbm3(p * params.frequency, params.octaves, params.lacunarity,
-            params.gain, params.seed);
+        d += params.detail_amplitude * fbm3(ip, params.frequency, params.octaves, params.lacunarity, params.gain,
+            params.seed);
     }
     if params.cave_amount > 0.0 {
         // Caves fade out towards the heightmap surface, so they only rarely break through.
@@ -49,7 +50,8 @@ fn terrain(p: vec3<f32>, height: f32) -> f32 {
         let deepest = -0.07 * params.cave_amount / params.cave_frequency;
         // The tunnel term is never below `deepest`: where `d` is lower it cannot win the min.
         if d > deepest + roof {
-            let q = p * params.cave_frequency;
+            let f = params.cave_frequency;
+            let q = lattice3(scaled(ip.x, f), scaled(ip.y, f), scaled(ip.z, f), vec3<f32>(0.0));
             let a = perlin3(q, params.seed ^ CAVE_SEED_A);
             let b = perlin3(q, params.seed ^ CAVE_SEED_B);
             let tunnel = (sqrt(a * a + b * b) - 0.07 * params.cave_amount) / params.cave_frequency;
@@ -59,7 +61,8 @@ fn terrain(p: vec3<f32>, height: f32) -> f32 {
     return d;
 }
 
-fn density_at(p: vec3<f32>, height: f32) -> f32 {
+fn density_at(ip: vec3<i32>, height: f32) -> f32 {
+    let p = vec3<f32>(ip);
     let c = params.center;
     switch params.kind {
         case DENSITY_SPHERE: {
@@ -79,28 +82,28 @@ fn density_at(p: vec3<f32>, height: f32) -> f32 {
             return params.shape.x - p.y;
         }
         default: {
-            return terrain(p, height);
+            return terrain(ip, height);
         }
     }
 }
 
 @compute @workgroup_size(DENSITY_WORKGROUP)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let column = gid.x;
-    if column >= CHUNK_SAMPLES * CHUNK_SAMPLES {
+    let index = gid.x;
+    if index >= CHUNK_SAMPLES * CHUNK_SAMPLES {
         return;
     }
     let chunk = gid.y;
-    let x = column % CHUNK_SAMPLES;
-    let z = column / CHUNK_SAMPLES;
+    let x = index % CHUNK_SAMPLES;
+    let z = index / CHUNK_SAMPLES;
     let base = jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + vec3<i32>(vec3<u32>(x, 0u, z));
     var height = 0.0;
     if params.kind == DENSITY_TERRAIN {
-        height = column_height(vec2<f32>(f32(base.x), f32(base.z)));
+        height = column_height(base.xz);
     }
     let first = u32(jobs[chunk].coord.w) * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
     for (var y = 0u; y < CHUNK_SAMPLES; y++) {
-        let p = vec3<f32>(base + vec3<i32>(0, i32(y), 0));
+        let p = base + vec3<i32>(0, i32(y), 0);
         // Generated samples carry no painted material.
         density[first + CHUNK_SAMPLES * y] = with_material(density_at(p, height), MATERIAL_AUTO);
     }

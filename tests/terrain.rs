@@ -5,7 +5,7 @@ mod common;
 use strata::density::params::DensityParams;
 use strata::mesh::pool::MeshPool;
 use strata::world::build::{ChunkBuilder, DensitySource};
-use strata::world::chunk::{ChunkCoord, SAMPLES_PER_CHUNK};
+use strata::world::chunk::{CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, sample_index};
 
 fn compare(spec: &str, coords: &[ChunkCoord]) {
     let gpu = common::gpu();
@@ -39,5 +39,56 @@ fn gpu_preset_densities_equal_the_cpu_reference() {
 
 #[test]
 fn terrain_far_from_the_origin_is_still_exact() {
-    compare("terrain", &[ChunkCoord::new(31_250, 0, 0), ChunkCoord::new(-31_250, 1, 31_250)]);
+    // 10⁶ and the world limit, 10⁷ (312 500 chunks).
+    compare("terrain", &[ChunkCoord::new(31_250, 0, 0), ChunkCoord::new(-31_250, 1, 31_250), ChunkCoord::new(312_499, 0, -312_499)]);
+}
+
+/// The surface of the 6 × 6 chunk columns from `corner` (x and z in chunks), the chunks the
+/// ground crosses: triangles per chunk that has any, and roughness, the mean |second
+/// difference| of the density along x at samples within two voxels of the surface.
+fn surface_statistics(params: &DensityParams, corner: (i32, i32)) -> (f64, f64) {
+    let (mut triangles, mut meshed, mut roughness, mut near) = (0usize, 0usize, 0.0f64, 0usize);
+    for cz in corner.1..corner.1 + 6 {
+        for cx in corner.0..corner.0 + 6 {
+            for cy in -2..=2 {
+                let field = params.chunk_field(ChunkCoord::new(cx, cy, cz));
+                let mesh = strata::mesh::cpu::mesh_chunk(&field);
+                if !mesh.indices.is_empty() {
+                    triangles += mesh.indices.len() / 3;
+                    meshed += 1;
+                }
+                let s = CHUNK_SAMPLES;
+                for z in 0..s {
+                    for y in 0..s {
+                        for x in 1..s - 1 {
+                            let d = |x: u32| f64::from(field[sample_index(x, y, z)]);
+                            if d(x).abs() < 2.0 {
+                                roughness += (d(x + 1) - 2.0 * d(x) + d(x - 1)).abs();
+                                near += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (triangles as f64 / meshed.max(1) as f64, roughness / near.max(1) as f64)
+}
+
+#[test]
+fn the_terrain_at_the_world_limit_has_the_detail_it_has_at_the_origin() {
+    // With f32 products of position and frequency, the finest octave's input steps by about a
+    // quarter of a cell at 10⁷: the surface facets and its roughness jumps.
+    let params = DensityParams::terrain(7);
+    let far = (312_400, -312_400);
+    let home: Vec<(f64, f64)> = [(0, 0), (-40, 25), (60, -70)].iter().map(|&c| surface_statistics(&params, c)).collect();
+    let (far_triangles, far_roughness) = surface_statistics(&params, far);
+    let (lo_t, hi_t) = home.iter().fold((f64::MAX, 0.0f64), |(lo, hi), h| (lo.min(h.0), hi.max(h.0)));
+    let (lo_r, hi_r) = home.iter().fold((f64::MAX, 0.0f64), |(lo, hi), h| (lo.min(h.1), hi.max(h.1)));
+    eprintln!("near the origin {home:?}; at 10⁷ ({far_triangles:.0}, {far_roughness:.4})");
+    assert!(
+        far_roughness >= lo_r * 0.95 && far_roughness <= hi_r * 1.05,
+        "roughness {far_roughness:.4} vs {lo_r:.4}..{hi_r:.4} near the origin"
+    );
+    assert!(far_triangles >= lo_t * 0.9 && far_triangles <= hi_t * 1.1, "triangles per chunk {far_triangles:.0} vs {lo_t:.0}..{hi_t:.0}");
 }

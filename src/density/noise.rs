@@ -4,7 +4,7 @@
 //! selection, same fade curve, same order of float operations) so that the CPU reference and the
 //! GPU agree to rounding. Change one, change the other; `tests/terrain.rs` checks they agree.
 
-use glam::{Vec2, Vec3};
+use glam::{IVec2, IVec3, Vec2, Vec3};
 
 /// Integer hash of a lattice point (a murmur3 finaliser over a multiplicative mix).
 pub fn hash3(x: i32, y: i32, z: i32, seed: u32) -> u32 {
@@ -51,13 +51,102 @@ fn grad2(h: u32, x: f32, y: f32) -> f32 {
     (if hh & 1 == 0 { u } else { -u }) + (if hh & 2 == 0 { 2.0 * v } else { -2.0 * v })
 }
 
+/// A noise input: the lattice cell and the position within it. Kept apart so that the input
+/// stays exact however far from the origin it is: an f32 product of position and frequency
+/// would step by a quarter of a cell at x = 10⁷ on the finest octave.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lattice<V, I> {
+    pub cell: I,
+    pub frac: V,
+}
+
+pub type Lattice3 = Lattice<Vec3, IVec3>;
+pub type Lattice2 = Lattice<Vec2, IVec2>;
+
+/// Positions are split at anchors, multiples of 2^ANCHOR_BITS, so anchor / 2^ANCHOR_BITS is
+/// an exact integer.
+pub const ANCHOR_BITS: u32 = 10;
+
+/// `x · f` for an integer `x` as a lattice cell and a fraction in [0, 1), the twin of `scaled`
+/// in noise.wgsl. x = anchor + l with the anchor the nearest multiple of 1024; anchor · f is
+/// summed from three products that are each exact in f32 (f · 1024 cut into 8-bit pieces, times
+/// an integer of at most 15 bits), l · f is as exact as at the origin. Within 512 of the origin
+/// the anchor is 0 and the sum is just l · f. The cell wraps like the hash does.
+pub fn scaled_int(x: i32, f: f32) -> (i32, f32) {
+    let half = 1 << (ANCHOR_BITS - 1);
+    let anchor = (x + half) & !((1 << ANCHOR_BITS) - 1);
+    let l = (x - anchor) as f32;
+    if anchor == 0 {
+        let t = l * f;
+        let c = t.floor();
+        return (c as i32, t - c);
+    }
+    let n = (anchor >> ANCHOR_BITS) as f32;
+    let g = f * (1 << ANCHOR_BITS) as f32;
+    let g1 = f32::from_bits(g.to_bits() & 0xffff_0000);
+    let rest = g - g1;
+    let g2 = f32::from_bits(rest.to_bits() & 0xffff_0000);
+    let g3 = rest - g2;
+    let (mut cell, mut frac) = (0i32, 0.0f32);
+    for t in [n * g1, n * g2, n * g3, l * f] {
+        let c = t.floor();
+        cell = cell.wrapping_add(c as i32);
+        frac += t - c;
+    }
+    let c = frac.floor();
+    (cell.wrapping_add(c as i32), frac - c)
+}
+
+/// `x · f` split as [`scaled_int`] does, for any `x` (its fraction is added after: an integer
+/// `x` gives exactly what the GPU computes).
+pub fn scaled(x: f32, f: f32) -> (i32, f32) {
+    let i = x.floor();
+    let (cell, frac) = scaled_int(i as i32, f);
+    let frac = frac + (x - i) * f;
+    let c = frac.floor();
+    (cell.wrapping_add(c as i32), frac - c)
+}
+
+impl Lattice3 {
+    /// The noise input `p · f`.
+    pub fn of(p: Vec3, f: f32) -> Self {
+        let [(x, fx), (y, fy), (z, fz)] = [scaled(p.x, f), scaled(p.y, f), scaled(p.z, f)];
+        Self { cell: IVec3::new(x, y, z), frac: Vec3::new(fx, fy, fz) }
+    }
+
+    /// Moved by `offset` (small), the fraction kept in [0, 1).
+    pub fn shifted(self, offset: Vec3) -> Self {
+        let s = self.frac + offset;
+        let c = s.floor();
+        Self { cell: self.cell + IVec3::new(c.x as i32, c.y as i32, c.z as i32), frac: s - c }
+    }
+}
+
+impl Lattice2 {
+    pub fn of(p: Vec2, f: f32) -> Self {
+        let [(x, fx), (y, fy)] = [scaled(p.x, f), scaled(p.y, f)];
+        Self { cell: IVec2::new(x, y), frac: Vec2::new(fx, fy) }
+    }
+
+    pub fn shifted(self, offset: Vec2) -> Self {
+        let s = self.frac + offset;
+        let c = s.floor();
+        Self { cell: self.cell + IVec2::new(c.x as i32, c.y as i32), frac: s - c }
+    }
+}
+
 /// 3D gradient noise in roughly [-1, 1].
-pub fn perlin3(p: Vec3, seed: u32) -> f32 {
-    let pf = p.floor();
-    let (ix, iy, iz) = (pf.x as i32, pf.y as i32, pf.z as i32);
-    let f = p - pf;
+pub fn perlin3(q: Lattice3, seed: u32) -> f32 {
+    let (i, f) = (q.cell, q.frac);
     let (u, v, w) = (fade(f.x), fade(f.y), fade(f.z));
-    let g = |dx: i32, dy: i32, dz: i32| grad3(hash3(ix + dx, iy + dy, iz + dz, seed), f.x - dx as f32, f.y - dy as f32, f.z - dz as f32);
+    let g = |dx: i32, dy: i32, dz: i32| {
+        grad3(
+            hash3(i.x.wrapping_add(dx), i.y.wrapping_add(dy), i.z.wrapping_add(dz), seed),
+            f.x - dx as f32,
+            f.y - dy as f32,
+            f.z - dz as f32,
+        )
+    };
     let x00 = lerp(g(0, 0, 0), g(1, 0, 0), u);
     let x10 = lerp(g(0, 1, 0), g(1, 1, 0), u);
     let x01 = lerp(g(0, 0, 1), g(1, 0, 1), u);
@@ -66,12 +155,10 @@ pub fn perlin3(p: Vec3, seed: u32) -> f32 {
 }
 
 /// 2D gradient noise in roughly [-1, 1].
-pub fn perlin2(p: Vec2, seed: u32) -> f32 {
-    let pf = p.floor();
-    let (ix, iy) = (pf.x as i32, pf.y as i32);
-    let f = p - pf;
+pub fn perlin2(q: Lattice2, seed: u32) -> f32 {
+    let (i, f) = (q.cell, q.frac);
     let (u, v) = (fade(f.x), fade(f.y));
-    let g = |dx: i32, dy: i32| grad2(hash3(ix + dx, iy + dy, 0, seed), f.x - dx as f32, f.y - dy as f32);
+    let g = |dx: i32, dy: i32| grad2(hash3(i.x.wrapping_add(dx), i.y.wrapping_add(dy), 0, seed), f.x - dx as f32, f.y - dy as f32);
     0.5 * lerp(lerp(g(0, 0), g(1, 0), u), lerp(g(0, 1), g(1, 1), u), v)
 }
 
@@ -80,22 +167,23 @@ fn octave_offset(o: u32) -> Vec3 {
     o as f32 * Vec3::new(17.13, 31.71, 5.37)
 }
 
-/// Fractal sum of `octaves` layers of 3D noise.
-pub fn fbm3(p: Vec3, octaves: u32, lacunarity: f32, gain: f32, seed: u32) -> f32 {
+/// Fractal sum of `octaves` layers of 3D noise at `p · frequency`, each octave's input split
+/// exactly (see [`Lattice`]).
+pub fn fbm3(p: Vec3, frequency: f32, octaves: u32, lacunarity: f32, gain: f32, seed: u32) -> f32 {
     let (mut sum, mut amp, mut freq) = (0.0, 1.0, 1.0);
     for o in 0..octaves {
-        sum += amp * perlin3(p * freq + octave_offset(o), seed.wrapping_add(o));
+        sum += amp * perlin3(Lattice3::of(p, frequency * freq).shifted(octave_offset(o)), seed.wrapping_add(o));
         freq *= lacunarity;
         amp *= gain;
     }
     sum
 }
 
-/// Fractal sum of `octaves` layers of 2D noise.
-pub fn fbm2(p: Vec2, octaves: u32, lacunarity: f32, gain: f32, seed: u32) -> f32 {
+/// Fractal sum of `octaves` layers of 2D noise at `p · frequency`.
+pub fn fbm2(p: Vec2, frequency: f32, octaves: u32, lacunarity: f32, gain: f32, seed: u32) -> f32 {
     let (mut sum, mut amp, mut freq) = (0.0, 1.0, 1.0);
     for o in 0..octaves {
-        sum += amp * perlin2(p * freq + octave_offset(o).truncate(), seed.wrapping_add(o));
+        sum += amp * perlin2(Lattice2::of(p, frequency * freq).shifted(octave_offset(o).truncate()), seed.wrapping_add(o));
         freq *= lacunarity;
         amp *= gain;
     }
@@ -106,21 +194,47 @@ pub fn fbm2(p: Vec2, octaves: u32, lacunarity: f32, gain: f32, seed: u32) -> f32
 mod tests {
     use super::*;
 
+    fn at(p: Vec3) -> Lattice3 {
+        Lattice3::of(p, 1.0)
+    }
+
     #[test]
     fn noise_is_zero_on_the_lattice_and_bounded_between() {
-        assert_eq!(perlin3(Vec3::new(3.0, -7.0, 11.0), 1), 0.0);
+        assert_eq!(perlin3(at(Vec3::new(3.0, -7.0, 11.0)), 1), 0.0);
         let mut max = 0.0f32;
         for i in 0..5000 {
             let p = Vec3::new(i as f32 * 0.173, i as f32 * 0.057, i as f32 * -0.311);
-            max = max.max(perlin3(p, 9).abs()).max(perlin2(p.truncate(), 9).abs());
+            max = max.max(perlin3(at(p), 9).abs()).max(perlin2(Lattice2::of(p.truncate(), 1.0), 9).abs());
         }
         assert!(max > 0.3 && max <= 1.5, "noise amplitude {max}");
     }
 
     #[test]
     fn seeds_give_different_fields() {
-        let p = Vec3::new(0.4, 1.7, -2.2);
+        let p = at(Vec3::new(0.4, 1.7, -2.2));
         assert_ne!(perlin3(p, 1), perlin3(p, 2));
         assert_eq!(perlin3(p, 5), perlin3(p, 5));
+    }
+
+    #[test]
+    fn a_scaled_position_is_exact_however_far_it_is() {
+        // Against f64, which holds x · f exactly enough at these sizes.
+        for f in [0.0123f32, 0.05, 0.37, 1.6, 6.4] {
+            for x in [0, 1, -1, 511, 512, -512, -513, 1023, 1024, -1025, 123_457, -999_999, 9_999_999, -10_000_000] {
+                let (cell, frac) = scaled_int(x, f);
+                let exact = f64::from(x) * f64::from(f);
+                let error = (f64::from(cell) + f64::from(frac) - exact).abs();
+                assert!((0.0..1.0).contains(&frac), "{x} · {f}: fraction {frac}");
+                // Near the origin the error is l · f's rounding; far away it is no larger.
+                assert!(error <= 512.0 * f64::from(f) * 1.2e-7 + 5e-7, "{x} · {f}: off by {error}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_fractional_position_splits_like_its_integer_part_plus_the_rest() {
+        assert_eq!(scaled(-4096.0, 0.05), scaled_int(-4096, 0.05));
+        let (cell, frac) = scaled(2.5, 0.5);
+        assert_eq!((cell, frac), (1, 0.25));
     }
 }

@@ -1,7 +1,7 @@
 //! Density: the terrain parameters, the analytic presets, and the CPU reference of
 //! `shaders/density.wgsl`. Positive density is solid, negative is air, the surface is zero.
 
-use super::noise::{fbm2, fbm3, perlin3};
+use super::noise::{Lattice3, fbm2, fbm3, perlin3};
 use crate::material::{Material, with_material};
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, WORLD_LIMIT, sample_index};
 use glam::{IVec3, Vec2, Vec3};
@@ -227,7 +227,7 @@ impl DensityParams {
         if self.kind() != DensityKind::Terrain {
             return 0.0;
         }
-        let h = fbm2(Vec2::new(x, z) * self.height_frequency, self.height_octaves, self.lacunarity, self.gain, self.seed ^ HEIGHT_SEED);
+        let h = fbm2(Vec2::new(x, z), self.height_frequency, self.height_octaves, self.lacunarity, self.gain, self.seed ^ HEIGHT_SEED);
         let lift = h.max(0.0);
         self.surface_level + self.height_amplitude * (h + self.mountains * lift * lift)
     }
@@ -257,7 +257,7 @@ impl DensityParams {
         let mut d = height - p.y;
         // Far above or below the surface the detail cannot change the sign: skip it.
         if d.abs() <= self.detail_reach {
-            d += self.detail_amplitude * fbm3(p * self.frequency, self.octaves, self.lacunarity, self.gain, self.seed);
+            d += self.detail_amplitude * fbm3(p, self.frequency, self.octaves, self.lacunarity, self.gain, self.seed);
         }
         if self.cave_amount > 0.0 {
             // Caves fade out towards the heightmap surface, so they only rarely break through.
@@ -265,7 +265,7 @@ impl DensityParams {
             let deepest = -0.07 * self.cave_amount / self.cave_frequency;
             // The tunnel term is never below `deepest`: where `d` is lower it cannot win the min.
             if d > deepest + roof {
-                let q = p * self.cave_frequency;
+                let q = Lattice3::of(p, self.cave_frequency);
                 let a = perlin3(q, self.seed ^ CAVE_SEED_A);
                 let b = perlin3(q, self.seed ^ CAVE_SEED_B);
                 let tunnel = ((a * a + b * b).sqrt() - 0.07 * self.cave_amount) / self.cave_frequency;
@@ -421,10 +421,11 @@ struct Rule {
 fn rule(kind: DensityKind, key: &str) -> Option<Rule> {
     let r = |field, ok: fn(f64) -> bool, reason| Some(Rule { field, ok, reason });
     const OCTAVES: &str = "expected a whole number of octaves from 1 to 12";
+    const _: () = assert!(MAX_OCTAVES == 12, "the message above says 12");
     const FREQUENCY: &str = "expected a frequency above 0 and at most 1 (cycles per voxel)";
     const SIZE: &str = "expected a size above 0";
     const COORD: &str = "expected a coordinate within ±10000000";
-    let octaves = |v: f64| v.fract() == 0.0 && (1.0..=12.0).contains(&v);
+    let octaves = |v: f64| v.fract() == 0.0 && (1.0..=f64::from(MAX_OCTAVES)).contains(&v);
     let frequency = |v: f64| v > 0.0 && v <= 1.0;
     let positive = |v: f64| v > 0.0 && v <= f64::from(f32::MAX);
     let coord = |v: f64| v.abs() <= WORLD_LIMIT;
@@ -459,6 +460,9 @@ pub const DETAIL_MARGIN: f32 = 8.0;
 
 /// Depth below the heightmap surface where caves start to close up.
 pub const CAVE_ROOF: f32 = 12.0;
+
+/// The most octaves a fractal sum may have (the GPU keeps a column's splits for each).
+pub const MAX_OCTAVES: u32 = 12;
 
 /// Seeds mixed into the terrain seed for the heightmap and the two cave fields (shared with WGSL).
 pub const HEIGHT_SEED: u32 = 0x6865_6967;
