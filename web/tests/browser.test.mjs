@@ -51,7 +51,7 @@ test('the page renders the terrain on WebGPU under a strict CSP with no console 
   }
 });
 
-test('flying never freezes and the world follows the camera', { timeout: 240_000 }, async () => {
+test('flying never freezes and the world follows the camera', { timeout: 240_000 }, async (t) => {
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, `${base}?radius=3`);
@@ -68,13 +68,18 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
     // move, so at the normal speed a slow machine would not cross the chunk borders in 8 s.
     await page.keyboard.down('Shift');
     await page.keyboard.down('w');
-    let last = await frames();
-    for (let i = 0; i < 16; i++) {
-      await page.waitForTimeout(500);
+    // Eight seconds of flight, looking every quarter second: no frame may take a second (a
+    // frame blocked on the GPU or a readback would take many), on software WebGPU whose
+    // frames here take a few hundred milliseconds.
+    let [last, since, longest] = [await frames(), Date.now(), 0];
+    for (let i = 0; i < 32; i++) {
+      await page.waitForTimeout(250);
       const now = await frames();
-      assert.ok(now > last, `frames keep coming while flying (${last} then ${now} half a second later)`);
-      last = now;
+      if (now > last) [last, since] = [now, Date.now()];
+      longest = Math.max(longest, Date.now() - since);
+      assert.ok(longest < 1000, `frames keep coming while flying (none for ${longest} ms after frame ${last})`);
     }
+    t.diagnostic(`longest wait for a frame while flying: ${longest} ms`);
     await page.keyboard.up('w');
     await page.keyboard.up('Shift');
     const end = await position();
