@@ -89,13 +89,13 @@ fn density_at(ip: vec3<i32>, height: f32) -> f32 {
 
 @compute @workgroup_size(DENSITY_WORKGROUP)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let index = gid.x;
-    if index >= CHUNK_SAMPLES * CHUNK_SAMPLES {
+    let column = gid.x;
+    if column >= CHUNK_SAMPLES * CHUNK_SAMPLES {
         return;
     }
     let chunk = gid.y;
-    let x = index % CHUNK_SAMPLES;
-    let z = index / CHUNK_SAMPLES;
+    let x = column % CHUNK_SAMPLES;
+    let z = column / CHUNK_SAMPLES;
     let base = jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + vec3<i32>(vec3<u32>(x, 0u, z));
     var height = 0.0;
     if params.kind == DENSITY_TERRAIN {

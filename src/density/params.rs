@@ -461,7 +461,7 @@ pub const DETAIL_MARGIN: f32 = 8.0;
 /// Depth below the heightmap surface where caves start to close up.
 pub const CAVE_ROOF: f32 = 12.0;
 
-/// The most octaves a fractal sum may have (the GPU keeps a column's splits for each).
+/// The most octaves a fractal sum may have.
 pub const MAX_OCTAVES: u32 = 12;
 
 /// Seeds mixed into the terrain seed for the heightmap and the two cave fields (shared with WGSL).

@@ -6,7 +6,7 @@
 
 use crate::density::gpu::DENSITY_WORKGROUP;
 use crate::density::noise::ANCHOR_BITS;
-use crate::density::params::{CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED, MAX_OCTAVES};
+use crate::density::params::{CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED};
 use crate::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
 use crate::material::textures::TEXTURE_VOXELS;
 use crate::material::{MATERIAL_BITS, Material};
@@ -61,7 +61,6 @@ pub fn prelude() -> String {
     u("HEIGHT_SEED", HEIGHT_SEED);
     u("CAVE_SEED_A", CAVE_SEED_A);
     u("CAVE_SEED_B", CAVE_SEED_B);
-    u("MAX_OCTAVES", MAX_OCTAVES);
     u("ANCHOR_BITS", ANCHOR_BITS);
     for kind in DensityKind::ALL {
         u(&format!("DENSITY_{}", kind.name().to_uppercase()), kind as u32);

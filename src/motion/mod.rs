@@ -135,17 +135,16 @@ impl Controller {
         let dir = camera.forward() * m.z + camera.right() * m.x + Vec3::Y * m.y;
         let speed = self.fly_speed * if input.fast { 4.0 } else { 1.0 };
         camera.position += (dir.normalize_or_zero() * speed * dt).as_dvec3();
-        let level = Vec3::new(camera.forward().x, 0.0, camera.forward().z).normalize_or_zero();
-        camera.position += ((camera.right() * input.glide.x - level * input.glide.y) * 0.01 * self.fly_speed).as_dvec3();
+        camera.position += glide_move(camera, input.glide, self.fly_speed).as_dvec3();
     }
 
     fn walk(&mut self, camera: &mut Camera, input: &MotionInput, dt: f64, probe: &mut impl DensityProbe) {
         let feet = camera.position - DVec3::Y * EYE_HEIGHT;
-        let level = Vec3::new(camera.forward().x, 0.0, camera.forward().z).normalize_or_zero();
+        let level = level_forward(camera);
         let wish = (camera.right() * input.movement.x + level * input.movement.z).clamp_length_max(1.0).as_dvec3()
             * WALK_SPEED
             * if input.fast { RUN_FACTOR } else { 1.0 };
-        let glide = (camera.right() * input.glide.x - level * input.glide.y).as_dvec3() * 0.01 * WALK_SPEED;
+        let glide = glide_move(camera, input.glide, WALK_SPEED as f32).as_dvec3();
         let before = (self.velocity, self.grounded);
         match self.walk_from(feet, wish, glide, input.jump, dt, probe) {
             Some(feet) => {
@@ -234,6 +233,16 @@ impl Controller {
         }
         Some(end)
     }
+}
+
+/// The view's forward direction on the level.
+fn level_forward(camera: &Camera) -> Vec3 {
+    Vec3::new(camera.forward().x, 0.0, camera.forward().z).normalize_or_zero()
+}
+
+/// A two-finger glide (pixels, up is forward) as a move on the level, at `speed`.
+fn glide_move(camera: &Camera, glide: Vec2, speed: f32) -> Vec3 {
+    (camera.right() * glide.x - level_forward(camera) * glide.y) * 0.01 * speed
 }
 
 /// What the body touched in one resolution: walkable ground under it, and anything else.
