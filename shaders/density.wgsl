@@ -1,7 +1,7 @@
 // Density pass: one invocation per column of samples of every chunk in the batch (apron
 // included), so the 2D heightmap is evaluated once per column; chunk i writes the density slot
 // its job names (coord.w): a batch's own buffer, or the editor's density cache. The GPU twin of
-// DensityParams::fill_chunk in src/density/params.rs. Positive is solid.
+// DensityParams::fill_chunk in src/density/params.rs, at the job's level. Positive is solid.
 
 struct DensityParams {
     kind: u32,
@@ -96,14 +96,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let chunk = gid.y;
     let x = column % CHUNK_SAMPLES;
     let z = column / CHUNK_SAMPLES;
-    let base = jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + vec3<i32>(vec3<u32>(x, 0u, z));
+    // Level L samples every 2^L voxels: the same density at the same points at every level.
+    let spacing = 1 << job_level(jobs[chunk]);
+    let base = (jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + vec3<i32>(vec3<u32>(x, 0u, z))) * spacing;
     var height = 0.0;
     if params.kind == DENSITY_TERRAIN {
         height = column_height(base.xz);
     }
     let first = u32(jobs[chunk].coord.w) * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
     for (var y = 0u; y < CHUNK_SAMPLES; y++) {
-        let p = base + vec3<i32>(0, i32(y), 0);
+        let p = base + vec3<i32>(0, i32(y) * spacing, 0);
         // Generated samples carry no painted material.
         density[first + CHUNK_SAMPLES * y] = with_material(density_at(p, height), MATERIAL_AUTO);
     }

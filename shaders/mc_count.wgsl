@@ -6,6 +6,7 @@
 
 @group(0) @binding(2) var<storage, read_write> point_info: array<u32>;
 @group(0) @binding(3) var<storage, read_write> block_sums: array<vec4<u32>>;
+@group(0) @binding(4) var<storage, read> jobs: array<ChunkJob>;
 
 const ITEMS: u32 = SCAN_BLOCK / SCAN_THREADS;
 
@@ -15,6 +16,7 @@ var<workgroup> scan: array<vec4<u32>, SCAN_THREADS>;
 @compute @workgroup_size(SCAN_THREADS)
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let chunk = wid.y;
+    seams = job_seams(jobs[chunk]);
     let t = lid.x;
     // Each invocation owns a run of consecutive points, so its part of the scan is a plain sum.
     let first = wid.x * SCAN_BLOCK + t * ITEMS;

@@ -50,20 +50,25 @@ fn derivatives(chunk: u32, p: vec3<i32>) -> vec4<f32> {
     return vec4<f32>((x1 - x0) * 0.5, (y1 - y0) * 0.5, (z1 - z0) * 0.5, sum - 6.0 * sample_at(chunk, p));
 }
 
-fn edge_vertex(chunk: u32, p: vec3<i32>, axis: u32) -> MeshVertex {
+// spacing: voxels per cell, so that the occlusion sees the curvature in voxels at every level.
+fn edge_vertex(chunk: u32, p: vec3<i32>, axis: u32, spacing: f32) -> MeshVertex {
     let q = p + axis_unit(axis);
     let d0 = sample_at(chunk, p);
     let d1 = sample_at(chunk, q);
-    let t = d0 / (d0 - d1);
-    var pos = vec3<f32>(p);
-    pos[axis] += t;
-    let g0 = derivatives(chunk, p);
-    let g = g0 + (derivatives(chunk, q) - g0) * t;
+    // In steps of 1/VERTEX_STEPS, so that the position is exact in every level's local frame:
+    // a seam vertex then lands on the same bits as the coarser neighbour's.
+    let t = floor(d0 / (d0 - d1) * VERTEX_STEPS + 0.5) / VERTEX_STEPS;
+    // On a seam both ends may have folded onto the coarser lattice.
+    let a = seam_point(p);
+    let b = seam_point(q);
+    let pos = vec3<f32>(a) + t * vec3<f32>(b - a);
+    let g0 = derivatives(chunk, a);
+    let g = g0 + (derivatives(chunk, b) - g0) * t;
     let len = length(g.xyz);
     let n = select(vec3<f32>(0.0, 1.0, 0.0), -g.xyz / len, len > 0.0);
     // The fourth byte: the solid end's material, and the occlusion from the curvature.
     let material = material_of(select(d1, d0, is_solid(d0)));
-    let occlusion = clamp(0.5 + OCCLUSION_SCALE * g.w / max(len, 1e-3), 0.0, 1.0);
+    let occlusion = clamp(0.5 + OCCLUSION_SCALE * (g.w / spacing) / max(len, 1e-3), 0.0, 1.0);
     let fourth = material | (u32(round(occlusion * f32(OCCLUSION_LEVELS))) << MATERIAL_BITS);
     return MeshVertex(pos.x, pos.y, pos.z, (pack4x8snorm(vec4<f32>(n, 0.0)) & 0xffffffu) | (fourth << 24u));
 }
@@ -78,7 +83,7 @@ fn emit_point(chunk: u32, i: u32, job: ChunkJob) {
     var v = job.vertex_base + first_vertex(chunk, i, packed);
     for (var axis = 0u; axis < 3u; axis++) {
         if ((mask >> axis) & 1u) == 1u {
-            vertices[v] = edge_vertex(chunk, p, axis);
+            vertices[v] = edge_vertex(chunk, p, axis, f32(1u << job_level(job)));
             v++;
         }
     }
@@ -98,7 +103,8 @@ fn emit_point(chunk: u32, i: u32, job: ChunkJob) {
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let chunk = wid.y;
     let job = jobs[chunk];
-    if job.flags == 0u {
+    seams = job_seams(job);
+    if !job_placed(job) {
         return; // no triangles: nothing placed, nothing drawn
     }
     let block = block_sum(chunk, wid.x);

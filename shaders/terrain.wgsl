@@ -8,7 +8,7 @@
 struct ChunkDraw {
     // xyz: the chunk origin relative to the camera; w: the chunk origin's world height.
     origin: vec4<f32>,
-    // The chunk origin wrapped to the surface-detail period (xyz).
+    // The chunk origin wrapped to the surface-detail period (xyz); voxels per cell at its level (w).
     wrapped: vec4<f32>,
 }
 
@@ -30,7 +30,8 @@ struct TerrainOut {
 }
 
 @vertex
-fn vs_main(@location(0) position: vec3<f32>, @location(1) packed: u32) -> TerrainOut {
+fn vs_main(@location(0) local: vec3<f32>, @location(1) packed: u32) -> TerrainOut {
+    let position = local * chunk.wrapped.w;
     let relative = chunk.origin.xyz + position;
     let fourth = packed >> 24u;
     let material = fourth & ((1u << MATERIAL_BITS) - 1u);

@@ -22,7 +22,6 @@ use crate::save::{SaveContext, Snapshot, WorldRequest, WorldStorage, format};
 use crate::scene::{Scene, SceneOptions};
 use crate::ui::generation::GenerationRequest;
 use crate::ui::{self, Controls, Settings, Status};
-use crate::world::chunk::CHUNK_CELLS;
 use eframe::egui;
 use glam::{Vec2, Vec3};
 
@@ -274,7 +273,7 @@ impl StrataApp {
     /// The query string of a link that reproduces this view (see [`crate::options::view_query`]).
     pub fn view_query(&self) -> String {
         let stored = self.storage.status(&self.scene.world).id;
-        crate::options::view_query(self.scene.world.params(), &self.scene.camera, self.scene.world.layout.radius, stored.as_deref())
+        crate::options::view_query(self.scene.world.params(), &self.scene.camera, self.scene.world.layout, stored.as_deref())
     }
 
     /// Acts on the host's commands, and answers those whose work has finished.
@@ -609,7 +608,7 @@ impl eframe::App for StrataApp {
         self.regenerate();
         self.keep(ui);
         let world = &self.scene.world;
-        let reach = (world.layout.radius as f32 + 0.5) * CHUNK_CELLS as f32;
+        let reach = world.reach();
         self.controls.view.apply(&mut self.scene.renderer.look, reach, world.params().kind() == DensityKind::Terrain);
         self.scene.renderer.look.time = ui.input(|i| i.time) as f32;
         self.scene.renderer.look.textured = self.resolution.textured();

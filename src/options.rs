@@ -8,7 +8,7 @@ use crate::render::scale::RenderScale;
 use crate::scene::{SceneOptions, start_camera};
 use crate::world::GpuMemory;
 use crate::world::chunk::WORLD_LIMIT;
-use crate::world::ring::RingLayout;
+use crate::world::ring::{MAX_COARSE_LEVELS, RingLayout};
 use glam::DVec3;
 
 /// The view radius a host may ask for, in chunks.
@@ -55,6 +55,15 @@ fn radius_rule() -> String {
     format!("expected 0 to {RADIUS_LIMIT} chunks")
 }
 
+/// Levels of detail around the full-detail box, each twice as coarse and twice as far.
+pub fn levels(text: &str) -> Result<u32, String> {
+    text.trim()
+        .parse::<u32>()
+        .ok()
+        .filter(|l| *l <= MAX_COARSE_LEVELS)
+        .ok_or_else(|| format!("expected 0 to {MAX_COARSE_LEVELS} coarse levels"))
+}
+
 pub fn seed(text: &str) -> Result<u32, String> {
     crate::density::params::parse_seed(text).map_err(String::from)
 }
@@ -83,6 +92,8 @@ pub struct HostOptions {
     /// A density spec (see [`DensityParams::parse`]).
     pub density: String,
     pub radius: i32,
+    /// Coarse levels of detail around the full-detail radius.
+    pub levels: u32,
     pub position: Option<DVec3>,
     /// Yaw and pitch in radians.
     pub look: Option<(f32, f32)>,
@@ -101,6 +112,7 @@ impl Default for HostOptions {
             seed: 7,
             density: "terrain".into(),
             radius: RingLayout::default().radius,
+            levels: RingLayout::default().coarse_levels,
             position: None,
             look: None,
             keep: Keep::Host,
@@ -114,7 +126,8 @@ impl Default for HostOptions {
 
 impl HostOptions {
     /// Every key a host may give.
-    pub const KEYS: [&str; 10] = ["seed", "density", "radius", "position", "look", "storage", "panel", "render-scale", "memory", "world"];
+    pub const KEYS: [&str; 11] =
+        ["seed", "density", "radius", "levels", "position", "look", "storage", "panel", "render-scale", "memory", "world"];
 
     /// Sets `key` from text; `Err` says what the value should have been.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
@@ -125,6 +138,7 @@ impl HostOptions {
                 self.density = value.trim().to_string();
             }
             "radius" => self.radius = radius(value)?,
+            "levels" => self.levels = levels(value)?,
             "position" => self.position = Some(position(value)?),
             "look" => self.look = Some(look(value)?),
             "storage" => {
@@ -163,8 +177,13 @@ impl HostOptions {
         let mut pairs: Vec<(&str, &str)> = pairs.into_iter().collect();
         // The seed first: a density spec is checked against it.
         pairs.sort_by_key(|(k, _)| *k != "seed");
-        for (key, value) in pairs {
+        for (key, value) in pairs.iter().copied() {
             options.set(key, value).map_err(|why| format!("{} is not valid: {why}", subject(key, value)))?;
+        }
+        if let Err(why) = options.layout().check() {
+            let given = |k: &str| pairs.iter().find(|(key, _)| *key == k).map(|&(k, v)| subject(k, v));
+            let what = given("radius").or_else(|| given("levels")).unwrap_or_else(|| "the default view".into());
+            return Err(format!("{what} is not valid: {why}"));
         }
         Ok(options)
     }
@@ -177,9 +196,13 @@ impl HostOptions {
     /// The scene they describe.
     pub fn scene(&self) -> SceneOptions {
         let density = self.params();
-        let layout = RingLayout { radius: self.radius, ..RingLayout::default() };
         let camera = (self.position.is_some() || self.look.is_some()).then(|| self.camera(&density));
-        SceneOptions { density, layout, camera, world: None, memory: self.memory }
+        SceneOptions { density, layout: self.layout(), camera, world: None, memory: self.memory }
+    }
+
+    /// The resident boxes these options ask for.
+    pub fn layout(&self) -> RingLayout {
+        RingLayout { radius: self.radius, coarse_levels: self.levels, ..RingLayout::default() }
     }
 
     fn camera(&self, density: &DensityParams) -> Camera {
@@ -198,18 +221,20 @@ impl HostOptions {
 /// the view radius and, for a world stored in this browser, its id (the edits come with it
 /// there; elsewhere the link still shows the same generation). Angles in tenths of degrees,
 /// positions in tenths of voxels.
-pub fn view_query(params: &DensityParams, camera: &Camera, radius: i32, world: Option<&str>) -> String {
+pub fn view_query(params: &DensityParams, camera: &Camera, layout: RingLayout, world: Option<&str>) -> String {
     let p = camera.position;
     let spec = params.spec().replace('=', "%3D").replace(',', "%2C").replace(':', "%3A");
     let world = world.map(|id| format!("&world={id}")).unwrap_or_default();
     format!(
-        "seed={}&density={spec}&position={:.1}%2C{:.1}%2C{:.1}&look={:.1}%2C{:.1}&radius={radius}{world}",
+        "seed={}&density={spec}&position={:.1}%2C{:.1}%2C{:.1}&look={:.1}%2C{:.1}&radius={}&levels={}{world}",
         params.seed,
         p.x,
         p.y,
         p.z,
         camera.yaw.to_degrees().rem_euclid(360.0),
         camera.pitch.to_degrees(),
+        layout.radius,
+        layout.coarse_levels,
     )
 }
 
@@ -230,10 +255,11 @@ mod tests {
     fn a_view_link_reproduces_the_view() {
         let params = DensityParams::parse("terrain:caves=0", 42).expect("valid");
         let camera = Camera { position: DVec3::new(120.25, 64.0, -3000.5), yaw: 1.2, pitch: -0.3, ..Camera::default() };
-        let options = url(&view_query(&params, &camera, 5, Some("w1765"))).expect("its own link parses");
+        let layout = RingLayout { radius: 5, coarse_levels: 3, ..RingLayout::default() };
+        let options = url(&view_query(&params, &camera, layout, Some("w1765"))).expect("its own link parses");
         assert_eq!(options.world.as_deref(), Some("w1765"));
         assert_eq!(options.params(), params);
-        assert_eq!(options.radius, 5);
+        assert_eq!(options.layout(), layout);
         let scene = options.scene();
         let back = scene.camera.expect("a camera");
         assert!((back.position - camera.position).length() < 0.06, "within a tenth of a voxel: {:?}", back.position);
@@ -245,6 +271,9 @@ mod tests {
         let cases = [
             ("seed=-1", "URL parameter `seed=-1` is not valid: expected a whole number"),
             ("radius=40", "expected 0 to 16 chunks"),
+            ("levels=13", "URL parameter `levels=13` is not valid: expected 0 to 12 coarse levels"),
+            ("radius=2", "URL parameter `radius=2` is not valid: levels of detail need a radius of at least 3"),
+            ("radius=2&levels=1", "URL parameter `radius=2` is not valid: levels of detail need a radius of at least 3"),
             ("position=1,2", "expected three numbers `x,y,z` within ±10000000"),
             ("position=0,0,1e9", "within ±10000000"),
             ("look=10,95", "the pitch must be within ±89 degrees"),
@@ -264,5 +293,7 @@ mod tests {
         let ok = url("density=sphere:radius=20&seed=3&render-scale=0.5&panel=false&storage=browser&memory=small").expect("valid");
         assert_eq!((ok.seed, ok.render_scale, ok.panel, ok.keep), (3, RenderScale::Fixed(0.5), false, Keep::Browser));
         assert_eq!(ok.scene().memory, GpuMemory::Small);
+        // A small full-detail box is fine without coarse levels.
+        assert_eq!(url("radius=1&levels=0").map(|o| o.layout().slot_count()), Ok(3 * 3 * 7));
     }
 }

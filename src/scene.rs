@@ -6,7 +6,6 @@ use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
 use crate::save::format::WorldFile;
-use crate::world::chunk::CHUNK_CELLS;
 use crate::world::ring::RingLayout;
 use crate::world::{GpuMemory, World};
 use glam::DVec3;
@@ -52,8 +51,7 @@ impl Scene {
         }
         let mut renderer = Renderer::new(gpu);
         // Fog hides the edge of the resident world: it is thick by the nearest edge.
-        let edge = (options.layout.radius as f32 + 0.5) * CHUNK_CELLS as f32;
-        renderer.look.fog_end = edge.max(48.0);
+        renderer.look.fog_end = world.reach().max(48.0);
         renderer.look.fog_start = renderer.look.fog_end * 0.4;
         // The shapes of the other presets float in the air: a sea is the terrain's alone.
         if world.params().kind() != DensityKind::Terrain {

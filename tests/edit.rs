@@ -22,7 +22,7 @@ use strata::world::World;
 use strata::world::chunk::{CHUNK_CELLS, ChunkCoord, WORLD_LIMIT, sample_index};
 use strata::world::ring::RingLayout;
 
-const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
+const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1, coarse_levels: 0 };
 
 /// A dab of `mode` (paint lays down rock).
 fn dab(mode: BrushMode, shape: BrushShape, centre: DVec3, radius: f32, amount: f32) -> Dab {
@@ -388,7 +388,7 @@ fn random_strokes_between_random_far_flights_never_lose_an_edit() {
 fn picking_finds_the_surface_under_the_cursor() {
     let gpu = common::gpu();
     let params = DensityParams::terrain(7);
-    let layout = RingLayout { radius: 3, below: 2, above: 1 };
+    let layout = RingLayout { radius: 3, below: 2, above: 1, coarse_levels: 0 };
     let mut scene = Scene::new(&gpu, &SceneOptions { density: params, layout, ..SceneOptions::default() });
     scene.camera.pitch = -0.9;
     scene.world.build_all(&gpu, scene.camera.position).expect("the world builds");
@@ -458,7 +458,7 @@ fn bad_dabs_are_refused_in_one_sentence_and_change_nothing() {
 fn a_dab_above_the_ring_is_kept_and_meshed_once_its_chunk_enters() {
     let gpu = common::gpu();
     let params = DensityParams::parse("plane:height=0.5", 1).expect("preset");
-    let layout = RingLayout { radius: 1, below: 1, above: 3 };
+    let layout = RingLayout { radius: 1, below: 1, above: 3, coarse_levels: 0 };
     let mut world = World::new(&gpu, params, layout);
     world.build_all(&gpu, DVec3::splat(16.0)).expect("the world builds");
     // A solid ball in the sky, in chunk (0, 4, 0): above the ring's top row (3).
@@ -467,11 +467,11 @@ fn a_dab_above_the_ring_is_kept_and_meshed_once_its_chunk_enters() {
     assert_eq!(ball.chunks(), vec![sky]);
     world.dab(&gpu, &ball).expect("dab applies");
     world.build_all(&gpu, DVec3::splat(16.0)).expect("settles");
-    assert!(world.built().all(|c| c.coord != sky), "the chunk is not in the ring yet");
+    assert!(world.built().all(|c| c.key.coord != sky), "the chunk is not in the ring yet");
     assert!(world.edits.has_edits(sky));
     // Fly up: the ring keeps the ground and now reaches the ball, which was never generated sky.
     world.build_all(&gpu, DVec3::new(16.0, 150.0, 16.0)).expect("flies up");
-    let shown = world.meshes().find(|c| c.coord == sky).map(|c| c.triangles());
+    let shown = world.meshes().find(|c| c.key.coord == sky).map(|c| c.triangles());
     assert!(shown.is_some_and(|t| t > 100), "the ball is meshed: {shown:?} triangles");
 }
 

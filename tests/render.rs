@@ -45,8 +45,11 @@ fn the_sky_has_its_gradient_from_horizon_to_zenith() {
     // High above the terrain, looking up: nothing but sky. An odd width exercises row padding.
     let camera = Camera { position: DVec3::new(0.0, 5000.0, 0.0), yaw: 2.5, pitch: 0.35, ..Camera::default() };
     let (w, h) = (161, 120);
-    let (scene, rgba) =
-        render(SceneOptions { layout: RingLayout { radius: 0, below: 0, above: 0 }, camera: Some(camera), ..Default::default() }, w, h);
+    let (scene, rgba) = render(
+        SceneOptions { layout: RingLayout { radius: 0, below: 0, above: 0, coarse_levels: 0 }, camera: Some(camera), ..Default::default() },
+        w,
+        h,
+    );
     let inverse = camera.view_proj(w as f32 / h as f32).inverse();
     let mut checked = 0;
     for (x, y) in [(80, 0), (80, 60), (10, 110), (150, 30), (80, 119)] {
@@ -98,8 +101,12 @@ fn a_frame_far_from_the_origin_matches_the_same_world_at_the_origin() {
     let frame = |offset: f64| {
         let density = strata::density::params::DensityParams::parse(&format!("sphere:radius=40,x={offset}"), 0).unwrap();
         let camera = Camera { position: DVec3::new(offset + 23.7, 31.3, 75.1), yaw: -0.3, pitch: -0.35, ..Camera::default() };
-        let options =
-            SceneOptions { density, layout: RingLayout { radius: 3, below: 2, above: 1 }, camera: Some(camera), ..SceneOptions::default() };
+        let options = SceneOptions {
+            density,
+            layout: RingLayout { radius: 3, below: 2, above: 1, coarse_levels: 0 },
+            camera: Some(camera),
+            ..SceneOptions::default()
+        };
         render(options, 256, 160).1
     };
     // A multiple of the surface-detail period (2048), so the two worlds are the same.
@@ -117,7 +124,7 @@ fn a_frame_far_from_the_origin_matches_the_same_world_at_the_origin() {
 fn chunks_beyond_the_fog_are_left_out_without_changing_the_frame() {
     // A low camera over the default terrain: the ring's corners lie wholly in the fog.
     let gpu = common::gpu();
-    let options = SceneOptions { layout: RingLayout { radius: 5, below: 1, above: 1 }, ..SceneOptions::default() };
+    let options = SceneOptions { layout: RingLayout { radius: 5, below: 1, above: 1, coarse_levels: 0 }, ..SceneOptions::default() };
     let mut scene = Scene::new(&gpu, &options);
     scene.camera.pitch = -0.05;
     let culled = scene.render_headless(&gpu, 320, 180).expect("frame renders");

@@ -21,7 +21,7 @@ use strata::world::World;
 use strata::world::chunk::ChunkCoord;
 use strata::world::ring::RingLayout;
 
-const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1 };
+const LAYOUT: RingLayout = RingLayout { radius: 1, below: 1, above: 1, coarse_levels: 0 };
 
 fn stroke(mode: BrushMode, centre: DVec3, radius: f32, steps: u32) -> ScriptedStroke {
     ScriptedStroke {
@@ -103,7 +103,7 @@ fn a_flush_puts_every_edit_in_the_store_and_keeps_the_chunks_resident() {
 fn a_saved_world_reopens_with_the_same_density_meshes_and_frame() {
     let gpu = common::gpu();
     let params = DensityParams::terrain(7);
-    let layout = RingLayout { radius: 2, below: 1, above: 1 };
+    let layout = RingLayout { radius: 2, below: 1, above: 1, coarse_levels: 0 };
     let mut scene = Scene::new(&gpu, &SceneOptions { density: params, layout, ..Default::default() });
     scene.camera.pitch = -0.6;
     let ground = surface(&params, scene.camera.position.x + 30.0, scene.camera.position.z - 40.0);

@@ -29,7 +29,7 @@ fn a_walker_waits_for_the_ground_stands_on_it_and_falls_into_a_pit_dug_under_it(
     let params = DensityParams::terrain(7);
     let ground = f64::from(params.ground_level(40.0, -25.0).expect("ground"));
     let mut camera = Camera { position: DVec3::new(40.0, ground + 2.0 + EYE_HEIGHT, -25.0), ..Camera::default() };
-    let mut world = World::new(&gpu, params, RingLayout { radius: 1, below: 1, above: 1 });
+    let mut world = World::new(&gpu, params, RingLayout { radius: 1, below: 1, above: 1, coarse_levels: 0 });
     let mut motion = WorldMotion::new(24.0);
     motion.controller.set_mode(MotionMode::Walk);
 

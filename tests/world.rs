@@ -10,7 +10,7 @@ use strata::world::World;
 use strata::world::chunk::{CHUNK_CELLS, ChunkCoord};
 use strata::world::ring::RingLayout;
 
-const LAYOUT: RingLayout = RingLayout { radius: 2, below: 1, above: 1 };
+const LAYOUT: RingLayout = RingLayout { radius: 2, below: 1, above: 1, coarse_levels: 0 };
 
 fn centre_of(c: IVec3) -> DVec3 {
     (c.as_dvec3() + 0.5) * f64::from(CHUNK_CELLS)
@@ -71,7 +71,7 @@ fn high_above_the_ground_the_ring_keeps_the_ground_in_view() {
 #[test]
 fn sky_chunks_are_skipped_without_gpu_work_and_empty_chunks_hold_no_memory() {
     let gpu = common::gpu();
-    let layout = RingLayout { radius: 1, below: 1, above: 8 };
+    let layout = RingLayout { radius: 1, below: 1, above: 8, coarse_levels: 0 };
     let mut world = World::new(&gpu, DensityParams::terrain(4), layout);
     world.build_all(&gpu, centre_of(IVec3::ZERO)).unwrap();
     assert!(world.stats.skipped >= 9 * 3, "high rows are known to be air: {:?}", world.stats);
@@ -84,7 +84,7 @@ fn sky_chunks_are_skipped_without_gpu_work_and_empty_chunks_hold_no_memory() {
 #[test]
 fn a_far_teleport_refills_progressively_nearest_first() {
     let gpu = common::gpu();
-    let mut world = World::new(&gpu, DensityParams::terrain(4), RingLayout { radius: 3, below: 1, above: 1 });
+    let mut world = World::new(&gpu, DensityParams::terrain(4), RingLayout { radius: 3, below: 1, above: 1, coarse_levels: 0 });
     world.build_all(&gpu, centre_of(IVec3::ZERO)).unwrap();
     let target = IVec3::new(5000, 0, -3000);
     world.budget.chunks = 4;
@@ -94,7 +94,7 @@ fn a_far_teleport_refills_progressively_nearest_first() {
         updates += 1;
         world.update(&gpu, centre_of(target), Vec3::NEG_Z).unwrap();
         gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
-        let built: Vec<ChunkCoord> = world.meshes().map(|c| c.coord).filter(|c| (c.0 - target).abs().max_element() <= 3).collect();
+        let built: Vec<ChunkCoord> = world.meshes().map(|c| c.key.coord).filter(|c| (c.0 - target).abs().max_element() <= 3).collect();
         if !built.is_empty() && first_built.is_empty() {
             first_built = built;
         }
@@ -108,7 +108,7 @@ fn a_far_teleport_refills_progressively_nearest_first() {
     for c in &first_built {
         assert!((c.0 - target).abs().max_element() <= 1, "the first chunks built are next to the camera: {c:?}");
     }
-    assert!(world.built().all(|c| (c.coord.0 - target).abs().max_element() <= 3), "nothing from the old place is left");
+    assert!(world.built().all(|c| (c.key.coord.0 - target).abs().max_element() <= 3), "nothing from the old place is left");
 }
 
 #[test]

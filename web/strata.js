@@ -155,7 +155,8 @@ async function start(element, begin) {
 
 /**
  * Starts Strata inside `element`. Options (all optional): seed, density ("terrain",
- * "sphere:radius=20", …), radius (chunks, 0–16), position ([x, y, z]), look ([yaw, pitch] in
+ * "sphere:radius=20", …), radius (full-detail chunks, 0–16), levels (coarser levels of detail
+ * beyond them, 0–12; with any, the radius is 3 or more), position ([x, y, z]), look ([yaw, pitch] in
  * degrees), storage ("none", or "browser" to keep the world in this browser), panel (false
  * hides the side panel), "render-scale" ("auto" or 0.25–1), memory ("normal", about 100 MiB of
  * GPU memory, or "small", about 38 MiB). A bad option rejects with one sentence and sends an
@@ -170,7 +171,7 @@ export function mountPage(element) {
   return start(element, () => wasm.mountPage(element));
 }
 
-const ATTRIBUTES = ['seed', 'density', 'radius', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory'];
+const ATTRIBUTES = ['seed', 'density', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory'];
 
 /** `<strata-terrain>`: its attributes are `mount`'s options, reflected as properties. */
 export class StrataTerrain extends HTMLElement {

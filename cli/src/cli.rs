@@ -95,9 +95,12 @@ pub struct RenderArgs {
     /// Camera direction `yaw,pitch` in degrees.
     #[arg(long, allow_hyphen_values = true)]
     pub look: Option<String>,
-    /// Chunks rendered in each horizontal direction around the camera.
-    #[arg(long, default_value_t = 8)]
+    /// Full-detail chunks in each horizontal direction around the camera.
+    #[arg(long, default_value_t = RingLayout::default().radius)]
     pub radius: i32,
+    /// Coarser levels of detail beyond them, each twice as coarse and twice as far.
+    #[arg(long, default_value_t = RingLayout::default().coarse_levels)]
+    pub levels: u32,
     /// Sculpt first: a JSON list of strokes (see `src/edit/script.rs`).
     #[arg(long)]
     pub edits: Option<PathBuf>,
@@ -242,12 +245,13 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
         return Err(usage(format!("the image size {}x{} is not valid: width and height must be from 1 to {max}", args.width, args.height)));
     }
     radius(args.radius)?;
+    let layout = RingLayout { radius: args.radius, coarse_levels: args.levels, ..RingLayout::default() };
+    layout.check().map_err(|why| usage(format!("`--radius {} --levels {}` is not valid: {why}", args.radius, args.levels)))?;
     let file = args.world.as_deref().map(|p| world.open(p)).transpose()?;
     let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
     let saved = file.as_ref().map(|f| f.header.camera.camera());
     let camera = camera(&density, saved, args.at.as_deref(), args.look.as_deref())?;
     let strokes = args.edits.as_deref().map(strokes::load).transpose()?;
-    let layout = RingLayout { radius: args.radius, ..RingLayout::default() };
     let gpu = Gpu::headless(false)?;
     let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera), world: file, ..SceneOptions::default() });
     if let Some(strokes) = &strokes {

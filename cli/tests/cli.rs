@@ -33,6 +33,7 @@ fn bad_arguments_get_one_sentence_and_exit_status_2() {
         (&["render", "--out", out, "--at", "1,2"], "`--at 1,2` is not valid"),
         (&["render", "--out", out, "--look", "10,95"], "pitch must be within"),
         (&["render", "--out", out, "--radius", "99"], "`--radius 99`"),
+        (&["render", "--out", out, "--radius", "2"], "`--radius 2 --levels 5` is not valid: levels of detail need a radius of at least 3"),
         (&["export", "--out", "terrain.stl"], "no known mesh extension"),
         (&["export", "--out", "t.glb", "--chunks", "0,0,0"], "expected `x0,y0,z0:x1,y1,z1`"),
         (&["export", "--out", "t.glb", "--chunks", "0,0,0:100,100,100"], "at most 4096"),
@@ -75,7 +76,21 @@ fn help_lists_the_commands() {
 fn render_writes_the_png_it_was_asked_for() {
     let path = out_dir().join("shot.png");
     let _ = std::fs::remove_file(&path);
-    let o = strata(&["render", "--seed", "7", "--out", path.to_str().unwrap(), "--width", "200", "--height", "120", "--radius", "2"]);
+    let o = strata(&[
+        "render",
+        "--seed",
+        "7",
+        "--out",
+        path.to_str().unwrap(),
+        "--width",
+        "200",
+        "--height",
+        "120",
+        "--radius",
+        "2",
+        "--levels",
+        "0",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let bytes = std::fs::read(&path).expect("the PNG exists");
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
@@ -178,6 +193,8 @@ fn scripted_edits_sculpt_renders_and_exports_and_bad_scripts_exit_2() {
         "90",
         "--radius",
         "2",
+        "--levels",
+        "0",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(png.exists());
@@ -243,7 +260,21 @@ fn edit_makes_and_extends_a_world_file_that_info_render_and_export_read() {
         .fold(f64::MIN, f64::max);
     assert!(top < 19.0, "the saved dig lowers the top to {top}");
     let png = dir.join("cave.png");
-    let o = strata(&["render", "--world", w, "--out", png.to_str().unwrap(), "--width", "96", "--height", "64", "--radius", "1"]);
+    let o = strata(&[
+        "render",
+        "--world",
+        w,
+        "--out",
+        png.to_str().unwrap(),
+        "--width",
+        "96",
+        "--height",
+        "64",
+        "--radius",
+        "1",
+        "--levels",
+        "0",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // Another generation than the world's is refused, and the world is left as it was.
     let before = std::fs::read(&world).expect("reads");

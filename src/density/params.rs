@@ -3,7 +3,7 @@
 
 use super::noise::{Lattice3, fbm2, fbm3, perlin3};
 use crate::material::{Material, with_material};
-use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, WORLD_LIMIT, sample_index};
+use crate::world::chunk::{CHUNK_POINTS, CHUNK_SAMPLES, ChunkKey, SAMPLES_PER_CHUNK, WORLD_LIMIT, sample_index};
 use glam::{IVec3, Vec2, Vec3};
 
 /// Which density function a [`DensityParams`] describes. The discriminants are shared with WGSL.
@@ -278,36 +278,51 @@ impl DensityParams {
     /// Whether every sample of the chunk is surely air, so it need not be generated at all. Uses
     /// the exact heightmap range of the chunk's sample columns (cached per chunk column in
     /// `columns`) and the most the detail noise can add; caves only remove material.
-    pub fn surely_empty(&self, coord: ChunkCoord, columns: &mut ColumnBounds) -> bool {
-        let lowest = (coord.0.y * CHUNK_CELLS as i32 - 1) as f32;
+    pub fn surely_empty(&self, key: impl Into<ChunkKey>, columns: &mut ColumnBounds) -> bool {
+        let key = key.into();
+        let (first, last) = (key.world_point(IVec3::splat(-1)).as_vec3(), key.world_point(IVec3::splat(CHUNK_POINTS as i32)).as_vec3());
         match self.kind() {
             DensityKind::Terrain => {
-                let (_, highest_ground) = self.ground_range(coord, columns).unwrap_or_default();
+                let (_, highest_ground) = self.ground_range(key, columns).unwrap_or_default();
                 // One voxel of slack covers the GPU's rounding of the same heights.
-                lowest > highest_ground + self.detail_reach + 1.0
+                first.y > highest_ground + self.detail_reach + 1.0
             }
-            DensityKind::Plane => lowest > self.shape[0] + 1.0,
+            DensityKind::Plane => first.y > self.shape[0] + 1.0,
             DensityKind::Sphere => {
-                let lo = (coord.0 * CHUNK_CELLS as i32 - IVec3::ONE).as_vec3();
-                let nearest = Vec3::from_array(self.center).clamp(lo, lo + (CHUNK_SAMPLES - 1) as f32);
+                let nearest = Vec3::from_array(self.center).clamp(first, last);
                 nearest.distance(Vec3::from_array(self.center)) > self.shape[0] + 1.0
             }
             DensityKind::Torus | DensityKind::Gyroid => false,
         }
     }
 
-    /// The heightmap's lowest and highest value over a chunk column (terrain only), cached.
-    pub fn ground_range(&self, coord: ChunkCoord, columns: &mut ColumnBounds) -> Option<(f32, f32)> {
-        (self.kind() == DensityKind::Terrain).then(|| *columns.entry((coord.0.x, coord.0.z)).or_insert_with(|| self.column_range(coord)))
+    /// Whether a coarse chunk lies so deep under the terrain that nothing in it opens onto the
+    /// surface: more than its own size below the lowest ground of its column (and the detail's
+    /// reach). Coarse levels leave such chunks out; caves that deep are drawn at full detail
+    /// only, around the camera. Never true at level 0, nor for the other presets.
+    pub fn buried(&self, key: ChunkKey, columns: &mut ColumnBounds) -> bool {
+        if key.level == 0 {
+            return false;
+        }
+        let top = key.world_point(IVec3::splat(CHUNK_POINTS as i32)).y as f32;
+        self.ground_range(key, columns).is_some_and(|(lowest, _)| top < lowest - self.detail_reach - key.size() as f32)
+    }
+
+    /// The heightmap's lowest and highest value over a chunk column's sample columns (terrain
+    /// only), cached: exact for the samples the chunk has, at its level's spacing.
+    pub fn ground_range(&self, key: impl Into<ChunkKey>, columns: &mut ColumnBounds) -> Option<(f32, f32)> {
+        let key = key.into();
+        (self.kind() == DensityKind::Terrain)
+            .then(|| *columns.entry((key.level, key.coord.0.x, key.coord.0.z)).or_insert_with(|| self.column_range(key)))
     }
 
     /// Lowest and highest heightmap value over a chunk column's sample columns.
-    fn column_range(&self, coord: ChunkCoord) -> (f32, f32) {
-        let base = coord.0 * CHUNK_CELLS as i32 - IVec3::ONE;
+    fn column_range(&self, key: ChunkKey) -> (f32, f32) {
         let mut range = (f32::INFINITY, f32::NEG_INFINITY);
-        for z in 0..CHUNK_SAMPLES as i32 {
-            for x in 0..CHUNK_SAMPLES as i32 {
-                let h = self.column_height((base.x + x) as f32, (base.z + z) as f32);
+        for z in -1..=CHUNK_POINTS as i32 {
+            for x in -1..=CHUNK_POINTS as i32 {
+                let p = key.world_point(IVec3::new(x, 0, z)).as_vec3();
+                let h = self.column_height(p.x, p.z);
                 range = (range.0.min(h), range.1.max(h));
             }
         }
@@ -315,22 +330,24 @@ impl DensityParams {
     }
 
     /// The chunk's samples in a new buffer (see [`fill_chunk`](Self::fill_chunk)).
-    pub fn chunk_field(&self, coord: ChunkCoord) -> Vec<f32> {
+    pub fn chunk_field(&self, key: impl Into<ChunkKey>) -> Vec<f32> {
         let mut field = Vec::new();
-        self.fill_chunk(coord, &mut field);
+        self.fill_chunk(key, &mut field);
         field
     }
 
-    /// Fills `out` with the chunk's samples, apron included (the CPU reference of the density pass).
-    pub fn fill_chunk(&self, coord: ChunkCoord, out: &mut Vec<f32>) {
+    /// Fills `out` with the chunk's samples, apron included, at its level's spacing (the CPU
+    /// reference of the density pass).
+    pub fn fill_chunk(&self, key: impl Into<ChunkKey>, out: &mut Vec<f32>) {
+        let key = key.into();
         out.resize(SAMPLES_PER_CHUNK as usize, 0.0);
-        let base = coord.0 * CHUNK_CELLS as i32 - IVec3::ONE;
         for z in 0..CHUNK_SAMPLES {
             for x in 0..CHUNK_SAMPLES {
-                let column = (base + IVec3::new(x as i32, 0, z as i32)).as_vec3();
+                let local = |y: u32| IVec3::new(x as i32, y as i32, z as i32) - IVec3::ONE;
+                let column = key.world_point(local(0)).as_vec3();
                 let height = self.column_height(column.x, column.z);
                 for y in 0..CHUNK_SAMPLES {
-                    let p = (base + IVec3::new(x as i32, y as i32, z as i32)).as_vec3();
+                    let p = key.world_point(local(y)).as_vec3();
                     out[sample_index(x, y, z)] = with_material(self.eval_in_column(p, height), Material::Auto);
                 }
             }
@@ -343,8 +360,8 @@ pub fn parse_seed(text: &str) -> Result<u32, &'static str> {
     text.trim().parse().map_err(|_| "expected a whole number from 0 to 4294967295")
 }
 
-/// Heightmap (lowest, highest) per chunk column `(x, z)`.
-pub type ColumnBounds = std::collections::HashMap<(i32, i32), (f32, f32)>;
+/// Heightmap (lowest, highest) per chunk column `(level, x, z)`.
+pub type ColumnBounds = std::collections::HashMap<(u32, i32, i32), (f32, f32)>;
 
 /// A parameter of [`DensityParams`] that `--density` sets and world files carry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -4,7 +4,8 @@ mod gltf;
 mod obj;
 
 use crate::mesh::Mesh;
-use crate::world::chunk::ChunkCoord;
+use crate::world::build::ChunkBuild;
+use crate::world::chunk::ChunkKey;
 use glam::{DVec3, Vec3};
 use std::collections::HashMap;
 use std::path::Path;
@@ -47,20 +48,24 @@ impl MeshFormat {
 }
 
 impl ExportMesh {
-    /// Welds chunk meshes into one: vertices on shared chunk faces coincide exactly (density is a
-    /// function of world position), so they merge by position; triangles that welding collapses
-    /// (two edge vertices at one grid point, where the density is exactly zero) are dropped.
-    pub fn weld(chunks: &[(ChunkCoord, Mesh)]) -> Self {
-        let origin = chunks.iter().map(|(c, _)| c.origin()).reduce(DVec3::min).unwrap_or_default();
+    /// Welds chunk meshes (of any levels) into one: vertices on shared chunk faces coincide
+    /// exactly (density is a function of world position, seams fold onto the coarser lattice,
+    /// and positions are exact multiples of a step), so they merge by position; triangles that
+    /// welding collapses (two edge vertices at one grid point, where the density is exactly
+    /// zero, or on a seam's folded cells) are dropped.
+    pub fn weld<K: Copy + Into<ChunkKey>>(chunks: &[(K, Mesh)]) -> Self {
+        let origin = chunks.iter().map(|(c, _)| (*c).into().origin()).reduce(DVec3::min).unwrap_or_default();
         let mut out = Self { origin, ..Default::default() };
         let mut by_position: HashMap<[u32; 3], u32> = HashMap::new();
-        for (coord, mesh) in chunks {
-            let offset = (coord.origin() - origin).as_vec3();
+        for (key, mesh) in chunks {
+            let key: ChunkKey = (*key).into();
+            let offset = (key.origin() - origin).as_vec3();
+            let spacing = key.spacing() as f32;
             let remap: Vec<u32> = mesh
                 .vertices
                 .iter()
                 .map(|v| {
-                    let p = offset + v.position();
+                    let p = offset + v.position() * spacing;
                     *by_position.entry(p.to_array().map(f32::to_bits)).or_insert_with(|| {
                         out.positions.push(p);
                         out.normals.push(v.normal().normalize_or(Vec3::Y));
@@ -91,23 +96,26 @@ impl ExportMesh {
     }
 }
 
-/// Meshes `coords` on the GPU — generated, or edited density from `editor` — and reads every
+/// Meshes `chunks` on the GPU — generated, or edited density from `editor` — and reads every
 /// mesh back.
 #[cfg(not(target_arch = "wasm32"))]
-pub fn mesh_region(
+pub fn mesh_region<C: Copy + Into<ChunkBuild>>(
     gpu: &crate::gpu::Gpu,
     density: &crate::density::params::DensityParams,
-    coords: &[ChunkCoord],
+    chunks: &[C],
     editor: &mut crate::edit::Editor,
-) -> Result<Vec<(ChunkCoord, Mesh)>, crate::world::WorldError> {
+) -> Result<Vec<(ChunkKey, Mesh)>, crate::world::WorldError> {
+    let chunks: Vec<ChunkBuild> = chunks.iter().map(|&c| c.into()).collect();
     use crate::mesh::pool::MeshPool;
     use crate::world::build::{ChunkBuilder, DensitySource};
     let mut pool = MeshPool::new(&gpu.device, 1 << 20, 1 << 22, 256);
     let mut builder = ChunkBuilder::new(gpu, crate::world::BATCH_CHUNKS);
-    let (edited, generated): (Vec<ChunkCoord>, Vec<ChunkCoord>) = coords.iter().partition(|&&c| editor.has_edits(c));
+    let (edited, generated): (Vec<ChunkBuild>, Vec<ChunkBuild>) =
+        chunks.into_iter().partition(|c| c.key.level == 0 && editor.has_edits(c.key.coord));
     let mut built = builder.build_blocking(gpu, &mut pool, &generated, DensitySource::Generate(density))?;
     for part in edited.chunks(builder.capacity()) {
-        let slots = editor.slots_for(gpu, part)?;
+        let coords: Vec<_> = part.iter().map(|c| c.key.coord).collect();
+        let slots = editor.slots_for(gpu, &coords)?;
         built.extend(builder.build_blocking(
             gpu,
             &mut pool,
@@ -118,7 +126,7 @@ pub fn mesh_region(
     let mut out = Vec::new();
     for chunk in built {
         if let Some(a) = &chunk.mesh {
-            out.push((chunk.coord, pool.read_mesh(gpu, a)?));
+            out.push((chunk.key, pool.read_mesh(gpu, a)?));
         }
     }
     Ok(out)

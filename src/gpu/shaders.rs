@@ -11,9 +11,11 @@ use crate::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
 use crate::material::textures::TEXTURE_VOXELS;
 use crate::material::{MATERIAL_BITS, Material};
 use crate::mesh::gpu::{BLOCKS_PER_CHUNK, SCAN_BLOCK, SCAN_THREADS};
-use crate::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE};
+use crate::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE, VERTEX_STEPS};
 use crate::render::renderer::TerrainView;
+use crate::world::build::{JOB_LEVEL_SHIFT, JOB_PLACED, JOB_SEAMS_SHIFT};
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
+use crate::world::ring::ALL_SEAMS;
 
 /// A shader: its name (the pass) and the source files it is made of, in order.
 #[derive(Clone, Copy, Debug)]
@@ -30,7 +32,8 @@ macro_rules! file {
 
 pub const DENSITY: Shader =
     Shader { name: "density", files: &[file!("noise.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("density.wgsl")] };
-pub const MC_COUNT: Shader = Shader { name: "mc_count", files: &[file!("mc_common.wgsl"), file!("mc_count.wgsl")] };
+pub const MC_COUNT: Shader =
+    Shader { name: "mc_count", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_count.wgsl")] };
 pub const MC_BLOCKS: Shader = Shader { name: "mc_blocks", files: &[file!("mc_blocks.wgsl")] };
 pub const MC_EMIT: Shader =
     Shader { name: "mc_emit", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("mc_emit.wgsl")] };
@@ -58,6 +61,10 @@ pub fn prelude() -> String {
     u("SCAN_THREADS", SCAN_THREADS);
     u("BLOCKS_PER_CHUNK", BLOCKS_PER_CHUNK);
     u("DENSITY_WORKGROUP", DENSITY_WORKGROUP);
+    u("JOB_PLACED", JOB_PLACED);
+    u("JOB_SEAMS_SHIFT", JOB_SEAMS_SHIFT);
+    u("JOB_LEVEL_SHIFT", JOB_LEVEL_SHIFT);
+    u("ALL_SEAMS", ALL_SEAMS);
     u("HEIGHT_SEED", HEIGHT_SEED);
     u("CAVE_SEED_A", CAVE_SEED_A);
     u("CAVE_SEED_B", CAVE_SEED_B);
@@ -83,6 +90,7 @@ pub fn prelude() -> String {
     s.push_str(&format!("const TEXTURE_VOXELS: f32 = {TEXTURE_VOXELS:?};\n"));
     s.push_str(&format!("const CAVE_ROOF: f32 = {CAVE_ROOF:?};\n"));
     s.push_str(&format!("const OCCLUSION_SCALE: f32 = {OCCLUSION_SCALE:?};\n"));
+    s.push_str(&format!("const VERTEX_STEPS: f32 = {VERTEX_STEPS:?};\n"));
     s
 }
 

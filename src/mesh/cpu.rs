@@ -7,14 +7,40 @@
 //! per-point counts, exactly what the GPU scan computes.
 
 use super::tables::{edge_start, triangle_table};
-use super::{Mesh, Vertex, occlusion};
+use super::{Mesh, VERTEX_STEPS, Vertex, occlusion};
 use crate::material::material_of;
 use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, POINTS_PER_CHUNK, sample_index};
+use crate::world::ring::face_bit;
 use glam::{Vec3, Vec4};
 
+/// A chunk's samples and the faces where its neighbour is one level coarser.
+#[derive(Clone, Copy)]
+struct Grid<'a> {
+    field: &'a [f32],
+    seams: u32,
+}
+
+/// The grid point whose sample and position stand in for local point `p`: on a seam face (see
+/// `seam_point` in `shaders/mc_common.wgsl`) the points off the coarser lattice fold onto it.
+pub fn seam_point(seams: u32, p: [i32; 3]) -> [i32; 3] {
+    let last = CHUNK_CELLS as i32;
+    let mut q = p;
+    for axis in 0..3 {
+        let on_low = p[axis] == 0 && seams & face_bit(axis, false) != 0;
+        let on_high = p[axis] == last && seams & face_bit(axis, true) != 0;
+        if on_low || on_high {
+            for other in (0..3).filter(|&o| o != axis && (0..=last).contains(&p[o])) {
+                q[other] = p[other] & !1;
+            }
+        }
+    }
+    q
+}
+
 /// Density at local grid point `p` (the apron makes `-1..=CHUNK_POINTS` valid).
-fn at(field: &[f32], x: i32, y: i32, z: i32) -> f32 {
-    field[sample_index((x + 1) as u32, (y + 1) as u32, (z + 1) as u32)]
+fn at(grid: Grid, x: i32, y: i32, z: i32) -> f32 {
+    let [x, y, z] = seam_point(grid.seams, [x, y, z]);
+    grid.field[sample_index((x + 1) as u32, (y + 1) as u32, (z + 1) as u32)]
 }
 
 fn solid(d: f32) -> bool {
@@ -22,7 +48,7 @@ fn solid(d: f32) -> bool {
 }
 
 /// Bits 0..3: which of the point's +x, +y, +z edges cross the surface.
-fn edge_mask(field: &[f32], p: [i32; 3]) -> u32 {
+fn edge_mask(field: Grid, p: [i32; 3]) -> u32 {
     let inside = solid(at(field, p[0], p[1], p[2]));
     let mut mask = 0;
     for axis in 0..3 {
@@ -35,7 +61,7 @@ fn edge_mask(field: &[f32], p: [i32; 3]) -> u32 {
     mask
 }
 
-fn cell_case(field: &[f32], p: [i32; 3]) -> usize {
+fn cell_case(field: Grid, p: [i32; 3]) -> usize {
     if p.iter().any(|&c| c >= CHUNK_CELLS as i32) {
         return 0;
     }
@@ -46,7 +72,7 @@ fn cell_case(field: &[f32], p: [i32; 3]) -> usize {
 }
 
 /// The density's gradient (xyz) and Laplacian (w) at `p`, by central differences.
-fn derivatives(field: &[f32], p: [i32; 3]) -> Vec4 {
+fn derivatives(field: Grid, p: [i32; 3]) -> Vec4 {
     let [x, y, z] = p;
     let (x0, x1) = (at(field, x - 1, y, z), at(field, x + 1, y, z));
     let (y0, y1) = (at(field, x, y - 1, z), at(field, x, y + 1, z));
@@ -56,22 +82,33 @@ fn derivatives(field: &[f32], p: [i32; 3]) -> Vec4 {
 }
 
 /// The vertex on `axis`'s edge out of point `p`: interpolated position, normal from the
-/// gradient, the solid end's material, occlusion from the curvature.
-fn edge_vertex(field: &[f32], p: [i32; 3], axis: usize) -> Vertex {
+/// gradient, the solid end's material, occlusion from the curvature (in voxels: `spacing` is
+/// the voxels per cell).
+fn edge_vertex(field: Grid, p: [i32; 3], axis: usize, spacing: f32) -> Vertex {
     let mut q = p;
     q[axis] += 1;
     let (d0, d1) = (at(field, p[0], p[1], p[2]), at(field, q[0], q[1], q[2]));
-    let t = d0 / (d0 - d1);
-    let mut pos = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
-    pos[axis] += t;
-    let g0 = derivatives(field, p);
-    let g = g0 + (derivatives(field, q) - g0) * t;
+    let t = ((d0 / (d0 - d1)) * VERTEX_STEPS + 0.5).floor() / VERTEX_STEPS;
+    // On a seam both ends may have folded onto the coarser lattice.
+    let (a, b) = (seam_point(field.seams, p), seam_point(field.seams, q));
+    let va = Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32);
+    let pos = va + t * (Vec3::new(b[0] as f32, b[1] as f32, b[2] as f32) - va);
+    let g0 = derivatives(field, a);
+    let g = g0 + (derivatives(field, b) - g0) * t;
     let material = material_of(if solid(d0) { d0 } else { d1 });
-    Vertex::new(pos, -g.truncate(), material, occlusion(g.w, g.truncate().length()))
+    Vertex::new(pos, -g.truncate(), material, occlusion(g.w / spacing, g.truncate().length()))
 }
 
-/// Meshes one chunk's density samples (`SAMPLES_PER_CHUNK` of them, apron included).
+/// Meshes one level-0 chunk's density samples (`SAMPLES_PER_CHUNK` of them, apron included)
+/// with no seams.
 pub fn mesh_chunk(field: &[f32]) -> Mesh {
+    mesh_chunk_at(field, 0, 0)
+}
+
+/// Meshes a chunk of `level` whose faces in `seams` border a chunk one level coarser.
+pub fn mesh_chunk_at(field: &[f32], level: u32, seams: u32) -> Mesh {
+    let field = Grid { field, seams };
+    let spacing = (1u32 << level) as f32;
     let n = CHUNK_POINTS as i32;
     let points = || (0..n).flat_map(move |z| (0..n).flat_map(move |y| (0..n).map(move |x| [x, y, z])));
     // Pass 1 (mc_count): per-point vertex and index counts, prefix-summed.
@@ -94,7 +131,7 @@ pub fn mesh_chunk(field: &[f32]) -> Mesh {
         let mask = edge_mask(field, p);
         for axis in 0..3 {
             if mask >> axis & 1 == 1 {
-                mesh.vertices.push(edge_vertex(field, p, axis));
+                mesh.vertices.push(edge_vertex(field, p, axis, spacing));
             }
         }
         for tri in &triangle_table()[cell_case(field, p)] {

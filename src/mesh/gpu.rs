@@ -56,8 +56,12 @@ impl MeshPasses {
     /// Records the counting passes; afterwards `totals` holds each chunk's (vertices, indices).
     pub fn record_count(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, chunks: u32, timer: Option<&PassTimer>) {
         let d = &gpu.device;
-        let count =
-            bind_buffers(d, "mc_count", &self.count.get_bind_group_layout(0), &[&self.table, s.density, s.point_info, s.block_sums]);
+        let count = bind_buffers(
+            d,
+            "mc_count",
+            &self.count.get_bind_group_layout(0),
+            &[&self.table, s.density, s.point_info, s.block_sums, s.jobs],
+        );
         let blocks = bind_buffers(d, "mc_blocks", &self.blocks.get_bind_group_layout(0), &[s.block_sums, s.totals]);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc count"),

@@ -54,6 +54,11 @@ impl Vertex {
     }
 }
 
+/// A vertex lies on its edge at a multiple of `1 / VERTEX_STEPS` of the edge: then its chunk-local
+/// position is exact, and a vertex on a seam has the same world position in the finer chunk's
+/// frame as in the coarser one's, bit for bit (the offset is below 2⁻¹⁶ of a cell).
+pub const VERTEX_STEPS: f32 = 65536.0;
+
 /// Steps of a vertex's occlusion (the bits the fourth byte has left).
 pub const OCCLUSION_LEVELS: u32 = (1 << (8 - MATERIAL_BITS)) - 1;
 /// Occlusion per unit of curvature (the density's Laplacian over its gradient's length, about

@@ -9,7 +9,6 @@ use crate::material::textures::{self, PALETTE, TEXTURE_SIZE};
 use crate::mesh::Vertex;
 use crate::mesh::pool::{DRAW_ARGS_SIZE, MeshPool};
 use crate::world::build::ChunkMesh;
-use crate::world::chunk::CHUNK_CELLS;
 use glam::{Mat4, Vec3, Vec4};
 
 /// `Frame` in `shaders/frame.wgsl`.
@@ -42,7 +41,8 @@ pub struct FrameUniforms {
 pub struct ChunkDraw {
     pub origin: [f32; 4],
     /// The chunk origin wrapped to `0..SURFACE_PERIOD` (exact in f32): surface detail repeats
-    /// with that period, so it stays crisp at any distance from the world origin.
+    /// with that period, so it stays crisp at any distance from the world origin. w: voxels per
+    /// cell (the chunk's level).
     pub wrapped: [f32; 4],
 }
 
@@ -374,8 +374,8 @@ impl Renderer {
         let mut draws = Vec::new();
         for chunk in chunks {
             let Some(mesh) = &chunk.mesh else { continue };
-            let origin = (chunk.coord.origin() - camera.position).as_vec3();
-            let far = origin + Vec3::splat(CHUNK_CELLS as f32);
+            let origin = (chunk.key.origin() - camera.position).as_vec3();
+            let far = origin + Vec3::splat(chunk.key.size() as f32);
             let nearest = Vec3::ZERO.clamp(origin, far);
             if (look.cull_fogged && nearest.length() > look.fog_end) || !frustum.intersects_box(origin, far) {
                 stats.chunks_culled += 1;
@@ -383,8 +383,11 @@ impl Renderer {
             }
             stats.chunks_drawn += 1;
             stats.triangles_drawn += u64::from(chunk.triangles());
-            let w = chunk.coord.origin().rem_euclid(glam::DVec3::splat(SURFACE_PERIOD)).as_vec3();
-            let draw = ChunkDraw { origin: [origin.x, origin.y, origin.z, chunk.coord.origin().y as f32], wrapped: [w.x, w.y, w.z, 0.0] };
+            let w = chunk.key.origin().rem_euclid(glam::DVec3::splat(SURFACE_PERIOD)).as_vec3();
+            let draw = ChunkDraw {
+                origin: [origin.x, origin.y, origin.z, chunk.key.origin().y as f32],
+                wrapped: [w.x, w.y, w.z, chunk.key.spacing() as f32],
+            };
             draws.push((draw, mesh.draw_slot));
         }
         if draws.len() as u64 * CHUNK_DRAW_STRIDE > self.chunk_buffer.size() {

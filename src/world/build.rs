@@ -3,7 +3,7 @@
 //! the mesh pool and the emit pass. Nothing blocks: [`ChunkBuilder::poll`] finishes a batch when
 //! its totals are mapped, so the window and the browser keep drawing meanwhile.
 
-use super::chunk::{ChunkCoord, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
+use super::chunk::{ChunkCoord, ChunkKey, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
 use crate::density::gpu::DensityPass;
 use crate::density::params::DensityParams;
 use crate::gpu::timer::PassTimer;
@@ -14,30 +14,64 @@ use crate::mesh::pool::{MeshAllocation, MeshPool, PoolError};
 /// The passes of a batch, in order, as the pass timer names them.
 pub const PASS_NAMES: [&str; 4] = ["density", "mc_count", "mc_blocks", "mc_emit"];
 
+/// `ChunkJob::flags`: the chunk has triangles and a place in the pool (else `mc_emit` skips it).
+pub const JOB_PLACED: u32 = 1;
+/// `ChunkJob::flags`: where the seam mask (`ring::face_bit`s) starts.
+pub const JOB_SEAMS_SHIFT: u32 = 8;
+/// `ChunkJob::flags`: where the level starts.
+pub const JOB_LEVEL_SHIFT: u32 = 16;
+
 /// One chunk of a batch as the shaders see it (`shaders/chunk_job.wgsl`).
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 pub struct ChunkJob {
-    /// xyz: the chunk; w: the slot of its samples in the density buffer the density pass writes.
+    /// xyz: the chunk (at its level); w: the slot of its samples in the density buffer the
+    /// density pass writes.
     pub coord: [i32; 4],
     pub vertex_base: u32,
     pub index_base: u32,
     pub draw_slot: u32,
-    /// 1 when the chunk has triangles and a place in the pool; 0 skips it in `mc_emit`.
+    /// [`JOB_PLACED`], the seam mask and the level.
     pub flags: u32,
 }
 
 impl ChunkJob {
     /// A chunk not (yet) placed in the pool, its density in slot `density_slot`.
-    pub fn at(c: ChunkCoord, density_slot: u32) -> Self {
-        Self { coord: [c.0.x, c.0.y, c.0.z, density_slot as i32], ..Default::default() }
+    pub fn at(c: impl Into<ChunkBuild>, density_slot: u32) -> Self {
+        let c = c.into();
+        let k = c.key.coord.0;
+        Self {
+            coord: [k.x, k.y, k.z, density_slot as i32],
+            flags: c.seams << JOB_SEAMS_SHIFT | c.key.level << JOB_LEVEL_SHIFT,
+            ..Default::default()
+        }
     }
 }
 
-/// A built chunk: where it is and where its mesh lives (`None`: no triangles, no memory).
+/// A chunk to build: which, and the faces where its neighbour is one level coarser.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct ChunkBuild {
+    pub key: ChunkKey,
+    pub seams: u32,
+}
+
+impl From<ChunkKey> for ChunkBuild {
+    fn from(key: ChunkKey) -> Self {
+        Self { key, seams: 0 }
+    }
+}
+
+impl From<ChunkCoord> for ChunkBuild {
+    fn from(coord: ChunkCoord) -> Self {
+        ChunkKey::from(coord).into()
+    }
+}
+
+/// A built chunk: which, its seams, and where its mesh lives (`None`: no triangles, no memory).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ChunkMesh {
-    pub coord: ChunkCoord,
+    pub key: ChunkKey,
+    pub seams: u32,
     pub mesh: Option<MeshAllocation>,
 }
 
@@ -53,7 +87,7 @@ pub struct Batch {
     /// The chunks placed in the pool, and those with no triangles.
     pub built: Vec<ChunkMesh>,
     /// Chunks with triangles that did not fit in the pool.
-    pub unplaced: Vec<ChunkCoord>,
+    pub unplaced: Vec<ChunkKey>,
     /// Why they did not fit.
     pub full: Option<PoolError>,
 }
@@ -92,7 +126,7 @@ fn mapped_bytes(chunks: usize) -> u64 {
 
 /// A batch whose counts are on their way back.
 struct InFlight {
-    coords: Vec<ChunkCoord>,
+    chunks: Vec<ChunkBuild>,
     mapped: PendingMap,
 }
 
@@ -167,7 +201,7 @@ impl ChunkBuilder {
     }
 
     /// Starts a batch: density and counts are submitted, the totals start mapping.
-    pub fn submit(&mut self, gpu: &Gpu, coords: &[ChunkCoord], source: DensitySource) -> Result<(), BuildError> {
+    pub fn submit(&mut self, gpu: &Gpu, coords: &[ChunkBuild], source: DensitySource) -> Result<(), BuildError> {
         assert!(self.in_flight.is_none(), "one batch at a time: poll the last one to completion first");
         if coords.len() > self.capacity {
             return Err(BuildError::TooMany { asked: coords.len(), max: self.capacity });
@@ -202,7 +236,7 @@ impl ChunkBuilder {
         encoder.copy_buffer_to_buffer(&self.totals, 0, &self.totals_staging, 0, u64::from(n) * 8);
         gpu.queue.submit([encoder.finish()]);
         let mapped = PendingMap::read(&self.totals_staging, mapped_bytes(coords.len()));
-        self.in_flight = Some(InFlight { coords: coords.to_vec(), mapped });
+        self.in_flight = Some(InFlight { chunks: coords.to_vec(), mapped });
         Ok(())
     }
 
@@ -221,7 +255,7 @@ impl ChunkBuilder {
     pub fn poll(&mut self, gpu: &Gpu, pool: &mut MeshPool) -> Option<Result<Batch, BuildError>> {
         let ready = self.in_flight.as_ref()?.mapped.take()?;
         let batch = self.in_flight.take()?;
-        Some(self.finish(gpu, pool, batch.coords, ready))
+        Some(self.finish(gpu, pool, batch.chunks, ready))
     }
 
     /// Forgets the batch in flight (after the device failed while waiting for it).
@@ -235,7 +269,7 @@ impl ChunkBuilder {
         &mut self,
         gpu: &Gpu,
         pool: &mut MeshPool,
-        coords: Vec<ChunkCoord>,
+        coords: Vec<ChunkBuild>,
         mapped: Result<(), GpuError>,
     ) -> Result<Batch, BuildError> {
         mapped?;
@@ -254,7 +288,7 @@ impl ChunkBuilder {
             let mesh = if indices == 0 {
                 None
             } else if batch.full.is_some() {
-                batch.unplaced.push(coord);
+                batch.unplaced.push(coord.key);
                 None
             } else {
                 match pool.allocate(&gpu.device, &mut encoder, vertices, indices) {
@@ -263,7 +297,7 @@ impl ChunkBuilder {
                             vertex_base: a.vertices.start,
                             index_base: a.indices.start,
                             draw_slot: a.draw_slot,
-                            flags: 1,
+                            flags: job.flags | JOB_PLACED,
                             ..job
                         };
                         Some(a)
@@ -271,14 +305,14 @@ impl ChunkBuilder {
                     Err(e) => {
                         // The chunks that fit are still emitted; the rest come back unplaced.
                         batch.full = Some(e);
-                        batch.unplaced.push(coord);
+                        batch.unplaced.push(coord.key);
                         None
                     }
                 }
             };
             jobs.push(job);
-            if job.flags == 1 || indices == 0 {
-                batch.built.push(ChunkMesh { coord, mesh });
+            if job.flags & JOB_PLACED != 0 || indices == 0 {
+                batch.built.push(ChunkMesh { key: coord.key, seams: coord.seams, mesh });
             }
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
@@ -297,9 +331,10 @@ impl ChunkBuilder {
         &mut self,
         gpu: &Gpu,
         pool: &mut MeshPool,
-        coords: &[ChunkCoord],
+        coords: &[impl Copy + Into<ChunkBuild>],
         source: DensitySource,
     ) -> Result<Vec<ChunkMesh>, BuildError> {
+        let coords: Vec<ChunkBuild> = coords.iter().map(|&c| c.into()).collect();
         let per_chunk = SAMPLES_PER_CHUNK as usize;
         if let DensitySource::Samples(s) = source
             && s.len() != coords.len() * per_chunk
@@ -312,7 +347,7 @@ impl ChunkBuilder {
             return Err(BuildError::WrongSlotCount { given: slots.len(), chunks: coords.len() });
         }
         let mut built = Vec::with_capacity(coords.len());
-        let result = self.build_each(gpu, pool, coords, source, &mut built);
+        let result = self.build_each(gpu, pool, &coords, source, &mut built);
         if result.is_err() {
             self.abandon();
             built.into_iter().filter_map(|b: ChunkMesh| b.mesh).for_each(|a| pool.release(a));
@@ -326,7 +361,7 @@ impl ChunkBuilder {
         &mut self,
         gpu: &Gpu,
         pool: &mut MeshPool,
-        coords: &[ChunkCoord],
+        coords: &[ChunkBuild],
         source: DensitySource,
         built: &mut Vec<ChunkMesh>,
     ) -> Result<(), BuildError> {

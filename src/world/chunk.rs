@@ -53,6 +53,66 @@ impl ChunkCoord {
     }
 }
 
+/// A chunk at a level of detail: a level-`L` chunk is `CHUNK_CELLS`³ cells of `2ᴸ` voxels, and
+/// its coordinate counts chunks of that size (level 0 is the editable, full-detail grid).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct ChunkKey {
+    pub level: u32,
+    pub coord: ChunkCoord,
+}
+
+impl From<ChunkCoord> for ChunkKey {
+    fn from(coord: ChunkCoord) -> Self {
+        Self { level: 0, coord }
+    }
+}
+
+impl ChunkKey {
+    pub const fn new(level: u32, coord: ChunkCoord) -> Self {
+        Self { level, coord }
+    }
+
+    /// Voxels between neighbouring samples.
+    pub const fn spacing(self) -> i32 {
+        1 << self.level
+    }
+
+    /// Voxels along one edge of the chunk.
+    pub fn size(self) -> f64 {
+        f64::from(CHUNK_CELLS) * f64::from(self.spacing())
+    }
+
+    /// World position of the chunk's first grid point, exact in f64.
+    pub fn origin(self) -> DVec3 {
+        self.coord.0.as_dvec3() * self.size()
+    }
+
+    /// World position (voxels) of the chunk's local sample point `p` (apron: -1 and `CHUNK_POINTS`).
+    pub fn world_point(self, p: IVec3) -> IVec3 {
+        (self.coord.0 * CHUNK_CELLS as i32 + p) * self.spacing()
+    }
+
+    /// The chunk one level coarser that contains this one.
+    pub fn parent(self) -> Self {
+        Self { level: self.level + 1, coord: ChunkCoord(self.coord.0.div_euclid(IVec3::splat(2))) }
+    }
+
+    /// The eight chunks one level finer that make up this one (its level must be above 0).
+    pub fn children(self) -> impl Iterator<Item = ChunkKey> {
+        let base = self.coord.0 * 2;
+        ChunkCoord::all_in(base, base + IVec3::ONE).map(move |coord| Self { level: self.level - 1, coord })
+    }
+
+    /// The level-0 chunks whose samples this chunk's samples (aprons included) coincide with
+    /// or lie within, as an inclusive box of level-0 chunk coordinates.
+    pub fn level0_box(self) -> (IVec3, IVec3) {
+        let cells = CHUNK_CELLS as i32;
+        let lo = self.world_point(IVec3::splat(-1)).div_euclid(IVec3::splat(cells));
+        let hi = self.world_point(IVec3::splat(CHUNK_POINTS as i32)).div_euclid(IVec3::splat(cells));
+        (lo, hi)
+    }
+}
+
 /// Index of a density sample in a chunk's sample array; `(0,0,0)` is the apron corner at local
 /// point `(-1,-1,-1)`.
 pub const fn sample_index(x: u32, y: u32, z: u32) -> usize {
@@ -72,6 +132,19 @@ mod tests {
     fn containing_rounds_towards_negative_infinity() {
         assert_eq!(ChunkCoord::containing(DVec3::new(-0.5, 31.9, 32.0)), ChunkCoord::new(-1, 0, 1));
         assert_eq!(ChunkCoord::new(-2, 0, 3).origin(), DVec3::new(-64.0, 0.0, 96.0));
+    }
+
+    #[test]
+    fn a_key_knows_its_size_parent_and_children() {
+        let k = ChunkKey::new(2, ChunkCoord::new(-3, 0, 5));
+        assert_eq!(k.size(), 128.0);
+        assert_eq!(k.origin(), DVec3::new(-384.0, 0.0, 640.0));
+        assert_eq!(k.parent(), ChunkKey::new(3, ChunkCoord::new(-2, 0, 2)));
+        assert!(k.children().all(|c| c.parent() == k));
+        assert_eq!(k.children().count(), 8);
+        assert_eq!(k.world_point(IVec3::new(1, 0, 0)), IVec3::new(-380, 0, 640));
+        // Its samples from -4 voxels before the origin to 4·33 after it, in level-0 chunks.
+        assert_eq!(k.level0_box(), (IVec3::new(-13, -1, 19), IVec3::new(-8, 4, 24)));
     }
 
     #[test]

@@ -1,6 +1,8 @@
-//! The world: chunk coordinates, the ring of resident chunk slots that follows the camera,
-//! generating what enters it in budgeted batches, nearest and in-view first, and re-meshing what
-//! the brush edits (before anything else, from the editor's density cache).
+//! The world: chunk coordinates, the ring of resident chunk slots that follows the camera (one box
+//! per level of detail, nested, each level twice as coarse and twice as far), generating what
+//! enters it in budgeted batches, nearest and in-view first, and re-meshing what the brush edits
+//! (before anything else, from the editor's density cache). A mesh whose space another level
+//! takes over is drawn until that level has built it, so changing levels never opens a hole.
 
 pub mod build;
 pub mod chunk;
@@ -12,10 +14,10 @@ use crate::edit::store::EditStore;
 use crate::edit::{EditError, Editor, FlushFailed, FlushTicket};
 use crate::gpu::{Gpu, GpuError};
 use crate::mesh::pool::MeshPool;
-use build::{BuildError, ChunkBuilder, ChunkMesh, DensitySource};
-use chunk::{CHUNK_CELLS, ChunkCoord};
+use build::{BuildError, ChunkBuild, ChunkBuilder, ChunkMesh, DensitySource};
+use chunk::{CHUNK_CELLS, ChunkCoord, ChunkKey};
 use glam::{DVec3, Vec3};
-use ring::RingLayout;
+use ring::{RingLayout, Shells};
 
 /// A full queue is worked off in at most about this many batches, whatever the frame budget says.
 const DRAIN_BATCHES: usize = 24;
@@ -116,7 +118,7 @@ impl From<GpuError> for WorldError {
 #[derive(Clone, Debug, Default)]
 struct Slot {
     /// The chunk this slot holds or is waiting for.
-    coord: Option<ChunkCoord>,
+    key: Option<ChunkKey>,
     /// Its mesh once built (`Some` with no allocation: built, and empty).
     built: Option<ChunkMesh>,
     /// The world's edit epoch when the shown mesh's batch was submitted.
@@ -133,10 +135,14 @@ pub struct World {
     pub stats: WorldStats,
     builder: ChunkBuilder,
     centre: Option<ChunkCoord>,
+    /// The boxes of every level around the centre.
+    shells: Option<Shells>,
     slots: Vec<Slot>,
-    queue: Vec<ChunkCoord>,
+    queue: Vec<ChunkKey>,
+    /// Meshes whose space is now another level's, drawn until that level has built it.
+    retiring: Vec<ChunkMesh>,
     /// The chunks of the batch on the GPU, and the edit epoch it was submitted in.
-    in_flight: Vec<ChunkCoord>,
+    in_flight: Vec<ChunkKey>,
     in_flight_epoch: u64,
     /// The world's generation when that batch started: results of an older one are dropped.
     in_flight_generation: u64,
@@ -166,13 +172,15 @@ impl World {
         Self {
             params,
             layout,
-            pool: MeshPool::new(&gpu.device, 1 << 20, 1 << 22, layout.slot_count() as u32 / 2),
+            pool: MeshPool::new(&gpu.device, 1 << 20, 1 << 22, layout.slot_count() as u32),
             budget: BuildBudget::default(),
             stats: WorldStats::default(),
             builder: ChunkBuilder::new(gpu, memory.batch_chunks()),
             centre: None,
+            shells: None,
             slots: vec![Slot::default(); layout.slot_count()],
             queue: Vec::new(),
+            retiring: Vec::new(),
             in_flight: Vec::new(),
             in_flight_epoch: 0,
             in_flight_generation: 0,
@@ -214,7 +222,11 @@ impl World {
             }
             *slot = Slot::default();
         }
+        for a in self.retiring.drain(..).filter_map(|b| b.mesh) {
+            self.pool.release(a);
+        }
         self.centre = None;
+        self.shells = None;
         self.queue.clear();
         self.remesh.clear();
         self.leaving.clear();
@@ -231,10 +243,14 @@ impl World {
         self.edits.flushed(ticket)
     }
 
-    /// The ring's centre for a camera: its chunk, but when the camera is high above the ground,
-    /// low enough that the ground under it (down to its lowest point there) stays in the box.
+    /// The ring's centre for a camera: its chunk; without coarse levels, when the camera is high
+    /// above the ground, low enough that the ground under it (down to its lowest point there)
+    /// stays in the box (with them, coarser levels show it).
     fn centre_for(&mut self, position: DVec3) -> ChunkCoord {
         let mut c = ChunkCoord::containing(position);
+        if self.layout.coarse_levels > 0 {
+            return c;
+        }
         if let Some((lowest, _)) = self.params.ground_range(c, &mut self.columns) {
             let ground_row = ((lowest - self.params.detail_reach) / CHUNK_CELLS as f32).floor() as i32;
             c.0.y = c.0.y.min(ground_row + self.layout.below);
@@ -242,8 +258,9 @@ impl World {
         c
     }
 
-    /// Moves the ring so that it is centred on the camera: every chunk that entered is queued and
-    /// takes the slot of one that left.
+    /// Moves the ring so that it is centred on the camera: every chunk that entered takes the
+    /// slot of one that left and is queued if it is drawn; chunks that another level now draws,
+    /// or whose seams changed, are retired or queued again.
     pub fn follow(&mut self, position: DVec3) {
         let centre = self.centre_for(position);
         if self.centre == Some(centre) {
@@ -252,35 +269,84 @@ impl World {
         if let Some(old) = self.centre {
             self.stats.crossings += (centre.0 - old.0).abs().element_sum() as u64;
         }
-        for coord in self.layout.entering(self.centre, centre) {
+        let shells = self.layout.shells(centre);
+        for key in shells.entering(self.shells.as_ref()) {
             self.stats.entered += 1;
-            let slot = &mut self.slots[self.layout.slot_of(coord)];
-            if let Some(a) = slot.built.take().and_then(|b| b.mesh) {
-                self.pool.release(a);
+            let slot = &mut self.slots[self.layout.slot_of(key)];
+            self.retiring.extend(slot.built.take().filter(|b| b.mesh.is_some()));
+            if let Some(old) = slot.key.replace(key)
+                && old.level == 0
+            {
+                self.leaving.push(old.coord);
             }
-            self.leaving.extend(slot.coord.replace(coord));
             slot.epoch = 0;
-            if self.edits.has_edits(coord) {
-                self.remesh.push(coord);
-            } else if self.params.surely_empty(coord, &mut self.columns) {
-                slot.built = Some(ChunkMesh { coord, mesh: None });
-                self.stats.skipped += 1;
-            } else {
-                self.queue.push(coord);
-            }
         }
         self.centre = Some(centre);
-        let (lo, hi) = self.layout.bounds(centre);
-        self.columns.retain(|&(x, z), _| (lo.x..=hi.x).contains(&x) && (lo.z..=hi.z).contains(&z));
-        // Chunks that left before they were built are dropped from the queues.
-        let (layout, slots) = (self.layout, &self.slots);
-        self.queue.retain(|&c| slots[layout.slot_of(c)].coord == Some(c));
-        self.remesh.retain(|&c| slots[layout.slot_of(c)].coord == Some(c));
+        // Every held chunk, entered or staying: drawn ones need a mesh with today's seams,
+        // covered ones give theirs up (drawn until the finer chunks are built).
+        for i in 0..self.slots.len() {
+            let Some(key) = self.slots[i].key else { continue };
+            if !shells.shows(key) {
+                self.retiring.extend(self.slots[i].built.take().filter(|b| b.mesh.is_some()));
+            } else if self.slots[i].built.as_ref().is_none_or(|b| b.seams != shells.seams(key)) {
+                self.schedule(key, &shells);
+            }
+        }
+        let boxes: Vec<_> = (0..shells.levels()).map(|l| shells.bounds(l)).collect();
+        self.columns.retain(|&(level, x, z), _| {
+            boxes.get(level as usize).is_some_and(|(lo, hi)| (lo.x..=hi.x).contains(&x) && (lo.z..=hi.z).contains(&z))
+        });
+        // Chunks no longer drawn are dropped from the queues.
+        self.queue.retain(|&k| shells.shows(k));
+        self.remesh.retain(|&c| shells.shows(c.into()));
+        self.shells = Some(shells);
     }
 
-    /// Whether a chunk is in the ring.
+    /// Queues a drawn chunk for building: edited level-0 chunks are re-meshed from the density
+    /// cache; chunks the bounds prove empty, and coarse ones buried deep under the ground, are
+    /// built at once with no GPU work and no triangles.
+    fn schedule(&mut self, key: ChunkKey, shells: &Shells) {
+        if key.level == 0 && self.edits.has_edits(key.coord) {
+            self.queue_remesh(key.coord);
+        } else if self.params.surely_empty(key, &mut self.columns) || self.params.buried(key, &mut self.columns) {
+            let slot = &mut self.slots[self.layout.slot_of(key)];
+            if let Some(a) = slot.built.replace(ChunkMesh { key, seams: shells.seams(key), mesh: None }).and_then(|b| b.mesh) {
+                self.pool.release(a);
+            }
+            self.stats.skipped += 1;
+        } else if !self.queue.contains(&key) {
+            self.queue.push(key);
+        }
+    }
+
+    /// Whether the space of a chunk (drawn, covered, or outside its box) is drawn by built
+    /// chunks of the levels that now own it.
+    fn space_built(&self, key: ChunkKey) -> bool {
+        let Some(shells) = &self.shells else { return true };
+        if shells.shows(key) {
+            self.slots[self.layout.slot_of(key)].built.as_ref().is_some_and(|b| b.key == key)
+        } else if shells.contains(key) {
+            key.children().all(|child| self.space_built(child))
+        } else if key.level + 1 < shells.levels() {
+            self.space_built(key.parent())
+        } else {
+            true
+        }
+    }
+
+    /// Releases the retired meshes whose space is built again.
+    fn release_retired(&mut self) {
+        let retiring = std::mem::take(&mut self.retiring);
+        let (done, waiting): (Vec<ChunkMesh>, Vec<ChunkMesh>) = retiring.into_iter().partition(|b| self.space_built(b.key));
+        for a in done.into_iter().filter_map(|b| b.mesh) {
+            self.pool.release(a);
+        }
+        self.retiring = waiting;
+    }
+
+    /// Whether a level-0 chunk is in the ring.
     fn holds(&self, coord: ChunkCoord) -> bool {
-        self.slots[self.layout.slot_of(coord)].coord == Some(coord)
+        self.slots[self.layout.slot_of(coord.into())].key == Some(coord.into())
     }
 
     /// Chunks whose density changed: those in the ring are re-meshed before anything else.
@@ -291,7 +357,7 @@ impl World {
         self.epoch += 1;
         let held: Vec<ChunkCoord> = coords.into_iter().filter(|&c| self.holds(c)).collect();
         for c in held {
-            self.queue.retain(|&q| q != c);
+            self.queue.retain(|&q| q != c.into());
             self.queue_remesh(c);
         }
     }
@@ -303,7 +369,7 @@ impl World {
     }
 
     /// A batch is on the GPU now.
-    fn started(&mut self, batch: Vec<ChunkCoord>, edits: bool) {
+    fn started(&mut self, batch: Vec<ChunkKey>, edits: bool) {
         self.in_flight = batch;
         self.in_flight_epoch = self.epoch;
         self.in_flight_generation = self.generation;
@@ -340,15 +406,24 @@ impl World {
                     }
                     continue;
                 }
-                let slot = &mut self.slots[self.layout.slot_of(chunk.coord)];
-                if slot.coord == Some(chunk.coord) && slot.epoch <= self.in_flight_epoch {
-                    // It may have left and come back while on the GPU: then it is queued again too.
-                    self.queue.retain(|&c| c != chunk.coord);
+                let key = chunk.key;
+                let wanted = self.shells.as_ref().filter(|s| s.shows(key)).map(|s| s.seams(key));
+                let slot = &mut self.slots[self.layout.slot_of(key)];
+                if slot.key == Some(key) && slot.epoch <= self.in_flight_epoch && wanted.is_some() {
+                    let stale_seams = wanted != Some(chunk.seams);
                     // The old mesh was drawn until now.
                     if let Some(a) = slot.built.replace(chunk).and_then(|b| b.mesh) {
                         self.pool.release(a);
                     }
                     slot.epoch = self.in_flight_epoch;
+                    // It may have left and come back while on the GPU, or its neighbours changed
+                    // level: then it is queued again, with the seams it needs now.
+                    if !stale_seams {
+                        self.queue.retain(|&c| c != key);
+                    } else if let Some(shells) = self.shells.take() {
+                        self.schedule(key, &shells);
+                        self.shells = Some(shells);
+                    }
                 } else if let Some(a) = chunk.mesh {
                     // It left the ring while it was being built, or a newer mesh is shown.
                     self.pool.release(a);
@@ -359,6 +434,7 @@ impl World {
                 self.requeue(done.unplaced);
             }
             full = done.full;
+            self.release_retired();
         }
         if !self.builder.is_busy() && !self.remesh.is_empty() {
             self.submit_remesh(gpu)?;
@@ -372,8 +448,8 @@ impl World {
             // However slow the frames, a long queue drains within about two dozen batches.
             let floor = self.queue.len().div_ceil(DRAIN_BATCHES);
             let n = self.queue.len().min(self.budget.chunks.max(floor)).min(self.builder.capacity());
-            let batch: Vec<ChunkCoord> = self.queue.drain(self.queue.len() - n..).collect();
-            if let Err(e) = self.builder.submit(gpu, &batch, DensitySource::Generate(&self.params)) {
+            let batch: Vec<ChunkKey> = self.queue.drain(self.queue.len() - n..).collect();
+            if let Err(e) = self.builder.submit(gpu, &self.with_seams(&batch), DensitySource::Generate(&self.params)) {
                 self.queue.extend(batch);
                 return Err(e.into());
             }
@@ -396,37 +472,43 @@ impl World {
             }
         };
         let source = DensitySource::Slots { buffer: self.edits.cache_buffer(), slots: &slots };
-        if let Err(e) = self.builder.submit(gpu, &batch, source) {
+        let keys: Vec<ChunkKey> = batch.iter().map(|&c| c.into()).collect();
+        if let Err(e) = self.builder.submit(gpu, &self.with_seams(&keys), source) {
             self.remesh.splice(0..0, batch);
             return Err(e.into());
         }
-        self.started(batch, true);
+        self.started(keys, true);
         Ok(())
     }
 
-    /// Queues chunks again that are still wanted and not queued already: edited ones for
+    /// The chunks with the seams their neighbours' levels ask for now.
+    fn with_seams(&self, keys: &[ChunkKey]) -> Vec<ChunkBuild> {
+        let seams = |k: ChunkKey| self.shells.as_ref().map_or(0, |s| s.seams(k));
+        keys.iter().map(|&key| ChunkBuild { key, seams: seams(key) }).collect()
+    }
+
+    /// Queues chunks again that are still drawn and not queued already: edited ones for
     /// re-meshing, the rest for generation if not built.
-    fn requeue(&mut self, coords: Vec<ChunkCoord>) {
-        for c in coords {
-            let slot = &self.slots[self.layout.slot_of(c)];
-            if slot.coord != Some(c) {
+    fn requeue(&mut self, keys: Vec<ChunkKey>) {
+        for key in keys {
+            let slot = &self.slots[self.layout.slot_of(key)];
+            if slot.key != Some(key) || !self.shells.as_ref().is_some_and(|s| s.shows(key)) {
                 continue;
             }
-            if self.edits.has_edits(c) {
-                self.queue_remesh(c);
-            } else if slot.built.is_none() && !self.queue.contains(&c) {
-                self.queue.push(c);
+            if key.level == 0 && self.edits.has_edits(key.coord) {
+                self.queue_remesh(key.coord);
+            } else if slot.built.is_none() && !self.queue.contains(&key) {
+                self.queue.push(key);
             }
         }
     }
 
     /// Sorts the queue so that its end holds the nearest chunks, those in view first.
     fn prioritise(&mut self, position: DVec3, forward: Vec3) {
-        let half = f64::from(CHUNK_CELLS) / 2.0;
-        let key = |c: &ChunkCoord| {
-            let to = (c.origin() + DVec3::splat(half) - position).as_vec3();
+        let key = |c: &ChunkKey| {
+            let to = (c.origin() + DVec3::splat(c.size() / 2.0) - position).as_vec3();
             let d = to.length();
-            let in_view = to.dot(forward) > 0.5 * d || d < 2.0 * CHUNK_CELLS as f32;
+            let in_view = to.dot(forward) > 0.5 * d || d < 2.0 * c.size() as f32;
             -(if in_view { d } else { d * 3.0 + 64.0 })
         };
         self.queue.sort_by(|a, b| key(a).total_cmp(&key(b)));
@@ -456,15 +538,29 @@ impl World {
         Ok(())
     }
 
-    /// The built chunks with triangles.
+    /// The built chunks with triangles, and the retiring ones still drawn.
     pub fn meshes(&self) -> impl Iterator<Item = &ChunkMesh> {
-        self.slots.iter().filter_map(|s| s.built.as_ref()).filter(|b| b.mesh.is_some())
+        self.slots.iter().filter_map(|s| s.built.as_ref()).chain(&self.retiring).filter(|b| b.mesh.is_some())
     }
 
-    /// Whether the chunk is in the ring and built (with or without triangles).
+    /// Whether the level-0 chunk is in the ring and built (with or without triangles).
     pub fn is_built(&self, coord: ChunkCoord) -> bool {
-        self.centre.is_some_and(|centre| self.layout.contains(centre, coord))
-            && self.slots[self.layout.slot_of(coord)].built.as_ref().is_some_and(|b| b.coord == coord)
+        let key = ChunkKey::from(coord);
+        self.shells.as_ref().is_some_and(|s| s.contains(key))
+            && self.slots[self.layout.slot_of(key)].built.as_ref().is_some_and(|b| b.key == key)
+    }
+
+    /// The boxes of every level around the ring's centre, once it has one.
+    pub fn shells(&self) -> Option<&Shells> {
+        self.shells.as_ref()
+    }
+
+    /// How far the coarsest level reaches from the centre horizontally (voxels): what the view
+    /// distance can be.
+    pub fn reach(&self) -> f32 {
+        let size = f64::from(CHUNK_CELLS) * f64::from(1u32 << self.layout.coarse_levels);
+        let half = if self.layout.coarse_levels == 0 { f64::from(self.layout.radius) + 0.5 } else { f64::from(self.layout.radius) - 0.5 };
+        (half * size) as f32
     }
 
     /// Every built chunk in the ring, with or without triangles.
@@ -484,7 +580,7 @@ impl World {
 
     /// Every chunk of the ring is built and every edit is meshed.
     pub fn is_complete(&self) -> bool {
-        self.queue.is_empty() && self.remesh.is_empty() && !self.builder.is_busy() && self.centre.is_some()
+        self.queue.is_empty() && self.remesh.is_empty() && !self.builder.is_busy() && self.centre.is_some() && self.retiring.is_empty()
     }
 
     /// Complete, and the editor has no readback, stroke or undo still on its way.

@@ -11,7 +11,7 @@ use strata::material::Material;
 use strata::mesh::Mesh;
 use strata::mesh::pool::MeshPool;
 use strata::world::World;
-use strata::world::build::{ChunkBuilder, ChunkMesh, DensitySource};
+use strata::world::build::{ChunkBuild, ChunkBuilder, ChunkMesh, DensitySource};
 use strata::world::chunk::ChunkCoord;
 
 /// The software adapter (lavapipe), chosen explicitly: a missing one fails loudly, never skips.
@@ -23,7 +23,7 @@ pub fn gpu() -> Gpu {
 }
 
 /// Meshes chunks on the GPU and reads every mesh back, in order (empty chunks give empty meshes).
-pub fn gpu_meshes(gpu: &Gpu, coords: &[ChunkCoord], source: DensitySource) -> Vec<Mesh> {
+pub fn gpu_meshes<C: Copy + Into<ChunkBuild>>(gpu: &Gpu, coords: &[C], source: DensitySource) -> Vec<Mesh> {
     let mut pool = MeshPool::new(&gpu.device, 1 << 16, 1 << 16, 16);
     let mut builder = ChunkBuilder::new(gpu, 16);
     let built = builder.build_blocking(gpu, &mut pool, coords, source).expect("batch builds");
@@ -54,11 +54,12 @@ pub fn assert_same_mesh(gpu: &Mesh, cpu: &Mesh, tol: f32, what: &str) {
     }
 }
 
-/// Every built chunk's mesh in a world, read back (empty chunks give empty meshes).
+/// Every built full-detail chunk's mesh in a world, read back (empty chunks give empty meshes).
 pub fn world_meshes(gpu: &Gpu, world: &World) -> HashMap<ChunkCoord, Mesh> {
     world
         .built()
-        .map(|c| (c.coord, c.mesh.as_ref().map(|a| world.pool.read_mesh(gpu, a).expect("mesh reads back")).unwrap_or_default()))
+        .filter(|c| c.key.level == 0)
+        .map(|c| (c.key.coord, c.mesh.as_ref().map(|a| world.pool.read_mesh(gpu, a).expect("mesh reads back")).unwrap_or_default()))
         .collect()
 }
 

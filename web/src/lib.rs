@@ -29,7 +29,7 @@ fn start() {
 }
 
 /// Starts Strata inside `element` (a canvas is added to it). `options` is a plain object with
-/// any of `seed`, `density`, `radius`, `position`, `look`, `storage`, `panel`, `render-scale`
+/// any of `seed`, `density`, `radius`, `levels`, `position`, `look`, `storage`, `panel`, `render-scale`
 /// and `memory` (strings, numbers, booleans or arrays of numbers). Rejects with one sentence,
 /// also sent as an `error` event on the element.
 #[wasm_bindgen]

@@ -54,7 +54,7 @@ test('the page renders the terrain on WebGPU under a strict CSP with no console 
 test('flying never freezes and the world follows the camera', { timeout: 240_000 }, async (t) => {
   const browser = await launch(true);
   try {
-    const { page, errors } = await open(browser, `${base}?radius=3`);
+    const { page, errors } = await open(browser, `${base}?radius=3&levels=0`);
     await page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
     const position = async () => (await page.evaluate(() => document.getElementById('strata').dataset.strataPosition)).split(',').map(Number);
     const frames = async () => Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
@@ -97,7 +97,7 @@ test('flying never freezes and the world follows the camera', { timeout: 240_000
 test('a person sculpts with the brush, sees its preview, undoes and redoes the stroke', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
-    const { page, errors } = await open(browser, `${base}?radius=3`);
+    const { page, errors } = await open(browser, `${base}?radius=3&levels=0`);
     const data = (k) => page.evaluate((key) => document.getElementById('strata').dataset[key], k);
     const settled = (undo, redo) => page.waitForFunction(([u, r]) => {
       const d = document.getElementById('strata').dataset;
@@ -187,7 +187,7 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     const page = await context.newPage();
     const errors = watch(page);
     // Radius 2: three ring fills on software WebGPU.
-    await page.goto(`${base}?radius=2`);
+    await page.goto(`${base}?radius=2&levels=0`);
     const data = (k) => page.evaluate((key) => document.getElementById('strata').dataset[key], k);
     await ready(page);
     await settledAndSaved(page, 0);
@@ -234,7 +234,7 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     assert.deepEqual([...bytes.subarray(0, 8)], [0x89, 0x53, 0x54, 0x52, 0x41, 0x54, 0x41, 0x0a], 'a Strata world file');
     const fresh = await (await browser.newContext({ viewport: { width: 960, height: 540 } })).newPage();
     fresh.on('pageerror', (e) => errors.push(String(e)));
-    await fresh.goto(`${base}?radius=2`);
+    await fresh.goto(`${base}?radius=2&levels=0`);
     await ready(fresh);
     assert.notEqual(Number(await fresh.evaluate(() => document.getElementById('strata').dataset.strataTriangles)), sculpted, 'a fresh browser starts unsculpted');
     await dropFile(fresh, 'downloaded.strata', bytes);
@@ -258,7 +258,7 @@ test('Copy link on a sculpted world reopens it, edits and all, in this browser, 
     await context.addInitScript(() => localStorage.setItem('strata.help-seen', 'yes'));
     const page = await context.newPage();
     const errors = watch(page);
-    await page.goto(`${base}?radius=2`);
+    await page.goto(`${base}?radius=2&levels=0`);
     await ready(page);
     await settledAndSaved(page, 0);
     const before = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles));
@@ -305,7 +305,7 @@ test('a full storage quota is said in one sentence and the edits stay', { timeou
     const page = await context.newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
-    await page.goto(`${base}?radius=2`);
+    await page.goto(`${base}?radius=2&levels=0`);
     await ready(page);
     const before = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles));
     await sculpt(page);
@@ -335,7 +335,7 @@ test('the page shows a loading bar, then the terrain, then the help card once', 
     const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
     const errors = watch(page);
     await recordEvents(page);
-    await page.goto(`${base}?radius=2`);
+    await page.goto(`${base}?radius=2&levels=0`);
     await page.waitForSelector('#strata progress.strata-progress', { state: 'visible', timeout: 30_000 });
     await writeFile(join(artifacts, 'loading.png'), await page.screenshot());
     await ready(page);
@@ -386,7 +386,7 @@ async function view(page, browser, name) {
 test('the same URL gives the same image twice, and Copy link reproduces the view', { timeout: 400_000 }, async () => {
   const browser = await launch(true);
   try {
-    const url = `${base}?seed=5&radius=3&look=200,-30&render-scale=1`;
+    const url = `${base}?seed=5&radius=3&levels=0&look=200,-30&render-scale=1`;
     const first = await open(browser, url);
     const second = await open(browser, url);
     const a = await view(first.page, browser, 'same-url-1');
@@ -432,7 +432,7 @@ test('G walks on the ground: the camera comes down, stands, walks, and flies aga
     const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
     const errors = watch(page);
     await page.addInitScript(() => localStorage.setItem('strata.help-seen', 'yes'));
-    await page.goto(`${base}?radius=2`);
+    await page.goto(`${base}?radius=2&levels=0`);
     await ready(page);
     const data = () => page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
     const height = (d) => Number(d.strataPosition.split(',')[1]);
@@ -477,7 +477,7 @@ test('a click on the terrain asks for pointer lock, and the captured mouse looks
         return request.apply(this, args);
       };
     });
-    await page.goto(`${base}?radius=2`);
+    await page.goto(`${base}?radius=2&levels=0`);
     await ready(page);
     // A click on the panel, or a drag on the view (a brush stroke), does not ask.
     await page.mouse.click(30, 12);
@@ -509,7 +509,7 @@ test('a click on the terrain asks for pointer lock, and the captured mouse looks
 test('on a touch screen one finger looks around and two fingers move the camera', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
-    const { page, errors } = await open(browser, `${base}?radius=2`);
+    const { page, errors } = await open(browser, `${base}?radius=2&levels=0`);
     await ready(page);
     const cdp = await page.context().newCDPSession(page);
     const touch = (type, points) => cdp.send('Input.dispatchTouchEvent', { type, touchPoints: points.map(([x, y], id) => ({ x, y, id })) });
@@ -557,7 +557,7 @@ test('a lost GPU device is said once, with a Reload button', { timeout: 300_000 
         return device;
       };
     });
-    await page.goto(`${base}?radius=1`);
+    await page.goto(`${base}?radius=1&levels=0`);
     await ready(page);
     await page.evaluate(() => window.loseDevice());
     await page.waitForSelector('#strata .strata-message button', { state: 'visible', timeout: 30_000 });

@@ -137,6 +137,7 @@ test('bad options and attributes give an error event and a rejected promise, and
       await element.started;
       results.push({ rejected: await element.started, events, canvas: element.querySelector('canvas') !== null });
       // Attributes are reflected as properties; fixing them starts the instance (once for both).
+      element.levels = 0;
       element.radius = 1;
       element.seed = 5;
       const reflected = [element.getAttribute('seed'), element.getAttribute('radius'), element.seed, element.renderScale];
@@ -151,6 +152,7 @@ test('bad options and attributes give an error event and a rejected promise, and
       element.remove();
       // An attribute changed while the instance is still starting: one instance, the new one.
       const quick = document.createElement('strata-terrain');
+      quick.levels = 0;
       quick.radius = 1;
       document.body.append(quick);
       quick.seed = 3;

@@ -1,0 +1,166 @@
+//! Levels of detail: the nested shells meshed and welded stay closed across every level change
+//! (seams fold the finer chunk's face onto the coarser lattice), at the origin and far from it,
+//! and the GPU meshes a coarse, seamed chunk exactly as the CPU reference does.
+
+mod common;
+
+use common::{assert_same_mesh, gpu, gpu_meshes};
+use glam::{DVec3, IVec3};
+use std::collections::HashMap;
+use strata::density::params::DensityParams;
+use strata::export::ExportMesh;
+use strata::mesh::Mesh;
+use strata::mesh::cpu::mesh_chunk_at;
+use strata::world::build::{ChunkBuild, DensitySource};
+use strata::world::chunk::{ChunkCoord, ChunkKey};
+use strata::world::ring::{RingLayout, Shells};
+
+/// Three levels: a full-detail box of 6³ chunks inside two coarser shells.
+const LAYOUT: RingLayout = RingLayout { radius: 3, below: 3, above: 2, coarse_levels: 2 };
+
+/// Every chunk the shells draw, with its seams, meshed on the CPU (empty ones left out).
+fn cpu_shells(params: &DensityParams, shells: &Shells) -> Vec<(ChunkKey, Mesh)> {
+    let mut columns = Default::default();
+    shells
+        .chunks()
+        .filter(|&k| shells.shows(k) && !params.surely_empty(k, &mut columns))
+        .map(|k| (k, mesh_chunk_at(&params.chunk_field(k), k.level, shells.seams(k))))
+        .filter(|(_, m)| m.triangle_count() > 0)
+        .collect()
+}
+
+/// Edges not closed: used more often in one direction than in the other (a crack's rim, or a
+/// flipped face); and how many directed edges are used twice (where two fans of Marching Cubes
+/// cross an ambiguous face along the same diagonal: closed, but not a manifold there).
+fn open_edges(mesh: &ExportMesh) -> (Vec<(u32, u32)>, usize) {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in mesh.indices.chunks_exact(3) {
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    let open = directed.iter().filter(|&(&(a, b), &n)| directed.get(&(b, a)).copied().unwrap_or(0) != n).map(|(&e, _)| e).collect();
+    let doubled = directed.values().filter(|&&n| n > 1).count();
+    (open, doubled)
+}
+
+/// The coarsest box's outer faces, in world voxels.
+fn outer_box(shells: &Shells) -> (DVec3, DVec3) {
+    let top = shells.levels() - 1;
+    let (lo, hi) = shells.bounds(top);
+    let size = ChunkKey::new(top, ChunkCoord(IVec3::ZERO)).size();
+    (lo.as_dvec3() * size, (hi + IVec3::ONE).as_dvec3() * size)
+}
+
+fn on_outer_box(p: DVec3, (lo, hi): (DVec3, DVec3)) -> bool {
+    (0..3).any(|i| (p[i] - lo[i]).abs() < 1e-3 || (p[i] - hi[i]).abs() < 1e-3)
+}
+
+/// Asserts the welded shells are closed except where the terrain leaves the coarsest box.
+fn assert_closed_but_for_the_outer_box(params: &DensityParams, centre: ChunkCoord) -> usize {
+    let shells = LAYOUT.shells(centre);
+    let chunks = cpu_shells(params, &shells);
+    let levels: std::collections::HashSet<u32> = chunks.iter().map(|(k, _)| k.level).collect();
+    assert_eq!(levels.len(), 3, "the surface crosses all three levels: {levels:?}");
+    let mesh = ExportMesh::weld(&chunks);
+    let (open, _) = open_edges(&mesh);
+    let outer = outer_box(&shells);
+    let world = |i: u32| mesh.origin + mesh.positions[i as usize].as_dvec3();
+    let cracks: Vec<DVec3> =
+        open.iter().filter(|&&(a, b)| !(on_outer_box(world(a), outer) && on_outer_box(world(b), outer))).map(|&(a, _)| world(a)).collect();
+    assert!(cracks.is_empty(), "{} open edges inside the shells (a crack), the first at {:?}", cracks.len(), cracks.first());
+    mesh.indices.len() / 3
+}
+
+#[test]
+fn terrain_across_three_levels_welds_without_a_crack_at_the_origin_and_at_a_million() {
+    let runs = [(1, ChunkCoord::new(0, 0, 0)), (42, ChunkCoord::new(0, 0, 0)), (7, ChunkCoord::new(31_250, 0, -31_250))];
+    std::thread::scope(|scope| {
+        for (seed, centre) in runs {
+            scope.spawn(move || {
+                let params = DensityParams::terrain(seed);
+                let mut columns = Default::default();
+                let ground = params.ground_range(ChunkKey::from(centre), &mut columns).expect("terrain").1;
+                let centre = ChunkCoord(centre.0.with_y((ground / 32.0).floor() as i32));
+                let triangles = assert_closed_but_for_the_outer_box(&params, centre);
+                assert!(triangles > 10_000, "seed {seed} at {centre:?}: {triangles} triangles");
+            });
+        }
+    });
+}
+
+#[test]
+fn a_sphere_across_three_levels_is_closed_and_keeps_its_area_at_every_level() {
+    // Centred off the lattice near the full-detail box's corner, so that each level has a part.
+    let centre = ChunkCoord::new(0, 0, 0);
+    let shells = LAYOUT.shells(centre);
+    let (_, hi) = shells.bounds(0);
+    let corner = (hi + IVec3::ONE).as_dvec3() * 32.0;
+    let (r, c) = (150.0, corner + DVec3::new(0.37, -0.21, 0.13));
+    let params = DensityParams::parse(&format!("sphere:radius={r},x={},y={},z={}", c.x, c.y, c.z), 0).expect("a valid sphere");
+    let chunks = cpu_shells(&params, &shells);
+    let mut area_by_level: HashMap<u32, f64> = HashMap::new();
+    for (k, m) in &chunks {
+        let s = f64::from(k.spacing());
+        let p = |i: u32| m.vertices[i as usize].position().as_dvec3() * s;
+        let area: f64 = m.indices.chunks_exact(3).map(|t| (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])).length() / 2.0).sum();
+        *area_by_level.entry(k.level).or_default() += area;
+    }
+    assert_eq!(area_by_level.len(), 3, "the sphere crosses every level: {area_by_level:?}");
+    let mesh = ExportMesh::weld(&chunks);
+    let (open, doubled) = open_edges(&mesh);
+    assert_eq!((open.len(), doubled), (0, 0), "the sphere is closed across the level changes");
+    let area: f64 = area_by_level.values().sum();
+    let exact = 4.0 * std::f64::consts::PI * r * r;
+    assert!((area / exact - 1.0).abs() < 0.01, "area {area:.0} vs {exact:.0}");
+    // Each level on its own: the part of the exact sphere inside its chunks, by sampling.
+    for (&level, &got) in &area_by_level {
+        let part = sphere_area_in(&chunks, level, c, r);
+        assert!((got / part - 1.0).abs() < 0.01, "level {level}: area {got:.0} vs {part:.0}");
+    }
+}
+
+/// The exact sphere's area inside the given level's chunks (by a fine Fibonacci sampling).
+fn sphere_area_in(chunks: &[(ChunkKey, Mesh)], level: u32, c: DVec3, r: f64) -> f64 {
+    let boxes: Vec<(DVec3, DVec3)> =
+        chunks.iter().filter(|(k, _)| k.level == level).map(|(k, _)| (k.origin(), k.origin() + DVec3::splat(k.size()))).collect();
+    let n = 400_000;
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let inside = (0..n)
+        .filter(|&i| {
+            let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let rad = (1.0 - y * y).sqrt();
+            let p = c + DVec3::new(rad * (golden * i as f64).cos(), y, rad * (golden * i as f64).sin()) * r;
+            boxes.iter().any(|(lo, hi)| p.cmpge(*lo).all() && p.cmplt(*hi).all())
+        })
+        .count();
+    4.0 * std::f64::consts::PI * r * r * inside as f64 / n as f64
+}
+
+#[test]
+fn the_gpu_meshes_coarse_seamed_chunks_exactly_as_the_cpu_does() {
+    let gpu = gpu();
+    let params = DensityParams::terrain(7);
+    let shells = LAYOUT.shells(ChunkCoord::new(0, 1, 0));
+    let mut columns = Default::default();
+    // Seamed chunks of levels 0 and 1 with ground, and level-2 chunks: four of each.
+    let mut builds: Vec<ChunkBuild> = Vec::new();
+    for (level, seamed) in [(0, true), (1, true), (2, false)] {
+        builds.extend(
+            shells
+                .chunks()
+                .filter(|&k| {
+                    k.level == level && shells.shows(k) && (shells.seams(k) != 0) == seamed && !params.surely_empty(k, &mut columns)
+                })
+                .map(|key| ChunkBuild { key, seams: shells.seams(key) })
+                .filter(|b| mesh_chunk_at(&params.chunk_field(b.key), b.key.level, b.seams).triangle_count() > 0)
+                .take(4),
+        );
+    }
+    assert_eq!(builds.len(), 12);
+    let meshes = gpu_meshes(&gpu, &builds, DensitySource::Generate(&params));
+    for (b, m) in builds.iter().zip(&meshes) {
+        let cpu = mesh_chunk_at(&params.chunk_field(b.key), b.key.level, b.seams);
+        assert_same_mesh(m, &cpu, 2e-4, &format!("{b:?}"));
+    }
+}
