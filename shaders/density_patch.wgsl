@@ -1,6 +1,6 @@
-// Density patch pass: after the density pass has generated chunks into density cache slots,
-// writes back the samples that differ — an edited chunk restored from the edit store, or an
-// undo's prior density. Each entry is (cache index, f32 bits).
+// Density patch pass: after the density pass has generated chunks (into density cache slots or a
+// batch), writes back the samples that differ — an edited chunk restored from the edit store, an
+// undo's prior density, or the edits under a coarse chunk's samples. Each entry is (index, f32 bits).
 
 @group(0) @binding(0) var<storage, read> entries: array<vec2<u32>>;
 @group(0) @binding(1) var<storage, read_write> cache: array<f32>;

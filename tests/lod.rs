@@ -164,3 +164,58 @@ fn the_gpu_meshes_coarse_seamed_chunks_exactly_as_the_cpu_does() {
         assert_same_mesh(m, &cpu, 2e-4, &format!("{b:?}"));
     }
 }
+
+/// A scene with three levels (full detail to ±96 voxels, then 192, then 384) at `camera`.
+fn lod_scene(gpu: &strata::gpu::Gpu, camera: strata::render::Camera) -> strata::scene::Scene {
+    let options =
+        strata::scene::SceneOptions { density: DensityParams::terrain(7), layout: LAYOUT, camera: Some(camera), ..Default::default() };
+    let mut scene = strata::scene::Scene::new(gpu, &options);
+    // No fog or sea between the camera and what it looks at.
+    let look = &mut scene.renderer.look;
+    (look.sea_level, look.fog_start, look.fog_end) = (None, 1e4, 2e4);
+    scene
+}
+
+#[test]
+fn a_crater_dug_nearby_is_still_there_from_far_away() {
+    use strata::edit::brush::{BrushMode, BrushShape};
+    use strata::edit::script::ScriptedStroke;
+    use strata::render::Camera;
+    let gpu = gpu();
+    let params = DensityParams::terrain(7);
+    // A spot on dry land.
+    let (x, z, ground) = (0..40)
+        .map(|i| (f64::from(i) * 16.0, 0.0))
+        .find_map(|(x, z)| params.ground_level(x as f32, z as f32).filter(|&g| g > 20).map(|g| (x, z, f64::from(g))))
+        .expect("dry land near the origin");
+    let crater = ScriptedStroke {
+        mode: BrushMode::Dig,
+        shape: BrushShape::Sphere,
+        centre: [x, ground, z],
+        radius: 28.0,
+        strength: 6.0,
+        steps: 12,
+        normal: None,
+        material: Default::default(),
+        falloff: 0.5,
+    };
+    let near = Camera { position: DVec3::new(x, ground + 40.0, z + 60.0), yaw: 0.0, pitch: -0.5, ..Camera::default() };
+    let mut dug = lod_scene(&gpu, near);
+    dug.world.build_all(&gpu, near.position).expect("builds");
+    dug.world.apply_strokes(&gpu, &[crater]).expect("the crater is dug");
+    dug.world.build_all(&gpu, near.position).expect("builds");
+    // Far enough that the crater's space is drawn by level 2.
+    let far = Camera { position: DVec3::new(x, ground + 100.0, z + 270.0), yaw: 0.0, pitch: -0.35, ..Camera::default() };
+    dug.camera = far;
+    let with = dug.render_headless(&gpu, 320, 180).expect("renders");
+    let shells = dug.world.shells().expect("placed").clone();
+    let owner = shells.owner(IVec3::new(x as i32, ground as i32, z as i32)).expect("in the shells");
+    assert_eq!(owner.level, 2, "the crater is seen from level 2");
+    let mut plain = lod_scene(&gpu, far);
+    let without = plain.render_headless(&gpu, 320, 180).expect("renders");
+    let changed = with.chunks(4).zip(without.chunks(4)).filter(|(a, b)| (0..3).any(|c| a[c].abs_diff(b[c]) > 24)).count();
+    assert!(changed > 150, "the crater shows from far away: {changed} pixels differ");
+    // And the coarse chunk itself holds it: fewer solid samples, a different mesh.
+    let triangles = |s: &strata::scene::Scene| s.world.meshes().find(|m| m.key == owner).map(|m| m.triangles());
+    assert_ne!(triangles(&dug), triangles(&plain), "the level-2 chunk was built with the crater");
+}

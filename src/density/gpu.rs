@@ -1,9 +1,12 @@
-//! The density pass (`shaders/density.wgsl`): fills a batch of chunks' samples on the GPU.
+//! The density pass (`shaders/density.wgsl`): fills a batch of chunks' samples on the GPU; and
+//! the patch pass (`shaders/density_patch.wgsl`) that writes edited samples over them.
 
 use super::params::DensityParams;
+use crate::edit::brush::BRUSH_WORKGROUP;
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
 use crate::world::chunk::CHUNK_SAMPLES;
+use wgpu::util::DeviceExt;
 
 /// Columns of samples per workgroup, one invocation each (`@workgroup_size` in density.wgsl).
 pub const DENSITY_WORKGROUP: u32 = 32;
@@ -47,5 +50,33 @@ impl DensityPass {
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups((CHUNK_SAMPLES * CHUNK_SAMPLES).div_ceil(DENSITY_WORKGROUP), chunks, 1);
+    }
+}
+
+/// Writes samples over generated density: entries of (index into the buffer, f32 bits).
+pub struct PatchPass {
+    pipeline: wgpu::ComputePipeline,
+}
+
+impl PatchPass {
+    pub fn new(gpu: &Gpu) -> Self {
+        Self { pipeline: compute_pipeline(&gpu.device, &shaders::DENSITY_PATCH) }
+    }
+
+    /// Records the pass (nothing for no entries).
+    pub fn record(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, entries: &[[u32; 2]], density: &wgpu::Buffer) {
+        if entries.is_empty() {
+            return;
+        }
+        let list = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("density patch"),
+            contents: bytemuck::cast_slice(entries),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let bind = bind_buffers(&gpu.device, "density patch", &self.pipeline.get_bind_group_layout(0), &[&list, density]);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("density patch"), timestamp_writes: None });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups((entries.len() as u32).div_ceil(BRUSH_WORKGROUP), 1, 1);
     }
 }

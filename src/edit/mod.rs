@@ -21,19 +21,19 @@ mod readback;
 pub mod script;
 pub mod store;
 
-use crate::density::gpu::DensityPass;
+use crate::density::gpu::{DensityPass, PatchPass};
 use crate::density::params::DensityParams;
 use crate::gpu::{Gpu, GpuError, bind_buffers, compute_pipeline, shaders, storage_buffer};
 use crate::world::build::ChunkJob;
-use crate::world::chunk::{ChunkCoord, SAMPLES_PER_CHUNK};
+use crate::world::chunk::{CHUNK_SAMPLES, ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK, sample_index, sample_point};
 use brush::{BRUSH_WORKGROUP, Dab, DabUniform, Plane, RADIUS_RANGE};
 use cache::{CACHE_SLOTS, CacheFull, Eviction, SlotMap};
+use glam::IVec3;
 use history::{History, StrokeRecord};
 pub use readback::{FlushFailed, FlushTicket};
 use readback::{Purpose, Readback, Readbacks};
 use std::collections::{HashSet, VecDeque};
 use store::{ChunkPatch, EditStore, StoreError};
-use wgpu::util::DeviceExt;
 
 /// The most chunks one dab touches: a box of at most 66 samples spans at most 4 chunks a side.
 /// Every GPU operation of the editor handles at most this many chunks.
@@ -131,7 +131,7 @@ pub struct Editor {
     box_out: wgpu::Buffer,
     brush: wgpu::ComputePipeline,
     brush_store: wgpu::ComputePipeline,
-    patch: wgpu::ComputePipeline,
+    patch: PatchPass,
     readbacks: Readbacks,
     stroke: Option<OpenStroke>,
     closing: VecDeque<OpenStroke>,
@@ -144,6 +144,8 @@ pub struct Editor {
     /// Chunks whose density changed, for the next [`poll`](Self::poll) to hand out; kept across
     /// an error so that nothing goes unmeshed.
     changed: Vec<ChunkCoord>,
+    /// Chunks whose stored patch changed, for the world's coarser levels.
+    stored: Vec<ChunkCoord>,
     strokes: u64,
 }
 
@@ -180,7 +182,7 @@ impl Editor {
             box_out: storage_buffer(d, "dab box", max_box.pow(3) * 4, U::empty()),
             brush: compute_pipeline(d, &shaders::BRUSH),
             brush_store: compute_pipeline(d, &shaders::BRUSH_STORE),
-            patch: compute_pipeline(d, &shaders::DENSITY_PATCH),
+            patch: PatchPass::new(gpu),
             readbacks: Readbacks::default(),
             stroke: None,
             closing: VecDeque::new(),
@@ -188,6 +190,7 @@ impl Editor {
             undoing: VecDeque::new(),
             redoing: None,
             changed: Vec::new(),
+            stored: Vec::new(),
             strokes: 0,
         }
     }
@@ -206,6 +209,41 @@ impl Editor {
         self.undoing.clear();
         self.redoing = None;
         self.changed.clear();
+        self.stored.clear();
+    }
+
+    /// Chunks whose stored patch changed since the last call (coarser levels show them).
+    pub fn take_stored(&mut self) -> Vec<ChunkCoord> {
+        std::mem::take(&mut self.stored)
+    }
+
+    /// Whether the store holds edits under any sample of a coarse chunk.
+    pub fn stored_under(&self, key: ChunkKey) -> bool {
+        let (lo, hi) = key.level0_box();
+        self.store.iter().any(|(c, _)| c.0.cmpge(lo).all() && c.0.cmple(hi).all())
+    }
+
+    /// The stored edits that fall on a coarse chunk's samples, as (its sample index, f32 bits):
+    /// what it needs so that a crater dug nearby is still there from far away.
+    pub fn coarse_patch(&self, key: ChunkKey) -> Result<Vec<(u32, u32)>, EditError> {
+        let (lo, hi) = key.level0_box();
+        let first = key.world_point(IVec3::splat(-1));
+        let spacing = key.spacing();
+        let mut out = Vec::new();
+        for (coord, patch) in self.store.iter().filter(|(c, _)| c.0.cmpge(lo).all() && c.0.cmple(hi).all()) {
+            let base = coord.sample_box().0;
+            for (i, bits) in patch.entries().map_err(|source| EditError::Store { coord, source })? {
+                let rel = base + sample_point(i) - first;
+                let at = rel.div_euclid(IVec3::splat(spacing));
+                if rel.rem_euclid(IVec3::splat(spacing)) == IVec3::ZERO
+                    && at.cmpge(IVec3::ZERO).all()
+                    && at.cmplt(IVec3::splat(CHUNK_SAMPLES as i32)).all()
+                {
+                    out.push((sample_index(at.x as u32, at.y as u32, at.z as u32) as u32, bits));
+                }
+            }
+        }
+        Ok(out)
     }
 
     /// Whether a resident chunk holds edits that the store does not have yet.
@@ -429,19 +467,7 @@ impl Editor {
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&g.jobs));
         self.density_pass.record(gpu, encoder, &self.jobs, &self.cache, g.jobs.len() as u32, None);
-        if g.patches.is_empty() {
-            return;
-        }
-        let entries = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("density patch"),
-            contents: bytemuck::cast_slice(&g.patches),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        let bind = bind_buffers(&gpu.device, "density patch", &self.patch.get_bind_group_layout(0), &[&entries, &self.cache]);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("density patch"), timestamp_writes: None });
-        pass.set_pipeline(&self.patch);
-        pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups((g.patches.len() as u32).div_ceil(BRUSH_WORKGROUP), 1, 1);
+        self.patch.record(gpu, encoder, &g.patches, &self.cache);
     }
 
     /// The cache slots of chunks about to be meshed from them (generated where not resident).
@@ -603,6 +629,7 @@ impl Editor {
                 let (edited, generated) = chunks.split_at(r.coords.len());
                 for (((&coord, e), g), &(slot, tag)) in r.coords.iter().zip(edited).zip(generated).zip(tags) {
                     self.store.insert(coord, ChunkPatch::diff(e, g));
+                    self.stored.push(coord);
                     match r.purpose {
                         Purpose::Save(_) => self.slots.finish_eviction(slot, tag),
                         _ => self.slots.finish_flush(slot, coord, tag),

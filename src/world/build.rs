@@ -4,7 +4,7 @@
 //! its totals are mapped, so the window and the browser keep drawing meanwhile.
 
 use super::chunk::{ChunkCoord, ChunkKey, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
-use crate::density::gpu::DensityPass;
+use crate::density::gpu::{DensityPass, PatchPass};
 use crate::density::params::DensityParams;
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, GpuError, PendingMap, storage_buffer};
@@ -96,6 +96,12 @@ pub struct Batch {
 #[derive(Clone, Copy)]
 pub enum DensitySource<'a> {
     Generate(&'a DensityParams),
+    /// Generated, then these samples written over it: (index into the batch's samples, f32
+    /// bits), the edits under coarse chunks.
+    Patched {
+        params: &'a DensityParams,
+        patches: &'a [[u32; 2]],
+    },
     /// `SAMPLES_PER_CHUNK` samples per chunk, in batch order (tests).
     Samples(&'a [f32]),
     /// Each chunk's samples copied from a slot of a density buffer (edited chunks).
@@ -132,6 +138,7 @@ struct InFlight {
 
 pub struct ChunkBuilder {
     density_pass: DensityPass,
+    patch_pass: PatchPass,
     passes: MeshPasses,
     capacity: usize,
     jobs: wgpu::Buffer,
@@ -152,6 +159,7 @@ impl ChunkBuilder {
         let n = capacity as u64;
         Self {
             density_pass: DensityPass::new(gpu),
+            patch_pass: PatchPass::new(gpu),
             passes: MeshPasses::new(gpu),
             capacity,
             jobs: storage_buffer(d, "chunk jobs", n * std::mem::size_of::<ChunkJob>() as u64, U::COPY_DST),
@@ -214,6 +222,11 @@ impl ChunkBuilder {
             DensitySource::Generate(params) => {
                 self.density_pass.set_params(gpu, params);
                 self.density_pass.record(gpu, &mut encoder, &self.jobs, &self.density, n, self.timer.as_ref());
+            }
+            DensitySource::Patched { params, patches } => {
+                self.density_pass.set_params(gpu, params);
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, &self.density, n, self.timer.as_ref());
+                self.patch_pass.record(gpu, &mut encoder, patches, &self.density);
             }
             DensitySource::Samples(samples) => {
                 let needed = coords.len() * SAMPLES_PER_CHUNK as usize;
@@ -368,8 +381,17 @@ impl ChunkBuilder {
         let per_chunk = SAMPLES_PER_CHUNK as usize;
         for (i, batch) in coords.chunks(self.capacity.max(1)).enumerate() {
             let first = i * self.capacity;
+            // This batch's patches, their indices made the batch's own.
+            let range = (first * per_chunk) as u32..((first + batch.len()) * per_chunk) as u32;
+            let own: Vec<[u32; 2]> = match source {
+                DensitySource::Patched { patches, .. } => {
+                    patches.iter().filter(|p| range.contains(&p[0])).map(|&[i, bits]| [i - range.start, bits]).collect()
+                }
+                _ => Vec::new(),
+            };
             let source = match source {
                 DensitySource::Generate(p) => DensitySource::Generate(p),
+                DensitySource::Patched { params, .. } => DensitySource::Patched { params, patches: &own },
                 DensitySource::Samples(s) => DensitySource::Samples(&s[first * per_chunk..(first + batch.len()) * per_chunk]),
                 DensitySource::Slots { buffer, slots } => DensitySource::Slots { buffer, slots: &slots[first..first + batch.len()] },
             };

@@ -119,6 +119,12 @@ pub const fn sample_index(x: u32, y: u32, z: u32) -> usize {
     (x + CHUNK_SAMPLES * (y + CHUNK_SAMPLES * z)) as usize
 }
 
+/// The position in a chunk's sample array of sample `i` (the inverse of [`sample_index`]).
+pub fn sample_point(i: u32) -> IVec3 {
+    let n = CHUNK_SAMPLES;
+    IVec3::new((i % n) as i32, (i / n % n) as i32, (i / (n * n)) as i32)
+}
+
 /// Index of a grid point in a chunk's point array.
 pub const fn point_index(x: u32, y: u32, z: u32) -> usize {
     (x + CHUNK_POINTS * (y + CHUNK_POINTS * z)) as usize
@@ -150,6 +156,10 @@ mod tests {
     #[test]
     fn sample_layout_has_an_apron_of_one() {
         assert_eq!(CHUNK_SAMPLES, 35);
+        for i in [0, 1, 35, 1234, SAMPLES_PER_CHUNK - 1] {
+            let p = sample_point(i).as_uvec3();
+            assert_eq!(sample_index(p.x, p.y, p.z), i as usize);
+        }
         assert_eq!(sample_index(CHUNK_SAMPLES - 1, CHUNK_SAMPLES - 1, CHUNK_SAMPLES - 1) + 1, SAMPLES_PER_CHUNK as usize);
     }
 }

@@ -156,6 +156,8 @@ pub struct World {
     remesh: Vec<ChunkCoord>,
     /// Chunks that left the ring, for the editor to save or drop.
     leaving: Vec<ChunkCoord>,
+    /// Edits were made outside the full-detail box: flush them to the store when quiet.
+    far_edits: bool,
     /// Counts density changes; a batch's result replaces a mesh only if it is not older.
     epoch: u64,
     /// Heightmap bounds of the chunk columns in the ring, for the empty-chunk test.
@@ -189,6 +191,7 @@ impl World {
             edits: Editor::with_cache(gpu, &params, memory.cache_slots()),
             remesh: Vec::new(),
             leaving: Vec::new(),
+            far_edits: false,
             epoch: 0,
             columns: ColumnBounds::default(),
         }
@@ -304,11 +307,13 @@ impl World {
 
     /// Queues a drawn chunk for building: edited level-0 chunks are re-meshed from the density
     /// cache; chunks the bounds prove empty, and coarse ones buried deep under the ground, are
-    /// built at once with no GPU work and no triangles.
+    /// built at once with no GPU work and no triangles (unless edits lie under them).
     fn schedule(&mut self, key: ChunkKey, shells: &Shells) {
         if key.level == 0 && self.edits.has_edits(key.coord) {
             self.queue_remesh(key.coord);
-        } else if self.params.surely_empty(key, &mut self.columns) || self.params.buried(key, &mut self.columns) {
+        } else if !(key.level > 0 && self.edits.stored_under(key))
+            && (self.params.surely_empty(key, &mut self.columns) || self.params.buried(key, &mut self.columns))
+        {
             let slot = &mut self.slots[self.layout.slot_of(key)];
             if let Some(a) = slot.built.replace(ChunkMesh { key, seams: shells.seams(key), mesh: None }).and_then(|b| b.mesh) {
                 self.pool.release(a);
@@ -344,18 +349,43 @@ impl World {
         self.retiring = waiting;
     }
 
+    /// Coarse chunks whose samples a newly stored edit falls on are built again, with it.
+    fn restore_coarse(&mut self, stored: Vec<ChunkCoord>) {
+        let Some(shells) = self.shells.take() else { return };
+        let mut wanted = Vec::new();
+        for coord in stored {
+            for level in 1..shells.levels() {
+                let size = CHUNK_CELLS as i32;
+                let centre = ChunkCoord((coord.0 * size).div_euclid(glam::IVec3::splat(size << level)));
+                for around in ChunkCoord::all_in(centre.0 - glam::IVec3::ONE, centre.0 + glam::IVec3::ONE) {
+                    let key = ChunkKey::new(level, around);
+                    let (lo, hi) = key.level0_box();
+                    if shells.shows(key) && coord.0.cmpge(lo).all() && coord.0.cmple(hi).all() && !wanted.contains(&key) {
+                        wanted.push(key);
+                    }
+                }
+            }
+        }
+        for key in wanted {
+            self.schedule(key, &shells);
+        }
+        self.shells = Some(shells);
+    }
+
     /// Whether a level-0 chunk is in the ring.
     fn holds(&self, coord: ChunkCoord) -> bool {
         self.slots[self.layout.slot_of(coord.into())].key == Some(coord.into())
     }
 
-    /// Chunks whose density changed: those in the ring are re-meshed before anything else.
+    /// Chunks whose density changed: those in the ring are re-meshed before anything else;
+    /// coarser levels show the rest once it is stored.
     fn changed(&mut self, coords: Vec<ChunkCoord>) {
         if coords.is_empty() {
             return;
         }
         self.epoch += 1;
-        let held: Vec<ChunkCoord> = coords.into_iter().filter(|&c| self.holds(c)).collect();
+        let (held, far): (Vec<ChunkCoord>, Vec<ChunkCoord>) = coords.into_iter().partition(|&c| self.holds(c));
+        self.far_edits |= !far.is_empty();
         for c in held {
             self.queue.retain(|&q| q != c.into());
             self.queue_remesh(c);
@@ -443,13 +473,28 @@ impl World {
         // undo changed is re-meshed from the next frame.
         let changed = self.edits.poll(gpu, quiet)?;
         self.changed(changed);
+        let stored = self.edits.take_stored();
+        self.restore_coarse(stored);
+        // Edits beyond the full-detail box reach the coarse levels through the store.
+        if self.far_edits && !self.edits.is_busy() {
+            self.far_edits = false;
+            self.edits.flush(gpu);
+        }
         if !self.builder.is_busy() && !self.queue.is_empty() {
             self.prioritise(position, forward);
             // However slow the frames, a long queue drains within about two dozen batches.
             let floor = self.queue.len().div_ceil(DRAIN_BATCHES);
             let n = self.queue.len().min(self.budget.chunks.max(floor)).min(self.builder.capacity());
             let batch: Vec<ChunkKey> = self.queue.drain(self.queue.len() - n..).collect();
-            if let Err(e) = self.builder.submit(gpu, &self.with_seams(&batch), DensitySource::Generate(&self.params)) {
+            let patches = match self.coarse_patches(&batch) {
+                Ok(p) => p,
+                Err(e) => {
+                    self.queue.extend(batch);
+                    return Err(e.into());
+                }
+            };
+            let source = DensitySource::Patched { params: &self.params, patches: &patches };
+            if let Err(e) = self.builder.submit(gpu, &self.with_seams(&batch), source) {
                 self.queue.extend(batch);
                 return Err(e.into());
             }
@@ -479,6 +524,17 @@ impl World {
         }
         self.started(keys, true);
         Ok(())
+    }
+
+    /// The stored edits under a batch's coarse chunks, as the batch's sample index and bits.
+    fn coarse_patches(&self, batch: &[ChunkKey]) -> Result<Vec<[u32; 2]>, EditError> {
+        let mut out = Vec::new();
+        for (i, &key) in (0u32..).zip(batch) {
+            if key.level > 0 && self.edits.stored_under(key) {
+                out.extend(self.edits.coarse_patch(key)?.into_iter().map(|(s, bits)| [i * chunk::SAMPLES_PER_CHUNK + s, bits]));
+            }
+        }
+        Ok(out)
     }
 
     /// The chunks with the seams their neighbours' levels ask for now.
