@@ -36,7 +36,8 @@ fn column_height(xz: vec2<i32>) -> f32 {
     return params.surface_level + params.height_amplitude * (h + params.mountains * lift * lift);
 }
 
-fn terrain(ip: vec3<i32>, height: f32) -> f32 {
+// caves: whether tunnels are carved here (only the levels below CAVE_LEVELS carve them).
+fn terrain(ip: vec3<i32>, height: f32, caves: bool) -> f32 {
     let p = vec3<f32>(ip);
     var d = height - p.y;
     // Far above or below the surface the detail cannot change the sign: skip it.
@@ -44,7 +45,7 @@ fn terrain(ip: vec3<i32>, height: f32) -> f32 {
         d += params.detail_amplitude * fbm3(ip, params.frequency, params.octaves, params.lacunarity, params.gain,
             params.seed);
     }
-    if params.cave_amount > 0.0 {
+    if caves && params.cave_amount > 0.0 {
         // Caves fade out towards the heightmap surface, so they only rarely break through.
         let roof = max(p.y - height + CAVE_ROOF, 0.0);
         let deepest = -0.07 * params.cave_amount / params.cave_frequency;
@@ -61,7 +62,7 @@ fn terrain(ip: vec3<i32>, height: f32) -> f32 {
     return d;
 }
 
-fn density_at(ip: vec3<i32>, height: f32) -> f32 {
+fn density_at(ip: vec3<i32>, height: f32, caves: bool) -> f32 {
     let p = vec3<f32>(ip);
     let c = params.center;
     switch params.kind {
@@ -82,7 +83,7 @@ fn density_at(ip: vec3<i32>, height: f32) -> f32 {
             return params.shape.x - p.y;
         }
         default: {
-            return terrain(ip, height);
+            return terrain(ip, height, caves);
         }
     }
 }
@@ -97,7 +98,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let x = column % CHUNK_SAMPLES;
     let z = column / CHUNK_SAMPLES;
     // Level L samples every 2^L voxels: the same density at the same points at every level.
-    let spacing = 1 << job_level(jobs[chunk]);
+    let level = job_level(jobs[chunk]);
+    let seams = job_seams(jobs[chunk]);
+    let spacing = 1 << level;
     let base = (jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + vec3<i32>(vec3<u32>(x, 0u, z))) * spacing;
     var height = 0.0;
     if params.kind == DENSITY_TERRAIN {
@@ -106,7 +109,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let first = u32(jobs[chunk].coord.w) * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
     for (var y = 0u; y < CHUNK_SAMPLES; y++) {
         let p = base + vec3<i32>(0, i32(y) * spacing, 0);
+        // A sample the coarser neighbour shares takes that level's density.
+        let coarser = on_seam_lattice(seams, vec3<i32>(vec3<u32>(x, y, z)) - vec3<i32>(1));
+        let caves = level + u32(coarser) < CAVE_LEVELS;
         // Generated samples carry no painted material.
-        density[first + CHUNK_SAMPLES * y] = with_material(density_at(p, height), MATERIAL_AUTO);
+        density[first + CHUNK_SAMPLES * y] = with_material(density_at(p, height, caves), MATERIAL_AUTO);
     }
 }

@@ -6,35 +6,17 @@
 @group(0) @binding(1) var<storage, read> density: array<f32>;
 
 // The chunk's faces whose neighbour is one level coarser (a seam mask, set by each pass from its
-// job). On such a face the points off the coarser lattice fold onto it: the face's surface is then
-// exactly the coarser chunk's, vertex for vertex, and the deformed last layer of cells stays
-// closed, since Marching Cubes' result depends only on the samples and the cell topology (the
-// CPU twin is seam_point in src/mesh/cpu.rs).
+// job). On such a face the points off the coarser lattice fold onto it (seam_point): the face's
+// surface is then exactly the coarser chunk's, vertex for vertex, and the deformed last layer of
+// cells stays closed, since Marching Cubes' result depends only on the samples and the cell
+// topology.
 var<private> seams: u32;
-
-// The grid point whose sample and position stand in for local point p.
-fn seam_point(p: vec3<i32>) -> vec3<i32> {
-    var q = p;
-    let last = i32(CHUNK_CELLS);
-    for (var axis = 0u; axis < 3u; axis++) {
-        let on_low = p[axis] == 0 && ((seams >> (2u * axis)) & 1u) == 1u;
-        let on_high = p[axis] == last && ((seams >> (2u * axis + 1u)) & 1u) == 1u;
-        if on_low || on_high {
-            for (var other = 0u; other < 3u; other++) {
-                if other != axis && p[other] >= 0 && p[other] <= last {
-                    q[other] = p[other] & ~1;
-                }
-            }
-        }
-    }
-    return q;
-}
 
 // Density at local grid point p of a chunk; the apron makes -1..=CHUNK_POINTS valid.
 fn sample_at(chunk: u32, p: vec3<i32>) -> f32 {
     var s = vec3<u32>(p + vec3<i32>(1));
     if seams != 0u {
-        s = vec3<u32>(seam_point(p) + vec3<i32>(1));
+        s = vec3<u32>(seam_point(seams, p) + vec3<i32>(1));
     }
     return density[chunk * SAMPLES_PER_CHUNK + s.x + CHUNK_SAMPLES * (s.y + CHUNK_SAMPLES * s.z)];
 }

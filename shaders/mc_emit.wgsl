@@ -59,8 +59,8 @@ fn edge_vertex(chunk: u32, p: vec3<i32>, axis: u32, spacing: f32) -> MeshVertex 
     // a seam vertex then lands on the same bits as the coarser neighbour's.
     let t = floor(d0 / (d0 - d1) * VERTEX_STEPS + 0.5) / VERTEX_STEPS;
     // On a seam both ends may have folded onto the coarser lattice.
-    let a = seam_point(p);
-    let b = seam_point(q);
+    let a = seam_point(seams, p);
+    let b = seam_point(seams, q);
     let pos = vec3<f32>(a) + t * vec3<f32>(b - a);
     let g0 = derivatives(chunk, a);
     let g = g0 + (derivatives(chunk, b) - g0) * t;

@@ -24,7 +24,7 @@ fn cpu_shells(params: &DensityParams, shells: &Shells) -> Vec<(ChunkKey, Mesh)> 
     shells
         .chunks()
         .filter(|&k| shells.shows(k) && !params.surely_empty(k, &mut columns))
-        .map(|k| (k, mesh_chunk_at(&params.chunk_field(k), k.level, shells.seams(k))))
+        .map(|key| (key, mesh_chunk_at(&params.chunk_field(ChunkBuild { key, seams: shells.seams(key) }), key.level, shells.seams(key))))
         .filter(|(_, m)| m.triangle_count() > 0)
         .collect()
 }
@@ -153,14 +153,14 @@ fn the_gpu_meshes_coarse_seamed_chunks_exactly_as_the_cpu_does() {
                     k.level == level && shells.shows(k) && (shells.seams(k) != 0) == seamed && !params.surely_empty(k, &mut columns)
                 })
                 .map(|key| ChunkBuild { key, seams: shells.seams(key) })
-                .filter(|b| mesh_chunk_at(&params.chunk_field(b.key), b.key.level, b.seams).triangle_count() > 0)
+                .filter(|&b| mesh_chunk_at(&params.chunk_field(b), b.key.level, b.seams).triangle_count() > 0)
                 .take(4),
         );
     }
     assert_eq!(builds.len(), 12);
     let meshes = gpu_meshes(&gpu, &builds, DensitySource::Generate(&params));
     for (b, m) in builds.iter().zip(&meshes) {
-        let cpu = mesh_chunk_at(&params.chunk_field(b.key), b.key.level, b.seams);
+        let cpu = mesh_chunk_at(&params.chunk_field(*b), b.key.level, b.seams);
         assert_same_mesh(m, &cpu, 2e-4, &format!("{b:?}"));
     }
 }

@@ -114,8 +114,12 @@ pub struct ExportArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Chunk range `x0,y0,z0:x1,y1,z1` (inclusive).
-    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["centre", "radius"])]
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["centre", "radius", "view"])]
     pub chunks: Option<String>,
+    /// Camera position `x,y,z` in world voxels: export every chunk a camera there keeps resident,
+    /// at every level of detail, seams included.
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["centre", "radius"])]
+    pub view: Option<String>,
     /// Centre `x,y,z` in world voxels; with `--radius`, in chunks (default 0,0,0 and 2).
     #[arg(long, alias = "center", allow_hyphen_values = true)]
     pub centre: Option<String>,
@@ -302,8 +306,32 @@ fn export(world: &WorldArgs, args: &ExportArgs) -> Result<(), CliError> {
     let file = args.world.as_deref().map(|p| world.open(p)).transpose()?;
     let density = file.as_ref().map_or_else(|| world.density(), |f| Ok(f.header.params))?;
     strata::export::MeshFormat::from_path(&args.out)?;
-    let coords = export_region(args)?;
     let strokes = args.edits.as_deref().map(strokes::load).transpose()?;
+    if let Some(view) = &args.view {
+        let at = options::position(view).map_err(|why| usage(format!("`--view {view}` is not valid: {why}")))?;
+        let camera = Camera { position: at, ..Camera::default() };
+        let gpu = Gpu::headless(false)?;
+        let mut scene = Scene::new(&gpu, &SceneOptions { density, camera: Some(camera), world: file, ..SceneOptions::default() });
+        scene.world.build_all(&gpu, at)?;
+        if let Some(strokes) = &strokes {
+            scene.world.apply_strokes(&gpu, strokes)?;
+            scene.world.build_all(&gpu, at)?;
+        }
+        let meshes = scene.world.resident_meshes(&gpu)?;
+        let mesh = ExportMesh::weld(&meshes);
+        mesh.write(&args.out)?;
+        let levels = meshes.iter().map(|(k, _)| k.level).max().map_or(0, |l| l + 1);
+        println!(
+            "wrote {} ({} chunks over {levels} levels, {} vertices, {} triangles, {} open edges inside the view)",
+            args.out.display(),
+            meshes.len(),
+            mesh.positions.len(),
+            mesh.indices.len() / 3,
+            scene.world.shells().map_or(0, |s| mesh.open_edges_inside(s).len())
+        );
+        return Ok(());
+    }
+    let coords = export_region(args)?;
     let gpu = Gpu::headless(false)?;
     let mut editor = Editor::new(&gpu, &density);
     if let Some(file) = file {

@@ -33,7 +33,7 @@ fn bad_arguments_get_one_sentence_and_exit_status_2() {
         (&["render", "--out", out, "--at", "1,2"], "`--at 1,2` is not valid"),
         (&["render", "--out", out, "--look", "10,95"], "pitch must be within"),
         (&["render", "--out", out, "--radius", "99"], "`--radius 99`"),
-        (&["render", "--out", out, "--radius", "2"], "`--radius 2 --levels 5` is not valid: levels of detail need a radius of at least 3"),
+        (&["render", "--out", out, "--radius", "2"], "`--radius 2 --levels 6` is not valid: levels of detail need a radius of at least 3"),
         (&["export", "--out", "terrain.stl"], "no known mesh extension"),
         (&["export", "--out", "t.glb", "--chunks", "0,0,0"], "expected `x0,y0,z0:x1,y1,z1`"),
         (&["export", "--out", "t.glb", "--chunks", "0,0,0:100,100,100"], "at most 4096"),
@@ -144,6 +144,21 @@ fn export_writes_a_consistent_gltf_binary_and_obj() {
     let text = std::fs::read_to_string(&obj).unwrap();
     assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), vertices, "same welded sphere as the .glb");
     assert_eq!(text.lines().filter(|l| l.starts_with("f ")).count(), indices / 3);
+}
+
+#[test]
+fn export_view_writes_what_a_camera_keeps_resident_across_levels_without_a_crack() {
+    let dir = out_dir();
+    let out = dir.join("view.glb");
+    // A sphere bigger than the full-detail box: its surface crosses into the first coarse level.
+    let o = strata(&["export", "--view", "10,0,0", "--density", "sphere:radius=150", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("over 2 levels") && said.contains(" 0 open edges inside the view"), "{said}");
+    assert!(std::fs::metadata(&out).expect("the file exists").len() > 1_000_000);
+    let o = strata(&["export", "--view", "1,2", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`--view 1,2` is not valid: expected three numbers"));
 }
 
 #[test]

@@ -3,7 +3,8 @@
 
 use super::noise::{Lattice3, fbm2, fbm3, perlin3};
 use crate::material::{Material, with_material};
-use crate::world::chunk::{CHUNK_POINTS, CHUNK_SAMPLES, ChunkKey, SAMPLES_PER_CHUNK, WORLD_LIMIT, sample_index};
+use crate::world::build::ChunkBuild;
+use crate::world::chunk::{CHUNK_POINTS, CHUNK_SAMPLES, ChunkKey, SAMPLES_PER_CHUNK, WORLD_LIMIT, on_seam_lattice, sample_index};
 use glam::{IVec3, Vec2, Vec3};
 
 /// Which density function a [`DensityParams`] describes. The discriminants are shared with WGSL.
@@ -235,9 +236,15 @@ impl DensityParams {
     /// Density at `p`, given its column's [`column_height`](Self::column_height): the column is
     /// computed once for all the samples above each other.
     pub fn eval_in_column(&self, p: Vec3, height: f32) -> f32 {
+        self.sample_in_column(p, height, true)
+    }
+
+    /// [`eval_in_column`](Self::eval_in_column) with or without the caves (levels from
+    /// [`CAVE_LEVELS`] up carve none).
+    fn sample_in_column(&self, p: Vec3, height: f32, caves: bool) -> f32 {
         let c = Vec3::from_array(self.center);
         match self.kind() {
-            DensityKind::Terrain => self.terrain_density(p, height),
+            DensityKind::Terrain => self.terrain_density(p, height, caves),
             DensityKind::Sphere => self.shape[0] - (p - c).length(),
             DensityKind::Torus => {
                 let q = p - c;
@@ -253,13 +260,13 @@ impl DensityParams {
         }
     }
 
-    fn terrain_density(&self, p: Vec3, height: f32) -> f32 {
+    fn terrain_density(&self, p: Vec3, height: f32, caves: bool) -> f32 {
         let mut d = height - p.y;
         // Far above or below the surface the detail cannot change the sign: skip it.
         if d.abs() <= self.detail_reach {
             d += self.detail_amplitude * fbm3(p, self.frequency, self.octaves, self.lacunarity, self.gain, self.seed);
         }
-        if self.cave_amount > 0.0 {
+        if caves && self.cave_amount > 0.0 {
             // Caves fade out towards the heightmap surface, so they only rarely break through.
             let roof = (p.y - height + CAVE_ROOF).max(0.0);
             let deepest = -0.07 * self.cave_amount / self.cave_frequency;
@@ -296,12 +303,11 @@ impl DensityParams {
         }
     }
 
-    /// Whether a coarse chunk lies so deep under the terrain that nothing in it opens onto the
-    /// surface: more than its own size below the lowest ground of its column (and the detail's
-    /// reach). Coarse levels leave such chunks out; caves that deep are drawn at full detail
-    /// only, around the camera. Never true at level 0, nor for the other presets.
+    /// Whether a chunk of a level without caves lies so deep under the terrain that it is
+    /// solid through: more than its own size below the lowest ground of its column (and the
+    /// detail's reach), where nothing but caves could cut it. Such chunks are left out.
     pub fn buried(&self, key: ChunkKey, columns: &mut ColumnBounds) -> bool {
-        if key.level == 0 {
+        if key.level < CAVE_LEVELS {
             return false;
         }
         let top = key.world_point(IVec3::splat(CHUNK_POINTS as i32)).y as f32;
@@ -330,16 +336,17 @@ impl DensityParams {
     }
 
     /// The chunk's samples in a new buffer (see [`fill_chunk`](Self::fill_chunk)).
-    pub fn chunk_field(&self, key: impl Into<ChunkKey>) -> Vec<f32> {
+    pub fn chunk_field(&self, chunk: impl Into<ChunkBuild>) -> Vec<f32> {
         let mut field = Vec::new();
-        self.fill_chunk(key, &mut field);
+        self.fill_chunk(chunk, &mut field);
         field
     }
 
     /// Fills `out` with the chunk's samples, apron included, at its level's spacing (the CPU
-    /// reference of the density pass).
-    pub fn fill_chunk(&self, key: impl Into<ChunkKey>, out: &mut Vec<f32>) {
-        let key = key.into();
+    /// reference of the density pass). Levels from [`CAVE_LEVELS`] up carve no caves, and a
+    /// sample shared with a coarser neighbour across a seam takes that level's density.
+    pub fn fill_chunk(&self, chunk: impl Into<ChunkBuild>, out: &mut Vec<f32>) {
+        let ChunkBuild { key, seams } = chunk.into();
         out.resize(SAMPLES_PER_CHUNK as usize, 0.0);
         for z in 0..CHUNK_SAMPLES {
             for x in 0..CHUNK_SAMPLES {
@@ -348,12 +355,17 @@ impl DensityParams {
                 let height = self.column_height(column.x, column.z);
                 for y in 0..CHUNK_SAMPLES {
                     let p = key.world_point(local(y)).as_vec3();
-                    out[sample_index(x, y, z)] = with_material(self.eval_in_column(p, height), Material::Auto);
+                    let caves = key.level + u32::from(on_seam_lattice(seams, local(y))) < CAVE_LEVELS;
+                    out[sample_index(x, y, z)] = with_material(self.sample_in_column(p, height, caves), Material::Auto);
                 }
             }
         }
     }
 }
+
+/// Levels below this carve caves: they are drawn within about twice the full-detail box, and
+/// coarser levels (far away, where they would mostly be hidden underground) leave them out.
+pub const CAVE_LEVELS: u32 = 2;
 
 /// A seed written as text; `Err` says what it should be.
 pub fn parse_seed(text: &str) -> Result<u32, &'static str> {

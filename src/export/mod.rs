@@ -83,6 +83,31 @@ impl ExportMesh {
         out
     }
 
+    /// Edges that do not close: used more often in one direction than in the other (the rim of a
+    /// crack, or a flipped face), as their two world positions.
+    pub fn open_edges(&self) -> Vec<(DVec3, DVec3)> {
+        let mut directed: HashMap<(u32, u32), i32> = HashMap::new();
+        for t in self.indices.chunks_exact(3) {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *directed.entry((a.min(b), a.max(b))).or_default() += if a < b { 1 } else { -1 };
+            }
+        }
+        let at = |i: u32| self.origin + self.positions[i as usize].as_dvec3();
+        directed.into_iter().filter(|&(_, n)| n != 0).map(|((a, b), _)| (at(a), at(b))).collect()
+    }
+
+    /// The open edges that are not on the outer faces of the coarsest level's box, where the
+    /// resident world ends: cracks. Zero for a crack-free view.
+    pub fn open_edges_inside(&self, shells: &crate::world::ring::Shells) -> Vec<(DVec3, DVec3)> {
+        let top = shells.levels() - 1;
+        let (lo, hi) = shells.bounds(top);
+        let size = ChunkKey::new(top, Default::default()).size();
+        let (lo, hi) = (lo.as_dvec3() * size, (hi + glam::IVec3::ONE).as_dvec3() * size);
+        let outside = |p: DVec3| (0..3).any(|i| (p[i] - lo[i]).abs() < 1e-3 || (p[i] - hi[i]).abs() < 1e-3);
+        self.open_edges().into_iter().filter(|&(a, b)| !(outside(a) && outside(b))).collect()
+    }
+
     /// Writes `.glb` or `.obj`, chosen by the file extension.
     pub fn write(&self, path: &Path) -> Result<(), ExportError> {
         if self.indices.is_empty() {

@@ -6,7 +6,7 @@
 
 use crate::density::gpu::DENSITY_WORKGROUP;
 use crate::density::noise::ANCHOR_BITS;
-use crate::density::params::{CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED};
+use crate::density::params::{CAVE_LEVELS, CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED};
 use crate::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
 use crate::material::textures::TEXTURE_VOXELS;
 use crate::material::{MATERIAL_BITS, Material};
@@ -14,8 +14,7 @@ use crate::mesh::gpu::{BLOCKS_PER_CHUNK, SCAN_BLOCK, SCAN_THREADS};
 use crate::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE, VERTEX_STEPS};
 use crate::render::renderer::TerrainView;
 use crate::world::build::{JOB_LEVEL_SHIFT, JOB_PLACED, JOB_SEAMS_SHIFT};
-use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
-use crate::world::ring::ALL_SEAMS;
+use crate::world::chunk::{ALL_SEAMS, CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
 
 /// A shader: its name (the pass) and the source files it is made of, in order.
 #[derive(Clone, Copy, Debug)]
@@ -69,6 +68,7 @@ pub fn prelude() -> String {
     u("CAVE_SEED_A", CAVE_SEED_A);
     u("CAVE_SEED_B", CAVE_SEED_B);
     u("ANCHOR_BITS", ANCHOR_BITS);
+    u("CAVE_LEVELS", CAVE_LEVELS);
     for kind in DensityKind::ALL {
         u(&format!("DENSITY_{}", kind.name().to_uppercase()), kind as u32);
     }

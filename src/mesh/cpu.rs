@@ -9,9 +9,8 @@
 use super::tables::{edge_start, triangle_table};
 use super::{Mesh, VERTEX_STEPS, Vertex, occlusion};
 use crate::material::material_of;
-use crate::world::chunk::{CHUNK_CELLS, CHUNK_POINTS, POINTS_PER_CHUNK, sample_index};
-use crate::world::ring::face_bit;
-use glam::{Vec3, Vec4};
+use crate::world::chunk::{self, CHUNK_CELLS, CHUNK_POINTS, POINTS_PER_CHUNK, sample_index};
+use glam::{IVec3, Vec3, Vec4};
 
 /// A chunk's samples and the faces where its neighbour is one level coarser.
 #[derive(Clone, Copy)]
@@ -20,21 +19,9 @@ struct Grid<'a> {
     seams: u32,
 }
 
-/// The grid point whose sample and position stand in for local point `p`: on a seam face (see
-/// `seam_point` in `shaders/mc_common.wgsl`) the points off the coarser lattice fold onto it.
-pub fn seam_point(seams: u32, p: [i32; 3]) -> [i32; 3] {
-    let last = CHUNK_CELLS as i32;
-    let mut q = p;
-    for axis in 0..3 {
-        let on_low = p[axis] == 0 && seams & face_bit(axis, false) != 0;
-        let on_high = p[axis] == last && seams & face_bit(axis, true) != 0;
-        if on_low || on_high {
-            for other in (0..3).filter(|&o| o != axis && (0..=last).contains(&p[o])) {
-                q[other] = p[other] & !1;
-            }
-        }
-    }
-    q
+/// The grid point standing in for `p` (see [`chunk::seam_point`]).
+fn seam_point(seams: u32, p: [i32; 3]) -> [i32; 3] {
+    chunk::seam_point(seams, IVec3::from_array(p)).to_array()
 }
 
 /// Density at local grid point `p` (the apron makes `-1..=CHUNK_POINTS` valid).

@@ -113,6 +113,40 @@ impl ChunkKey {
     }
 }
 
+/// Which face of a chunk: bit `2·axis + side` of a seam mask (side 1: the face at `CHUNK_CELLS`).
+pub const fn face_bit(axis: usize, high: bool) -> u32 {
+    1 << (2 * axis as u32 + high as u32)
+}
+
+/// Every face's seam bit.
+pub const ALL_SEAMS: u32 = 63;
+
+/// The grid point whose sample and position stand in for local point `p` of a chunk whose
+/// faces in `seams` border a chunk one level coarser: on such a face the points off the coarser
+/// lattice fold onto it (`seam_point` in `shaders/chunk_job.wgsl` is the GPU's).
+pub fn seam_point(seams: u32, p: IVec3) -> IVec3 {
+    let last = CHUNK_CELLS as i32;
+    let mut q = p;
+    for axis in 0..3 {
+        let on_low = p[axis] == 0 && seams & face_bit(axis, false) != 0;
+        let on_high = p[axis] == last && seams & face_bit(axis, true) != 0;
+        if on_low || on_high {
+            for other in (0..3).filter(|&o| o != axis && (0..=last).contains(&p[o])) {
+                q[other] = p[other] & !1;
+            }
+        }
+    }
+    q
+}
+
+/// Whether local point `p` is one of the coarser neighbour's samples on a seam face: its value
+/// must then be the coarser level's.
+pub fn on_seam_lattice(seams: u32, p: IVec3) -> bool {
+    let last = CHUNK_CELLS as i32;
+    let on_face = (0..3).any(|a| (p[a] == 0 && seams & face_bit(a, false) != 0) || (p[a] == last && seams & face_bit(a, true) != 0));
+    on_face && seam_point(seams, p) == p && p.cmpge(IVec3::ZERO).all() && p.cmple(IVec3::splat(last)).all()
+}
+
 /// Index of a density sample in a chunk's sample array; `(0,0,0)` is the apron corner at local
 /// point `(-1,-1,-1)`.
 pub const fn sample_index(x: u32, y: u32, z: u32) -> usize {

@@ -606,17 +606,20 @@ impl World {
             && self.slots[self.layout.slot_of(key)].built.as_ref().is_some_and(|b| b.key == key)
     }
 
+    /// Every drawn chunk's mesh, read back (native: export and tests).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn resident_meshes(&self, gpu: &Gpu) -> Result<Vec<(ChunkKey, crate::mesh::Mesh)>, GpuError> {
+        self.meshes().filter_map(|c| c.mesh.as_ref().map(|a| (c.key, a))).map(|(k, a)| Ok((k, self.pool.read_mesh(gpu, a)?))).collect()
+    }
+
     /// The boxes of every level around the ring's centre, once it has one.
     pub fn shells(&self) -> Option<&Shells> {
         self.shells.as_ref()
     }
 
-    /// How far the coarsest level reaches from the centre horizontally (voxels): what the view
-    /// distance can be.
+    /// How far the resident world reaches from the camera horizontally, at least (voxels).
     pub fn reach(&self) -> f32 {
-        let size = f64::from(CHUNK_CELLS) * f64::from(1u32 << self.layout.coarse_levels);
-        let half = if self.layout.coarse_levels == 0 { f64::from(self.layout.radius) + 0.5 } else { f64::from(self.layout.radius) - 0.5 };
-        (half * size) as f32
+        self.layout.reach()
     }
 
     /// Every built chunk in the ring, with or without triangles.

@@ -7,6 +7,7 @@
 //! a face is at most one level coarser. A chunk drawn at level `L` is in its box and not inside
 //! level `L-1`'s (there the finer chunks are drawn instead).
 
+pub use super::chunk::face_bit;
 use super::chunk::{CHUNK_CELLS, ChunkCoord, ChunkKey};
 use glam::IVec3;
 
@@ -24,20 +25,12 @@ pub struct RingLayout {
 
 impl Default for RingLayout {
     fn default() -> Self {
-        Self { radius: 4, below: 3, above: 3, coarse_levels: 5 }
+        Self { radius: 4, below: 3, above: 3, coarse_levels: 6 }
     }
 }
 
 /// The most coarse levels a layout may have: level 12's chunks are 131 072 voxels wide.
 pub const MAX_COARSE_LEVELS: u32 = 12;
-
-/// Which face of a chunk: bit `2·axis + side` of a seam mask (side 1: the face at `CHUNK_CELLS`).
-pub const fn face_bit(axis: usize, high: bool) -> u32 {
-    1 << (2 * axis as u32 + high as u32)
-}
-
-/// Every face's seam bit.
-pub const ALL_SEAMS: u32 = 63;
 
 impl RingLayout {
     /// Chunks along each axis of a level's box. With coarse levels the widths are even, so that
@@ -68,6 +61,17 @@ impl RingLayout {
     pub fn slab(&self) -> usize {
         let d = self.dims();
         (d.x * d.y) as usize
+    }
+
+    /// How far the resident world reaches from the camera horizontally, at least, wherever the
+    /// camera is (voxels): what the view distance can be. Each coarser box is placed as centred
+    /// as nesting on whole chunks allows, which can cost it up to about two of its chunks.
+    pub fn reach(&self) -> f32 {
+        if self.coarse_levels == 0 {
+            return (self.radius as f32 + 0.5) * CHUNK_CELLS as f32;
+        }
+        let top = (CHUNK_CELLS << self.coarse_levels) as f32;
+        (self.radius - 2).max(1) as f32 * top
     }
 
     /// Why the layout cannot nest its levels, if it cannot.
@@ -287,6 +291,23 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_coarsest_box_reaches_at_least_the_view_distance_all_round() {
+        for l in [lod(), RingLayout::default(), RingLayout { radius: 3, below: 3, above: 2, coarse_levels: 2 }, layout()] {
+            let (top, reach) = (l.coarse_levels, f64::from(l.reach()));
+            let size = f64::from(CHUNK_CELLS << top);
+            for i in -3000..3000 {
+                let p = glam::DVec3::new(f64::from(i) * 13.7 + 0.5, 0.0, f64::from(i) * -7.3 + 1e6);
+                let (lo, hi) = l.shells(ChunkCoord::containing(p)).bounds(top);
+                for axis in [0, 2] {
+                    let nearest = (p[axis] - f64::from(lo[axis]) * size).min(f64::from(hi[axis] + 1) * size - p[axis]);
+                    assert!(nearest >= reach - 16.0, "{l:?} at {p:?}: the world ends {nearest:.0} voxels away, not {reach}");
+                }
+            }
+        }
+        assert!(RingLayout::default().reach() >= 4096.0, "the default view reaches 4096 voxels");
     }
 
     #[test]

@@ -1,45 +1,74 @@
-//! `strata bench flight`: a headless flight along a fixed path at a fixed simulated speed over
-//! the default ring, each frame generating within the adaptive budget and rendering, timed from
-//! the start of its work until the GPU has finished it.
+//! `strata bench flight`: a headless flight along a fixed path at a fixed simulated speed, each
+//! frame generating within the adaptive budget and rendering, timed from the start of its work
+//! until the GPU has finished it. It flies twice in one run: with the levels of detail (the
+//! default view, to the horizon) and without them (the full-detail radius-8 ring alone), so the
+//! two compare as ratios on one machine.
 
 use super::{median, percentile};
 use crate::cli::{BenchArgs, CliError};
 use glam::DVec3;
 use std::time::Instant;
 use strata::density::params::DensityParams;
+use strata::export::ExportMesh;
 use strata::gpu::Gpu;
 use strata::render::Camera;
 use strata::render::RenderTarget;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::chunk::CHUNK_CELLS;
+use strata::world::ring::RingLayout;
 
-/// Simulated speed: chunks per second.
+/// Simulated speed: full-detail chunks per second.
 const SPEED_CHUNKS: f64 = 2.0;
 const FRAME_DT: f64 = 1.0 / 60.0;
 
-pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
-    let gpu = Gpu::headless(false)?;
-    let frames = args.frames;
+/// What one flight measured.
+struct Flight {
+    name: &'static str,
+    layout: RingLayout,
+    view_distance: f32,
+    pipeline_create_ms: f64,
+    initial_fill_ms: f64,
+    resident_triangles: u64,
+    resident_chunks: usize,
+    /// Open edges inside the resident world after the fill and after the flight (cracks).
+    cracks: (usize, usize),
+    render_ms: f64,
+    unwatered_ms: f64,
+    flat_ms: f64,
+    frame_ms: Vec<f64>,
+    generated_per_frame: Vec<f64>,
+    peak_memory: u64,
+    peak_queue: usize,
+    entered: u64,
+    crossings: u64,
+    generated: u64,
+    skipped: u64,
+    queue_at_end: usize,
+}
+
+/// Cracks in what the world keeps resident now: welded, its open edges inside the coarsest box.
+fn cracks(gpu: &Gpu, scene: &Scene) -> Result<usize, CliError> {
+    let mesh = ExportMesh::weld(&scene.world.resident_meshes(gpu)?);
+    Ok(scene.world.shells().map_or(0, |s| mesh.open_edges_inside(s).len()))
+}
+
+fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayout, frames: usize) -> Result<Flight, CliError> {
     let (width, height) = (640, 360);
-    let options = SceneOptions { density: *density, ..SceneOptions::default() };
+    let options = SceneOptions { density: *density, layout, ..SceneOptions::default() };
     let t = Instant::now();
-    let mut scene = Scene::new(&gpu, &options);
+    let mut scene = Scene::new(gpu, &options);
     let pipeline_create_ms = t.elapsed().as_secs_f64() * 1e3;
     let t = Instant::now();
-    scene.world.build_all(&gpu, scene.camera.position)?;
+    scene.world.build_all(gpu, scene.camera.position)?;
     let initial_fill_ms = t.elapsed().as_secs_f64() * 1e3;
-    let target = RenderTarget::new(&gpu, width, height);
-    println!(
-        "bench flight: {frames} frames at {SPEED_CHUNKS} chunks/s ({:.0} voxels/s), ring radius {} ({} slots), {width}x{height}, adapter {}",
-        SPEED_CHUNKS * f64::from(CHUNK_CELLS),
-        options.layout.radius,
-        options.layout.slot_count(),
-        gpu.info.name
-    );
+    let resident_triangles = scene.world.triangles();
+    let resident_chunks = scene.world.meshes().count();
+    let cracks_filled = cracks(gpu, &scene)?;
+    let target = RenderTarget::new(gpu, width, height);
 
     let render = |scene: &mut Scene| -> Result<(), CliError> {
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        scene.render(&gpu, &mut encoder, &target);
+        scene.render(gpu, &mut encoder, &target);
         gpu.queue.submit([encoder.finish()]);
         gpu.wait()?;
         Ok(gpu.errors.check()?)
@@ -77,7 +106,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         let before = scene.world.stats.generated;
         let t = Instant::now();
         scene.world.budget.adapt(last_ms);
-        scene.world.update(&gpu, camera.position, camera.forward())?;
+        scene.world.update(gpu, camera.position, camera.forward())?;
         render(&mut scene)?;
         last_ms = (t.elapsed().as_secs_f64() * 1e3) as f32;
         frame_ms.push(f64::from(last_ms));
@@ -85,55 +114,137 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         peak_memory = peak_memory.max(scene.world.memory().total());
         peak_queue = peak_queue.max(scene.world.queued());
     }
+    let queue_at_end = scene.world.queued();
     let stats = scene.world.stats;
-    let crossings = stats.crossings - stats0.crossings;
-    let entered = stats.entered - stats0.entered;
-    let (med, p95, p99) = (median(&frame_ms), percentile(&frame_ms, 0.95), percentile(&frame_ms, 0.99));
-    let stall_frames = frame_ms.iter().filter(|&&m| m > 2.0 * med).count();
-    let memory_mib = peak_memory as f64 / f64::from(1 << 20);
-    let per_crossing = entered as f64 / crossings.max(1) as f64;
-    let slab = options.layout.slab();
-    println!("pipeline creation {pipeline_create_ms:.1} ms, initial fill {initial_fill_ms:.0} ms, render alone {render_ms:.1} ms/frame");
+    // Where the flight ended, once everything it asked for is built.
+    scene.world.build_all(gpu, scene.camera.position)?;
+    let cracks_flown = cracks(gpu, &scene)?;
+    Ok(Flight {
+        name,
+        layout,
+        view_distance: scene.world.reach(),
+        pipeline_create_ms,
+        initial_fill_ms,
+        resident_triangles,
+        resident_chunks,
+        cracks: (cracks_filled, cracks_flown),
+        render_ms,
+        unwatered_ms,
+        flat_ms,
+        frame_ms,
+        generated_per_frame,
+        peak_memory,
+        peak_queue,
+        entered: stats.entered - stats0.entered,
+        crossings: stats.crossings - stats0.crossings,
+        generated: stats.generated - stats0.generated,
+        skipped: stats.skipped - stats0.skipped,
+        queue_at_end,
+    })
+}
+
+impl Flight {
+    fn mib(&self) -> f64 {
+        self.peak_memory as f64 / f64::from(1 << 20)
+    }
+
+    fn print(&self) {
+        let f = &self.frame_ms;
+        let (med, p95, p99) = (median(f), percentile(f, 0.95), percentile(f, 0.99));
+        let stalls = f.iter().filter(|&&m| m > 2.0 * med).count();
+        let l = self.layout;
+        println!(
+            "{}: radius {} with {} coarse levels ({} slots), view distance {:.0} voxels",
+            self.name,
+            l.radius,
+            l.coarse_levels,
+            l.slot_count(),
+            self.view_distance
+        );
+        println!(
+            "  pipeline creation {:.1} ms, fill to the horizon {:.0} ms: {} chunks with {} triangles resident, {} cracks (open edges inside the view; {} after the flight)",
+            self.pipeline_create_ms, self.initial_fill_ms, self.resident_chunks, self.resident_triangles, self.cracks.0, self.cracks.1
+        );
+        println!(
+            "  render alone: textured with the sea {:.1} ms, without the sea {:.1} ms, plain colours {:.1} ms",
+            self.render_ms, self.unwatered_ms, self.flat_ms
+        );
+        println!(
+            "  frame time: median {med:.1} ms, p95 {p95:.1} ms, p99 {p99:.1} ms (p99/median {:.2}); {stalls} stall frames (> 2x median) of {}",
+            p99 / med,
+            f.len()
+        );
+        println!(
+            "  chunks: {} entered over {} crossings; {} generated on the GPU, {} skipped (empty or buried); at most {} generated in a frame, peak queue {}, {} left at the end",
+            self.entered,
+            self.crossings,
+            self.generated,
+            self.skipped,
+            self.generated_per_frame.iter().copied().fold(0.0, f64::max),
+            self.peak_queue,
+            self.queue_at_end
+        );
+        println!("  GPU memory (world): peak {:.1} MiB", self.mib());
+    }
+
+    fn json(&self) -> serde_json::Value {
+        let f = &self.frame_ms;
+        serde_json::json!({
+            "radius": self.layout.radius,
+            "coarse_levels": self.layout.coarse_levels,
+            "slots": self.layout.slot_count(),
+            "view_distance": self.view_distance,
+            "pipeline_create_ms": self.pipeline_create_ms,
+            "initial_fill_ms": self.initial_fill_ms,
+            "resident_chunks": self.resident_chunks,
+            "resident_triangles": self.resident_triangles,
+            "cracks_after_fill": self.cracks.0,
+            "cracks_after_flight": self.cracks.1,
+            "render_only_ms": self.render_ms,
+            "render_only_no_sea_ms": self.unwatered_ms,
+            "render_only_plain_ms": self.flat_ms,
+            "frame_ms_median": median(f),
+            "frame_ms_p95": percentile(f, 0.95),
+            "frame_ms_p99": percentile(f, 0.99),
+            "chunks_entered": self.entered,
+            "chunks_generated": self.generated,
+            "chunks_skipped": self.skipped,
+            "crossings": self.crossings,
+            "queue_at_end": self.queue_at_end,
+            "gpu_memory_mib": self.mib(),
+        })
+    }
+}
+
+pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
+    let gpu = Gpu::headless(false)?;
     println!(
-        "render alone: textured with the sea {render_ms:.1} ms, without the sea {unwatered_ms:.1} ms, plain colours {flat_ms:.1} ms (the textures cost {:+.0} %, the sea {:+.0} %)",
-        100.0 * (unwatered_ms / flat_ms - 1.0),
-        100.0 * (render_ms / unwatered_ms - 1.0)
+        "bench flight: {} frames at {SPEED_CHUNKS} chunks/s ({:.0} voxels/s), 640x360, adapter {}",
+        args.frames,
+        SPEED_CHUNKS * f64::from(CHUNK_CELLS),
+        gpu.info.name
     );
-    println!("frame time: median {med:.1} ms, p95 {p95:.1} ms, p99 {p99:.1} ms (p99/median {:.2})", p99 / med);
-    println!("stall frames (> 2x median): {stall_frames} of {frames} ({:.2}%)", 100.0 * stall_frames as f64 / frames as f64);
+    let on = fly(&gpu, density, "levels on", RingLayout::default(), args.frames)?;
+    on.print();
+    let off = fly(&gpu, density, "levels off", RingLayout { radius: 8, below: 3, above: 3, coarse_levels: 0 }, args.frames)?;
+    off.print();
+    let ratio = |a: f64, b: f64| a / b.max(1e-9);
     println!(
-        "chunks: {entered} entered over {crossings} crossings = {per_crossing:.1} per crossing (one slab is {slab}); {} generated on the GPU, {} skipped as sky; at most {} generated in a frame, peak queue {peak_queue}, {} left",
-        stats.generated - stats0.generated,
-        stats.skipped - stats0.skipped,
-        generated_per_frame.iter().copied().fold(0.0, f64::max),
-        scene.world.queued()
+        "levels on / off: view distance {:.1}x, resident triangles {:.2}x, GPU memory {:.2}x, fill time {:.2}x, median frame {:.2}x",
+        ratio(f64::from(on.view_distance), f64::from(off.view_distance)),
+        ratio(on.resident_triangles as f64, off.resident_triangles as f64),
+        ratio(on.mib(), off.mib()),
+        ratio(on.initial_fill_ms, off.initial_fill_ms),
+        ratio(median(&on.frame_ms), median(&off.frame_ms)),
     );
-    println!("GPU memory (world): peak {memory_mib:.1} MiB");
     if args.json {
         let json = serde_json::json!({
             "adapter": gpu.info.name,
-            "frames": frames,
-            "resolution": [width, height],
-            "ring_radius": options.layout.radius,
-            "slots": options.layout.slot_count(),
+            "frames": args.frames,
+            "resolution": [640, 360],
             "speed_chunks_per_s": SPEED_CHUNKS,
-            "pipeline_create_ms": pipeline_create_ms,
-            "initial_fill_ms": initial_fill_ms,
-            "render_only_ms": render_ms,
-            "render_only_no_sea_ms": unwatered_ms,
-            "render_only_plain_ms": flat_ms,
-            "frame_ms_median": med,
-            "frame_ms_p95": p95,
-            "frame_ms_p99": p99,
-            "stall_frames": stall_frames,
-            "chunks_entered": entered,
-        "chunks_generated": stats.generated - stats0.generated,
-            "chunks_skipped": stats.skipped - stats0.skipped,
-            "crossings": crossings,
-            "chunks_per_crossing": per_crossing,
-            "slab_chunks": slab,
-            "queue_at_end": scene.world.queued(),
-            "gpu_memory_mib": memory_mib,
+            "levels_on": on.json(),
+            "levels_off": off.json(),
         });
         println!("{json}");
     }
