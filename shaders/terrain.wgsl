@@ -10,6 +10,9 @@ struct ChunkDraw {
     origin: vec4<f32>,
     // The chunk origin wrapped to the surface-detail period (xyz); voxels per cell at its level (w).
     wrapped: vec4<f32>,
+    // The screen-door dither values this chunk keeps, [x, y): a chunk fading in keeps a growing
+    // share and the mesh it replaces the rest, so a change of level dissolves instead of popping.
+    dither: vec4<f32>,
 }
 
 @group(1) @binding(0) var<uniform> chunk: ChunkDraw;
@@ -27,6 +30,7 @@ struct TerrainOut {
     // z: the occlusion.
     @location(4) painted: vec4<f32>,
     @location(5) rest: vec3<f32>,
+    @location(6) @interpolate(flat) dither: vec2<f32>,
 }
 
 @vertex
@@ -38,6 +42,7 @@ fn vs_main(@location(0) local: vec3<f32>, @location(1) packed: u32) -> TerrainOu
     let m = vec4<u32>(MATERIAL_GRASS, MATERIAL_ROCK, MATERIAL_DIRT, MATERIAL_SAND);
     var out: TerrainOut;
     out.position = frame.view_proj * vec4<f32>(relative, 1.0);
+    out.dither = chunk.dither.xy;
     out.relative = relative;
     out.normal = unpack4x8snorm(packed).xyz;
     out.height = chunk.origin.w + position.y;
@@ -214,6 +219,11 @@ fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
     }
     let dist = length(in.relative);
     let color = mix(lit, sky_color(in.relative / max(dist, 1e-4)), fog_amount(dist));
+    // Interleaved gradient noise: a dither value per pixel, the same for every chunk.
+    let d = fract(52.9829189 * fract(dot(in.position.xy, vec2<f32>(0.06711056, 0.00583715))));
+    if d < in.dither.x || d >= in.dither.y {
+        discard;
+    }
     // The brush preview is drawn over the fog: it must show wherever the cursor points.
     return vec4<f32>(mix(color, frame.brush_style.rgb, brush_mark(in.relative, dist)), 1.0);
 }

@@ -158,6 +158,9 @@ pub struct FrameReport<'a> {
     pub error: Option<&'a str>,
 }
 
+/// How long a change of level of detail dissolves on screen (seconds).
+const LEVEL_FADE_SECONDS: f64 = 0.5;
+
 /// How often the scene is drawn while the first ring fills (seconds).
 const LOADING_DRAW_SECONDS: f64 = 0.5;
 
@@ -204,7 +207,9 @@ impl StrataApp {
         let gpu = Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info());
         log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
         cc.egui_ctx.set_theme(egui::Theme::Dark);
-        let scene = Scene::new(&gpu, options);
+        let mut scene = Scene::new(&gpu, options);
+        // A change of level dissolves over this long on screen (headless builds switch at once).
+        scene.world.fade_seconds = LEVEL_FADE_SECONDS;
         let scene_camera = scene.camera;
         let picker = Picker::new(&gpu);
         let mut controls = Controls { render_scale: hosting.render_scale, ..Controls::default() };
@@ -722,6 +727,7 @@ impl StrataApp {
         }
         // After the brush, so a dab's chunks start re-meshing this frame and show in the next.
         let (position, forward) = (self.scene.camera.position, self.scene.camera.forward());
+        self.scene.world.set_clock(ui.input(|i| i.time));
         if let Err(e) = self.scene.world.update(&self.gpu, position, forward) {
             self.errors.push(e.to_string());
         }

@@ -62,7 +62,7 @@ impl Scene {
 
     /// Records one frame into `target`.
     pub fn render(&mut self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, target: &RenderTarget) {
-        self.last_frame = self.renderer.render(gpu, encoder, target, &self.camera, self.world.meshes(), &self.world.pool);
+        self.last_frame = self.renderer.render(gpu, encoder, target, &self.camera, self.world.drawn(), &self.world.pool);
     }
 
     /// Builds the whole world, renders one frame and reads it back as RGBA8 (headless).

@@ -219,3 +219,53 @@ fn a_crater_dug_nearby_is_still_there_from_far_away() {
     let triangles = |s: &strata::scene::Scene| s.world.meshes().find(|m| m.key == owner).map(|m| m.triangles());
     assert_ne!(triangles(&dug), triangles(&plain), "the level-2 chunk was built with the crater");
 }
+
+#[test]
+fn a_change_of_level_dissolves_with_every_pixel_covered_by_one_of_the_two() {
+    use strata::world::{Dither, World};
+    let gpu = gpu();
+    let params = DensityParams::terrain(7);
+    let mut world = World::new(&gpu, params, LAYOUT);
+    world.fade_seconds = 1.0;
+    let settle = |world: &mut World, at: DVec3| {
+        for _ in 0..400 {
+            world.update(&gpu, at, glam::Vec3::NEG_Z).expect("updates");
+            gpu.wait().expect("the GPU answers");
+            if world.queued() == 0 && !world.edits.is_busy() {
+                break;
+            }
+        }
+        assert_eq!(world.queued(), 0, "everything asked for is built");
+    };
+    let mut columns = Default::default();
+    let ground = f64::from(params.ground_range(ChunkKey::from(ChunkCoord::new(0, 0, 0)), &mut columns).expect("terrain").1);
+    let start = DVec3::new(16.0, ground, 16.0);
+    settle(&mut world, start);
+    world.set_clock(10.0);
+    settle(&mut world, start);
+    assert!(world.drawn().all(|(_, d)| d == Dither::ALL), "a settled world draws every chunk whole");
+    // Fly far enough that finer chunks take over coarse ones and the other way round.
+    let there = start + DVec3::new(300.0, 0.0, 0.0);
+    world.set_clock(20.0);
+    settle(&mut world, there);
+    world.set_clock(20.4);
+    world.update(&gpu, there, glam::Vec3::NEG_Z).expect("updates");
+    let drawn: Vec<(ChunkKey, Dither)> = world.drawn().map(|(m, d)| (m.key, d)).collect();
+    let fading_in: Vec<&(ChunkKey, Dither)> = drawn.iter().filter(|(_, d)| d.0[0] == 0.0 && d.0[1] < 1.0).collect();
+    let fading_out: Vec<&(ChunkKey, Dither)> = drawn.iter().filter(|(_, d)| d.0[0] > 0.0).collect();
+    assert!(!fading_in.is_empty() && !fading_out.is_empty(), "levels change: {} in, {} out", fading_in.len(), fading_out.len());
+    let overlap = |a: ChunkKey, b: ChunkKey| {
+        let (a0, b0) = (a.origin(), b.origin());
+        a0.cmplt(b0 + DVec3::splat(b.size())).all() && b0.cmplt(a0 + DVec3::splat(a.size())).all()
+    };
+    for (key, d) in &fading_in {
+        // Every pixel the new chunk leaves out is kept by the old mesh over the same space.
+        let covered = fading_out.iter().filter(|(old, _)| overlap(*old, *key)).all(|(_, out)| out.0[0] <= d.0[1]);
+        assert!(covered, "{key:?} fades in at {:?} over older meshes fading out later", d.0);
+    }
+    // After the fade, only whole chunks remain.
+    world.set_clock(21.5);
+    world.update(&gpu, there, glam::Vec3::NEG_Z).expect("updates");
+    assert!(world.drawn().all(|(_, d)| d == Dither::ALL), "the fade has ended");
+    assert!(world.is_complete());
+}

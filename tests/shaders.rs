@@ -80,7 +80,7 @@ fn density_params_match_their_rust_twin() {
         fields!(FrameUniforms: view_proj, inv_view_proj, sun_dir, sky_zenith, sky_horizon, fog, brush, brush_style, rules, palette, water, view),
         size_of::<FrameUniforms>(),
     );
-    assert_layout(&module(&TERRAIN), "ChunkDraw", fields!(ChunkDraw: origin, wrapped), size_of::<ChunkDraw>());
+    assert_layout(&module(&TERRAIN), "ChunkDraw", fields!(ChunkDraw: origin, wrapped, dither), size_of::<ChunkDraw>());
     assert_layout(&module(&PICK), "PickRegion", fields!(PickRegion: origin, extent), size_of::<PickRegion>());
     for shader in [&BRUSH, &BRUSH_STORE] {
         assert_layout(

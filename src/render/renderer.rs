@@ -8,6 +8,7 @@ use crate::material::MaterialRules;
 use crate::material::textures::{self, PALETTE, TEXTURE_SIZE};
 use crate::mesh::Vertex;
 use crate::mesh::pool::{DRAW_ARGS_SIZE, MeshPool};
+use crate::world::Dither;
 use crate::world::build::ChunkMesh;
 use glam::{Mat4, Vec3, Vec4};
 
@@ -44,6 +45,8 @@ pub struct ChunkDraw {
     /// with that period, so it stays crisp at any distance from the world origin. w: voxels per
     /// cell (the chunk's level).
     pub wrapped: [f32; 4],
+    /// The dither values kept, `[x, y)` (a [`Dither`]); `[0, 2)` keeps every pixel.
+    pub dither: [f32; 4],
 }
 
 /// The period (voxels) of the surface colour detail.
@@ -338,7 +341,7 @@ impl Renderer {
         encoder: &mut wgpu::CommandEncoder,
         target: &RenderTarget,
         camera: &Camera,
-        chunks: impl IntoIterator<Item = &'a ChunkMesh>,
+        chunks: impl IntoIterator<Item = (&'a ChunkMesh, Dither)>,
         pool: &MeshPool,
     ) -> FrameStats {
         let view_proj = camera.view_proj(target.aspect());
@@ -372,7 +375,7 @@ impl Renderer {
         let frustum = Frustum::new(view_proj);
         let mut stats = FrameStats::default();
         let mut draws = Vec::new();
-        for chunk in chunks {
+        for (chunk, dither) in chunks {
             let Some(mesh) = &chunk.mesh else { continue };
             let origin = (chunk.key.origin() - camera.position).as_vec3();
             let far = origin + Vec3::splat(chunk.key.size() as f32);
@@ -387,6 +390,7 @@ impl Renderer {
             let draw = ChunkDraw {
                 origin: [origin.x, origin.y, origin.z, chunk.key.origin().y as f32],
                 wrapped: [w.x, w.y, w.z, chunk.key.spacing() as f32],
+                dither: [dither.0[0], dither.0[1], 0.0, 0.0],
             };
             draws.push((draw, mesh.draw_slot));
         }

@@ -18,6 +18,7 @@ use build::{BuildError, ChunkBuild, ChunkBuilder, ChunkMesh, DensitySource};
 use chunk::{CHUNK_CELLS, ChunkCoord, ChunkKey};
 use glam::{DVec3, Vec3};
 use ring::{RingLayout, Shells};
+use std::collections::HashMap;
 
 /// A full queue is worked off in at most about this many batches, whatever the frame budget says.
 const DRAIN_BATCHES: usize = 24;
@@ -139,8 +140,15 @@ pub struct World {
     shells: Option<Shells>,
     slots: Vec<Slot>,
     queue: Vec<ChunkKey>,
-    /// Meshes whose space is now another level's, drawn until that level has built it.
-    retiring: Vec<ChunkMesh>,
+    /// Meshes whose space is now another level's, drawn until that level has built it, then
+    /// faded out from the time they have in `.1`.
+    retiring: Vec<(ChunkMesh, Option<f64>)>,
+    /// How long a change of level dissolves (seconds; 0: at once, as headless builds want).
+    pub fade_seconds: f64,
+    /// The time the fades are measured in (seconds), set by the host each frame.
+    clock: f64,
+    /// Chunks fading in over the meshes they replace, since when.
+    fading_in: HashMap<ChunkKey, f64>,
     /// The chunks of the batch on the GPU, and the edit epoch it was submitted in.
     in_flight: Vec<ChunkKey>,
     in_flight_epoch: u64,
@@ -183,6 +191,9 @@ impl World {
             slots: vec![Slot::default(); layout.slot_count()],
             queue: Vec::new(),
             retiring: Vec::new(),
+            fade_seconds: 0.0,
+            clock: 0.0,
+            fading_in: HashMap::new(),
             in_flight: Vec::new(),
             in_flight_epoch: 0,
             in_flight_generation: 0,
@@ -225,9 +236,10 @@ impl World {
             }
             *slot = Slot::default();
         }
-        for a in self.retiring.drain(..).filter_map(|b| b.mesh) {
+        for a in self.retiring.drain(..).filter_map(|(b, _)| b.mesh) {
             self.pool.release(a);
         }
+        self.fading_in.clear();
         self.centre = None;
         self.shells = None;
         self.queue.clear();
@@ -276,7 +288,7 @@ impl World {
         for key in shells.entering(self.shells.as_ref()) {
             self.stats.entered += 1;
             let slot = &mut self.slots[self.layout.slot_of(key)];
-            self.retiring.extend(slot.built.take().filter(|b| b.mesh.is_some()));
+            self.retiring.extend(slot.built.take().filter(|b| b.mesh.is_some()).map(|b| (b, None)));
             if let Some(old) = slot.key.replace(key)
                 && old.level == 0
             {
@@ -290,7 +302,7 @@ impl World {
         for i in 0..self.slots.len() {
             let Some(key) = self.slots[i].key else { continue };
             if !shells.shows(key) {
-                self.retiring.extend(self.slots[i].built.take().filter(|b| b.mesh.is_some()));
+                self.retiring.extend(self.slots[i].built.take().filter(|b| b.mesh.is_some()).map(|b| (b, None)));
             } else if self.slots[i].built.as_ref().is_none_or(|b| b.seams != shells.seams(key)) {
                 self.schedule(key, &shells);
             }
@@ -339,14 +351,26 @@ impl World {
         }
     }
 
-    /// Releases the retired meshes whose space is built again.
+    /// Retired meshes whose space is built again start fading out; those done are released.
     fn release_retired(&mut self) {
-        let retiring = std::mem::take(&mut self.retiring);
-        let (done, waiting): (Vec<ChunkMesh>, Vec<ChunkMesh>) = retiring.into_iter().partition(|b| self.space_built(b.key));
-        for a in done.into_iter().filter_map(|b| b.mesh) {
+        let mut retiring = std::mem::take(&mut self.retiring);
+        for (b, since) in &mut retiring {
+            if since.is_none() && self.space_built(b.key) {
+                *since = Some(self.clock);
+            }
+        }
+        let (clock, fade) = (self.clock, self.fade_seconds);
+        let (done, waiting): (Vec<_>, Vec<_>) = retiring.into_iter().partition(|(_, since)| since.is_some_and(|t| clock - t >= fade));
+        for a in done.into_iter().filter_map(|(b, _)| b.mesh) {
             self.pool.release(a);
         }
         self.retiring = waiting;
+        self.fading_in.retain(|_, since| clock - *since < fade);
+    }
+
+    /// Sets the time fades are measured in (seconds since any fixed moment).
+    pub fn set_clock(&mut self, seconds: f64) {
+        self.clock = seconds;
     }
 
     /// Coarse chunks whose samples a newly stored edit falls on are built again, with it.
@@ -441,6 +465,11 @@ impl World {
                 let slot = &mut self.slots[self.layout.slot_of(key)];
                 if slot.key == Some(key) && slot.epoch <= self.in_flight_epoch && wanted.is_some() {
                     let stale_seams = wanted != Some(chunk.seams);
+                    // A chunk new here fades in over the meshes of the level it replaces.
+                    let new_here = slot.built.as_ref().is_none_or(|b| b.key != key);
+                    if new_here && self.fade_seconds > 0.0 && self.retiring.iter().any(|(r, _)| overlaps(r.key, key)) {
+                        self.fading_in.insert(key, self.clock);
+                    }
                     // The old mesh was drawn until now.
                     if let Some(a) = slot.built.replace(chunk).and_then(|b| b.mesh) {
                         self.pool.release(a);
@@ -464,8 +493,8 @@ impl World {
                 self.requeue(done.unplaced);
             }
             full = done.full;
-            self.release_retired();
         }
+        self.release_retired();
         if !self.builder.is_busy() && !self.remesh.is_empty() {
             self.submit_remesh(gpu)?;
         }
@@ -596,7 +625,20 @@ impl World {
 
     /// The built chunks with triangles, and the retiring ones still drawn.
     pub fn meshes(&self) -> impl Iterator<Item = &ChunkMesh> {
-        self.slots.iter().filter_map(|s| s.built.as_ref()).chain(&self.retiring).filter(|b| b.mesh.is_some())
+        self.drawn().map(|(b, _)| b)
+    }
+
+    /// What to draw: the built chunks with triangles and the retiring ones, each with the share
+    /// of its pixels it keeps while a change of level dissolves.
+    pub fn drawn(&self) -> impl Iterator<Item = (&ChunkMesh, Dither)> {
+        let t = |since: f64| ((self.clock - since) / self.fade_seconds.max(1e-9)) as f32;
+        let built = self
+            .slots
+            .iter()
+            .filter_map(|s| s.built.as_ref())
+            .map(move |b| (b, self.fading_in.get(&b.key).map_or(Dither::ALL, |&since| Dither::fading_in(t(since)))));
+        let retiring = self.retiring.iter().map(move |(b, since)| (b, since.map_or(Dither::ALL, |s| Dither::fading_out(t(s)))));
+        built.chain(retiring).filter(|(b, _)| b.mesh.is_some())
     }
 
     /// Whether the level-0 chunk is in the ring and built (with or without triangles).
@@ -663,6 +705,34 @@ impl World {
             density_cache: self.edits.stats().cache_bytes,
         }
     }
+}
+
+/// The share of a chunk's pixels drawn while it fades: those whose dither value (the same per
+/// pixel for every chunk) is in `[from, to)`. A chunk fading in and the one it replaces keep
+/// complementary shares, so together they cover every pixel once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dither(pub [f32; 2]);
+
+impl Dither {
+    /// Every pixel.
+    pub const ALL: Self = Self([0.0, 2.0]);
+
+    /// Fading in, `t` of the way (0..=1).
+    pub fn fading_in(t: f32) -> Self {
+        if t >= 1.0 { Self::ALL } else { Self([0.0, t.max(0.0)]) }
+    }
+
+    /// Fading out, `t` of the way.
+    pub fn fading_out(t: f32) -> Self {
+        Self([t.clamp(0.0, 1.0), 2.0])
+    }
+}
+
+/// Whether two chunks' spaces overlap.
+fn overlaps(a: ChunkKey, b: ChunkKey) -> bool {
+    let (a0, b0) = (a.origin(), b.origin());
+    let (a1, b1) = (a0 + DVec3::splat(a.size()), b0 + DVec3::splat(b.size()));
+    a0.cmplt(b1).all() && b0.cmplt(a1).all()
 }
 
 /// GPU memory held by the world.
