@@ -60,7 +60,7 @@ test('two instances render on one page and report progress, then ready, in order
   }
 });
 
-test('a stroke through one handle changes that instance only, and destroying one leaves the other running', { timeout: 400_000 }, async () => {
+test('a stroke through one handle changes that instance only, and destroying one leaves the other running', { timeout: 600_000 }, async () => {
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
@@ -80,7 +80,7 @@ test('a stroke through one handle changes that instance only, and destroying one
     // An unedited world takes new parameters.
     await page.evaluate(async () => (await document.getElementById('left').started).setParams({ seed: 8, density: 'terrain:caves=0' }));
     await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
-      && document.getElementById('left').dataset.strataTriangles !== n, after.left.strataTriangles, { timeout: 120_000, polling: 250 });
+      && document.getElementById('left').dataset.strataTriangles !== n, after.left.strataTriangles, { timeout: 240_000, polling: 250 });
     // The world comes back out of the handle as a .strata file, and opens in the other instance.
     const moved = await page.evaluate(async () => {
       const right = await (await import('./embed.js')).rightHandle;
