@@ -15,7 +15,7 @@ status(left, document.getElementById('left-status'));
 
 const right = document.getElementById('right');
 status(right, document.getElementById('right-status'));
-export const rightHandle = mount(right, { seed: 99, radius: 3, levels: 2, panel: false, look: [200, -30] });
+export const rightHandle = mount(right, { seed: 99, radius: 3, levels: 0, panel: false, look: [200, -30] });
 rightHandle.catch((e) => say(e.message));
 
 document.getElementById('dig').addEventListener('click', async () => {

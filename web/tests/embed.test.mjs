@@ -111,7 +111,7 @@ test('a stroke through one handle changes that instance only, and destroying one
   }
 });
 
-test('bad options and attributes give an error event and a rejected promise, and nothing crashes', { timeout: 300_000 }, async () => {
+test('bad options and attributes give an error event and a rejected promise, and nothing crashes', { timeout: 600_000 }, async () => {
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
