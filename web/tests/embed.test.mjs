@@ -60,57 +60,6 @@ test('two instances render on one page and report progress, then ready, in order
   }
 });
 
-test('a stroke through one handle changes that instance only, and destroying one leaves the other running', { timeout: 600_000 }, async () => {
-  const browser = await launch(true);
-  try {
-    const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
-    await bothReady(page);
-    const before = { left: await data(page, 'left'), right: await data(page, 'right') };
-    // The same JSON as `strata --edits`: a crater in front of the right instance's camera.
-    await page.evaluate(async () => {
-      const handle = await (await import('./embed.js')).rightHandle;
-      const [x, y, z] = handle.stats().position;
-      await handle.applyStrokes([{ mode: 'dig', centre: [x, y - 30, z + 30], radius: 16, strength: 4, steps: 6 }]);
-    });
-    const after = { left: await data(page, 'left'), right: await data(page, 'right') };
-    assert.notEqual(after.right.strataTriangles, before.right.strataTriangles, 'the stroke changed the right terrain');
-    assert.equal(after.right.strataEdits, '1');
-    assert.equal(after.left.strataTriangles, before.left.strataTriangles, 'the left terrain is untouched');
-    assert.equal(after.left.strataEdits, '0');
-    // An unedited world takes new parameters.
-    await page.evaluate(async () => (await document.getElementById('left').started).setParams({ seed: 8, density: 'terrain:caves=0' }));
-    await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
-      && document.getElementById('left').dataset.strataTriangles !== n, after.left.strataTriangles, { timeout: 240_000, polling: 250 });
-    // The world comes back out of the handle as a .strata file, and opens in the other instance.
-    const moved = await page.evaluate(async () => {
-      const right = await (await import('./embed.js')).rightHandle;
-      const left = await document.getElementById('left').started;
-      const file = await right.save();
-      const refused = await right.setParams({ seed: 5 }).then(() => 'changed', (e) => e.message);
-      const junk = await left.load(new Blob(['not a world'])).then(() => 'opened', (e) => e.message);
-      await left.load(file);
-      return { size: file.size, refused, junk };
-    });
-    assert.ok(moved.size > 1000, `the sculpted world saves (${moved.size} bytes)`);
-    assert.ok(moved.refused.includes('edit'), `new parameters are refused once edited: ${moved.refused}`);
-    assert.ok(moved.junk.includes('not a world Strata can open'), moved.junk);
-    await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
-      && document.getElementById('left').dataset.strataTriangles === n, after.right.strataTriangles, { timeout: 120_000, polling: 250 });
-    assert.equal((await data(page, 'left')).strataPosition, (await data(page, 'right')).strataPosition, 'with its camera');
-
-    // Removing the <strata-terrain> element destroys its instance; the other goes on.
-    await page.click('#remove');
-    await page.waitForFunction(() => !document.getElementById('left'), null, { timeout: 10_000 });
-    const frames = Number((await data(page, 'right')).strataFrames);
-    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 5, frames, { timeout: 60_000 });
-    const right = await shoot(page, browser, 'right', 'embed-right-after-destroy');
-    assert.ok(spread(right) > 10, 'the right instance still renders');
-    assert.deepEqual(errors, [], 'no console errors');
-  } finally {
-    await browser.close();
-  }
-});
-
 test('bad options and attributes give an error event and a rejected promise, and nothing crashes', { timeout: 600_000 }, async () => {
   const browser = await launch(true);
   try {
@@ -201,6 +150,57 @@ test('bad options and attributes give an error event and a rejected promise, and
     await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
     assert.deepEqual(errors.filter((e) => !/is not valid|plain object|unknown density|already shows Strata/.test(e)), [],
       'no console errors beyond the refused options, logged once each');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('a stroke through one handle changes that instance only, and destroying one leaves the other running', { timeout: 600_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
+    await bothReady(page);
+    const before = { left: await data(page, 'left'), right: await data(page, 'right') };
+    // The same JSON as `strata --edits`: a crater in front of the right instance's camera.
+    await page.evaluate(async () => {
+      const handle = await (await import('./embed.js')).rightHandle;
+      const [x, y, z] = handle.stats().position;
+      await handle.applyStrokes([{ mode: 'dig', centre: [x, y - 30, z + 30], radius: 16, strength: 4, steps: 6 }]);
+    });
+    const after = { left: await data(page, 'left'), right: await data(page, 'right') };
+    assert.notEqual(after.right.strataTriangles, before.right.strataTriangles, 'the stroke changed the right terrain');
+    assert.equal(after.right.strataEdits, '1');
+    assert.equal(after.left.strataTriangles, before.left.strataTriangles, 'the left terrain is untouched');
+    assert.equal(after.left.strataEdits, '0');
+    // An unedited world takes new parameters.
+    await page.evaluate(async () => (await document.getElementById('left').started).setParams({ seed: 8, density: 'terrain:caves=0' }));
+    await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
+      && document.getElementById('left').dataset.strataTriangles !== n, after.left.strataTriangles, { timeout: 240_000, polling: 250 });
+    // The world comes back out of the handle as a .strata file, and opens in the other instance.
+    const moved = await page.evaluate(async () => {
+      const right = await (await import('./embed.js')).rightHandle;
+      const left = await document.getElementById('left').started;
+      const file = await right.save();
+      const refused = await right.setParams({ seed: 5 }).then(() => 'changed', (e) => e.message);
+      const junk = await left.load(new Blob(['not a world'])).then(() => 'opened', (e) => e.message);
+      await left.load(file);
+      return { size: file.size, refused, junk };
+    });
+    assert.ok(moved.size > 1000, `the sculpted world saves (${moved.size} bytes)`);
+    assert.ok(moved.refused.includes('edit'), `new parameters are refused once edited: ${moved.refused}`);
+    assert.ok(moved.junk.includes('not a world Strata can open'), moved.junk);
+    await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
+      && document.getElementById('left').dataset.strataTriangles === n, after.right.strataTriangles, { timeout: 120_000, polling: 250 });
+    assert.equal((await data(page, 'left')).strataPosition, (await data(page, 'right')).strataPosition, 'with its camera');
+
+    // Removing the <strata-terrain> element destroys its instance; the other goes on.
+    await page.click('#remove');
+    await page.waitForFunction(() => !document.getElementById('left'), null, { timeout: 10_000 });
+    const frames = Number((await data(page, 'right')).strataFrames);
+    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 5, frames, { timeout: 60_000 });
+    const right = await shoot(page, browser, 'right', 'embed-right-after-destroy');
+    assert.ok(spread(right) > 10, 'the right instance still renders');
+    assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
   }
