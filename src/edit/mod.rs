@@ -219,18 +219,16 @@ impl Editor {
 
     /// Whether the store holds edits under any sample of a coarse chunk.
     pub fn stored_under(&self, key: ChunkKey) -> bool {
-        let (lo, hi) = key.level0_box();
-        self.store.iter().any(|(c, _)| c.0.cmpge(lo).all() && c.0.cmple(hi).all())
+        self.store.iter().any(|(c, _)| key.over_level0(c))
     }
 
     /// The stored edits that fall on a coarse chunk's samples, as (its sample index, f32 bits):
     /// what it needs so that a crater dug nearby is still there from far away.
     pub fn coarse_patch(&self, key: ChunkKey) -> Result<Vec<(u32, u32)>, EditError> {
-        let (lo, hi) = key.level0_box();
         let first = key.world_point(IVec3::splat(-1));
         let spacing = key.spacing();
         let mut out = Vec::new();
-        for (coord, patch) in self.store.iter().filter(|(c, _)| c.0.cmpge(lo).all() && c.0.cmple(hi).all()) {
+        for (coord, patch) in self.store.iter().filter(|&(c, _)| key.over_level0(c)) {
             let base = coord.sample_box().0;
             for (i, bits) in patch.entries().map_err(|source| EditError::Store { coord, source })? {
                 let rel = base + sample_point(i) - first;

@@ -111,6 +111,12 @@ impl ChunkKey {
         let hi = self.world_point(IVec3::splat(CHUNK_POINTS as i32)).div_euclid(IVec3::splat(cells));
         (lo, hi)
     }
+
+    /// Whether a level-0 chunk is in [`level0_box`](Self::level0_box): its samples may be this one's.
+    pub fn over_level0(self, coord: ChunkCoord) -> bool {
+        let (lo, hi) = self.level0_box();
+        coord.0.cmpge(lo).all() && coord.0.cmple(hi).all()
+    }
 }
 
 /// Which face of a chunk: bit `2·axis + side` of a seam mask (side 1: the face at `CHUNK_CELLS`).
@@ -128,9 +134,7 @@ pub fn seam_point(seams: u32, p: IVec3) -> IVec3 {
     let last = CHUNK_CELLS as i32;
     let mut q = p;
     for axis in 0..3 {
-        let on_low = p[axis] == 0 && seams & face_bit(axis, false) != 0;
-        let on_high = p[axis] == last && seams & face_bit(axis, true) != 0;
-        if on_low || on_high {
+        if on_seam_face(seams & (face_bit(axis, false) | face_bit(axis, true)), p) {
             for other in (0..3).filter(|&o| o != axis && (0..=last).contains(&p[o])) {
                 q[other] = p[other] & !1;
             }
@@ -142,9 +146,15 @@ pub fn seam_point(seams: u32, p: IVec3) -> IVec3 {
 /// Whether local point `p` is one of the coarser neighbour's samples on a seam face: its value
 /// must then be the coarser level's.
 pub fn on_seam_lattice(seams: u32, p: IVec3) -> bool {
+    let inside = p.cmpge(IVec3::ZERO).all() && p.cmple(IVec3::splat(CHUNK_CELLS as i32)).all();
+    inside && on_seam_face(seams, p) && seam_point(seams, p) == p
+}
+
+/// Whether local point `p` lies on one of the faces in the seam mask (`on_seam_face` in
+/// `shaders/chunk_job.wgsl`).
+fn on_seam_face(seams: u32, p: IVec3) -> bool {
     let last = CHUNK_CELLS as i32;
-    let on_face = (0..3).any(|a| (p[a] == 0 && seams & face_bit(a, false) != 0) || (p[a] == last && seams & face_bit(a, true) != 0));
-    on_face && seam_point(seams, p) == p && p.cmpge(IVec3::ZERO).all() && p.cmple(IVec3::splat(last)).all()
+    (0..3).any(|a| (p[a] == 0 && seams & face_bit(a, false) != 0) || (p[a] == last && seams & face_bit(a, true) != 0))
 }
 
 /// Index of a density sample in a chunk's sample array; `(0,0,0)` is the apron corner at local

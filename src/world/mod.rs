@@ -383,8 +383,7 @@ impl World {
                 let centre = ChunkCoord((coord.0 * size).div_euclid(glam::IVec3::splat(size << level)));
                 for around in ChunkCoord::all_in(centre.0 - glam::IVec3::ONE, centre.0 + glam::IVec3::ONE) {
                     let key = ChunkKey::new(level, around);
-                    let (lo, hi) = key.level0_box();
-                    if shells.shows(key) && coord.0.cmpge(lo).all() && coord.0.cmple(hi).all() && !wanted.contains(&key) {
+                    if shells.shows(key) && key.over_level0(coord) && !wanted.contains(&key) {
                         wanted.push(key);
                     }
                 }
