@@ -1,5 +1,10 @@
 // Marching Cubes helpers shared by mc_count and mc_emit: the case table, sample access, and the
-// per-point edge mask / per-cell case that both passes must compute identically.
+// column masks both passes read.
+//
+// The passes work on columns: the CHUNK_POINTS grid points (x, 0..=CHUNK_CELLS, z) of a chunk,
+// column x + CHUNK_POINTS * z. A column's per-point facts are bit masks over y, 33 bits as a
+// vec2<u32> (y 0..31 in x, y = 32 in bit 0 of y), so classifying a column is a few bit
+// operations on its own mask and its +x, +z and +xz neighbours' masks.
 
 // Per case two words of nibbles: its triangles' edges, then the triangle count in the last nibble.
 @group(0) @binding(0) var<storage, read> case_table: array<u32>;
@@ -11,6 +16,21 @@
 // cells stays closed, since Marching Cubes' result depends only on the samples and the cell
 // topology.
 var<private> seams: u32;
+
+// What mc_count finds out about a column (ColumnInfo's twin in src/mesh/gpu.rs): which of its
+// points are solid, which of their +x, +y, +z edges cross the surface, which of its cells
+// (x, 0..CHUNK_CELLS, z) have triangles, and where its vertices and indices start in the
+// chunk's mesh. Vertices are in column order, then y, then axis; indices in the same order.
+struct Column {
+    solid: vec2<u32>,
+    x_edges: vec2<u32>,
+    y_edges: vec2<u32>,
+    z_edges: vec2<u32>,
+    cells: u32,
+    first_vertex: u32,
+    first_index: u32,
+    unused: u32,
+}
 
 // Density at local grid point p of a chunk; the apron makes -1..=CHUNK_POINTS valid.
 fn sample_at(chunk: u32, p: vec3<i32>) -> f32 {
@@ -25,55 +45,37 @@ fn is_solid(d: f32) -> bool {
     return d > 0.0;
 }
 
-fn point_of(i: u32) -> vec3<i32> {
-    return vec3<i32>(vec3<u32>(i % CHUNK_POINTS, (i / CHUNK_POINTS) % CHUNK_POINTS,
-        i / (CHUNK_POINTS * CHUNK_POINTS)));
+// The (x, z) of column c.
+fn column_xz(c: u32) -> vec2<i32> {
+    return vec2<i32>(vec2<u32>(c % CHUNK_POINTS, c / CHUNK_POINTS));
 }
 
-fn point_index(p: vec3<i32>) -> u32 {
-    let q = vec3<u32>(p);
-    return q.x + CHUNK_POINTS * (q.y + CHUNK_POINTS * q.z);
+// Bit y (0..=32) of a column mask.
+fn bit_at(m: vec2<u32>, y: u32) -> u32 {
+    return select((m.x >> y) & 1u, m.y & 1u, y == 32u);
 }
 
-fn axis_unit(axis: u32) -> vec3<i32> {
-    return vec3<i32>(vec3<u32>(axis) == vec3<u32>(0u, 1u, 2u));
+// The mask of y + 1: bit y of the result is bit y + 1 of m.
+fn next_y(m: vec2<u32>) -> vec2<u32> {
+    return vec2<u32>((m.x >> 1u) | (m.y << 31u), m.y >> 1u);
 }
 
-// The corner bits (bit c: corner c solid) of the cell at p that lie on its x = p.x + dx face.
-// The apron makes this valid for every grid point, including those on the chunk's far faces,
-// whose cells lie outside the chunk. The dx = 1 face of one cell, shifted right by one, is the
-// dx = 0 face of the next cell in x.
-fn face_bits(chunk: u32, p: vec3<i32>, dx: i32) -> u32 {
-    var bits = 0u;
-    for (var c = 0u; c < 4u; c++) {
-        let corner = vec3<i32>(dx, i32(c & 1u), i32(c >> 1u));
-        if is_solid(sample_at(chunk, p + corner)) {
-            bits |= 1u << (u32(dx) | ((c & 1u) << 1u) | ((c >> 1u) << 2u));
-        }
-    }
-    return bits;
+fn ones(m: vec2<u32>) -> u32 {
+    return countOneBits(m.x) + countOneBits(m.y);
 }
 
-// Bits 0..3: which of the point's +x, +y, +z edges (inside the chunk) cross the surface.
-fn edge_mask(bits: u32, p: vec3<i32>) -> u32 {
-    let inside = vec3<bool>(p < vec3<i32>(i32(CHUNK_CELLS)));
-    let x = select(0u, (bits ^ (bits >> 1u)) & 1u, inside.x);
-    let y = select(0u, (bits ^ (bits >> 2u)) & 1u, inside.y);
-    let z = select(0u, (bits ^ (bits >> 4u)) & 1u, inside.z);
-    return x | (y << 1u) | (z << 2u);
+// The bits of m below y (0..=32).
+fn below(m: vec2<u32>, y: u32) -> vec2<u32> {
+    return select(vec2<u32>(m.x & ((1u << y) - 1u), 0u), vec2<u32>(m.x, 0u), y == 32u);
 }
 
-// The Marching Cubes case of the cell at p; 0 (no triangles) where the cell is outside the chunk.
-fn cell_case(bits: u32, p: vec3<i32>) -> u32 {
-    return select(0u, bits, all(p < vec3<i32>(i32(CHUNK_CELLS))));
+// The Marching Cubes case of cell y of the column whose corner columns are a (x, z), b (x+1, z),
+// c (x, z+1) and d (x+1, z+1): bit k is corner (k & 1, k >> 1 & 1, k >> 2 & 1).
+fn cell_case(a: vec2<u32>, b: vec2<u32>, c: vec2<u32>, d: vec2<u32>, y: u32) -> u32 {
+    let up = y + 1u;
+    return bit_at(a, y) | (bit_at(b, y) << 1u) | (bit_at(a, up) << 2u) | (bit_at(b, up) << 3u)
+        | (bit_at(c, y) << 4u) | (bit_at(d, y) << 5u) | (bit_at(c, up) << 6u) | (bit_at(d, up) << 7u);
 }
-
-// What mc_count stores per point, three words: the vertex offset within its scan block with the
-// edge mask and cell case (offset bits 0..12, mask 12..15, case 16..24); the index offset within
-// the block; and, in the block's k-th slot, the k-th point of the block that has work, so that
-// mc_emit visits only those.
-const OFFSET_BITS: u32 = 0xfffu;
-const INFO_WORDS: u32 = 3u;
 
 fn case_word(case_index: u32, half: u32) -> u32 {
     return case_table[case_index * 2u + half];
@@ -85,6 +87,10 @@ fn case_triangles(case_index: u32) -> u32 {
 
 fn case_edge(case_index: u32, k: u32) -> u32 {
     return (case_word(case_index, k / 8u) >> ((k % 8u) * 4u)) & 15u;
+}
+
+fn axis_unit(axis: u32) -> vec3<i32> {
+    return vec3<i32>(vec3<u32>(axis) == vec3<u32>(0u, 1u, 2u));
 }
 
 // Start offset (xyz) and axis (w) of cube edge e: the grid point that owns its vertex.

@@ -1,57 +1,85 @@
-// Marching Cubes pass 1: per grid point, count the vertices it owns (crossed +x/+y/+z edges) and
-// the indices of its cell's triangles, then scan them across the workgroup's block of points.
-// Output per point: its offsets within the block with its edge mask and cell case (so mc_emit
-// reads no density to place triangles), the block's list of points that have work, and per block
-// its totals (mc_blocks scans those).
+// Marching Cubes pass 1: one workgroup per chunk classifies its columns of grid points and scans
+// their counts. Each sample's sign is read once, into the workgroup's column masks; every edge
+// and cell is then classified by bit operations on those masks, so no per-point record goes
+// through memory. Output per column: a Column (masks, and its first vertex and index in the
+// chunk's mesh); per chunk: its (vertices, indices) totals, which the CPU places the mesh from.
 
-@group(0) @binding(2) var<storage, read_write> point_info: array<u32>;
-@group(0) @binding(3) var<storage, read_write> block_sums: array<vec4<u32>>;
+@group(0) @binding(2) var<storage, read_write> columns: array<Column>;
+@group(0) @binding(3) var<storage, read_write> totals: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> jobs: array<ChunkJob>;
 
-const ITEMS: u32 = SCAN_BLOCK / SCAN_THREADS;
+// Each invocation classifies a run of consecutive columns, so its part of the scan is a sum.
+const RUN: u32 = (COLUMNS_PER_CHUNK + COUNT_THREADS - 1u) / COUNT_THREADS;
 
-// Per invocation: vertices, indices, points with work.
-var<workgroup> scan: array<vec4<u32>, SCAN_THREADS>;
+var<workgroup> solid: array<vec2<u32>, COLUMNS_PER_CHUNK>;
+// Per column: its vertices (bits 0..16) and indices (bits 16..32).
+var<workgroup> counts: array<u32, COLUMNS_PER_CHUNK>;
+var<workgroup> scan: array<vec2<u32>, COUNT_THREADS>;
 
-@compute @workgroup_size(SCAN_THREADS)
+// The solid points of column c, y = 0..=CHUNK_CELLS.
+fn solid_mask(chunk: u32, c: u32) -> vec2<u32> {
+    let xz = column_xz(c);
+    var m = vec2<u32>(0u);
+    for (var y = 0u; y < 32u; y++) {
+        m.x |= u32(is_solid(sample_at(chunk, vec3<i32>(xz.x, i32(y), xz.y)))) << y;
+    }
+    m.y = u32(is_solid(sample_at(chunk, vec3<i32>(xz.x, 32, xz.y))));
+    return m;
+}
+
+// Classifies column c from the masks; returns its (vertices, indices).
+fn classify(chunk: u32, c: u32) -> vec2<u32> {
+    let xz = column_xz(c);
+    let last = i32(CHUNK_CELLS);
+    let a = solid[c];
+    var col: Column;
+    col.solid = a;
+    // Edges leave the chunk nowhere: a point on the far face owns no edge across it.
+    col.y_edges = vec2<u32>((a ^ next_y(a)).x, 0u);
+    if xz.x < last {
+        col.x_edges = a ^ solid[c + 1u];
+    }
+    if xz.y < last {
+        col.z_edges = a ^ solid[c + CHUNK_POINTS];
+    }
+    var indices = 0u;
+    if xz.x < last && xz.y < last {
+        let b = solid[c + 1u];
+        let cc = solid[c + CHUNK_POINTS];
+        let d = solid[c + CHUNK_POINTS + 1u];
+        let all_solid = a & b & cc & d;
+        let any_solid = a | b | cc | d;
+        // A cell has triangles unless its eight corners agree.
+        col.cells = ~((all_solid & next_y(all_solid)).x | ~(any_solid | next_y(any_solid)).x);
+        for (var m = col.cells; m != 0u; m &= m - 1u) {
+            indices += 3u * case_triangles(cell_case(a, b, cc, d, firstTrailingBit(m)));
+        }
+    }
+    columns[chunk * COLUMNS_PER_CHUNK + c] = col;
+    return vec2<u32>(ones(col.x_edges) + ones(col.y_edges) + ones(col.z_edges), indices);
+}
+
+@compute @workgroup_size(COUNT_THREADS)
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let chunk = wid.y;
+    let chunk = wid.x;
     seams = job_seams(jobs[chunk]);
     let t = lid.x;
-    // Each invocation owns a run of consecutive points, so its part of the scan is a plain sum.
-    let first = wid.x * SCAN_BLOCK + t * ITEMS;
-    var packed: array<u32, ITEMS>;
-    var counts: array<vec4<u32>, ITEMS>;
-    var total = vec4<u32>(0u);
-    // Along a run of points in x, each cell's far face is the next cell's near face: read it once.
-    var near_face = 0u;
-    for (var k = 0u; k < ITEMS; k++) {
-        let i = first + k;
-        var c = vec4<u32>(0u);
-        var info = 0u;
-        if i < POINTS_PER_CHUNK {
-            let p = point_of(i);
-            if k == 0u || p.x == 0 {
-                near_face = face_bits(chunk, p, 0);
-            }
-            let far_face = face_bits(chunk, p, 1);
-            let bits = near_face | far_face;
-            near_face = far_face >> 1u;
-            let mask = edge_mask(bits, p);
-            let case_index = cell_case(bits, p);
-            info = (mask << 12u) | (case_index << 16u);
-            let vertices = countOneBits(mask);
-            let indices = 3u * case_triangles(case_index);
-            // Work for mc_emit: a vertex to place or triangles to index (buried cells have neither).
-            c = vec4<u32>(vertices, indices, u32(vertices + indices != 0u), 0u);
-        }
-        packed[k] = info;
-        counts[k] = c;
-        total += c;
+    // Neighbouring invocations read neighbouring columns.
+    for (var c = t; c < COLUMNS_PER_CHUNK; c += COUNT_THREADS) {
+        solid[c] = solid_mask(chunk, c);
+    }
+    workgroupBarrier();
+    let first = t * RUN;
+    let end = min(first + RUN, COLUMNS_PER_CHUNK);
+    var total = vec2<u32>(0u);
+    for (var c = first; c < end; c++) {
+        let n = classify(chunk, c);
+        counts[c] = n.x | (n.y << 16u);
+        total += n;
     }
     scan[t] = total;
     workgroupBarrier();
-    for (var d = 1u; d < SCAN_THREADS; d *= 2u) {
+    for (var d = 1u; d < COUNT_THREADS; d *= 2u) {
         var v = scan[t];
         if t >= d {
             v += scan[t - d];
@@ -61,20 +89,13 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         workgroupBarrier();
     }
     var running = scan[t] - total;
-    let list = chunk * POINTS_PER_CHUNK + wid.x * SCAN_BLOCK;
-    for (var k = 0u; k < ITEMS; k++) {
-        let i = first + k;
-        if i < POINTS_PER_CHUNK {
-            let at = INFO_WORDS * (chunk * POINTS_PER_CHUNK + i);
-            point_info[at] = running.x | packed[k];
-            point_info[at + 1u] = running.y;
-            if counts[k].z != 0u {
-                point_info[INFO_WORDS * (list + running.z) + 2u] = i;
-            }
-        }
-        running += counts[k];
+    for (var c = first; c < end; c++) {
+        let at = chunk * COLUMNS_PER_CHUNK + c;
+        columns[at].first_vertex = running.x;
+        columns[at].first_index = running.y;
+        running += vec2<u32>(counts[c] & 0xffffu, counts[c] >> 16u);
     }
-    if t == SCAN_THREADS - 1u {
-        block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + wid.x] = scan[t];
+    if t == COUNT_THREADS - 1u {
+        totals[chunk] = scan[t];
     }
 }

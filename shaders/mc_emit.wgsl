@@ -1,6 +1,7 @@
-// Marching Cubes pass 3: each grid point writes the vertices of its crossed edges and its cell's
-// triangles at the offsets the scan gave it, inside the chunk's place in the pool; the first
-// point writes the chunk's indirect draw arguments. Same order as src/mesh/cpu.rs.
+// Marching Cubes pass 2: one invocation per column writes the vertices of its points' crossed
+// edges and its cells' triangles at the offsets mc_count gave it, inside the chunk's place in the
+// pool, so each invocation's writes are one run and a workgroup's runs are contiguous; the first
+// column writes the chunk's indirect draw arguments. Same order as src/mesh/cpu.rs.
 
 struct MeshVertex {
     x: f32,
@@ -17,26 +18,16 @@ struct DrawArgs {
     first_instance: u32,
 }
 
-@group(0) @binding(2) var<storage, read> point_info: array<u32>;
-@group(0) @binding(3) var<storage, read> block_sums: array<vec4<u32>>;
+@group(0) @binding(2) var<storage, read> columns: array<Column>;
+@group(0) @binding(3) var<storage, read> totals: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> jobs: array<ChunkJob>;
 @group(0) @binding(5) var<storage, read_write> vertices: array<MeshVertex>;
 @group(0) @binding(6) var<storage, read_write> indices: array<u32>;
 @group(0) @binding(7) var<storage, read_write> draws: array<DrawArgs>;
 
-// A chunk's scanned block sums: BLOCKS_PER_CHUNK block offsets, then the chunk's totals.
-fn block_sum(chunk: u32, block: u32) -> vec4<u32> {
-    return block_sums[chunk * (BLOCKS_PER_CHUNK + 1u) + block];
-}
-
-// The first vertex of point i within the chunk's mesh, given its packed info word.
-fn first_vertex(chunk: u32, i: u32, packed: u32) -> u32 {
-    return (packed & OFFSET_BITS) + block_sum(chunk, i / SCAN_BLOCK).x;
-}
-
-// The density's gradient (xyz) and Laplacian (w) at p, by central differences (as
-// derivatives in src/mesh/cpu.rs).
-fn derivatives(chunk: u32, p: vec3<i32>) -> vec4<f32> {
+// The density's gradient (xyz) and Laplacian (w) at p, whose own sample is `centre`, by
+// central differences (as derivatives in src/mesh/cpu.rs).
+fn derivatives(chunk: u32, p: vec3<i32>, centre: f32) -> vec4<f32> {
     let dx = vec3<i32>(1, 0, 0);
     let dy = vec3<i32>(0, 1, 0);
     let dz = vec3<i32>(0, 0, 1);
@@ -47,23 +38,36 @@ fn derivatives(chunk: u32, p: vec3<i32>) -> vec4<f32> {
     let z0 = sample_at(chunk, p - dz);
     let z1 = sample_at(chunk, p + dz);
     let sum = (x0 + x1) + (y0 + y1) + (z0 + z1);
-    return vec4<f32>((x1 - x0) * 0.5, (y1 - y0) * 0.5, (z1 - z0) * 0.5, sum - 6.0 * sample_at(chunk, p));
+    return vec4<f32>((x1 - x0) * 0.5, (y1 - y0) * 0.5, (z1 - z0) * 0.5, sum - 6.0 * centre);
 }
 
-// spacing: voxels per cell, so that the occlusion sees the curvature in voxels at every level.
-fn edge_vertex(chunk: u32, p: vec3<i32>, axis: u32, spacing: f32) -> MeshVertex {
-    let q = p + axis_unit(axis);
-    let d0 = sample_at(chunk, p);
-    let d1 = sample_at(chunk, q);
+// A grid point that owns crossed edges: where it stands in (on a seam, folded), its sample and
+// its derivatives, shared by all of its edges' vertices.
+struct EdgeOrigin {
+    at: vec3<i32>,
+    sample: f32,
+    derivatives: vec4<f32>,
+}
+
+fn edge_origin(chunk: u32, p: vec3<i32>) -> EdgeOrigin {
+    let a = seam_point(seams, p);
+    let d = sample_at(chunk, a);
+    return EdgeOrigin(a, d, derivatives(chunk, a, d));
+}
+
+// The vertex on `axis`'s edge out of the grid point p that s describes. spacing: voxels per
+// cell, so that the occlusion sees the curvature in voxels at every level.
+fn edge_vertex(chunk: u32, p: vec3<i32>, s: EdgeOrigin, axis: u32, spacing: f32) -> MeshVertex {
+    // On a seam both ends may have folded onto the coarser lattice.
+    let b = seam_point(seams, p + axis_unit(axis));
+    let d0 = s.sample;
+    let d1 = sample_at(chunk, b);
     // In steps of 1/VERTEX_STEPS, so that the position is exact in every level's local frame:
     // a seam vertex then lands on the same bits as the coarser neighbour's.
     let t = floor(d0 / (d0 - d1) * VERTEX_STEPS + 0.5) / VERTEX_STEPS;
-    // On a seam both ends may have folded onto the coarser lattice.
-    let a = seam_point(seams, p);
-    let b = seam_point(seams, q);
-    let pos = vec3<f32>(a) + t * vec3<f32>(b - a);
-    let g0 = derivatives(chunk, a);
-    let g = g0 + (derivatives(chunk, b) - g0) * t;
+    let pos = vec3<f32>(s.at) + t * vec3<f32>(b - s.at);
+    let g0 = s.derivatives;
+    let g = g0 + (derivatives(chunk, b, d1) - g0) * t;
     let len = length(g.xyz);
     let n = select(vec3<f32>(0.0, 1.0, 0.0), -g.xyz / len, len > 0.0);
     // The fourth byte: the solid end's material, and the occlusion from the curvature.
@@ -73,47 +77,88 @@ fn edge_vertex(chunk: u32, p: vec3<i32>, axis: u32, spacing: f32) -> MeshVertex 
     return MeshVertex(pos.x, pos.y, pos.z, (pack4x8snorm(vec4<f32>(n, 0.0)) & 0xffffffu) | (fourth << 24u));
 }
 
-fn emit_point(chunk: u32, i: u32, job: ChunkJob) {
-    let at = INFO_WORDS * (chunk * POINTS_PER_CHUNK + i);
-    let packed = point_info[at];
-    let mask = (packed >> 12u) & 7u;
-    let case_index = (packed >> 16u) & 255u;
-    let count = 3u * case_triangles(case_index);
-    let p = point_of(i);
-    var v = job.vertex_base + first_vertex(chunk, i, packed);
-    for (var axis = 0u; axis < 3u; axis++) {
-        if ((mask >> axis) & 1u) == 1u {
-            vertices[v] = edge_vertex(chunk, p, axis, f32(1u << job_level(job)));
-            v++;
-        }
+// The index of the vertex on `axis`'s edge out of point y of column o, within the chunk's mesh.
+fn vertex_index(o: Column, y: u32, axis: u32) -> u32 {
+    var i = o.first_vertex + ones(below(o.x_edges, y)) + ones(below(o.y_edges, y)) + ones(below(o.z_edges, y));
+    if axis > 0u {
+        i += bit_at(o.x_edges, y);
     }
-    let first_index = job.index_base + point_info[at + 1u] + block_sum(chunk, i / SCAN_BLOCK).y;
-    for (var k = 0u; k < count; k++) {
-        let e = edge_start(case_edge(case_index, k));
-        let owner = point_index(p + e.xyz);
-        let owner_packed = point_info[INFO_WORDS * (chunk * POINTS_PER_CHUNK + owner)];
-        let below = (owner_packed >> 12u) & ((1u << u32(e.w)) - 1u);
-        indices[first_index + k] = first_vertex(chunk, owner, owner_packed) + countOneBits(below);
+    if axis > 1u {
+        i += bit_at(o.y_edges, y);
     }
+    return i;
 }
 
-// One workgroup per scan block, its invocations sharing out the block's points that have work
-// (mc_count listed them), so that no invocation idles on empty space.
-@compute @workgroup_size(SCAN_THREADS)
-fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+fn pick2(dx: bool, dz: bool, a: vec2<u32>, b: vec2<u32>, c: vec2<u32>, d: vec2<u32>) -> vec2<u32> {
+    return select(select(a, b, dx), select(c, d, dx), dz);
+}
+
+// Of the four columns a cell's corners lie in (a at x, z; b at x + 1; c at z + 1; d at both),
+// the edge masks and first vertex of corner column (x + dx, z + dz), chosen without leaving
+// registers.
+fn corner_column(dx: bool, dz: bool, a: Column, b: Column, c: Column, d: Column) -> Column {
+    var o: Column;
+    o.x_edges = pick2(dx, dz, a.x_edges, b.x_edges, c.x_edges, d.x_edges);
+    o.y_edges = pick2(dx, dz, a.y_edges, b.y_edges, c.y_edges, d.y_edges);
+    o.z_edges = pick2(dx, dz, a.z_edges, b.z_edges, c.z_edges, d.z_edges);
+    o.first_vertex = select(select(a.first_vertex, b.first_vertex, dx), select(c.first_vertex, d.first_vertex, dx), dz);
+    return o;
+}
+
+@compute @workgroup_size(EMIT_THREADS)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let chunk = wid.y;
     let job = jobs[chunk];
     seams = job_seams(job);
-    if !job_placed(job) {
+    let c = gid.x;
+    if !job_placed(job) || c >= COLUMNS_PER_CHUNK {
         return; // no triangles: nothing placed, nothing drawn
     }
-    let block = block_sum(chunk, wid.x);
-    if wid.x == 0u && lid.x == 0u {
-        let total = block_sum(chunk, BLOCKS_PER_CHUNK);
-        draws[job.draw_slot] = DrawArgs(total.y, 1u, job.index_base, i32(job.vertex_base), 0u);
+    if c == 0u {
+        draws[job.draw_slot] = DrawArgs(totals[chunk].y, 1u, job.index_base, i32(job.vertex_base), 0u);
     }
-    let list = chunk * POINTS_PER_CHUNK + wid.x * SCAN_BLOCK;
-    for (var j = lid.x; j < block.z; j += SCAN_THREADS) {
-        emit_point(chunk, point_info[INFO_WORDS * (list + j) + 2u], job);
+    let base = chunk * COLUMNS_PER_CHUNK;
+    let a = columns[base + c];
+    var work = a.x_edges | a.y_edges | a.z_edges | vec2<u32>(a.cells, 0u);
+    if all(work == vec2<u32>(0u)) {
+        return;
+    }
+    // The other columns a cell's corners lie in (only read where the column has cells).
+    var b: Column;
+    var cc: Column;
+    var d: Column;
+    if a.cells != 0u {
+        b = columns[base + c + 1u];
+        cc = columns[base + c + CHUNK_POINTS];
+        d = columns[base + c + CHUNK_POINTS + 1u];
+    }
+    let xz = column_xz(c);
+    let spacing = f32(1u << job_level(job));
+    var v = job.vertex_base + a.first_vertex;
+    var index = job.index_base + a.first_index;
+    while any(work != vec2<u32>(0u)) {
+        let y = select(32u, firstTrailingBit(work.x), work.x != 0u);
+        work = select(vec2<u32>(0u, 0u), vec2<u32>(work.x & (work.x - 1u), work.y), work.x != 0u);
+        let p = vec3<i32>(xz.x, i32(y), xz.y);
+        let edges = vec3<u32>(bit_at(a.x_edges, y), bit_at(a.y_edges, y), bit_at(a.z_edges, y));
+        if any(edges != vec3<u32>(0u)) {
+            let start = edge_origin(chunk, p);
+            for (var axis = 0u; axis < 3u; axis++) {
+                if edges[axis] == 1u {
+                    vertices[v] = edge_vertex(chunk, p, start, axis, spacing);
+                    v++;
+                }
+            }
+        }
+        if y < 32u && ((a.cells >> y) & 1u) == 1u {
+            let case_index = cell_case(a.solid, b.solid, cc.solid, d.solid, y);
+            let count = 3u * case_triangles(case_index);
+            for (var k = 0u; k < count; k++) {
+                let e = edge_start(case_edge(case_index, k));
+                let owner = corner_column(e.x == 1, e.z == 1, a, b, cc, d);
+                indices[index] = vertex_index(owner, y + u32(e.y), u32(e.w));
+                index++;
+            }
+        }
     }
 }

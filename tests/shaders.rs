@@ -116,5 +116,5 @@ fn the_emitted_draw_arguments_match_the_indirect_layout() {
 fn the_prelude_carries_the_rust_constants() {
     let p = strata::gpu::shaders::prelude();
     assert!(p.contains(&format!("const CHUNK_CELLS: u32 = {}u;", strata::world::chunk::CHUNK_CELLS)));
-    assert!(p.contains(&format!("const BLOCKS_PER_CHUNK: u32 = {}u;", strata::mesh::gpu::BLOCKS_PER_CHUNK)));
+    assert!(p.contains(&format!("const COLUMNS_PER_CHUNK: u32 = {}u;", strata::mesh::gpu::COLUMNS_PER_CHUNK)));
 }

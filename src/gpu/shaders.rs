@@ -10,7 +10,7 @@ use crate::density::params::{CAVE_LEVELS, CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, D
 use crate::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
 use crate::material::textures::TEXTURE_VOXELS;
 use crate::material::{MATERIAL_BITS, Material};
-use crate::mesh::gpu::{BLOCKS_PER_CHUNK, SCAN_BLOCK, SCAN_THREADS};
+use crate::mesh::gpu::{COLUMNS_PER_CHUNK, COUNT_THREADS, EMIT_THREADS};
 use crate::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE, VERTEX_STEPS};
 use crate::render::renderer::TerrainView;
 use crate::world::build::{JOB_LEVEL_SHIFT, JOB_PLACED, JOB_SEAMS_SHIFT};
@@ -33,7 +33,6 @@ pub const DENSITY: Shader =
     Shader { name: "density", files: &[file!("noise.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("density.wgsl")] };
 pub const MC_COUNT: Shader =
     Shader { name: "mc_count", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_count.wgsl")] };
-pub const MC_BLOCKS: Shader = Shader { name: "mc_blocks", files: &[file!("mc_blocks.wgsl")] };
 pub const MC_EMIT: Shader =
     Shader { name: "mc_emit", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("mc_emit.wgsl")] };
 pub const BRUSH: Shader = Shader { name: "brush", files: &[file!("brush_common.wgsl"), file!("material.wgsl"), file!("brush.wgsl")] };
@@ -45,7 +44,7 @@ pub const TERRAIN: Shader = Shader { name: "terrain", files: &[file!("frame.wgsl
 pub const WATER: Shader = Shader { name: "water", files: &[file!("frame.wgsl"), file!("water.wgsl")] };
 
 /// Every shader Strata builds, for validation.
-pub const ALL: [Shader; 11] = [DENSITY, MC_COUNT, MC_BLOCKS, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN, WATER];
+pub const ALL: [Shader; 10] = [DENSITY, MC_COUNT, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN, WATER];
 
 /// WGSL constants generated from their Rust definitions.
 pub fn prelude() -> String {
@@ -56,9 +55,9 @@ pub fn prelude() -> String {
     u("CHUNK_SAMPLES", CHUNK_SAMPLES);
     u("SAMPLES_PER_CHUNK", SAMPLES_PER_CHUNK);
     u("POINTS_PER_CHUNK", POINTS_PER_CHUNK);
-    u("SCAN_BLOCK", SCAN_BLOCK);
-    u("SCAN_THREADS", SCAN_THREADS);
-    u("BLOCKS_PER_CHUNK", BLOCKS_PER_CHUNK);
+    u("COLUMNS_PER_CHUNK", COLUMNS_PER_CHUNK);
+    u("COUNT_THREADS", COUNT_THREADS);
+    u("EMIT_THREADS", EMIT_THREADS);
     u("DENSITY_WORKGROUP", DENSITY_WORKGROUP);
     u("JOB_PLACED", JOB_PLACED);
     u("JOB_SEAMS_SHIFT", JOB_SEAMS_SHIFT);

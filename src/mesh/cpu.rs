@@ -1,10 +1,11 @@
 //! The CPU reference mesher: the same algorithm as the GPU passes (`mc_count.wgsl`,
-//! `mc_blocks.wgsl`, `mc_emit.wgsl`), in the same order, so its output is the GPU's output.
+//! `mc_emit.wgsl`), in the same order, so its output is the GPU's output.
 //!
 //! Each grid point owns the (up to three) edges that start at it along +x, +y, +z; an edge whose
 //! ends differ in sign gets one vertex, shared by every triangle of the chunk that uses it. Points
-//! are visited in index order, so vertex and index offsets are an exclusive prefix sum of the
-//! per-point counts, exactly what the GPU scan computes.
+//! are visited column by column (the GPU's unit: x, then z, each column bottom to top), so vertex
+//! and index offsets are an exclusive prefix sum of the per-point counts in that order, exactly
+//! what the GPU scan computes.
 
 use super::tables::{edge_start, triangle_table};
 use super::{Mesh, VERTEX_STEPS, Vertex, occlusion};
@@ -86,6 +87,10 @@ fn edge_vertex(field: Grid, p: [i32; 3], axis: usize, spacing: f32) -> Vertex {
     Vertex::new(pos, -g.truncate(), material, occlusion(g.w / spacing, g.truncate().length()))
 }
 
+fn point_index(p: [i32; 3]) -> usize {
+    chunk::point_index(p[0] as u32, p[1] as u32, p[2] as u32)
+}
+
 /// Meshes one level-0 chunk's density samples (`SAMPLES_PER_CHUNK` of them, apron included)
 /// with no seams.
 pub fn mesh_chunk(field: &[f32]) -> Mesh {
@@ -97,12 +102,12 @@ pub fn mesh_chunk_at(field: &[f32], level: u32, seams: u32) -> Mesh {
     let field = Grid { field, seams };
     let spacing = (1u32 << level) as f32;
     let n = CHUNK_POINTS as i32;
-    let points = || (0..n).flat_map(move |z| (0..n).flat_map(move |y| (0..n).map(move |x| [x, y, z])));
+    let points = || (0..n).flat_map(move |z| (0..n).flat_map(move |x| (0..n).map(move |y| [x, y, z])));
     // Pass 1 (mc_count): per-point vertex and index counts, prefix-summed.
-    let mut vertex_base = Vec::with_capacity(POINTS_PER_CHUNK as usize);
+    let mut vertex_base = vec![0; POINTS_PER_CHUNK as usize];
     let (mut vertices, mut indices) = (0u32, 0u32);
     for p in points() {
-        vertex_base.push(vertices);
+        vertex_base[point_index(p)] = vertices;
         vertices += edge_mask(field, p).count_ones();
         indices += 3 * triangle_table()[cell_case(field, p)].len() as u32;
     }
@@ -111,8 +116,7 @@ pub fn mesh_chunk_at(field: &[f32], level: u32, seams: u32) -> Mesh {
     let index_of = |p: [i32; 3], e: u32| {
         let (axis, s) = edge_start(e);
         let owner = [p[0] + s[0] as i32, p[1] + s[1] as i32, p[2] + s[2] as i32];
-        let i = crate::world::chunk::point_index(owner[0] as u32, owner[1] as u32, owner[2] as u32);
-        vertex_base[i] + (edge_mask(field, owner) & ((1 << axis) - 1)).count_ones()
+        vertex_base[point_index(owner)] + (edge_mask(field, owner) & ((1 << axis) - 1)).count_ones()
     };
     for p in points() {
         let mask = edge_mask(field, p);

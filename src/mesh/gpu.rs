@@ -1,25 +1,27 @@
-//! The Marching Cubes passes on the GPU: `mc_count` (per-point counts, scanned per block),
-//! `mc_blocks` (per-chunk block offsets and totals) and `mc_emit` (vertices, indices and the
-//! indirect draw arguments, written straight into the [`MeshPool`](super::pool::MeshPool)).
+//! The Marching Cubes passes on the GPU: `mc_count` (per chunk: column masks, counts, their scan
+//! and the chunk's totals) and `mc_emit` (per column: vertices, indices and the indirect draw
+//! arguments, written straight into the [`MeshPool`](super::pool::MeshPool)).
 
 use super::tables::packed_triangle_table;
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
-use crate::world::chunk::POINTS_PER_CHUNK;
+use crate::world::chunk::CHUNK_POINTS;
 use wgpu::util::DeviceExt;
 
-/// Grid points one `mc_count` workgroup scans.
-pub const SCAN_BLOCK: u32 = 1024;
-/// Threads in an `mc_count` workgroup (each scans `SCAN_BLOCK / SCAN_THREADS` points).
-pub const SCAN_THREADS: u32 = 32;
-/// Scan blocks per chunk.
-pub const BLOCKS_PER_CHUNK: u32 = POINTS_PER_CHUNK.div_ceil(SCAN_BLOCK);
+/// Columns of grid points (x, all y, z) in a chunk: the unit both passes work in.
+pub const COLUMNS_PER_CHUNK: u32 = CHUNK_POINTS * CHUNK_POINTS;
+/// Threads in an `mc_count` workgroup, which classifies one whole chunk.
+pub const COUNT_THREADS: u32 = 64;
+/// Columns per `mc_emit` workgroup, one invocation each.
+pub const EMIT_THREADS: u32 = 32;
+/// Bytes of one column's record (`Column` in `shaders/mc_common.wgsl`): four 33-bit masks as
+/// word pairs, the cell mask, the first vertex and index, and a word of padding.
+pub const COLUMN_BYTES: u64 = 48;
 
 /// The buffers one batch of chunks is meshed through.
 pub struct MeshScratch<'a> {
     pub density: &'a wgpu::Buffer,
-    pub point_info: &'a wgpu::Buffer,
-    pub block_sums: &'a wgpu::Buffer,
+    pub columns: &'a wgpu::Buffer,
     pub totals: &'a wgpu::Buffer,
     pub jobs: &'a wgpu::Buffer,
 }
@@ -33,7 +35,6 @@ pub struct MeshTarget<'a> {
 
 pub struct MeshPasses {
     count: wgpu::ComputePipeline,
-    blocks: wgpu::ComputePipeline,
     emit: wgpu::ComputePipeline,
     table: wgpu::Buffer,
 }
@@ -45,39 +46,20 @@ impl MeshPasses {
             contents: bytemuck::cast_slice(&packed_triangle_table()),
             usage: wgpu::BufferUsages::STORAGE,
         });
-        Self {
-            count: compute_pipeline(&gpu.device, &shaders::MC_COUNT),
-            blocks: compute_pipeline(&gpu.device, &shaders::MC_BLOCKS),
-            emit: compute_pipeline(&gpu.device, &shaders::MC_EMIT),
-            table,
-        }
+        Self { count: compute_pipeline(&gpu.device, &shaders::MC_COUNT), emit: compute_pipeline(&gpu.device, &shaders::MC_EMIT), table }
     }
 
-    /// Records the counting passes; afterwards `totals` holds each chunk's (vertices, indices).
+    /// Records the counting pass; afterwards `totals` holds each chunk's (vertices, indices).
     pub fn record_count(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, chunks: u32, timer: Option<&PassTimer>) {
-        let d = &gpu.device;
-        let count = bind_buffers(
-            d,
-            "mc_count",
-            &self.count.get_bind_group_layout(0),
-            &[&self.table, s.density, s.point_info, s.block_sums, s.jobs],
-        );
-        let blocks = bind_buffers(d, "mc_blocks", &self.blocks.get_bind_group_layout(0), &[s.block_sums, s.totals]);
+        let layout = self.count.get_bind_group_layout(0);
+        let count = bind_buffers(&gpu.device, "mc_count", &layout, &[&self.table, s.density, s.columns, s.totals, s.jobs]);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc count"),
             timestamp_writes: timer.and_then(|t| t.writes("mc_count")),
         });
         pass.set_pipeline(&self.count);
         pass.set_bind_group(0, &count, &[]);
-        pass.dispatch_workgroups(BLOCKS_PER_CHUNK, chunks, 1);
-        drop(pass);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("mc blocks"),
-            timestamp_writes: timer.and_then(|t| t.writes("mc_blocks")),
-        });
-        pass.set_pipeline(&self.blocks);
-        pass.set_bind_group(0, &blocks, &[]);
-        pass.dispatch_workgroups(chunks.div_ceil(64), 1, 1);
+        pass.dispatch_workgroups(chunks, 1, 1);
     }
 
     /// Records the emit pass; the jobs must already hold each chunk's placement in the pool.
@@ -95,7 +77,7 @@ impl MeshPasses {
             &gpu.device,
             "mc_emit",
             &layout,
-            &[&self.table, s.density, s.point_info, s.block_sums, s.jobs, t.vertices, t.indices, t.draws],
+            &[&self.table, s.density, s.columns, s.totals, s.jobs, t.vertices, t.indices, t.draws],
         );
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc emit"),
@@ -103,6 +85,6 @@ impl MeshPasses {
         });
         pass.set_pipeline(&self.emit);
         pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups(BLOCKS_PER_CHUNK, chunks, 1);
+        pass.dispatch_workgroups(COLUMNS_PER_CHUNK.div_ceil(EMIT_THREADS), chunks, 1);
     }
 }

@@ -3,16 +3,16 @@
 //! the mesh pool and the emit pass. Nothing blocks: [`ChunkBuilder::poll`] finishes a batch when
 //! its totals are mapped, so the window and the browser keep drawing meanwhile.
 
-use super::chunk::{ChunkCoord, ChunkKey, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
+use super::chunk::{ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK};
 use crate::density::gpu::{DensityPass, PatchPass};
 use crate::density::params::DensityParams;
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, GpuError, PendingMap, storage_buffer};
-use crate::mesh::gpu::{BLOCKS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
+use crate::mesh::gpu::{COLUMN_BYTES, COLUMNS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
 use crate::mesh::pool::{MeshAllocation, MeshPool, PoolError};
 
 /// The passes of a batch, in order, as the pass timer names them.
-pub const PASS_NAMES: [&str; 4] = ["density", "mc_count", "mc_blocks", "mc_emit"];
+pub const PASS_NAMES: [&str; 3] = ["density", "mc_count", "mc_emit"];
 
 /// `ChunkJob::flags`: the chunk has triangles and a place in the pool (else `mc_emit` skips it).
 pub const JOB_PLACED: u32 = 1;
@@ -143,8 +143,7 @@ pub struct ChunkBuilder {
     capacity: usize,
     jobs: wgpu::Buffer,
     density: wgpu::Buffer,
-    point_info: wgpu::Buffer,
-    block_sums: wgpu::Buffer,
+    columns: wgpu::Buffer,
     totals: wgpu::Buffer,
     totals_staging: wgpu::Buffer,
     in_flight: Option<InFlight>,
@@ -164,8 +163,7 @@ impl ChunkBuilder {
             capacity,
             jobs: storage_buffer(d, "chunk jobs", n * std::mem::size_of::<ChunkJob>() as u64, U::COPY_DST),
             density: storage_buffer(d, "batch density", n * u64::from(SAMPLES_PER_CHUNK) * 4, U::COPY_DST | U::COPY_SRC),
-            point_info: storage_buffer(d, "mc point info", n * u64::from(POINTS_PER_CHUNK) * 12, U::empty()),
-            block_sums: storage_buffer(d, "mc block sums", n * u64::from(BLOCKS_PER_CHUNK + 1) * 16, U::empty()),
+            columns: storage_buffer(d, "mc columns", n * u64::from(COLUMNS_PER_CHUNK) * COLUMN_BYTES, U::empty()),
             totals: storage_buffer(d, "mc totals", n * 8, U::COPY_SRC),
             totals_staging: d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("mc totals staging"),
@@ -192,7 +190,7 @@ impl ChunkBuilder {
 
     /// GPU memory held by the batch buffers.
     pub fn scratch_bytes(&self) -> u64 {
-        [&self.jobs, &self.density, &self.point_info, &self.block_sums, &self.totals, &self.totals_staging].iter().map(|b| b.size()).sum()
+        [&self.jobs, &self.density, &self.columns, &self.totals, &self.totals_staging].iter().map(|b| b.size()).sum()
     }
 
     pub fn capacity(&self) -> usize {
@@ -254,13 +252,7 @@ impl ChunkBuilder {
     }
 
     fn scratch(&self) -> MeshScratch<'_> {
-        MeshScratch {
-            density: &self.density,
-            point_info: &self.point_info,
-            block_sums: &self.block_sums,
-            totals: &self.totals,
-            jobs: &self.jobs,
-        }
+        MeshScratch { density: &self.density, columns: &self.columns, totals: &self.totals, jobs: &self.jobs }
     }
 
     /// Finishes the batch in flight if its counts have arrived: places every chunk's mesh in the
