@@ -48,6 +48,7 @@
 //! window or a browser canvas.
 
 pub mod app;
+pub mod bench;
 pub mod density;
 pub mod edit;
 pub mod gpu;

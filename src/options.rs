@@ -104,6 +104,8 @@ pub struct HostOptions {
     pub memory: GpuMemory,
     /// A world saved in this browser, by its id (a link's).
     pub world: Option<String>,
+    /// Run the meshing benchmark ([`crate::bench`]) instead of showing a world.
+    pub bench: bool,
 }
 
 impl Default for HostOptions {
@@ -120,14 +122,15 @@ impl Default for HostOptions {
             render_scale: RenderScale::Auto,
             memory: GpuMemory::Normal,
             world: None,
+            bench: false,
         }
     }
 }
 
 impl HostOptions {
     /// Every key a host may give.
-    pub const KEYS: [&str; 11] =
-        ["seed", "density", "radius", "levels", "position", "look", "storage", "panel", "render-scale", "memory", "world"];
+    pub const KEYS: [&str; 12] =
+        ["seed", "density", "radius", "levels", "position", "look", "storage", "panel", "render-scale", "memory", "world", "bench"];
 
     /// Sets `key` from text; `Err` says what the value should have been.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
@@ -164,6 +167,12 @@ impl HostOptions {
                     return Err("expected the id of a world saved in this browser (up to 64 letters, digits, - or _)".into());
                 }
                 self.world = Some(id.to_string());
+            }
+            "bench" => {
+                self.bench = match value.trim() {
+                    "mesh" => true,
+                    _ => return Err("expected `mesh`, the meshing benchmark".into()),
+                }
             }
             _ => return Err(format!("it is not an option (Strata takes {})", Self::KEYS.join(", "))),
         }
@@ -283,6 +292,7 @@ mod tests {
             ("render-scale=3", "expected `auto` or a scale from 0.25 to 1"),
             ("memory=lots", "expected `normal`"),
             ("world=../x", "expected the id of a world saved in this browser"),
+            ("bench=fast", "URL parameter `bench=fast` is not valid: expected `mesh`, the meshing benchmark"),
             ("colour=red", "URL parameter `colour=red` is not valid: it is not an option (Strata takes seed, density"),
         ];
         for (query, expected) in cases {
@@ -293,6 +303,7 @@ mod tests {
         let ok = url("density=sphere:radius=20&seed=3&render-scale=0.5&panel=false&storage=browser&memory=small").expect("valid");
         assert_eq!((ok.seed, ok.render_scale, ok.panel, ok.keep), (3, RenderScale::Fixed(0.5), false, Keep::Browser));
         assert_eq!(ok.scene().memory, GpuMemory::Small);
+        assert!(url("bench=mesh").expect("valid").bench && !url("").expect("valid").bench);
         // A small full-detail box is fine without coarse levels.
         assert_eq!(url("radius=1&levels=0").map(|o| o.layout().slot_count()), Ok(3 * 3 * 7));
     }

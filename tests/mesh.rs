@@ -259,3 +259,21 @@ fn the_gpu_writes_each_chunks_draw_arguments() {
     }
     assert!(pool.bytes_reserved() > 16 * 16, "the pool grew from its tiny start to fit both meshes");
 }
+
+#[test]
+fn the_mesh_benchmark_times_each_batch_and_meshes_what_the_cpu_meshes() {
+    use strata::bench::{MeshBench, MeshBenchProgress};
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(7);
+    let start = std::time::Instant::now();
+    let mut bench = MeshBench::new(&gpu, params, 4, 2, Box::new(move || start.elapsed().as_secs_f64() * 1e3));
+    assert!(matches!(bench.step(&gpu), Ok(MeshBenchProgress::Running { done: 0, of: 3 })), "it does not wait for the GPU");
+    let report = bench.run(&gpu).expect("runs");
+    assert_eq!((report.batch, report.batches, report.chunk_cells), (4, 2, 32));
+    assert!(report.ms_per_chunk > 0.0 && report.first_batch_ms > 0.0);
+    assert!((report.cells_per_second * report.ms_per_chunk / 1e3 - 32768.0).abs() < 1e-6);
+    let cpu: usize = bench.chunks().iter().map(|&c| mesh_chunk(&params.chunk_field(c)).triangle_count()).sum();
+    assert!(cpu > 4 * 1000, "every chunk holds the surface ({cpu} triangles)");
+    assert_eq!(report.triangles_per_chunk * 4.0, cpu as f64);
+    assert!(matches!(bench.step(&gpu), Ok(MeshBenchProgress::Done(r)) if r == report), "it stays done");
+}

@@ -6,7 +6,7 @@
 //   <strata-terrain seed="7" radius="4" style="height: 400px"></strata-terrain>
 //
 // Events on the element: `progress` (detail.phase "download", then "build"), `ready`, `stats`,
-// `edit`, `error` (detail.message, one sentence). Works under a strict Content-Security-Policy
+// `edit`, `error` (detail.message, one sentence); with `bench="mesh"`, `bench` instead of a world. Works under a strict Content-Security-Policy
 // (`script-src 'self' 'wasm-unsafe-eval'`): no inline script, no eval, styles set through CSSOM.
 
 import init, * as wasm from './strata-web.js';
@@ -95,6 +95,7 @@ function overlay(element) {
       }
     },
     ready: () => style(box, { display: 'none' }),
+    bench: () => style(box, { display: 'none' }),
     error: ({ detail }) => {
       style(box, { display: 'flex' });
       style(card, { display: 'none' });
@@ -171,7 +172,7 @@ export function mountPage(element) {
   return start(element, () => wasm.mountPage(element));
 }
 
-const ATTRIBUTES = ['seed', 'density', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory'];
+const ATTRIBUTES = ['seed', 'density', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory', 'bench'];
 
 /** `<strata-terrain>`: its attributes are `mount`'s options, reflected as properties. */
 export class StrataTerrain extends HTMLElement {

@@ -54,6 +54,17 @@ pub struct Handle {
     runner: Option<eframe::WebRunner>,
     canvas: web_sys::HtmlCanvasElement,
     report: Reporter,
+    /// Whether the runner runs a world (a `StrataApp`) and not the benchmark.
+    world: bool,
+}
+
+/// The app inside a runner, or why there is none.
+fn app_of(runner: Option<&eframe::WebRunner>, world: bool) -> Result<std::cell::RefMut<'_, StrataApp>, String> {
+    if !world {
+        return Err("this Strata instance runs the meshing benchmark, which shows no world".into());
+    }
+    let runner = runner.ok_or("this Strata instance was destroyed")?;
+    runner.app_mut::<StrataApp>().ok_or_else(|| "this Strata instance stopped after an error".into())
 }
 
 /// A promise and the reply that settles it; `finish` turns the app's answer into its value.
@@ -76,12 +87,6 @@ fn rejected(message: &str) -> Promise {
     Promise::reject(&js_sys::Error::new(message))
 }
 
-/// The app inside a runner, or why there is none.
-fn app_of(runner: Option<&eframe::WebRunner>) -> Result<std::cell::RefMut<'_, StrataApp>, String> {
-    let runner = runner.ok_or("this Strata instance was destroyed")?;
-    runner.app_mut::<StrataApp>().ok_or_else(|| "this Strata instance stopped after an error".into())
-}
-
 /// A brush given in part; the rest is the default brush.
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -95,14 +100,18 @@ struct BrushOptions {
 }
 
 impl Handle {
-    pub fn new(runner: eframe::WebRunner, canvas: web_sys::HtmlCanvasElement, report: Reporter) -> Result<Self, String> {
-        follow_captured_mouse(&runner, &canvas).map_err(|_| "the mouse could not be listened to".to_string())?;
-        Ok(Self { runner: Some(runner), canvas, report })
+    /// `world`: the runner runs a world (a `StrataApp`), not the benchmark, which takes no
+    /// commands and no mouse.
+    pub fn new(runner: eframe::WebRunner, canvas: web_sys::HtmlCanvasElement, report: Reporter, world: bool) -> Result<Self, String> {
+        if world {
+            follow_captured_mouse(&runner, &canvas).map_err(|_| "the mouse could not be listened to".to_string())?;
+        }
+        Ok(Self { runner: Some(runner), canvas, report, world })
     }
 
     /// Hands a command to the app for its next frame.
     fn send(&self, command: Command) -> Result<(), String> {
-        app_of(self.runner.as_ref())?.command(command);
+        app_of(self.runner.as_ref(), self.world)?.command(command);
         Ok(())
     }
 
@@ -215,12 +224,12 @@ impl Handle {
         } else {
             return rejected("load takes a Blob, an ArrayBuffer or a Uint8Array holding a .strata file");
         };
-        let this = self.runner.clone();
+        let (this, world) = (self.runner.clone(), self.world);
         let future = async move {
             let buffer = wasm_bindgen_futures::JsFuture::from(bytes).await.map_err(|_| bad("the file could not be read"))?;
             let bytes = Uint8Array::new(&buffer).to_vec();
             let (promise, reply) = promise(|()| Ok(JsValue::UNDEFINED));
-            app_of(this.as_ref()).map_err(|e| bad(&e))?.command(Command::Open(bytes, reply));
+            app_of(this.as_ref(), world).map_err(|e| bad(&e))?.command(Command::Open(bytes, reply));
             wasm_bindgen_futures::JsFuture::from(promise).await
         };
         wasm_bindgen_futures::future_to_promise(future)
@@ -229,7 +238,7 @@ impl Handle {
     /// The query string (without `?`) of a link that reproduces this view.
     #[wasm_bindgen(js_name = viewQuery)]
     pub fn view_query(&self) -> Result<String, JsValue> {
-        Ok(app_of(self.runner.as_ref()).map_err(|e| bad(&e))?.view_query())
+        Ok(app_of(self.runner.as_ref(), self.world).map_err(|e| bad(&e))?.view_query())
     }
 
     /// The latest figures (as the `stats` event carries them).

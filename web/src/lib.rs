@@ -12,6 +12,7 @@ mod report;
 use handle::Handle;
 use report::Reporter;
 use strata::app::{Hosting, StrataApp, wgpu_options};
+use strata::bench::MeshBenchApp;
 use strata::options::{HostOptions, Keep};
 use strata::save::browser::{self, BrowserStorage};
 use strata::save::{HostStorage, SavedMarks, WorldStorage};
@@ -29,8 +30,8 @@ fn start() {
 }
 
 /// Starts Strata inside `element` (a canvas is added to it). `options` is a plain object with
-/// any of `seed`, `density`, `radius`, `levels`, `position`, `look`, `storage`, `panel`, `render-scale`
-/// and `memory` (strings, numbers, booleans or arrays of numbers). Rejects with one sentence,
+/// any of `seed`, `density`, `radius`, `levels`, `position`, `look`, `storage`, `panel`, `render-scale`,
+/// `memory` and `bench` (strings, numbers, booleans or arrays of numbers). Rejects with one sentence,
 /// also sent as an `error` event on the element.
 #[wasm_bindgen]
 pub async fn mount(element: web_sys::HtmlElement, options: JsValue) -> Result<Handle, JsValue> {
@@ -108,8 +109,9 @@ fn option_field(object: &JsValue, key: &str) -> Result<Option<String>, String> {
     }
 }
 
-/// Whether the browser has WebGPU and will hand out an adapter; `Err` says which is missing.
-async fn check_webgpu() -> Result<(), String> {
+/// Whether the browser has WebGPU and will hand out an adapter; `Ok` names the adapter as the
+/// browser describes it (its vendor, architecture and description), `Err` says what is missing.
+async fn check_webgpu() -> Result<String, String> {
     use js_sys::{Function, Promise, Reflect};
     let navigator = web_sys::window().ok_or("no browser window is available")?.navigator();
     let gpu = Reflect::get(&navigator, &"gpu".into()).unwrap_or(JsValue::UNDEFINED);
@@ -127,7 +129,9 @@ async fn check_webgpu() -> Result<(), String> {
     if adapter.is_null() || adapter.is_undefined() {
         return Err(no_adapter());
     }
-    Ok(())
+    let info = Reflect::get(&adapter, &"info".into()).unwrap_or(JsValue::UNDEFINED);
+    let field = |k: &str| Reflect::get(&info, &k.into()).ok().and_then(|v| v.as_string()).filter(|v| !v.is_empty());
+    Ok(["vendor", "architecture", "description"].iter().filter_map(|k| field(k)).collect::<Vec<_>>().join(" "))
 }
 
 /// The world the page opens, and its storage: the world a link names, or else the world saved
@@ -156,8 +160,12 @@ async fn browser_storage(options: &mut SceneOptions, url_sets_world: bool, linke
 }
 
 async fn launch(element: web_sys::HtmlElement, host: HostOptions, url_sets_world: bool, report: Reporter) -> Result<Handle, JsValue> {
-    if let Err(e) = check_webgpu().await {
-        return Err(report.fail(&e));
+    let adapter = match check_webgpu().await {
+        Ok(adapter) => adapter,
+        Err(e) => return Err(report.fail(&e)),
+    };
+    if host.bench {
+        return launch_bench(element, host, adapter, report).await;
     }
     let mut scene = host.scene();
     let storage: Box<dyn WorldStorage> = match host.keep {
@@ -178,5 +186,28 @@ async fn launch(element: web_sys::HtmlElement, host: HostOptions, url_sets_world
         let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
         return Err(report.fail(&format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")));
     }
-    Handle::new(runner, canvas, report).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
+    Handle::new(runner, canvas, report, true).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
+}
+
+/// `bench=mesh`: the meshing benchmark on this browser's GPU instead of a world; its progress
+/// and figures go to the element as `bench` events and the `data-strata-bench` attribute.
+async fn launch_bench(element: web_sys::HtmlElement, host: HostOptions, adapter: String, report: Reporter) -> Result<Handle, JsValue> {
+    let canvas = match handle::add_canvas(&element) {
+        Ok(c) => c,
+        Err(e) => return Err(report.fail(&e)),
+    };
+    let params = host.params();
+    let sink = report.bench_sink();
+    let clock = Box::new(|| web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now()));
+    let runner = eframe::WebRunner::new();
+    let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
+    let started = runner
+        .start(canvas.clone(), web_options, Box::new(move |cc| Ok(Box::new(MeshBenchApp::new(cc, params, &adapter, clock, sink)?))))
+        .await;
+    if let Err(e) = started {
+        canvas.remove();
+        let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
+        return Err(report.fail(&format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")));
+    }
+    Handle::new(runner, canvas, report, false).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
 }

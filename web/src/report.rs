@@ -7,6 +7,7 @@ use serde::Serialize;
 use std::cell::RefCell;
 use std::rc::Rc;
 use strata::app::{FrameReport, FrameSink};
+use strata::bench::{BenchSink, MeshBenchProgress, MeshBenchReport};
 use strata::motion::MotionMode;
 use wasm_bindgen::JsValue;
 
@@ -33,6 +34,14 @@ pub struct Stats {
     pub undo_steps: usize,
     pub redo_steps: usize,
     pub saved: bool,
+}
+
+/// What a `bench` event carries.
+#[derive(Serialize)]
+struct BenchDetail<'a> {
+    done: usize,
+    of: usize,
+    figures: Option<&'a MeshBenchReport>,
 }
 
 #[derive(Default)]
@@ -97,6 +106,28 @@ impl Reporter {
             self.emit("error", &ErrorDetail { message });
         }
         js_sys::Error::new(message).into()
+    }
+
+    /// The sink the page's benchmark reports into: a `bench` event at each step, its detail
+    /// `{ done, of, figures }` (`figures` once it has finished), and `data-strata-bench`, which
+    /// holds `running k/n` and then the figures as JSON; a failure is an `error`.
+    pub fn bench_sink(&self) -> BenchSink {
+        let me = self.clone();
+        Box::new(move |progress| match progress {
+            Ok(&MeshBenchProgress::Running { done, of }) => {
+                me.set("data-strata-bench", &format!("running {done}/{of}"));
+                me.emit("bench", &BenchDetail { done, of, figures: None });
+            }
+            Ok(MeshBenchProgress::Done(report)) => {
+                let json = serde_wasm_bindgen::to_value(report).ok().and_then(|v| js_sys::JSON::stringify(&v).ok());
+                me.set("data-strata-bench", &json.map(String::from).unwrap_or_default());
+                me.emit("bench", &BenchDetail { done: report.batches + 1, of: report.batches + 1, figures: Some(report) });
+            }
+            Err(e) => {
+                me.set("data-strata-bench", "failed");
+                me.fail(e);
+            }
+        })
     }
 
     /// The sink the app reports each frame into.

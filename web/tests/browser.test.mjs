@@ -577,7 +577,7 @@ test('a lost GPU device is said once, with a Reload button', { timeout: 300_000 
 test('bad URL parameters get a one-sentence message in the page', { timeout: 120_000 }, async () => {
   const browser = await launch(true);
   try {
-    for (const [query, expected] of [['?density=cube', 'unknown density preset `cube`'], ['?seed=-4', '`seed=-4` is not valid'], ['?radius=99', '`radius=99`']]) {
+    for (const [query, expected] of [['?density=cube', 'unknown density preset `cube`'], ['?seed=-4', '`seed=-4` is not valid'], ['?radius=99', '`radius=99`'], ['?bench=fast', '`bench=fast` is not valid: expected `mesh`']]) {
       const { page } = await open(browser, base + query);
       await page.waitForFunction(() => document.getElementById('strata').dataset.strataError, null, { timeout: 60_000 });
       const text = await page.textContent('#strata .strata-message');

@@ -1,6 +1,7 @@
 //! `strata bench mesh`: batches of default-terrain chunks that contain the surface, generated and
-//! meshed by the GPU passes, by the CPU reference (one thread and all threads), and by the peer
-//! crate fast-surface-nets on the same CPU-sampled density.
+//! meshed by the GPU passes ([`MeshBench`], the benchmark the page's `?bench=mesh` runs too), by
+//! the CPU reference (one thread and all threads), and by the peer crate fast-surface-nets on the
+//! same CPU-sampled density; then the GPU's pass times and its meshing alone on uploaded density.
 
 use super::median;
 use crate::cli::{BenchArgs, CliError};
@@ -8,6 +9,7 @@ use fast_surface_nets::ndshape::ConstShape3u32;
 use fast_surface_nets::{SurfaceNetsBuffer, surface_nets};
 use rayon::prelude::*;
 use std::time::Instant;
+use strata::bench::MeshBench;
 use strata::density::params::DensityParams;
 use strata::gpu::Gpu;
 use strata::mesh::pool::MeshPool;
@@ -16,21 +18,6 @@ use strata::world::build::{ChunkBuilder, DensitySource, PASS_NAMES};
 use strata::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord};
 
 type SampleShape = ConstShape3u32<CHUNK_SAMPLES, CHUNK_SAMPLES, CHUNK_SAMPLES>;
-
-/// A square of columns, each at the chunk row that holds its surface: every chunk has triangles.
-fn surface_chunks(density: &DensityParams, count: usize) -> Vec<ChunkCoord> {
-    let side = (count as f64).sqrt().ceil() as i32;
-    let cells = CHUNK_CELLS as f32;
-    (0..side * side)
-        .take(count)
-        .map(|i| {
-            let (x, z) = (i % side - side / 2, i / side - side / 2);
-            let (cx, cz) = ((x as f32 + 0.5) * cells, (z as f32 + 0.5) * cells);
-            let ground = density.ground_level(cx, cz).unwrap_or(0);
-            ChunkCoord::new(x, ground.div_euclid(CHUNK_CELLS as i32), z)
-        })
-        .collect()
-}
 
 fn time_ms(f: impl FnOnce()) -> f64 {
     let t = Instant::now();
@@ -75,7 +62,9 @@ fn gpu_batch(
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let gpu = Gpu::headless(false)?;
-    let coords = surface_chunks(density, args.batch);
+    let start = Instant::now();
+    let mut bench = MeshBench::new(&gpu, *density, args.batch, args.batches, Box::new(move || start.elapsed().as_secs_f64() * 1e3));
+    let coords = bench.chunks().to_vec();
     let n = coords.len() as f64;
     println!(
         "bench mesh: {} chunks of {}³ cells per batch, {} batches, adapter {} ({:?})",
@@ -85,10 +74,11 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         gpu.info.name,
         gpu.info.backend
     );
+    let report = bench.run(&gpu)?;
+    drop(bench);
 
-    let mut builder = None;
-    let pipeline_create_ms = time_ms(|| builder = Some(ChunkBuilder::new(&gpu, coords.len())));
-    let mut builder = builder.expect("just created");
+    // The passes one by one (timestamp queries), and meshing alone on uploaded density.
+    let mut builder = ChunkBuilder::new(&gpu, coords.len());
     let mut pool = MeshPool::new(&gpu.device, 1 << 22, 1 << 24, coords.len() as u32);
     let mut fields = Vec::new();
     for &c in &coords {
@@ -97,11 +87,11 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let timed = builder.enable_pass_timing(&gpu);
     let generate = DensitySource::Generate(density);
     let upload = DensitySource::Samples(&fields);
-    let (first_batch_ms, vertices, triangles) = gpu_batch(&gpu, &mut builder, &mut pool, &coords, generate)?;
-    let (mut gpu_ms, mut gpu_mc_ms) = (Vec::new(), Vec::new());
+    gpu_batch(&gpu, &mut builder, &mut pool, &coords, generate)?;
+    let mut gpu_mc_ms = Vec::new();
     let mut pass_ms: Vec<Vec<f64>> = vec![Vec::new(); PASS_NAMES.len()];
     for _ in 0..args.batches {
-        gpu_ms.push(gpu_batch(&gpu, &mut builder, &mut pool, &coords, generate)?.0 / n);
+        gpu_batch(&gpu, &mut builder, &mut pool, &coords, generate)?;
         if let Some(times) = builder.pass_times(&gpu) {
             for (i, (_, ms)) in times?.into_iter().enumerate() {
                 pass_ms[i].push(ms / n);
@@ -139,15 +129,15 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
             }) / n,
         );
     }
+    let triangles = (report.triangles_per_chunk * n).round() as u64;
     if cpu_triangles as u64 != triangles {
         log::warn!("GPU and CPU triangle counts differ ({triangles} vs {cpu_triangles}): density rounding at the surface");
     }
 
-    let (g, c1, ca, p) = (median(&gpu_ms), median(&cpu1), median(&cpu_all), median(&peer));
+    let (g, c1, ca, p) = (report.ms_per_chunk, median(&cpu1), median(&cpu_all), median(&peer));
     let g_mc = median(&gpu_mc_ms);
-    let per_chunk = |v: u64| v as f64 / n;
-    println!("pipeline creation       {pipeline_create_ms:9.1} ms (first batch {first_batch_ms:.1} ms)");
-    println!("GPU density + MC        {g:9.3} ms/chunk");
+    println!("pipeline creation       {:9.1} ms (first batch {:.1} ms)", report.pipeline_create_ms, report.first_batch_ms);
+    println!("GPU density + MC        {g:9.3} ms/chunk  ({:.2} G cells/s)", report.cells_per_second / 1e9);
     println!("  MC alone (density uploaded)  {g_mc:9.3} ms/chunk");
     if timed {
         let passes: Vec<String> = PASS_NAMES.iter().zip(&pass_ms).map(|(name, ms)| format!("{name} {:.3}", median(ms))).collect();
@@ -158,15 +148,15 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     println!("fast-surface-nets peer  {p:9.3} ms/chunk  (density + surface nets, {threads} threads; GPU is {:.1}x faster)", p / g);
     println!(
         "mesh: {:.0} triangles/chunk, {:.3} vertices/triangle, {} bytes/vertex (peer: {:.0} triangles/chunk)",
-        per_chunk(triangles),
-        vertices as f64 / triangles.max(1) as f64,
+        report.triangles_per_chunk,
+        report.vertices_per_triangle,
         Vertex::SIZE,
         peer_triangles as f64 / n
     );
     if args.json {
         let json = serde_json::json!({
-            "adapter": gpu.info.name,
-            "backend": format!("{:?}", gpu.info.backend),
+            "adapter": report.adapter,
+            "backend": report.backend,
             "chunk_cells": CHUNK_CELLS,
             "batch": coords.len(),
             "batches": args.batches,
@@ -177,10 +167,11 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
             "cpu_threads": threads,
             "cpu_threads_ms_per_chunk": ca,
             "peer_ms_per_chunk": p,
-            "pipeline_create_ms": pipeline_create_ms,
-            "first_batch_ms": first_batch_ms,
-            "triangles_per_chunk": per_chunk(triangles),
-            "vertices_per_triangle": vertices as f64 / triangles.max(1) as f64,
+            "pipeline_create_ms": report.pipeline_create_ms,
+            "first_batch_ms": report.first_batch_ms,
+            "cells_per_second": report.cells_per_second,
+            "triangles_per_chunk": report.triangles_per_chunk,
+            "vertices_per_triangle": report.vertices_per_triangle,
             "bytes_per_vertex": Vertex::SIZE,
             "gpu_vs_cpu_threads": ca / g,
             "gpu_vs_peer": p / g,
