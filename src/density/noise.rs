@@ -43,6 +43,50 @@ fn grad3(h: u32, x: f32, y: f32, z: f32) -> f32 {
     (if hh & 1 == 0 { u } else { -u }) + (if hh & 2 == 0 { v } else { -v })
 }
 
+/// The gradient [`grad3`] takes the dot product with, for hash `h`.
+fn grad3_vector(h: u32) -> IVec3 {
+    IVec3::new(grad3(h, 1.0, 0.0, 0.0) as i32, grad3(h, 0.0, 1.0, 0.0) as i32, grad3(h, 0.0, 0.0, 1.0) as i32)
+}
+
+/// Bounds on [`perlin3`] over the box of lattice coordinates `lo..=hi` (position × frequency,
+/// continuous), by interval arithmetic through the same blend: per lattice cell the box meets,
+/// each corner's linear gradient term takes its exact range there, and the fade weights theirs
+/// (the fade rises on [0, 1]). A blend `a + t (b - a)` with t in [0, 1] rises with a and b, so
+/// it is least at the ends' least values and one of t's two extremes. The smaller the box, the
+/// tighter the bound.
+pub fn perlin3_range(lo: glam::DVec3, hi: glam::DVec3, seed: u32) -> (f64, f64) {
+    type Range = (f64, f64);
+    let blend = |a: Range, b: Range, t: Range| -> Range {
+        let at = |t: f64, a: f64, b: f64| a + t * (b - a);
+        (at(t.0, a.0, b.0).min(at(t.1, a.0, b.0)), at(t.0, a.1, b.1).max(at(t.1, a.1, b.1)))
+    };
+    let fade = |t: f64| t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
+    let (first, last) = (lo.floor().as_ivec3(), hi.floor().as_ivec3());
+    let mut range = (f64::INFINITY, f64::NEG_INFINITY);
+    for z in first.z..=last.z {
+        for y in first.y..=last.y {
+            for x in first.x..=last.x {
+                let cell = IVec3::new(x, y, z);
+                let base = cell.as_dvec3();
+                let (a, b) = ((lo - base).max(glam::DVec3::ZERO), (hi - base).min(glam::DVec3::ONE));
+                let term = |corner: i32| -> Range {
+                    let o = IVec3::new(corner & 1, corner >> 1 & 1, corner >> 2 & 1);
+                    let c = cell + o;
+                    let g = grad3_vector(hash3(c.x, c.y, c.z, seed)).as_dvec3();
+                    // g · (f - o) over f in [a, b]: each axis at whichever end its sign favours.
+                    let (from, to) = (g * (a - o.as_dvec3()), g * (b - o.as_dvec3()));
+                    (from.min(to).element_sum(), from.max(to).element_sum())
+                };
+                let (u, v, w) = ((fade(a.x), fade(b.x)), (fade(a.y), fade(b.y)), (fade(a.z), fade(b.z)));
+                let face = |dz: i32| blend(blend(term(4 * dz), term(4 * dz + 1), u), blend(term(4 * dz + 2), term(4 * dz + 3), u), v);
+                let cell_range = blend(face(0), face(1), w);
+                range = (range.0.min(cell_range.0), range.1.max(cell_range.1));
+            }
+        }
+    }
+    range
+}
+
 /// Dot product with one of 8 gradients (classic 2D Perlin).
 fn grad2(h: u32, x: f32, y: f32) -> f32 {
     let hh = h & 7;
@@ -196,6 +240,38 @@ mod tests {
 
     fn at(p: Vec3) -> Lattice3 {
         Lattice3::of(p, 1.0)
+    }
+
+    #[test]
+    fn the_noise_stays_within_its_range_over_a_box() {
+        for h in 0..16 {
+            let g = grad3_vector(h).as_vec3();
+            assert_eq!(grad3(h, 0.3, -0.7, 0.11), g.dot(Vec3::new(0.3, -0.7, 0.11)), "gradient {h}");
+        }
+        let mut tight = 0;
+        for i in 0..200 {
+            let lo = glam::DVec3::new(f64::from(i) * 0.37 - 40.0, f64::from(i % 7) * 1.3 - 4.0, f64::from(i % 11) * -0.9);
+            // Boxes across lattice cells and within one, up to about 2 cells wide.
+            let hi = lo + glam::DVec3::new(0.05, 0.2, 1.3) * f64::from(i % 5 + 1) * 0.4;
+            let (least, most) = perlin3_range(lo, hi, 99);
+            tight += usize::from(least > 0.0 || most < 0.0);
+            for k in 0..400 {
+                let t = glam::DVec3::new(f64::from(k % 7) / 6.0, f64::from(k / 7 % 8) / 7.0, f64::from(k / 56) / 7.0);
+                let p = (lo + (hi - lo) * t).as_vec3();
+                let v = f64::from(perlin3(at(p), 99));
+                assert!(v >= least - 1e-5 && v <= most + 1e-5, "{v} outside {least}..{most} at {p}");
+            }
+        }
+        assert!(tight > 5, "some boxes keep one sign ({tight} of 200)");
+        // Boxes 0.04 of a cell wide mostly keep one sign: the bound is tight when they are small.
+        let small = (0..200)
+            .filter(|&i| {
+                let lo = glam::DVec3::new(f64::from(i) * 0.173, f64::from(i % 13) * 0.29, f64::from(i % 17) * -0.31);
+                let (least, most) = perlin3_range(lo, lo + 0.04, 5);
+                least > 0.0 || most < 0.0
+            })
+            .count();
+        assert!(small > 120, "small boxes keep one sign ({small} of 200)");
     }
 
     #[test]

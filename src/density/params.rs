@@ -1,7 +1,7 @@
 //! Density: the terrain parameters, the analytic presets, and the CPU reference of
 //! `shaders/density.wgsl`. Positive density is solid, negative is air, the surface is zero.
 
-use super::noise::{Lattice3, fbm2, fbm3, perlin3};
+use super::noise::{Lattice3, fbm2, fbm3, perlin3, perlin3_range};
 use crate::material::{Material, with_material};
 use crate::world::build::ChunkBuild;
 use crate::world::chunk::{CHUNK_POINTS, CHUNK_SAMPLES, ChunkKey, SAMPLES_PER_CHUNK, WORLD_LIMIT, on_seam_lattice, sample_index};
@@ -303,15 +303,45 @@ impl DensityParams {
         }
     }
 
-    /// Whether a chunk of a level without caves lies so deep under the terrain that it is
-    /// solid through: more than its own size below the lowest ground of its column (and the
-    /// detail's reach), where nothing but caves could cut it. Such chunks are left out.
+    /// Whether a chunk lies so deep under the terrain that it is solid through: more than its
+    /// own size below the lowest ground of its column (and the detail's reach), and, at a level
+    /// that carves caves, where the cave noise provably carves nothing. Such chunks are left out.
     pub fn buried(&self, key: ChunkKey, columns: &mut ColumnBounds) -> bool {
-        if key.level < CAVE_LEVELS {
+        let top = key.world_point(IVec3::splat(CHUNK_POINTS as i32)).y as f32;
+        let deep = self.ground_range(key, columns).is_some_and(|(lowest, _)| top < lowest - self.detail_reach - key.size() as f32);
+        let carves = key.level < CAVE_LEVELS && self.cave_amount > 0.0;
+        deep && (!carves
+            || self.surely_uncarved(
+                key.world_point(IVec3::splat(-1)).as_dvec3(),
+                key.world_point(IVec3::splat(CHUNK_POINTS as i32)).as_dvec3(),
+            ))
+    }
+
+    /// Whether no cave can open anywhere in the box of world positions `lo..=hi`: a tunnel needs
+    /// both cave noises within its width of zero (`sqrt(a² + b²)` under it), so a box where
+    /// either stays outside is uncarved. Proven by [`perlin3_range`] on the box, halving it
+    /// where that is not enough, down to boxes too small to be worth it (then it says no).
+    fn surely_uncarved(&self, lo: glam::DVec3, hi: glam::DVec3) -> bool {
+        // Lattice units: below this the bound is tight, and the chunk is likely carved.
+        const SMALLEST: f64 = 0.04;
+        let f = f64::from(self.cave_frequency);
+        // A thousandth of slack covers the f32 rounding of the noise and its input.
+        let width = 0.07 * f64::from(self.cave_amount) + 1e-3;
+        let apart = |seed: u32| {
+            let (least, most) = perlin3_range(lo * f, hi * f, seed);
+            least > width || most < -width
+        };
+        if apart(self.seed ^ CAVE_SEED_A) || apart(self.seed ^ CAVE_SEED_B) {
+            return true;
+        }
+        if (hi - lo).max_element() * f < SMALLEST {
             return false;
         }
-        let top = key.world_point(IVec3::splat(CHUNK_POINTS as i32)).y as f32;
-        self.ground_range(key, columns).is_some_and(|(lowest, _)| top < lowest - self.detail_reach - key.size() as f32)
+        let mid = (lo + hi) * 0.5;
+        (0..8).all(|i: u32| {
+            let pick = glam::BVec3::new(i & 1 == 1, i & 2 == 2, i & 4 == 4);
+            self.surely_uncarved(glam::DVec3::select(pick, mid, lo), glam::DVec3::select(pick, hi, mid))
+        })
     }
 
     /// The heightmap's lowest and highest value over a chunk column's sample columns (terrain
@@ -501,6 +531,40 @@ pub const CAVE_SEED_B: u32 = 0x7475_6e6c;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Chunks 1 to 12 rows under the surface of six columns, at both cave levels: (how many
+    /// were left out, how many hold air); every one left out is checked solid.
+    fn buried_and_carved(params: &DensityParams) -> ([usize; 2], usize) {
+        let mut columns = ColumnBounds::default();
+        let (mut buried, mut carved) = ([0; 2], 0);
+        for level in 0..CAVE_LEVELS {
+            for (x, z) in [(0, 0), (3, -2), (-5, 4), (40, 17), (-90, -60), (7, 300)] {
+                let surface = params.ground_level(((x * 32) << level) as f32, ((z * 32) << level) as f32).unwrap_or(0) >> level;
+                for y in 1..=12 {
+                    let key = ChunkKey { level, coord: crate::world::chunk::ChunkCoord::new(x, surface.div_euclid(32) - y, z) };
+                    let solid = params.chunk_field(key).iter().all(|&d| d > 0.0);
+                    if params.buried(key, &mut columns) {
+                        assert!(solid, "{key:?} was left out but has air in it");
+                        buried[level as usize] += 1;
+                    }
+                    carved += usize::from(!solid);
+                }
+            }
+        }
+        (buried, carved)
+    }
+
+    #[test]
+    fn chunks_left_out_as_buried_are_solid_through_caves_included() {
+        // The default caves carve nearly every chunk under the ground; the few they leave
+        // whole are proven so, and left out.
+        let (buried, carved) = buried_and_carved(&DensityParams::terrain(7));
+        assert!(carved > 100, "caves carve most of these chunks ({carved} of 144)");
+        assert!(buried[0] >= 2, "the cave-free ones are found ({buried:?})");
+        // Without caves the depth alone decides.
+        let (buried, carved) = buried_and_carved(&DensityParams::parse("terrain:caves=0", 7).expect("valid"));
+        assert!(carved < 10 && buried.iter().all(|&b| b > 50), "{buried:?}, {carved} with air");
+    }
 
     #[test]
     fn coordinates_stop_at_the_one_world_limit_and_say_so() {

@@ -318,8 +318,9 @@ impl World {
     }
 
     /// Queues a drawn chunk for building: edited level-0 chunks are re-meshed from the density
-    /// cache; chunks the bounds prove empty, and coarse ones buried deep under the ground, are
-    /// built at once with no GPU work and no triangles (unless edits lie under them).
+    /// cache; chunks the bounds prove empty, and ones buried deep under the ground (where no cave
+    /// can open, at the levels that carve caves), are built at once with no GPU work and no
+    /// triangles (unless edits lie under them).
     fn schedule(&mut self, key: ChunkKey, shells: &Shells) {
         if key.level == 0 && self.edits.has_edits(key.coord) {
             self.queue_remesh(key.coord);
