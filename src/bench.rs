@@ -90,10 +90,15 @@ pub fn surface_chunks(density: &DensityParams, count: usize) -> Vec<ChunkCoord> 
         .collect()
 }
 
-fn median(values: &[f64]) -> f64 {
+/// Median of a sample (the mean of the middle two for an even count; NaN for none).
+pub fn median(values: &[f64]) -> f64 {
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
 }
 
 impl MeshBench {

@@ -307,14 +307,11 @@ impl DensityParams {
     /// own size below the lowest ground of its column (and the detail's reach), and, at a level
     /// that carves caves, where the cave noise provably carves nothing. Such chunks are left out.
     pub fn buried(&self, key: ChunkKey, columns: &mut ColumnBounds) -> bool {
-        let top = key.world_point(IVec3::splat(CHUNK_POINTS as i32)).y as f32;
+        let (first, last) = (key.world_point(IVec3::splat(-1)), key.world_point(IVec3::splat(CHUNK_POINTS as i32)));
+        let top = last.y as f32;
         let deep = self.ground_range(key, columns).is_some_and(|(lowest, _)| top < lowest - self.detail_reach - key.size() as f32);
         let carves = key.level < CAVE_LEVELS && self.cave_amount > 0.0;
-        deep && (!carves
-            || self.surely_uncarved(
-                key.world_point(IVec3::splat(-1)).as_dvec3(),
-                key.world_point(IVec3::splat(CHUNK_POINTS as i32)).as_dvec3(),
-            ))
+        deep && (!carves || self.surely_uncarved(first.as_dvec3(), last.as_dvec3()))
     }
 
     /// Whether no cave can open anywhere in the box of world positions `lo..=hi`: a tunnel needs

@@ -39,25 +39,18 @@ fn peer_chunk(density: &DensityParams, c: ChunkCoord, field: &mut Vec<f32>, out:
     out.indices.len() / 3
 }
 
-/// One GPU batch: (milliseconds, vertices, triangles); the pool is emptied again afterwards.
+/// One GPU batch's milliseconds; the pool is emptied again afterwards.
 fn gpu_batch(
     gpu: &Gpu,
     builder: &mut ChunkBuilder,
     pool: &mut MeshPool,
     coords: &[ChunkCoord],
     source: DensitySource,
-) -> Result<(f64, u64, u64), CliError> {
+) -> Result<f64, CliError> {
     let mut built = Ok(Vec::new());
     let ms = time_ms(|| built = builder.build_blocking(gpu, pool, coords, source));
-    let (mut v, mut t) = (0u64, 0u64);
-    for c in built? {
-        if let Some(a) = c.mesh {
-            v += a.vertices.len() as u64;
-            t += a.indices.len() as u64 / 3;
-            pool.release(a);
-        }
-    }
-    Ok((ms, v, t))
+    built?.into_iter().filter_map(|c| c.mesh).for_each(|a| pool.release(a));
+    Ok(ms)
 }
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
@@ -97,7 +90,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
                 pass_ms[i].push(ms / n);
             }
         }
-        gpu_mc_ms.push(gpu_batch(&gpu, &mut builder, &mut pool, &coords, upload)?.0 / n);
+        gpu_mc_ms.push(gpu_batch(&gpu, &mut builder, &mut pool, &coords, upload)? / n);
     }
 
     let mut field = Vec::new();
@@ -137,7 +130,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let (g, c1, ca, p) = (report.ms_per_chunk, median(&cpu1), median(&cpu_all), median(&peer));
     let g_mc = median(&gpu_mc_ms);
     println!("pipeline creation       {:9.1} ms (first batch {:.1} ms)", report.pipeline_create_ms, report.first_batch_ms);
-    println!("GPU density + MC        {g:9.3} ms/chunk  ({:.2} G cells/s)", report.cells_per_second / 1e9);
+    println!("GPU density + MC        {g:9.3} ms/chunk  ({:.1} M cells/s)", report.cells_per_second / 1e6);
     println!("  MC alone (density uploaded)  {g_mc:9.3} ms/chunk");
     if timed {
         let passes: Vec<String> = PASS_NAMES.iter().zip(&pass_ms).map(|(name, ms)| format!("{name} {:.3}", median(ms))).collect();

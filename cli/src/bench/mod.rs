@@ -34,16 +34,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     }
 }
 
-/// Median of a non-empty sample.
-pub fn median(values: &[f64]) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
-}
+pub use strata::bench::median;
 
 /// The value below which `q` (0..1) of the sample lies (nearest rank).
 pub fn percentile(values: &[f64], q: f64) -> f64 {
