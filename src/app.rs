@@ -190,6 +190,13 @@ fn mode_color(mode: BrushMode, paint: Material) -> Vec3 {
 }
 
 /// The eframe wgpu configuration: the same device limits as headless runs (WebGPU defaults).
+/// The GPU eframe started with (its renderer's device, queue and adapter), the dark theme set.
+pub fn eframe_gpu(cc: &eframe::CreationContext<'_>) -> Result<Gpu, String> {
+    let rs = cc.wgpu_render_state.as_ref().ok_or("eframe started without its wgpu renderer")?;
+    cc.egui_ctx.set_theme(egui::Theme::Dark);
+    Ok(Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info()))
+}
+
 pub fn wgpu_options() -> egui_wgpu::WgpuConfiguration {
     let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
     setup.device_descriptor = std::sync::Arc::new(crate::gpu::device_descriptor);
@@ -203,10 +210,8 @@ impl StrataApp {
         storage: Box<dyn WorldStorage>,
         hosting: Hosting,
     ) -> Result<Self, String> {
-        let rs = cc.wgpu_render_state.as_ref().ok_or("eframe started without its wgpu renderer")?;
-        let gpu = Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info());
+        let gpu = eframe_gpu(cc)?;
         log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
-        cc.egui_ctx.set_theme(egui::Theme::Dark);
         let mut scene = Scene::new(&gpu, options);
         // A change of level dissolves over this long on screen (headless builds switch at once).
         scene.world.fade_seconds = LEVEL_FADE_SECONDS;

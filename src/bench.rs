@@ -237,13 +237,11 @@ impl MeshBenchApp {
         clock: Box<dyn Fn() -> f64>,
         sink: BenchSink,
     ) -> Result<Self, String> {
-        let rs = cc.wgpu_render_state.as_ref().ok_or("eframe started without its wgpu renderer")?;
-        let mut gpu = Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info());
+        let mut gpu = crate::app::eframe_gpu(cc)?;
         if gpu.info.name.is_empty() {
             gpu.info.name = adapter.to_string();
         }
         log::info!("mesh benchmark on {} ({:?})", gpu.info.name, gpu.info.backend);
-        cc.egui_ctx.set_theme(egui::Theme::Dark);
         let bench = MeshBench::new(&gpu, params, PAGE_BATCH, PAGE_BATCHES, clock);
         Ok(Self { gpu, bench, sink, progress: Ok(MeshBenchProgress::Running { done: 0, of: PAGE_BATCHES + 1 }) })
     }

@@ -172,42 +172,36 @@ async fn launch(element: web_sys::HtmlElement, host: HostOptions, url_sets_world
         Keep::Browser => Box::new(browser_storage(&mut scene, url_sets_world, host.world.as_deref()).await),
         Keep::Host => Box::new(HostStorage::default()),
     };
-    let canvas = match handle::add_canvas(&element) {
-        Ok(c) => c,
-        Err(e) => return Err(report.fail(&e)),
-    };
     let hosting = Hosting { panel: host.panel, render_scale: host.render_scale, sink: Some(report.sink()) };
-    let runner = eframe::WebRunner::new();
-    let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
-    let started =
-        runner.start(canvas.clone(), web_options, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &scene, storage, hosting)?)))).await;
-    if let Err(e) = started {
-        canvas.remove();
-        let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
-        return Err(report.fail(&format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")));
-    }
-    Handle::new(runner, canvas, report, true).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
+    run_app(element, report, true, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &scene, storage, hosting)?)))).await
 }
 
 /// `bench=mesh`: the meshing benchmark on this browser's GPU instead of a world; its progress
 /// and figures go to the element as `bench` events and the `data-strata-bench` attribute.
 async fn launch_bench(element: web_sys::HtmlElement, host: HostOptions, adapter: String, report: Reporter) -> Result<Handle, JsValue> {
+    let params = host.params();
+    let sink = report.bench_sink();
+    let clock = Box::new(|| web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now()));
+    run_app(element, report, false, Box::new(move |cc| Ok(Box::new(MeshBenchApp::new(cc, params, &adapter, clock, sink)?)))).await
+}
+
+/// Adds the canvas to `element` and starts `app` in it: a world (`world`) or the benchmark.
+async fn run_app(
+    element: web_sys::HtmlElement,
+    report: Reporter,
+    world: bool,
+    app: eframe::AppCreator<'static>,
+) -> Result<Handle, JsValue> {
     let canvas = match handle::add_canvas(&element) {
         Ok(c) => c,
         Err(e) => return Err(report.fail(&e)),
     };
-    let params = host.params();
-    let sink = report.bench_sink();
-    let clock = Box::new(|| web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now()));
     let runner = eframe::WebRunner::new();
     let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
-    let started = runner
-        .start(canvas.clone(), web_options, Box::new(move |cc| Ok(Box::new(MeshBenchApp::new(cc, params, &adapter, clock, sink)?))))
-        .await;
-    if let Err(e) = started {
+    if let Err(e) = runner.start(canvas.clone(), web_options, app).await {
         canvas.remove();
         let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
         return Err(report.fail(&format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")));
     }
-    Handle::new(runner, canvas, report, false).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
+    Handle::new(runner, canvas, report, world).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
 }
