@@ -198,10 +198,18 @@ async fn run_app(
     };
     let runner = eframe::WebRunner::new();
     let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
+    // The device eframe makes, kept so that `destroy()` can free it at once.
+    let device = std::rc::Rc::new(std::cell::RefCell::new(None));
+    let made = device.clone();
+    let app: eframe::AppCreator<'static> = Box::new(move |cc| {
+        *made.borrow_mut() = cc.wgpu_render_state.as_ref().map(|rs| rs.device.clone());
+        app(cc)
+    });
     if let Err(e) = runner.start(canvas.clone(), web_options, app).await {
         canvas.remove();
         let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
         return Err(report.fail(&format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")));
     }
-    Handle::new(runner, canvas, report, world).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
+    let device = device.borrow_mut().take();
+    Handle::new(runner, device, canvas, report, world).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
 }

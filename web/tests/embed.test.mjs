@@ -5,7 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
+import { artifacts, base, close, echoSteps, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
 
@@ -64,8 +64,10 @@ test('bad options and attributes give an error event and a rejected promise, and
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
+    echoSteps(page);
     await bothReady(page);
     const outcome = await page.evaluate(async () => {
+      const step = (s) => console.log(`step: ${s}`);
       const { mount } = await import('../strata.js');
       const tries = [{ radius: 99 }, { seed: 'seven' }, { density: 'cube' }, { colour: 'red' }, { position: [0, 1] }, 'not an object'];
       const results = [];
@@ -96,6 +98,7 @@ test('bad options and attributes give an error event and a rejected promise, and
         e.addEventListener('error', (event) => fail(new Error(event.detail.message)), { once: true });
         setTimeout(() => fail(new Error(`not ready after 150 s: ${JSON.stringify({ ...e.dataset })}, ${e.querySelectorAll('canvas').length} canvases`)), 150_000);
       });
+      step('the fixed element starts');
       await started(element);
       const restarted = { reflected, canvases: element.querySelectorAll('canvas').length, chunks: element.dataset.strataChunks };
       element.remove();
@@ -105,9 +108,11 @@ test('bad options and attributes give an error event and a rejected promise, and
       quick.radius = 1;
       document.body.append(quick);
       quick.seed = 3;
+      step('the element changed while starting starts again');
       await started(quick);
       restarted.quick = [quick.querySelectorAll('canvas').length, quick.handle?.viewQuery().includes('seed=3')];
       quick.remove();
+      step('mounting twice, strokes and brush');
       // One element shows one instance.
       restarted.twice = await mount(document.getElementById('right'), {}).then(() => 'mounted', (e) => e.message);
       const handle = await (await import('./embed.js')).rightHandle;
@@ -152,6 +157,46 @@ test('bad options and attributes give an error event and a rejected promise, and
       'no console errors beyond the refused options, logged once each');
   } finally {
     await browser.close();
+  }
+});
+
+test('terrains swapped on one page, each destroyed as soon as it is ready and the next made at once, all start', { timeout: 400_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
+    await bothReady(page);
+    echoSteps(page);
+    const count = 6;
+    const started = [];
+    page.on('console', (m) => {
+      const n = /^step: instance (\d+) is ready$/.exec(m.text());
+      if (n) started.push(Number(n[1]));
+    });
+    await page.evaluate((last) => {
+      const make = (i) => {
+        const element = Object.assign(document.createElement('strata-terrain'), { id: `swap-${i}`, seed: 10 + i, radius: 1, levels: 0 });
+        element.addEventListener('ready', async () => {
+          console.log(`step: instance ${i} is ready`);
+          await null;
+          if (i < last) {
+            element.remove();
+            make(i + 1);
+          }
+        }, { once: true });
+        document.body.append(element);
+      };
+      make(1);
+    }, count);
+    // A page that has locked up runs no timer of its own, nor answers Playwright: the wait is
+    // bounded here.
+    const last = page.waitForFunction((id) => document.getElementById(id)?.dataset.strataReady === 'true', `swap-${count}`, { polling: 500, timeout: 0 });
+    last.catch(() => {}); // settled by the race below, or by the browser closing
+    const limit = new Promise((_, fail) => setTimeout(() => fail(new Error(`the page stopped answering after instances ${started.join(', ') || 'none'} of ${count} started`)), count * 40_000).unref());
+    await Promise.race([last, limit]);
+    assert.deepEqual(started, [1, 2, 3, 4, 5, 6]);
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await close(browser);
   }
 });
 

@@ -49,12 +49,28 @@ export async function launch(webgpu) {
   return chromium.launch({ executablePath: '/usr/bin/chromium', headless: !webgpu, args });
 }
 
+/** Closes `browser`; one whose page has locked up may never exit, so the wait is bounded. */
+export async function close(browser) {
+  await Promise.race([browser.close(), new Promise((ok) => setTimeout(ok, 15_000).unref())]);
+}
+
 /** The page's console errors and uncaught exceptions, as they come. */
 export function watch(page) {
   const errors = [];
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
   return errors;
+}
+
+/**
+ * Echoes the page's `step: …` console lines with the seconds since this call, so that a test
+ * whose page stops answering says in the log how far it got.
+ */
+export function echoSteps(page) {
+  const start = Date.now();
+  page.on('console', (m) => {
+    if (m.text().startsWith('step: ')) console.log(`${((Date.now() - start) / 1000).toFixed(1)} s ${m.text()}`);
+  });
 }
 
 /**
