@@ -141,24 +141,30 @@ impl Handle {
     /// Stops the instance: frees its GPU resources and listeners and removes its canvas.
     /// Other instances on the page go on.
     pub fn destroy(&mut self) {
-        if let Some(runner) = self.runner.take() {
+        let Some(runner) = self.runner.take() else {
+            return;
+        };
+        self.canvas.remove();
+        let _ = self.report.element().set_attribute("data-strata-destroyed", "true");
+        let (canvas, device) = (self.canvas.clone(), self.device.take());
+        // A listener of this instance's own events may get here in the middle of its frame,
+        // while the runner is busy: it stops once that frame has returned.
+        wasm_bindgen_futures::spawn_local(async move {
             runner.destroy();
             // Left to the garbage collector, the canvas's swap chain and the device with its
             // buffers stay allocated until the page's next collection, and Chromium (156) can
             // then lock up the page while another instance starts; released here, they go now.
-            if let Ok(Some(context)) = self.canvas.get_context("webgpu") {
+            if let Ok(Some(context)) = canvas.get_context("webgpu") {
                 let unconfigure =
                     js_sys::Reflect::get(&context, &"unconfigure".into()).ok().and_then(|f| f.dyn_into::<js_sys::Function>().ok());
                 if let Some(unconfigure) = unconfigure {
                     let _ = unconfigure.call0(&context);
                 }
             }
-            if let Some(device) = self.device.take() {
+            if let Some(device) = device {
                 device.destroy();
             }
-            self.canvas.remove();
-            let _ = self.report.element().set_attribute("data-strata-destroyed", "true");
-        }
+        });
     }
 
     /// Moves the camera: `{ position: [x, y, z] or "x,y,z", look: [yaw, pitch] or "yaw,pitch" }`

@@ -160,7 +160,7 @@ test('bad options and attributes give an error event and a rejected promise, and
   }
 });
 
-test('terrains swapped on one page, each destroyed as soon as it is ready and the next made at once, all start', { timeout: 400_000 }, async () => {
+test('terrains swapped on one page, each removed by its own ready listener and the next made at once, all start and the page goes on', { timeout: 400_000 }, async () => {
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
@@ -175,9 +175,9 @@ test('terrains swapped on one page, each destroyed as soon as it is ready and th
     await page.evaluate((last) => {
       const make = (i) => {
         const element = Object.assign(document.createElement('strata-terrain'), { id: `swap-${i}`, seed: 10 + i, radius: 1, levels: 0 });
-        element.addEventListener('ready', async () => {
+        // Removed in the listener itself, in the middle of the instance's frame.
+        element.addEventListener('ready', () => {
           console.log(`step: instance ${i} is ready`);
-          await null;
           if (i < last) {
             element.remove();
             make(i + 1);
@@ -194,6 +194,8 @@ test('terrains swapped on one page, each destroyed as soon as it is ready and th
     const limit = new Promise((_, fail) => setTimeout(() => fail(new Error(`the page stopped answering after instances ${started.join(', ') || 'none'} of ${count} started`)), count * 40_000).unref());
     await Promise.race([last, limit]);
     assert.deepEqual(started, [1, 2, 3, 4, 5, 6]);
+    const frames = Number((await data(page, 'right')).strataFrames);
+    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await close(browser);
