@@ -182,6 +182,8 @@ export class StrataTerrain extends HTMLElement {
   /** Settles once an instance stopped while starting is gone: the next one waits for it. */
   #stopped = Promise.resolve();
   #restart = false;
+  /** Whether the current mount has read its options (see #start). */
+  #begun = false;
 
   /** The instance's handle once it runs (see `mount`), else null. */
   get handle() {
@@ -212,6 +214,8 @@ export class StrataTerrain extends HTMLElement {
       }
       return;
     }
+    // A mount that has not begun reads the change as it begins.
+    if (!this.#begun) return;
     // Other options make a new instance; several changes in one task make one.
     if (!this.#restart) {
       this.#restart = true;
@@ -224,13 +228,19 @@ export class StrataTerrain extends HTMLElement {
   }
 
   #start() {
-    const options = {};
-    for (const a of ATTRIBUTES) if (this.hasAttribute(a)) options[a] = this.getAttribute(a);
     this.removeAttribute('data-strata-error');
-    const mounting = this.#stopped.then(() => mount(this, options)).then(
+    // The options are read as the mount begins, so attributes set in the same task as the
+    // element's insertion start one instance with them, not one to throw away.
+    const mounting = this.#stopped.then(() => {
+      if (this.#mounting !== mounting) return null;
+      this.#begun = true;
+      const options = {};
+      for (const a of ATTRIBUTES) if (this.hasAttribute(a)) options[a] = this.getAttribute(a);
+      return mount(this, options);
+    }).then(
       (handle) => {
         if (this.#mounting !== mounting) {
-          handle.destroy();
+          handle?.destroy();
           return null;
         }
         this.#handle = handle;
@@ -238,6 +248,7 @@ export class StrataTerrain extends HTMLElement {
       },
       () => null,
     );
+    this.#begun = false;
     this.#mounting = mounting;
   }
 

@@ -102,13 +102,13 @@ test('bad options and attributes give an error event and a rejected promise, and
       await started(element);
       const restarted = { reflected, canvases: element.querySelectorAll('canvas').length, chunks: element.dataset.strataChunks };
       element.remove();
-      // An attribute changed while the instance is still starting: one instance, the new one.
+      // An attribute set in the same task as the insertion: one instance, with it.
       const quick = document.createElement('strata-terrain');
       quick.levels = 0;
       quick.radius = 1;
       document.body.append(quick);
       quick.seed = 3;
-      step('the element changed while starting starts again');
+      step('the element changed as it is inserted starts once');
       await started(quick);
       restarted.quick = [quick.querySelectorAll('canvas').length, quick.handle?.viewQuery().includes('seed=3')];
       quick.remove();
@@ -137,7 +137,7 @@ test('bad options and attributes give an error event and a rejected promise, and
     assert.deepEqual(outcome.restarted.reflected, ['5', '1', '5', null]);
     assert.equal(outcome.restarted.canvases, 1, 'one instance after the fix');
     assert.equal(outcome.restarted.chunks, String(3 * 3 * 7), 'the radius-1 ring');
-    assert.deepEqual(outcome.restarted.quick, [1, true], 'a change while starting leaves one instance, with the change');
+    assert.deepEqual(outcome.restarted.quick, [1, true], 'a change as it is inserted starts one instance, with the change');
     assert.ok(outcome.restarted.twice.includes('already shows Strata'), outcome.restarted.twice);
     // The camera moves through the handle, what is left out stays, and a bad value throws.
     const look = (await data(page, 'right')).strataLook;
