@@ -165,13 +165,9 @@ test('terrains swapped on one page, each removed by its own ready listener and t
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
     await bothReady(page);
-    echoSteps(page);
+    const steps = echoSteps(page);
     const count = 6;
-    const started = [];
-    page.on('console', (m) => {
-      const n = /^step: instance (\d+) is ready$/.exec(m.text());
-      if (n) started.push(Number(n[1]));
-    });
+    const started = () => steps.map((s) => Number(/^instance (\d+) is ready$/.exec(s)?.[1]));
     await page.evaluate((last) => {
       const make = (i) => {
         const element = Object.assign(document.createElement('strata-terrain'), { id: `swap-${i}`, seed: 10 + i, radius: 1, levels: 0 });
@@ -191,9 +187,9 @@ test('terrains swapped on one page, each removed by its own ready listener and t
     // bounded here.
     const last = page.waitForFunction((id) => document.getElementById(id)?.dataset.strataReady === 'true', `swap-${count}`, { polling: 500, timeout: 0 });
     last.catch(() => {}); // settled by the race below, or by the browser closing
-    const limit = new Promise((_, fail) => setTimeout(() => fail(new Error(`the page stopped answering after instances ${started.join(', ') || 'none'} of ${count} started`)), count * 40_000).unref());
+    const limit = new Promise((_, fail) => setTimeout(() => fail(new Error(`the page stopped answering after instances ${started().join(', ') || 'none'} of ${count} started`)), count * 40_000).unref());
     await Promise.race([last, limit]);
-    assert.deepEqual(started, [1, 2, 3, 4, 5, 6]);
+    assert.deepEqual(started(), [1, 2, 3, 4, 5, 6]);
     const frames = Number((await data(page, 'right')).strataFrames);
     await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
     assert.deepEqual(errors, [], 'no console errors');

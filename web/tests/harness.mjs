@@ -64,13 +64,18 @@ export function watch(page) {
 
 /**
  * Echoes the page's `step: …` console lines with the seconds since this call, so that a test
- * whose page stops answering says in the log how far it got.
+ * whose page stops answering says in the log how far it got. Returns the steps seen so far
+ * (their text after `step: `), growing as they come.
  */
 export function echoSteps(page) {
   const start = Date.now();
+  const steps = [];
   page.on('console', (m) => {
-    if (m.text().startsWith('step: ')) console.log(`${((Date.now() - start) / 1000).toFixed(1)} s ${m.text()}`);
+    if (!m.text().startsWith('step: ')) return;
+    console.log(`${((Date.now() - start) / 1000).toFixed(1)} s ${m.text()}`);
+    steps.push(m.text().slice('step: '.length));
   });
+  return steps;
 }
 
 /**
