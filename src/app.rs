@@ -9,7 +9,7 @@ use crate::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab, Plane, R
 use crate::edit::pick::{Hit, Picker};
 use crate::edit::script::{ScriptRun, ScriptedStroke};
 use crate::edit::{EditError, FlushTicket};
-use crate::gpu::Gpu;
+use crate::gpu::{DeviceErrors, Gpu};
 use crate::map::Minimap;
 use crate::material::Material;
 use crate::motion::{MotionInput, MotionMode, WorldMotion};
@@ -84,11 +84,14 @@ pub struct Hosting {
     pub panel: bool,
     pub render_scale: RenderScale,
     pub sink: Option<FrameSink>,
+    /// The errors of a device the app shares with others (a page's instances share one); `None`
+    /// when eframe's device is the app's own.
+    pub shared_device: Option<DeviceErrors>,
 }
 
 impl Default for Hosting {
     fn default() -> Self {
-        Self { panel: true, render_scale: RenderScale::Auto, sink: None }
+        Self { panel: true, render_scale: RenderScale::Auto, sink: None, shared_device: None }
     }
 }
 
@@ -191,10 +194,15 @@ fn mode_color(mode: BrushMode, paint: Material) -> Vec3 {
 
 /// The eframe wgpu configuration: the same device limits as headless runs (WebGPU defaults).
 /// The GPU eframe started with (its renderer's device, queue and adapter), the dark theme set.
-pub fn eframe_gpu(cc: &eframe::CreationContext<'_>) -> Result<Gpu, String> {
+/// `shared`: the errors of that device when other apps draw with it too.
+pub fn eframe_gpu(cc: &eframe::CreationContext<'_>, shared: Option<&DeviceErrors>) -> Result<Gpu, String> {
     let rs = cc.wgpu_render_state.as_ref().ok_or("eframe started without its wgpu renderer")?;
     cc.egui_ctx.set_theme(egui::Theme::Dark);
-    Ok(Gpu::from_parts(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info()))
+    let (device, queue, info) = (rs.device.clone(), rs.queue.clone(), rs.adapter.get_info());
+    Ok(match shared {
+        Some(errors) => Gpu::sharing(device, queue, info, errors),
+        None => Gpu::from_parts(device, queue, info),
+    })
 }
 
 pub fn wgpu_options() -> egui_wgpu::WgpuConfiguration {
@@ -210,7 +218,7 @@ impl StrataApp {
         storage: Box<dyn WorldStorage>,
         hosting: Hosting,
     ) -> Result<Self, String> {
-        let gpu = eframe_gpu(cc)?;
+        let gpu = eframe_gpu(cc, hosting.shared_device.as_ref())?;
         log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
         let mut scene = Scene::new(&gpu, options);
         // A change of level dissolves over this long on screen (headless builds switch at once).

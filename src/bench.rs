@@ -229,15 +229,16 @@ pub const PAGE_BATCHES: usize = 5;
 
 impl MeshBenchApp {
     /// `adapter`: the adapter's name as the host knows it, for when the GPU gives none (browsers
-    /// often do not).
+    /// often do not). `shared`: the errors of eframe's device when other apps draw with it too.
     pub fn new(
         cc: &eframe::CreationContext<'_>,
         params: DensityParams,
         adapter: &str,
+        shared: Option<&crate::gpu::DeviceErrors>,
         clock: Box<dyn Fn() -> f64>,
         sink: BenchSink,
     ) -> Result<Self, String> {
-        let mut gpu = crate::app::eframe_gpu(cc)?;
+        let mut gpu = crate::app::eframe_gpu(cc, shared)?;
         if gpu.info.name.is_empty() {
             gpu.info.name = adapter.to_string();
         }

@@ -5,7 +5,7 @@ pub mod readback;
 pub mod shaders;
 pub mod timer;
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, Weak};
 
 /// Why no GPU context could be made; each variant is one sentence for a person.
 #[derive(Debug, thiserror::Error)]
@@ -25,7 +25,7 @@ pub enum GpuError {
 /// Errors the device reported asynchronously (validation errors, device loss), collected so the
 /// window can show them and headless commands can fail with them instead of panicking.
 #[derive(Clone, Debug, Default)]
-pub struct ErrorLog(Arc<Mutex<Vec<String>>>);
+pub struct ErrorLog(Arc<Messages>);
 
 impl ErrorLog {
     pub fn push(&self, message: String) {
@@ -79,10 +79,20 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
     }
 }
 
-impl Gpu {
-    /// Wraps a device made elsewhere (eframe's), installing Strata's error handlers.
-    pub fn from_parts(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Self {
-        let errors = ErrorLog::default();
+/// Where one device's asynchronous errors go: into the [`ErrorLog`] of every app drawing with
+/// it, each log seeing each error. A page's instances share one device (see web/src/gpu.rs); a
+/// window or a headless run has a device of its own, and so one log.
+#[derive(Clone, Default)]
+pub struct DeviceErrors(Arc<Mutex<Vec<Weak<Messages>>>>);
+
+/// What an [`ErrorLog`] holds.
+type Messages = Mutex<Vec<String>>;
+
+impl DeviceErrors {
+    /// Installs Strata's handlers on `device`: its validation errors, and its loss unless it
+    /// was destroyed on purpose.
+    pub fn listen(device: &wgpu::Device) -> Self {
+        let errors = Self::default();
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| sink.push(format!("{e}"))));
         let sink = errors.clone();
@@ -91,7 +101,39 @@ impl Gpu {
                 sink.push(format!("the GPU device was lost ({reason:?}: {message}); reload to start again"));
             }
         });
-        Self { device, queue, info, errors }
+        errors
+    }
+
+    /// A new log that receives this device's errors from now on, until it is dropped.
+    pub fn log(&self) -> ErrorLog {
+        let log = ErrorLog::default();
+        if let Ok(mut logs) = self.0.lock() {
+            logs.push(Arc::downgrade(&log.0));
+        }
+        log
+    }
+
+    fn push(&self, message: String) {
+        let Ok(mut logs) = self.0.lock() else { return };
+        logs.retain(|log| log.strong_count() > 0);
+        for log in logs.iter().filter_map(Weak::upgrade) {
+            ErrorLog(log).push(message.clone());
+        }
+    }
+}
+
+impl Gpu {
+    /// Wraps a device made elsewhere (eframe's) that is this app's alone, installing Strata's
+    /// error handlers on it.
+    pub fn from_parts(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo) -> Self {
+        let errors = DeviceErrors::listen(&device);
+        Self::sharing(device, queue, info, &errors)
+    }
+
+    /// Wraps a device that other apps draw with too; `errors` was made by
+    /// [`DeviceErrors::listen`] on it.
+    pub fn sharing(device: wgpu::Device, queue: wgpu::Queue, info: wgpu::AdapterInfo, errors: &DeviceErrors) -> Self {
+        Self { device, queue, info, errors: errors.log() }
     }
 
     /// A device without a window. `WGPU_BACKEND`, `WGPU_ADAPTER_NAME` and

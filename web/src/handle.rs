@@ -52,8 +52,6 @@ fn follow_captured_mouse(runner: &eframe::WebRunner, canvas: &web_sys::HtmlCanva
 #[wasm_bindgen]
 pub struct Handle {
     runner: Option<eframe::WebRunner>,
-    /// The instance's GPU device, destroyed with it (see `destroy`).
-    device: Option<eframe::wgpu::Device>,
     canvas: web_sys::HtmlCanvasElement,
     report: Reporter,
     /// Whether the runner runs a world (a `StrataApp`) and not the benchmark.
@@ -104,17 +102,11 @@ struct BrushOptions {
 impl Handle {
     /// `world`: the runner runs a world (a `StrataApp`), not the benchmark, which takes no
     /// commands and no mouse.
-    pub fn new(
-        runner: eframe::WebRunner,
-        device: Option<eframe::wgpu::Device>,
-        canvas: web_sys::HtmlCanvasElement,
-        report: Reporter,
-        world: bool,
-    ) -> Result<Self, String> {
+    pub fn new(runner: eframe::WebRunner, canvas: web_sys::HtmlCanvasElement, report: Reporter, world: bool) -> Result<Self, String> {
         if world {
             follow_captured_mouse(&runner, &canvas).map_err(|_| "the mouse could not be listened to".to_string())?;
         }
-        Ok(Self { runner: Some(runner), device, canvas, report, world })
+        Ok(Self { runner: Some(runner), canvas, report, world })
     }
 
     /// Hands a command to the app for its next frame.
@@ -146,23 +138,19 @@ impl Handle {
         };
         self.canvas.remove();
         let _ = self.report.element().set_attribute("data-strata-destroyed", "true");
-        let (canvas, device) = (self.canvas.clone(), self.device.take());
+        let canvas = self.canvas.clone();
         // A listener of this instance's own events may get here in the middle of its frame,
-        // while the runner is busy: it stops once that frame has returned.
+        // while the runner is busy: it stops once that frame has returned. The page's device
+        // goes on for the other instances (see gpu.rs); the canvas lets go of it now rather
+        // than at the page's next garbage collection.
         wasm_bindgen_futures::spawn_local(async move {
             runner.destroy();
-            // Left to the garbage collector, the canvas's swap chain and the device with its
-            // buffers stay allocated until the page's next collection, and Chromium (156) can
-            // then lock up the page while another instance starts; released here, they go now.
             if let Ok(Some(context)) = canvas.get_context("webgpu") {
                 let unconfigure =
                     js_sys::Reflect::get(&context, &"unconfigure".into()).ok().and_then(|f| f.dyn_into::<js_sys::Function>().ok());
                 if let Some(unconfigure) = unconfigure {
                     let _ = unconfigure.call0(&context);
                 }
-            }
-            if let Some(device) = device {
-                device.destroy();
             }
         });
     }

@@ -6,12 +6,15 @@
 //! `web/strata.js` wraps this module for pages, with the `<strata-terrain>` element.
 #![cfg(target_arch = "wasm32")]
 
+mod gpu;
 mod handle;
 mod report;
 
+use gpu::{PageGpu, WHERE_IT_WORKS};
 use handle::Handle;
 use report::Reporter;
-use strata::app::{Hosting, StrataApp, wgpu_options};
+use std::rc::Rc;
+use strata::app::{Hosting, StrataApp};
 use strata::bench::MeshBenchApp;
 use strata::options::{HostOptions, Keep};
 use strata::save::browser::{self, BrowserStorage};
@@ -19,9 +22,6 @@ use strata::save::{HostStorage, SavedMarks, WorldStorage};
 use strata::scene::SceneOptions;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
-
-const WHERE_IT_WORKS: &str = "Use a recent Chrome or Edge (113 or later), Safari 26, or Firefox 141 \
-    on Windows; on Linux, start Chromium with --enable-unsafe-webgpu --ignore-gpu-blocklist.";
 
 #[wasm_bindgen(start)]
 fn start() {
@@ -109,31 +109,6 @@ fn option_field(object: &JsValue, key: &str) -> Result<Option<String>, String> {
     }
 }
 
-/// Whether the browser has WebGPU and will hand out an adapter; `Ok` names the adapter as the
-/// browser describes it (its vendor, architecture and description), `Err` says what is missing.
-async fn check_webgpu() -> Result<String, String> {
-    use js_sys::{Function, Promise, Reflect};
-    let navigator = web_sys::window().ok_or("no browser window is available")?.navigator();
-    let gpu = Reflect::get(&navigator, &"gpu".into()).unwrap_or(JsValue::UNDEFINED);
-    if gpu.is_undefined() || gpu.is_null() {
-        return Err(format!("Strata needs WebGPU, and this browser does not offer it. {WHERE_IT_WORKS}"));
-    }
-    let no_adapter = || {
-        format!(
-            "Strata needs WebGPU, and this browser has it but offered no GPU adapter (WebGPU may be switched off for this GPU, or hardware acceleration disabled). {WHERE_IT_WORKS}"
-        )
-    };
-    let request = Reflect::get(&gpu, &"requestAdapter".into()).ok().and_then(|f| f.dyn_into::<Function>().ok()).ok_or_else(no_adapter)?;
-    let promise = request.call0(&gpu).ok().and_then(|p| p.dyn_into::<Promise>().ok()).ok_or_else(no_adapter)?;
-    let adapter = wasm_bindgen_futures::JsFuture::from(promise).await.map_err(|_| no_adapter())?;
-    if adapter.is_null() || adapter.is_undefined() {
-        return Err(no_adapter());
-    }
-    let info = Reflect::get(&adapter, &"info".into()).unwrap_or(JsValue::UNDEFINED);
-    let field = |k: &str| Reflect::get(&info, &k.into()).ok().and_then(|v| v.as_string()).filter(|v| !v.is_empty());
-    Ok(["vendor", "architecture", "description"].iter().filter_map(|k| field(k)).collect::<Vec<_>>().join(" "))
-}
-
 /// The world the page opens, and its storage: the world a link names, or else the world saved
 /// last in this browser unless the URL asks for other generation parameters (then a new world
 /// with those).
@@ -160,34 +135,40 @@ async fn browser_storage(options: &mut SceneOptions, url_sets_world: bool, linke
 }
 
 async fn launch(element: web_sys::HtmlElement, host: HostOptions, url_sets_world: bool, report: Reporter) -> Result<Handle, JsValue> {
-    let adapter = match check_webgpu().await {
-        Ok(adapter) => adapter,
+    let gpu = match gpu::page_gpu().await {
+        Ok(gpu) => gpu,
         Err(e) => return Err(report.fail(&e)),
     };
     if host.bench {
-        return launch_bench(element, host, adapter, report).await;
+        return launch_bench(element, host, gpu, report).await;
     }
     let mut scene = host.scene();
     let storage: Box<dyn WorldStorage> = match host.keep {
         Keep::Browser => Box::new(browser_storage(&mut scene, url_sets_world, host.world.as_deref()).await),
         Keep::Host => Box::new(HostStorage::default()),
     };
-    let hosting = Hosting { panel: host.panel, render_scale: host.render_scale, sink: Some(report.sink()) };
-    run_app(element, report, true, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &scene, storage, hosting)?)))).await
+    let hosting =
+        Hosting { panel: host.panel, render_scale: host.render_scale, sink: Some(report.sink()), shared_device: Some(gpu.errors.clone()) };
+    run_app(element, &gpu, report, true, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &scene, storage, hosting)?)))).await
 }
 
 /// `bench=mesh`: the meshing benchmark on this browser's GPU instead of a world; its progress
 /// and figures go to the element as `bench` events and the `data-strata-bench` attribute.
-async fn launch_bench(element: web_sys::HtmlElement, host: HostOptions, adapter: String, report: Reporter) -> Result<Handle, JsValue> {
+async fn launch_bench(element: web_sys::HtmlElement, host: HostOptions, gpu: Rc<PageGpu>, report: Reporter) -> Result<Handle, JsValue> {
     let params = host.params();
     let sink = report.bench_sink();
     let clock = Box::new(|| web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now()));
-    run_app(element, report, false, Box::new(move |cc| Ok(Box::new(MeshBenchApp::new(cc, params, &adapter, clock, sink)?)))).await
+    let (adapter, errors) = (gpu.adapter_name.clone(), gpu.errors.clone());
+    let app: eframe::AppCreator<'static> =
+        Box::new(move |cc| Ok(Box::new(MeshBenchApp::new(cc, params, &adapter, Some(&errors), clock, sink)?)));
+    run_app(element, &gpu, report, false, app).await
 }
 
-/// Adds the canvas to `element` and starts `app` in it: a world (`world`) or the benchmark.
+/// Adds the canvas to `element` and starts `app` in it, on the page's device: a world
+/// (`world`) or the benchmark.
 async fn run_app(
     element: web_sys::HtmlElement,
+    gpu: &PageGpu,
     report: Reporter,
     world: bool,
     app: eframe::AppCreator<'static>,
@@ -197,19 +178,15 @@ async fn run_app(
         Err(e) => return Err(report.fail(&e)),
     };
     let runner = eframe::WebRunner::new();
-    let web_options = eframe::WebOptions { wgpu_options: wgpu_options(), ..Default::default() };
-    // The device eframe makes, kept so that `destroy()` can free it at once.
-    let device = std::rc::Rc::new(std::cell::RefCell::new(None));
-    let made = device.clone();
-    let app: eframe::AppCreator<'static> = Box::new(move |cc| {
-        *made.borrow_mut() = cc.wgpu_render_state.as_ref().map(|rs| rs.device.clone());
-        app(cc)
-    });
+    let wgpu_options = eframe::egui_wgpu::WgpuConfiguration {
+        wgpu_setup: eframe::egui_wgpu::WgpuSetup::Existing(gpu.setup.clone()),
+        ..Default::default()
+    };
+    let web_options = eframe::WebOptions { wgpu_options, ..Default::default() };
     if let Err(e) = runner.start(canvas.clone(), web_options, app).await {
         canvas.remove();
         let detail = e.as_string().unwrap_or_else(|| format!("{e:?}"));
         return Err(report.fail(&format!("Strata could not start on this browser's WebGPU ({detail}). {WHERE_IT_WORKS}")));
     }
-    let device = device.borrow_mut().take();
-    Handle::new(runner, device, canvas, report, world).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
+    Handle::new(runner, canvas, report, world).map_err(|e| JsValue::from(js_sys::Error::new(&e)))
 }

@@ -161,13 +161,13 @@ test('bad options and attributes give an error event and a rejected promise, and
 });
 
 test('terrains swapped on one page, each removed by its own ready listener and the next made at once, all start and the page goes on', { timeout: 400_000 }, async () => {
-  const browser = await launch(true);
+  const browser = await launch(true, { gc: true });
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
     await bothReady(page);
     const steps = echoSteps(page);
     const count = 6;
-    const started = () => steps.map((s) => Number(/^instance (\d+) is ready$/.exec(s)?.[1]));
+    const started = () => steps.map((s) => Number(/^instance (\d+) is ready/.exec(s)?.[1]));
     await page.evaluate((last) => {
       const make = (i) => {
         const element = Object.assign(document.createElement('strata-terrain'), { id: `swap-${i}`, seed: 10 + i, radius: 1, levels: 0 });
@@ -177,6 +177,9 @@ test('terrains swapped on one page, each removed by its own ready listener and t
           if (i < last) {
             element.remove();
             make(i + 1);
+            // The garbage the removed instance leaves, collected at once and over the next
+            // seconds: Chromium 156 once locked up here when each instance had its own device.
+            for (const ms of [0, 50, 200, 600, 1500]) setTimeout(() => gc(), ms);
           }
         }, { once: true });
         document.body.append(element);
@@ -189,7 +192,7 @@ test('terrains swapped on one page, each removed by its own ready listener and t
     last.catch(() => {}); // settled by the race below, or by the browser closing
     const limit = new Promise((_, fail) => setTimeout(() => fail(new Error(`the page stopped answering after instances ${started().join(', ') || 'none'} of ${count} started`)), count * 40_000).unref());
     await Promise.race([last, limit]);
-    assert.deepEqual(started(), [1, 2, 3, 4, 5, 6]);
+    assert.deepEqual(steps, [1, 2, 3, 4, 5, 6].map((i) => `instance ${i} is ready`), 'each started');
     const frames = Number((await data(page, 'right')).strataFrames);
     await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
     assert.deepEqual(errors, [], 'no console errors');

@@ -44,8 +44,9 @@ export function serve() {
 const quiet = ['--no-sandbox', '--no-first-run', '--disable-background-networking', '--disable-component-update',
   '--disable-sync', '--disable-quic', '--disable-default-apps'];
 
-export async function launch(webgpu) {
-  const args = webgpu ? [...quiet, '--enable-unsafe-webgpu', '--ignore-gpu-blocklist'] : quiet;
+/** Debian's Chromium, with WebGPU (headed) or without; `gc` gives pages `gc()`, to collect now. */
+export async function launch(webgpu, { gc = false } = {}) {
+  const args = [...quiet, ...(webgpu ? ['--enable-unsafe-webgpu', '--ignore-gpu-blocklist'] : []), ...(gc ? ['--js-flags=--expose-gc'] : [])];
   return chromium.launch({ executablePath: '/usr/bin/chromium', headless: !webgpu, args });
 }
 
