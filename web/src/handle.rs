@@ -139,8 +139,8 @@ impl Handle {
         self.canvas.remove();
         let _ = self.report.element().set_attribute("data-strata-destroyed", "true");
         let canvas = self.canvas.clone();
-        // A listener of this instance's own events may get here in the middle of its frame,
-        // while the runner is busy: it stops once that frame has returned. The page's device
+        // A call from inside the instance's frame (a script the app calls out to) would find
+        // the runner busy: it stops once that frame has returned. The page's device
         // goes on for the other instances (see gpu.rs); the canvas lets go of it now rather
         // than at the page's next garbage collection.
         wasm_bindgen_futures::spawn_local(async move {

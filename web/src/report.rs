@@ -86,12 +86,17 @@ impl Reporter {
         let _ = self.element.set_attribute(key, value);
     }
 
+    /// Sends an event once the current frame has returned (a microtask later), so that its
+    /// listeners can call the instance's handle, which is busy during the frame.
     fn emit(&self, name: &str, detail: &impl Serialize) {
         let detail = serde_wasm_bindgen::to_value(detail).unwrap_or(JsValue::NULL);
         let init = web_sys::CustomEventInit::new();
         init.set_detail(&detail);
         if let Ok(event) = web_sys::CustomEvent::new_with_event_init_dict(name, &init) {
-            let _ = self.element.dispatch_event(&event);
+            let element = self.element.clone();
+            wasm_bindgen_futures::spawn_local(async move {
+                let _ = element.dispatch_event(&event);
+            });
         }
     }
 

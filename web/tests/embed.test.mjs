@@ -160,7 +160,7 @@ test('bad options and attributes give an error event and a rejected promise, and
   }
 });
 
-test('terrains swapped on one page, each removed by its own ready listener and the next made at once, all start and the page goes on', { timeout: 400_000 }, async () => {
+test('terrains swapped on one page, each asked and removed by its own ready listener and the next made at once, all start and the page goes on', { timeout: 400_000 }, async () => {
   const browser = await launch(true, { gc: true });
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
@@ -171,9 +171,15 @@ test('terrains swapped on one page, each removed by its own ready listener and t
     await page.evaluate((last) => {
       const make = (i) => {
         const element = Object.assign(document.createElement('strata-terrain'), { id: `swap-${i}`, seed: 10 + i, radius: 1, levels: 0 });
-        // Removed in the listener itself, in the middle of the instance's frame.
+        // Asked and removed in its own listener, as soon as the instance is ready.
         element.addEventListener('ready', () => {
-          console.log(`step: instance ${i} is ready`);
+          let answer;
+          try {
+            answer = element.handle.viewQuery().includes(`seed=${10 + i}`) ? '' : ' (its view query lacks its seed)';
+          } catch (e) {
+            answer = ` (its handle threw: ${e.message})`;
+          }
+          console.log(`step: instance ${i} is ready${answer}`);
           if (i < last) {
             element.remove();
             make(i + 1);
@@ -192,7 +198,7 @@ test('terrains swapped on one page, each removed by its own ready listener and t
     last.catch(() => {}); // settled by the race below, or by the browser closing
     const limit = new Promise((_, fail) => setTimeout(() => fail(new Error(`the page stopped answering after instances ${started().join(', ') || 'none'} of ${count} started`)), count * 40_000).unref());
     await Promise.race([last, limit]);
-    assert.deepEqual(steps, [1, 2, 3, 4, 5, 6].map((i) => `instance ${i} is ready`), 'each started');
+    assert.deepEqual(steps, [1, 2, 3, 4, 5, 6].map((i) => `instance ${i} is ready`), 'each started, and its handle answered in its listener');
     const frames = Number((await data(page, 'right')).strataFrames);
     await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
     assert.deepEqual(errors, [], 'no console errors');
