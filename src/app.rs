@@ -271,6 +271,16 @@ impl StrataApp {
         })
     }
 
+    /// Frees the world's GPU memory now, for an app about to be dropped by its host (a page's
+    /// instances share one device, which goes on after this app).
+    pub fn destroy_gpu(&mut self) {
+        self.scene.world.destroy();
+        if let Some((target, _)) = self.target.take() {
+            target.color.destroy();
+            target.depth.destroy();
+        }
+    }
+
     /// Queues a host's command for the next frame.
     pub fn command(&mut self, command: Command) {
         self.inbox.push(command);

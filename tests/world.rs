@@ -1,5 +1,6 @@
 //! The ring of resident chunks as the camera flies: the same world whichever way you arrive,
-//! exactly one slab generated per chunk crossed, far teleports refilled nearest first.
+//! exactly one slab generated per chunk crossed, far teleports refilled nearest first; a world
+//! destroyed by its host hands its GPU memory back at once.
 
 mod common;
 
@@ -147,4 +148,19 @@ fn a_small_gpu_memory_world_builds_and_sculpts_the_same_terrain_in_under_half_th
     for (coord, mesh) in &a {
         assert_eq!(mesh.indices, b[coord].indices, "chunk {coord:?} meshes the same");
     }
+}
+
+#[test]
+fn a_destroyed_world_hands_back_all_the_gpu_memory_it_counts_at_once() {
+    let gpu = common::gpu();
+    let allocated = || gpu.device.generate_allocator_report().expect("lavapipe reports its allocations").total_allocated_bytes;
+    let mut world = World::new(&gpu, DensityParams::terrain(4), LAYOUT);
+    world.build_all(&gpu, centre_of(IVec3::ZERO)).unwrap();
+    let counted = world.memory().total();
+    assert!(counted > 16 << 20, "the world holds its pool, scratch and density cache ({counted} bytes)");
+    let held = allocated();
+    world.destroy();
+    gpu.wait().unwrap();
+    let freed = held.saturating_sub(allocated());
+    assert!(freed >= counted, "released {freed} of the {counted} bytes the world counts, before it is dropped");
 }

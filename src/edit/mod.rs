@@ -303,6 +303,13 @@ impl Editor {
         }
     }
 
+    /// Frees the density cache on the GPU now (see [`crate::mesh::pool::MeshPool::destroy`]);
+    /// the edits themselves are kept on the CPU, in the store.
+    pub fn destroy(&self) {
+        self.cache.destroy();
+        self.reference.destroy();
+    }
+
     /// Starts a stroke: one undo step until [`end_stroke`](Self::end_stroke).
     pub fn begin_stroke(&mut self) {
         self.end_stroke();

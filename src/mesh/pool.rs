@@ -174,6 +174,12 @@ impl MeshPool {
         [&self.vertices, &self.indices, &self.draws].iter().map(|p| p.buffer.size()).sum()
     }
 
+    /// Frees the pool's buffers on the GPU now, for an app that is going away (a browser would
+    /// otherwise wait for its garbage collector); the pool must not be drawn from after.
+    pub fn destroy(&self) {
+        [&self.vertices, &self.indices, &self.draws].iter().for_each(|p| p.buffer.destroy());
+    }
+
     /// Reads one chunk's mesh back (tests, exports).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn read_mesh(&self, gpu: &crate::gpu::Gpu, a: &MeshAllocation) -> Result<super::Mesh, crate::gpu::GpuError> {

@@ -190,7 +190,16 @@ impl ChunkBuilder {
 
     /// GPU memory held by the batch buffers.
     pub fn scratch_bytes(&self) -> u64 {
-        [&self.jobs, &self.density, &self.columns, &self.totals, &self.totals_staging].iter().map(|b| b.size()).sum()
+        self.scratch_buffers().iter().map(|b| b.size()).sum()
+    }
+
+    /// Frees the scratch buffers on the GPU now (see [`crate::mesh::pool::MeshPool::destroy`]).
+    pub fn destroy(&self) {
+        self.scratch_buffers().iter().for_each(|b| b.destroy());
+    }
+
+    fn scratch_buffers(&self) -> [&wgpu::Buffer; 5] {
+        [&self.jobs, &self.density, &self.columns, &self.totals, &self.totals_staging]
     }
 
     pub fn capacity(&self) -> usize {

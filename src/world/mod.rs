@@ -693,6 +693,15 @@ impl World {
         self.meshes().map(|c| u64::from(c.triangles())).sum()
     }
 
+    /// Frees everything [`memory`](Self::memory) counts on the GPU now, for a world that is
+    /// going away: a browser frees a buffer only at its next garbage collection otherwise,
+    /// which GPU memory does not hurry. The world must not be stepped or drawn after.
+    pub fn destroy(&self) {
+        self.pool.destroy();
+        self.builder.destroy();
+        self.edits.destroy();
+    }
+
     /// GPU memory by kind, in bytes.
     pub fn memory(&self) -> WorldMemory {
         let (vertices, indices, draws) = self.pool.bytes_used();

@@ -140,10 +140,13 @@ impl Handle {
         let _ = self.report.element().set_attribute("data-strata-destroyed", "true");
         let canvas = self.canvas.clone();
         // A call from inside the instance's frame (a script the app calls out to) would find
-        // the runner busy: it stops once that frame has returned. The page's device
-        // goes on for the other instances (see gpu.rs); the canvas lets go of it now rather
-        // than at the page's next garbage collection.
+        // the runner busy: it stops once that frame has returned. The page's device goes on
+        // for the other instances (see gpu.rs); the world's buffers and the canvas let go of
+        // it now rather than at the page's next garbage collection.
         wasm_bindgen_futures::spawn_local(async move {
+            if let Some(mut app) = runner.app_mut::<StrataApp>() {
+                app.destroy_gpu();
+            }
             runner.destroy();
             if let Ok(Some(context)) = canvas.get_context("webgpu") {
                 let unconfigure =
