@@ -39,20 +39,17 @@ thread_local! {
 pub async fn page_gpu() -> Result<Rc<PageGpu>, String> {
     let starting = PAGE_GPU.with(|slot| {
         let mut slot = slot.borrow_mut();
-        let stale = match slot.as_ref().and_then(|s| s.peek()) {
-            Some(Ok(gpu)) => gpu.lost.load(Ordering::Relaxed),
-            Some(Err(_)) => true,
-            None => slot.is_none(),
+        let usable = |s: &Starting| match s.peek() {
+            Some(Ok(gpu)) => !gpu.lost.load(Ordering::Relaxed),
+            Some(Err(_)) => false,
+            None => true,
         };
-        if stale {
-            *slot = Some(start().boxed_local().shared());
+        match slot.as_ref().filter(|s| usable(s)) {
+            Some(starting) => starting.clone(),
+            None => slot.insert(start().boxed_local().shared()).clone(),
         }
-        slot.clone()
     });
-    match starting {
-        Some(starting) => starting.await,
-        None => Err("the page's GPU could not be asked for".into()),
-    }
+    starting.await
 }
 
 async fn start() -> Result<Rc<PageGpu>, String> {

@@ -540,7 +540,7 @@ test('on a touch screen one finger looks around and two fingers move the camera'
   }
 });
 
-test('a lost GPU device is said once, with a Reload button', { timeout: 300_000 }, async () => {
+test('a lost GPU device is said once, with a Reload button, and an instance started after it gets a new one', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
     const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
@@ -552,6 +552,7 @@ test('a lost GPU device is said once, with a Reload button', { timeout: 300_000 
       const request = GPUAdapter.prototype.requestDevice;
       GPUAdapter.prototype.requestDevice = async function requestDevice(...args) {
         const device = await request.apply(this, args);
+        window.devicesMade = (window.devicesMade ?? 0) + 1;
         const lost = new Promise((resolve) => { window.loseDevice = () => resolve({ reason: 'unknown', message: 'the GPU process was reset' }); });
         Object.defineProperty(device, 'lost', { value: lost });
         return device;
@@ -569,6 +570,21 @@ test('a lost GPU device is said once, with a Reload button', { timeout: 300_000 
     const logged = errors.filter((e) => e.includes('device was lost'));
     assert.equal(logged.length, 1, `logged once, not every frame: ${logged.length}`);
     assert.equal(await page.locator('#strata .strata-message button').count(), 1, 'one Reload button');
+    // An instance started after the loss gets a new device, not the lost one.
+    const later = await page.evaluate(async () => {
+      const { mount } = await import('./strata.js');
+      const div = document.createElement('div');
+      Object.assign(div.style, { position: 'fixed', left: '0', top: '0', width: '240px', height: '160px' });
+      document.body.append(div);
+      const ready = new Promise((ok, fail) => {
+        div.addEventListener('ready', () => ok('ready'), { once: true });
+        div.addEventListener('error', (e) => fail(new Error(e.detail.message)), { once: true });
+        setTimeout(() => fail(new Error('not ready after 120 s')), 120_000);
+      });
+      await mount(div, { radius: 1, levels: 0 });
+      return [await ready.catch((e) => e.message), window.devicesMade];
+    });
+    assert.deepEqual(later, ['ready', 2], 'ready, on a second device');
   } finally {
     await browser.close();
   }
