@@ -192,7 +192,6 @@ fn mode_color(mode: BrushMode, paint: Material) -> Vec3 {
     }
 }
 
-/// The eframe wgpu configuration: the same device limits as headless runs (WebGPU defaults).
 /// The GPU eframe started with (its renderer's device, queue and adapter), the dark theme set.
 /// `shared`: the errors of that device when other apps draw with it too.
 pub fn eframe_gpu(cc: &eframe::CreationContext<'_>, shared: Option<&DeviceErrors>) -> Result<Gpu, String> {
@@ -205,6 +204,8 @@ pub fn eframe_gpu(cc: &eframe::CreationContext<'_>, shared: Option<&DeviceErrors
     })
 }
 
+/// The eframe wgpu configuration of the native window: the same device limits as headless runs
+/// (WebGPU defaults). A page's instances share the page's device instead (web/src/gpu.rs).
 pub fn wgpu_options() -> egui_wgpu::WgpuConfiguration {
     let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
     setup.device_descriptor = std::sync::Arc::new(crate::gpu::device_descriptor);

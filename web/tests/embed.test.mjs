@@ -112,6 +112,16 @@ test('bad options and attributes give an error event and a rejected promise, and
       await started(quick);
       restarted.quick = [quick.querySelectorAll('canvas').length, quick.handle?.viewQuery().includes('seed=3')];
       quick.remove();
+      // A change once the mount has begun: the instance on its way is dropped as it arrives,
+      // and one with the change starts.
+      const late = Object.assign(document.createElement('strata-terrain'), { levels: 0, radius: 1, seed: 3 });
+      document.body.append(late);
+      await new Promise((ok) => setTimeout(ok, 0));
+      late.seed = 4;
+      step('the element changed while it starts starts again');
+      await started(late);
+      restarted.late = [late.querySelectorAll('canvas').length, late.handle?.viewQuery().includes('seed=4')];
+      late.remove();
       step('mounting twice, strokes and brush');
       // One element shows one instance.
       restarted.twice = await mount(document.getElementById('right'), {}).then(() => 'mounted', (e) => e.message);
@@ -138,6 +148,7 @@ test('bad options and attributes give an error event and a rejected promise, and
     assert.equal(outcome.restarted.canvases, 1, 'one instance after the fix');
     assert.equal(outcome.restarted.chunks, String(3 * 3 * 7), 'the radius-1 ring');
     assert.deepEqual(outcome.restarted.quick, [1, true], 'a change as it is inserted starts one instance, with the change');
+    assert.deepEqual(outcome.restarted.late, [1, true], 'a change while it starts starts one instance again, with the change');
     assert.ok(outcome.restarted.twice.includes('already shows Strata'), outcome.restarted.twice);
     // The camera moves through the handle, what is left out stays, and a bad value throws.
     const look = (await data(page, 'right')).strataLook;
