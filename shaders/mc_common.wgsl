@@ -32,12 +32,10 @@ struct Column {
     unused: u32,
 }
 
-// Density at local grid point p of a chunk; the apron makes -1..=CHUNK_POINTS valid.
+// Density at local grid point p of a chunk; the apron makes -1..=CHUNK_POINTS valid. Folded
+// on seam faces; without seams seam_point is p itself, and cheaper than a branch to skip it.
 fn sample_at(chunk: u32, p: vec3<i32>) -> f32 {
-    var s = vec3<u32>(p + vec3<i32>(1));
-    if seams != 0u {
-        s = vec3<u32>(seam_point(seams, p) + vec3<i32>(1));
-    }
+    let s = vec3<u32>(seam_point(seams, p) + vec3<i32>(1));
     return density[chunk * SAMPLES_PER_CHUNK + s.x + CHUNK_SAMPLES * (s.y + CHUNK_SAMPLES * s.z)];
 }
 

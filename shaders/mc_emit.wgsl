@@ -140,14 +140,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
         let y = select(32u, firstTrailingBit(work.x), work.x != 0u);
         work = select(vec2<u32>(0u, 0u), vec2<u32>(work.x & (work.x - 1u), work.y), work.x != 0u);
         let p = vec3<i32>(xz.x, i32(y), xz.y);
-        let edges = vec3<u32>(bit_at(a.x_edges, y), bit_at(a.y_edges, y), bit_at(a.z_edges, y));
-        if any(edges != vec3<u32>(0u)) {
+        // The point's crossed edges, bit k for axis k: a loop over the set ones, not over all
+        // three axes, so that a software GPU (which runs both sides of a branch) skips the rest.
+        var edges = bit_at(a.x_edges, y) | (bit_at(a.y_edges, y) << 1u) | (bit_at(a.z_edges, y) << 2u);
+        if edges != 0u {
             let start = edge_origin(chunk, p);
-            for (var axis = 0u; axis < 3u; axis++) {
-                if edges[axis] == 1u {
-                    vertices[v] = edge_vertex(chunk, p, start, axis, spacing);
-                    v++;
-                }
+            while edges != 0u {
+                vertices[v] = edge_vertex(chunk, p, start, firstTrailingBit(edges), spacing);
+                v++;
+                edges &= edges - 1u;
             }
         }
         if y < 32u && ((a.cells >> y) & 1u) == 1u {

@@ -4,7 +4,7 @@
 //! `CHUNK_SAMPLES`³ density samples add a one-sample apron on every side so normals (central
 //! differences) at the chunk's faces see the same neighbours as the chunk next door.
 
-use glam::{DVec3, IVec3};
+use glam::{BVec3, DVec3, IVec3};
 
 /// Cells along one edge of a chunk.
 pub const CHUNK_CELLS: u32 = 32;
@@ -129,32 +129,29 @@ pub const ALL_SEAMS: u32 = 63;
 
 /// The grid point whose sample and position stand in for local point `p` of a chunk whose
 /// faces in `seams` border a chunk one level coarser: on such a face the points off the coarser
-/// lattice fold onto it (`seam_point` in `shaders/chunk_job.wgsl` is the GPU's).
+/// lattice fold onto it, each coordinate of another axis within the chunk rounded down to even
+/// (`seam_point` in `shaders/chunk_job.wgsl` is the GPU's).
 pub fn seam_point(seams: u32, p: IVec3) -> IVec3 {
-    let last = CHUNK_CELLS as i32;
-    let mut q = p;
-    for axis in 0..3 {
-        if on_seam_face(seams & (face_bit(axis, false) | face_bit(axis, true)), p) {
-            for other in (0..3).filter(|&o| o != axis && (0..=last).contains(&p[o])) {
-                q[other] = p[other] & !1;
-            }
-        }
-    }
-    q
+    let f = seam_faces(seams, p);
+    let inside = p.cmpge(IVec3::ZERO) & p.cmple(IVec3::splat(CHUNK_CELLS as i32));
+    let fold = BVec3::new(f.y || f.z, f.x || f.z, f.x || f.y) & inside;
+    IVec3::select(fold, p & IVec3::splat(!1), p)
 }
 
 /// Whether local point `p` is one of the coarser neighbour's samples on a seam face: its value
 /// must then be the coarser level's.
 pub fn on_seam_lattice(seams: u32, p: IVec3) -> bool {
     let inside = p.cmpge(IVec3::ZERO).all() && p.cmple(IVec3::splat(CHUNK_CELLS as i32)).all();
-    inside && on_seam_face(seams, p) && seam_point(seams, p) == p
+    inside && seam_faces(seams, p).any() && seam_point(seams, p) == p
 }
 
-/// Whether local point `p` lies on one of the faces in the seam mask (`on_seam_face` in
-/// `shaders/chunk_job.wgsl`).
-fn on_seam_face(seams: u32, p: IVec3) -> bool {
-    let last = CHUNK_CELLS as i32;
-    (0..3).any(|a| (p[a] == 0 && seams & face_bit(a, false) != 0) || (p[a] == last && seams & face_bit(a, true) != 0))
+/// Per axis, whether local point `p` lies on that axis's face in the seam mask, low or high
+/// (`seam_faces` in `shaders/chunk_job.wgsl`).
+fn seam_faces(seams: u32, p: IVec3) -> BVec3 {
+    let on = |axis: usize| {
+        (p[axis] == 0 && seams & face_bit(axis, false) != 0) || (p[axis] == CHUNK_CELLS as i32 && seams & face_bit(axis, true) != 0)
+    };
+    BVec3::new(on(0), on(1), on(2))
 }
 
 /// Index of a density sample in a chunk's sample array; `(0,0,0)` is the apron corner at local
@@ -205,5 +202,33 @@ mod tests {
             assert_eq!(sample_index(p.x, p.y, p.z), i as usize);
         }
         assert_eq!(sample_index(CHUNK_SAMPLES - 1, CHUNK_SAMPLES - 1, CHUNK_SAMPLES - 1) + 1, SAMPLES_PER_CHUNK as usize);
+    }
+
+    #[test]
+    fn a_seam_point_folds_onto_the_coarser_lattice_only_across_its_seam_faces() {
+        let last = CHUNK_CELLS as i32;
+        let side = -1..=CHUNK_POINTS as i32;
+        for seams in 0..=ALL_SEAMS {
+            for z in side.clone() {
+                for y in side.clone() {
+                    for x in side.clone() {
+                        let p = IVec3::new(x, y, z);
+                        // The rule, axis by axis: on a seam face of one axis, the coordinates of
+                        // the other two that lie within the chunk round down to even.
+                        let on =
+                            |a: usize| (p[a] == 0 && seams & face_bit(a, false) != 0) || (p[a] == last && seams & face_bit(a, true) != 0);
+                        let mut want = p;
+                        for a in (0..3).filter(|&a| on(a)) {
+                            for o in (0..3).filter(|&o| o != a && (0..=last).contains(&p[o])) {
+                                want[o] = p[o] & !1;
+                            }
+                        }
+                        assert_eq!(seam_point(seams, p), want, "seams {seams:#08b} at {p}");
+                        let inside = (0..3).all(|a| (0..=last).contains(&p[a]));
+                        assert_eq!(on_seam_lattice(seams, p), inside && (0..3).any(on) && want == p, "seams {seams:#08b} at {p}");
+                    }
+                }
+            }
+        }
     }
 }
