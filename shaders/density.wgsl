@@ -62,7 +62,8 @@ fn terrain(ip: vec3<i32>, height: f32, caves: bool) -> f32 {
     return d;
 }
 
-fn density_at(ip: vec3<i32>, height: f32, caves: bool) -> f32 {
+// The preset shapes' density at ip.
+fn shape_density(ip: vec3<i32>) -> f32 {
     let p = vec3<f32>(ip);
     let c = params.center;
     switch params.kind {
@@ -79,11 +80,8 @@ fn density_at(ip: vec3<i32>, height: f32, caves: bool) -> f32 {
             let g = sin(q.x) * cos(q.y) + sin(q.y) * cos(q.z) + sin(q.z) * cos(q.x);
             return (params.shape.y - abs(g)) / s;
         }
-        case DENSITY_PLANE: {
+        case DENSITY_PLANE, default: {
             return params.shape.x - p.y;
-        }
-        default: {
-            return terrain(ip, height, caves);
         }
     }
 }
@@ -102,17 +100,23 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let seams = job_seams(jobs[chunk]);
     let spacing = 1 << level;
     let base = (jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + vec3<i32>(vec3<u32>(x, 0u, z))) * spacing;
-    var height = 0.0;
-    if params.kind == DENSITY_TERRAIN {
-        height = column_height(base.xz);
-    }
     let first = u32(jobs[chunk].coord.w) * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
-    for (var y = 0u; y < CHUNK_SAMPLES; y++) {
-        let p = base + vec3<i32>(0, i32(y) * spacing, 0);
-        // A sample the coarser neighbour shares takes that level's density.
-        let coarser = on_seam_lattice(seams, vec3<i32>(vec3<u32>(x, y, z)) - vec3<i32>(1));
-        let caves = level + u32(coarser) < CAVE_LEVELS;
-        // Generated samples carry no painted material.
-        density[first + CHUNK_SAMPLES * y] = with_material(density_at(p, height, caves), MATERIAL_AUTO);
+    // One loop per kind, not a choice per sample: a software GPU runs every side of a branch,
+    // so a choice inside the loop would cost the terrain every preset's arithmetic too.
+    if params.kind == DENSITY_TERRAIN {
+        let height = column_height(base.xz);
+        for (var y = 0u; y < CHUNK_SAMPLES; y++) {
+            let p = base + vec3<i32>(0, i32(y) * spacing, 0);
+            // A sample the coarser neighbour shares takes that level's density.
+            let coarser = on_seam_lattice(seams, vec3<i32>(vec3<u32>(x, y, z)) - vec3<i32>(1));
+            let caves = level + u32(coarser) < CAVE_LEVELS;
+            // Generated samples carry no painted material.
+            density[first + CHUNK_SAMPLES * y] = with_material(terrain(p, height, caves), MATERIAL_AUTO);
+        }
+    } else {
+        for (var y = 0u; y < CHUNK_SAMPLES; y++) {
+            let p = base + vec3<i32>(0, i32(y) * spacing, 0);
+            density[first + CHUNK_SAMPLES * y] = with_material(shape_density(p), MATERIAL_AUTO);
+        }
     }
 }

@@ -138,11 +138,18 @@ fn fbm3(p: vec3<i32>, frequency: f32, octaves: u32, lacunarity: f32, gain: f32, 
     var sum = 0.0;
     var amp = 1.0;
     var freq = 1.0;
-    for (var o = 0u; o < octaves; o++) {
+    // Tested after each octave (there is at least one, DensityParams::check): a test before it
+    // would cost a software GPU, which runs masked lanes through the body, a fifth octave.
+    var o = 0u;
+    loop {
         let f = frequency * freq;
         sum += amp * perlin3(lattice3(scaled(p.x, f), scaled(p.y, f), scaled(p.z, f), octave_offset(o)), seed + o);
         freq *= lacunarity;
         amp *= gain;
+        continuing {
+            o++;
+            break if o >= octaves;
+        }
     }
     return sum;
 }
