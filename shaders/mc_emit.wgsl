@@ -119,8 +119,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     }
     let base = chunk * COLUMNS_PER_CHUNK;
     let a = columns[base + c];
-    var work = a.x_edges | a.y_edges | a.z_edges | vec2<u32>(a.cells, 0u);
-    if all(work == vec2<u32>(0u)) {
+    let points = a.x_edges | a.y_edges | a.z_edges;
+    if all(points == vec2<u32>(0u)) && a.cells == 0u {
         return;
     }
     // The other columns a cell's corners lie in (only read where the column has cells).
@@ -134,32 +134,35 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     }
     let xz = column_xz(c);
     let spacing = f32(1u << job_level(job));
+    // Vertices, then indices, each its own loop over its own bits: a software GPU runs every
+    // branch, so one loop over both would build an edge origin for each cell and a triangle for
+    // each point too.
     var v = job.vertex_base + a.first_vertex;
-    var index = job.index_base + a.first_index;
+    var work = points;
     while any(work != vec2<u32>(0u)) {
         let y = select(32u, firstTrailingBit(work.x), work.x != 0u);
         work = select(vec2<u32>(0u, 0u), vec2<u32>(work.x & (work.x - 1u), work.y), work.x != 0u);
         let p = vec3<i32>(xz.x, i32(y), xz.y);
+        let start = edge_origin(chunk, p);
         // The point's crossed edges, bit k for axis k: a loop over the set ones, not over all
-        // three axes, so that a software GPU (which runs both sides of a branch) skips the rest.
+        // three axes.
         var edges = bit_at(a.x_edges, y) | (bit_at(a.y_edges, y) << 1u) | (bit_at(a.z_edges, y) << 2u);
-        if edges != 0u {
-            let start = edge_origin(chunk, p);
-            while edges != 0u {
-                vertices[v] = edge_vertex(chunk, p, start, firstTrailingBit(edges), spacing);
-                v++;
-                edges &= edges - 1u;
-            }
+        while edges != 0u {
+            vertices[v] = edge_vertex(chunk, p, start, firstTrailingBit(edges), spacing);
+            v++;
+            edges &= edges - 1u;
         }
-        if y < 32u && ((a.cells >> y) & 1u) == 1u {
-            let case_index = cell_case(a.solid, b.solid, cc.solid, d.solid, y);
-            let count = 3u * case_triangles(case_index);
-            for (var k = 0u; k < count; k++) {
-                let e = edge_start(case_edge(case_index, k));
-                let owner = corner_column(e.x == 1, e.z == 1, a, b, cc, d);
-                indices[index] = vertex_index(owner, y + u32(e.y), u32(e.w));
-                index++;
-            }
+    }
+    var index = job.index_base + a.first_index;
+    for (var cells = a.cells; cells != 0u; cells &= cells - 1u) {
+        let y = firstTrailingBit(cells);
+        let case_index = cell_case(a.solid, b.solid, cc.solid, d.solid, y);
+        let count = 3u * case_triangles(case_index);
+        for (var k = 0u; k < count; k++) {
+            let e = edge_start(case_edge(case_index, k));
+            let owner = corner_column(e.x == 1, e.z == 1, a, b, cc, d);
+            indices[index] = vertex_index(owner, y + u32(e.y), u32(e.w));
+            index++;
         }
     }
 }
