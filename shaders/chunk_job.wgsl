@@ -24,27 +24,28 @@ fn job_placed(job: ChunkJob) -> bool {
 // Per axis, whether local point p lies on that axis's face in the seam mask (low or high).
 // Straight-line vector code, like the rest of the seam helpers: they run for every sample read,
 // and a software GPU executes both sides of every branch.
-fn seam_faces(seams: u32, p: vec3<i32>) -> vec3<bool> {
+fn seam_faces(seams: u32, p: vec3<i32>) -> vec3<u32> {
     let bits = vec3<u32>(seams, seams >> 2u, seams >> 4u);
-    let low = (p == vec3<i32>(0)) & ((bits & vec3<u32>(1u)) != vec3<u32>(0u));
-    let high = (p == vec3<i32>(i32(CHUNK_CELLS))) & ((bits & vec3<u32>(2u)) != vec3<u32>(0u));
+    let low = select(vec3<u32>(0u), bits & vec3<u32>(1u), p == vec3<i32>(0));
+    let high = select(vec3<u32>(0u), (bits >> vec3<u32>(1u)) & vec3<u32>(1u), p == vec3<i32>(i32(CHUNK_CELLS)));
     return low | high;
 }
 
 // The grid point whose sample and position stand in for local point p of a chunk whose faces in
 // `seams` border a chunk one level coarser: on such a face the points off the coarser lattice
 // fold onto it, each coordinate of another axis within the chunk rounded down to even (the CPU
-// twin is seam_point in src/world/chunk.rs).
+// twin is seam_point in src/world/chunk.rs). The masks are u32 vectors, not bool ones: with
+// `&` and `|` on vec3<bool>, Chromium 156 lost the device on SwiftShader at pipeline creation.
 fn seam_point(seams: u32, p: vec3<i32>) -> vec3<i32> {
     let f = seam_faces(seams, p);
-    let inside = (p >= vec3<i32>(0)) & (p <= vec3<i32>(i32(CHUNK_CELLS)));
-    let fold = vec3<bool>(f.y || f.z, f.x || f.z, f.x || f.y) & inside;
-    return select(p, p & vec3<i32>(~1), fold);
+    let inside = select(vec3<u32>(0u), vec3<u32>(1u), p >= vec3<i32>(0)) & select(vec3<u32>(0u), vec3<u32>(1u), p <= vec3<i32>(i32(CHUNK_CELLS)));
+    let fold = vec3<u32>(f.y | f.z, f.x | f.z, f.x | f.y) & inside;
+    return select(p, p & vec3<i32>(~1), fold != vec3<u32>(0u));
 }
 
 // Whether local point p is one of the coarser neighbour's samples on a seam face: its value must
 // then be the coarser level's (on_seam_lattice in src/world/chunk.rs).
 fn on_seam_lattice(seams: u32, p: vec3<i32>) -> bool {
     let inside = all(p >= vec3<i32>(0)) && all(p <= vec3<i32>(i32(CHUNK_CELLS)));
-    return inside && any(seam_faces(seams, p)) && all(seam_point(seams, p) == p);
+    return inside && any(seam_faces(seams, p) != vec3<u32>(0u)) && all(seam_point(seams, p) == p);
 }

@@ -21,7 +21,10 @@ test('?bench=mesh measures cells per second on this browser\'s GPU and says so o
       document.addEventListener('bench', (e) => window.benchEvents.push(e.detail), true);
     });
     await page.goto(`${base}?bench=mesh`);
-    await page.waitForFunction(() => (document.getElementById('strata').dataset.strataBench ?? '').startsWith('{'), null, { timeout: 360_000, polling: 500 });
+    // Done, or stopped: a benchmark that fails says why at once instead of timing out.
+    await page.waitForFunction(() => /^(\{|failed)/.test(document.getElementById('strata').dataset.strataBench ?? ''), null, { timeout: 360_000, polling: 500 });
+    const stopped = await page.evaluate(() => document.getElementById('strata').dataset.strataError);
+    assert.equal(stopped, undefined, 'the benchmark ran to the end');
     const figures = JSON.parse(await page.getAttribute('#strata', 'data-strata-bench'));
     console.log(`page benchmark: ${JSON.stringify({ date: new Date().toISOString(), ...figures })}`);
     await writeFile(join(artifacts, 'bench.json'), JSON.stringify({ date: new Date().toISOString(), ...figures }, null, 2));
