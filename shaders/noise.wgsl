@@ -139,7 +139,7 @@ fn fbm3(p: vec3<i32>, frequency: f32, octaves: u32, lacunarity: f32, gain: f32, 
     var amp = 1.0;
     var freq = 1.0;
     // Tested after each octave (there is at least one, DensityParams::check): a test before it
-    // would cost a software GPU, which runs masked lanes through the body, a fifth octave.
+    // would cost a software GPU, which runs masked lanes through the body, one octave more.
     var o = 0u;
     loop {
         let f = frequency * freq;
