@@ -36,14 +36,75 @@ fn column_height(xz: vec2<i32>) -> f32 {
     return params.surface_level + params.height_amplitude * (h + params.mountains * lift * lift);
 }
 
-// caves: whether tunnels are carved here (only the levels below CAVE_LEVELS carve them).
-fn terrain(ip: vec3<i32>, height: f32, caves: bool) -> f32 {
+// The 3D noises of one column of samples, each sample's detail sum and cave noises, filled by
+// add_column_noise before the samples are put together.
+const DETAIL_NOISE: u32 = 0u;
+const CAVE_NOISE: u32 = CHUNK_SAMPLES;
+var<private> sampled_noise: array<f32, 3 * CHUNK_SAMPLES>;
+
+// Adds amp times one noise (frequency f, offset, seed) at every sample of the column from base,
+// y spacing apart, to sampled_noise from `first`. The samples run up in groups that share a
+// lattice cell (and an anchor of y · f), and each group's two layers (and anchor product) are
+// taken once for all of them: the same numbers as perlin3 in noise.rs at each sample, for a
+// fraction of the work. A group ends at the same sample in every column of a chunk, so a
+// software GPU's lanes leave its loop together.
+fn add_column_noise(first: u32, base: vec3<i32>, spacing: i32, f: f32, offset: vec3<f32>, seed: u32, amp: f32) {
+    let line = noise_column(base.x, base.z, f, offset.xz, seed);
+    var y = 0u;
+    var height = base.y;
+    loop {
+        let anchor = anchored(height, f);
+        var at = shifted(scaled_from(anchor, height, f), offset.y);
+        let cell = at.cell;
+        let lo = column_layer(line, cell);
+        let hi = column_layer(line, cell + 1);
+        loop {
+            sampled_noise[first + y] += amp * column_between(lo, hi, at.frac);
+            y++;
+            height = base.y + i32(y) * spacing;
+            at = shifted(scaled_from(anchor, height, f), offset.y);
+            continuing {
+                break if y >= CHUNK_SAMPLES || at.cell != cell || anchor_of(height) != anchor.anchor;
+            }
+        }
+        continuing {
+            break if y >= CHUNK_SAMPLES;
+        }
+    }
+}
+
+// Fills sampled_noise for the column from base: the detail's fractal sum (fbm3 in noise.rs,
+// octave by octave) and, where caves are carved, the two cave noises.
+fn fill_column_noise(base: vec3<i32>, spacing: i32, carves: bool) {
+    var amp = 1.0;
+    var freq = 1.0;
+    // Tested after each octave (there is at least one, DensityParams::check): a test before it
+    // would cost a software GPU, which runs masked lanes through the body, one octave more.
+    var o = 0u;
+    loop {
+        add_column_noise(DETAIL_NOISE, base, spacing, params.frequency * freq, octave_offset(o), params.seed + o, amp);
+        freq *= params.lacunarity;
+        amp *= params.gain;
+        continuing {
+            o++;
+            break if o >= params.octaves;
+        }
+    }
+    let caves = select(0u, 2u, carves);
+    for (var c = 0u; c < caves; c++) {
+        let seed = params.seed ^ select(CAVE_SEED_A, CAVE_SEED_B, c == 1u);
+        add_column_noise(CAVE_NOISE + c * CHUNK_SAMPLES, base, spacing, params.cave_frequency, vec3<f32>(0.0), seed, 1.0);
+    }
+}
+
+// The terrain at ip, sample y of its column; caves: whether tunnels are carved here (only the
+// levels below CAVE_LEVELS carve them).
+fn terrain(ip: vec3<i32>, y: u32, height: f32, caves: bool) -> f32 {
     let p = vec3<f32>(ip);
     var d = height - p.y;
-    // Far above or below the surface the detail cannot change the sign: skip it.
+    // Far above or below the surface the detail cannot change the sign: it is left out.
     if abs(d) <= params.detail_reach {
-        d += params.detail_amplitude * fbm3(ip, params.frequency, params.octaves, params.lacunarity, params.gain,
-            params.seed);
+        d += params.detail_amplitude * sampled_noise[DETAIL_NOISE + y];
     }
     if caves && params.cave_amount > 0.0 {
         // Caves fade out towards the heightmap surface, so they only rarely break through.
@@ -51,10 +112,8 @@ fn terrain(ip: vec3<i32>, height: f32, caves: bool) -> f32 {
         let deepest = -0.07 * params.cave_amount / params.cave_frequency;
         // The tunnel term is never below `deepest`: where `d` is lower it cannot win the min.
         if d > deepest + roof {
-            let f = params.cave_frequency;
-            let q = lattice3(scaled(ip.x, f), scaled(ip.y, f), scaled(ip.z, f), vec3<f32>(0.0));
-            let a = perlin3(q, params.seed ^ CAVE_SEED_A);
-            let b = perlin3(q, params.seed ^ CAVE_SEED_B);
+            let a = sampled_noise[CAVE_NOISE + y];
+            let b = sampled_noise[CAVE_NOISE + CHUNK_SAMPLES + y];
             let tunnel = (sqrt(a * a + b * b) - 0.07 * params.cave_amount) / params.cave_frequency;
             d = min(d, tunnel + roof);
         }
@@ -105,13 +164,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     // so a choice inside the loop would cost the terrain every preset's arithmetic too.
     if params.kind == DENSITY_TERRAIN {
         let height = column_height(base.xz);
+        // Where no sample carves caves, their noise is not taken.
+        let carves = level < CAVE_LEVELS && params.cave_amount > 0.0;
+        fill_column_noise(base, spacing, carves);
         for (var y = 0u; y < CHUNK_SAMPLES; y++) {
             let p = base + vec3<i32>(0, i32(y) * spacing, 0);
             // A sample the coarser neighbour shares takes that level's density.
             let coarser = on_seam_lattice(seams, vec3<i32>(vec3<u32>(x, y, z)) - vec3<i32>(1));
             let caves = level + u32(coarser) < CAVE_LEVELS;
             // Generated samples carry no painted material.
-            density[first + CHUNK_SAMPLES * y] = with_material(terrain(p, height, caves), MATERIAL_AUTO);
+            density[first + CHUNK_SAMPLES * y] = with_material(terrain(p, y, height, caves), MATERIAL_AUTO);
         }
     } else {
         for (var y = 0u; y < CHUNK_SAMPLES; y++) {

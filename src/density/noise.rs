@@ -111,34 +111,60 @@ pub type Lattice2 = Lattice<Vec2, IVec2>;
 /// an exact integer.
 pub const ANCHOR_BITS: u32 = 10;
 
+/// An anchor, a multiple of 2^ANCHOR_BITS, and its product with a frequency as a lattice cell
+/// and a fraction: the part of `x · f` that is far from the origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Anchored {
+    pub anchor: i32,
+    cell: i32,
+    frac: f32,
+}
+
+impl Anchored {
+    /// The anchor nearest `x` (the twin of `anchor_of` in noise.wgsl).
+    pub fn anchor_of(x: i32) -> i32 {
+        (x + (1 << (ANCHOR_BITS - 1))) & !((1 << ANCHOR_BITS) - 1)
+    }
+
+    /// `x`'s anchor times `f`, summed from three products that are each exact in f32 (f · 1024
+    /// cut into 8-bit pieces, times an integer of at most 15 bits).
+    pub fn of(x: i32, f: f32) -> Self {
+        let anchor = Self::anchor_of(x);
+        if anchor == 0 {
+            // The sum below, without its zero products (the GPU takes it anyway: no branch).
+            return Self { anchor, cell: 0, frac: 0.0 };
+        }
+        let n = (anchor >> ANCHOR_BITS) as f32;
+        let g = f * (1 << ANCHOR_BITS) as f32;
+        let g1 = f32::from_bits(g.to_bits() & 0xffff_0000);
+        let rest = g - g1;
+        let g2 = f32::from_bits(rest.to_bits() & 0xffff_0000);
+        let g3 = rest - g2;
+        let (mut cell, mut frac) = (0i32, 0.0f32);
+        for t in [n * g1, n * g2, n * g3] {
+            let c = t.floor();
+            cell = cell.wrapping_add(c as i32);
+            frac += t - c;
+        }
+        Self { anchor, cell, frac }
+    }
+
+    /// `x · f` for an `x` with this anchor: its product plus `(x - anchor) · f`, as exact as at
+    /// the origin. The cell wraps like the hash does.
+    pub fn scaled(&self, x: i32, f: f32) -> (i32, f32) {
+        let t = (x - self.anchor) as f32 * f;
+        let c = t.floor();
+        let frac = self.frac + (t - c);
+        let carry = frac.floor();
+        (self.cell.wrapping_add(c as i32).wrapping_add(carry as i32), frac - carry)
+    }
+}
+
 /// `x · f` for an integer `x` as a lattice cell and a fraction in [0, 1), the twin of `scaled`
-/// in noise.wgsl. x = anchor + l with the anchor the nearest multiple of 1024; anchor · f is
-/// summed from three products that are each exact in f32 (f · 1024 cut into 8-bit pieces, times
-/// an integer of at most 15 bits), l · f is as exact as at the origin. Within 512 of the origin
-/// the anchor is 0 and the sum is just l · f. The cell wraps like the hash does.
+/// in noise.wgsl: x = anchor + l with the anchor the nearest multiple of 1024 (see
+/// [`Anchored`]). Within 512 of the origin the anchor is 0 and its product too.
 pub fn scaled_int(x: i32, f: f32) -> (i32, f32) {
-    let half = 1 << (ANCHOR_BITS - 1);
-    let anchor = (x + half) & !((1 << ANCHOR_BITS) - 1);
-    let l = (x - anchor) as f32;
-    if anchor == 0 {
-        let t = l * f;
-        let c = t.floor();
-        return (c as i32, t - c);
-    }
-    let n = (anchor >> ANCHOR_BITS) as f32;
-    let g = f * (1 << ANCHOR_BITS) as f32;
-    let g1 = f32::from_bits(g.to_bits() & 0xffff_0000);
-    let rest = g - g1;
-    let g2 = f32::from_bits(rest.to_bits() & 0xffff_0000);
-    let g3 = rest - g2;
-    let (mut cell, mut frac) = (0i32, 0.0f32);
-    for t in [n * g1, n * g2, n * g3, l * f] {
-        let c = t.floor();
-        cell = cell.wrapping_add(c as i32);
-        frac += t - c;
-    }
-    let c = frac.floor();
-    (cell.wrapping_add(c as i32), frac - c)
+    Anchored::of(x, f).scaled(x, f)
 }
 
 /// `x · f` split as [`scaled_int`] does, for any `x` (its fraction is added after: an integer
@@ -179,23 +205,56 @@ impl Lattice2 {
     }
 }
 
-/// 3D gradient noise in roughly [-1, 1].
+/// 3D gradient noise in roughly [-1, 1]: the trilinear blend of the cell's eight corner
+/// gradients, taken as the blend of its two lattice layers (see [`NoiseColumn`]).
 pub fn perlin3(q: Lattice3, seed: u32) -> f32 {
-    let (i, f) = (q.cell, q.frac);
-    let (u, v, w) = (fade(f.x), fade(f.y), fade(f.z));
-    let g = |dx: i32, dy: i32, dz: i32| {
-        grad3(
-            hash3(i.x.wrapping_add(dx), i.y.wrapping_add(dy), i.z.wrapping_add(dz), seed),
-            f.x - dx as f32,
-            f.y - dy as f32,
-            f.z - dz as f32,
-        )
-    };
-    let x00 = lerp(g(0, 0, 0), g(1, 0, 0), u);
-    let x10 = lerp(g(0, 1, 0), g(1, 1, 0), u);
-    let x01 = lerp(g(0, 0, 1), g(1, 0, 1), u);
-    let x11 = lerp(g(0, 1, 1), g(1, 1, 1), u);
-    lerp(lerp(x00, x10, v), lerp(x01, x11, v), w)
+    let column = NoiseColumn::new(IVec2::new(q.cell.x, q.cell.z), Vec2::new(q.frac.x, q.frac.z), seed);
+    column.between(column.layer(q.cell.y), column.layer(q.cell.y.wrapping_add(1)), q.frac.y)
+}
+
+/// One lattice layer of the noise along a vertical line: its four corners blended at the
+/// line's x and z, so that the layer's part of the noise at height `r` above it (lattice units)
+/// is `a + b · r`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layer {
+    pub a: f32,
+    pub b: f32,
+}
+
+/// 3D gradient noise along the vertical line at one x and z: [`perlin3`] there is the blend of
+/// the two [`Layer`]s around the height, and samples above each other share layers, so the
+/// GPU's density pass hashes each layer once per column of samples (`NoiseColumn` in
+/// noise.wgsl, operation for operation).
+#[derive(Clone, Copy, Debug)]
+pub struct NoiseColumn {
+    cell: IVec2,
+    frac: Vec2,
+    fade: Vec2,
+    seed: u32,
+}
+
+impl NoiseColumn {
+    /// The line through the lattice cell column `cell` (x, z) at `frac` (x, z) within it.
+    pub fn new(cell: IVec2, frac: Vec2, seed: u32) -> Self {
+        Self { cell, frac, fade: Vec2::new(fade(frac.x), fade(frac.y)), seed }
+    }
+
+    /// The layer at lattice height `y`. grad3 is linear in its offset, so a corner's term
+    /// splits into its x and z part and its y gradient.
+    pub fn layer(&self, y: i32) -> Layer {
+        let corner = |dx: i32, dz: i32| {
+            let h = hash3(self.cell.x.wrapping_add(dx), y, self.cell.y.wrapping_add(dz), self.seed);
+            (grad3(h, self.frac.x - dx as f32, 0.0, self.frac.y - dz as f32), grad3(h, 0.0, 1.0, 0.0))
+        };
+        let (c00, c10, c01, c11) = (corner(0, 0), corner(1, 0), corner(0, 1), corner(1, 1));
+        let (u, w) = (self.fade.x, self.fade.y);
+        Layer { a: lerp(lerp(c00.0, c10.0, u), lerp(c01.0, c11.0, u), w), b: lerp(lerp(c00.1, c10.1, u), lerp(c01.1, c11.1, u), w) }
+    }
+
+    /// The noise at `fy` (in [0, 1)) between the layer `lo` and the one above it, `hi`.
+    pub fn between(&self, lo: Layer, hi: Layer, fy: f32) -> f32 {
+        lerp(lo.a + lo.b * fy, hi.a + hi.b * (fy - 1.0), fade(fy))
+    }
 }
 
 /// 2D gradient noise in roughly [-1, 1].
@@ -272,6 +331,33 @@ mod tests {
             })
             .count();
         assert!(small > 120, "small boxes keep one sign ({small} of 200)");
+    }
+
+    #[test]
+    fn the_layered_noise_is_the_trilinear_blend_of_its_corner_gradients() {
+        // The definition: the fade-weighted trilinear blend of the eight corners' gradient terms.
+        let trilinear = |q: Lattice3, seed: u32| {
+            let (i, f) = (q.cell, q.frac);
+            let g = |d: IVec3| grad3(hash3(i.x + d.x, i.y + d.y, i.z + d.z, seed), f.x - d.x as f32, f.y - d.y as f32, f.z - d.z as f32);
+            let edge = |y: i32, z: i32| lerp(g(IVec3::new(0, y, z)), g(IVec3::new(1, y, z)), fade(f.x));
+            let face = |z: i32| lerp(edge(0, z), edge(1, z), fade(f.y));
+            lerp(face(0), face(1), fade(f.z))
+        };
+        for k in 0..4000 {
+            let p = Vec3::new(k as f32 * 0.173 - 300.0, (k % 97) as f32 * 0.61 - 20.0, k as f32 * -0.311 + 7e4);
+            let q = Lattice3::of(p, 0.37);
+            let (layered, direct) = (perlin3(q, 11), trilinear(q, 11));
+            assert!((layered - direct).abs() <= 2e-6, "{p}: layered {layered} vs trilinear {direct}");
+        }
+        // One column's layers serve every height in it, as the GPU's density pass shares them.
+        let q = Lattice3::of(Vec3::new(5.3, 0.0, -8.9), 1.0);
+        let column = NoiseColumn::new(IVec2::new(q.cell.x, q.cell.z), Vec2::new(q.frac.x, q.frac.z), 3);
+        let (lo, hi) = (column.layer(2), column.layer(3));
+        for k in 0..10 {
+            let fy = k as f32 / 10.0;
+            let at = Lattice3 { cell: IVec3::new(q.cell.x, 2, q.cell.z), frac: Vec3::new(q.frac.x, fy, q.frac.z) };
+            assert_eq!(column.between(lo, hi, fy), perlin3(at, 3), "height {fy}");
+        }
     }
 
     #[test]
