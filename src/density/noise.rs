@@ -43,6 +43,9 @@ fn grad3(h: u32, x: f32, y: f32, z: f32) -> f32 {
     (if hh & 1 == 0 { u } else { -u }) + (if hh & 2 == 0 { v } else { -v })
 }
 
+/// `grad3(h, 0, 1, 0)` for each `h & 15`, the gradient's y (bit for bit: a test checks).
+const GRAD3_Y: [f32; 16] = [1.0, 1.0, -1.0, -1.0, 0.0, 0.0, 0.0, -0.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0];
+
 /// The gradient [`grad3`] takes the dot product with, for hash `h`.
 fn grad3_vector(h: u32) -> IVec3 {
     IVec3::new(grad3(h, 1.0, 0.0, 0.0) as i32, grad3(h, 0.0, 1.0, 0.0) as i32, grad3(h, 0.0, 0.0, 1.0) as i32)
@@ -154,6 +157,11 @@ impl Anchored {
     pub fn scaled(&self, x: i32, f: f32) -> (i32, f32) {
         let t = (x - self.anchor) as f32 * f;
         let c = t.floor();
+        if self.anchor == 0 {
+            // What the sum below gives with no anchor product, one floor sooner (floor is a
+            // libm call on baseline x86-64; the GPU takes the sum: no branch).
+            return (c as i32, t - c);
+        }
         let frac = self.frac + (t - c);
         let carry = frac.floor();
         (self.cell.wrapping_add(c as i32).wrapping_add(carry as i32), frac - carry)
@@ -241,10 +249,11 @@ impl NoiseColumn {
 
     /// The layer at lattice height `y`. grad3 is linear in its offset, so a corner's term
     /// splits into its x and z part and its y gradient.
+    #[inline]
     pub fn layer(&self, y: i32) -> Layer {
         let corner = |dx: i32, dz: i32| {
             let h = hash3(self.cell.x.wrapping_add(dx), y, self.cell.y.wrapping_add(dz), self.seed);
-            (grad3(h, self.frac.x - dx as f32, 0.0, self.frac.y - dz as f32), grad3(h, 0.0, 1.0, 0.0))
+            (grad3(h, self.frac.x - dx as f32, 0.0, self.frac.y - dz as f32), GRAD3_Y[(h & 15) as usize])
         };
         let (c00, c10, c01, c11) = (corner(0, 0), corner(1, 0), corner(0, 1), corner(1, 1));
         let (u, w) = (self.fade.x, self.fade.y);
@@ -331,6 +340,13 @@ mod tests {
             })
             .count();
         assert!(small > 120, "small boxes keep one sign ({small} of 200)");
+    }
+
+    #[test]
+    fn the_gradient_table_holds_each_gradients_y() {
+        for h in 0..16 {
+            assert_eq!(GRAD3_Y[h as usize].to_bits(), grad3(h, 0.0, 1.0, 0.0).to_bits(), "gradient {h}");
+        }
     }
 
     #[test]
