@@ -5,7 +5,7 @@ struct ChunkJob {
     vertex_base: u32,
     index_base: u32,
     draw_slot: u32,
-    // JOB_PLACED, the seam mask (JOB_SEAMS_SHIFT) and the level (JOB_LEVEL_SHIFT).
+    // JOB_PLACED, JOB_MASKED, the seam mask (JOB_SEAMS_SHIFT) and the level (JOB_LEVEL_SHIFT).
     flags: u32,
 }
 
@@ -19,6 +19,10 @@ fn job_seams(job: ChunkJob) -> u32 {
 
 fn job_placed(job: ChunkJob) -> bool {
     return (job.flags & JOB_PLACED) != 0u;
+}
+
+fn job_masked(job: ChunkJob) -> bool {
+    return (job.flags & JOB_MASKED) != 0u;
 }
 
 // Per axis, whether local point p lies on that axis's face in the seam mask (low or high).

@@ -145,13 +145,20 @@ fn shape_density(ip: vec3<i32>) -> f32 {
     }
 }
 
-@compute @workgroup_size(DENSITY_WORKGROUP)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let column = gid.x;
-    if column >= CHUNK_SAMPLES * CHUNK_SAMPLES {
-        return;
-    }
-    let chunk = gid.y;
+// Writes sample y of the column from `first` and returns its bit in the column's solid mask
+// (mc_common.wgsl): samples 1..=CHUNK_POINTS are the Marching Cubes points 0..=CHUNK_CELLS, bit
+// 32 is bit 0 of the mask's y, and the apron's samples have no bit.
+fn store_sample(first: u32, y: u32, d: f32) -> vec2<u32> {
+    // Generated samples carry no painted material.
+    let v = with_material(d, MATERIAL_AUTO);
+    density[first + CHUNK_SAMPLES * y] = v;
+    let point = y - 1u;
+    let bit = u32(v > 0.0 && point <= CHUNK_CELLS);
+    return select(vec2<u32>(bit << (point & 31u), 0u), vec2<u32>(0u, bit), point == 32u);
+}
+
+// Fills sample column `column` of batch chunk `chunk`; returns its solid mask.
+fn generate(column: u32, chunk: u32) -> vec2<u32> {
     let x = column % CHUNK_SAMPLES;
     let z = column / CHUNK_SAMPLES;
     // Level L samples every 2^L voxels: the same density at the same points at every level.
@@ -160,6 +167,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let spacing = 1 << level;
     let base = (jobs[chunk].coord.xyz * i32(CHUNK_CELLS) - vec3<i32>(1) + vec3<i32>(vec3<u32>(x, 0u, z))) * spacing;
     let first = u32(jobs[chunk].coord.w) * SAMPLES_PER_CHUNK + x + CHUNK_SAMPLES * CHUNK_SAMPLES * z;
+    var solid = vec2<u32>(0u);
     // One loop per kind, not a choice per sample: a software GPU runs every side of a branch,
     // so a choice inside the loop would cost the terrain every preset's arithmetic too.
     if params.kind == DENSITY_TERRAIN {
@@ -172,13 +180,36 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             // A sample the coarser neighbour shares takes that level's density.
             let coarser = on_seam_lattice(seams, vec3<i32>(vec3<u32>(x, y, z)) - vec3<i32>(1));
             let caves = level + u32(coarser) < CAVE_LEVELS;
-            // Generated samples carry no painted material.
-            density[first + CHUNK_SAMPLES * y] = with_material(terrain(p, y, height, caves), MATERIAL_AUTO);
+            solid |= store_sample(first, y, terrain(p, y, height, caves));
         }
     } else {
         for (var y = 0u; y < CHUNK_SAMPLES; y++) {
-            let p = base + vec3<i32>(0, i32(y) * spacing, 0);
-            density[first + CHUNK_SAMPLES * y] = with_material(shape_density(p), MATERIAL_AUTO);
+            solid |= store_sample(first, y, shape_density(base + vec3<i32>(0, i32(y) * spacing, 0)));
+        }
+    }
+    return solid;
+}
+
+@compute @workgroup_size(DENSITY_WORKGROUP)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if gid.x < CHUNK_SAMPLES * CHUNK_SAMPLES {
+        generate(gid.x, gid.y);
+    }
+}
+
+// The batch builder's entry point: also the solid mask of each Marching Cubes column, so that
+// mc_count classifies generated chunks without reading their samples again.
+@group(0) @binding(3) var<storage, read_write> solid_masks: array<vec2<u32>>;
+
+@compute @workgroup_size(DENSITY_WORKGROUP)
+fn main_with_masks(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if gid.x < CHUNK_SAMPLES * CHUNK_SAMPLES {
+        let solid = generate(gid.x, gid.y);
+        // Sample column (x, z) is Marching Cubes column (x - 1, z - 1); the apron's have none.
+        let point = vec2<u32>(gid.x % CHUNK_SAMPLES, gid.x / CHUNK_SAMPLES) - vec2<u32>(1u);
+        if all(point <= vec2<u32>(CHUNK_CELLS)) {
+            let slot = u32(jobs[gid.y].coord.w);
+            solid_masks[slot * COLUMNS_PER_CHUNK + point.x + CHUNK_POINTS * point.y] = solid;
         }
     }
 }

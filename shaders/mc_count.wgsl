@@ -7,6 +7,8 @@
 @group(0) @binding(2) var<storage, read_write> columns: array<Column>;
 @group(0) @binding(3) var<storage, read_write> totals: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> jobs: array<ChunkJob>;
+// Per column, its solid mask as the density pass wrote it (for JOB_MASKED chunks only).
+@group(0) @binding(5) var<storage, read> solid_masks: array<vec2<u32>>;
 
 // Each invocation classifies a run of consecutive columns, so its part of the scan is a sum.
 const RUN: u32 = (COLUMNS_PER_CHUNK + COUNT_THREADS - 1u) / COUNT_THREADS;
@@ -16,15 +18,18 @@ var<workgroup> solid: array<vec2<u32>, COLUMNS_PER_CHUNK>;
 var<workgroup> counts: array<u32, COLUMNS_PER_CHUNK>;
 var<workgroup> scan: array<vec2<u32>, COUNT_THREADS>;
 
-// The solid points of column c, y = 0..=CHUNK_CELLS.
-fn solid_mask(chunk: u32, c: u32) -> vec2<u32> {
+// The solid points of column c, y = 0..=CHUNK_CELLS: the mask the density pass wrote where it
+// wrote one (`masked`), else read from the samples. The reads are a loop that ends at once when
+// masked: a software GPU then runs its body once, where a branch would cost it all of them.
+fn solid_mask(chunk: u32, c: u32, masked: bool) -> vec2<u32> {
     let xz = column_xz(c);
     var m = vec2<u32>(0u);
-    for (var y = 0u; y < 32u; y++) {
-        m.x |= u32(is_solid(sample_at(chunk, vec3<i32>(xz.x, i32(y), xz.y)))) << y;
+    let reads = select(CHUNK_POINTS, 0u, masked);
+    for (var y = 0u; y < reads; y++) {
+        let bit = u32(is_solid(sample_at(chunk, vec3<i32>(xz.x, i32(y), xz.y))));
+        m |= select(vec2<u32>(bit << (y & 31u), 0u), vec2<u32>(0u, bit), y == 32u);
     }
-    m.y = u32(is_solid(sample_at(chunk, vec3<i32>(xz.x, 32, xz.y))));
-    return m;
+    return select(m, solid_masks[chunk * COLUMNS_PER_CHUNK + c], masked);
 }
 
 // Classifies column c from the masks; returns its (vertices, indices).
@@ -63,10 +68,11 @@ fn classify(chunk: u32, c: u32) -> vec2<u32> {
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let chunk = wid.x;
     seams = job_seams(jobs[chunk]);
+    let masked = job_masked(jobs[chunk]);
     let t = lid.x;
     // Neighbouring invocations read neighbouring columns.
     for (var c = t; c < COLUMNS_PER_CHUNK; c += COUNT_THREADS) {
-        solid[c] = solid_mask(chunk, c);
+        solid[c] = solid_mask(chunk, c, masked);
     }
     workgroupBarrier();
     let first = t * RUN;

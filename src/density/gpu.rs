@@ -4,45 +4,69 @@
 use super::params::DensityParams;
 use crate::edit::brush::BRUSH_WORKGROUP;
 use crate::gpu::timer::PassTimer;
-use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
+use crate::gpu::{Gpu, bind_buffers, compute_pipeline, compute_pipeline_at, shaders};
 use crate::world::chunk::CHUNK_SAMPLES;
 use wgpu::util::DeviceExt;
 
 /// Columns of samples per workgroup, one invocation each (`@workgroup_size` in density.wgsl).
 pub const DENSITY_WORKGROUP: u32 = 32;
 
+/// Where a density pass writes: `SAMPLES_PER_CHUNK` samples per density slot, and for a pass
+/// with solid masks `COLUMNS_PER_CHUNK` masks per slot.
+#[derive(Clone, Copy)]
+pub struct DensityTarget<'a> {
+    pub samples: &'a wgpu::Buffer,
+    pub masks: Option<&'a wgpu::Buffer>,
+}
+
 pub struct DensityPass {
     pipeline: wgpu::ComputePipeline,
     params: wgpu::Buffer,
+    with_masks: bool,
 }
 
 impl DensityPass {
+    /// A pass that writes samples only.
     pub fn new(gpu: &Gpu) -> Self {
+        Self::build(gpu, false)
+    }
+
+    /// A pass that also writes each Marching Cubes column's solid mask (`main_with_masks` in
+    /// density.wgsl), which `mc_count` reads instead of the samples: see [`record`](Self::record).
+    pub fn with_solid_masks(gpu: &Gpu) -> Self {
+        Self::build(gpu, true)
+    }
+
+    fn build(gpu: &Gpu, with_masks: bool) -> Self {
         let params = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("density params"),
             size: std::mem::size_of::<DensityParams>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        Self { pipeline: compute_pipeline(&gpu.device, &shaders::DENSITY), params }
+        let entry = if with_masks { "main_with_masks" } else { "main" };
+        Self { pipeline: compute_pipeline_at(&gpu.device, &shaders::DENSITY, entry), params, with_masks }
     }
 
     pub fn set_params(&self, gpu: &Gpu, params: &DensityParams) {
         gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(params));
     }
 
-    /// Records the pass for the first `chunks` jobs, writing their samples into `density`.
+    /// Records the pass for the first `chunks` jobs, writing their samples and, for a pass
+    /// [`with_solid_masks`](Self::with_solid_masks), their columns' solid masks.
     pub fn record(
         &self,
         gpu: &Gpu,
         encoder: &mut wgpu::CommandEncoder,
         jobs: &wgpu::Buffer,
-        density: &wgpu::Buffer,
+        target: DensityTarget,
         chunks: u32,
         timer: Option<&PassTimer>,
     ) {
         let layout = self.pipeline.get_bind_group_layout(0);
-        let bind = bind_buffers(&gpu.device, "density", &layout, &[&self.params, jobs, density]);
+        assert_eq!(target.masks.is_some(), self.with_masks, "a pass with solid masks writes them, one without has none to write");
+        let buffers: Vec<&wgpu::Buffer> = [&self.params, jobs, target.samples].into_iter().chain(target.masks).collect();
+        let bind = bind_buffers(&gpu.device, "density", &layout, &buffers);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("density"),
             timestamp_writes: timer.and_then(|t| t.writes("density")),

@@ -21,7 +21,7 @@ mod readback;
 pub mod script;
 pub mod store;
 
-use crate::density::gpu::{DensityPass, PatchPass};
+use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
 use crate::density::params::DensityParams;
 use crate::gpu::{Gpu, GpuError, bind_buffers, compute_pipeline, shaders, storage_buffer};
 use crate::world::build::ChunkJob;
@@ -471,7 +471,7 @@ impl Editor {
             return;
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&g.jobs));
-        self.density_pass.record(gpu, encoder, &self.jobs, &self.cache, g.jobs.len() as u32, None);
+        self.density_pass.record(gpu, encoder, &self.jobs, DensityTarget { samples: &self.cache, masks: None }, g.jobs.len() as u32, None);
         self.patch.record(gpu, encoder, &g.patches, &self.cache);
     }
 
@@ -507,7 +507,14 @@ impl Editor {
     fn copy_reference(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, coords: &[ChunkCoord], staging: &wgpu::Buffer, offset: u64) {
         let jobs: Vec<ChunkJob> = coords.iter().zip(0..).map(|(&c, i)| ChunkJob::at(c, i)).collect();
         gpu.queue.write_buffer(&self.reference_jobs, 0, bytemuck::cast_slice(&jobs));
-        self.density_pass.record(gpu, encoder, &self.reference_jobs, &self.reference, jobs.len() as u32, None);
+        self.density_pass.record(
+            gpu,
+            encoder,
+            &self.reference_jobs,
+            DensityTarget { samples: &self.reference, masks: None },
+            jobs.len() as u32,
+            None,
+        );
         encoder.copy_buffer_to_buffer(&self.reference, 0, staging, offset, jobs.len() as u64 * CHUNK_BYTES);
     }
 

@@ -212,12 +212,17 @@ pub fn bind_buffers(device: &wgpu::Device, label: &str, layout: &wgpu::BindGroup
 
 /// A compute pipeline for a shader's `main`, its layout derived from the shader.
 pub fn compute_pipeline(device: &wgpu::Device, shader: &shaders::Shader) -> wgpu::ComputePipeline {
+    compute_pipeline_at(device, shader, "main")
+}
+
+/// A compute pipeline for the shader's entry point `entry`, its layout taken from the shader.
+pub fn compute_pipeline_at(device: &wgpu::Device, shader: &shaders::Shader, entry: &str) -> wgpu::ComputePipeline {
     let module = shader.module(device);
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
         label: Some(shader.name),
         layout: None,
         module: &module,
-        entry_point: Some("main"),
+        entry_point: Some(entry),
         compilation_options: Default::default(),
         cache: None,
     })

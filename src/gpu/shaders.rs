@@ -13,7 +13,7 @@ use crate::material::{MATERIAL_BITS, Material};
 use crate::mesh::gpu::{COLUMNS_PER_CHUNK, COUNT_THREADS, EMIT_THREADS};
 use crate::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE, VERTEX_STEPS};
 use crate::render::renderer::TerrainView;
-use crate::world::build::{JOB_LEVEL_SHIFT, JOB_PLACED, JOB_SEAMS_SHIFT};
+use crate::world::build::{JOB_LEVEL_SHIFT, JOB_MASKED, JOB_PLACED, JOB_SEAMS_SHIFT};
 use crate::world::chunk::{ALL_SEAMS, CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
 
 /// A shader: its name (the pass) and the source files it is made of, in order.
@@ -60,6 +60,7 @@ pub fn prelude() -> String {
     u("EMIT_THREADS", EMIT_THREADS);
     u("DENSITY_WORKGROUP", DENSITY_WORKGROUP);
     u("JOB_PLACED", JOB_PLACED);
+    u("JOB_MASKED", JOB_MASKED);
     u("JOB_SEAMS_SHIFT", JOB_SEAMS_SHIFT);
     u("JOB_LEVEL_SHIFT", JOB_LEVEL_SHIFT);
     u("ALL_SEAMS", ALL_SEAMS);

@@ -21,6 +21,8 @@ pub const COLUMN_BYTES: u64 = 48;
 /// The buffers one batch of chunks is meshed through.
 pub struct MeshScratch<'a> {
     pub density: &'a wgpu::Buffer,
+    /// The density pass's solid masks, read by `mc_count` for `JOB_MASKED` chunks.
+    pub solid_masks: &'a wgpu::Buffer,
     pub columns: &'a wgpu::Buffer,
     pub totals: &'a wgpu::Buffer,
     pub jobs: &'a wgpu::Buffer,
@@ -52,7 +54,7 @@ impl MeshPasses {
     /// Records the counting pass; afterwards `totals` holds each chunk's (vertices, indices).
     pub fn record_count(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, chunks: u32, timer: Option<&PassTimer>) {
         let layout = self.count.get_bind_group_layout(0);
-        let count = bind_buffers(&gpu.device, "mc_count", &layout, &[&self.table, s.density, s.columns, s.totals, s.jobs]);
+        let count = bind_buffers(&gpu.device, "mc_count", &layout, &[&self.table, s.density, s.columns, s.totals, s.jobs, s.solid_masks]);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc count"),
             timestamp_writes: timer.and_then(|t| t.writes("mc_count")),

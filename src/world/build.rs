@@ -4,7 +4,7 @@
 //! its totals are mapped, so the window and the browser keep drawing meanwhile.
 
 use super::chunk::{ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK};
-use crate::density::gpu::{DensityPass, PatchPass};
+use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
 use crate::density::params::DensityParams;
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, GpuError, PendingMap, storage_buffer};
@@ -16,6 +16,9 @@ pub const PASS_NAMES: [&str; 3] = ["density", "mc_count", "mc_emit"];
 
 /// `ChunkJob::flags`: the chunk has triangles and a place in the pool (else `mc_emit` skips it).
 pub const JOB_PLACED: u32 = 1;
+/// `ChunkJob::flags`: the density pass wrote the chunk's solid masks, so `mc_count` need not
+/// read its samples (generated, unpatched chunks without seams: a seam folds the samples).
+pub const JOB_MASKED: u32 = 2;
 /// `ChunkJob::flags`: where the seam mask (`ring::face_bit`s) starts.
 pub const JOB_SEAMS_SHIFT: u32 = 8;
 /// `ChunkJob::flags`: where the level starts.
@@ -31,7 +34,7 @@ pub struct ChunkJob {
     pub vertex_base: u32,
     pub index_base: u32,
     pub draw_slot: u32,
-    /// [`JOB_PLACED`], the seam mask and the level.
+    /// [`JOB_PLACED`], [`JOB_MASKED`], the seam mask and the level.
     pub flags: u32,
 }
 
@@ -143,6 +146,7 @@ pub struct ChunkBuilder {
     capacity: usize,
     jobs: wgpu::Buffer,
     density: wgpu::Buffer,
+    solid_masks: wgpu::Buffer,
     columns: wgpu::Buffer,
     totals: wgpu::Buffer,
     totals_staging: wgpu::Buffer,
@@ -157,12 +161,13 @@ impl ChunkBuilder {
         let d = &gpu.device;
         let n = capacity as u64;
         Self {
-            density_pass: DensityPass::new(gpu),
+            density_pass: DensityPass::with_solid_masks(gpu),
             patch_pass: PatchPass::new(gpu),
             passes: MeshPasses::new(gpu),
             capacity,
             jobs: storage_buffer(d, "chunk jobs", n * std::mem::size_of::<ChunkJob>() as u64, U::COPY_DST),
             density: storage_buffer(d, "batch density", n * u64::from(SAMPLES_PER_CHUNK) * 4, U::COPY_DST | U::COPY_SRC),
+            solid_masks: storage_buffer(d, "solid masks", n * u64::from(COLUMNS_PER_CHUNK) * 8, U::empty()),
             columns: storage_buffer(d, "mc columns", n * u64::from(COLUMNS_PER_CHUNK) * COLUMN_BYTES, U::empty()),
             totals: storage_buffer(d, "mc totals", n * 8, U::COPY_SRC),
             totals_staging: d.create_buffer(&wgpu::BufferDescriptor {
@@ -198,8 +203,8 @@ impl ChunkBuilder {
         self.scratch_buffers().iter().for_each(|b| b.destroy());
     }
 
-    fn scratch_buffers(&self) -> [&wgpu::Buffer; 5] {
-        [&self.jobs, &self.density, &self.columns, &self.totals, &self.totals_staging]
+    fn scratch_buffers(&self) -> [&wgpu::Buffer; 6] {
+        [&self.jobs, &self.density, &self.solid_masks, &self.columns, &self.totals, &self.totals_staging]
     }
 
     pub fn capacity(&self) -> usize {
@@ -222,17 +227,26 @@ impl ChunkBuilder {
             return Err(BuildError::TooMany { asked: coords.len(), max: self.capacity });
         }
         let n = coords.len() as u32;
-        let jobs: Vec<ChunkJob> = coords.iter().zip(0..).map(|(&c, i)| ChunkJob::at(c, i)).collect();
+        // Generated samples come with their solid masks, unless a seam folds them.
+        let masked = matches!(source, DensitySource::Generate(_));
+        let jobs: Vec<ChunkJob> = coords
+            .iter()
+            .zip(0..)
+            .map(|(&c, i)| {
+                let job = ChunkJob::at(c, i);
+                if masked && c.seams == 0 { ChunkJob { flags: job.flags | JOB_MASKED, ..job } } else { job }
+            })
+            .collect();
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: count") });
         match source {
             DensitySource::Generate(params) => {
                 self.density_pass.set_params(gpu, params);
-                self.density_pass.record(gpu, &mut encoder, &self.jobs, &self.density, n, self.timer.as_ref());
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), n, self.timer.as_ref());
             }
             DensitySource::Patched { params, patches } => {
                 self.density_pass.set_params(gpu, params);
-                self.density_pass.record(gpu, &mut encoder, &self.jobs, &self.density, n, self.timer.as_ref());
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), n, self.timer.as_ref());
                 self.patch_pass.record(gpu, &mut encoder, patches, &self.density);
             }
             DensitySource::Samples(samples) => {
@@ -260,8 +274,18 @@ impl ChunkBuilder {
         Ok(())
     }
 
+    fn density_target(&self) -> DensityTarget<'_> {
+        DensityTarget { samples: &self.density, masks: Some(&self.solid_masks) }
+    }
+
     fn scratch(&self) -> MeshScratch<'_> {
-        MeshScratch { density: &self.density, columns: &self.columns, totals: &self.totals, jobs: &self.jobs }
+        MeshScratch {
+            density: &self.density,
+            solid_masks: &self.solid_masks,
+            columns: &self.columns,
+            totals: &self.totals,
+            jobs: &self.jobs,
+        }
     }
 
     /// Finishes the batch in flight if its counts have arrived: places every chunk's mesh in the
