@@ -36,35 +36,56 @@ fn column_height(xz: vec2<i32>) -> f32 {
     return params.surface_level + params.height_amplitude * (h + params.mountains * lift * lift);
 }
 
-// The 3D noises of one column of samples, each sample's detail sum and cave noises, filled by
-// add_column_noise before the samples are put together.
+// The 3D noises of one column of samples, filled by add_noise_pair before the samples are put
+// together: each sample's detail sum, and the sum of its two cave noises' squares.
 const DETAIL_NOISE: u32 = 0u;
 const CAVE_NOISE: u32 = CHUNK_SAMPLES;
-var<private> sampled_noise: array<f32, 3 * CHUNK_SAMPLES>;
+var<private> sampled_noise: array<f32, 2 * CHUNK_SAMPLES>;
 
-// Adds amp times one noise (frequency f, offset, seed) at every sample of the column from base,
-// y spacing apart, to sampled_noise from `first`. The samples run up in groups that share a
-// lattice cell (and an anchor of y · f), and each group's two layers (and anchor product) are
-// taken once for all of them: the same numbers as perlin3 in noise.rs at each sample, for a
-// fraction of the work. A group ends at the same sample in every column of a chunk, so a
-// software GPU's lanes leave its loop together.
-fn add_column_noise(first: u32, base: vec3<i32>, spacing: i32, f: f32, offset: vec3<f32>, seed: u32, amp: f32) {
-    let line = noise_column(base.x, base.z, f, offset.xz, seed);
+// One 3D noise as a column takes it: frequency, offset, seed, and the weight of its value in the
+// sum it adds to.
+struct Noise {
+    f: f32,
+    offset: vec3<f32>,
+    seed: u32,
+    weight: f32,
+}
+
+// Adds two noises at every sample of the column from base (y spacing apart) to sampled_noise
+// from `first`: (sum + weight_a · a) + weight_b · b, or with `squares` (0 + a · a) + b · b, as
+// the CPU's sums go. Samples run up in groups that share both noises' lattice cells and the
+// anchor of y · f, and each group's layers (and anchor products) are taken once for all of its
+// samples: the same numbers as perlin3 in noise.rs at each sample, for a fraction of the work.
+// Two noises a pass halve the sums' trips through memory. A group ends at the same sample in
+// every column of a chunk, so a software GPU's lanes leave its loop together.
+fn add_noise_pair(first: u32, base: vec3<i32>, spacing: i32, a: Noise, b: Noise, squares: bool) {
+    let line_a = noise_column(base.x, base.z, a.f, a.offset.xz, a.seed);
+    let line_b = noise_column(base.x, base.z, b.f, b.offset.xz, b.seed);
     var y = 0u;
     var height = base.y;
     loop {
-        let anchor = anchored(height, f);
-        var at = shifted(scaled_from(anchor, height, f), offset.y);
-        let cell = at.cell;
-        let lo = column_layer(line, cell);
-        let hi = column_layer(line, cell + 1);
+        let anchor_a = anchored(height, a.f);
+        let anchor_b = anchored(height, b.f);
+        var at_a = shifted(scaled_from(anchor_a, height, a.f), a.offset.y);
+        var at_b = shifted(scaled_from(anchor_b, height, b.f), b.offset.y);
+        let cells = vec2<i32>(at_a.cell, at_b.cell);
+        let lo_a = column_layer(line_a, cells.x);
+        let hi_a = column_layer(line_a, cells.x + 1);
+        let lo_b = column_layer(line_b, cells.y);
+        let hi_b = column_layer(line_b, cells.y + 1);
         loop {
-            sampled_noise[first + y] += amp * column_between(lo, hi, at.frac);
+            let va = column_between(lo_a, hi_a, at_a.frac);
+            let vb = column_between(lo_b, hi_b, at_b.frac);
+            let w = select(vec2<f32>(a.weight, b.weight), vec2<f32>(va, vb), squares);
+            sampled_noise[first + y] = (sampled_noise[first + y] + w.x * va) + w.y * vb;
             y++;
             height = base.y + i32(y) * spacing;
-            at = shifted(scaled_from(anchor, height, f), offset.y);
+            at_a = shifted(scaled_from(anchor_a, height, a.f), a.offset.y);
+            at_b = shifted(scaled_from(anchor_b, height, b.f), b.offset.y);
             continuing {
-                break if y >= CHUNK_SAMPLES || at.cell != cell || anchor_of(height) != anchor.anchor;
+                // Both anchors are the one nearest y: a change of one is a change of both.
+                break if y >= CHUNK_SAMPLES || any(vec2<i32>(at_a.cell, at_b.cell) != cells)
+                    || anchor_of(height) != anchor_a.anchor;
             }
         }
         continuing {
@@ -73,27 +94,41 @@ fn add_column_noise(first: u32, base: vec3<i32>, spacing: i32, f: f32, offset: v
     }
 }
 
-// Fills sampled_noise for the column from base: the detail's fractal sum (fbm3 in noise.rs,
-// octave by octave) and, where caves are carved, the two cave noises.
+// Octave o of the detail (fbm3 in noise.rs), its frequency and weight as the CPU's sum reaches
+// them.
+fn octave(o: u32, freq: f32, amp: f32) -> Noise {
+    return Noise(params.frequency * freq, octave_offset(o), params.seed + o, amp);
+}
+
+// Fills sampled_noise for the column from base: the detail's fractal sum, two octaves a pass,
+// and where caves are carved, the two cave noises.
 fn fill_column_noise(base: vec3<i32>, spacing: i32, carves: bool) {
     var amp = 1.0;
     var freq = 1.0;
-    // Tested after each octave (there is at least one, DensityParams::check): a test before it
-    // would cost a software GPU, which runs masked lanes through the body, one octave more.
+    // Tested after each pass (there is at least one octave, DensityParams::check): a test before
+    // it would cost a software GPU, which runs masked lanes through the body, one pass more.
     var o = 0u;
     loop {
-        add_column_noise(DETAIL_NOISE, base, spacing, params.frequency * freq, octave_offset(o), params.seed + o, amp);
+        let a = octave(o, freq, amp);
         freq *= params.lacunarity;
         amp *= params.gain;
+        // The pair's second: the next octave, or past the last, the first again weighing nothing.
+        let more = o + 1u < params.octaves;
+        var b = octave(o + 1u, freq, amp);
+        b = Noise(select(a.f, b.f, more), select(a.offset, b.offset, more), select(a.seed, b.seed, more), select(0.0, amp, more));
+        freq *= params.lacunarity;
+        amp *= params.gain;
+        add_noise_pair(DETAIL_NOISE, base, spacing, a, b, false);
         continuing {
-            o++;
+            o += 2u;
             break if o >= params.octaves;
         }
     }
-    let caves = select(0u, 2u, carves);
-    for (var c = 0u; c < caves; c++) {
-        let seed = params.seed ^ select(CAVE_SEED_A, CAVE_SEED_B, c == 1u);
-        add_column_noise(CAVE_NOISE + c * CHUNK_SAMPLES, base, spacing, params.cave_frequency, vec3<f32>(0.0), seed, 1.0);
+    if carves {
+        let f = params.cave_frequency;
+        let cave_a = Noise(f, vec3<f32>(0.0), params.seed ^ CAVE_SEED_A, 1.0);
+        let cave_b = Noise(f, vec3<f32>(0.0), params.seed ^ CAVE_SEED_B, 1.0);
+        add_noise_pair(CAVE_NOISE, base, spacing, cave_a, cave_b, true);
     }
 }
 
@@ -112,9 +147,7 @@ fn terrain(ip: vec3<i32>, y: u32, height: f32, caves: bool) -> f32 {
         let deepest = -0.07 * params.cave_amount / params.cave_frequency;
         // The tunnel term is never below `deepest`: where `d` is lower it cannot win the min.
         if d > deepest + roof {
-            let a = sampled_noise[CAVE_NOISE + y];
-            let b = sampled_noise[CAVE_NOISE + CHUNK_SAMPLES + y];
-            let tunnel = (sqrt(a * a + b * b) - 0.07 * params.cave_amount) / params.cave_frequency;
+            let tunnel = (sqrt(sampled_noise[CAVE_NOISE + y]) - 0.07 * params.cave_amount) / params.cave_frequency;
             d = min(d, tunnel + roof);
         }
     }
