@@ -51,16 +51,31 @@ struct Noise {
     weight: f32,
 }
 
+// Of two noise lines, a if `first`, else b.
+fn pick_line(first: bool, a: NoiseColumn, b: NoiseColumn) -> NoiseColumn {
+    return NoiseColumn(select(b.cell, a.cell, first), select(b.frac, a.frac, first), select(b.fade, a.fade, first),
+        select(b.seed, a.seed, first));
+}
+
 // Adds two noises at every sample of the column from base (y spacing apart) to sampled_noise
 // from `first`: (sum + weight_a · a) + weight_b · b, or with `squares` (0 + a · a) + b · b, as
 // the CPU's sums go. Samples run up in groups that share both noises' lattice cells and the
-// anchor of y · f, and each group's layers (and anchor products) are taken once for all of its
-// samples: the same numbers as perlin3 in noise.rs at each sample, for a fraction of the work.
-// Two noises a pass halve the sums' trips through memory. A group ends at the same sample in
-// every column of a chunk, so a software GPU's lanes leave its loop together.
+// anchor of y · f; each noise holds the two layers around its cell, and where a group starts,
+// the held layers catch up one layer a step: mostly one step, the noise whose cell moved up by
+// one keeping its upper layer as its lower. The same numbers as perlin3 in noise.rs at each
+// sample, for a fraction of the hashes; two noises a pass halve the sums' trips through memory.
+// A group, and each step, ends alike in every column of a chunk, so a software GPU's lanes
+// leave the loops together.
 fn add_noise_pair(first: u32, base: vec3<i32>, spacing: i32, a: Noise, b: Noise, squares: bool) {
     let line_a = noise_column(base.x, base.z, a.f, a.offset.xz, a.seed);
     let line_b = noise_column(base.x, base.z, b.f, b.offset.xz, b.seed);
+    // The cells whose layers (lo, hi) each noise holds: none yet, so far below any cell that
+    // the first catch-up takes two steps.
+    var held = vec2<i32>(-0x7fffffff);
+    var lo_a = vec2<f32>(0.0);
+    var hi_a = vec2<f32>(0.0);
+    var lo_b = vec2<f32>(0.0);
+    var hi_b = vec2<f32>(0.0);
     var y = 0u;
     var height = base.y;
     loop {
@@ -69,10 +84,26 @@ fn add_noise_pair(first: u32, base: vec3<i32>, spacing: i32, a: Noise, b: Noise,
         var at_a = shifted(scaled_from(anchor_a, height, a.f), a.offset.y);
         var at_b = shifted(scaled_from(anchor_b, height, b.f), b.offset.y);
         let cells = vec2<i32>(at_a.cell, at_b.cell);
-        let lo_a = column_layer(line_a, cells.x);
-        let hi_a = column_layer(line_a, cells.x + 1);
-        let lo_b = column_layer(line_b, cells.y);
-        let hi_b = column_layer(line_b, cells.y + 1);
+        // A step moves a's held cell towards its own if it is behind, else b's: to the cell
+        // just below if it is further than that (its upper layer is then the new lower), else
+        // onto it. (A group that starts for a new anchor alone takes one step that moves none.)
+        loop {
+            let behind = held != cells;
+            let take_a = behind.x;
+            let take_b = behind.y && !behind.x;
+            let now = select(held.y, held.x, take_a);
+            let to = max(now + 1, select(cells.y, cells.x, take_a) - 1);
+            let layer = column_layer(pick_line(take_a, line_a, line_b), to + 1);
+            lo_a = select(lo_a, hi_a, take_a);
+            hi_a = select(hi_a, layer, take_a);
+            lo_b = select(lo_b, hi_b, take_b);
+            hi_b = select(hi_b, layer, take_b);
+            held = select(held, vec2<i32>(to, held.y), take_a);
+            held = select(held, vec2<i32>(held.x, to), take_b);
+            continuing {
+                break if all(held == cells);
+            }
+        }
         loop {
             let va = column_between(lo_a, hi_a, at_a.frac);
             let vb = column_between(lo_b, hi_b, at_b.frac);
