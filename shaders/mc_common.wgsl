@@ -1,14 +1,12 @@
-// Marching Cubes helpers shared by mc_count and mc_emit: the case table, sample access, and the
-// column masks both passes read.
+// Marching Cubes helpers shared by mc_count and mc_emit: case lookups (CASE_TABLE, generated into
+// the prelude from src/mesh/tables.rs), sample access, and the column masks both passes read.
 //
 // The passes work on columns: the CHUNK_POINTS grid points (x, 0..=CHUNK_CELLS, z) of a chunk,
 // column x + CHUNK_POINTS * z. A column's per-point facts are bit masks over y, 33 bits as a
 // vec2<u32> (y 0..31 in x, y = 32 in bit 0 of y), so classifying a column is a few bit
 // operations on its own mask and its +x, +z and +xz neighbours' masks.
 
-// Per case two words of nibbles: its triangles' edges, then the triangle count in the last nibble.
-@group(0) @binding(0) var<storage, read> case_table: array<u32>;
-@group(0) @binding(1) var<storage, read> density: array<f32>;
+@group(0) @binding(0) var<storage, read> density: array<f32>;
 
 // The chunk's faces whose neighbour is one level coarser (a seam mask, set by each pass from its
 // job). On such a face the points off the coarser lattice fold onto it (seam_point): the face's
@@ -76,7 +74,7 @@ fn cell_case(a: vec2<u32>, b: vec2<u32>, c: vec2<u32>, d: vec2<u32>, y: u32) -> 
 }
 
 fn case_word(case_index: u32, half: u32) -> u32 {
-    return case_table[case_index * 2u + half];
+    return CASE_TABLE[case_index * 2u + half];
 }
 
 fn case_triangles(case_index: u32) -> u32 {

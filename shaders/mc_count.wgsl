@@ -4,11 +4,11 @@
 // through memory. Output per column: a Column (masks, and its first vertex and index in the
 // chunk's mesh); per chunk: its (vertices, indices) totals, which the CPU places the mesh from.
 
-@group(0) @binding(2) var<storage, read_write> columns: array<Column>;
-@group(0) @binding(3) var<storage, read_write> totals: array<vec2<u32>>;
-@group(0) @binding(4) var<storage, read> jobs: array<ChunkJob>;
+@group(0) @binding(1) var<storage, read_write> columns: array<Column>;
+@group(0) @binding(2) var<storage, read_write> totals: array<vec2<u32>>;
+@group(0) @binding(3) var<storage, read> jobs: array<ChunkJob>;
 // Per column, its solid mask as the density pass wrote it (for JOB_MASKED chunks only).
-@group(0) @binding(5) var<storage, read> solid_masks: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> solid_masks: array<vec2<u32>>;
 
 // Each invocation classifies a run of consecutive columns, so its part of the scan is a sum.
 const RUN: u32 = (COLUMNS_PER_CHUNK + COUNT_THREADS - 1u) / COUNT_THREADS;

@@ -18,12 +18,12 @@ struct DrawArgs {
     first_instance: u32,
 }
 
-@group(0) @binding(2) var<storage, read> columns: array<Column>;
-@group(0) @binding(3) var<storage, read> totals: array<vec2<u32>>;
-@group(0) @binding(4) var<storage, read> jobs: array<ChunkJob>;
-@group(0) @binding(5) var<storage, read_write> vertices: array<MeshVertex>;
-@group(0) @binding(6) var<storage, read_write> indices: array<u32>;
-@group(0) @binding(7) var<storage, read_write> draws: array<DrawArgs>;
+@group(0) @binding(1) var<storage, read> columns: array<Column>;
+@group(0) @binding(2) var<storage, read> totals: array<vec2<u32>>;
+@group(0) @binding(3) var<storage, read> jobs: array<ChunkJob>;
+@group(0) @binding(4) var<storage, read_write> vertices: array<MeshVertex>;
+@group(0) @binding(5) var<storage, read_write> indices: array<u32>;
+@group(0) @binding(6) var<storage, read_write> draws: array<DrawArgs>;
 
 // The density's gradient (xyz) and Laplacian (w) at p, whose own sample is `centre`, by
 // central differences (as derivatives in src/mesh/cpu.rs).

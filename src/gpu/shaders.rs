@@ -11,6 +11,7 @@ use crate::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
 use crate::material::textures::TEXTURE_VOXELS;
 use crate::material::{MATERIAL_BITS, Material};
 use crate::mesh::gpu::{COLUMNS_PER_CHUNK, COUNT_THREADS, EMIT_THREADS};
+use crate::mesh::tables::packed_triangle_table;
 use crate::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE, VERTEX_STEPS};
 use crate::render::renderer::TerrainView;
 use crate::world::build::{JOB_LEVEL_SHIFT, JOB_MASKED, JOB_PLACED, JOB_SEAMS_SHIFT};
@@ -91,6 +92,13 @@ pub fn prelude() -> String {
     s.push_str(&format!("const CAVE_ROOF: f32 = {CAVE_ROOF:?};\n"));
     s.push_str(&format!("const OCCLUSION_SCALE: f32 = {OCCLUSION_SCALE:?};\n"));
     s.push_str(&format!("const VERTEX_STEPS: f32 = {VERTEX_STEPS:?};\n"));
+    // Per Marching Cubes case two words of nibbles: its triangles' edges, then the triangle count
+    // in the last nibble. A private array with a constant initializer, not a storage buffer or a
+    // `const`: lavapipe reads a storage buffer lane by lane behind two branches each, and naga
+    // copies a dynamically indexed `const` into every invocation; this one Mesa keeps as
+    // constant data, read by a plain gather.
+    let words: Vec<String> = packed_triangle_table().iter().flatten().map(|w| format!("{w}u")).collect();
+    s.push_str(&format!("var<private> CASE_TABLE: array<u32, {}> = array<u32, {}>({});\n", words.len(), words.len(), words.join(", ")));
     s
 }
 

@@ -2,11 +2,9 @@
 //! and the chunk's totals) and `mc_emit` (per column: vertices, indices and the indirect draw
 //! arguments, written straight into the [`MeshPool`](super::pool::MeshPool)).
 
-use super::tables::packed_triangle_table;
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
 use crate::world::chunk::CHUNK_POINTS;
-use wgpu::util::DeviceExt;
 
 /// Columns of grid points (x, all y, z) in a chunk: the unit both passes work in.
 pub const COLUMNS_PER_CHUNK: u32 = CHUNK_POINTS * CHUNK_POINTS;
@@ -38,23 +36,17 @@ pub struct MeshTarget<'a> {
 pub struct MeshPasses {
     count: wgpu::ComputePipeline,
     emit: wgpu::ComputePipeline,
-    table: wgpu::Buffer,
 }
 
 impl MeshPasses {
     pub fn new(gpu: &Gpu) -> Self {
-        let table = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("mc case table"),
-            contents: bytemuck::cast_slice(&packed_triangle_table()),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-        Self { count: compute_pipeline(&gpu.device, &shaders::MC_COUNT), emit: compute_pipeline(&gpu.device, &shaders::MC_EMIT), table }
+        Self { count: compute_pipeline(&gpu.device, &shaders::MC_COUNT), emit: compute_pipeline(&gpu.device, &shaders::MC_EMIT) }
     }
 
     /// Records the counting pass; afterwards `totals` holds each chunk's (vertices, indices).
     pub fn record_count(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, chunks: u32, timer: Option<&PassTimer>) {
         let layout = self.count.get_bind_group_layout(0);
-        let count = bind_buffers(&gpu.device, "mc_count", &layout, &[&self.table, s.density, s.columns, s.totals, s.jobs, s.solid_masks]);
+        let count = bind_buffers(&gpu.device, "mc_count", &layout, &[s.density, s.columns, s.totals, s.jobs, s.solid_masks]);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc count"),
             timestamp_writes: timer.and_then(|t| t.writes("mc_count")),
@@ -75,12 +67,7 @@ impl MeshPasses {
         timer: Option<&PassTimer>,
     ) {
         let layout = self.emit.get_bind_group_layout(0);
-        let bind = bind_buffers(
-            &gpu.device,
-            "mc_emit",
-            &layout,
-            &[&self.table, s.density, s.columns, s.totals, s.jobs, t.vertices, t.indices, t.draws],
-        );
+        let bind = bind_buffers(&gpu.device, "mc_emit", &layout, &[s.density, s.columns, s.totals, s.jobs, t.vertices, t.indices, t.draws]);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc emit"),
             timestamp_writes: timer.and_then(|t| t.writes("mc_emit")),
