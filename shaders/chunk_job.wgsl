@@ -25,6 +25,12 @@ fn job_masked(job: ChunkJob) -> bool {
     return (job.flags & JOB_MASKED) != 0u;
 }
 
+// A column mask (mc_common.wgsl: y 0..31 in x, y = 32 in bit 0 of y) with only point y's bit,
+// set to `bit` (0 or 1): how the density pass and mc_count both build the solid masks.
+fn mask_bit(y: u32, bit: u32) -> vec2<u32> {
+    return select(vec2<u32>(bit << (y & 31u), 0u), vec2<u32>(0u, bit), y == 32u);
+}
+
 // Per axis, whether local point p lies on that axis's face in the seam mask (low or high).
 // Straight-line vector code, like the rest of the seam helpers: they run for every sample read,
 // and a software GPU executes both sides of every branch.

@@ -217,8 +217,7 @@ fn store_sample(first: u32, y: u32, d: f32) -> vec2<u32> {
     let v = with_material(d, MATERIAL_AUTO);
     density[first + CHUNK_SAMPLES * y] = v;
     let point = y - 1u;
-    let bit = u32(v > 0.0 && point <= CHUNK_CELLS);
-    return select(vec2<u32>(bit << (point & 31u), 0u), vec2<u32>(0u, bit), point == 32u);
+    return mask_bit(point, u32(v > 0.0 && point <= CHUNK_CELLS));
 }
 
 // Fills sample column `column` of batch chunk `chunk`; returns its solid mask.

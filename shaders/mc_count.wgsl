@@ -26,8 +26,7 @@ fn solid_mask(chunk: u32, c: u32, masked: bool) -> vec2<u32> {
     var m = vec2<u32>(0u);
     let reads = select(CHUNK_POINTS, 0u, masked);
     for (var y = 0u; y < reads; y++) {
-        let bit = u32(is_solid(sample_at(chunk, vec3<i32>(xz.x, i32(y), xz.y))));
-        m |= select(vec2<u32>(bit << (y & 31u), 0u), vec2<u32>(0u, bit), y == 32u);
+        m |= mask_bit(y, u32(is_solid(sample_at(chunk, vec3<i32>(xz.x, i32(y), xz.y)))));
     }
     return select(m, solid_masks[chunk * COLUMNS_PER_CHUNK + c], masked);
 }

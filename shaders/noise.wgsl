@@ -102,11 +102,9 @@ fn shifted(x: Scaled, offset: f32) -> Scaled {
 }
 
 fn lattice2(p: vec2<i32>, f: f32, offset: vec2<f32>) -> Lattice2 {
-    let x = scaled(p.x, f);
-    let y = scaled(p.y, f);
-    let s = vec2<f32>(x.frac, y.frac) + offset;
-    let c = floor(s);
-    return Lattice2(vec2<i32>(x.cell, y.cell) + vec2<i32>(c), s - c);
+    let x = shifted(scaled(p.x, f), offset.x);
+    let y = shifted(scaled(p.y, f), offset.y);
+    return Lattice2(vec2<i32>(x.cell, y.cell), vec2<f32>(x.frac, y.frac));
 }
 
 // 3D gradient noise along the vertical line at one x and z (NoiseColumn in noise.rs, operation
