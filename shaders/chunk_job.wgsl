@@ -9,12 +9,20 @@ struct ChunkJob {
     flags: u32,
 }
 
+// Whether this pipeline variant builds chunks with seams (src/gpu/runs.rs): without, job_seams is
+// a constant 0 and every seam fold below constant-folds to nothing.
+override SEAMS: bool;
+
+// The jobs this dispatch builds, one per workgroup row: the batch's chunks with seams, or those
+// without (a ChunkRun's list).
+@group(1) @binding(0) var<storage, read> run: array<u32>;
+
 fn job_level(job: ChunkJob) -> u32 {
     return job.flags >> JOB_LEVEL_SHIFT;
 }
 
 fn job_seams(job: ChunkJob) -> u32 {
-    return (job.flags >> JOB_SEAMS_SHIFT) & ALL_SEAMS;
+    return select(0u, (job.flags >> JOB_SEAMS_SHIFT) & ALL_SEAMS, SEAMS);
 }
 
 fn job_placed(job: ChunkJob) -> bool {

@@ -1,4 +1,4 @@
-// Density pass: one invocation per column of samples of every chunk in the batch (apron
+// Density pass: one invocation per column of samples of every chunk in the run (apron
 // included), so the 2D heightmap is evaluated once per column; chunk i writes the density slot
 // its job names (coord.w): a batch's own buffer, or the editor's density cache. The GPU twin of
 // DensityParams::fill_chunk in src/density/params.rs, at the job's level. Positive is solid.
@@ -256,7 +256,7 @@ fn generate(column: u32, chunk: u32) -> vec2<u32> {
 @compute @workgroup_size(DENSITY_WORKGROUP)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if gid.x < CHUNK_SAMPLES * CHUNK_SAMPLES {
-        generate(gid.x, gid.y);
+        generate(gid.x, run[gid.y]);
     }
 }
 
@@ -267,11 +267,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(DENSITY_WORKGROUP)
 fn main_with_masks(@builtin(global_invocation_id) gid: vec3<u32>) {
     if gid.x < CHUNK_SAMPLES * CHUNK_SAMPLES {
-        let solid = generate(gid.x, gid.y);
+        let chunk = run[gid.y];
+        let solid = generate(gid.x, chunk);
         // Sample column (x, z) is Marching Cubes column (x - 1, z - 1); the apron's have none.
         let point = vec2<u32>(gid.x % CHUNK_SAMPLES, gid.x / CHUNK_SAMPLES) - vec2<u32>(1u);
         if all(point <= vec2<u32>(CHUNK_CELLS)) {
-            let slot = u32(jobs[gid.y].coord.w);
+            let slot = u32(jobs[chunk].coord.w);
             solid_masks[slot * COLUMNS_PER_CHUNK + point.x + CHUNK_POINTS * point.y] = solid;
         }
     }

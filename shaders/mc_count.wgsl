@@ -65,7 +65,7 @@ fn classify(chunk: u32, c: u32) -> vec2<u32> {
 
 @compute @workgroup_size(COUNT_THREADS)
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let chunk = wid.x;
+    let chunk = run[wid.x];
     seams = job_seams(jobs[chunk]);
     let masked = job_masked(jobs[chunk]);
     let t = lid.x;

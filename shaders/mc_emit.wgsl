@@ -107,7 +107,7 @@ fn corner_column(dx: bool, dz: bool, a: Column, b: Column, c: Column, d: Column)
 
 @compute @workgroup_size(EMIT_THREADS)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let chunk = wid.y;
+    let chunk = run[wid.y];
     let job = jobs[chunk];
     seams = job_seams(job);
     let c = gid.x;

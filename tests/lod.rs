@@ -143,7 +143,8 @@ fn the_gpu_meshes_coarse_seamed_chunks_exactly_as_the_cpu_does() {
     let params = DensityParams::terrain(7);
     let shells = LAYOUT.shells(ChunkCoord::new(0, 1, 0));
     let mut columns = Default::default();
-    // Seamed chunks of levels 0 and 1 with ground, and level-2 chunks: four of each.
+    // Seamed chunks of levels 0 and 1 with ground, and level-2 chunks without seams: four of
+    // each, in one batch, so both pipeline variants (src/gpu/runs.rs) build it, each from its list.
     let mut builds: Vec<ChunkBuild> = Vec::new();
     for (level, seamed) in [(0, true), (1, true), (2, false)] {
         builds.extend(

@@ -3,8 +3,9 @@
 
 use super::params::DensityParams;
 use crate::edit::brush::BRUSH_WORKGROUP;
+use crate::gpu::runs::{ChunkRuns, SeamPipelines};
 use crate::gpu::timer::PassTimer;
-use crate::gpu::{Gpu, bind_buffers, compute_pipeline, compute_pipeline_at, shaders};
+use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
 use crate::world::chunk::CHUNK_SAMPLES;
 use wgpu::util::DeviceExt;
 
@@ -20,7 +21,7 @@ pub struct DensityTarget<'a> {
 }
 
 pub struct DensityPass {
-    pipeline: wgpu::ComputePipeline,
+    pipelines: SeamPipelines,
     params: wgpu::Buffer,
     with_masks: bool,
 }
@@ -45,14 +46,14 @@ impl DensityPass {
             mapped_at_creation: false,
         });
         let entry = if with_masks { "main_with_masks" } else { "main" };
-        Self { pipeline: compute_pipeline_at(&gpu.device, &shaders::DENSITY, entry), params, with_masks }
+        Self { pipelines: SeamPipelines::new(&gpu.device, &shaders::DENSITY, entry), params, with_masks }
     }
 
     pub fn set_params(&self, gpu: &Gpu, params: &DensityParams) {
         gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(params));
     }
 
-    /// Records the pass for the first `chunks` jobs, writing their samples and, for a pass
+    /// Records the pass for the jobs of `runs`, writing their samples and, for a pass
     /// [`with_solid_masks`](Self::with_solid_masks), their columns' solid masks.
     pub fn record(
         &self,
@@ -60,20 +61,17 @@ impl DensityPass {
         encoder: &mut wgpu::CommandEncoder,
         jobs: &wgpu::Buffer,
         target: DensityTarget,
-        chunks: u32,
+        runs: ChunkRuns,
         timer: Option<&PassTimer>,
     ) {
-        let layout = self.pipeline.get_bind_group_layout(0);
         assert_eq!(target.masks.is_some(), self.with_masks, "a pass with solid masks writes them, one without has none to write");
         let buffers: Vec<&wgpu::Buffer> = [&self.params, jobs, target.samples].into_iter().chain(target.masks).collect();
-        let bind = bind_buffers(&gpu.device, "density", &layout, &buffers);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("density"),
             timestamp_writes: timer.and_then(|t| t.writes("density")),
         });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups((CHUNK_SAMPLES * CHUNK_SAMPLES).div_ceil(DENSITY_WORKGROUP), chunks, 1);
+        let columns = (CHUNK_SAMPLES * CHUNK_SAMPLES).div_ceil(DENSITY_WORKGROUP);
+        self.pipelines.dispatch(&gpu.device, &mut pass, &buffers, runs, |chunks| [columns, chunks, 1]);
     }
 }
 

@@ -23,6 +23,7 @@ pub mod store;
 
 use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
 use crate::density::params::DensityParams;
+use crate::gpu::runs::RunLists;
 use crate::gpu::{Gpu, GpuError, bind_buffers, compute_pipeline, shaders, storage_buffer};
 use crate::world::build::ChunkJob;
 use crate::world::chunk::{CHUNK_SAMPLES, ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK, sample_index, sample_point};
@@ -123,9 +124,11 @@ pub struct Editor {
     history: History,
     density_pass: DensityPass,
     jobs: wgpu::Buffer,
+    runs: RunLists,
     /// Generated density of chunks being read back, to diff against.
     reference: wgpu::Buffer,
     reference_jobs: wgpu::Buffer,
+    reference_runs: RunLists,
     dab: wgpu::Buffer,
     table: wgpu::Buffer,
     box_out: wgpu::Buffer,
@@ -170,8 +173,10 @@ impl Editor {
             history: History::default(),
             density_pass,
             jobs: storage_buffer(d, "edit jobs", jobs_bytes, U::COPY_DST),
+            runs: RunLists::new(d, MAX_DAB_CHUNKS),
             reference: storage_buffer(d, "generated reference", MAX_DAB_CHUNKS as u64 * CHUNK_BYTES, U::COPY_SRC),
             reference_jobs: storage_buffer(d, "reference jobs", jobs_bytes, U::COPY_DST),
+            reference_runs: RunLists::new(d, MAX_DAB_CHUNKS),
             dab: d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("dab"),
                 size: std::mem::size_of::<DabUniform>() as u64,
@@ -471,7 +476,8 @@ impl Editor {
             return;
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&g.jobs));
-        self.density_pass.record(gpu, encoder, &self.jobs, DensityTarget { samples: &self.cache, masks: None }, g.jobs.len() as u32, None);
+        let runs = self.runs.split(&gpu.queue, &vec![false; g.jobs.len()]);
+        self.density_pass.record(gpu, encoder, &self.jobs, DensityTarget { samples: &self.cache, masks: None }, runs, None);
         self.patch.record(gpu, encoder, &g.patches, &self.cache);
     }
 
@@ -512,7 +518,7 @@ impl Editor {
             encoder,
             &self.reference_jobs,
             DensityTarget { samples: &self.reference, masks: None },
-            jobs.len() as u32,
+            self.reference_runs.split(&gpu.queue, &vec![false; jobs.len()]),
             None,
         );
         encoder.copy_buffer_to_buffer(&self.reference, 0, staging, offset, jobs.len() as u64 * CHUNK_BYTES);

@@ -2,6 +2,7 @@
 //! in a window and on the web), the limits Strata asks for, and error reporting.
 
 pub mod readback;
+pub mod runs;
 pub mod shaders;
 pub mod timer;
 
@@ -212,18 +213,24 @@ pub fn bind_buffers(device: &wgpu::Device, label: &str, layout: &wgpu::BindGroup
 
 /// A compute pipeline for a shader's `main`, its layout derived from the shader.
 pub fn compute_pipeline(device: &wgpu::Device, shader: &shaders::Shader) -> wgpu::ComputePipeline {
-    compute_pipeline_at(device, shader, "main")
+    compute_pipeline_in(device, &shader.module(device), shader.name, "main", &[])
 }
 
-/// A compute pipeline for the shader's entry point `entry`, its layout taken from the shader.
-pub fn compute_pipeline_at(device: &wgpu::Device, shader: &shaders::Shader, entry: &str) -> wgpu::ComputePipeline {
-    let module = shader.module(device);
+/// A compute pipeline for entry point `entry` of a shader module, with values for the shader's
+/// `override` constants, its layout derived from the shader.
+pub fn compute_pipeline_in(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    label: &str,
+    entry: &str,
+    constants: &[(&str, f64)],
+) -> wgpu::ComputePipeline {
     device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(shader.name),
+        label: Some(label),
         layout: None,
-        module: &module,
+        module,
         entry_point: Some(entry),
-        compilation_options: Default::default(),
+        compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
         cache: None,
     })
 }

@@ -2,8 +2,9 @@
 //! and the chunk's totals) and `mc_emit` (per column: vertices, indices and the indirect draw
 //! arguments, written straight into the [`MeshPool`](super::pool::MeshPool)).
 
+use crate::gpu::runs::{ChunkRuns, SeamPipelines};
 use crate::gpu::timer::PassTimer;
-use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
+use crate::gpu::{Gpu, shaders};
 use crate::world::chunk::CHUNK_POINTS;
 
 /// Columns of grid points (x, all y, z) in a chunk: the unit both passes work in.
@@ -34,26 +35,26 @@ pub struct MeshTarget<'a> {
 }
 
 pub struct MeshPasses {
-    count: wgpu::ComputePipeline,
-    emit: wgpu::ComputePipeline,
+    count: SeamPipelines,
+    emit: SeamPipelines,
 }
 
 impl MeshPasses {
     pub fn new(gpu: &Gpu) -> Self {
-        Self { count: compute_pipeline(&gpu.device, &shaders::MC_COUNT), emit: compute_pipeline(&gpu.device, &shaders::MC_EMIT) }
+        Self {
+            count: SeamPipelines::new(&gpu.device, &shaders::MC_COUNT, "main"),
+            emit: SeamPipelines::new(&gpu.device, &shaders::MC_EMIT, "main"),
+        }
     }
 
     /// Records the counting pass; afterwards `totals` holds each chunk's (vertices, indices).
-    pub fn record_count(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, chunks: u32, timer: Option<&PassTimer>) {
-        let layout = self.count.get_bind_group_layout(0);
-        let count = bind_buffers(&gpu.device, "mc_count", &layout, &[s.density, s.columns, s.totals, s.jobs, s.solid_masks]);
+    pub fn record_count(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, runs: ChunkRuns, timer: Option<&PassTimer>) {
+        let buffers = [s.density, s.columns, s.totals, s.jobs, s.solid_masks];
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc count"),
             timestamp_writes: timer.and_then(|t| t.writes("mc_count")),
         });
-        pass.set_pipeline(&self.count);
-        pass.set_bind_group(0, &count, &[]);
-        pass.dispatch_workgroups(chunks, 1, 1);
+        self.count.dispatch(&gpu.device, &mut pass, &buffers, runs, |chunks| [chunks, 1, 1]);
     }
 
     /// Records the emit pass; the jobs must already hold each chunk's placement in the pool.
@@ -63,17 +64,14 @@ impl MeshPasses {
         encoder: &mut wgpu::CommandEncoder,
         s: &MeshScratch,
         t: &MeshTarget,
-        chunks: u32,
+        runs: ChunkRuns,
         timer: Option<&PassTimer>,
     ) {
-        let layout = self.emit.get_bind_group_layout(0);
-        let bind = bind_buffers(&gpu.device, "mc_emit", &layout, &[s.density, s.columns, s.totals, s.jobs, t.vertices, t.indices, t.draws]);
+        let buffers = [s.density, s.columns, s.totals, s.jobs, t.vertices, t.indices, t.draws];
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc emit"),
             timestamp_writes: timer.and_then(|t| t.writes("mc_emit")),
         });
-        pass.set_pipeline(&self.emit);
-        pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups(COLUMNS_PER_CHUNK.div_ceil(EMIT_THREADS), chunks, 1);
+        self.emit.dispatch(&gpu.device, &mut pass, &buffers, runs, |chunks| [COLUMNS_PER_CHUNK.div_ceil(EMIT_THREADS), chunks, 1]);
     }
 }

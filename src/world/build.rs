@@ -6,6 +6,7 @@
 use super::chunk::{ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK};
 use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
 use crate::density::params::DensityParams;
+use crate::gpu::runs::RunLists;
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, GpuError, PendingMap, storage_buffer};
 use crate::mesh::gpu::{COLUMN_BYTES, COLUMNS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
@@ -128,6 +129,11 @@ pub enum BuildError {
     WrongSampleCount { given: usize, chunks: usize, needed: usize },
 }
 
+/// Whether each chunk has seams: the batch's runs (see [`crate::gpu::runs`]).
+fn seamed(chunks: &[ChunkBuild]) -> Vec<bool> {
+    chunks.iter().map(|c| c.seams != 0).collect()
+}
+
 /// Bytes of the totals staging buffer mapped for a batch (never zero: an empty map is invalid).
 fn mapped_bytes(chunks: usize) -> u64 {
     chunks.max(1) as u64 * 8
@@ -145,6 +151,7 @@ pub struct ChunkBuilder {
     passes: MeshPasses,
     capacity: usize,
     jobs: wgpu::Buffer,
+    runs: RunLists,
     density: wgpu::Buffer,
     solid_masks: wgpu::Buffer,
     columns: wgpu::Buffer,
@@ -166,6 +173,7 @@ impl ChunkBuilder {
             passes: MeshPasses::new(gpu),
             capacity,
             jobs: storage_buffer(d, "chunk jobs", n * std::mem::size_of::<ChunkJob>() as u64, U::COPY_DST),
+            runs: RunLists::new(d, capacity),
             density: storage_buffer(d, "batch density", n * u64::from(SAMPLES_PER_CHUNK) * 4, U::COPY_DST | U::COPY_SRC),
             solid_masks: storage_buffer(d, "solid masks", n * u64::from(COLUMNS_PER_CHUNK) * 8, U::empty()),
             columns: storage_buffer(d, "mc columns", n * u64::from(COLUMNS_PER_CHUNK) * COLUMN_BYTES, U::empty()),
@@ -203,8 +211,8 @@ impl ChunkBuilder {
         self.scratch_buffers().iter().for_each(|b| b.destroy());
     }
 
-    fn scratch_buffers(&self) -> [&wgpu::Buffer; 6] {
-        [&self.jobs, &self.density, &self.solid_masks, &self.columns, &self.totals, &self.totals_staging]
+    fn scratch_buffers(&self) -> [&wgpu::Buffer; 7] {
+        [&self.jobs, self.runs.buffer(), &self.density, &self.solid_masks, &self.columns, &self.totals, &self.totals_staging]
     }
 
     pub fn capacity(&self) -> usize {
@@ -238,15 +246,16 @@ impl ChunkBuilder {
             })
             .collect();
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
+        let runs = self.runs.split(&gpu.queue, &seamed(coords));
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: count") });
         match source {
             DensitySource::Generate(params) => {
                 self.density_pass.set_params(gpu, params);
-                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), n, self.timer.as_ref());
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), runs, self.timer.as_ref());
             }
             DensitySource::Patched { params, patches } => {
                 self.density_pass.set_params(gpu, params);
-                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), n, self.timer.as_ref());
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), runs, self.timer.as_ref());
                 self.patch_pass.record(gpu, &mut encoder, patches, &self.density);
             }
             DensitySource::Samples(samples) => {
@@ -266,7 +275,7 @@ impl ChunkBuilder {
                 }
             }
         }
-        self.passes.record_count(gpu, &mut encoder, &self.scratch(), n, self.timer.as_ref());
+        self.passes.record_count(gpu, &mut encoder, &self.scratch(), runs, self.timer.as_ref());
         encoder.copy_buffer_to_buffer(&self.totals, 0, &self.totals_staging, 0, u64::from(n) * 8);
         gpu.queue.submit([encoder.finish()]);
         let mapped = PendingMap::read(&self.totals_staging, mapped_bytes(coords.len()));
@@ -318,6 +327,7 @@ impl ChunkBuilder {
         // Unmapped on every path, or the next batch could not copy its totals here.
         self.totals_staging.unmap();
         let totals = totals.map_err(|e| GpuError::Readback(e.to_string()))?;
+        let seams = seamed(&coords);
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: emit") });
         let mut jobs = Vec::with_capacity(coords.len());
         let mut batch = Batch::default();
@@ -355,7 +365,8 @@ impl ChunkBuilder {
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
         let target = MeshTarget { vertices: pool.vertex_buffer(), indices: pool.index_buffer(), draws: pool.draw_buffer() };
-        self.passes.record_emit(gpu, &mut encoder, &self.scratch(), &target, jobs.len() as u32, self.timer.as_ref());
+        let runs = self.runs.split(&gpu.queue, &seams);
+        self.passes.record_emit(gpu, &mut encoder, &self.scratch(), &target, runs, self.timer.as_ref());
         if let Some(timer) = &self.timer {
             timer.resolve(&mut encoder);
         }

@@ -1,0 +1,113 @@
+//! A batch's chunks split in two runs, those without seams and those with, each dispatched
+//! through its own variant of a pass's pipeline (`SEAMS` in `shaders/chunk_job.wgsl`).
+//!
+//! Most chunks have no seams. Their variant is compiled with `SEAMS` false, so every seam fold
+//! of a sample read constant-folds away: a software GPU runs each branch's both sides, and there
+//! the folds were about a quarter of `mc_emit`. A run is a list of job indices (`run` in
+//! chunk_job.wgsl, workgroup row i builds chunk `run[i]`), so the jobs and their buffers keep the
+//! batch's order.
+
+use super::shaders::Shader;
+use super::{bind_buffers, compute_pipeline_in, storage_buffer};
+
+/// A pass's pipeline in both variants: for chunks without seams, and with.
+pub struct SeamPipelines {
+    name: &'static str,
+    variants: [wgpu::ComputePipeline; 2],
+}
+
+impl SeamPipelines {
+    pub fn new(device: &wgpu::Device, shader: &Shader, entry: &str) -> Self {
+        let module = shader.module(device);
+        let variant = |seams: bool| compute_pipeline_in(device, &module, shader.name, entry, &[("SEAMS", f64::from(u8::from(seams)))]);
+        Self { name: shader.name, variants: [variant(false), variant(true)] }
+    }
+
+    /// Dispatches each run of `runs` in `pass` through its variant: bind group 0 holds
+    /// `buffers` (bindings 0, 1, ...), group 1 the run's list, and the grid is `grid(chunks)`.
+    pub fn dispatch(
+        &self,
+        device: &wgpu::Device,
+        pass: &mut wgpu::ComputePass,
+        buffers: &[&wgpu::Buffer],
+        runs: ChunkRuns,
+        grid: impl Fn(u32) -> [u32; 3],
+    ) {
+        for run in runs.each() {
+            let pipeline = &self.variants[usize::from(run.seams)];
+            let list = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("chunk run"),
+                layout: &pipeline.get_bind_group_layout(1),
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::Buffer(run.list) }],
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &bind_buffers(device, self.name, &pipeline.get_bind_group_layout(0), buffers), &[]);
+            pass.set_bind_group(1, &list, &[]);
+            let [x, y, z] = grid(run.chunks);
+            pass.dispatch_workgroups(x, y, z);
+        }
+    }
+}
+
+/// One run: whether its chunks have seams, how many there are, and its list of job indices.
+struct ChunkRun<'a> {
+    seams: bool,
+    chunks: u32,
+    list: wgpu::BufferBinding<'a>,
+}
+
+/// The lists of a batch's two runs, written per batch: both live in one buffer, the second at
+/// an offset a storage binding may start at.
+pub struct RunLists {
+    buffer: wgpu::Buffer,
+    stride: u64,
+}
+
+impl RunLists {
+    /// Room for batches of up to `capacity` chunks.
+    pub fn new(device: &wgpu::Device, capacity: usize) -> Self {
+        let alignment = u64::from(device.limits().min_storage_buffer_offset_alignment);
+        let stride = (capacity.max(1) as u64 * 4).next_multiple_of(alignment);
+        Self { buffer: storage_buffer(device, "chunk runs", 2 * stride, wgpu::BufferUsages::COPY_DST), stride }
+    }
+
+    /// Writes the runs of a batch (at most the capacity) whose chunk i has seams where
+    /// `seams[i]`, for the passes recorded before the next split.
+    pub fn split(&self, queue: &wgpu::Queue, seams: &[bool]) -> ChunkRuns<'_> {
+        let mut counts = [0; 2];
+        for (run, with) in [false, true].into_iter().enumerate() {
+            let list: Vec<u32> = (0..).zip(seams).filter(|&(_, &s)| s == with).map(|(i, _)| i).collect();
+            if !list.is_empty() {
+                queue.write_buffer(&self.buffer, run as u64 * self.stride, bytemuck::cast_slice(&list));
+            }
+            counts[run] = list.len() as u32;
+        }
+        ChunkRuns { lists: self, counts }
+    }
+
+    pub fn buffer(&self) -> &wgpu::Buffer {
+        &self.buffer
+    }
+}
+
+/// A batch split in runs by [`RunLists::split`].
+#[derive(Clone, Copy)]
+pub struct ChunkRuns<'a> {
+    lists: &'a RunLists,
+    counts: [u32; 2],
+}
+
+impl ChunkRuns<'_> {
+    /// The runs that hold chunks, those without seams first.
+    fn each(&self) -> impl Iterator<Item = ChunkRun<'_>> {
+        (0..2).filter(|&run| self.counts[run] > 0).map(|run| ChunkRun {
+            seams: run == 1,
+            chunks: self.counts[run],
+            list: wgpu::BufferBinding {
+                buffer: &self.lists.buffer,
+                offset: run as u64 * self.lists.stride,
+                size: wgpu::BufferSize::new(u64::from(self.counts[run]) * 4),
+            },
+        })
+    }
+}
