@@ -123,7 +123,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     if all(points == vec2<u32>(0u)) && a.cells == 0u {
         return;
     }
-    // The other columns a cell's corners lie in (only read where the column has cells).
+    // The other columns a cell's corners lie in (only read where the column has cells), for
+    // their edges and first vertices; their solid masks follow from the edges between them.
     var b: Column;
     var cc: Column;
     var d: Column;
@@ -153,10 +154,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
             edges &= edges - 1u;
         }
     }
+    let solid_b = a.solid ^ a.x_edges;
+    let solid_c = a.solid ^ a.z_edges;
+    let solid_d = solid_b ^ b.z_edges;
     var index = job.index_base + a.first_index;
     for (var cells = a.cells; cells != 0u; cells &= cells - 1u) {
         let y = firstTrailingBit(cells);
-        let case_index = cell_case(a.solid, b.solid, cc.solid, d.solid, y);
+        let case_index = cell_case(a.solid, solid_b, solid_c, solid_d, y);
         let count = 3u * case_triangles(case_index);
         for (var k = 0u; k < count; k++) {
             let e = edge_start(case_edge(case_index, k));
