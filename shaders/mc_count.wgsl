@@ -16,7 +16,6 @@ const RUN: u32 = (COLUMNS_PER_CHUNK + COUNT_THREADS - 1u) / COUNT_THREADS;
 var<workgroup> solid: array<vec2<u32>, COLUMNS_PER_CHUNK>;
 // Per column: its vertices (bits 0..16) and indices (bits 16..32).
 var<workgroup> counts: array<u32, COLUMNS_PER_CHUNK>;
-var<workgroup> scan: array<vec2<u32>, COUNT_THREADS>;
 
 // The solid points of column c, y = 0..=CHUNK_CELLS: the mask the density pass wrote where it
 // wrote one (`masked`), else read from the samples. The reads are a loop that ends at once when
@@ -63,12 +62,12 @@ fn classify(chunk: u32, c: u32) -> vec2<u32> {
     return vec2<u32>(ones(col.x_edges) + ones(col.y_edges) + ones(col.z_edges), indices);
 }
 
-@compute @workgroup_size(COUNT_THREADS)
-fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let chunk = run[wid.x];
+// Counts chunk `chunk` as the workgroup's invocation of rank t (0..COUNT_THREADS, each once),
+// which takes the t-th run of columns; the ranks' order is the scan's (scan_counts, in
+// mc_scan_workgroup.wgsl or mc_scan_subgroup.wgsl, whose entry points give the ranks).
+fn count_chunk(chunk: u32, t: u32) {
     seams = job_seams(jobs[chunk]);
     let masked = job_masked(jobs[chunk]);
-    let t = lid.x;
     // Neighbouring invocations read neighbouring columns.
     for (var c = t; c < COLUMNS_PER_CHUNK; c += COUNT_THREADS) {
         solid[c] = solid_mask(chunk, c, masked);
@@ -82,25 +81,14 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         counts[c] = n.x | (n.y << 16u);
         total += n;
     }
-    scan[t] = total;
-    workgroupBarrier();
-    for (var d = 1u; d < COUNT_THREADS; d *= 2u) {
-        var v = scan[t];
-        if t >= d {
-            v += scan[t - d];
-        }
-        workgroupBarrier();
-        scan[t] = v;
-        workgroupBarrier();
+    var running = scan_counts(t, total);
+    if t == COUNT_THREADS - 1u {
+        totals[chunk] = running + total;
     }
-    var running = scan[t] - total;
     for (var c = first; c < end; c++) {
         let at = chunk * COLUMNS_PER_CHUNK + c;
         columns[at].first_vertex = running.x;
         columns[at].first_index = running.y;
         running += vec2<u32>(counts[c] & 0xffffu, counts[c] >> 16u);
-    }
-    if t == COUNT_THREADS - 1u {
-        totals[chunk] = scan[t];
     }
 }

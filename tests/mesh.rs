@@ -43,16 +43,17 @@ fn noise_field(seed: u64, smooth: bool) -> Vec<f32> {
 }
 
 #[test]
-fn gpu_mesh_equals_cpu_mesh_for_random_fields() {
-    let gpu = gpu();
+fn gpu_mesh_equals_cpu_mesh_for_random_fields_with_and_without_subgroups() {
     let fields: Vec<Vec<f32>> = (0..6).map(|i| noise_field(i + 1, i % 2 == 0)).collect();
     let coords: Vec<ChunkCoord> = (0..fields.len() as i32).map(|i| ChunkCoord::new(i, 0, 0)).collect();
     let samples: Vec<f32> = fields.concat();
-    let meshes = gpu_meshes(&gpu, &coords, DensitySource::Samples(&samples));
-    for (i, (g, field)) in meshes.iter().zip(&fields).enumerate() {
-        let c = mesh_chunk(field);
-        assert!(c.triangle_count() > 100, "field {i} has a surface");
-        assert_same_mesh(g, &c, 1e-4, &format!("random field {i}"));
+    for gpu in common::gpus_with_and_without_subgroups() {
+        let meshes = gpu_meshes(&gpu, &coords, DensitySource::Samples(&samples));
+        for (i, (g, field)) in meshes.iter().zip(&fields).enumerate() {
+            let c = mesh_chunk(field);
+            assert!(c.triangle_count() > 100, "field {i} has a surface");
+            assert_same_mesh(g, &c, 1e-4, &format!("random field {i}, subgroups: {}", gpu.has_subgroups()));
+        }
     }
 }
 

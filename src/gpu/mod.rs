@@ -69,9 +69,16 @@ impl std::fmt::Debug for Gpu {
 }
 
 /// The device Strata asks for: WebGPU's default limits everywhere, so that what passes natively
-/// also runs in a browser, plus timestamp queries where the adapter offers them (benchmarks).
+/// also runs in a browser, plus timestamp queries (benchmarks) and subgroup operations (the
+/// `mc_count` scan) where the adapter offers them.
 pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
-    let optional = wgpu::Features::TIMESTAMP_QUERY;
+    device_descriptor_with(adapter, OPTIONAL_FEATURES)
+}
+
+/// The features Strata uses where the adapter offers them.
+pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::SUBGROUP);
+
+fn device_descriptor_with(adapter: &wgpu::Adapter, optional: wgpu::Features) -> wgpu::DeviceDescriptor<'static> {
     wgpu::DeviceDescriptor {
         label: Some("strata device"),
         required_features: adapter.features() & optional,
@@ -141,11 +148,18 @@ impl Gpu {
     /// `WGPU_POWER_PREF` choose the adapter; `software` insists on a CPU adapter (lavapipe).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn headless(software: bool) -> Result<Self, GpuError> {
-        pollster::block_on(Self::headless_async(software))
+        Self::headless_with(software, OPTIONAL_FEATURES)
+    }
+
+    /// A headless context that takes only the `optional` features the adapter offers (tests of
+    /// the paths for devices without one).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn headless_with(software: bool, optional: wgpu::Features) -> Result<Self, GpuError> {
+        pollster::block_on(Self::headless_async(software, optional))
     }
 
     #[cfg(not(target_arch = "wasm32"))]
-    async fn headless_async(software: bool) -> Result<Self, GpuError> {
+    async fn headless_async(software: bool, optional: wgpu::Features) -> Result<Self, GpuError> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
         let adapters = instance.enumerate_adapters(backends).await;
@@ -169,7 +183,7 @@ impl Gpu {
         };
         let info = adapter.get_info();
         let (device, queue) = adapter
-            .request_device(&device_descriptor(&adapter))
+            .request_device(&device_descriptor_with(&adapter, optional))
             .await
             .map_err(|e| GpuError::Device { adapter: info.name.clone(), reason: e.to_string() })?;
         log::info!("GPU: {} ({:?}, {:?})", info.name, info.backend, info.device_type);
@@ -187,6 +201,11 @@ impl Gpu {
     pub fn finish(&self) -> Result<(), GpuError> {
         self.wait()?;
         self.errors.check()
+    }
+
+    /// Whether the device has subgroup operations (natively, where the adapter offers them).
+    pub fn has_subgroups(&self) -> bool {
+        self.device.features().contains(wgpu::Features::SUBGROUP)
     }
 
     pub fn has_timestamps(&self) -> bool {

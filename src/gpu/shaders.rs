@@ -32,8 +32,15 @@ macro_rules! file {
 
 pub const DENSITY: Shader =
     Shader { name: "density", files: &[file!("noise.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("density.wgsl")] };
-pub const MC_COUNT: Shader =
-    Shader { name: "mc_count", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_count.wgsl")] };
+pub const MC_COUNT: Shader = Shader {
+    name: "mc_count",
+    files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_count.wgsl"), file!("mc_scan_workgroup.wgsl")],
+};
+/// `mc_count` with its scan in subgroup operations, for devices that have them.
+pub const MC_COUNT_SUBGROUPS: Shader = Shader {
+    name: "mc_count",
+    files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_count.wgsl"), file!("mc_scan_subgroup.wgsl")],
+};
 pub const MC_EMIT: Shader =
     Shader { name: "mc_emit", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("mc_emit.wgsl")] };
 pub const BRUSH: Shader = Shader { name: "brush", files: &[file!("brush_common.wgsl"), file!("material.wgsl"), file!("brush.wgsl")] };
@@ -45,7 +52,8 @@ pub const TERRAIN: Shader = Shader { name: "terrain", files: &[file!("frame.wgsl
 pub const WATER: Shader = Shader { name: "water", files: &[file!("frame.wgsl"), file!("water.wgsl")] };
 
 /// Every shader Strata builds, for validation.
-pub const ALL: [Shader; 10] = [DENSITY, MC_COUNT, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN, WATER];
+pub const ALL: [Shader; 11] =
+    [DENSITY, MC_COUNT, MC_COUNT_SUBGROUPS, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN, WATER];
 
 /// WGSL constants generated from their Rust definitions.
 pub fn prelude() -> String {

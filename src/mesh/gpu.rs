@@ -42,7 +42,12 @@ pub struct MeshPasses {
 impl MeshPasses {
     pub fn new(gpu: &Gpu) -> Self {
         Self {
-            count: SeamPipelines::new(&gpu.device, &shaders::MC_COUNT, "main"),
+            // The scan in subgroup operations where the device has them.
+            count: SeamPipelines::new(
+                &gpu.device,
+                if gpu.has_subgroups() { &shaders::MC_COUNT_SUBGROUPS } else { &shaders::MC_COUNT },
+                "main",
+            ),
             emit: SeamPipelines::new(&gpu.device, &shaders::MC_EMIT, "main"),
         }
     }

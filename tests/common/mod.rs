@@ -22,6 +22,16 @@ pub fn gpu() -> Gpu {
     }
 }
 
+/// Both of the mesher's scans: lavapipe with subgroup operations, and without them (the
+/// fallback for devices that lack them); each asserted, so neither path goes untested.
+pub fn gpus_with_and_without_subgroups() -> [Gpu; 2] {
+    let with = gpu();
+    assert!(with.has_subgroups(), "lavapipe offers subgroup operations");
+    let without = Gpu::headless_with(true, strata::gpu::OPTIONAL_FEATURES - wgpu::Features::SUBGROUP).expect("lavapipe");
+    assert!(!without.has_subgroups(), "a device asked for no subgroup operations has none");
+    [with, without]
+}
+
 /// Meshes chunks on the GPU and reads every mesh back, in order (empty chunks give empty meshes).
 pub fn gpu_meshes<C: Copy + Into<ChunkBuild>>(gpu: &Gpu, coords: &[C], source: DensitySource) -> Vec<Mesh> {
     let mut pool = MeshPool::new(&gpu.device, 1 << 16, 1 << 16, 16);
