@@ -10,12 +10,12 @@ struct ChunkJob {
 }
 
 // Whether this pipeline variant builds chunks with seams (src/gpu/runs.rs): without, job_seams is
-// a constant 0 and every seam fold below constant-folds to nothing.
+// a constant 0, and the driver's compiler folds every seam fold below away.
 override SEAMS: bool;
 
 // The jobs this dispatch builds, one per workgroup row: the batch's chunks with seams, or those
 // without (a ChunkRun's list).
-@group(1) @binding(0) var<storage, read> run: array<u32>;
+@group(1) @binding(0) var<storage, read> run_jobs: array<u32>;
 
 fn job_level(job: ChunkJob) -> u32 {
     return job.flags >> JOB_LEVEL_SHIFT;

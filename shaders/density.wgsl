@@ -256,7 +256,7 @@ fn generate(column: u32, chunk: u32) -> vec2<u32> {
 @compute @workgroup_size(DENSITY_WORKGROUP)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if gid.x < CHUNK_SAMPLES * CHUNK_SAMPLES {
-        generate(gid.x, run[gid.y]);
+        generate(gid.x, run_jobs[gid.y]);
     }
 }
 
@@ -267,7 +267,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
 @compute @workgroup_size(DENSITY_WORKGROUP)
 fn main_with_masks(@builtin(global_invocation_id) gid: vec3<u32>) {
     if gid.x < CHUNK_SAMPLES * CHUNK_SAMPLES {
-        let chunk = run[gid.y];
+        let chunk = run_jobs[gid.y];
         let solid = generate(gid.x, chunk);
         // Sample column (x, z) is Marching Cubes column (x - 1, z - 1); the apron's have none.
         let point = vec2<u32>(gid.x % CHUNK_SAMPLES, gid.x / CHUNK_SAMPLES) - vec2<u32>(1u);

@@ -18,6 +18,7 @@ struct DrawArgs {
     first_instance: u32,
 }
 
+// With run_jobs (chunk_job.wgsl), eight storage buffers: WebGPU's default limit per stage.
 @group(0) @binding(1) var<storage, read> columns: array<Column>;
 @group(0) @binding(2) var<storage, read> totals: array<vec2<u32>>;
 @group(0) @binding(3) var<storage, read> jobs: array<ChunkJob>;
@@ -89,6 +90,17 @@ fn vertex_index(o: Column, y: u32, axis: u32) -> u32 {
     return i;
 }
 
+// Of column i, what a cell of the column before it needs: its edge masks and first vertex.
+// (Its solid mask follows from that column's edges, in main.)
+fn corner_edges(i: u32) -> Column {
+    var o: Column;
+    o.x_edges = columns[i].x_edges;
+    o.y_edges = columns[i].y_edges;
+    o.z_edges = columns[i].z_edges;
+    o.first_vertex = columns[i].first_vertex;
+    return o;
+}
+
 fn pick2(dx: bool, dz: bool, a: vec2<u32>, b: vec2<u32>, c: vec2<u32>, d: vec2<u32>) -> vec2<u32> {
     return select(select(a, b, dx), select(c, d, dx), dz);
 }
@@ -107,7 +119,7 @@ fn corner_column(dx: bool, dz: bool, a: Column, b: Column, c: Column, d: Column)
 
 @compute @workgroup_size(EMIT_THREADS)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let chunk = run[wid.y];
+    let chunk = run_jobs[wid.y];
     let job = jobs[chunk];
     seams = job_seams(job);
     let c = gid.x;
@@ -123,15 +135,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(workgroup_id) wi
     if all(points == vec2<u32>(0u)) && a.cells == 0u {
         return;
     }
-    // The other columns a cell's corners lie in (only read where the column has cells), for
-    // their edges and first vertices; their solid masks follow from the edges between them.
+    // The other columns a cell's corners lie in (only read where the column has cells).
     var b: Column;
     var cc: Column;
     var d: Column;
     if a.cells != 0u {
-        b = columns[base + c + 1u];
-        cc = columns[base + c + CHUNK_POINTS];
-        d = columns[base + c + CHUNK_POINTS + 1u];
+        b = corner_edges(base + c + 1u);
+        cc = corner_edges(base + c + CHUNK_POINTS);
+        d = corner_edges(base + c + CHUNK_POINTS + 1u);
     }
     let xz = column_xz(c);
     let spacing = f32(1u << job_level(job));

@@ -7,21 +7,23 @@
 // in lane order. Whatever the hardware's grouping and order, every rank is taken once and the
 // scan runs in rank order, so the mesh is the same bit for bit.
 
-var<workgroup> next_rank: atomic<u32>;
-// Each subgroup's sum of totals at its first rank; zero elsewhere (workgroup memory starts
-// zeroed).
+// Ranks taken (low 16 bits) and subgroups arrived (the bits above), in one atomic so that a
+// subgroup's block of ranks and its place among the subgroups come in the same order.
+var<workgroup> arrivals: atomic<u32>;
+// Each subgroup's sum of totals, in arrival order.
 var<workgroup> subgroup_sums: array<vec2<u32>, COUNT_THREADS>;
+// This invocation's subgroup's place in arrival order.
+var<private> subgroup_place: u32;
 
 fn scan_counts(t: u32, total: vec2<u32>) -> vec2<u32> {
-    let first = subgroupBroadcastFirst(t);
     let sum = subgroupAdd(total);
     var before = subgroupExclusiveAdd(total);
-    if t == first {
-        subgroup_sums[first] = sum;
+    if subgroupExclusiveAdd(1u) == 0u {
+        subgroup_sums[subgroup_place] = sum;
     }
     workgroupBarrier();
-    for (var r = 0u; r < first; r++) {
-        before += subgroup_sums[r];
+    for (var s = 0u; s < subgroup_place; s++) {
+        before += subgroup_sums[s];
     }
     return before;
 }
@@ -30,9 +32,11 @@ fn scan_counts(t: u32, total: vec2<u32>) -> vec2<u32> {
 fn main(@builtin(workgroup_id) wid: vec3<u32>) {
     let lanes = subgroupAdd(1u);
     let lane = subgroupExclusiveAdd(1u);
-    var first = 0u;
+    var arrived = 0u;
     if lane == 0u {
-        first = atomicAdd(&next_rank, lanes);
+        arrived = atomicAdd(&arrivals, lanes | (1u << 16u));
     }
-    count_chunk(run[wid.x], subgroupBroadcastFirst(first) + lane);
+    arrived = subgroupBroadcastFirst(arrived);
+    subgroup_place = arrived >> 16u;
+    count_chunk(run_jobs[wid.x], (arrived & 0xffffu) + lane);
 }

@@ -21,5 +21,5 @@ fn scan_counts(t: u32, total: vec2<u32>) -> vec2<u32> {
 
 @compute @workgroup_size(COUNT_THREADS)
 fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    count_chunk(run[wid.x], lid.x);
+    count_chunk(run_jobs[wid.x], lid.x);
 }

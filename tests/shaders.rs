@@ -5,14 +5,18 @@ use std::mem::{offset_of, size_of};
 use strata::density::params::DensityParams;
 use strata::edit::brush::DabUniform;
 use strata::edit::pick::PickRegion;
-use strata::gpu::shaders::{ALL, BRUSH, BRUSH_STORE, DENSITY, MC_EMIT, PICK, SKY, TERRAIN};
+use strata::gpu::shaders::{ALL, BRUSH, BRUSH_STORE, DENSITY, MC_COUNT_SUBGROUPS, MC_EMIT, PICK, SKY, TERRAIN};
 use strata::render::renderer::{ChunkDraw, FrameUniforms};
 use strata::world::build::ChunkJob;
 
+/// Parses and validates a shader; only the subgroup scan may use subgroup operations, so every
+/// other shader runs where they are missing (the web).
 fn module(shader: &strata::gpu::shaders::Shader) -> naga::Module {
     let source = shader.source();
     let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{}: {}", shader.name, e.emit_to_string(&source)));
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::SUBGROUP)
+    let capabilities =
+        if shader.name == MC_COUNT_SUBGROUPS.name { naga::valid::Capabilities::SUBGROUP } else { naga::valid::Capabilities::empty() };
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), capabilities)
         .validate(&module)
         .unwrap_or_else(|e| panic!("{}: {}", shader.name, e.emit_to_string(&source)));
     module

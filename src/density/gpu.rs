@@ -27,7 +27,7 @@ pub struct DensityPass {
 }
 
 impl DensityPass {
-    /// A pass that writes samples only.
+    /// A pass that writes samples only, of chunks without seams (the editor's level-0 chunks).
     pub fn new(gpu: &Gpu) -> Self {
         Self::build(gpu, false)
     }
@@ -46,7 +46,12 @@ impl DensityPass {
             mapped_at_creation: false,
         });
         let entry = if with_masks { "main_with_masks" } else { "main" };
-        Self { pipelines: SeamPipelines::new(&gpu.device, &shaders::DENSITY, entry), params, with_masks }
+        let pipelines = if with_masks {
+            SeamPipelines::new(&gpu.device, &shaders::DENSITY, entry)
+        } else {
+            SeamPipelines::without_seams(&gpu.device, &shaders::DENSITY, entry)
+        };
+        Self { pipelines, params, with_masks }
     }
 
     pub fn set_params(&self, gpu: &Gpu, params: &DensityParams) {

@@ -75,8 +75,12 @@ pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'sta
     device_descriptor_with(adapter, OPTIONAL_FEATURES)
 }
 
-/// The features Strata uses where the adapter offers them.
+/// The features Strata uses where the adapter offers them. Subgroups natively only: the
+/// subgroup scan has no `enable subgroups`, which naga 30 cannot parse and a browser requires.
+#[cfg(not(target_arch = "wasm32"))]
 pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::SUBGROUP);
+#[cfg(target_arch = "wasm32")]
+pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY;
 
 fn device_descriptor_with(adapter: &wgpu::Adapter, optional: wgpu::Features) -> wgpu::DeviceDescriptor<'static> {
     wgpu::DeviceDescriptor {

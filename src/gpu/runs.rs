@@ -10,17 +10,33 @@
 use super::shaders::Shader;
 use super::{bind_buffers, compute_pipeline_in, storage_buffer};
 
-/// A pass's pipeline in both variants: for chunks without seams, and with.
+/// A pass's pipeline in its variants: for chunks without seams, and (unless the pass never
+/// builds any) with.
 pub struct SeamPipelines {
     name: &'static str,
-    variants: [wgpu::ComputePipeline; 2],
+    without: wgpu::ComputePipeline,
+    with: Option<wgpu::ComputePipeline>,
 }
 
 impl SeamPipelines {
+    /// Both variants.
     pub fn new(device: &wgpu::Device, shader: &Shader, entry: &str) -> Self {
+        Self::build(device, shader, entry, true)
+    }
+
+    /// The variant without seams only, for passes whose chunks never have any (the editor's
+    /// level-0 chunks): its runs come from [`RunLists::split`] with no seams.
+    pub fn without_seams(device: &wgpu::Device, shader: &Shader, entry: &str) -> Self {
+        Self::build(device, shader, entry, false)
+    }
+
+    fn build(device: &wgpu::Device, shader: &Shader, entry: &str, with_seams: bool) -> Self {
         let module = shader.module(device);
-        let variant = |seams: bool| compute_pipeline_in(device, &module, shader.name, entry, &[("SEAMS", f64::from(u8::from(seams)))]);
-        Self { name: shader.name, variants: [variant(false), variant(true)] }
+        let variant = |seams: bool| {
+            let label = if seams { format!("{} (seams)", shader.name) } else { shader.name.to_string() };
+            compute_pipeline_in(device, &module, &label, entry, &[("SEAMS", f64::from(u8::from(seams)))])
+        };
+        Self { name: shader.name, without: variant(false), with: with_seams.then(|| variant(true)) }
     }
 
     /// Dispatches each run of `runs` in `pass` through its variant: bind group 0 holds
@@ -34,7 +50,11 @@ impl SeamPipelines {
         grid: impl Fn(u32) -> [u32; 3],
     ) {
         for run in runs.each() {
-            let pipeline = &self.variants[usize::from(run.seams)];
+            let pipeline = if run.seams {
+                self.with.as_ref().expect("chunks with seams are only given to passes built with that variant")
+            } else {
+                &self.without
+            };
             let list = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("chunk run"),
                 layout: &pipeline.get_bind_group_layout(1),
@@ -74,6 +94,7 @@ impl RunLists {
     /// Writes the runs of a batch (at most the capacity) whose chunk i has seams where
     /// `seams[i]`, for the passes recorded before the next split.
     pub fn split(&self, queue: &wgpu::Queue, seams: &[bool]) -> ChunkRuns<'_> {
+        assert!(seams.len() as u64 * 4 <= self.stride, "a batch is at most as large as the lists' capacity");
         let mut counts = [0; 2];
         for (run, with) in [false, true].into_iter().enumerate() {
             let list: Vec<u32> = (0..).zip(seams).filter(|&(_, &s)| s == with).map(|(i, _)| i).collect();

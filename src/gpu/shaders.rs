@@ -38,7 +38,7 @@ pub const MC_COUNT: Shader = Shader {
 };
 /// `mc_count` with its scan in subgroup operations, for devices that have them.
 pub const MC_COUNT_SUBGROUPS: Shader = Shader {
-    name: "mc_count",
+    name: "mc_count_subgroups",
     files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_count.wgsl"), file!("mc_scan_subgroup.wgsl")],
 };
 pub const MC_EMIT: Shader =
