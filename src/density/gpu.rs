@@ -66,7 +66,7 @@ impl DensityPass {
         encoder: &mut wgpu::CommandEncoder,
         jobs: &wgpu::Buffer,
         target: DensityTarget,
-        runs: ChunkRuns,
+        runs: &ChunkRuns,
         timer: Option<&PassTimer>,
     ) {
         assert_eq!(target.masks.is_some(), self.with_masks, "a pass with solid masks writes them, one without has none to write");

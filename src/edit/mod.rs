@@ -477,7 +477,7 @@ impl Editor {
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&g.jobs));
         let runs = self.runs.split(&gpu.queue, &vec![false; g.jobs.len()]);
-        self.density_pass.record(gpu, encoder, &self.jobs, DensityTarget { samples: &self.cache, masks: None }, runs, None);
+        self.density_pass.record(gpu, encoder, &self.jobs, DensityTarget { samples: &self.cache, masks: None }, &runs, None);
         self.patch.record(gpu, encoder, &g.patches, &self.cache);
     }
 
@@ -518,7 +518,7 @@ impl Editor {
             encoder,
             &self.reference_jobs,
             DensityTarget { samples: &self.reference, masks: None },
-            self.reference_runs.split(&gpu.queue, &vec![false; jobs.len()]),
+            &self.reference_runs.split(&gpu.queue, &vec![false; jobs.len()]),
             None,
         );
         encoder.copy_buffer_to_buffer(&self.reference, 0, staging, offset, jobs.len() as u64 * CHUNK_BYTES);

@@ -1,11 +1,11 @@
 //! A batch's chunks split in two runs, those without seams and those with, each dispatched
 //! through its own variant of a pass's pipeline (`SEAMS` in `shaders/chunk_job.wgsl`).
 //!
-//! Most chunks have no seams. Their variant is compiled with `SEAMS` false, so every seam fold
-//! of a sample read constant-folds away: a software GPU runs each branch's both sides, and there
-//! the folds were about a quarter of `mc_emit`. A run is a list of job indices (`run` in
-//! chunk_job.wgsl, workgroup row i builds chunk `run[i]`), so the jobs and their buffers keep the
-//! batch's order.
+//! Most chunks have no seams. Their variant is compiled with `SEAMS` false, so the driver folds
+//! every seam fold of a sample read away: a software GPU runs each branch's both sides, and there
+//! the folds were about a quarter of `mc_emit`. A run is a list of job indices (`run_jobs` in
+//! chunk_job.wgsl, workgroup row i builds chunk `run_jobs[i]`), so the jobs and their buffers keep
+//! the batch's order.
 
 use super::shaders::Shader;
 use super::{bind_buffers, compute_pipeline_in, storage_buffer};
@@ -46,7 +46,7 @@ impl SeamPipelines {
         device: &wgpu::Device,
         pass: &mut wgpu::ComputePass,
         buffers: &[&wgpu::Buffer],
-        runs: ChunkRuns,
+        runs: &ChunkRuns,
         grid: impl Fn(u32) -> [u32; 3],
     ) {
         for run in runs.each() {
@@ -93,7 +93,7 @@ impl RunLists {
 
     /// Writes the runs of a batch (at most the capacity) whose chunk i has seams where
     /// `seams[i]`, for the passes recorded before the next split.
-    pub fn split(&self, queue: &wgpu::Queue, seams: &[bool]) -> ChunkRuns<'_> {
+    pub fn split(&self, queue: &wgpu::Queue, seams: &[bool]) -> ChunkRuns {
         assert!(seams.len() as u64 * 4 <= self.stride, "a batch is at most as large as the lists' capacity");
         let mut counts = [0; 2];
         for (run, with) in [false, true].into_iter().enumerate() {
@@ -103,7 +103,7 @@ impl RunLists {
             }
             counts[run] = list.len() as u32;
         }
-        ChunkRuns { lists: self, counts }
+        ChunkRuns { buffer: self.buffer.clone(), stride: self.stride, counts }
     }
 
     pub fn buffer(&self) -> &wgpu::Buffer {
@@ -111,22 +111,24 @@ impl RunLists {
     }
 }
 
-/// A batch split in runs by [`RunLists::split`].
-#[derive(Clone, Copy)]
-pub struct ChunkRuns<'a> {
-    lists: &'a RunLists,
+/// A batch split in runs by [`RunLists::split`], valid until the next split: kept by a batch
+/// in flight for its emit pass.
+#[derive(Clone, Debug)]
+pub struct ChunkRuns {
+    buffer: wgpu::Buffer,
+    stride: u64,
     counts: [u32; 2],
 }
 
-impl ChunkRuns<'_> {
+impl ChunkRuns {
     /// The runs that hold chunks, those without seams first.
     fn each(&self) -> impl Iterator<Item = ChunkRun<'_>> {
         (0..2).filter(|&run| self.counts[run] > 0).map(|run| ChunkRun {
             seams: run == 1,
             chunks: self.counts[run],
             list: wgpu::BufferBinding {
-                buffer: &self.lists.buffer,
-                offset: run as u64 * self.lists.stride,
+                buffer: &self.buffer,
+                offset: run as u64 * self.stride,
                 size: wgpu::BufferSize::new(u64::from(self.counts[run]) * 4),
             },
         })

@@ -53,7 +53,14 @@ impl MeshPasses {
     }
 
     /// Records the counting pass; afterwards `totals` holds each chunk's (vertices, indices).
-    pub fn record_count(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, s: &MeshScratch, runs: ChunkRuns, timer: Option<&PassTimer>) {
+    pub fn record_count(
+        &self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        s: &MeshScratch,
+        runs: &ChunkRuns,
+        timer: Option<&PassTimer>,
+    ) {
         let buffers = [s.density, s.columns, s.totals, s.jobs, s.solid_masks];
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc count"),
@@ -69,7 +76,7 @@ impl MeshPasses {
         encoder: &mut wgpu::CommandEncoder,
         s: &MeshScratch,
         t: &MeshTarget,
-        runs: ChunkRuns,
+        runs: &ChunkRuns,
         timer: Option<&PassTimer>,
     ) {
         let buffers = [s.density, s.columns, s.totals, s.jobs, t.vertices, t.indices, t.draws];

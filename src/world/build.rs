@@ -6,7 +6,7 @@
 use super::chunk::{ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK};
 use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
 use crate::density::params::DensityParams;
-use crate::gpu::runs::RunLists;
+use crate::gpu::runs::{ChunkRuns, RunLists};
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, GpuError, PendingMap, storage_buffer};
 use crate::mesh::gpu::{COLUMN_BYTES, COLUMNS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
@@ -129,11 +129,6 @@ pub enum BuildError {
     WrongSampleCount { given: usize, chunks: usize, needed: usize },
 }
 
-/// Whether each chunk has seams: the batch's runs (see [`crate::gpu::runs`]).
-fn seamed(chunks: &[ChunkBuild]) -> Vec<bool> {
-    chunks.iter().map(|c| c.seams != 0).collect()
-}
-
 /// Bytes of the totals staging buffer mapped for a batch (never zero: an empty map is invalid).
 fn mapped_bytes(chunks: usize) -> u64 {
     chunks.max(1) as u64 * 8
@@ -142,6 +137,8 @@ fn mapped_bytes(chunks: usize) -> u64 {
 /// A batch whose counts are on their way back.
 struct InFlight {
     chunks: Vec<ChunkBuild>,
+    /// Its runs, which the emit pass takes too.
+    runs: ChunkRuns,
     mapped: PendingMap,
 }
 
@@ -246,16 +243,17 @@ impl ChunkBuilder {
             })
             .collect();
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
-        let runs = self.runs.split(&gpu.queue, &seamed(coords));
+        // Chunks with seams and those without go through their own pipeline variants.
+        let runs = self.runs.split(&gpu.queue, &coords.iter().map(|c| c.seams != 0).collect::<Vec<_>>());
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: count") });
         match source {
             DensitySource::Generate(params) => {
                 self.density_pass.set_params(gpu, params);
-                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), runs, self.timer.as_ref());
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), &runs, self.timer.as_ref());
             }
             DensitySource::Patched { params, patches } => {
                 self.density_pass.set_params(gpu, params);
-                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), runs, self.timer.as_ref());
+                self.density_pass.record(gpu, &mut encoder, &self.jobs, self.density_target(), &runs, self.timer.as_ref());
                 self.patch_pass.record(gpu, &mut encoder, patches, &self.density);
             }
             DensitySource::Samples(samples) => {
@@ -275,11 +273,11 @@ impl ChunkBuilder {
                 }
             }
         }
-        self.passes.record_count(gpu, &mut encoder, &self.scratch(), runs, self.timer.as_ref());
+        self.passes.record_count(gpu, &mut encoder, &self.scratch(), &runs, self.timer.as_ref());
         encoder.copy_buffer_to_buffer(&self.totals, 0, &self.totals_staging, 0, u64::from(n) * 8);
         gpu.queue.submit([encoder.finish()]);
         let mapped = PendingMap::read(&self.totals_staging, mapped_bytes(coords.len()));
-        self.in_flight = Some(InFlight { chunks: coords.to_vec(), mapped });
+        self.in_flight = Some(InFlight { chunks: coords.to_vec(), runs, mapped });
         Ok(())
     }
 
@@ -302,7 +300,7 @@ impl ChunkBuilder {
     pub fn poll(&mut self, gpu: &Gpu, pool: &mut MeshPool) -> Option<Result<Batch, BuildError>> {
         let ready = self.in_flight.as_ref()?.mapped.take()?;
         let batch = self.in_flight.take()?;
-        Some(self.finish(gpu, pool, batch.chunks, ready))
+        Some(self.finish(gpu, pool, batch, ready))
     }
 
     /// Forgets the batch in flight (after the device failed while waiting for it).
@@ -316,7 +314,7 @@ impl ChunkBuilder {
         &mut self,
         gpu: &Gpu,
         pool: &mut MeshPool,
-        coords: Vec<ChunkBuild>,
+        InFlight { chunks: coords, runs, .. }: InFlight,
         mapped: Result<(), GpuError>,
     ) -> Result<Batch, BuildError> {
         mapped?;
@@ -327,7 +325,6 @@ impl ChunkBuilder {
         // Unmapped on every path, or the next batch could not copy its totals here.
         self.totals_staging.unmap();
         let totals = totals.map_err(|e| GpuError::Readback(e.to_string()))?;
-        let seams = seamed(&coords);
         let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("chunk batch: emit") });
         let mut jobs = Vec::with_capacity(coords.len());
         let mut batch = Batch::default();
@@ -365,8 +362,7 @@ impl ChunkBuilder {
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&jobs));
         let target = MeshTarget { vertices: pool.vertex_buffer(), indices: pool.index_buffer(), draws: pool.draw_buffer() };
-        let runs = self.runs.split(&gpu.queue, &seams);
-        self.passes.record_emit(gpu, &mut encoder, &self.scratch(), &target, runs, self.timer.as_ref());
+        self.passes.record_emit(gpu, &mut encoder, &self.scratch(), &target, &runs, self.timer.as_ref());
         if let Some(timer) = &self.timer {
             timer.resolve(&mut encoder);
         }
