@@ -7,7 +7,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, launch, serve, watch } from './harness.mjs';
+import { animationFrames, artifacts, base, launch, serve, watch } from './harness.mjs';
 
 serve();
 
@@ -28,7 +28,7 @@ test('?bench=mesh measures cells per second on this browser\'s GPU and says so o
     const figures = JSON.parse(await page.getAttribute('#strata', 'data-strata-bench'));
     console.log(`page benchmark: ${JSON.stringify({ date: new Date().toISOString(), ...figures })}`);
     await writeFile(join(artifacts, 'bench.json'), JSON.stringify({ date: new Date().toISOString(), ...figures }, null, 2));
-    await page.waitForTimeout(500);
+    await animationFrames(page, 4);
     await writeFile(join(artifacts, 'bench.png'), await page.screenshot());
     assert.ok(figures.adapter.length > 0, 'the adapter is named');
     assert.equal(figures.batch, 64);

@@ -5,7 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFile, writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
+import { afterFrames, animationFrames, artifacts, base, framesOf, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
 
@@ -21,8 +21,7 @@ test('the page renders the terrain on WebGPU under a strict CSP with no console 
       null, { timeout: 200_000, polling: 250 });
     const failure = await page.evaluate(() => document.getElementById('strata').dataset.strataError);
     assert.equal(failure, undefined, `the page reported: ${failure}`);
-    const frames = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
-    await page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
+    await afterFrames(page, 4);
     const png = await page.screenshot();
     await writeFile(join(artifacts, 'strata.png'), png);
     const { width, height, rgba } = await pixels(browser, png);
@@ -51,40 +50,45 @@ test('the page renders the terrain on WebGPU under a strict CSP with no console 
   }
 });
 
-test('flying never freezes and the world follows the camera', { timeout: 240_000 }, async (t) => {
+test('flying never freezes and the world follows the camera', { timeout: 400_000 }, async (t) => {
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, `${base}?radius=3&levels=0`);
     await page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
     const position = async () => (await page.evaluate(() => document.getElementById('strata').dataset.strataPosition)).split(',').map(Number);
-    const frames = async () => Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
     const start = await position();
+    // When each frame is drawn, as the page sees it (a poll from here would add its own delays).
+    await page.evaluate(() => {
+      window.frameTimes = [];
+      new MutationObserver(() => window.frameTimes.push(performance.now()))
+        .observe(document.getElementById('strata'), { attributes: true, attributeFilter: ['data-strata-frames'] });
+    });
     await page.mouse.move(640, 270);
     // Level the view (the arrow keys turn it), then fly straight ahead.
     await page.keyboard.down('ArrowUp');
-    await page.waitForTimeout(200);
+    await page.waitForFunction(() => Number(document.getElementById('strata').dataset.strataLook.split(',')[1]) > -8, null, { timeout: 60_000, polling: 50 });
     await page.keyboard.up('ArrowUp');
-    // Shift flies 4× faster: frames on software WebGPU take longer than the 0.1 s a frame may
-    // move, so at the normal speed a slow machine would not cross the chunk borders in 8 s.
+    // Shift flies 4× faster; a frame moves the camera by at most 0.1 s of flight, so a slow
+    // software GPU needs more frames, not more seconds: fly until the camera is across chunk borders.
     await page.keyboard.down('Shift');
     await page.keyboard.down('w');
-    // Eight seconds of flight, looking every quarter second: no frame may take a second (a
-    // frame blocked on the GPU or a readback would take many), on software WebGPU whose
-    // frames here take a few hundred milliseconds.
-    let [last, since, longest] = [await frames(), Date.now(), 0];
-    for (let i = 0; i < 32; i++) {
-      await page.waitForTimeout(250);
-      const now = await frames();
-      if (now > last) [last, since] = [now, Date.now()];
-      longest = Math.max(longest, Date.now() - since);
-      assert.ok(longest < 1000, `frames keep coming while flying (none for ${longest} ms after frame ${last})`);
-    }
-    t.diagnostic(`longest wait for a frame while flying: ${longest} ms`);
+    await page.waitForFunction(([x, z]) => {
+      const [x1, , z1] = document.getElementById('strata').dataset.strataPosition.split(',').map(Number);
+      return Math.hypot(x1 - x, z1 - z) > 80;
+    }, [start[0], start[2]], { timeout: 180_000, polling: 100 });
     await page.keyboard.up('w');
     await page.keyboard.up('Shift');
-    const end = await position();
-    const moved = Math.hypot(end[0] - start[0], end[2] - start[2]);
-    assert.ok(moved > 80, `the camera flew ${moved.toFixed(0)} voxels, across chunk borders`);
+    // No frame may take much longer than the others: a frame blocked on the GPU or a readback
+    // would take many. The bound is relative (a loaded software GPU draws slowly throughout),
+    // and a second at the least (SwiftShader's frames here take a few hundred milliseconds).
+    const { longest, median, count } = await page.evaluate(() => {
+      const gaps = window.frameTimes.slice(1).map((t, i) => t - window.frameTimes[i]).sort((a, b) => a - b);
+      return { longest: gaps.at(-1), median: gaps[Math.floor(gaps.length / 2)], count: gaps.length };
+    });
+    const bound = Math.max(1000, 5 * median);
+    assert.ok(count >= 8, `frames came while flying (${count})`);
+    assert.ok(longest < bound, `frames keep coming while flying: the longest took ${longest.toFixed(0)} ms, the median ${median.toFixed(0)} ms`);
+    t.diagnostic(`frames while flying: ${count}, median ${median.toFixed(0)} ms, longest ${longest.toFixed(0)} ms`);
     // The chunks that entered the ring get built: the world catches up with the camera.
     await page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 120_000 });
     await writeFile(join(artifacts, 'flight.png'), await page.screenshot());
@@ -107,8 +111,7 @@ test('a person sculpts with the brush, sees its preview, undoes and redoes the s
     // Point at the ground in the lower middle of the view and wait for the pick to land.
     await page.mouse.move(690, 480);
     await page.waitForFunction(() => document.getElementById('strata').dataset.strataHit === 'true', null, { timeout: 60_000 });
-    const frames = Number(await data('strataFrames'));
-    await page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) > n + 2, frames, { timeout: 60_000 });
+    await afterFrames(page, 3);
     const hover = await page.screenshot();
     await writeFile(join(artifacts, 'brush-preview.png'), hover);
     // The preview's rim is a bright green no terrain colour comes near.
@@ -149,12 +152,9 @@ const settledAndSaved = (page, undo) => page.waitForFunction((u) => {
  * frame's share is capped at 0.1 s, so on a slow software GPU the frames decide how far it gets.
  */
 async function hold(page) {
-  const frames = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
+  const frames = await framesOf(page);
   await page.mouse.down();
-  await Promise.all([
-    page.waitForTimeout(2500),
-    page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) >= n + 12, frames, { timeout: 120_000, polling: 100 }),
-  ]);
+  await Promise.all([page.waitForTimeout(2500), afterFrames(page, 12, { since: frames })]);
   await page.mouse.up();
 }
 
@@ -353,7 +353,7 @@ test('the page shows a loading bar, then the terrain, then the help card once', 
     assert.ok(!(await page.isVisible('#strata-help')));
     await page.reload();
     await ready(page);
-    await page.waitForTimeout(1000);
+    await afterFrames(page, 10);
     assert.ok(!(await page.isVisible('#strata-help')), 'the help card shows once');
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
@@ -376,8 +376,7 @@ function difference(a, b) {
 /** Waits for the first ring and a few frames drawn after it, then shoots the terrain view. */
 async function view(page, browser, name) {
   await ready(page);
-  const frames = Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
-  await page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) > n + 4, frames, { timeout: 60_000 });
+  await afterFrames(page, 5);
   const png = await page.screenshot({ clip: VIEW });
   await writeFile(join(artifacts, `${name}.png`), png);
   return pixels(browser, png);
@@ -399,12 +398,21 @@ test('the same URL gives the same image twice, and Copy link reproduces the view
     // Fly and turn a little, then copy the link to this view.
     const { page, errors } = first;
     await page.mouse.move(600, 300);
+    const held = await page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
     await page.keyboard.down('d');
     await page.keyboard.down('ArrowLeft');
-    await page.waitForTimeout(1200);
+    // Held until the camera has both moved and turned, and for a few frames at the least.
+    await Promise.all([
+      afterFrames(page, 4),
+      page.waitForFunction(([p, l]) => {
+        const d = document.getElementById('strata').dataset;
+        return d.strataPosition !== p && d.strataLook !== l;
+      }, [held.strataPosition, held.strataLook], { timeout: 120_000, polling: 50 }),
+    ]);
     await page.keyboard.up('ArrowLeft');
     await page.keyboard.up('d');
-    await page.waitForTimeout(500);
+    // The keys' release reaches the app with the next frame; then the camera stands still.
+    await afterFrames(page, 3);
     await page.click('#strata-copy-link');
     const link = await page.waitForFunction(() => document.getElementById('strata-copy-link').dataset.strataLink, null, { timeout: 10_000 });
     const href = await link.jsonValue();
@@ -447,9 +455,8 @@ test('G walks on the ground: the camera comes down, stands, walks, and flies aga
     const standing = await data();
     assert.ok(height(standing) < height(flying) - 3, `the walker came down: ${flying.strataPosition} → ${standing.strataPosition}`);
     // Walking forward for a dozen frames moves it along the ground.
-    const frames = Number(standing.strataFrames);
     await page.keyboard.down('w');
-    await page.waitForFunction((n) => Number(document.getElementById('strata').dataset.strataFrames) >= n + 12, frames, { timeout: 120_000, polling: 100 });
+    await afterFrames(page, 12, { since: Number(standing.strataFrames) });
     await page.keyboard.up('w');
     const walked = await data();
     const [x0, , z0] = standing.strataPosition.split(',').map(Number);
@@ -485,7 +492,7 @@ test('a click on the terrain asks for pointer lock, and the captured mouse looks
     await page.mouse.down();
     await page.mouse.move(700, 320, { steps: 8 });
     await page.mouse.up();
-    await page.waitForTimeout(1500);
+    await afterFrames(page, 10);
     assert.equal(await page.evaluate(() => window.lockRequests), 0, 'only a click on the view asks for the mouse');
     await page.mouse.click(640, 300);
     await page.waitForFunction(() => window.lockRequests > 0, null, { timeout: 30_000 });
@@ -513,14 +520,13 @@ test('on a touch screen one finger looks around and two fingers move the camera'
     await ready(page);
     const cdp = await page.context().newCDPSession(page);
     const touch = (type, points) => cdp.send('Input.dispatchTouchEvent', { type, touchPoints: points.map(([x, y], id) => ({ x, y, id })) });
-    const frames = async () => Number(await page.evaluate(() => document.getElementById('strata').dataset.strataFrames));
     /** Moves fingers from `from` by (dx, dy) over several frames. */
     async function swipe(from, dx, dy) {
       await touch('touchStart', from);
       for (let i = 1; i <= 8; i++) {
-        const n = await frames();
+        const n = await framesOf(page);
         await touch('touchMove', from.map(([x, y]) => [x + (dx * i) / 8, y + (dy * i) / 8]));
-        await page.waitForFunction((m) => Number(document.getElementById('strata').dataset.strataFrames) > m, n, { timeout: 30_000 });
+        await afterFrames(page, 1, { since: n });
       }
       await touch('touchEnd', []);
     }
@@ -566,7 +572,8 @@ test('a lost GPU device is said once, with a Reload button, and an instance star
     assert.match(text, /the GPU device was lost/);
     assert.match(text, /Reload/);
     await writeFile(join(artifacts, 'device-lost.png'), await page.screenshot());
-    await page.waitForTimeout(3000);
+    // The app may have stopped drawing: the browser's own frames are its chances to log again.
+    await animationFrames(page, 60);
     const logged = errors.filter((e) => e.includes('device was lost'));
     assert.equal(logged.length, 1, `logged once, not every frame: ${logged.length}`);
     assert.equal(await page.locator('#strata .strata-message button').count(), 1, 'one Reload button');

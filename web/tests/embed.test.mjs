@@ -5,7 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { artifacts, base, close, echoSteps, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
+import { afterFrames, artifacts, base, close, echoSteps, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
 
@@ -39,7 +39,7 @@ test('two instances render on one page and report progress, then ready, in order
     await recordEvents(page);
     await page.goto(example());
     await bothReady(page);
-    await page.waitForTimeout(1500);
+    await Promise.all(['left', 'right'].map((id) => afterFrames(page, 4, { id })));
     await writeFile(join(artifacts, 'embed.png'), await page.screenshot());
     for (const id of ['left', 'right']) {
       const shot = await shoot(page, browser, id, `embed-${id}`);
@@ -162,8 +162,7 @@ test('bad options and attributes give an error event and a rejected promise, and
     await page.waitForFunction(() => document.getElementById('right').dataset.strataPosition === '10.0,80.0,-10.0', null, { timeout: 30_000 });
     assert.equal((await data(page, 'right')).strataLook, look, 'the direction stays');
     // The instances on the page go on.
-    const frames = Number((await data(page, 'right')).strataFrames);
-    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
+    await afterFrames(page, 4, { id: 'right' });
     assert.deepEqual(errors.filter((e) => !/is not valid|plain object|unknown density|already shows Strata/.test(e)), [],
       'no console errors beyond the refused options, logged once each');
   } finally {
@@ -210,8 +209,7 @@ test('terrains swapped on one page, each asked and removed by its own ready list
     const limit = new Promise((_, fail) => setTimeout(() => fail(new Error(`the page stopped answering after instances ${started().join(', ') || 'none'} of ${count} started`)), count * 40_000).unref());
     await Promise.race([last, limit]);
     assert.deepEqual(steps, [1, 2, 3, 4, 5, 6].map((i) => `instance ${i} is ready`), 'each started, and its handle answered in its listener');
-    const frames = Number((await data(page, 'right')).strataFrames);
-    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 3, frames, { timeout: 60_000 });
+    await afterFrames(page, 4, { id: 'right' });
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await close(browser);
@@ -259,8 +257,7 @@ test('a stroke through one handle changes that instance only, and destroying one
     // Removing the <strata-terrain> element destroys its instance; the other goes on.
     await page.click('#remove');
     await page.waitForFunction(() => !document.getElementById('left'), null, { timeout: 10_000 });
-    const frames = Number((await data(page, 'right')).strataFrames);
-    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n + 5, frames, { timeout: 60_000 });
+    await afterFrames(page, 6, { id: 'right' });
     const right = await shoot(page, browser, 'right', 'embed-right-after-destroy');
     assert.ok(spread(right) > 10, 'the right instance still renders');
     assert.deepEqual(errors, [], 'no console errors');

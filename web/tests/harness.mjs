@@ -55,6 +55,33 @@ export async function close(browser) {
   await Promise.race([browser.close(), new Promise((ok) => setTimeout(ok, 15_000).unref())]);
 }
 
+/** How many frames the instance on element `id` has drawn (its `data-strata-frames`). */
+export async function framesOf(page, id = 'strata') {
+  return Number(await page.evaluate((i) => document.getElementById(i).dataset.strataFrames, id));
+}
+
+/**
+ * Waits until the instance on element `id` has drawn `n` frames after `since` (by default,
+ * the count now). Tests wait on frames, not on wall time: a loaded software GPU may draw one
+ * frame in a second or none, so a time says nothing about what the app has seen or done.
+ */
+export async function afterFrames(page, n, { id = 'strata', since, timeout = 120_000 } = {}) {
+  const from = since ?? await framesOf(page, id);
+  await page.waitForFunction(([i, m]) => Number(document.getElementById(i)?.dataset.strataFrames) >= m, [id, from + n], { timeout, polling: 100 });
+}
+
+/**
+ * Waits for `n` of the browser's animation frames: the turns the page has had to draw (and to
+ * log, or ask for anything) when the app itself may have stopped drawing.
+ */
+export async function animationFrames(page, n) {
+  await page.evaluate((count) => new Promise((done) => {
+    let left = count;
+    const tick = () => (--left <= 0 ? done() : requestAnimationFrame(tick));
+    requestAnimationFrame(tick);
+  }), n);
+}
+
 /** The page's console errors and uncaught exceptions, as they come. */
 export function watch(page) {
   const errors = [];
