@@ -53,7 +53,6 @@ pub mod density;
 pub mod edit;
 pub mod gpu;
 pub mod map;
-pub mod material;
 pub mod mesh;
 pub mod motion;
 pub mod options;
@@ -62,6 +61,9 @@ pub mod save;
 pub mod scene;
 pub mod ui;
 pub mod world;
+
+/// The modules that need no GPU, at the paths they have always had here.
+pub use strata_core::material;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub mod export;

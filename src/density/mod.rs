@@ -1,6 +1,5 @@
-//! Terrain generation: gradient noise, the density function and its presets (the CPU reference),
-//! and the GPU density pass that evaluates the same function for a batch of chunks.
+//! Terrain generation: the GPU density pass that evaluates, for a batch of chunks, the density
+//! function whose noise, presets and CPU reference are `strata_core::density`.
 
 pub mod gpu;
-pub mod noise;
-pub mod params;
+pub use strata_core::density::{noise, params};

@@ -13,13 +13,10 @@
 //! Density is one f32 channel; a material channel would be a second cache buffer with the same
 //! slots, written by the same passes.
 
-pub mod brush;
-pub mod cache;
-pub mod history;
 pub mod pick;
 mod readback;
 pub mod script;
-pub mod store;
+pub use strata_core::edit::{brush, cache, history, store};
 
 use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
 use crate::density::params::DensityParams;

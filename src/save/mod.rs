@@ -6,7 +6,7 @@
 //! GPU into the edit store (asynchronously), then writes; a chunk counts as saved only once its
 //! write is confirmed (the file renamed into place, the IndexedDB transaction complete).
 
-pub mod format;
+pub use strata_core::save::format;
 pub mod saver;
 
 #[cfg(target_arch = "wasm32")]
@@ -23,16 +23,6 @@ use crate::world::chunk::ChunkCoord;
 use eframe::egui;
 use format::{CameraPose, WorldFile, WorldHeader};
 use std::collections::HashMap;
-
-impl CameraPose {
-    pub fn of(camera: &Camera) -> Self {
-        Self { position: camera.position.to_array(), yaw: camera.yaw, pitch: camera.pitch }
-    }
-
-    pub fn camera(&self) -> Camera {
-        Camera { position: glam::DVec3::from_array(self.position), yaw: self.yaw, pitch: self.pitch, ..Camera::default() }
-    }
-}
 
 /// What a save writes: the header, every edited chunk, and the revision each chunk had (to
 /// confirm once the write has landed).

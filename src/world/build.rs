@@ -3,7 +3,8 @@
 //! the mesh pool and the emit pass. Nothing blocks: [`ChunkBuilder::poll`] finishes a batch when
 //! its totals are mapped, so the window and the browser keep drawing meanwhile.
 
-use super::chunk::{ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK};
+pub use super::chunk::ChunkBuild;
+use super::chunk::{ChunkKey, SAMPLES_PER_CHUNK};
 use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
 use crate::density::params::DensityParams;
 use crate::gpu::runs::{ChunkRuns, RunLists};
@@ -49,25 +50,6 @@ impl ChunkJob {
             flags: c.seams << JOB_SEAMS_SHIFT | c.key.level << JOB_LEVEL_SHIFT,
             ..Default::default()
         }
-    }
-}
-
-/// A chunk to build: which, and the faces where its neighbour is one level coarser.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub struct ChunkBuild {
-    pub key: ChunkKey,
-    pub seams: u32,
-}
-
-impl From<ChunkKey> for ChunkBuild {
-    fn from(key: ChunkKey) -> Self {
-        Self { key, seams: 0 }
-    }
-}
-
-impl From<ChunkCoord> for ChunkBuild {
-    fn from(coord: ChunkCoord) -> Self {
-        ChunkKey::from(coord).into()
     }
 }
 

@@ -5,8 +5,7 @@
 //! takes over is drawn until that level has built it, so changing levels never opens a hole.
 
 pub mod build;
-pub mod chunk;
-pub mod ring;
+pub use strata_core::world::{chunk, ring};
 
 use crate::density::params::{ColumnBounds, DensityParams};
 use crate::edit::brush::Dab;

@@ -119,6 +119,25 @@ impl ChunkKey {
     }
 }
 
+/// A chunk to build: which, and the faces where its neighbour is one level coarser.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct ChunkBuild {
+    pub key: ChunkKey,
+    pub seams: u32,
+}
+
+impl From<ChunkKey> for ChunkBuild {
+    fn from(key: ChunkKey) -> Self {
+        Self { key, seams: 0 }
+    }
+}
+
+impl From<ChunkCoord> for ChunkBuild {
+    fn from(coord: ChunkCoord) -> Self {
+        ChunkKey::from(coord).into()
+    }
+}
+
 /// Which face of a chunk: bit `2·axis + side` of a seam mask (side 1: the face at `CHUNK_CELLS`).
 pub const fn face_bit(axis: usize, high: bool) -> u32 {
     1 << (2 * axis as u32 + high as u32)

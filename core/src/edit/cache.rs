@@ -1,6 +1,6 @@
 //! Which chunks' density is resident on the GPU, in which slot of the density cache buffer, and
 //! which of them hold edits not yet saved to the [`EditStore`](super::store::EditStore). Pure
-//! bookkeeping; [`Editor`](super::Editor) owns the buffer.
+//! bookkeeping; `strata::edit::Editor` owns the buffer.
 //!
 //! A slot being evicted keeps its data until its readback has landed in the store; asked for
 //! again meanwhile, it is simply taken back.

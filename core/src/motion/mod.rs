@@ -6,14 +6,10 @@
 
 pub mod probe;
 
-use crate::edit::FlushTicket;
-use crate::edit::brush::owner;
-use crate::gpu::Gpu;
-use crate::render::camera::Camera;
-use crate::world::World;
+use crate::camera::Camera;
 use crate::world::chunk::WORLD_LIMIT;
-use glam::{DVec3, IVec3, Vec2, Vec3};
-use probe::{DensityProbe, GroundCache, field};
+use glam::{DVec3, Vec2, Vec3};
+use probe::{DensityProbe, field};
 
 /// Flying through everything, or walking on the ground.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -58,32 +54,6 @@ const SUBSTEP_DISTANCE: f64 = 0.2;
 /// How quickly the walker turns its motion in the air (per second): enough to get onto a
 /// ledge after a jump from against it.
 const AIR_CONTROL: f64 = 10.0;
-
-/// The controller moving a camera through a [`World`]: its probe reads the world's generation
-/// and stored edits, waits for chunks not built yet and for samples edited on the GPU since
-/// their chunk's last copy, and asks for that copy (a flush) when it waits on one, so the wait
-/// is a few frames.
-pub struct WorldMotion {
-    pub controller: Controller,
-    ground: GroundCache,
-    flush: Option<FlushTicket>,
-}
-
-impl WorldMotion {
-    pub fn new(fly_speed: f32) -> Self {
-        Self { controller: Controller::new(fly_speed), ground: GroundCache::default(), flush: None }
-    }
-
-    pub fn step(&mut self, gpu: &Gpu, world: &mut World, camera: &mut Camera, input: &MotionInput, dt: f32) {
-        let unknown = |p: IVec3| !world.is_built(owner(p).0) || world.edits.is_pending_at(p);
-        let mut probe = self.ground.probe(world.params(), world.edits.store(), &unknown);
-        self.controller.step(camera, input, dt, &mut probe);
-        let flushing = self.flush.is_some_and(|t| world.flushed(t) == Ok(false));
-        if self.controller.is_waiting() && world.edits.has_unflushed() && !flushing {
-            self.flush = Some(world.flush(gpu));
-        }
-    }
-}
 
 /// Moves a [`Camera`]; remembers the walker's velocity and footing between frames.
 #[derive(Clone, Debug, Default)]

@@ -3,8 +3,9 @@
 
 use super::noise::{Lattice3, fbm2, fbm3, perlin3, perlin3_range};
 use crate::material::{Material, with_material};
-use crate::world::build::ChunkBuild;
-use crate::world::chunk::{CHUNK_POINTS, CHUNK_SAMPLES, ChunkKey, SAMPLES_PER_CHUNK, WORLD_LIMIT, on_seam_lattice, sample_index};
+use crate::world::chunk::{
+    CHUNK_POINTS, CHUNK_SAMPLES, ChunkBuild, ChunkKey, SAMPLES_PER_CHUNK, WORLD_LIMIT, on_seam_lattice, sample_index,
+};
 use glam::{IVec3, Vec2, Vec3};
 
 /// Which density function a [`DensityParams`] describes. The discriminants are shared with WGSL.

@@ -9,6 +9,7 @@
 //! before anything is allocated, every section against its checksum, every value against the
 //! rules typed input gets. Pure logic, shared by the native file and the browser's storage.
 
+use crate::camera::Camera;
 use crate::density::params::DensityParams;
 use crate::edit::brush::{Brush, DEFAULT_FALLOFF};
 use crate::edit::store::{ChunkPatch, StoreError};
@@ -43,9 +44,19 @@ pub const CHNK: [u8; 4] = *b"CHNK";
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CameraPose {
     pub position: [f64; 3],
-    /// Radians, as [`Camera`](crate::render::Camera) has them.
+    /// Radians, as [`Camera`] has them.
     pub yaw: f32,
     pub pitch: f32,
+}
+
+impl CameraPose {
+    pub fn of(camera: &Camera) -> Self {
+        Self { position: camera.position.to_array(), yaw: camera.yaw, pitch: camera.pitch }
+    }
+
+    pub fn camera(&self) -> Camera {
+        Camera { position: glam::DVec3::from_array(self.position), yaw: self.yaw, pitch: self.pitch, ..Camera::default() }
+    }
 }
 
 /// Everything about a world but its edited chunks.
@@ -291,13 +302,15 @@ pub fn decode_chunks(data: &[u8]) -> Result<Vec<(ChunkCoord, ChunkPatch)>, Forma
         let version = record[12];
         let length = u32::from_le_bytes([record[13], record[14], record[15], record[16]]) as usize;
         at += RECORD;
-        if coord.0.abs().max_element() > CHUNK_LIMIT || coord.0.min_element() == i32::MIN {
+        // i32::MIN has no absolute value: tested first, so a hostile record cannot overflow.
+        if coord.0.min_element() == i32::MIN || coord.0.abs().max_element() > CHUNK_LIMIT {
             return Err(invalid(format!("chunk {:?}, beyond the world limit of ±{WORLD_LIMIT} voxels", coord.0.to_array())));
         }
         if version != PATCH_VERSION && version != PATCH_BEFORE_MATERIALS {
             return Err(invalid(format!("chunk {:?} in an unknown encoding ({version})", coord.0.to_array())));
         }
-        let bytes = data.get(at..at + length).ok_or_else(|| short(&format!("the data of chunk {:?}", coord.0.to_array())))?;
+        let end = at.checked_add(length).filter(|&end| end <= data.len());
+        let bytes = end.map(|end| &data[at..end]).ok_or_else(|| short(&format!("the data of chunk {:?}", coord.0.to_array())))?;
         at += length;
         if !seen.insert(coord) {
             return Err(invalid(format!("chunk {:?} twice", coord.0.to_array())));
