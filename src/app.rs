@@ -3,27 +3,28 @@
 //! the panels. A host (the web page, an embedding page) drives it with [`Command`]s and hears
 //! from it through a [`FrameSink`]; the app knows nothing of pages or elements.
 
-use crate::density::params::DensityKind;
-use crate::density::params::DensityParams;
-use crate::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab, Plane, RADIUS_RANGE};
-use crate::edit::pick::{Hit, Picker};
-use crate::edit::script::{ScriptRun, ScriptedStroke};
 use crate::edit::{EditError, FlushTicket};
 use crate::gpu::{DeviceErrors, Gpu};
 use crate::map::Minimap;
-use crate::material::Material;
 use crate::motion::{MotionInput, MotionMode, WorldMotion};
+use crate::render::pick::{Hit, Picker};
 use crate::render::renderer::BrushPreview;
 use crate::render::scale::{RenderScale, ResolutionGovernor};
-use crate::render::screenshot;
 use crate::render::target::Capture;
 use crate::render::{Camera, RenderTarget};
+use crate::save::screenshot;
 use crate::save::{SaveContext, Snapshot, WorldRequest, WorldStorage, format};
 use crate::scene::{Scene, SceneOptions};
 use crate::ui::generation::GenerationRequest;
 use crate::ui::{self, Controls, Settings, Status};
+use crate::world::strokes::ScriptRun;
 use eframe::egui;
 use glam::{Vec2, Vec3};
+use strata_core::density::params::DensityKind;
+use strata_core::density::params::DensityParams;
+use strata_core::edit::brush::{BRUSH_RATE, Brush, BrushMode, BrushShape, Dab, Plane, RADIUS_RANGE};
+use strata_core::edit::script::ScriptedStroke;
+use strata_core::material::Material;
 
 pub struct StrataApp {
     gpu: Gpu,

@@ -5,14 +5,14 @@
 //! rest. It never blocks: [`MeshBench::step`] advances as far as the GPU has got, so a browser
 //! keeps drawing while it runs.
 
-use crate::density::params::DensityParams;
 use crate::gpu::Gpu;
 use crate::mesh::pool::MeshPool;
 use crate::world::build::{BuildError, ChunkBuilder, DensitySource};
-use crate::world::chunk::{CHUNK_CELLS, ChunkCoord};
 use eframe::egui;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use strata_core::density::params::DensityParams;
+use strata_core::world::chunk::{CHUNK_CELLS, ChunkCoord};
 
 /// What the benchmark measured.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]

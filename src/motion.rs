@@ -4,11 +4,11 @@
 pub use strata_core::motion::*;
 
 use crate::edit::FlushTicket;
-use crate::edit::brush::owner;
 use crate::gpu::Gpu;
-use crate::render::Camera;
 use crate::world::World;
 use glam::IVec3;
+use strata_core::camera::Camera;
+use strata_core::edit::brush::owner;
 use strata_core::motion::probe::GroundCache;
 
 /// The controller moving a camera through a [`World`]: its probe reads the world's generation

@@ -2,14 +2,14 @@
 //! options and attributes — and the rule every value follows. The command line's flags use the
 //! same rules, so every door says the same thing about the same mistake, in one sentence.
 
-use crate::density::params::DensityParams;
-use crate::render::Camera;
 use crate::render::scale::RenderScale;
 use crate::scene::{SceneOptions, start_camera};
 use crate::world::GpuMemory;
-use crate::world::chunk::WORLD_LIMIT;
-use crate::world::ring::{MAX_COARSE_LEVELS, RingLayout};
 use glam::DVec3;
+use strata_core::camera::Camera;
+use strata_core::density::params::DensityParams;
+use strata_core::world::chunk::WORLD_LIMIT;
+use strata_core::world::ring::{MAX_COARSE_LEVELS, RingLayout};
 
 /// The view radius a host may ask for, in chunks.
 pub const RADIUS_LIMIT: i32 = 16;
@@ -65,7 +65,7 @@ pub fn levels(text: &str) -> Result<u32, String> {
 }
 
 pub fn seed(text: &str) -> Result<u32, String> {
-    crate::density::params::parse_seed(text).map_err(String::from)
+    strata_core::density::params::parse_seed(text).map_err(String::from)
 }
 
 fn switch(text: &str) -> Result<bool, String> {

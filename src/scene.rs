@@ -1,14 +1,14 @@
 //! The scene: the world, the camera looking at it and the renderer drawing it. The window, the
 //! browser and the headless commands all draw a frame through this one type.
 
-use crate::density::params::{DensityKind, DensityParams};
 use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
-use crate::save::format::WorldFile;
-use crate::world::ring::RingLayout;
 use crate::world::{GpuMemory, World};
-use glam::DVec3;
+pub use strata_core::camera::start_camera;
+use strata_core::density::params::{DensityKind, DensityParams};
+use strata_core::save::format::WorldFile;
+use strata_core::world::ring::RingLayout;
 
 /// What a scene shows; parsed from the CLI, URL parameters or embed options.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,12 +26,6 @@ impl Default for SceneOptions {
     fn default() -> Self {
         Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None, world: None, memory: GpuMemory::Normal }
     }
-}
-
-/// A camera above the surface near `(x, z)`, looking out over the terrain.
-pub fn start_camera(density: &DensityParams, x: f64, z: f64) -> Camera {
-    let ground = density.ground_level(x as f32, z as f32).unwrap_or(0);
-    Camera { position: DVec3::new(x, f64::from(ground) + 45.0, z), yaw: 1.85, pitch: -0.2, ..Camera::default() }
 }
 
 pub struct Scene {

@@ -11,12 +11,12 @@ use std::collections::HashMap;
 use strata::density::params::DensityParams;
 use strata::edit::Editor;
 use strata::edit::brush::{Brush, BrushMode, BrushShape, Dab, Plane, apply_cpu};
-use strata::edit::pick::Picker;
 use strata::edit::script::{ScriptedStroke, settle};
 use strata::export::ExportMesh;
 use strata::gpu::Gpu;
 use strata::material::{Material, material_of, with_material};
 use strata::render::RenderTarget;
+use strata::render::pick::Picker;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::World;
 use strata::world::chunk::{CHUNK_CELLS, ChunkCoord, WORLD_LIMIT, sample_index};
@@ -352,7 +352,7 @@ fn a_hole_survives_flying_fifty_chunks_away_and_back() {
 fn random_strokes_between_random_far_flights_never_lose_an_edit() {
     let gpu = common::gpu();
     let params = DensityParams::terrain(11);
-    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut rng = Rng::new(0x9e37_79b9_7f4a_7c15);
     let mut camera = surface(&params, 0.0, 0.0);
     let mut world = world_at(&gpu, params, camera);
     let mut model: HashMap<ChunkCoord, Vec<u32>> = HashMap::new();

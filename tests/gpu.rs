@@ -7,7 +7,7 @@ use strata::gpu::{DeviceErrors, Gpu};
 
 /// A buffer WebGPU refuses (mapped for reading, yet also storage): an uncaptured error.
 fn refused_buffer(gpu: &Gpu) {
-    gpu.device.create_buffer(&wgpu::BufferDescriptor {
+    let _refused = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("refused on purpose"),
         size: 16,
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::STORAGE,

@@ -29,33 +29,6 @@ fn cpu_shells(params: &DensityParams, shells: &Shells) -> Vec<(ChunkKey, Mesh)> 
         .collect()
 }
 
-/// Edges not closed: used more often in one direction than in the other (a crack's rim, or a
-/// flipped face); and how many directed edges are used twice (where two fans of Marching Cubes
-/// cross an ambiguous face along the same diagonal: closed, but not a manifold there).
-fn open_edges(mesh: &ExportMesh) -> (Vec<(u32, u32)>, usize) {
-    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
-    for t in mesh.indices.chunks_exact(3) {
-        for k in 0..3 {
-            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
-        }
-    }
-    let open = directed.iter().filter(|&(&(a, b), &n)| directed.get(&(b, a)).copied().unwrap_or(0) != n).map(|(&e, _)| e).collect();
-    let doubled = directed.values().filter(|&&n| n > 1).count();
-    (open, doubled)
-}
-
-/// The coarsest box's outer faces, in world voxels.
-fn outer_box(shells: &Shells) -> (DVec3, DVec3) {
-    let top = shells.levels() - 1;
-    let (lo, hi) = shells.bounds(top);
-    let size = ChunkKey::new(top, ChunkCoord(IVec3::ZERO)).size();
-    (lo.as_dvec3() * size, (hi + IVec3::ONE).as_dvec3() * size)
-}
-
-fn on_outer_box(p: DVec3, (lo, hi): (DVec3, DVec3)) -> bool {
-    (0..3).any(|i| (p[i] - lo[i]).abs() < 1e-3 || (p[i] - hi[i]).abs() < 1e-3)
-}
-
 /// Asserts the welded shells are closed except where the terrain leaves the coarsest box.
 fn assert_closed_but_for_the_outer_box(params: &DensityParams, centre: ChunkCoord) -> usize {
     let shells = LAYOUT.shells(centre);
@@ -63,11 +36,7 @@ fn assert_closed_but_for_the_outer_box(params: &DensityParams, centre: ChunkCoor
     let levels: std::collections::HashSet<u32> = chunks.iter().map(|(k, _)| k.level).collect();
     assert_eq!(levels.len(), 3, "the surface crosses all three levels: {levels:?}");
     let mesh = ExportMesh::weld(&chunks);
-    let (open, _) = open_edges(&mesh);
-    let outer = outer_box(&shells);
-    let world = |i: u32| mesh.origin + mesh.positions[i as usize].as_dvec3();
-    let cracks: Vec<DVec3> =
-        open.iter().filter(|&&(a, b)| !(on_outer_box(world(a), outer) && on_outer_box(world(b), outer))).map(|&(a, _)| world(a)).collect();
+    let cracks = mesh.open_edges_inside(&shells);
     assert!(cracks.is_empty(), "{} open edges inside the shells (a crack), the first at {:?}", cracks.len(), cracks.first());
     mesh.indices.len() / 3
 }
@@ -108,8 +77,7 @@ fn a_sphere_across_three_levels_is_closed_and_keeps_its_area_at_every_level() {
     }
     assert_eq!(area_by_level.len(), 3, "the sphere crosses every level: {area_by_level:?}");
     let mesh = ExportMesh::weld(&chunks);
-    let (open, doubled) = open_edges(&mesh);
-    assert_eq!((open.len(), doubled), (0, 0), "the sphere is closed across the level changes");
+    assert_eq!((mesh.open_edges().len(), mesh.doubled_edges()), (0, 0), "the sphere is closed across the level changes");
     let area: f64 = area_by_level.values().sum();
     let exact = 4.0 * std::f64::consts::PI * r * r;
     assert!((area / exact - 1.0).abs() < 0.01, "area {area:.0} vs {exact:.0}");

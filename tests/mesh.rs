@@ -14,16 +14,12 @@ use strata::mesh::pool::MeshPool;
 use strata::mesh::{Mesh, Vertex};
 use strata::world::build::{ChunkBuilder, DensitySource};
 use strata::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, sample_index};
+use strata_core::rng::Xorshift;
 
 /// Deterministic pseudo-random numbers in [-1, 1).
 fn noise_field(seed: u64, smooth: bool) -> Vec<f32> {
-    let mut s = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 40) as f32 / (1u64 << 23) as f32 - 1.0
-    };
+    let mut rng = Xorshift::new(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
+    let mut next = move || (rng.next_u64() >> 40) as f32 / (1u64 << 23) as f32 - 1.0;
     if !smooth {
         return (0..SAMPLES_PER_CHUNK).map(|_| next()).collect();
     }

@@ -142,7 +142,7 @@ fn a_saved_world_reopens_with_the_same_density_meshes_and_frame() {
 fn random_strokes_flights_saves_and_loads_never_lose_a_bit() {
     let gpu = common::gpu();
     let params = DensityParams::terrain(11);
-    let mut rng = Rng(0x51a7_a5a7_e5ed_0001);
+    let mut rng = Rng::new(0x51a7_a5a7_e5ed_0001);
     let mut camera = surface(&params, 0.0, 0.0);
     let mut world = World::new(&gpu, params, LAYOUT);
     world.build_all(&gpu, camera).expect("builds");

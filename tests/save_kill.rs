@@ -72,14 +72,12 @@ fn a_save_killed_at_any_moment_leaves_the_previous_one_openable() {
         std::fs::write(source, bytes).expect("writes");
     }
     write_atomic(&path, &worlds[0]).expect("the first save");
-    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut rng = strata_core::rng::Xorshift::new(0x2545_f491_4f6c_dd1d);
     let mut saw_second = 0;
     for kill in 0..60 {
         let mut child = spawn_child(&path);
         // Let it start (the test harness takes a few milliseconds) and save for a random while.
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
+        let state = rng.next_u64();
         std::thread::sleep(Duration::from_millis(15 + state % 50) + Duration::from_micros(state % 997));
         child.kill().expect("SIGKILL");
         child.wait().expect("the child ends");

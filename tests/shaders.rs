@@ -2,16 +2,22 @@
 //! share have the same layout.
 
 use std::mem::{offset_of, size_of};
+use strata::density::gpu::{DENSITY, DENSITY_PATCH};
 use strata::density::params::DensityParams;
 use strata::edit::brush::DabUniform;
-use strata::edit::pick::PickRegion;
-use strata::gpu::shaders::{ALL, BRUSH, BRUSH_STORE, DENSITY, MC_COUNT_SUBGROUPS, MC_EMIT, PICK, SKY, TERRAIN};
-use strata::render::renderer::{ChunkDraw, FrameUniforms};
-use strata::world::build::ChunkJob;
+use strata::edit::{BRUSH, BRUSH_STORE};
+use strata::gpu::job::ChunkJob;
+use strata::gpu::shaders::Shader;
+use strata::mesh::gpu::{MC_COUNT, MC_COUNT_SUBGROUPS, MC_EMIT};
+use strata::render::pick::{PICK, PickRegion};
+use strata::render::renderer::{ChunkDraw, FrameUniforms, SKY, TERRAIN, WATER};
+
+/// Every shader Strata builds, each declared by its pass.
+const ALL: [Shader; 11] = [DENSITY, MC_COUNT, MC_COUNT_SUBGROUPS, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN, WATER];
 
 /// Parses and validates a shader; only the subgroup scan may use subgroup operations, so every
 /// other shader runs where they are missing (the web).
-fn module(shader: &strata::gpu::shaders::Shader) -> naga::Module {
+fn module(shader: &Shader) -> naga::Module {
     let source = shader.source();
     let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{}: {}", shader.name, e.emit_to_string(&source)));
     let capabilities =
@@ -118,7 +124,9 @@ fn the_emitted_draw_arguments_match_the_indirect_layout() {
 
 #[test]
 fn the_prelude_carries_the_rust_constants() {
-    let p = strata::gpu::shaders::prelude();
+    let p = MC_COUNT.prelude();
     assert!(p.contains(&format!("const CHUNK_CELLS: u32 = {}u;", strata::world::chunk::CHUNK_CELLS)));
     assert!(p.contains(&format!("const COLUMNS_PER_CHUNK: u32 = {}u;", strata::mesh::gpu::COLUMNS_PER_CHUNK)));
+    assert!(p.contains(&format!("const COUNT_THREADS: u32 = {}u;", strata::mesh::gpu::COUNT_THREADS)), "a pass's own constants");
+    assert!(!SKY.prelude().contains("COUNT_THREADS"), "and no other pass's");
 }

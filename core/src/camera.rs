@@ -1,6 +1,7 @@
 //! The fly camera: a world position in f64 (so it stays exact far from the origin) and a
 //! view direction. Rendering is camera-relative: the GPU only sees offsets from `position`.
 
+use crate::density::params::DensityParams;
 use glam::{DVec3, Mat4, Vec3};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,4 +67,10 @@ mod tests {
         assert!((p.x / p.w).abs() < 1e-6 && (p.y / p.w).abs() < 1e-6);
         assert!(p.z / p.w > 0.0 && p.z / p.w < 1.0);
     }
+}
+
+/// A camera above the surface near `(x, z)`, looking out over the terrain.
+pub fn start_camera(density: &DensityParams, x: f64, z: f64) -> Camera {
+    let ground = density.ground_level(x as f32, z as f32).unwrap_or(0);
+    Camera { position: DVec3::new(x, f64::from(ground) + 45.0, z), yaw: 1.85, pitch: -0.2, ..Camera::default() }
 }

@@ -14,5 +14,6 @@ pub mod edit;
 pub mod material;
 pub mod mesh;
 pub mod motion;
+pub mod rng;
 pub mod save;
 pub mod world;

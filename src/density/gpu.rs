@@ -2,15 +2,27 @@
 //! the patch pass (`shaders/density_patch.wgsl`) that writes edited samples over them.
 
 use super::params::DensityParams;
-use crate::edit::brush::BRUSH_WORKGROUP;
 use crate::gpu::runs::{ChunkRuns, SeamPipelines};
+use crate::gpu::shaders::{Prelude, Shader, shader_file};
 use crate::gpu::timer::PassTimer;
-use crate::gpu::{Gpu, bind_buffers, compute_pipeline, shaders};
-use crate::world::chunk::CHUNK_SAMPLES;
+use crate::gpu::{Gpu, bind_buffers, compute_pipeline, job};
+use strata_core::edit::brush::BRUSH_WORKGROUP;
+use strata_core::world::chunk::CHUNK_SAMPLES;
 use wgpu::util::DeviceExt;
 
 /// Columns of samples per workgroup, one invocation each (`@workgroup_size` in density.wgsl).
 pub const DENSITY_WORKGROUP: u32 = 32;
+
+pub const DENSITY: Shader = Shader {
+    name: "density",
+    files: &[shader_file!("noise.wgsl"), shader_file!("chunk_job.wgsl"), shader_file!("material.wgsl"), shader_file!("density.wgsl")],
+    constants: &[job::constants, constants],
+};
+pub const DENSITY_PATCH: Shader = Shader { name: "density_patch", files: &[shader_file!("density_patch.wgsl")], constants: &[] };
+
+fn constants(p: &mut Prelude) {
+    p.u32("DENSITY_WORKGROUP", DENSITY_WORKGROUP);
+}
 
 /// Where a density pass writes: `SAMPLES_PER_CHUNK` samples per density slot, and for a pass
 /// with solid masks `COLUMNS_PER_CHUNK` masks per slot.
@@ -47,9 +59,9 @@ impl DensityPass {
         });
         let entry = if with_masks { "main_with_masks" } else { "main" };
         let pipelines = if with_masks {
-            SeamPipelines::new(&gpu.device, &shaders::DENSITY, entry)
+            SeamPipelines::new(&gpu.device, &DENSITY, entry)
         } else {
-            SeamPipelines::without_seams(&gpu.device, &shaders::DENSITY, entry)
+            SeamPipelines::without_seams(&gpu.device, &DENSITY, entry)
         };
         Self { pipelines, params, with_masks }
     }
@@ -87,7 +99,7 @@ pub struct PatchPass {
 
 impl PatchPass {
     pub fn new(gpu: &Gpu) -> Self {
-        Self { pipeline: compute_pipeline(&gpu.device, &shaders::DENSITY_PATCH) }
+        Self { pipeline: compute_pipeline(&gpu.device, &DENSITY_PATCH) }
     }
 
     /// Records the pass (nothing for no entries).

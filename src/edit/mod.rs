@@ -13,17 +13,15 @@
 //! Density is one f32 channel; a material channel would be a second cache buffer with the same
 //! slots, written by the same passes.
 
-pub mod pick;
 mod readback;
 pub mod script;
 pub use strata_core::edit::{brush, cache, history, store};
 
 use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
-use crate::density::params::DensityParams;
+use crate::gpu::job::ChunkJob;
 use crate::gpu::runs::RunLists;
-use crate::gpu::{Gpu, GpuError, bind_buffers, compute_pipeline, shaders, storage_buffer};
-use crate::world::build::ChunkJob;
-use crate::world::chunk::{CHUNK_SAMPLES, ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK, sample_index, sample_point};
+use crate::gpu::shaders::{Shader, shader_file};
+use crate::gpu::{Gpu, GpuError, bind_buffers, compute_pipeline, storage_buffer};
 use brush::{BRUSH_WORKGROUP, Dab, DabUniform, Plane, RADIUS_RANGE};
 use cache::{CACHE_SLOTS, CacheFull, Eviction, SlotMap};
 use glam::IVec3;
@@ -32,6 +30,8 @@ pub use readback::{FlushFailed, FlushTicket};
 use readback::{Purpose, Readback, Readbacks};
 use std::collections::{HashSet, VecDeque};
 use store::{ChunkPatch, EditStore, StoreError};
+use strata_core::density::params::DensityParams;
+use strata_core::world::chunk::{CHUNK_SAMPLES, ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK, sample_index, sample_point};
 
 /// The most chunks one dab touches: a box of at most 66 samples spans at most 4 chunks a side.
 /// Every GPU operation of the editor handles at most this many chunks.
@@ -43,6 +43,14 @@ pub const MIN_CACHE_SLOTS: u32 = MAX_DAB_CHUNKS as u32 + 48;
 const LOW_WATER: usize = 2 * MAX_DAB_CHUNKS + 16;
 /// Bytes of one chunk's samples.
 const CHUNK_BYTES: u64 = SAMPLES_PER_CHUNK as u64 * 4;
+
+pub const BRUSH: Shader = Shader {
+    name: "brush",
+    files: &[shader_file!("brush_common.wgsl"), shader_file!("material.wgsl"), shader_file!("brush.wgsl")],
+    constants: &[],
+};
+pub const BRUSH_STORE: Shader =
+    Shader { name: "brush_store", files: &[shader_file!("brush_common.wgsl"), shader_file!("brush_store.wgsl")], constants: &[] };
 
 #[derive(Debug, thiserror::Error)]
 pub enum EditError {
@@ -182,8 +190,8 @@ impl Editor {
             }),
             table: storage_buffer(d, "dab chunk table", MAX_DAB_CHUNKS as u64 * 4, U::COPY_DST),
             box_out: storage_buffer(d, "dab box", max_box.pow(3) * 4, U::empty()),
-            brush: compute_pipeline(d, &shaders::BRUSH),
-            brush_store: compute_pipeline(d, &shaders::BRUSH_STORE),
+            brush: compute_pipeline(d, &BRUSH),
+            brush_store: compute_pipeline(d, &BRUSH_STORE),
             patch: PatchPass::new(gpu),
             readbacks: Readbacks::default(),
             stroke: None,
@@ -746,7 +754,7 @@ fn check(dab: &Dab) -> Result<(), EditError> {
     if !dab.amount.is_finite() || dab.amount < 0.0 {
         return Err(EditError::BadDab(format!("a finite, non-negative amount, not {}", dab.amount)));
     }
-    let limit = crate::world::chunk::WORLD_LIMIT;
+    let limit = strata_core::world::chunk::WORLD_LIMIT;
     if !dab.centre.is_finite() || dab.centre.abs().max_element() > limit {
         return Err(EditError::BadDab(format!("a centre within ±{limit} voxels, not {}", dab.centre)));
     }

@@ -6,8 +6,8 @@
 
 use super::CHUNK_BYTES;
 use crate::gpu::{Gpu, GpuError, PendingMap};
-use crate::world::chunk::ChunkCoord;
 use std::collections::VecDeque;
+use strata_core::world::chunk::ChunkCoord;
 
 #[derive(Debug)]
 pub(super) enum Purpose {

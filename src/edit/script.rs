@@ -1,65 +1,11 @@
-//! Scripted strokes applied to a [`World`]: from the frame loop ([`ScriptRun`]) or at once,
-//! headless. The strokes and their rules are `strata_core::edit::script`.
+//! Scripted strokes applied through the [`Editor`] at once, waiting for the GPU where it must
+//! (native: the command line and the tests). The strokes and their rules are
+//! `strata_core::edit::script`; `crate::world::strokes` applies them from the frame loop.
 
 pub use strata_core::edit::script::*;
 
-use super::EditError;
 #[cfg(not(target_arch = "wasm32"))]
-use super::Editor;
-use super::brush::Dab;
-use crate::gpu::Gpu;
-use crate::world::World;
-#[cfg(not(target_arch = "wasm32"))]
-use crate::world::chunk::ChunkCoord;
-
-/// Strokes applied from the frame loop, where nothing may wait for the GPU (the browser's
-/// handle): as many dabs a frame as the editor takes; a refused one is tried again next frame.
-#[derive(Clone, Debug)]
-pub struct ScriptRun {
-    /// Each dab, and whether it begins and ends its stroke.
-    dabs: std::collections::VecDeque<(Dab, bool, bool)>,
-}
-
-impl ScriptRun {
-    /// The most dabs one frame applies, so a long script never stalls a frame.
-    const DABS_PER_FRAME: usize = 32;
-
-    pub fn new(strokes: &[ScriptedStroke]) -> Self {
-        let dabs = strokes
-            .iter()
-            .flat_map(|s| {
-                let dabs = s.dabs();
-                let last = dabs.len() - 1;
-                dabs.into_iter().enumerate().map(move |(i, d)| (d, i == 0, i == last))
-            })
-            .collect();
-        Self { dabs }
-    }
-
-    /// Applies this frame's dabs (the world re-meshes what they touch); returns whether every
-    /// dab is applied.
-    pub fn advance(&mut self, world: &mut World, gpu: &Gpu) -> Result<bool, EditError> {
-        for _ in 0..Self::DABS_PER_FRAME {
-            let Some(&(dab, begins, ends)) = self.dabs.front() else { break };
-            if begins && !world.edits.is_stroking() {
-                world.edits.begin_stroke();
-            }
-            match world.dab(gpu, &dab) {
-                Ok(()) => {}
-                Err(EditError::CacheFull(_) | EditError::Undoing) => return Ok(false),
-                Err(e) => {
-                    world.edits.end_stroke();
-                    return Err(e);
-                }
-            }
-            if ends {
-                world.edits.end_stroke();
-            }
-            self.dabs.pop_front();
-        }
-        Ok(self.dabs.is_empty())
-    }
-}
+use {super::EditError, super::Editor, super::brush::Dab, crate::gpu::Gpu, strata_core::world::chunk::ChunkCoord};
 
 #[cfg(not(target_arch = "wasm32"))]
 /// Applies strokes, each one undo step, waiting for the GPU where the cache must save first.

@@ -3,12 +3,12 @@
 mod gltf;
 mod obj;
 
-use crate::mesh::Mesh;
 use crate::world::build::ChunkBuild;
-use crate::world::chunk::ChunkKey;
 use glam::{DVec3, Vec3};
 use std::collections::HashMap;
 use std::path::Path;
+use strata_core::mesh::Mesh;
+use strata_core::world::chunk::ChunkKey;
 
 /// One mesh for a region: positions relative to `origin` (so f32 stays exact far away).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -97,9 +97,21 @@ impl ExportMesh {
         directed.into_iter().filter(|&(_, n)| n != 0).map(|((a, b), _)| (at(a), at(b))).collect()
     }
 
+    /// How many directed edges two triangles use the same way: where two fans of Marching Cubes
+    /// cross an ambiguous face along one diagonal (closed, but not a manifold there).
+    pub fn doubled_edges(&self) -> usize {
+        let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in self.indices.chunks_exact(3) {
+            for k in 0..3 {
+                *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        directed.values().filter(|&&n| n > 1).count()
+    }
+
     /// The open edges that are not on the outer faces of the coarsest level's box, where the
     /// resident world ends: cracks. Zero for a crack-free view.
-    pub fn open_edges_inside(&self, shells: &crate::world::ring::Shells) -> Vec<(DVec3, DVec3)> {
+    pub fn open_edges_inside(&self, shells: &strata_core::world::ring::Shells) -> Vec<(DVec3, DVec3)> {
         let top = shells.levels() - 1;
         let (lo, hi) = shells.bounds(top);
         let size = ChunkKey::new(top, Default::default()).size();
@@ -126,7 +138,7 @@ impl ExportMesh {
 #[cfg(not(target_arch = "wasm32"))]
 pub fn mesh_region<C: Copy + Into<ChunkBuild>>(
     gpu: &crate::gpu::Gpu,
-    density: &crate::density::params::DensityParams,
+    density: &strata_core::density::params::DensityParams,
     chunks: &[C],
     editor: &mut crate::edit::Editor,
 ) -> Result<Vec<(ChunkKey, Mesh)>, crate::world::WorldError> {

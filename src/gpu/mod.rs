@@ -1,6 +1,7 @@
 //! The GPU context: adapter and device selection (headless natively, or handed over by eframe
 //! in a window and on the web), the limits Strata asks for, and error reporting.
 
+pub mod job;
 pub mod readback;
 pub mod runs;
 pub mod shaders;

@@ -1,119 +1,109 @@
-//! Every WGSL shader, and the prelude that gives them the constants Rust owns.
+//! Shaders and their prelude: the WGSL constants whose one source of truth is Rust.
 //!
-//! Each pass is one file in `shaders/`; helpers shared between passes (noise) are their own files
-//! and are prepended where used. The prelude is generated from the Rust constants, so chunk sizes,
-//! workgroup sizes and enum values have one source of truth.
+//! Each pass is one file in `shaders/`; helpers shared between passes (noise, the chunk job) are
+//! their own files, prepended where used. A pass declares its [`Shader`] next to its Rust code,
+//! with the groups of constants it shares with WGSL ([`Constants`]); every shader also gets
+//! [`core_constants`], the constants of the data the GPU works on (chunk layout, density
+//! presets, brush modes, materials, the mesh vertex), which live in `strata_core`.
 
-use crate::density::gpu::DENSITY_WORKGROUP;
-use crate::density::noise::ANCHOR_BITS;
-use crate::density::params::{CAVE_LEVELS, CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED};
-use crate::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
-use crate::material::textures::TEXTURE_VOXELS;
-use crate::material::{MATERIAL_BITS, Material};
-use crate::mesh::gpu::{COLUMNS_PER_CHUNK, COUNT_THREADS, EMIT_THREADS};
-use crate::mesh::tables::packed_triangle_table;
-use crate::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE, VERTEX_STEPS};
-use crate::render::renderer::TerrainView;
-use crate::world::build::{JOB_LEVEL_SHIFT, JOB_MASKED, JOB_PLACED, JOB_SEAMS_SHIFT};
-use crate::world::chunk::{ALL_SEAMS, CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK};
+use strata_core::density::noise::ANCHOR_BITS;
+use strata_core::density::params::{CAVE_LEVELS, CAVE_ROOF, CAVE_SEED_A, CAVE_SEED_B, DensityKind, HEIGHT_SEED};
+use strata_core::edit::brush::{BRUSH_WORKGROUP, BrushMode, BrushShape};
+use strata_core::material::textures::TEXTURE_VOXELS;
+use strata_core::material::{MATERIAL_BITS, Material};
+use strata_core::mesh::{OCCLUSION_LEVELS, OCCLUSION_SCALE, VERTEX_STEPS};
+use strata_core::world::chunk::{
+    ALL_SEAMS, CHUNK_CELLS, CHUNK_POINTS, CHUNK_SAMPLES, COLUMNS_PER_CHUNK, POINTS_PER_CHUNK, SAMPLES_PER_CHUNK,
+};
 
-/// A shader: its name (the pass) and the source files it is made of, in order.
+/// A shader: its name (the pass), the source files it is made of in order, and the groups of
+/// constants its pass shares with it.
 #[derive(Clone, Copy, Debug)]
 pub struct Shader {
     pub name: &'static str,
     pub files: &'static [(&'static str, &'static str)],
+    pub constants: &'static [Constants],
 }
 
-macro_rules! file {
+/// Writes a group of WGSL constants from their Rust definitions.
+pub type Constants = fn(&mut Prelude);
+
+/// `(name, "file contents")` of a file in `shaders/`, for [`Shader::files`].
+macro_rules! shader_file {
     ($name:literal) => {
-        ($name, include_str!(concat!("../../shaders/", $name)))
+        ($name, include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/", $name)))
     };
 }
+pub(crate) use shader_file;
 
-pub const DENSITY: Shader =
-    Shader { name: "density", files: &[file!("noise.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("density.wgsl")] };
-pub const MC_COUNT: Shader = Shader {
-    name: "mc_count",
-    files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_count.wgsl"), file!("mc_scan_workgroup.wgsl")],
-};
-/// `mc_count` with its scan in subgroup operations, for devices that have them.
-pub const MC_COUNT_SUBGROUPS: Shader = Shader {
-    name: "mc_count_subgroups",
-    files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("mc_count.wgsl"), file!("mc_scan_subgroup.wgsl")],
-};
-pub const MC_EMIT: Shader =
-    Shader { name: "mc_emit", files: &[file!("mc_common.wgsl"), file!("chunk_job.wgsl"), file!("material.wgsl"), file!("mc_emit.wgsl")] };
-pub const BRUSH: Shader = Shader { name: "brush", files: &[file!("brush_common.wgsl"), file!("material.wgsl"), file!("brush.wgsl")] };
-pub const BRUSH_STORE: Shader = Shader { name: "brush_store", files: &[file!("brush_common.wgsl"), file!("brush_store.wgsl")] };
-pub const DENSITY_PATCH: Shader = Shader { name: "density_patch", files: &[file!("density_patch.wgsl")] };
-pub const PICK: Shader = Shader { name: "pick", files: &[file!("pick.wgsl")] };
-pub const SKY: Shader = Shader { name: "sky", files: &[file!("frame.wgsl"), file!("sky.wgsl")] };
-pub const TERRAIN: Shader = Shader { name: "terrain", files: &[file!("frame.wgsl"), file!("terrain.wgsl")] };
-pub const WATER: Shader = Shader { name: "water", files: &[file!("frame.wgsl"), file!("water.wgsl")] };
+/// The generated WGSL that comes before a shader's files.
+#[derive(Debug, Default)]
+pub struct Prelude(String);
 
-/// Every shader Strata builds, for validation.
-pub const ALL: [Shader; 11] =
-    [DENSITY, MC_COUNT, MC_COUNT_SUBGROUPS, MC_EMIT, BRUSH, BRUSH_STORE, DENSITY_PATCH, PICK, SKY, TERRAIN, WATER];
+impl Prelude {
+    pub fn u32(&mut self, name: &str, value: u32) {
+        self.0.push_str(&format!("const {name}: u32 = {value}u;\n"));
+    }
 
-/// WGSL constants generated from their Rust definitions.
-pub fn prelude() -> String {
-    let mut s = String::from("// Generated by src/gpu/shaders.rs from the Rust constants.\n");
-    let mut u = |name: &str, v: u32| s.push_str(&format!("const {name}: u32 = {v}u;\n"));
-    u("CHUNK_CELLS", CHUNK_CELLS);
-    u("CHUNK_POINTS", CHUNK_POINTS);
-    u("CHUNK_SAMPLES", CHUNK_SAMPLES);
-    u("SAMPLES_PER_CHUNK", SAMPLES_PER_CHUNK);
-    u("POINTS_PER_CHUNK", POINTS_PER_CHUNK);
-    u("COLUMNS_PER_CHUNK", COLUMNS_PER_CHUNK);
-    u("COUNT_THREADS", COUNT_THREADS);
-    u("EMIT_THREADS", EMIT_THREADS);
-    u("DENSITY_WORKGROUP", DENSITY_WORKGROUP);
-    u("JOB_PLACED", JOB_PLACED);
-    u("JOB_MASKED", JOB_MASKED);
-    u("JOB_SEAMS_SHIFT", JOB_SEAMS_SHIFT);
-    u("JOB_LEVEL_SHIFT", JOB_LEVEL_SHIFT);
-    u("ALL_SEAMS", ALL_SEAMS);
-    u("HEIGHT_SEED", HEIGHT_SEED);
-    u("CAVE_SEED_A", CAVE_SEED_A);
-    u("CAVE_SEED_B", CAVE_SEED_B);
-    u("ANCHOR_BITS", ANCHOR_BITS);
-    u("CAVE_LEVELS", CAVE_LEVELS);
-    for kind in DensityKind::ALL {
-        u(&format!("DENSITY_{}", kind.name().to_uppercase()), kind as u32);
+    pub fn f32(&mut self, name: &str, value: f32) {
+        self.0.push_str(&format!("const {name}: f32 = {value:?};\n"));
     }
-    u("BRUSH_WORKGROUP", BRUSH_WORKGROUP);
-    for mode in BrushMode::ALL {
-        u(&format!("BRUSH_{}", mode.name().to_uppercase()), mode as u32);
+
+    /// One `u32` constant per value, named `PREFIX_NAME` (an enum's variants).
+    pub fn values<T: Copy>(&mut self, prefix: &str, values: &[T], name: fn(T) -> &'static str, value: fn(T) -> u32) {
+        for &v in values {
+            self.u32(&format!("{prefix}_{}", name(v).to_uppercase()), value(v));
+        }
     }
-    for shape in BrushShape::ALL {
-        u(&format!("BRUSH_{}", shape.name().to_uppercase()), shape as u32);
+
+    /// A declaration written out whole.
+    pub fn wgsl(&mut self, declaration: &str) {
+        self.0.push_str(declaration);
+        self.0.push('\n');
     }
-    u("MATERIAL_BITS", MATERIAL_BITS);
-    for m in Material::ALL {
-        u(&format!("MATERIAL_{}", m.name().to_uppercase()), m as u32);
-    }
-    u("OCCLUSION_LEVELS", OCCLUSION_LEVELS);
-    for view in TerrainView::ALL {
-        u(&format!("VIEW_{}", view.name().to_uppercase()), view as u32);
-    }
-    s.push_str(&format!("const TEXTURE_VOXELS: f32 = {TEXTURE_VOXELS:?};\n"));
-    s.push_str(&format!("const CAVE_ROOF: f32 = {CAVE_ROOF:?};\n"));
-    s.push_str(&format!("const OCCLUSION_SCALE: f32 = {OCCLUSION_SCALE:?};\n"));
-    s.push_str(&format!("const VERTEX_STEPS: f32 = {VERTEX_STEPS:?};\n"));
-    // Per Marching Cubes case two words of nibbles: its triangles' edges, then the triangle count
-    // in the last nibble. A private array with a constant initializer, not a storage buffer or a
-    // `const`: lavapipe reads a storage buffer lane by lane behind two branches each, and naga
-    // copies a dynamically indexed `const` into every invocation; this one Mesa keeps as
-    // constant data, read by a plain gather.
-    let words: Vec<String> = packed_triangle_table().iter().flatten().map(|w| format!("{w}u")).collect();
-    s.push_str(&format!("var<private> CASE_TABLE: array<u32, {}> = array<u32, {}>({});\n", words.len(), words.len(), words.join(", ")));
-    s
+}
+
+/// The constants of the data every pass works on, defined in `strata_core`.
+pub fn core_constants(p: &mut Prelude) {
+    p.u32("CHUNK_CELLS", CHUNK_CELLS);
+    p.u32("CHUNK_POINTS", CHUNK_POINTS);
+    p.u32("CHUNK_SAMPLES", CHUNK_SAMPLES);
+    p.u32("SAMPLES_PER_CHUNK", SAMPLES_PER_CHUNK);
+    p.u32("POINTS_PER_CHUNK", POINTS_PER_CHUNK);
+    p.u32("COLUMNS_PER_CHUNK", COLUMNS_PER_CHUNK);
+    p.u32("ALL_SEAMS", ALL_SEAMS);
+    p.u32("HEIGHT_SEED", HEIGHT_SEED);
+    p.u32("CAVE_SEED_A", CAVE_SEED_A);
+    p.u32("CAVE_SEED_B", CAVE_SEED_B);
+    p.u32("ANCHOR_BITS", ANCHOR_BITS);
+    p.u32("CAVE_LEVELS", CAVE_LEVELS);
+    p.values("DENSITY", &DensityKind::ALL, DensityKind::name, |k| k as u32);
+    p.u32("BRUSH_WORKGROUP", BRUSH_WORKGROUP);
+    p.values("BRUSH", &BrushMode::ALL, BrushMode::name, |m| m as u32);
+    p.values("BRUSH", &BrushShape::ALL, BrushShape::name, |s| s as u32);
+    p.u32("MATERIAL_BITS", MATERIAL_BITS);
+    p.values("MATERIAL", &Material::ALL, Material::name, |m| m as u32);
+    p.u32("OCCLUSION_LEVELS", OCCLUSION_LEVELS);
+    p.f32("TEXTURE_VOXELS", TEXTURE_VOXELS);
+    p.f32("CAVE_ROOF", CAVE_ROOF);
+    p.f32("OCCLUSION_SCALE", OCCLUSION_SCALE);
+    p.f32("VERTEX_STEPS", VERTEX_STEPS);
 }
 
 impl Shader {
+    /// The generated constants this shader is given: the core's, then its pass's.
+    pub fn prelude(&self) -> String {
+        let mut p = Prelude(format!("// Generated for `{}` from the Rust constants (src/gpu/shaders.rs).\n", self.name));
+        core_constants(&mut p);
+        for constants in self.constants {
+            constants(&mut p);
+        }
+        p.0
+    }
+
     /// The full WGSL source: prelude, then each file.
     pub fn source(&self) -> String {
-        let mut s = prelude();
+        let mut s = self.prelude();
         for (name, text) in self.files {
             s.push_str(&format!("\n// ---- shaders/{name}\n"));
             s.push_str(text);

@@ -4,9 +4,9 @@
 
 pub mod contour;
 
-use crate::density::params::{DensityKind, DensityParams};
 use contour::Polyline;
 use glam::{DVec2, Vec2};
+use strata_core::density::params::{DensityKind, DensityParams};
 
 /// Samples along each side of the grid; odd, so that one sample sits at the centre.
 pub const SAMPLES: usize = 129;

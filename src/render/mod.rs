@@ -1,10 +1,11 @@
-//! Drawing: the camera, the sky and terrain passes, and the offscreen target every frame is
-//! rendered into (the window shows it through egui; headless commands read it back as a PNG).
+//! Drawing: the camera, the sky and terrain passes, the offscreen target every frame is
+//! rendered into (the window shows it through egui; headless commands read it back as a PNG),
+//! and picking the terrain point under the cursor from that target's depth.
 
 pub use strata_core::camera;
+pub mod pick;
 pub mod renderer;
 pub mod scale;
-pub mod screenshot;
 pub mod target;
 
 pub use camera::Camera;

@@ -3,14 +3,15 @@
 
 use super::camera::Camera;
 use super::target::{COLOR_FORMAT, DEPTH_FORMAT, RenderTarget};
-use crate::gpu::{Gpu, shaders};
-use crate::material::MaterialRules;
-use crate::material::textures::{self, PALETTE, TEXTURE_SIZE};
-use crate::mesh::Vertex;
+use crate::gpu::Gpu;
+use crate::gpu::shaders::{Prelude, Shader, shader_file};
 use crate::mesh::pool::{DRAW_ARGS_SIZE, MeshPool};
 use crate::world::Dither;
 use crate::world::build::ChunkMesh;
 use glam::{Mat4, Vec3, Vec4};
+use strata_core::material::MaterialRules;
+use strata_core::material::textures::{self, PALETTE, TEXTURE_SIZE};
+use strata_core::mesh::Vertex;
 
 /// `Frame` in `shaders/frame.wgsl`.
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
@@ -78,6 +79,17 @@ impl TerrainView {
             Self::Materials => "materials",
         }
     }
+}
+
+pub const SKY: Shader = Shader { name: "sky", files: &[shader_file!("frame.wgsl"), shader_file!("sky.wgsl")], constants: &[constants] };
+pub const TERRAIN: Shader =
+    Shader { name: "terrain", files: &[shader_file!("frame.wgsl"), shader_file!("terrain.wgsl")], constants: &[constants] };
+pub const WATER: Shader =
+    Shader { name: "water", files: &[shader_file!("frame.wgsl"), shader_file!("water.wgsl")], constants: &[constants] };
+
+/// The terrain views, for `frame.wgsl`.
+fn constants(p: &mut Prelude) {
+    p.values("VIEW", &TerrainView::ALL, TerrainView::name, |v| v as u32);
 }
 
 /// How the frame looks: light, sky, fog, sea and the materials' rules.
@@ -213,7 +225,7 @@ impl Renderer {
             stencil: Default::default(),
             bias: Default::default(),
         };
-        let pipeline = |shader: &shaders::Shader,
+        let pipeline = |shader: &Shader,
                         layouts: &[Option<&wgpu::BindGroupLayout>],
                         buffers: &[Option<wgpu::VertexBufferLayout>],
                         pass: Pass| {
@@ -285,14 +297,10 @@ impl Renderer {
                 },
             )],
         });
-        let sky = pipeline(&shaders::SKY, &[Some(&frame_layout)], &[], Pass::Sky);
-        let terrain = pipeline(
-            &shaders::TERRAIN,
-            &[Some(&frame_layout), Some(&chunk_layout), Some(&materials_layout)],
-            &[Some(vertex_layout)],
-            Pass::Terrain,
-        );
-        let water = pipeline(&shaders::WATER, &[Some(&frame_layout), Some(&depth_layout)], &[], Pass::Water);
+        let sky = pipeline(&SKY, &[Some(&frame_layout)], &[], Pass::Sky);
+        let terrain =
+            pipeline(&TERRAIN, &[Some(&frame_layout), Some(&chunk_layout), Some(&materials_layout)], &[Some(vertex_layout)], Pass::Terrain);
+        let water = pipeline(&WATER, &[Some(&frame_layout), Some(&depth_layout)], &[], Pass::Water);
         let materials_bind = material_textures(gpu, &materials_layout);
         let (chunk_buffer, chunk_bind) = Self::chunk_uniforms(d, &chunk_layout, 64);
         Self {

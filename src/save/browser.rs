@@ -14,14 +14,14 @@
 use super::format::{self, WorldFile, WorldHeader};
 use super::saver::{PendingWrite, Saver, StartWrite};
 use super::{CameraPose, Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
-use crate::edit::store::ChunkPatch;
-use crate::world::chunk::ChunkCoord;
 use eframe::egui;
 use glam::IVec3;
 use js_sys::{Array, Uint8Array};
 use rexie::{ObjectStore, Rexie, TransactionMode, TransactionResult};
 use std::cell::RefCell;
 use std::rc::Rc;
+use strata_core::edit::store::ChunkPatch;
+use strata_core::world::chunk::ChunkCoord;
 use wasm_bindgen::{JsCast, JsValue};
 
 const DATABASE: &str = "strata";
@@ -194,7 +194,7 @@ fn new_id() -> String {
 }
 
 /// A name for a new world: its kind, seed and when it was made.
-fn world_name(params: &crate::density::params::DensityParams) -> String {
+fn world_name(params: &strata_core::density::params::DensityParams) -> String {
     let date: String = js_sys::Date::new_0().to_iso_string().as_string().unwrap_or_default().chars().take(16).collect();
     format!("{} seed {} · {}", params.kind().name(), params.seed, date.replace('T', " "))
 }
@@ -307,7 +307,12 @@ impl BrowserStorage {
     }
 
     /// Starts writing the world's header and changed chunks (naming a new world first).
-    fn start_write(&mut self, world: &crate::world::World, camera: CameraPose, brush: crate::edit::brush::Brush) -> StartWrite<IdbWrite> {
+    fn start_write(
+        &mut self,
+        world: &crate::world::World,
+        camera: CameraPose,
+        brush: strata_core::edit::brush::Brush,
+    ) -> StartWrite<IdbWrite> {
         if self.name.is_empty() {
             self.name = world_name(world.params());
         }

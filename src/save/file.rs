@@ -5,9 +5,9 @@ pub use strata_core::save::file::*;
 
 use super::saver::{PendingWrite, Saver, StartWrite};
 use super::{Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
-use crate::edit::brush::Brush;
-use crate::render::Camera;
 use std::path::{Path, PathBuf};
+use strata_core::camera::Camera;
+use strata_core::edit::brush::Brush;
 
 impl PendingWrite for FileSave {
     fn poll(&mut self) -> Option<Result<(), String>> {

@@ -8,21 +8,22 @@
 
 pub use strata_core::save::format;
 pub mod saver;
+pub mod screenshot;
 
 #[cfg(target_arch = "wasm32")]
 pub mod browser;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod file;
 
-use crate::density::params::DensityParams;
-use crate::edit::brush::Brush;
-use crate::edit::store::{ChunkPatch, EditStore};
-use crate::render::Camera;
 use crate::world::World;
-use crate::world::chunk::ChunkCoord;
 use eframe::egui;
 use format::{CameraPose, WorldFile, WorldHeader};
 use std::collections::HashMap;
+use strata_core::camera::Camera;
+use strata_core::density::params::DensityParams;
+use strata_core::edit::brush::Brush;
+use strata_core::edit::store::{ChunkPatch, EditStore};
+use strata_core::world::chunk::ChunkCoord;
 
 /// What a save writes: the header, every edited chunk, and the revision each chunk had (to
 /// confirm once the write has landed).
@@ -160,7 +161,7 @@ impl WorldStorage for HostStorage {
 
 /// A world with these parameters and no edits, seen from above the origin.
 pub fn new_world(params: DensityParams, brush: Brush) -> WorldFile {
-    let camera = crate::scene::start_camera(&params, 0.0, 0.0);
+    let camera = strata_core::camera::start_camera(&params, 0.0, 0.0);
     WorldFile { header: WorldHeader { params, camera: CameraPose::of(&camera), brush }, chunks: Vec::new() }
 }
 
@@ -217,7 +218,7 @@ impl SavedMarks {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::density::params::DensityParams;
+    use strata_core::density::params::DensityParams;
 
     fn patch(seed: u32) -> ChunkPatch {
         let generated = DensityParams::terrain(seed).chunk_field(ChunkCoord::new(0, 0, 0));

@@ -6,7 +6,7 @@ use super::SavedMarks;
 use crate::edit::FlushTicket;
 use crate::gpu::Gpu;
 use crate::world::World;
-use crate::world::chunk::ChunkCoord;
+use strata_core::world::chunk::ChunkCoord;
 
 /// A write on its way to storage.
 pub trait PendingWrite {

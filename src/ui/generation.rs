@@ -3,8 +3,8 @@
 //! own parameters, so the panel says so and offers a new world instead.
 
 use super::Controls;
-use crate::density::params::{DensityKind, DensityParams};
 use eframe::egui;
+use strata_core::density::params::{DensityKind, DensityParams};
 
 /// What the person asked of the world's generation this frame.
 #[derive(Clone, Copy, Debug, PartialEq)]

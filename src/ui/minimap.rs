@@ -41,7 +41,7 @@ impl MapFrame {
 /// The screen direction of the camera's forward at `yaw` ([`Camera::forward`] in x and z; z
 /// grows down the screen).
 ///
-/// [`Camera::forward`]: crate::render::Camera::forward
+/// [`Camera::forward`]: strata_core::camera::Camera::forward
 pub fn heading(yaw: f32) -> Vec2 {
     let (sin, cos) = yaw.sin_cos();
     Vec2::new(sin, -cos)
@@ -107,7 +107,7 @@ fn paint_contours(painter: &egui::Painter, frame: &MapFrame, grid: &MapGrid) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::Camera;
+    use strata_core::camera::Camera;
 
     fn frame() -> MapFrame {
         let rect = Rect::from_min_size(egui::pos2(600.0, 10.0), egui::vec2(200.0, 200.0));

@@ -4,18 +4,18 @@ pub mod generation;
 pub mod minimap;
 pub mod view;
 
-use crate::density::params::DensityParams;
 use crate::edit::EditStats;
-use crate::edit::brush::{Brush, BrushMode, BrushShape, RADIUS_RANGE};
-use crate::material::Material;
-use crate::motion::MotionMode;
-use crate::render::Camera;
 use crate::render::renderer::FrameStats;
 use crate::render::scale::RenderScale;
 use crate::save::{StorageStatus, WorldRequest};
-use crate::world::chunk::WORLD_LIMIT;
 use eframe::egui;
 use generation::GenerationRequest;
+use strata_core::camera::Camera;
+use strata_core::density::params::DensityParams;
+use strata_core::edit::brush::{Brush, BrushMode, BrushShape, RADIUS_RANGE};
+use strata_core::material::Material;
+use strata_core::motion::MotionMode;
+use strata_core::world::chunk::WORLD_LIMIT;
 use view::ViewSettings;
 
 /// Settings the person changes from the panel.

@@ -6,52 +6,16 @@
 pub use super::chunk::ChunkBuild;
 use super::chunk::{ChunkKey, SAMPLES_PER_CHUNK};
 use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
-use crate::density::params::DensityParams;
+use crate::gpu::job::{ChunkJob, JOB_MASKED, JOB_PLACED};
 use crate::gpu::runs::{ChunkRuns, RunLists};
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, GpuError, PendingMap, storage_buffer};
 use crate::mesh::gpu::{COLUMN_BYTES, COLUMNS_PER_CHUNK, MeshPasses, MeshScratch, MeshTarget};
 use crate::mesh::pool::{MeshAllocation, MeshPool, PoolError};
+use strata_core::density::params::DensityParams;
 
 /// The passes of a batch, in order, as the pass timer names them.
 pub const PASS_NAMES: [&str; 3] = ["density", "mc_count", "mc_emit"];
-
-/// `ChunkJob::flags`: the chunk has triangles and a place in the pool (else `mc_emit` skips it).
-pub const JOB_PLACED: u32 = 1;
-/// `ChunkJob::flags`: the density pass wrote the chunk's solid masks, so `mc_count` need not
-/// read its samples (generated, unpatched chunks without seams: a seam folds the samples).
-pub const JOB_MASKED: u32 = 2;
-/// `ChunkJob::flags`: where the seam mask (`ring::face_bit`s) starts.
-pub const JOB_SEAMS_SHIFT: u32 = 8;
-/// `ChunkJob::flags`: where the level starts.
-pub const JOB_LEVEL_SHIFT: u32 = 16;
-
-/// One chunk of a batch as the shaders see it (`shaders/chunk_job.wgsl`).
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-#[repr(C)]
-pub struct ChunkJob {
-    /// xyz: the chunk (at its level); w: the slot of its samples in the density buffer the
-    /// density pass writes.
-    pub coord: [i32; 4],
-    pub vertex_base: u32,
-    pub index_base: u32,
-    pub draw_slot: u32,
-    /// [`JOB_PLACED`], [`JOB_MASKED`], the seam mask and the level.
-    pub flags: u32,
-}
-
-impl ChunkJob {
-    /// A chunk not (yet) placed in the pool, its density in slot `density_slot`.
-    pub fn at(c: impl Into<ChunkBuild>, density_slot: u32) -> Self {
-        let c = c.into();
-        let k = c.key.coord.0;
-        Self {
-            coord: [k.x, k.y, k.z, density_slot as i32],
-            flags: c.seams << JOB_SEAMS_SHIFT | c.key.level << JOB_LEVEL_SHIFT,
-            ..Default::default()
-        }
-    }
-}
 
 /// A built chunk: which, its seams, and where its mesh lives (`None`: no triangles, no memory).
 #[derive(Clone, Debug, PartialEq)]

@@ -5,11 +5,9 @@
 //! takes over is drawn until that level has built it, so changing levels never opens a hole.
 
 pub mod build;
+pub mod strokes;
 pub use strata_core::world::{chunk, ring};
 
-use crate::density::params::{ColumnBounds, DensityParams};
-use crate::edit::brush::Dab;
-use crate::edit::store::EditStore;
 use crate::edit::{EditError, Editor, FlushFailed, FlushTicket};
 use crate::gpu::{Gpu, GpuError};
 use crate::mesh::pool::MeshPool;
@@ -18,6 +16,9 @@ use chunk::{CHUNK_CELLS, ChunkCoord, ChunkKey};
 use glam::{DVec3, Vec3};
 use ring::{RingLayout, Shells};
 use std::collections::HashMap;
+use strata_core::density::params::{ColumnBounds, DensityParams};
+use strata_core::edit::brush::Dab;
+use strata_core::edit::store::EditStore;
 
 /// A full queue is worked off in at most about this many batches, whatever the frame budget says.
 const DRAIN_BATCHES: usize = 24;
@@ -46,7 +47,7 @@ impl GpuMemory {
 
     pub fn cache_slots(self) -> u32 {
         match self {
-            Self::Normal => crate::edit::cache::CACHE_SLOTS,
+            Self::Normal => strata_core::edit::cache::CACHE_SLOTS,
             Self::Small => crate::edit::MIN_CACHE_SLOTS,
         }
     }
@@ -649,7 +650,7 @@ impl World {
 
     /// Every drawn chunk's mesh, read back (native: export and tests).
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn resident_meshes(&self, gpu: &Gpu) -> Result<Vec<(ChunkKey, crate::mesh::Mesh)>, GpuError> {
+    pub fn resident_meshes(&self, gpu: &Gpu) -> Result<Vec<(ChunkKey, strata_core::mesh::Mesh)>, GpuError> {
         self.meshes().filter_map(|c| c.mesh.as_ref().map(|a| (c.key, a))).map(|(k, a)| Ok((k, self.pool.read_mesh(gpu, a)?))).collect()
     }
 

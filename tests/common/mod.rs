@@ -13,6 +13,7 @@ use strata::mesh::pool::MeshPool;
 use strata::world::World;
 use strata::world::build::{ChunkBuild, ChunkBuilder, ChunkMesh, DensitySource};
 use strata::world::chunk::ChunkCoord;
+use strata_core::rng::Xorshift;
 
 /// The software adapter (lavapipe), chosen explicitly: a missing one fails loudly, never skips.
 pub fn gpu() -> Gpu {
@@ -92,19 +93,20 @@ pub fn surface(params: &DensityParams, x: f64, z: f64) -> DVec3 {
     DVec3::new(x, f64::from(y), z)
 }
 
-/// A small deterministic generator (xorshift), so property tests are reproducible.
-pub struct Rng(pub u64);
+/// Core's deterministic generator with the strokes property tests need, so they are reproducible.
+pub struct Rng(pub Xorshift);
 
 impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Self(Xorshift::new(seed))
+    }
+
     pub fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
+        self.0.next_u64()
     }
 
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next() % 10_000) as f64 / 10_000.0
+        self.0.range(lo, hi)
     }
 
     /// A stroke of any mode and shape at `centre` (paint with any material): radius 2–12,

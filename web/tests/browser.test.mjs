@@ -15,8 +15,9 @@ const ready = (page) => page.waitForFunction(() => document.getElementById('stra
 test('the page renders the terrain on WebGPU under a strict CSP with no console errors', { timeout: 240_000 }, async () => {
   const browser = await launch(true);
   try {
-    // Radius 4: Chromium's software WebGPU (SwiftShader) fills the default radius-8 ring slowly.
-    const { page, errors } = await open(browser, `${base}?radius=4`);
+    // Three levels around a radius-3 box: sky, far hills and the sea's shore as the default view
+    // has them, in a tenth of its chunks (startup.test.mjs builds the whole default view).
+    const { page, errors } = await open(browser, `${base}?radius=3&levels=3`);
     await page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true' || document.getElementById('strata').dataset.strataError,
       null, { timeout: 200_000, polling: 250 });
     const failure = await page.evaluate(() => document.getElementById('strata').dataset.strataError);
@@ -53,7 +54,7 @@ test('the page renders the terrain on WebGPU under a strict CSP with no console 
 test('flying never freezes and the world follows the camera', { timeout: 400_000 }, async (t) => {
   const browser = await launch(true);
   try {
-    const { page, errors } = await open(browser, `${base}?radius=3&levels=0`);
+    const { page, errors } = await open(browser, `${base}?radius=2&levels=0`);
     await page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
     const position = async () => (await page.evaluate(() => document.getElementById('strata').dataset.strataPosition)).split(',').map(Number);
     const start = await position();
@@ -101,7 +102,7 @@ test('flying never freezes and the world follows the camera', { timeout: 400_000
 test('a person sculpts with the brush, sees its preview, undoes and redoes the stroke', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
-    const { page, errors } = await open(browser, `${base}?radius=3&levels=0`);
+    const { page, errors } = await open(browser, `${base}?radius=2&levels=0`);
     const data = (k) => page.evaluate((key) => document.getElementById('strata').dataset[key], k);
     const settled = (undo, redo) => page.waitForFunction(([u, r]) => {
       const d = document.getElementById('strata').dataset;
@@ -385,7 +386,7 @@ async function view(page, browser, name) {
 test('the same URL gives the same image twice, and Copy link reproduces the view', { timeout: 400_000 }, async () => {
   const browser = await launch(true);
   try {
-    const url = `${base}?seed=5&radius=3&levels=0&look=200,-30&render-scale=1`;
+    const url = `${base}?seed=5&radius=2&levels=0&look=200,-30&render-scale=1`;
     const first = await open(browser, url);
     const second = await open(browser, url);
     const a = await view(first.page, browser, 'same-url-1');

@@ -409,15 +409,8 @@ mod tests {
         assert_eq!(message(&[]), "it is empty");
         assert!(message(b"hello, this is a text file\n").contains("not a Strata world"));
         assert!(message(&[0x89, b'S']).contains("not a Strata world"));
-        let mut xorshift = 0x2545_f491_4f6c_dd1du64;
-        let random: Vec<u8> = (0..4096)
-            .map(|_| {
-                xorshift ^= xorshift << 13;
-                xorshift ^= xorshift >> 7;
-                xorshift ^= xorshift << 17;
-                xorshift as u8
-            })
-            .collect();
+        let mut rng = crate::rng::Xorshift::new(0x2545_f491_4f6c_dd1d);
+        let random: Vec<u8> = (0..4096).map(|_| rng.next_u64() as u8).collect();
         assert!(message(&random).contains("not a Strata world"));
         let mut wrong_magic = good.clone();
         wrong_magic[3] = b'X';
@@ -566,13 +559,8 @@ mod tests {
     #[test]
     fn seeded_mutations_of_real_files_never_panic() {
         let files = [file(4), file(9), encode(&header(), [])];
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut rng = crate::rng::Xorshift::new(0x9e37_79b9_7f4a_7c15);
+        let mut next = move || rng.next_u64();
         let mut accepted = 0;
         for round in 0..6000 {
             let mut bytes = files[round % files.len()].clone();

@@ -16,6 +16,9 @@ pub const CHUNK_SAMPLES: u32 = CHUNK_POINTS + 2;
 pub const SAMPLES_PER_CHUNK: u32 = CHUNK_SAMPLES * CHUNK_SAMPLES * CHUNK_SAMPLES;
 /// Grid points in one chunk.
 pub const POINTS_PER_CHUNK: u32 = CHUNK_POINTS * CHUNK_POINTS * CHUNK_POINTS;
+/// Columns of grid points (x, all y, z) in a chunk: the unit the density pass's solid masks
+/// and both Marching Cubes passes work in.
+pub const COLUMNS_PER_CHUNK: u32 = CHUNK_POINTS * CHUNK_POINTS;
 
 /// How far from the origin (voxels, on every axis) the command line, scripts and world files may
 /// place things: f32 sample positions stay exact integers well beyond it (2²⁴).

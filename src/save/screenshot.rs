@@ -1,5 +1,5 @@
-//! The screenshot key: the frame as a PNG, written beside the program natively and downloaded
-//! in the browser.
+//! The screenshot key: the frame kept as a PNG, written beside the program natively and
+//! downloaded in the browser.
 
 /// The frame's RGBA8 rows as PNG bytes.
 pub fn encode_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, String> {
@@ -26,7 +26,7 @@ pub fn keep(width: u32, height: u32, rgba: &[u8]) -> Result<String, String> {
     #[cfg(not(target_arch = "wasm32"))]
     std::fs::write(&name, bytes).map_err(|e| format!("the screenshot could not be written to {name} ({e})"))?;
     #[cfg(target_arch = "wasm32")]
-    crate::save::browser::download(&name, &bytes)?;
+    super::browser::download(&name, &bytes)?;
     Ok(name)
 }
 

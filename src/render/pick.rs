@@ -3,8 +3,9 @@
 //! the 3×3 block of depth around the pixel after the frame, and it is mapped asynchronously; the
 //! hit arrives a frame later with a normal from the neighbouring depths.
 
-use crate::gpu::{Gpu, PendingMap, compute_pipeline, shaders};
-use crate::render::{Camera, RenderTarget};
+use super::{Camera, RenderTarget};
+use crate::gpu::shaders::{Shader, shader_file};
+use crate::gpu::{Gpu, PendingMap, compute_pipeline};
 use glam::{DVec3, Vec3, Vec4};
 
 /// Where the cursor ray meets the terrain.
@@ -14,6 +15,8 @@ pub struct Hit {
     /// Facing the camera.
     pub normal: Vec3,
 }
+
+pub const PICK: Shader = Shader { name: "pick", files: &[shader_file!("pick.wgsl")], constants: &[] };
 
 /// `PickRegion` in `shaders/pick.wgsl`.
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
@@ -53,7 +56,7 @@ impl Picker {
             gpu.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false })
         };
         Self {
-            pipeline: compute_pipeline(&gpu.device, &shaders::PICK),
+            pipeline: compute_pipeline(&gpu.device, &PICK),
             region: buffer("pick region", std::mem::size_of::<PickRegion>() as u64, U::UNIFORM | U::COPY_DST),
             depths: buffer("pick depths", DEPTH_BYTES, U::STORAGE | U::COPY_SRC),
             staging: buffer("pick staging", DEPTH_BYTES, U::COPY_DST | U::MAP_READ),
