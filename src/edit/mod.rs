@@ -14,24 +14,27 @@
 //! slots, written by the same passes.
 
 mod readback;
+mod residency;
 pub mod script;
+mod stroke;
 pub use strata_core::edit::{brush, cache, history, store};
 
-use crate::density::gpu::{DensityPass, DensityTarget, PatchPass};
+use crate::density::gpu::{DensityPass, PatchPass};
 use crate::gpu::job::ChunkJob;
 use crate::gpu::runs::RunLists;
 use crate::gpu::shaders::{Shader, shader_file};
 use crate::gpu::{Gpu, GpuError, bind_buffers, compute_pipeline, storage_buffer};
 use brush::{BRUSH_WORKGROUP, Dab, DabUniform, Plane, RADIUS_RANGE};
-use cache::{CACHE_SLOTS, CacheFull, Eviction, SlotMap};
+use cache::{CACHE_SLOTS, CacheFull, SlotMap};
 use glam::IVec3;
 use history::{History, StrokeRecord};
 pub use readback::{FlushFailed, FlushTicket};
 use readback::{Purpose, Readback, Readbacks};
-use std::collections::{HashSet, VecDeque};
+use std::collections::VecDeque;
 use store::{ChunkPatch, EditStore, StoreError};
 use strata_core::density::params::DensityParams;
 use strata_core::world::chunk::{CHUNK_SAMPLES, ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK, sample_index, sample_point};
+use stroke::{OpenStroke, Request};
 
 /// The most chunks one dab touches: a box of at most 66 samples spans at most 4 chunks a side.
 /// Every GPU operation of the editor handles at most this many chunks.
@@ -80,46 +83,6 @@ pub struct EditStats {
     pub undo_bytes: usize,
     pub undo_limit: usize,
     pub cache_bytes: u64,
-}
-
-/// A stroke being drawn, or finished and waiting for its prior density to come back.
-#[derive(Debug)]
-struct OpenStroke {
-    id: u64,
-    dabs: Vec<Dab>,
-    before: Vec<(ChunkCoord, ChunkPatch)>,
-    /// Prior density read back, waiting for its generated reference to become a patch. The
-    /// reference is generated off the edit's critical path: once a batch of priors is full, or
-    /// when the stroke has ended.
-    priors: Vec<(ChunkCoord, Vec<f32>)>,
-    /// Chunks whose prior density is kept or asked for.
-    saved: HashSet<ChunkCoord>,
-    /// Readbacks still on their way.
-    waiting: usize,
-    /// A redo: it goes back on the undo stack without clearing redo.
-    redone: bool,
-    /// A readback of its prior density failed: it cannot be undone.
-    lost: bool,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Request {
-    Undo,
-    Redo,
-}
-
-/// Chunks to generate into cache slots in one operation, and the samples to patch in after.
-#[derive(Debug, Default)]
-struct Generation {
-    jobs: Vec<ChunkJob>,
-    patches: Vec<[u32; 2]>,
-}
-
-impl Generation {
-    fn add(&mut self, coord: ChunkCoord, slot: u32, patch: &[(u32, u32)]) {
-        self.jobs.push(ChunkJob::at(coord, slot));
-        self.patches.extend(patch.iter().map(|&(i, bits)| [slot * SAMPLES_PER_CHUNK + i, bits]));
-    }
 }
 
 pub struct Editor {
@@ -320,68 +283,6 @@ impl Editor {
         self.reference.destroy();
     }
 
-    /// Starts a stroke: one undo step until [`end_stroke`](Self::end_stroke).
-    pub fn begin_stroke(&mut self) {
-        self.end_stroke();
-        self.stroke = Some(self.open_stroke(false));
-    }
-
-    fn open_stroke(&mut self, redone: bool) -> OpenStroke {
-        self.strokes += 1;
-        OpenStroke {
-            id: self.strokes,
-            dabs: Vec::new(),
-            before: Vec::new(),
-            priors: Vec::new(),
-            saved: HashSet::new(),
-            waiting: 0,
-            redone,
-            lost: false,
-        }
-    }
-
-    /// Ends the stroke; it becomes undoable once its prior density has come back.
-    pub fn end_stroke(&mut self) {
-        if let Some(s) = self.stroke.take()
-            && !s.dabs.is_empty()
-        {
-            self.closing.push_back(s);
-        }
-    }
-
-    pub fn is_stroking(&self) -> bool {
-        self.stroke.is_some()
-    }
-
-    /// Asks to undo the last stroke; done by [`poll`](Self::poll) once every stroke is saved.
-    /// Pressed during a drag, it undoes the drag so far; the brush goes on after it.
-    pub fn undo(&mut self) {
-        self.split_stroke();
-        self.requests.push_back(Request::Undo);
-    }
-
-    pub fn redo(&mut self) {
-        self.split_stroke();
-        self.requests.push_back(Request::Redo);
-    }
-
-    /// Ends a stroke with dabs and opens an empty one in its place.
-    fn split_stroke(&mut self) {
-        if self.stroke.as_ref().is_some_and(|s| !s.dabs.is_empty()) {
-            self.end_stroke();
-            self.stroke = Some(self.open_stroke(false));
-        }
-    }
-
-    /// Whether undo/redo requests can run: no stroke has dabs in flight or unsaved priors, and
-    /// no undo or redo is still being applied.
-    fn can_run_requests(&self) -> bool {
-        self.stroke.as_ref().is_none_or(|s| s.dabs.is_empty())
-            && self.closing.is_empty()
-            && self.undoing.is_empty()
-            && self.redoing.is_none()
-    }
-
     /// Whether readbacks, finished strokes, undos, redos or their requests are on their way.
     pub fn is_busy(&self) -> bool {
         !self.readbacks.is_empty()
@@ -449,133 +350,6 @@ impl Editor {
         let written = dab.sample_box();
         chunks.iter().for_each(|&c| self.slots.mark_dirty(c, written));
         Ok(chunks)
-    }
-
-    /// The cache slots of at most `MAX_DAB_CHUNKS` chunks (one operation: none of them is
-    /// recycled for another). Chunks not resident are generated, with their stored patch
-    /// applied. Nothing is claimed unless all of them fit.
-    fn resident(&mut self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, coords: &[ChunkCoord]) -> Result<Vec<u32>, EditError> {
-        let mut slots: Vec<Option<u32>> = coords.iter().map(|&c| self.slots.get(c)).collect();
-        let mut missing = Vec::new();
-        for (i, &c) in coords.iter().enumerate().filter(|(i, _)| slots[*i].is_none()) {
-            let patch = self.store.get(c).map(|p| p.entries().map_err(|source| EditError::Store { coord: c, source })).transpose()?;
-            missing.push((i, c, patch.unwrap_or_default()));
-        }
-        if !self.slots.can_claim(missing.len()) {
-            return Err(CacheFull.into());
-        }
-        let mut generation = Generation::default();
-        for (i, c, patch) in missing {
-            let s = self.slots.claim(c)?;
-            generation.add(c, s, &patch);
-            slots[i] = Some(s);
-        }
-        self.record_generation(gpu, encoder, generation);
-        Ok(slots.into_iter().flatten().collect())
-    }
-
-    /// Records the density pass into cache slots, then the patch pass. One per submit: the
-    /// jobs buffer is written once.
-    fn record_generation(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, g: Generation) {
-        if g.jobs.is_empty() {
-            return;
-        }
-        gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&g.jobs));
-        let runs = self.runs.split(&gpu.queue, &vec![false; g.jobs.len()]);
-        self.density_pass.record(gpu, encoder, &self.jobs, DensityTarget { samples: &self.cache, masks: None }, &runs, None);
-        self.patch.record(gpu, encoder, &g.patches, &self.cache);
-    }
-
-    /// The cache slots of chunks about to be meshed from them (generated where not resident).
-    pub fn slots_for(&mut self, gpu: &Gpu, coords: &[ChunkCoord]) -> Result<Vec<u32>, EditError> {
-        self.slots.next_tick();
-        let mut slots = Vec::with_capacity(coords.len());
-        for part in coords.chunks(MAX_DAB_CHUNKS) {
-            let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("edit restore") });
-            slots.extend(self.resident(gpu, &mut encoder, part)?);
-            gpu.queue.submit([encoder.finish()]);
-        }
-        Ok(slots)
-    }
-
-    /// Records copies of at most `MAX_DAB_CHUNKS` cache slots into a new staging buffer, then,
-    /// with `reference`, the same chunks' generated density (what patches are taken against).
-    fn copy_out(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, chunks: &[(ChunkCoord, u32)], reference: bool) -> wgpu::Buffer {
-        let n = chunks.len() as u64;
-        let staging = Readbacks::staging(gpu, if reference { 2 * n } else { n });
-        for (i, (_, slot)) in (0..).zip(chunks) {
-            encoder.copy_buffer_to_buffer(&self.cache, u64::from(*slot) * CHUNK_BYTES, &staging, i * CHUNK_BYTES, CHUNK_BYTES);
-        }
-        if reference {
-            let coords: Vec<ChunkCoord> = chunks.iter().map(|&(c, _)| c).collect();
-            self.copy_reference(gpu, encoder, &coords, &staging, n * CHUNK_BYTES);
-        }
-        staging
-    }
-
-    /// Records the generated density of at most `MAX_DAB_CHUNKS` chunks, copied into `staging`
-    /// at `offset`.
-    fn copy_reference(&self, gpu: &Gpu, encoder: &mut wgpu::CommandEncoder, coords: &[ChunkCoord], staging: &wgpu::Buffer, offset: u64) {
-        let jobs: Vec<ChunkJob> = coords.iter().zip(0..).map(|(&c, i)| ChunkJob::at(c, i)).collect();
-        gpu.queue.write_buffer(&self.reference_jobs, 0, bytemuck::cast_slice(&jobs));
-        self.density_pass.record(
-            gpu,
-            encoder,
-            &self.reference_jobs,
-            DensityTarget { samples: &self.reference, masks: None },
-            &self.reference_runs.split(&gpu.queue, &vec![false; jobs.len()]),
-            None,
-        );
-        encoder.copy_buffer_to_buffer(&self.reference, 0, staging, offset, jobs.len() as u64 * CHUNK_BYTES);
-    }
-
-    /// Turns read-back priors into patches, at most `MAX_DAB_CHUNKS` of one stroke per submit:
-    /// those of finished strokes when `quiet`, and of the stroke being drawn once a batch is full.
-    fn request_references(&mut self, gpu: &Gpu, quiet: bool) {
-        let full = self.stroke.iter_mut().filter(|s| s.priors.len() >= MAX_DAB_CHUNKS);
-        let strokes = full.chain(self.closing.iter_mut().filter(|_| quiet));
-        let mut requests = Vec::new();
-        for s in strokes {
-            while !s.priors.is_empty() {
-                let part: Vec<(ChunkCoord, Vec<f32>)> = s.priors.drain(..s.priors.len().min(MAX_DAB_CHUNKS)).collect();
-                s.waiting += 1;
-                requests.push((s.id, part));
-            }
-        }
-        for (id, part) in requests {
-            let (coords, priors): (Vec<ChunkCoord>, Vec<Vec<f32>>) = part.into_iter().unzip();
-            let staging = Readbacks::staging(gpu, coords.len() as u64);
-            let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("undo reference") });
-            self.copy_reference(gpu, &mut encoder, &coords, &staging, 0);
-            gpu.queue.submit([encoder.finish()]);
-            self.readbacks.start(coords, staging, Purpose::Reference(id, priors));
-        }
-    }
-
-    /// Chunks that left the world: clean ones leave the cache now, edited ones once their
-    /// density has been read back into the store.
-    pub fn release(&mut self, gpu: &Gpu, coords: &[ChunkCoord]) {
-        let saves: Vec<(ChunkCoord, u32, u64)> = coords
-            .iter()
-            .filter_map(|&c| match self.slots.evict(c) {
-                Some(Eviction::Save { slot, id }) => Some((c, slot, id)),
-                _ => None,
-            })
-            .collect();
-        self.read_out(gpu, saves, Purpose::Save);
-    }
-
-    /// Reads `(chunk, slot, tag)` back with the generated reference, `MAX_DAB_CHUNKS` per
-    /// readback, for the store.
-    fn read_out(&mut self, gpu: &Gpu, items: Vec<(ChunkCoord, u32, u64)>, purpose: fn(Vec<(u32, u64)>) -> Purpose) {
-        for part in items.chunks(MAX_DAB_CHUNKS) {
-            let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("edit save") });
-            let chunks: Vec<(ChunkCoord, u32)> = part.iter().map(|&(c, s, _)| (c, s)).collect();
-            let staging = self.copy_out(gpu, &mut encoder, &chunks, true);
-            gpu.queue.submit([encoder.finish()]);
-            let tags = part.iter().map(|&(_, s, tag)| (s, tag)).collect();
-            self.readbacks.start(part.iter().map(|&(c, _, _)| c).collect(), staging, purpose(tags));
-        }
     }
 
     /// Picks up readbacks that have arrived, finishes strokes, runs undo/redo requests and saves
@@ -673,75 +447,6 @@ impl Editor {
             }
         }
         Ok(())
-    }
-
-    /// The stroke being drawn, redone or closing with this id.
-    fn open_stroke_mut(&mut self, id: u64) -> Option<&mut OpenStroke> {
-        let redoing = self.redoing.as_mut().map(|(s, _)| s);
-        self.stroke.iter_mut().chain(redoing).chain(self.closing.iter_mut()).find(|s| s.id == id)
-    }
-
-    /// Writes back as much of the undo in progress as the cache has room for.
-    fn restore_undo(&mut self, gpu: &Gpu) -> Result<(), EditError> {
-        while !self.undoing.is_empty() {
-            self.slots.next_tick();
-            let mut generation = Generation::default();
-            let mut part = Vec::new();
-            while part.len() < MAX_DAB_CHUNKS {
-                let Some((coord, patch)) = self.undoing.front() else { break };
-                let coord = *coord;
-                let entries = patch.entries().map_err(|source| EditError::Store { coord, source })?;
-                let slot = match self.slots.get(coord) {
-                    Some(s) => s,
-                    None => match self.slots.claim(coord) {
-                        Ok(s) => s,
-                        // The rest waits for saves to free slots.
-                        Err(CacheFull) => break,
-                    },
-                };
-                generation.add(coord, slot, &entries);
-                self.slots.mark_dirty(coord, coord.sample_box());
-                part.push(coord);
-                self.undoing.pop_front();
-            }
-            if part.is_empty() {
-                break;
-            }
-            let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("undo") });
-            self.record_generation(gpu, &mut encoder, generation);
-            gpu.queue.submit([encoder.finish()]);
-            self.changed.extend(part);
-        }
-        Ok(())
-    }
-
-    /// Replays as much of the redo in progress as the cache has room for.
-    fn continue_redo(&mut self, gpu: &Gpu) -> Result<(), EditError> {
-        let Some((mut stroke, mut dabs)) = self.redoing.take() else { return Ok(()) };
-        while let Some(d) = dabs.front().copied() {
-            match self.apply_dab(gpu, &d, Some(&mut stroke)) {
-                Ok(touched) => {
-                    self.changed.extend(touched);
-                    dabs.pop_front();
-                }
-                Err(e) => {
-                    self.redoing = Some((stroke, dabs));
-                    // A full cache frees up as its saves land: the redo goes on in a later poll.
-                    return if matches!(e, EditError::CacheFull(_)) { Ok(()) } else { Err(e) };
-                }
-            }
-        }
-        if !stroke.dabs.is_empty() {
-            self.closing.push_back(stroke);
-        }
-        Ok(())
-    }
-
-    /// A chunk's current density, waiting for the GPU (native: tests and tools).
-    #[cfg(not(target_arch = "wasm32"))]
-    pub fn density(&mut self, gpu: &Gpu, coord: ChunkCoord) -> Result<Vec<f32>, EditError> {
-        let slot = self.slots_for(gpu, &[coord])?[0];
-        Ok(crate::gpu::readback::read_pod(gpu, &self.cache, u64::from(slot) * u64::from(SAMPLES_PER_CHUNK), u64::from(SAMPLES_PER_CHUNK))?)
     }
 }
 

@@ -1,0 +1,80 @@
+//! Changing levels without a hole or a pop: a mesh whose space another level takes over is kept
+//! (retiring) until that space is built, then both dissolve through complementary [`Dither`]s.
+
+use super::World;
+use super::build::ChunkMesh;
+use super::chunk::ChunkKey;
+use glam::DVec3;
+
+/// The share of a chunk's pixels drawn while it fades: those whose dither value (the same per
+/// pixel for every chunk) is in `[from, to)`. A chunk fading in and the one it replaces keep
+/// complementary shares, so together they cover every pixel once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dither(pub [f32; 2]);
+
+impl Dither {
+    /// Every pixel.
+    pub const ALL: Self = Self([0.0, 2.0]);
+
+    /// Fading in, `t` of the way (0..=1).
+    pub fn fading_in(t: f32) -> Self {
+        if t >= 1.0 { Self::ALL } else { Self([0.0, t.max(0.0)]) }
+    }
+
+    /// Fading out, `t` of the way.
+    pub fn fading_out(t: f32) -> Self {
+        Self([t.clamp(0.0, 1.0), 2.0])
+    }
+}
+
+/// Whether two chunks' spaces overlap.
+pub(super) fn overlaps(a: ChunkKey, b: ChunkKey) -> bool {
+    let (a0, b0) = (a.origin(), b.origin());
+    let (a1, b1) = (a0 + DVec3::splat(a.size()), b0 + DVec3::splat(b.size()));
+    a0.cmplt(b1).all() && b0.cmplt(a1).all()
+}
+
+impl World {
+    /// Whether the space of a chunk (drawn, covered, or outside its box) is drawn by built
+    /// chunks of the levels that now own it.
+    pub(super) fn space_built(&self, key: ChunkKey) -> bool {
+        let Some(shells) = &self.shells else { return true };
+        if shells.shows(key) {
+            self.slots[self.layout.slot_of(key)].built.as_ref().is_some_and(|b| b.key == key)
+        } else if shells.contains(key) {
+            key.children().all(|child| self.space_built(child))
+        } else if key.level + 1 < shells.levels() {
+            self.space_built(key.parent())
+        } else {
+            true
+        }
+    }
+    /// Retired meshes whose space is built again start fading out; those done are released.
+    pub(super) fn release_retired(&mut self) {
+        let mut retiring = std::mem::take(&mut self.retiring);
+        for (b, since) in &mut retiring {
+            if since.is_none() && self.space_built(b.key) {
+                *since = Some(self.clock);
+            }
+        }
+        let (clock, fade) = (self.clock, self.fade_seconds);
+        let (done, waiting): (Vec<_>, Vec<_>) = retiring.into_iter().partition(|(_, since)| since.is_some_and(|t| clock - t >= fade));
+        for a in done.into_iter().filter_map(|(b, _)| b.mesh) {
+            self.pool.release(a);
+        }
+        self.retiring = waiting;
+        self.fading_in.retain(|_, since| clock - *since < fade);
+    }
+    /// What to draw: the built chunks with triangles and the retiring ones, each with the share
+    /// of its pixels it keeps while a change of level dissolves.
+    pub fn drawn(&self) -> impl Iterator<Item = (&ChunkMesh, Dither)> {
+        let t = |since: f64| ((self.clock - since) / self.fade_seconds.max(1e-9)) as f32;
+        let built = self
+            .slots
+            .iter()
+            .filter_map(|s| s.built.as_ref())
+            .map(move |b| (b, self.fading_in.get(&b.key).map_or(Dither::ALL, |&since| Dither::fading_in(t(since)))));
+        let retiring = self.retiring.iter().map(move |(b, since)| (b, since.map_or(Dither::ALL, |s| Dither::fading_out(t(s)))));
+        built.chain(retiring).filter(|(b, _)| b.mesh.is_some())
+    }
+}
