@@ -1,11 +1,11 @@
 //! Density: the terrain parameters, the analytic presets, and the CPU reference of
 //! `shaders/density.wgsl`. Positive density is solid, negative is air, the surface is zero.
 
-use super::noise::{Lattice3, fbm2, fbm3, perlin3, perlin3_range};
+pub use super::bounds::ColumnBounds;
+use super::noise::{Lattice3, fbm2, fbm3, perlin3};
+pub use super::spec::parse_seed;
 use crate::material::{Material, with_material};
-use crate::world::chunk::{
-    CHUNK_POINTS, CHUNK_SAMPLES, ChunkBuild, ChunkKey, SAMPLES_PER_CHUNK, WORLD_LIMIT, on_seam_lattice, sample_index,
-};
+use crate::world::chunk::{CHUNK_SAMPLES, ChunkBuild, SAMPLES_PER_CHUNK, on_seam_lattice, sample_index};
 use glam::{IVec3, Vec2, Vec3};
 
 /// Which density function a [`DensityParams`] describes. The discriminants are shared with WGSL.
@@ -29,31 +29,6 @@ impl DensityKind {
             Self::Torus => "torus",
             Self::Gyroid => "gyroid",
             Self::Plane => "plane",
-        }
-    }
-
-    /// The parameters `--density name:key=value` accepts for this kind.
-    fn keys(self) -> &'static [&'static str] {
-        match self {
-            Self::Terrain => &[
-                "seed",
-                "octaves",
-                "frequency",
-                "lacunarity",
-                "gain",
-                "detail",
-                "surface",
-                "height",
-                "height_frequency",
-                "height_octaves",
-                "mountains",
-                "caves",
-                "cave_frequency",
-            ],
-            Self::Sphere => &["radius", "x", "y", "z"],
-            Self::Torus => &["major", "minor", "x", "y", "z"],
-            Self::Gyroid => &["period", "thickness"],
-            Self::Plane => &["height"],
         }
     }
 }
@@ -134,7 +109,7 @@ impl DensityParams {
         self
     }
 
-    fn preset(kind: DensityKind) -> Self {
+    pub(super) fn preset(kind: DensityKind) -> Self {
         let (shape, level) = match kind {
             DensityKind::Terrain => return Self::terrain(0),
             DensityKind::Sphere => ([20.0, 0.0], 0.0),
@@ -143,71 +118,6 @@ impl DensityParams {
             DensityKind::Plane => ([0.0, 0.0], 0.0),
         };
         Self { kind: kind as u32, shape, surface_level: level, ..Self::terrain(0) }
-    }
-
-    /// Parses `name` or `name:key=value,key=value`, e.g. `sphere:radius=20` or
-    /// `terrain:octaves=6,caves=0`. `seed` seeds the terrain unless the spec sets one.
-    pub fn parse(spec: &str, seed: u32) -> Result<Self, DensityError> {
-        let (name, args) = spec.trim().split_once(':').unwrap_or((spec.trim(), ""));
-        let kind = DensityKind::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| DensityError::UnknownPreset(name.to_string()))?;
-        let mut p = Self { seed, ..Self::preset(kind) };
-        for arg in args.split(',').map(str::trim).filter(|a| !a.is_empty()) {
-            let (key, value) = arg.split_once('=').ok_or_else(|| DensityError::MissingValue(arg.to_string()))?;
-            let (key, value) = (key.trim(), value.trim());
-            if !kind.keys().contains(&key) {
-                return Err(DensityError::UnknownParameter { preset: kind.name(), key: key.to_string(), allowed: kind.keys().join(", ") });
-            }
-            p.set(kind, key, value)?;
-        }
-        Ok(p.with_detail_reach())
-    }
-
-    /// The spec that [`parse`](Self::parse) turns back into these parameters (with `seed`):
-    /// the preset's name and every parameter that differs from it, e.g. `terrain:caves=0`.
-    /// A link to a view carries its world this way.
-    pub fn spec(&self) -> String {
-        let kind = self.kind();
-        let preset = Self { seed: self.seed, ..Self::preset(kind) };
-        let changed: Vec<String> = kind
-            .keys()
-            .iter()
-            .filter_map(|&key| {
-                let field = rule(kind, key)?.field;
-                (field.get(self) != field.get(&preset)).then(|| format!("{key}={}", field.get(self)))
-            })
-            .collect();
-        if changed.is_empty() { kind.name().to_string() } else { format!("{}:{}", kind.name(), changed.join(",")) }
-    }
-
-    fn set(&mut self, kind: DensityKind, key: &str, value: &str) -> Result<(), DensityError> {
-        let bad = |reason| DensityError::BadValue { key: key.to_string(), value: value.to_string(), reason };
-        if key == "seed" {
-            self.seed = parse_seed(value).map_err(bad)?;
-            return Ok(());
-        }
-        let rule = rule(kind, key).ok_or_else(|| bad("it does not apply to this preset"))?;
-        let v = value.parse::<f64>().ok().filter(|v| v.is_finite() && (rule.ok)(*v)).ok_or_else(|| bad(rule.reason))?;
-        rule.field.set(self, v);
-        Ok(())
-    }
-
-    /// Checks every parameter against the rules `--density` enforces (a world file's parameters
-    /// get no more trust than typed ones). The derived `detail_reach` is recomputed by the caller.
-    pub fn check(&self) -> Result<(), DensityError> {
-        let kind = DensityKind::ALL.get(self.kind as usize).copied().ok_or_else(|| DensityError::BadValue {
-            key: "kind".into(),
-            value: self.kind.to_string(),
-            reason: "expected a density preset from 0 to 4",
-        })?;
-        let terrain = DensityKind::Terrain.keys().iter().filter(|k| **k != "seed");
-        for &key in terrain.chain(kind.keys().iter().filter(|k| !DensityKind::Terrain.keys().contains(k))) {
-            let Some(rule) = rule(kind, key).or_else(|| rule(DensityKind::Terrain, key)) else { continue };
-            let v = rule.field.get(self);
-            if !(v.is_finite() && (rule.ok)(v)) {
-                return Err(DensityError::BadValue { key: key.to_string(), value: v.to_string(), reason: rule.reason });
-            }
-        }
-        Ok(())
     }
 
     pub fn kind(&self) -> DensityKind {
@@ -283,86 +193,6 @@ impl DensityParams {
         d
     }
 
-    /// Whether every sample of the chunk is surely air, so it need not be generated at all. Uses
-    /// the exact heightmap range of the chunk's sample columns (cached per chunk column in
-    /// `columns`) and the most the detail noise can add; caves only remove material.
-    pub fn surely_empty(&self, key: impl Into<ChunkKey>, columns: &mut ColumnBounds) -> bool {
-        let key = key.into();
-        let (first, last) = (key.world_point(IVec3::splat(-1)).as_vec3(), key.world_point(IVec3::splat(CHUNK_POINTS as i32)).as_vec3());
-        match self.kind() {
-            DensityKind::Terrain => {
-                let (_, highest_ground) = self.ground_range(key, columns).unwrap_or_default();
-                // One voxel of slack covers the GPU's rounding of the same heights.
-                first.y > highest_ground + self.detail_reach + 1.0
-            }
-            DensityKind::Plane => first.y > self.shape[0] + 1.0,
-            DensityKind::Sphere => {
-                let nearest = Vec3::from_array(self.center).clamp(first, last);
-                nearest.distance(Vec3::from_array(self.center)) > self.shape[0] + 1.0
-            }
-            DensityKind::Torus | DensityKind::Gyroid => false,
-        }
-    }
-
-    /// Whether a chunk lies so deep under the terrain that it is solid through: more than its
-    /// own size below the lowest ground of its column (and the detail's reach), and, at a level
-    /// that carves caves, where the cave noise provably carves nothing. Such chunks are left out.
-    pub fn buried(&self, key: ChunkKey, columns: &mut ColumnBounds) -> bool {
-        let (first, last) = (key.world_point(IVec3::splat(-1)), key.world_point(IVec3::splat(CHUNK_POINTS as i32)));
-        let top = last.y as f32;
-        let deep = self.ground_range(key, columns).is_some_and(|(lowest, _)| top < lowest - self.detail_reach - key.size() as f32);
-        let carves = key.level < CAVE_LEVELS && self.cave_amount > 0.0;
-        deep && (!carves || self.surely_uncarved(first.as_dvec3(), last.as_dvec3()))
-    }
-
-    /// Whether no cave can open anywhere in the box of world positions `lo..=hi`: a tunnel needs
-    /// both cave noises within its width of zero (`sqrt(a² + b²)` under it), so a box where
-    /// either stays outside is uncarved. Proven by [`perlin3_range`] on the box, halving it
-    /// where that is not enough, down to boxes too small to be worth it (then it says no).
-    fn surely_uncarved(&self, lo: glam::DVec3, hi: glam::DVec3) -> bool {
-        // Lattice units: below this the bound is tight, and the chunk is likely carved.
-        const SMALLEST: f64 = 0.04;
-        let f = f64::from(self.cave_frequency);
-        // A thousandth of slack covers the f32 rounding of the noise and its input.
-        let width = 0.07 * f64::from(self.cave_amount) + 1e-3;
-        let apart = |seed: u32| {
-            let (least, most) = perlin3_range(lo * f, hi * f, seed);
-            least > width || most < -width
-        };
-        if apart(self.seed ^ CAVE_SEED_A) || apart(self.seed ^ CAVE_SEED_B) {
-            return true;
-        }
-        if (hi - lo).max_element() * f < SMALLEST {
-            return false;
-        }
-        let mid = (lo + hi) * 0.5;
-        (0..8).all(|i: u32| {
-            let pick = glam::BVec3::new(i & 1 == 1, i & 2 == 2, i & 4 == 4);
-            self.surely_uncarved(glam::DVec3::select(pick, mid, lo), glam::DVec3::select(pick, hi, mid))
-        })
-    }
-
-    /// The heightmap's lowest and highest value over a chunk column's sample columns (terrain
-    /// only), cached: exact for the samples the chunk has, at its level's spacing.
-    pub fn ground_range(&self, key: impl Into<ChunkKey>, columns: &mut ColumnBounds) -> Option<(f32, f32)> {
-        let key = key.into();
-        (self.kind() == DensityKind::Terrain)
-            .then(|| *columns.entry((key.level, key.coord.0.x, key.coord.0.z)).or_insert_with(|| self.column_range(key)))
-    }
-
-    /// Lowest and highest heightmap value over a chunk column's sample columns.
-    fn column_range(&self, key: ChunkKey) -> (f32, f32) {
-        let mut range = (f32::INFINITY, f32::NEG_INFINITY);
-        for z in -1..=CHUNK_POINTS as i32 {
-            for x in -1..=CHUNK_POINTS as i32 {
-                let p = key.world_point(IVec3::new(x, 0, z)).as_vec3();
-                let h = self.column_height(p.x, p.z);
-                range = (range.0.min(h), range.1.max(h));
-            }
-        }
-        range
-    }
-
     /// The chunk's samples in a new buffer (see [`fill_chunk`](Self::fill_chunk)).
     pub fn chunk_field(&self, chunk: impl Into<ChunkBuild>) -> Vec<f32> {
         let mut field = Vec::new();
@@ -395,123 +225,6 @@ impl DensityParams {
 /// coarser levels (far away, where they would mostly be hidden underground) leave them out.
 pub const CAVE_LEVELS: u32 = 2;
 
-/// A seed written as text; `Err` says what it should be.
-pub fn parse_seed(text: &str) -> Result<u32, &'static str> {
-    text.trim().parse().map_err(|_| "expected a whole number from 0 to 4294967295")
-}
-
-/// Heightmap (lowest, highest) per chunk column `(level, x, z)`.
-pub type ColumnBounds = std::collections::HashMap<(u32, i32, i32), (f32, f32)>;
-
-/// A parameter of [`DensityParams`] that `--density` sets and world files carry.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Field {
-    Octaves,
-    HeightOctaves,
-    Frequency,
-    HeightFrequency,
-    CaveFrequency,
-    Lacunarity,
-    Gain,
-    Detail,
-    Height,
-    Surface,
-    Mountains,
-    Caves,
-    Shape0,
-    Shape1,
-    Center(usize),
-}
-
-impl Field {
-    fn get(self, p: &DensityParams) -> f64 {
-        match self {
-            Self::Octaves => f64::from(p.octaves),
-            Self::HeightOctaves => f64::from(p.height_octaves),
-            Self::Frequency => f64::from(p.frequency),
-            Self::HeightFrequency => f64::from(p.height_frequency),
-            Self::CaveFrequency => f64::from(p.cave_frequency),
-            Self::Lacunarity => f64::from(p.lacunarity),
-            Self::Gain => f64::from(p.gain),
-            Self::Detail => f64::from(p.detail_amplitude),
-            Self::Height => f64::from(p.height_amplitude),
-            Self::Surface => f64::from(p.surface_level),
-            Self::Mountains => f64::from(p.mountains),
-            Self::Caves => f64::from(p.cave_amount),
-            Self::Shape0 => f64::from(p.shape[0]),
-            Self::Shape1 => f64::from(p.shape[1]),
-            Self::Center(i) => f64::from(p.center[i]),
-        }
-    }
-
-    /// Sets a value its rule accepted (whole numbers for octaves, within f32 for the rest).
-    fn set(self, p: &mut DensityParams, v: f64) {
-        let f = v as f32;
-        match self {
-            Self::Octaves => p.octaves = v as u32,
-            Self::HeightOctaves => p.height_octaves = v as u32,
-            Self::Frequency => p.frequency = f,
-            Self::HeightFrequency => p.height_frequency = f,
-            Self::CaveFrequency => p.cave_frequency = f,
-            Self::Lacunarity => p.lacunarity = f,
-            Self::Gain => p.gain = f,
-            Self::Detail => p.detail_amplitude = f,
-            Self::Height => p.height_amplitude = f,
-            Self::Surface => p.surface_level = f,
-            Self::Mountains => p.mountains = f,
-            Self::Caves => p.cave_amount = f,
-            Self::Shape0 => p.shape[0] = f,
-            Self::Shape1 => p.shape[1] = f,
-            Self::Center(i) => p.center[i] = f,
-        }
-    }
-}
-
-/// What a parameter accepts, and the sentence that says so.
-struct Rule {
-    field: Field,
-    ok: fn(f64) -> bool,
-    reason: &'static str,
-}
-
-/// The rule for `key` in a preset of `kind` (the terrain keys apply to every preset's terrain fields).
-fn rule(kind: DensityKind, key: &str) -> Option<Rule> {
-    let r = |field, ok: fn(f64) -> bool, reason| Some(Rule { field, ok, reason });
-    const OCTAVES: &str = "expected a whole number of octaves from 1 to 12";
-    const _: () = assert!(MAX_OCTAVES == 12, "the message above says 12");
-    const FREQUENCY: &str = "expected a frequency above 0 and at most 1 (cycles per voxel)";
-    const SIZE: &str = "expected a size above 0";
-    const COORD: &str = "expected a coordinate within ±10000000";
-    let octaves = |v: f64| v.fract() == 0.0 && (1.0..=f64::from(MAX_OCTAVES)).contains(&v);
-    let frequency = |v: f64| v > 0.0 && v <= 1.0;
-    let positive = |v: f64| v > 0.0 && v <= f64::from(f32::MAX);
-    let coord = |v: f64| v.abs() <= WORLD_LIMIT;
-    match (kind, key) {
-        (_, "octaves") => r(Field::Octaves, octaves, OCTAVES),
-        (_, "height_octaves") => r(Field::HeightOctaves, octaves, OCTAVES),
-        (_, "frequency") => r(Field::Frequency, frequency, FREQUENCY),
-        (_, "height_frequency") => r(Field::HeightFrequency, frequency, FREQUENCY),
-        (_, "cave_frequency") => r(Field::CaveFrequency, frequency, FREQUENCY),
-        (_, "lacunarity") => r(Field::Lacunarity, |v| (1.0..=4.0).contains(&v), "expected a lacunarity from 1 to 4"),
-        (_, "gain") => r(Field::Gain, |v| v > 0.0 && v <= 1.0, "expected a gain above 0 and at most 1"),
-        (_, "detail") => r(Field::Detail, |v| (0.0..=256.0).contains(&v), "expected an amplitude from 0 to 256 voxels"),
-        (DensityKind::Terrain, "height") => {
-            r(Field::Height, |v| (0.0..=4096.0).contains(&v), "expected an amplitude from 0 to 4096 voxels")
-        }
-        (_, "height") => r(Field::Shape0, coord, "expected a height within ±10000000"),
-        (_, "surface") => r(Field::Surface, coord, "expected a level within ±10000000"),
-        (_, "mountains") => r(Field::Mountains, |v| (0.0..=8.0).contains(&v), "expected a mountain lift from 0 to 8"),
-        (_, "caves") => r(Field::Caves, |v| (0.0..=4.0).contains(&v), "expected a cave amount from 0 (none) to 4"),
-        (_, "radius" | "major" | "period") => r(Field::Shape0, positive, SIZE),
-        (DensityKind::Gyroid, "thickness") => r(Field::Shape1, |v| v > 0.0 && v < 3.0, "expected a thickness above 0 and below 3"),
-        (_, "minor") => r(Field::Shape1, positive, SIZE),
-        (_, "x") => r(Field::Center(0), coord, COORD),
-        (_, "y") => r(Field::Center(1), coord, COORD),
-        (_, "z") => r(Field::Center(2), coord, COORD),
-        _ => None,
-    }
-}
-
 /// Extra distance from the surface (voxels) inside which the detail noise is always evaluated.
 pub const DETAIL_MARGIN: f32 = 8.0;
 
@@ -529,6 +242,7 @@ pub const CAVE_SEED_B: u32 = 0x7475_6e6c;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::world::chunk::{ChunkKey, WORLD_LIMIT};
 
     /// Chunks 1 to 12 rows under the surface of six columns, at both cave levels: (how many
     /// were left out, how many hold air); every one left out is checked solid.
