@@ -3,10 +3,13 @@
 //! and picking the terrain point under the cursor from that target's depth.
 
 pub use strata_core::camera;
+mod frustum;
+pub mod look;
 pub mod pick;
 pub mod renderer;
 pub mod scale;
 pub mod target;
+mod textures;
 
 pub use camera::Camera;
 pub use renderer::Renderer;

@@ -2,15 +2,17 @@
 //! the arguments; nothing is read back), into a [`RenderTarget`].
 
 use super::camera::Camera;
+use super::frustum::Frustum;
+pub use super::look::{Look, SEA_LEVEL, TerrainView};
 use super::target::{COLOR_FORMAT, DEPTH_FORMAT, RenderTarget};
+use super::textures::material_textures;
 use crate::gpu::Gpu;
 use crate::gpu::shaders::{Prelude, Shader, shader_file};
 use crate::mesh::pool::{DRAW_ARGS_SIZE, MeshPool};
 use crate::world::Dither;
 use crate::world::build::ChunkMesh;
-use glam::{Mat4, Vec3, Vec4};
-use strata_core::material::MaterialRules;
-use strata_core::material::textures::{self, PALETTE, TEXTURE_SIZE};
+use glam::Vec3;
+use strata_core::material::textures::PALETTE;
 use strata_core::mesh::Vertex;
 
 /// `Frame` in `shaders/frame.wgsl`.
@@ -27,7 +29,7 @@ pub struct FrameUniforms {
     pub brush: [f32; 4],
     /// The preview's colour; w: 1 for a cube, 0 for a sphere.
     pub brush_style: [f32; 4],
-    /// [`MaterialRules`], and the sea level (world height) last.
+    /// [`MaterialRules`](strata_core::material::MaterialRules), and the sea level (world height) last.
     pub rules: [[f32; 4]; 2],
     /// Each material's dark and light colour ([`PALETTE`]).
     pub palette: [[f32; 4]; 10],
@@ -55,32 +57,6 @@ const SURFACE_PERIOD: f64 = 2048.0;
 
 const CHUNK_DRAW_STRIDE: u64 = 256;
 
-/// What the terrain pass shows: the landscape, or one of its inputs for looking at the mesh.
-/// The discriminants are shared with WGSL.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-#[repr(u32)]
-pub enum TerrainView {
-    #[default]
-    Shaded = 0,
-    /// The (texture-bent) normal as a colour.
-    Normals = 1,
-    /// The strongest material at each pixel, flat coloured.
-    Materials = 2,
-}
-
-impl TerrainView {
-    pub const ALL: [TerrainView; 3] = [Self::Shaded, Self::Normals, Self::Materials];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Shaded => "shaded",
-            Self::Normals => "normals",
-            Self::Materials => "materials",
-        }
-    }
-}
-
 pub const SKY: Shader = Shader { name: "sky", files: &[shader_file!("frame.wgsl"), shader_file!("sky.wgsl")], constants: &[constants] };
 pub const TERRAIN: Shader =
     Shader { name: "terrain", files: &[shader_file!("frame.wgsl"), shader_file!("terrain.wgsl")], constants: &[constants] };
@@ -90,64 +66,6 @@ pub const WATER: Shader =
 /// The terrain views, for `frame.wgsl`.
 fn constants(p: &mut Prelude) {
     p.values("VIEW", &TerrainView::ALL, TerrainView::name, |v| v as u32);
-}
-
-/// How the frame looks: light, sky, fog, sea and the materials' rules.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Look {
-    pub sun_dir: Vec3,
-    pub sky_zenith: Vec3,
-    pub sky_horizon: Vec3,
-    pub fog_start: f32,
-    pub fog_end: f32,
-    /// Leave out chunks wholly beyond the fog's end: they would be drawn in the sky's colour.
-    pub cull_fogged: bool,
-    /// The sea's surface (world height); `None`: no sea.
-    pub sea_level: Option<f32>,
-    pub materials: MaterialRules,
-    pub view: TerrainView,
-    /// Textured shading; off, each material's plain colours (a slow GPU's last resort).
-    pub textured: bool,
-    pub chunk_borders: bool,
-    /// Seconds the waves have moved (a host advances it; fixed for a still frame).
-    pub time: f32,
-}
-
-/// The sea level of the default terrain: low ground becomes bays, lakes and beaches.
-pub const SEA_LEVEL: f32 = 0.0;
-
-impl Default for Look {
-    fn default() -> Self {
-        Self {
-            sun_dir: Vec3::new(0.62, 0.42, -0.66).normalize(),
-            sky_zenith: Vec3::new(0.16, 0.34, 0.72),
-            sky_horizon: Vec3::new(0.66, 0.76, 0.88),
-            fog_start: 120.0,
-            fog_end: 260.0,
-            cull_fogged: true,
-            sea_level: Some(SEA_LEVEL),
-            materials: MaterialRules::default(),
-            view: TerrainView::Shaded,
-            textured: true,
-            chunk_borders: false,
-            time: 0.0,
-        }
-    }
-}
-
-impl Look {
-    /// The sun's direction from its compass bearing (degrees clockwise from north, −z) and its
-    /// elevation above the horizon (degrees).
-    pub fn sun_from(bearing: f32, elevation: f32) -> Vec3 {
-        let (b, e) = (bearing.to_radians(), elevation.to_radians());
-        Vec3::new(b.sin() * e.cos(), e.sin(), -b.cos() * e.cos())
-    }
-
-    /// The sun's bearing and elevation in degrees (the inverse of [`sun_from`](Self::sun_from)).
-    pub fn sun_angles(&self) -> (f32, f32) {
-        let d = self.sun_dir.normalize_or(Vec3::Y);
-        (d.x.atan2(-d.z).to_degrees().rem_euclid(360.0), d.y.clamp(-1.0, 1.0).asin().to_degrees())
-    }
 }
 
 /// Where the brush would act, drawn on the terrain as a rim and a tint.
@@ -488,89 +406,4 @@ enum Pass {
     Sky,
     Terrain,
     Water,
-}
-
-/// Uploads the generated material textures (every mip of every layer) and binds them with a
-/// repeating, trilinear sampler.
-fn material_textures(gpu: &Gpu, layout: &wgpu::BindGroupLayout) -> wgpu::BindGroup {
-    let layers = textures::layers();
-    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("material textures"),
-        size: wgpu::Extent3d { width: TEXTURE_SIZE, height: TEXTURE_SIZE, depth_or_array_layers: layers.len() as u32 },
-        mip_level_count: textures::mip_count(),
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    for (z, layer) in (0u32..).zip(layers) {
-        for (level, mip) in (0u32..).zip(&layer.mips) {
-            let size = TEXTURE_SIZE >> level;
-            gpu.queue.write_texture(
-                wgpu::TexelCopyTextureInfo {
-                    texture: &texture,
-                    mip_level: level,
-                    origin: wgpu::Origin3d { x: 0, y: 0, z },
-                    aspect: wgpu::TextureAspect::All,
-                },
-                bytemuck::cast_slice(mip),
-                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(size * 4), rows_per_image: Some(size) },
-                wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
-            );
-        }
-    }
-    let view =
-        texture.create_view(&wgpu::TextureViewDescriptor { dimension: Some(wgpu::TextureViewDimension::D2Array), ..Default::default() });
-    let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("material textures"),
-        address_mode_u: wgpu::AddressMode::Repeat,
-        address_mode_v: wgpu::AddressMode::Repeat,
-        mag_filter: wgpu::FilterMode::Linear,
-        min_filter: wgpu::FilterMode::Linear,
-        mipmap_filter: wgpu::MipmapFilterMode::Linear,
-        ..Default::default()
-    });
-    gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("material textures"),
-        layout,
-        entries: &[
-            wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
-            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
-        ],
-    })
-}
-
-/// The five finite planes of a view frustum (camera-relative; the far plane is at infinity).
-struct Frustum {
-    planes: [Vec4; 5],
-}
-
-impl Frustum {
-    fn new(view_proj: Mat4) -> Self {
-        let r = |i| view_proj.row(i);
-        // Left, right, bottom, top, near (reverse-Z: near is w - z >= 0; the far plane is at infinity).
-        Self { planes: [r(3) + r(0), r(3) - r(0), r(3) + r(1), r(3) - r(1), r(3) - r(2)] }
-    }
-
-    fn intersects_box(&self, min: Vec3, max: Vec3) -> bool {
-        self.planes.iter().all(|p| {
-            let corner = Vec3::select(p.truncate().cmpge(Vec3::ZERO), max, min);
-            p.truncate().dot(corner) + p.w >= 0.0
-        })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn frustum_keeps_what_is_ahead_and_culls_what_is_behind() {
-        let cam = Camera { pitch: 0.0, ..Camera::default() };
-        let f = Frustum::new(cam.view_proj(1.0));
-        assert!(f.intersects_box(Vec3::new(-1.0, -1.0, -20.0), Vec3::new(1.0, 1.0, -18.0)));
-        assert!(!f.intersects_box(Vec3::new(-1.0, -1.0, 18.0), Vec3::new(1.0, 1.0, 20.0)));
-        assert!(!f.intersects_box(Vec3::new(100.0, -1.0, -20.0), Vec3::new(102.0, 1.0, -18.0)));
-    }
 }

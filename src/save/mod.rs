@@ -14,6 +14,8 @@ pub mod screenshot;
 pub mod browser;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod file;
+#[cfg(target_arch = "wasm32")]
+mod idb;
 
 use crate::world::World;
 use eframe::egui;
