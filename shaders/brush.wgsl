@@ -1,7 +1,7 @@
 // Brush pass: the new density of every sample in the dab's box, each neighbour read from the
 // chunk that owns it. brush_store.wgsl then writes the box into every chunk holding each sample,
 // so aprons stay equal to their neighbours' interiors. The CPU twin is apply_cpu in
-// src/edit/brush.rs.
+// core/src/edit/brush.rs.
 
 @group(0) @binding(2) var<storage, read> cache: array<f32>;
 @group(0) @binding(3) var<storage, read_write> box_out: array<f32>;
@@ -10,7 +10,7 @@ fn sample_at(p: vec3<i32>) -> f32 {
     return cache[cache_index(floor_div(p, i32(CHUNK_CELLS)), p)];
 }
 
-// Paint's dither threshold of world sample p, in 0..1 (paint_threshold in src/edit/brush.rs).
+// Paint's dither threshold of world sample p, in 0..1 (paint_threshold in core/src/edit/brush.rs).
 fn paint_threshold(p: vec3<i32>) -> f32 {
     let q = vec3<u32>(p);
     var h = (q.x * 0x8da6b343u) ^ (q.y * 0xd8163841u) ^ (q.z * 0xcb1ab31fu);

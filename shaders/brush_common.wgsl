@@ -1,5 +1,5 @@
 // Shared by the brush passes: the dab, and where a world sample lives in the density cache.
-// Mirrors DabUniform in src/edit/brush.rs.
+// Mirrors DabUniform in core/src/edit/brush.rs.
 
 struct Dab {
     box_lo: vec4<i32>,

@@ -1,5 +1,5 @@
 // One chunk of a batch: its coordinate, and where its mesh goes in the pool (the placement is
-// written by the CPU from the counts, before mc_emit runs). Mirrors ChunkJob in src/world/build.rs.
+// written by the CPU from the counts, before mc_emit runs). Mirrors ChunkJob in src/gpu/job.rs.
 struct ChunkJob {
     coord: vec4<i32>,
     vertex_base: u32,
@@ -52,7 +52,7 @@ fn seam_faces(seams: u32, p: vec3<i32>) -> vec3<u32> {
 // The grid point whose sample and position stand in for local point p of a chunk whose faces in
 // `seams` border a chunk one level coarser: on such a face the points off the coarser lattice
 // fold onto it, each coordinate of another axis within the chunk rounded down to even (the CPU
-// twin is seam_point in src/world/chunk.rs). The masks are u32 vectors, not bool ones: with
+// twin is seam_point in core/src/world/chunk.rs). The masks are u32 vectors, not bool ones: with
 // `&` and `|` on vec3<bool>, Chromium 156 lost the device on SwiftShader at pipeline creation.
 fn seam_point(seams: u32, p: vec3<i32>) -> vec3<i32> {
     let f = seam_faces(seams, p);
@@ -62,7 +62,7 @@ fn seam_point(seams: u32, p: vec3<i32>) -> vec3<i32> {
 }
 
 // Whether local point p is one of the coarser neighbour's samples on a seam face: its value must
-// then be the coarser level's (on_seam_lattice in src/world/chunk.rs).
+// then be the coarser level's (on_seam_lattice in core/src/world/chunk.rs).
 fn on_seam_lattice(seams: u32, p: vec3<i32>) -> bool {
     let inside = all(p >= vec3<i32>(0)) && all(p <= vec3<i32>(i32(CHUNK_CELLS)));
     return inside && any(seam_faces(seams, p) != vec3<u32>(0u)) && all(seam_point(seams, p) == p);

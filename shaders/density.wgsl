@@ -1,7 +1,7 @@
 // Density pass: one invocation per column of samples of every chunk in the run (apron
 // included), so the 2D heightmap is evaluated once per column; chunk i writes the density slot
 // its job names (coord.w): a batch's own buffer, or the editor's density cache. The GPU twin of
-// DensityParams::fill_chunk in src/density/params.rs, at the job's level. Positive is solid.
+// DensityParams::fill_chunk in core/src/density/params.rs, at the job's level. Positive is solid.
 
 struct DensityParams {
     kind: u32,

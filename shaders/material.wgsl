@@ -1,5 +1,5 @@
 // A density sample's painted material: its lowest MATERIAL_BITS mantissa bits (0: automatic).
-// Mirrors material_of / with_material in src/material/mod.rs.
+// Mirrors material_of / with_material in core/src/material/mod.rs.
 
 fn material_of(d: f32) -> u32 {
     return bitcast<u32>(d) & ((1u << MATERIAL_BITS) - 1u);

@@ -1,5 +1,5 @@
 // Marching Cubes helpers shared by mc_count and mc_emit: case lookups (CASE_TABLE, generated into
-// the prelude from src/mesh/tables.rs), sample access, and the column masks both passes read.
+// the prelude from core/src/mesh/tables.rs), sample access, and the column masks both passes read.
 //
 // The passes work on columns: the CHUNK_POINTS grid points (x, 0..=CHUNK_CELLS, z) of a chunk,
 // column x + CHUNK_POINTS * z. A column's per-point facts are bit masks over y, 33 bits as a
@@ -15,7 +15,7 @@
 // topology.
 var<private> seams: u32;
 
-// What mc_count finds out about a column (ColumnInfo's twin in src/mesh/gpu.rs): which of its
+// What mc_count finds out about a column (COLUMN_BYTES in src/mesh/gpu.rs sizes it): which of its
 // points are solid, which of their +x, +y, +z edges cross the surface, which of its cells
 // (x, 0..CHUNK_CELLS, z) have triangles, and where its vertices and indices start in the
 // chunk's mesh. Vertices are in column order, then y, then axis; indices in the same order.

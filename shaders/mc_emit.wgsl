@@ -1,7 +1,7 @@
 // Marching Cubes pass 2: one invocation per column writes the vertices of its points' crossed
 // edges and its cells' triangles at the offsets mc_count gave it, inside the chunk's place in the
 // pool, so each invocation's writes are one run and a workgroup's runs are contiguous; the first
-// column writes the chunk's indirect draw arguments. Same order as src/mesh/cpu.rs.
+// column writes the chunk's indirect draw arguments. Same order as core/src/mesh/cpu.rs.
 
 struct MeshVertex {
     x: f32,
@@ -27,7 +27,7 @@ struct DrawArgs {
 @group(0) @binding(6) var<storage, read_write> draws: array<DrawArgs>;
 
 // The density's gradient (xyz) and Laplacian (w) at p, whose own sample is `centre`, by
-// central differences (as derivatives in src/mesh/cpu.rs).
+// central differences (as derivatives in core/src/mesh/cpu.rs).
 fn derivatives(chunk: u32, p: vec3<i32>, centre: f32) -> vec4<f32> {
     let dx = vec3<i32>(1, 0, 0);
     let dy = vec3<i32>(0, 1, 0);

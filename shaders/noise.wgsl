@@ -1,4 +1,4 @@
-// Gradient noise: the GPU twin of src/density/noise.rs. Same hash, gradients, fade and operation
+// Gradient noise: the GPU twin of core/src/density/noise.rs. Same hash, gradients, fade and operation
 // order, so the CPU reference agrees to rounding.
 
 fn hash3(x: i32, y: i32, z: i32, seed: u32) -> u32 {

@@ -1,6 +1,6 @@
 // Terrain pass: chunk meshes from the pool, textured by material and lit by the sun, faded into
 // the sky with distance. Materials come from slope and height (material_weights, the twin of
-// MaterialRules::weights in src/material/mod.rs) unless a vertex carries a painted one; the two
+// MaterialRules::weights in core/src/material/mod.rs) unless a vertex carries a painted one; the two
 // strongest at each pixel are sampled triplanar from the generated texture array (only the
 // projections that matter: one on flat ground) and blended by their height maps. Mirrors
 // ChunkDraw in src/render/renderer.rs.

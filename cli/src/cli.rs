@@ -66,7 +66,7 @@ pub enum WorldCommand {
 pub struct EditArgs {
     /// The world file (`.strata`).
     pub path: PathBuf,
-    /// A JSON list of strokes (see `src/edit/script.rs`).
+    /// A JSON list of strokes (see `core/src/edit/script.rs`).
     #[arg(long)]
     pub edits: PathBuf,
 }
@@ -101,7 +101,7 @@ pub struct RenderArgs {
     /// Coarser levels of detail beyond them, each twice as coarse and twice as far.
     #[arg(long, default_value_t = RingLayout::default().coarse_levels)]
     pub levels: u32,
-    /// Sculpt first: a JSON list of strokes (see `src/edit/script.rs`).
+    /// Sculpt first: a JSON list of strokes (see `core/src/edit/script.rs`).
     #[arg(long)]
     pub edits: Option<PathBuf>,
     /// Render this world file: its generation, its edits and (without --at/--look) its camera.
@@ -125,7 +125,7 @@ pub struct ExportArgs {
     pub centre: Option<String>,
     #[arg(long)]
     pub radius: Option<i32>,
-    /// Sculpt first: a JSON list of strokes (see `src/edit/script.rs`).
+    /// Sculpt first: a JSON list of strokes (see `core/src/edit/script.rs`).
     #[arg(long)]
     pub edits: Option<PathBuf>,
     /// Export from this world file: its generation and its edits.
