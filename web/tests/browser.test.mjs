@@ -420,13 +420,16 @@ test('the same URL gives the same image twice, and Copy link reproduces the view
     assert.ok(href.startsWith(base) && href.includes('position=') && href.includes('look=') && href.includes('seed=5'), href);
     const here = await page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
     assert.ok(here.strataLook !== "200.0,-30.0", `the camera turned before the link was made (${here.strataLook})`);
+    // The view the link was made from, once the chunks the move brought in are built; then the
+    // link opens in a page of its own (one software-GPU page at a time builds fastest).
+    const original = await view(page, browser, 'link-source');
+    await page.close();
     const there = await open(browser, href);
     const shown = await view(there.page, browser, 'copied-link');
     const arrived = await there.page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
     const near = (p, q, tol) => p.split(',').every((v, i) => Math.abs(Number(v) - Number(q.split(',')[i])) <= tol);
     assert.ok(near(arrived.strataPosition, here.strataPosition, 0.11), `${arrived.strataPosition} vs ${here.strataPosition}`);
     assert.ok(near(arrived.strataLook, here.strataLook, 0.11), `${arrived.strataLook} vs ${here.strataLook}`);
-    const original = await view(page, browser, 'link-source');
     const dl = difference(original, shown);
     assert.ok(dl < 12, `the link shows the same view (mean difference ${dl.toFixed(2)}; the render scale may differ)`);
     assert.deepEqual([...errors, ...there.errors], [], 'no console errors');
