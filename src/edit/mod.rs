@@ -13,6 +13,7 @@
 //! Density is one f32 channel; a material channel would be a second cache buffer with the same
 //! slots, written by the same passes.
 
+mod dab;
 mod readback;
 mod residency;
 pub mod script;
@@ -23,8 +24,8 @@ use crate::density::gpu::{DensityPass, PatchPass};
 use crate::gpu::job::ChunkJob;
 use crate::gpu::runs::RunLists;
 use crate::gpu::shaders::{Shader, shader_file};
-use crate::gpu::{Gpu, GpuError, bind_buffers, compute_pipeline, storage_buffer};
-use brush::{BRUSH_WORKGROUP, Dab, DabUniform, Plane, RADIUS_RANGE};
+use crate::gpu::{Gpu, GpuError, compute_pipeline, storage_buffer};
+use brush::{Dab, DabUniform, RADIUS_RANGE};
 use cache::{CACHE_SLOTS, CacheFull, SlotMap};
 use glam::IVec3;
 use history::{History, StrokeRecord};
@@ -292,66 +293,6 @@ impl Editor {
             || (!self.requests.is_empty() && self.can_run_requests())
     }
 
-    /// Applies one dab to the GPU density; returns the chunks it wrote (to re-mesh). Outside a
-    /// stroke it cannot be undone.
-    pub fn dab(&mut self, gpu: &Gpu, dab: &Dab) -> Result<Vec<ChunkCoord>, EditError> {
-        check(dab)?;
-        // Undo and redo asked for before this dab go first.
-        if !self.undoing.is_empty() || !self.requests.is_empty() || self.redoing.is_some() {
-            return Err(EditError::Undoing);
-        }
-        let mut stroke = self.stroke.take();
-        let result = self.apply_dab(gpu, dab, stroke.as_mut());
-        self.stroke = stroke;
-        result
-    }
-
-    /// A dab, its prior density kept for `stroke`'s undo.
-    fn apply_dab(&mut self, gpu: &Gpu, dab: &Dab, stroke: Option<&mut OpenStroke>) -> Result<Vec<ChunkCoord>, EditError> {
-        self.slots.next_tick();
-        let chunks = dab.chunks();
-        let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("dab") });
-        let pristine: Vec<bool> = chunks.iter().map(|&c| !self.has_edits(c)).collect();
-        let table = self.resident(gpu, &mut encoder, &chunks)?;
-        // The prior density of chunks this stroke writes for the first time: nothing to read
-        // back for those without edits.
-        let mut snapshot = None;
-        if let Some(s) = stroke {
-            let mut read = Vec::new();
-            for ((&c, &slot), &pristine) in chunks.iter().zip(&table).zip(&pristine) {
-                if !s.saved.insert(c) {
-                    continue;
-                }
-                if pristine { s.before.push((c, ChunkPatch::unchanged())) } else { read.push((c, slot)) }
-            }
-            s.dabs.push(*dab);
-            if !read.is_empty() {
-                s.waiting += 1;
-                snapshot = Some((read, s.id));
-            }
-        }
-        let staging = snapshot.as_ref().map(|(read, _)| self.copy_out(gpu, &mut encoder, read, false));
-        let uniform = dab.uniform();
-        gpu.queue.write_buffer(&self.dab, 0, bytemuck::bytes_of(&uniform));
-        gpu.queue.write_buffer(&self.table, 0, bytemuck::cast_slice(&table));
-        let groups = uniform.box_size[3].div_ceil(BRUSH_WORKGROUP);
-        let passes = [(&self.brush, "brush", &self.cache, &self.box_out), (&self.brush_store, "brush store", &self.box_out, &self.cache)];
-        for (pipeline, label, input, output) in passes {
-            let bind = bind_buffers(&gpu.device, label, &pipeline.get_bind_group_layout(0), &[&self.dab, &self.table, input, output]);
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: None });
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.dispatch_workgroups(groups, 1, 1);
-        }
-        gpu.queue.submit([encoder.finish()]);
-        if let (Some((read, id)), Some(staging)) = (snapshot, staging) {
-            self.readbacks.start(read.into_iter().map(|(c, _)| c).collect(), staging, Purpose::Snapshot(id));
-        }
-        let written = dab.sample_box();
-        chunks.iter().for_each(|&c| self.slots.mark_dirty(c, written));
-        Ok(chunks)
-    }
-
     /// Picks up readbacks that have arrived, finishes strokes, runs undo/redo requests and saves
     /// old edits when the cache runs low. Returns the chunks whose density changed (to re-mesh).
     /// `quiet`: no re-mesh is waiting on the GPU, so finished strokes' undo references (a
@@ -448,29 +389,4 @@ impl Editor {
         }
         Ok(())
     }
-}
-
-/// A dab the passes can run: finite, within the radius range and the world limit.
-fn check(dab: &Dab) -> Result<(), EditError> {
-    let r = dab.brush.radius;
-    if !RADIUS_RANGE.contains(&r) {
-        return Err(EditError::BadDab(format!("a radius from {} to {} voxels, not {r}", RADIUS_RANGE.start(), RADIUS_RANGE.end())));
-    }
-    if !dab.amount.is_finite() || dab.amount < 0.0 {
-        return Err(EditError::BadDab(format!("a finite, non-negative amount, not {}", dab.amount)));
-    }
-    let limit = strata_core::world::chunk::WORLD_LIMIT;
-    if !dab.centre.is_finite() || dab.centre.abs().max_element() > limit {
-        return Err(EditError::BadDab(format!("a centre within ±{limit} voxels, not {}", dab.centre)));
-    }
-    let far = |p: &Plane| {
-        let d = (p.point - dab.centre).length();
-        !d.is_finite() || d > 1.0e6
-    };
-    if let Some(p) = dab.plane
-        && (!p.normal.is_finite() || p.normal.length_squared() < 1e-12 || far(&p))
-    {
-        return Err(EditError::BadDab("a flatten plane with a non-zero normal through a point within 10⁶ voxels".into()));
-    }
-    Ok(())
 }
