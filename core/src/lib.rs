@@ -16,4 +16,5 @@ pub mod mesh;
 pub mod motion;
 pub mod rng;
 pub mod save;
+pub mod share;
 pub mod world;

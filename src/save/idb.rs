@@ -120,7 +120,7 @@ pub async fn read_world(db: &Rexie, id: &str) -> Result<(String, WorldFile), Str
             .map_err(|e| format!("the saved world's chunk {x},{y},{z} is damaged: {e}"))?;
         chunks.push((ChunkCoord(IVec3::new(x, y, z)), patch));
     }
-    Ok((name, WorldFile { header, chunks }))
+    Ok((name, WorldFile { header, chunks, revision: None }))
 }
 
 /// The saved worlds, `(id, name)`, newest first.

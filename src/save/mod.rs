@@ -164,7 +164,7 @@ impl WorldStorage for HostStorage {
 /// A world with these parameters and no edits, seen from above the origin.
 pub fn new_world(params: DensityParams, brush: Brush) -> WorldFile {
     let camera = strata_core::camera::start_camera(&params, 0.0, 0.0);
-    WorldFile { header: WorldHeader { params, camera: CameraPose::of(&camera), brush }, chunks: Vec::new() }
+    WorldFile { header: WorldHeader { params, camera: CameraPose::of(&camera), brush }, chunks: Vec::new(), revision: None }
 }
 
 /// Opens a world into `world`: its parameters and edits replace the current ones. Returns the

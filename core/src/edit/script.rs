@@ -12,7 +12,7 @@ use crate::world::chunk::WORLD_LIMIT;
 use glam::{DVec3, Vec3};
 
 /// One stroke of a script.
-#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScriptedStroke {
     pub mode: BrushMode,

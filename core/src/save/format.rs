@@ -39,6 +39,9 @@ const CHUNK_LIMIT: i32 = (WORLD_LIMIT / CHUNK_CELLS as f64) as i32 + 1;
 
 pub const HEAD: [u8; 4] = *b"HEAD";
 pub const CHNK: [u8; 4] = *b"CHNK";
+/// Optional (lower-case: a reader may skip it): the revision of the shared world the file was
+/// pulled from, a little-endian u64.
+pub const SHRD: [u8; 4] = *b"shrd";
 
 /// Where the camera was when the world was saved.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -74,6 +77,8 @@ pub struct WorldFile {
     pub header: WorldHeader,
     /// Sorted by coordinate, each chunk once.
     pub chunks: Vec<(ChunkCoord, ChunkPatch)>,
+    /// The shared world's revision, when the file was pulled from a server.
+    pub revision: Option<u64>,
 }
 
 /// A section as the table lists it.
@@ -118,6 +123,19 @@ fn tag_name(tag: [u8; 4]) -> String {
 /// The bytes of a world file. Chunks are written in coordinate order, so the same world always
 /// gives the same bytes.
 pub fn encode<'a>(header: &WorldHeader, chunks: impl IntoIterator<Item = (ChunkCoord, &'a ChunkPatch)>) -> Vec<u8> {
+    encode_sections(header, chunks, None)
+}
+
+/// The bytes of a world file pulled from a shared world at `revision`.
+pub fn encode_shared<'a>(header: &WorldHeader, chunks: impl IntoIterator<Item = (ChunkCoord, &'a ChunkPatch)>, revision: u64) -> Vec<u8> {
+    encode_sections(header, chunks, Some(revision))
+}
+
+fn encode_sections<'a>(
+    header: &WorldHeader,
+    chunks: impl IntoIterator<Item = (ChunkCoord, &'a ChunkPatch)>,
+    revision: Option<u64>,
+) -> Vec<u8> {
     // Serialising plain numbers into a growable vector cannot fail.
     let head = postcard::to_allocvec(header).unwrap_or_default();
     let mut sorted: Vec<(ChunkCoord, &ChunkPatch)> = chunks.into_iter().collect();
@@ -132,7 +150,10 @@ pub fn encode<'a>(header: &WorldHeader, chunks: impl IntoIterator<Item = (ChunkC
         chnk.extend((patch.len() as u32).to_le_bytes());
         chnk.extend(patch.as_bytes());
     }
-    let sections = [(HEAD, head), (CHNK, chnk)];
+    let mut sections = vec![(HEAD, head), (CHNK, chnk)];
+    if let Some(revision) = revision {
+        sections.push((SHRD, revision.to_le_bytes().to_vec()));
+    }
     let mut out = Vec::with_capacity(PREAMBLE + sections.len() * ENTRY + sections.iter().map(|(_, b)| b.len()).sum::<usize>());
     out.extend(MAGIC);
     out.extend(FORMAT_VERSION.to_le_bytes());
@@ -242,7 +263,15 @@ pub fn decode(bytes: &[u8]) -> Result<WorldFile, FormatError> {
     }
     let header = decode_header(&head)?;
     let chunks = decode_chunks(section(bytes, &table, CHNK)?)?;
-    Ok(WorldFile { header, chunks })
+    let revision = match table.iter().any(|s| s.tag == SHRD) {
+        true => {
+            let data = section(bytes, &table, SHRD)?;
+            let bytes: [u8; 8] = data.try_into().map_err(|_| corrupt("its shared-world revision is not 8 bytes"))?;
+            Some(u64::from_le_bytes(bytes))
+        }
+        false => None,
+    };
+    Ok(WorldFile { header, chunks, revision })
 }
 
 /// The `HEAD` section: the header in postcard, every value checked.
@@ -376,6 +405,19 @@ mod tests {
         // An empty world is a valid world.
         let empty = decode(&encode(&header(), [])).expect("decodes");
         assert!(empty.chunks.is_empty());
+        assert_eq!(back.revision, None);
+    }
+
+    #[test]
+    fn a_pulled_world_keeps_its_revision_and_a_damaged_one_is_refused() {
+        let chunks = patches(2);
+        let bytes = encode_shared(&header(), chunks.iter().map(|(c, p)| (*c, p)), 41);
+        let back = decode(&bytes).expect("decodes");
+        assert_eq!((back.revision, back.chunks.len()), (Some(41), 2));
+        let mut damaged = bytes.clone();
+        let last = damaged.len() - 1;
+        damaged[last] ^= 1;
+        assert!(message(&damaged).contains("section shrd"));
     }
 
     /// Recomputes every checksum, so that a mutation reaches the parsers behind them.
