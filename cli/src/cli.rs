@@ -44,11 +44,13 @@ pub enum Command {
     Export(ExportArgs),
     /// Measure performance (prints figures; `--json` ends with one JSON object).
     Bench(BenchArgs),
-    /// Sculpt a world file with scripted strokes and save it (created from --density/--seed when missing).
+    /// Sculpt a world file with scripted strokes and save it (created from --density/--seed when missing), or a shared world through its edit link.
     Edit(EditArgs),
-    /// Inspect world files.
+    /// Inspect world files, and push them to a server or pull them from one.
     #[command(subcommand)]
     World(WorldCommand),
+    /// Host shared worlds: an HTTP and WebSocket server over one SQLite file (prints its address first).
+    Serve(crate::share::ServeArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -60,11 +62,28 @@ pub enum WorldCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Upload a world file to a server and print its edit and view links.
+    Push {
+        path: PathBuf,
+        /// The server, `http://HOST:PORT`.
+        #[arg(long)]
+        server: String,
+        /// Print `{"world": ID, "edit": LINK, "view": LINK}` instead.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Download a shared world as it is now, as a world file (recording its revision).
+    Pull {
+        /// The world's edit or view link.
+        link: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 #[derive(Args, Debug)]
 pub struct EditArgs {
-    /// The world file (`.strata`).
+    /// The world file (`.strata`), or a shared world's edit link (`http://HOST:PORT/#world=…&key=…`).
     pub path: PathBuf,
     /// A JSON list of strokes (see `core/src/edit/script.rs`).
     #[arg(long)]
@@ -177,6 +196,8 @@ pub enum CliError {
     Write { path: String, reason: String },
     #[error("{0}")]
     Window(String),
+    #[error("{0}")]
+    Share(String),
 }
 
 impl CliError {
@@ -398,6 +419,7 @@ fn world_info(path: &Path, json: bool) -> Result<(), CliError> {
             "sections": sections.iter().map(|s| serde_json::json!({ "tag": tag(s.tag), "bytes": s.length })).collect::<Vec<_>>(),
             "camera": h.camera,
             "brush": h.brush,
+            "revision": world.revision,
         });
         println!("{value}");
         return Ok(());
@@ -419,6 +441,9 @@ fn world_info(path: &Path, json: bool) -> Result<(), CliError> {
         p.cave_amount
     );
     println!("  edited chunks: {} ({patch_bytes} bytes of patches)", world.chunks.len());
+    if let Some(revision) = world.revision {
+        println!("  pulled from a shared world at revision {revision}");
+    }
     let list: Vec<String> = sections.iter().map(|s| format!("{} {} bytes", tag(s.tag), s.length)).collect();
     println!("  sections: {}", list.join(", "));
     let c = h.camera;
@@ -439,8 +464,14 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
     match &cli.command {
         Some(Command::Render(args)) => render(&cli.world, args),
         Some(Command::Export(args)) => export(&cli.world, args),
-        Some(Command::Edit(args)) => edit(&cli.world, args),
+        Some(Command::Edit(args)) => match args.path.to_str().filter(|p| crate::share::is_link(p)) {
+            Some(link) => crate::share::edit(link, &args.edits),
+            None => edit(&cli.world, args),
+        },
         Some(Command::World(WorldCommand::Info { path, json })) => world_info(path, *json),
+        Some(Command::World(WorldCommand::Push { path, server, json })) => crate::share::push(path, server, *json),
+        Some(Command::World(WorldCommand::Pull { link, out })) => crate::share::pull(link, out),
+        Some(Command::Serve(args)) => crate::share::serve(args),
         Some(Command::Bench(args)) => {
             if args.batch == 0 || args.batch > 256 || args.batches == 0 || args.batches > 1000 {
                 return Err(usage("`--batch` must be from 1 to 256 chunks and `--batches` from 1 to 1000".into()));

@@ -4,6 +4,7 @@
 
 mod bench;
 mod cli;
+mod share;
 mod strokes;
 
 use clap::Parser;

@@ -161,11 +161,7 @@ impl WorldStorage for HostStorage {
     }
 }
 
-/// A world with these parameters and no edits, seen from above the origin.
-pub fn new_world(params: DensityParams, brush: Brush) -> WorldFile {
-    let camera = strata_core::camera::start_camera(&params, 0.0, 0.0);
-    WorldFile { header: WorldHeader { params, camera: CameraPose::of(&camera), brush }, chunks: Vec::new(), revision: None }
-}
+pub use strata_core::save::format::new_world;
 
 /// Opens a world into `world`: its parameters and edits replace the current ones. Returns the
 /// camera and brush it was saved with.

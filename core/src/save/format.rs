@@ -81,6 +81,12 @@ pub struct WorldFile {
     pub revision: Option<u64>,
 }
 
+/// A world with these parameters and no edits, seen from above the origin.
+pub fn new_world(params: DensityParams, brush: Brush) -> WorldFile {
+    let camera = crate::camera::start_camera(&params, 0.0, 0.0);
+    WorldFile { header: WorldHeader { params, camera: CameraPose::of(&camera), brush }, chunks: Vec::new(), revision: None }
+}
+
 /// A section as the table lists it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Section {

@@ -1,0 +1,384 @@
+//! A world in the server: one task owns it (its authority, its database connection, the people
+//! in it), so its edits happen in one order. Requests queue in a bounded channel; each tick
+//! takes all that have queued, applies them on a blocking thread, commits the tick in one
+//! transaction and only then acknowledges and broadcasts. A world with nobody in it closes after
+//! a while and is loaded again when someone comes back.
+
+use crate::{Limits, token};
+use crate::db::{Db, DbError, LoggedEdit, Tick};
+use axum::body::Bytes;
+use std::collections::{BTreeMap, HashMap};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use strata_core::edit::store::ChunkPatch;
+use strata_core::save::format::{self, WorldHeader};
+use strata_core::share::authority::{Authority, Edit, Outcome};
+use strata_core::share::protocol::{self, Access, Applied, CATCH_UP_BYTES, EditId, Peer, PeerId, Presence, ServerMessage, WireChunk};
+use strata_core::world::chunk::ChunkCoord;
+use tokio::sync::{Mutex, mpsc, oneshot};
+
+/// How long a world nobody is in stays loaded.
+const IDLE: Duration = Duration::from_secs(30);
+/// The most requests one tick takes.
+const MAX_BATCH: usize = 512;
+/// Requests waiting for a world, from all its connections together.
+const QUEUE: usize = 1024;
+
+/// A message on its way to one connection, with the revision it brings that connection up to.
+#[derive(Debug)]
+pub struct Out {
+    pub revision: Option<u64>,
+    pub bytes: Bytes,
+    /// An `Error`: the connection closes after sending it.
+    pub last: bool,
+}
+
+impl Out {
+    fn new(message: &ServerMessage) -> Self {
+        let last = matches!(message, ServerMessage::Error { .. });
+        Self { revision: brings_to(message), bytes: Bytes::from(protocol::encode(message)), last }
+    }
+}
+
+/// The revision a client holds once it has this message (and all before it).
+fn brings_to(message: &ServerMessage) -> Option<u64> {
+    match message {
+        ServerMessage::Live { revision } | ServerMessage::Update { revision, .. } => Some(*revision),
+        _ => None,
+    }
+}
+
+pub enum Request {
+    /// A connection showing a token: it joins with the access the token gives, or gets one
+    /// sentence (the same for a wrong token as for no world, so it learns nothing of any world).
+    Join { token: String, name: String, since: Option<u64>, outbox: mpsc::Sender<Out>, reply: oneshot::Sender<Result<(PeerId, Access), String>> },
+    /// The connection's outbox filled and was dropped; this one takes over from `since`.
+    Resync { peer: PeerId, since: u64, outbox: mpsc::Sender<Out> },
+    Edit { peer: PeerId, id: EditId, edit: Edit },
+    Presence { peer: PeerId, presence: Presence },
+    Leave { peer: PeerId },
+    /// The world as a world file, at its last committed revision, for either token.
+    Pull { token: String, reply: oneshot::Sender<Result<Vec<u8>, String>> },
+}
+
+struct PeerState {
+    info: Peer,
+    outbox: Option<mpsc::Sender<Out>>,
+    last_presence: Option<Instant>,
+}
+
+impl PeerState {
+    /// Queues a message; a full outbox is dropped, which tells the connection it fell behind.
+    fn send(&mut self, out: Out) {
+        if let Some(tx) = &self.outbox
+            && tx.try_send(out).is_err()
+        {
+            self.outbox = None;
+        }
+    }
+}
+
+/// What a wrong token, or a world that is not here, is told.
+pub const NO_SUCH_WORLD: &str = "there is no world with this id and key on this server (check that the link is whole)";
+
+struct WorldState {
+    id: String,
+    header: WorldHeader,
+    edit_hash: Vec<u8>,
+    view_hash: Vec<u8>,
+    authority: Authority,
+    db: Db,
+    peers: BTreeMap<PeerId, PeerState>,
+    next_peer: PeerId,
+    limits: Limits,
+}
+
+/// Marker colours, one per person in turn.
+const COLOURS: [[u8; 3]; 8] =
+    [[230, 80, 60], [60, 140, 230], [250, 190, 40], [120, 200, 90], [200, 90, 210], [40, 200, 200], [250, 130, 170], [160, 110, 60]];
+
+impl WorldState {
+    fn load(db_path: &PathBuf, id: &str, limits: Limits) -> Result<Option<Self>, DbError> {
+        let db = Db::open(db_path)?;
+        let Some(row) = db.world(id)? else { return Ok(None) };
+        let header = format::decode(&row.header).map_err(|e| DbError::Damaged(format!("the header of world {id}: {e}")))?.header;
+        let authority = Authority::new(header.params, row.revision, db.chunks(id)?, db.edit_ids(id)?);
+        let (edit_hash, view_hash) = (row.edit_hash, row.view_hash);
+        Ok(Some(Self { id: id.into(), header, edit_hash, view_hash, authority, db, peers: BTreeMap::new(), next_peer: 1, limits }))
+    }
+
+    fn broadcast(&mut self, message: &ServerMessage, except: Option<PeerId>) {
+        let Out { revision, bytes, last } = Out::new(message);
+        for (id, p) in &mut self.peers {
+            if Some(*id) != except {
+                p.send(Out { revision, bytes: bytes.clone(), last });
+            }
+        }
+    }
+
+    fn send(&mut self, peer: PeerId, message: &ServerMessage) {
+        if let Some(p) = self.peers.get_mut(&peer) {
+            p.send(Out::new(message));
+        }
+    }
+
+    /// The world's chunks changed after `since` (all of them without it), then `Live`.
+    fn catch_up(&self, since: Option<u64>) -> Vec<ServerMessage> {
+        let revision = self.authority.revision();
+        let chunks = match since.filter(|&s| s <= revision) {
+            Some(s) => self.authority.changed_since(s),
+            None => self.authority.chunks(),
+        };
+        let mut messages = Vec::new();
+        let mut batch = Vec::new();
+        let mut bytes = 0;
+        for (c, patch) in chunks {
+            bytes += patch.len();
+            batch.push(WireChunk { coord: c.0.to_array(), patch: patch.as_bytes().to_vec() });
+            if bytes >= CATCH_UP_BYTES {
+                messages.push(ServerMessage::Chunks { revision, chunks: std::mem::take(&mut batch) });
+                bytes = 0;
+            }
+        }
+        if !batch.is_empty() {
+            messages.push(ServerMessage::Chunks { revision, chunks: batch });
+        }
+        messages.push(ServerMessage::Live { revision });
+        messages
+    }
+
+    /// The access a token gives here.
+    fn access(&self, token: &str) -> Result<Access, String> {
+        // Both hashes are compared, so the time taken does not tell which matched.
+        let (edit, view) = (token::matches(token, &self.edit_hash), token::matches(token, &self.view_hash));
+        match (edit, view) {
+            (true, _) => Ok(Access::Edit),
+            (_, true) => Ok(Access::View),
+            _ => Err(NO_SUCH_WORLD.into()),
+        }
+    }
+
+    fn join(&mut self, token: &str, name: String, since: Option<u64>, outbox: mpsc::Sender<Out>) -> Result<(PeerId, Access), String> {
+        let access = self.access(token)?;
+        if self.peers.len() >= self.limits.peers_per_world {
+            return Err(format!("this world already has the most people it takes ({}); try again later", self.limits.peers_per_world));
+        }
+        let id = self.next_peer;
+        self.next_peer += 1;
+        let info = Peer { id, name, colour: COLOURS[id as usize % COLOURS.len()], access };
+        let welcome = ServerMessage::Welcome {
+            world: self.id.clone(),
+            header: format::encode(&self.header, []),
+            revision: self.authority.revision(),
+            access,
+            you: id,
+            peers: self.peers.values().map(|p| p.info.clone()).collect(),
+        };
+        self.broadcast(&ServerMessage::Joined(info.clone()), None);
+        let mut state = PeerState { info, outbox: Some(outbox), last_presence: None };
+        state.send(Out::new(&welcome));
+        for m in self.catch_up(since) {
+            state.send(Out::new(&m));
+        }
+        self.peers.insert(id, state);
+        Ok((id, access))
+    }
+
+    /// The world file at the committed revision.
+    fn world_file(&self) -> Vec<u8> {
+        format::encode_shared(&self.header, self.authority.chunks(), self.authority.revision())
+    }
+
+    /// One tick: every queued request, one commit, then the acknowledgements and broadcasts.
+    fn tick(&mut self, batch: Vec<Request>) -> Result<(), DbError> {
+        let mut tick = Tick::default();
+        let mut changed: BTreeMap<[i32; 3], (u64, ChunkPatch)> = BTreeMap::new();
+        let mut applied = Vec::new();
+        let mut acks = Vec::new();
+        let mut after_commit = Vec::new();
+        for request in batch {
+            match request {
+                Request::Edit { peer, id, edit } => {
+                    let Some(p) = self.peers.get(&peer) else { continue };
+                    if p.info.access != Access::Edit {
+                        self.send(peer, &ServerMessage::Refused { id, why: "this is a view link: it can watch the world but not edit it".into() });
+                        continue;
+                    }
+                    let author = p.info.name.clone();
+                    match self.authority.apply(id, &edit) {
+                        Outcome::Applied { revision, chunks } => {
+                            tick.edits.push(LoggedEdit { revision, author, id, edit: protocol::encode(&edit) });
+                            for (c, patch) in chunks {
+                                changed.insert(c.0.to_array(), (revision, patch));
+                            }
+                            applied.push(Applied { revision, author: peer });
+                            acks.push((peer, id, revision));
+                        }
+                        Outcome::Duplicate { revision } => acks.push((peer, id, revision)),
+                        Outcome::Refused(why) => self.send(peer, &ServerMessage::Refused { id, why }),
+                    }
+                }
+                Request::Presence { peer, presence } => {
+                    let interval = Duration::from_secs_f64(1.0 / self.limits.presence_per_second);
+                    let Some(p) = self.peers.get_mut(&peer) else { continue };
+                    if p.last_presence.is_some_and(|t| t.elapsed() < interval) {
+                        continue;
+                    }
+                    p.last_presence = Some(Instant::now());
+                    self.broadcast(&ServerMessage::Moved { id: peer, presence }, Some(peer));
+                }
+                Request::Leave { peer } => {
+                    if self.peers.remove(&peer).is_some() {
+                        self.broadcast(&ServerMessage::Left { id: peer }, None);
+                    }
+                }
+                // What a joiner or a puller sees must be committed: they wait for the commit.
+                other => after_commit.push(other),
+            }
+        }
+        if !tick.edits.is_empty() {
+            tick.revision = self.authority.revision();
+            tick.chunks = changed.iter().map(|(&c, (r, p))| (ChunkCoord::new(c[0], c[1], c[2]), *r, p.clone())).collect();
+            self.db.commit(&self.id, &tick)?;
+            let chunks = changed.into_iter().map(|(coord, (_, patch))| WireChunk { coord, patch: patch.as_bytes().to_vec() }).collect();
+            self.broadcast(&ServerMessage::Update { revision: tick.revision, applied, chunks }, None);
+        }
+        for (peer, id, revision) in acks {
+            self.send(peer, &ServerMessage::Ack { id, revision });
+        }
+        for request in after_commit {
+            match request {
+                Request::Join { token, name, since, outbox, reply } => {
+                    let _ = reply.send(self.join(&token, name, since, outbox));
+                }
+                Request::Resync { peer, since, outbox } => {
+                    let messages = self.catch_up(Some(since));
+                    match self.peers.get_mut(&peer) {
+                        Some(p) => {
+                            p.outbox = Some(outbox);
+                            for m in messages {
+                                p.send(Out::new(&m));
+                            }
+                        }
+                        // The world was loaded again since this connection joined.
+                        None => {
+                            let _ = outbox.try_send(Out::new(&ServerMessage::Error { why: "the server reloaded this world; reconnect".into() }));
+                        }
+                    }
+                }
+                Request::Pull { token, reply } => {
+                    let _ = reply.send(self.access(&token).map(|_| self.world_file()));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The worlds loaded now, each by the sender of its task's queue.
+#[derive(Clone)]
+pub struct Registry {
+    db_path: PathBuf,
+    limits: Limits,
+    open: Arc<Mutex<HashMap<String, mpsc::Sender<Request>>>>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    #[error("there is no such world on this server")]
+    NotFound,
+    #[error("the server cannot read this world: {0}")]
+    Db(#[from] DbError),
+    #[error("the server is closing this world; try again")]
+    Closed,
+}
+
+impl Registry {
+    pub fn new(db_path: PathBuf, limits: Limits) -> Self {
+        Self { db_path, limits, open: Arc::default() }
+    }
+
+    pub fn db_path(&self) -> &PathBuf {
+        &self.db_path
+    }
+
+    /// The queue of the world's task, loading the world first when nobody has it open.
+    async fn queue(&self, id: &str) -> Result<mpsc::Sender<Request>, WorldError> {
+        let mut open = self.open.lock().await;
+        if let Some(tx) = open.get(id).filter(|tx| !tx.is_closed()) {
+            return Ok(tx.clone());
+        }
+        let (path, key, limits) = (self.db_path.clone(), id.to_string(), self.limits);
+        let state = tokio::task::spawn_blocking(move || WorldState::load(&path, &key, limits)).await.map_err(|_| WorldError::Closed)??;
+        let state = state.ok_or(WorldError::NotFound)?;
+        let (tx, rx) = mpsc::channel(QUEUE);
+        open.insert(id.to_string(), tx.clone());
+        tokio::spawn(run(state, rx, self.clone()));
+        Ok(tx)
+    }
+
+    /// Sends a request to the world's task (reloading the world once if it just closed).
+    pub async fn request(&self, id: &str, request: Request) -> Result<(), WorldError> {
+        match self.queue(id).await?.send(request).await {
+            Ok(()) => Ok(()),
+            Err(mpsc::error::SendError(request)) => self.queue(id).await?.send(request).await.map_err(|_| WorldError::Closed),
+        }
+    }
+
+    /// Removes the world if nothing has queued for it since it went idle.
+    async fn retire(&self, id: &str, rx: &mpsc::Receiver<Request>) -> bool {
+        let mut open = self.open.lock().await;
+        if !rx.is_empty() {
+            return false;
+        }
+        open.remove(id);
+        true
+    }
+}
+
+async fn run(mut state: WorldState, mut rx: mpsc::Receiver<Request>, registry: Registry) {
+    loop {
+        let first = if state.peers.is_empty() {
+            match tokio::time::timeout(IDLE, rx.recv()).await {
+                Ok(Some(r)) => r,
+                Ok(None) => break,
+                Err(_) if registry.retire(&state.id, &rx).await => break,
+                Err(_) => continue,
+            }
+        } else {
+            match rx.recv().await {
+                Some(r) => r,
+                None => break,
+            }
+        };
+        let mut batch = vec![first];
+        while batch.len() < MAX_BATCH
+            && let Ok(r) = rx.try_recv()
+        {
+            batch.push(r);
+        }
+        let ticked = tokio::task::spawn_blocking(move || {
+            let result = state.tick(batch);
+            (state, result)
+        })
+        .await;
+        match ticked {
+            Ok((s, Ok(()))) => state = s,
+            Ok((mut s, Err(e))) => {
+                // Nothing of the failed tick was acknowledged; whoever reconnects gets the world
+                // as it is on disk and resends what was not acknowledged.
+                log::error!("world {}: a commit failed, closing the world: {e}", s.id);
+                let why = ServerMessage::Error { why: "the server could not save the last edits; reconnect to resend them".into() };
+                s.broadcast(&why, None);
+                registry.open.lock().await.remove(&s.id);
+                return;
+            }
+            Err(_) => {
+                log::error!("a world's tick panicked; closing it");
+                return;
+            }
+        }
+    }
+}
