@@ -110,21 +110,25 @@ pub fn edit(text: &str, edits: &Path) -> Result<(), CliError> {
     let ids = strokes.iter().map(|_| client::edit_id()).collect::<Result<Vec<EditId>, _>>().map_err(share_error)?;
     let mut done = 0;
     let mut revision = 0;
-    let mut since_contact = Instant::now();
+    // Before the server has answered once, an unreachable server is a mistake to report at
+    // once; after that, it is a restart to wait out.
+    let mut since_contact: Option<Instant> = None;
     let mut backoff = Duration::from_millis(50);
     while done < strokes.len() {
-        match send_from(&link, &strokes, &ids, &mut done, &mut revision) {
+        let contact = since_contact;
+        match send_from(&link, &strokes, &ids, &mut done, &mut revision, &mut since_contact) {
             Ok(()) => {}
-            Err(e) if e.is_transient() && since_contact.elapsed() < RECONNECT_FOR => {
+            Err(e) if e.is_transient() && since_contact.is_some_and(|t| t.elapsed() < RECONNECT_FOR) => {
+                // The wait doubles while the server stays away and starts short again after it answered.
+                if since_contact != contact {
+                    backoff = Duration::from_millis(50);
+                }
                 eprintln!("strata: reconnecting to {} ({e})", link.server);
                 std::thread::sleep(backoff);
                 backoff = (backoff * 2).min(Duration::from_secs(1));
-                continue;
             }
             Err(e) => return Err(share_error(e)),
         }
-        since_contact = Instant::now();
-        backoff = Duration::from_millis(50);
     }
     println!("applied {} strokes to world {} (revision {revision})", strokes.len(), link.world);
     Ok(())
@@ -132,8 +136,16 @@ pub fn edit(text: &str, edits: &Path) -> Result<(), CliError> {
 
 /// One connection's worth of `edit`: sends strokes from `done` on until all are acknowledged or
 /// the connection fails.
-fn send_from(link: &ShareLink, strokes: &[ScriptedStroke], ids: &[EditId], done: &mut usize, revision: &mut u64) -> Result<(), ClientError> {
+fn send_from(
+    link: &ShareLink,
+    strokes: &[ScriptedStroke],
+    ids: &[EditId],
+    done: &mut usize,
+    revision: &mut u64,
+    contact: &mut Option<Instant>,
+) -> Result<(), ClientError> {
     let mut live = LiveClient::connect(link, "strata edit", None)?;
+    *contact = Some(Instant::now());
     if live.access == Access::View {
         live.close();
         return Err(ClientError::Server("this is a view link: it can watch the world but not edit it (ask for the edit link)".into()));
@@ -144,6 +156,7 @@ fn send_from(link: &ShareLink, strokes: &[ScriptedStroke], ids: &[EditId], done:
         loop {
             match live.receive(Some(Duration::from_secs(30)))? {
                 Some(ServerMessage::Ack { id: acked, revision: r }) if acked == id => {
+                    *contact = Some(Instant::now());
                     *done += 1;
                     *revision = r;
                     println!("stroke {} of {} committed as revision {r}", *done, strokes.len());

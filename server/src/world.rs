@@ -7,7 +7,7 @@
 use crate::{Limits, token};
 use crate::db::{Db, DbError, LoggedEdit, Tick};
 use axum::body::Bytes;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -62,10 +62,15 @@ pub enum Request {
     Pull { token: String, reply: oneshot::Sender<Result<Vec<u8>, String>> },
 }
 
+/// Acknowledgements kept per connection, to send again after it fell behind.
+const RECENT_ACKS: usize = 512;
+
 struct PeerState {
     info: Peer,
     outbox: Option<mpsc::Sender<Out>>,
     last_presence: Option<Instant>,
+    /// The last acknowledgements sent: a connection that fell behind may have missed them.
+    recent_acks: VecDeque<(EditId, u64)>,
 }
 
 impl PeerState {
@@ -176,7 +181,7 @@ impl WorldState {
             peers: self.peers.values().map(|p| p.info.clone()).collect(),
         };
         self.broadcast(&ServerMessage::Joined(info.clone()), None);
-        let mut state = PeerState { info, outbox: Some(outbox), last_presence: None };
+        let mut state = PeerState { info, outbox: Some(outbox), last_presence: None, recent_acks: VecDeque::new() };
         state.send(Out::new(&welcome));
         for m in self.catch_up(since) {
             state.send(Out::new(&m));
@@ -245,7 +250,13 @@ impl WorldState {
             self.broadcast(&ServerMessage::Update { revision: tick.revision, applied, chunks }, None);
         }
         for (peer, id, revision) in acks {
-            self.send(peer, &ServerMessage::Ack { id, revision });
+            if let Some(p) = self.peers.get_mut(&peer) {
+                p.send(Out::new(&ServerMessage::Ack { id, revision }));
+                p.recent_acks.push_back((id, revision));
+                if p.recent_acks.len() > RECENT_ACKS {
+                    p.recent_acks.pop_front();
+                }
+            }
         }
         for request in after_commit {
             match request {
@@ -259,6 +270,10 @@ impl WorldState {
                             p.outbox = Some(outbox);
                             for m in messages {
                                 p.send(Out::new(&m));
+                            }
+                            // Acknowledgements it may have missed (one it had already is ignored).
+                            for (id, revision) in p.recent_acks.clone() {
+                                p.send(Out::new(&ServerMessage::Ack { id, revision }));
                             }
                         }
                         // The world was loaded again since this connection joined.

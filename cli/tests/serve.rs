@@ -1,0 +1,424 @@
+//! Shared worlds through a real `strata serve` process on a free loopback port: two people's
+//! strokes reach both and a pulled world is the server's order replayed; a server killed with
+//! SIGKILL twenty times loses no acknowledged stroke and applies each once; view links watch but
+//! cannot edit; and hostile messages get a sentence or a close while the server serves on.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+use strata_core::density::params::DensityParams;
+use strata_core::edit::brush::{Brush, BrushMode, BrushShape};
+use strata_core::edit::script::ScriptedStroke;
+use strata_core::edit::store::ChunkPatch;
+use strata_core::material::Material;
+use strata_core::rng::Xorshift;
+use strata_core::save::format;
+use strata_core::share::authority::{Authority, Edit};
+use strata_core::share::link::ShareLink;
+use strata_core::share::protocol::{self, Access, ClientMessage, EditId, MAX_CLIENT_MESSAGE, PROTOCOL_VERSION, ServerMessage};
+use strata_server::client::{self, LiveClient};
+
+fn temp(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("serve").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// A `strata serve` process on one loopback port, which can be killed and started again there.
+struct Server {
+    child: Child,
+    db: PathBuf,
+    port: u16,
+}
+
+impl Server {
+    fn start(dir: &Path) -> Self {
+        // A free port, chosen once, so that a restarted server is where its clients look.
+        let port = TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port();
+        Self::on(dir.join("worlds.sqlite"), port)
+    }
+
+    fn on(db: PathBuf, port: u16) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_strata"))
+            .args(["serve", "--db", db.to_str().expect("utf-8"), "--addr", &format!("127.0.0.1:{port}")])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("strata serve starts");
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().expect("stdout")).read_line(&mut first).expect("its first line");
+        assert_eq!(first.trim(), format!("strata serve: listening on http://127.0.0.1:{port}"), "the first line is the address");
+        Self { child, db, port }
+    }
+
+    fn url(&self) -> String {
+        format!("http://127.0.0.1:{}", self.port)
+    }
+
+    /// SIGKILL, then the same database on the same port.
+    fn kill_and_restart(&mut self) {
+        self.child.kill().expect("SIGKILL");
+        let _ = self.child.wait();
+        *self = Self::on(self.db.clone(), self.port);
+    }
+
+    fn alive(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn params() -> DensityParams {
+    DensityParams::terrain(7).with_detail_reach()
+}
+
+/// A new world pushed to the server: its edit and view links.
+fn push(server: &Server) -> (ShareLink, ShareLink) {
+    let world = format::new_world(params(), Brush::default());
+    let created = client::push(&server.url(), &format::encode(&world.header, [])).expect("pushes");
+    (ShareLink::parse(&created.edit).expect("edit link"), ShareLink::parse(&created.view).expect("view link"))
+}
+
+fn stroke(mode: BrushMode, centre: [f64; 3], radius: f32) -> ScriptedStroke {
+    ScriptedStroke {
+        mode,
+        shape: BrushShape::Sphere,
+        centre,
+        radius,
+        strength: 1.5,
+        steps: 1,
+        normal: None,
+        material: Material::Rock,
+        falloff: 0.5,
+    }
+}
+
+/// Strokes scattered over a few chunks near the surface, every mode.
+fn strokes(n: usize, seed: u64) -> Vec<ScriptedStroke> {
+    let mut rng = Xorshift::new(seed);
+    let modes = [BrushMode::Dig, BrushMode::Raise, BrushMode::Smooth, BrushMode::Paint, BrushMode::Flatten];
+    (0..n).map(|i| stroke(modes[i % modes.len()], [rng.range(-20.0, 40.0), rng.range(30.0, 50.0), rng.range(-20.0, 40.0)], 4.0)).collect()
+}
+
+/// A pulled world's chunks.
+fn pulled(link: &ShareLink) -> (u64, BTreeMap<[i32; 3], ChunkPatch>) {
+    let world = format::decode(&client::pull(link).expect("pulls")).expect("a valid world file");
+    (world.revision.expect("a pulled world has a revision"), world.chunks.into_iter().map(|(c, p)| (c.0.to_array(), p)).collect())
+}
+
+/// A distinct id for the replay's `i`th stroke.
+fn nth(i: usize) -> EditId {
+    let mut id = [0; 16];
+    id[..8].copy_from_slice(&(i as u64).to_le_bytes());
+    EditId(id)
+}
+
+fn chunks_of(a: &Authority) -> BTreeMap<[i32; 3], ChunkPatch> {
+    a.chunks().into_iter().map(|(c, p)| (c.0.to_array(), p.clone())).collect()
+}
+
+#[test]
+fn two_peoples_interleaved_strokes_reach_both_and_the_pulled_world_is_the_servers_order_replayed() {
+    let server = Server::start(&temp("two"));
+    let (link, _) = push(&server);
+    let mut a = LiveClient::connect(&link, "Ann", None).expect("Ann connects");
+    let mut b = LiveClient::connect(&link, "Bo", None).expect("Bo connects");
+    assert_eq!((a.access, b.access), (Access::Edit, Access::Edit));
+    let all = strokes(24, 3);
+    let mut sent: BTreeMap<EditId, ScriptedStroke> = BTreeMap::new();
+    // Ann and Bo send by turns without waiting, so their strokes meet in the server's queue.
+    for (i, s) in all.iter().enumerate() {
+        let id = client::edit_id().expect("random");
+        sent.insert(id, s.clone());
+        let who = if i % 2 == 0 { &mut a } else { &mut b };
+        who.edit(id, Edit::Stroke(s.clone())).expect("sends");
+    }
+    let mut order: BTreeMap<u64, EditId> = BTreeMap::new();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while (a.revision < 24 || b.revision < 24 || order.len() < 24) && Instant::now() < deadline {
+        for who in [&mut a, &mut b] {
+            if let Some(ServerMessage::Ack { id, revision }) = who.receive(Some(Duration::from_millis(20))).expect("stays connected") {
+                assert!(order.insert(revision, id).is_none(), "each revision is one stroke");
+            }
+        }
+    }
+    assert_eq!((a.revision, b.revision, order.len()), (24, 24, 24), "both saw every stroke, each acknowledged once");
+    assert_eq!(a.chunks, b.chunks, "Ann's world and Bo's are the same bits");
+    let (revision, world) = pulled(&link);
+    assert_eq!(revision, 24);
+    assert_eq!(world, a.chunks, "the pulled world is what the clients hold");
+    let mut replay = Authority::new(params(), 0, [], []);
+    for id in order.values() {
+        replay.apply(*id, &Edit::Stroke(sent[id].clone()));
+    }
+    assert_eq!(world, chunks_of(&replay), "the world is the strokes replayed in the server's order");
+    assert!(!world.is_empty());
+}
+
+#[test]
+fn a_server_killed_twenty_times_keeps_every_acknowledged_stroke_and_applies_each_once() {
+    let dir = temp("kill");
+    let mut server = Server::start(&dir);
+    let (link, _) = push(&server);
+    let all = strokes(400, 11);
+    let script = dir.join("strokes.json");
+    let json: Vec<serde_json::Value> = all
+        .iter()
+        .map(|s| serde_json::json!({ "mode": s.mode, "centre": s.centre, "radius": s.radius, "strength": s.strength, "material": s.material }))
+        .collect();
+    std::fs::write(&script, serde_json::to_string(&json).expect("json")).expect("writes the strokes");
+    let mut editor = Command::new(env!("CARGO_BIN_EXE_strata"))
+        .args(["edit", &link.url(), "--edits", script.to_str().expect("utf-8")])
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("strata edit starts");
+    // The editor prints `stroke K of N committed as revision R` for each acknowledgement.
+    let acked = Arc::new(AtomicUsize::new(0));
+    let reader = {
+        let (acked, stdout) = (acked.clone(), editor.stdout.take().expect("stdout"));
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if let Some(rest) = line.strip_prefix("stroke ") {
+                    let words: Vec<&str> = rest.split(' ').collect();
+                    let (k, r): (usize, usize) = (words[0].parse().expect("K"), words[6].parse().expect("R"));
+                    assert_eq!(k, r, "stroke {k} became revision {r}: a stroke was applied twice or lost");
+                    acked.store(k, Ordering::SeqCst);
+                }
+            }
+        })
+    };
+    let mut replay = Authority::new(params(), 0, [], []);
+    let mut rng = Xorshift::new(5);
+    let mut kills = 0;
+    while kills < 20 {
+        std::thread::sleep(Duration::from_millis(rng.range(60.0, 300.0) as u64));
+        let before = acked.load(Ordering::SeqCst);
+        assert!(before < all.len(), "kill {} came after the editor had finished: the test needs more strokes", kills + 1);
+        server.kill_and_restart();
+        kills += 1;
+        let (revision, world) = pulled(&link);
+        assert!(revision as usize >= before, "kill {kills}: {before} strokes were acknowledged, the world has {revision}");
+        for (i, s) in all.iter().enumerate().take(revision as usize).skip(replay.revision() as usize) {
+            replay.apply(nth(i), &Edit::Stroke(s.clone()));
+        }
+        assert_eq!(world, chunks_of(&replay), "kill {kills}: the world at revision {revision} is its first {revision} strokes");
+        eprintln!("kill {kills}: {before} strokes acknowledged before it, {revision} in the world after it");
+    }
+    let status = editor.wait().expect("strata edit ends");
+    reader.join().expect("the editor's lines were in order");
+    assert!(status.success(), "strata edit finished through {kills} restarts");
+    let (revision, world) = pulled(&link);
+    assert_eq!(revision as usize, all.len(), "every stroke exactly once");
+    for (i, s) in all.iter().enumerate().skip(replay.revision() as usize) {
+        replay.apply(nth(i), &Edit::Stroke(s.clone()));
+    }
+    assert_eq!(world, chunks_of(&replay));
+}
+
+#[test]
+fn a_view_link_watches_but_cannot_edit() {
+    let server = Server::start(&temp("view"));
+    let (edit, view) = push(&server);
+    let mut watcher = LiveClient::connect(&view, "Cy", None).expect("a view link connects");
+    assert_eq!(watcher.access, Access::View);
+    let id = client::edit_id().expect("random");
+    watcher.edit(id, Edit::Stroke(stroke(BrushMode::Dig, [0.0, 40.0, 0.0], 6.0))).expect("sends");
+    let refusal = loop {
+        match watcher.receive(Some(Duration::from_secs(10))).expect("stays connected") {
+            Some(ServerMessage::Refused { id: r, why }) if r == id => break why,
+            Some(_) => {}
+            None => panic!("no answer to a view link's stroke"),
+        }
+    };
+    assert!(refusal.contains("view link"), "{refusal}");
+    // What an editor does reaches the watcher.
+    let mut editor = LiveClient::connect(&edit, "Di", None).expect("connects");
+    editor.edit(client::edit_id().expect("random"), Edit::Stroke(stroke(BrushMode::Dig, [0.0, 40.0, 0.0], 6.0))).expect("sends");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while watcher.revision < 1 && Instant::now() < deadline {
+        watcher.receive(Some(Duration::from_millis(50))).expect("stays connected");
+    }
+    assert_eq!(watcher.revision, 1);
+    assert!(!watcher.chunks.is_empty());
+    assert_eq!(pulled(&view).0, 1, "a view link can pull");
+    // The command line says so in one sentence and exits 2.
+    let script = temp("view-cli").join("s.json");
+    std::fs::write(&script, r#"[{"mode": "dig", "centre": [0, 40, 0], "radius": 6}]"#).expect("writes");
+    let o = Command::new(env!("CARGO_BIN_EXE_strata")).args(["edit", &view.url(), "--edits", script.to_str().expect("utf-8")]).output().expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("strata: error: this is a view link"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+type Socket = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>;
+
+fn raw(server: &Server) -> Socket {
+    let (socket, _) = tungstenite::connect(format!("ws://127.0.0.1:{}/api/live", server.port)).expect("connects");
+    if let tungstenite::stream::MaybeTlsStream::Plain(tcp) = socket.get_ref() {
+        tcp.set_read_timeout(Some(Duration::from_secs(15))).expect("timeout");
+    }
+    socket
+}
+
+fn hello(link: &ShareLink, version: u16) -> Vec<u8> {
+    protocol::encode(&ClientMessage::Hello { version, world: link.world.clone(), token: link.token.clone(), name: "Eve".into(), since: None })
+}
+
+/// Reads until the server's `Error` (its sentence) or the end of the connection (None).
+fn error_or_close(socket: &mut Socket) -> Option<String> {
+    loop {
+        match socket.read() {
+            Ok(tungstenite::Message::Binary(b)) => {
+                if let Ok(ServerMessage::Error { why }) = protocol::decode_server(&b) {
+                    return Some(why);
+                }
+            }
+            Ok(tungstenite::Message::Close(_)) | Err(_) => return None,
+            Ok(_) => {}
+        }
+    }
+}
+
+#[test]
+fn hostile_messages_get_a_sentence_or_a_close_and_the_server_serves_on() {
+    let mut server = Server::start(&temp("hostile"));
+    let (link, _) = push(&server);
+    let wrong_key = ShareLink { token: "0".repeat(32), ..link.clone() };
+    let wrong_world = ShareLink { world: "0".repeat(16), ..link.clone() };
+    let good_hello = hello(&link, PROTOCOL_VERSION);
+    let valid = protocol::encode(&ClientMessage::Edit { id: EditId([4; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 40.0, 0.0], 6.0)) });
+    let nan = protocol::encode(&ClientMessage::Edit { id: EditId([1; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [f64::NAN, 0.0, 0.0], 6.0)) });
+    let far = protocol::encode(&ClientMessage::Edit { id: EditId([2; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 1e9, 0.0], 6.0)) });
+    let huge_radius = protocol::encode(&ClientMessage::Edit { id: EditId([3; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 0.0, 0.0], 1e6)) });
+    // (what is sent first, what follows a good Hello, the words the sentence must have)
+    let first_messages: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("garbage", b"\xff\xfe garbage".to_vec(), "not a Strata message"),
+        ("truncated hello", good_hello[..good_hello.len() / 2].to_vec(), "not a Strata message"),
+        ("a stroke before hello", valid, "the first message must be Hello"),
+        ("wrong version", hello(&link, PROTOCOL_VERSION + 1), "protocol"),
+        ("wrong world", hello(&wrong_world, PROTOCOL_VERSION), "no world with this id and key"),
+        ("wrong key", hello(&wrong_key, PROTOCOL_VERSION), "no world with this id and key"),
+    ];
+    for (what, bytes, expected) in first_messages {
+        let mut s = raw(&server);
+        s.send(tungstenite::Message::Binary(bytes.into())).expect("sends");
+        let why = error_or_close(&mut s).unwrap_or_else(|| panic!("{what}: closed without a sentence"));
+        assert!(why.contains(expected), "{what}: {why}");
+    }
+    let mut text = raw(&server);
+    text.send(tungstenite::Message::Text("hello".into())).expect("sends");
+    assert!(error_or_close(&mut text).is_some_and(|w| w.contains("binary")));
+    let after_hello: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("a NaN centre", nan, "a centre within"),
+        ("a centre far out", far, "a centre within"),
+        ("a huge radius", huge_radius, "a radius from"),
+        ("hello twice", good_hello.clone(), "Hello came twice"),
+        ("stray bytes", [good_hello.as_slice(), &[0, 0]].concat(), "not a Strata message"),
+    ];
+    for (what, bytes, expected) in after_hello {
+        let mut s = raw(&server);
+        s.send(tungstenite::Message::Binary(good_hello.clone().into())).expect("sends");
+        s.send(tungstenite::Message::Binary(bytes.into())).expect("sends");
+        let why = error_or_close(&mut s).unwrap_or_else(|| panic!("{what}: closed without a sentence"));
+        assert!(why.contains(expected), "{what}: {why}");
+    }
+    // A message past the size limit closes the connection.
+    let mut s = raw(&server);
+    s.send(tungstenite::Message::Binary(good_hello.clone().into())).expect("sends");
+    let _ = s.send(tungstenite::Message::Binary(vec![0u8; MAX_CLIENT_MESSAGE * 4].into()));
+    assert_eq!(error_or_close(&mut s), None, "an oversized message closes the connection");
+    // A flood of valid strokes: past the rate limit each gets a sentence, and the connection lives.
+    let mut flood = LiveClient::connect(&link, "Flo", None).expect("connects");
+    for _ in 0..1500 {
+        flood.edit(client::edit_id().expect("random"), Edit::Stroke(stroke(BrushMode::Raise, [5.0, 40.0, 5.0], 2.0))).expect("sends");
+    }
+    let (mut acks, mut refusals) = (0, 0);
+    while acks + refusals < 1500 {
+        match flood.receive(Some(Duration::from_secs(30))).expect("the flooding connection stays open") {
+            Some(ServerMessage::Ack { .. }) => acks += 1,
+            Some(ServerMessage::Refused { why, .. }) => {
+                assert!(why.contains("too many edits"), "{why}");
+                refusals += 1;
+            }
+            Some(_) => {}
+            None => panic!("no answer after {acks} acks and {refusals} refusals"),
+        }
+    }
+    assert!(acks >= 1 && refusals >= 1, "{acks} acknowledged, {refusals} refused");
+    // HTTP: a damaged world, a missing or wrong key, a bad id: one sentence each.
+    let url = server.url();
+    let created = client::push(&url, b"not a world");
+    assert!(created.as_ref().is_err_and(|e| e.to_string().contains("cannot be shared: it is not a Strata world")), "{created:?}");
+    for bad in [&wrong_key, &wrong_world, &ShareLink { world: "zz".into(), ..link.clone() }] {
+        let e = client::pull(bad).expect_err("refused").to_string();
+        assert!(e.contains("no world with this id and key"), "{e}");
+    }
+    // Still serving: a good client edits and the world has every acknowledged stroke.
+    assert!(server.alive(), "the server survived");
+    let mut good = LiveClient::connect(&link, "Gus", None).expect("connects after all that");
+    let id = client::edit_id().expect("random");
+    good.edit(id, Edit::Stroke(stroke(BrushMode::Dig, [0.0, 40.0, 0.0], 5.0))).expect("sends");
+    loop {
+        match good.receive(Some(Duration::from_secs(30))).expect("connected") {
+            Some(ServerMessage::Ack { id: a, revision }) if a == id => {
+                assert_eq!(revision as usize, acks + 1);
+                break;
+            }
+            Some(_) => {}
+            None => panic!("no acknowledgement"),
+        }
+    }
+    assert_eq!(pulled(&link).0 as usize, acks + 1);
+}
+
+#[test]
+fn the_command_line_pushes_and_pulls_worlds_and_names_bad_links() {
+    let dir = temp("cli");
+    let server = Server::start(&dir);
+    let strata = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_strata")).args(args).env("RUST_LOG", "warn").output().expect("runs");
+    let world = dir.join("w.strata");
+    let file = format::new_world(params(), Brush::default());
+    std::fs::write(&world, format::encode(&file.header, [])).expect("writes");
+    let o = strata(&["world", "push", world.to_str().expect("utf-8"), "--server", &server.url(), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let links: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let edit = links["edit"].as_str().expect("an edit link");
+    assert!(ShareLink::parse(edit).is_ok() && ShareLink::parse(links["view"].as_str().expect("a view link")).is_ok());
+    assert_eq!(links["world"].as_str(), Some(ShareLink::parse(edit).expect("parses").world.as_str()));
+    let out = dir.join("pulled.strata");
+    let o = strata(&["world", "pull", edit, "--out", out.to_str().expect("utf-8")]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = strata(&["world", "info", out.to_str().expect("utf-8"), "--json"]);
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(info["revision"], 0);
+    let unreachable = "http://127.0.0.1:1/#world=0123456789abcdef&key=00112233445566778899aabbccddeeff";
+    let cases: &[(&[&str], i32, &str)] = &[
+        (&["world", "pull", "w.strata", "--out", "x.strata"], 2, "is not a shared world's link: it does not start with http://"),
+        (&["world", "pull", "http://h/#world=12", "--out", "x.strata"], 2, "no `#world=…&key=…` part"),
+        (&["world", "push", world.to_str().expect("utf-8"), "--server", "ftp://h"], 2, "expected http://HOST:PORT"),
+        (&["world", "push", "missing.strata", "--server", &server.url()], 2, "missing.strata"),
+        (&["world", "pull", unreachable, "--out", "x.strata"], 1, "cannot reach the server"),
+        (&["edit", unreachable, "--edits", "missing.json"], 2, "missing.json"),
+        (&["serve", "--addr", "nowhere"], 2, "`--addr nowhere` is not valid"),
+        (&["serve", "--web", "/nonexistent", "--addr", "127.0.0.1:0"], 2, "has no index.html"),
+    ];
+    for (args, code, expected) in cases {
+        let o = strata(args);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(*code), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected) && stderr.lines().count() == 1, "{args:?}: {stderr}");
+    }
+}
