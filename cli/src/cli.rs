@@ -169,6 +169,12 @@ pub struct BenchArgs {
     /// Frames flown or walked (`bench flight`, `bench walk`).
     #[arg(long, default_value_t = 600)]
     pub frames: usize,
+    /// Client counts, one run each (`bench serve`).
+    #[arg(long, default_value = "2,16,64")]
+    pub clients: String,
+    /// Seconds each run sends for (`bench serve`).
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
 }
 
 /// Everything a command can fail with, as one sentence each.

@@ -47,8 +47,10 @@ fn link(text: &str) -> Result<ShareLink, CliError> {
 
 /// `strata serve`.
 pub fn serve(args: &ServeArgs) -> Result<(), CliError> {
-    let addr: SocketAddr =
-        args.addr.parse().map_err(|_| CliError::Usage(format!("`--addr {}` is not valid: expected an address such as 127.0.0.1:8090", args.addr)))?;
+    let addr: SocketAddr = args
+        .addr
+        .parse()
+        .map_err(|_| CliError::Usage(format!("`--addr {}` is not valid: expected an address such as 127.0.0.1:8090", args.addr)))?;
     if !(1..=10_000).contains(&args.max_peers) {
         return Err(CliError::Usage("`--max-peers` must be from 1 to 10000".into()));
     }
@@ -61,7 +63,9 @@ pub fn serve(args: &ServeArgs) -> Result<(), CliError> {
         let _ = std::io::stdout().flush();
     })
     .map_err(|e| match e {
-        strata_server::ServeError::NoWeb(_) | strata_server::ServeError::Listen { .. } | strata_server::ServeError::Db { .. } => CliError::Usage(e.to_string()),
+        strata_server::ServeError::NoWeb(_) | strata_server::ServeError::Listen { .. } | strata_server::ServeError::Db { .. } => {
+            CliError::Usage(e.to_string())
+        }
         other => CliError::Share(other.to_string()),
     })
 }
@@ -89,7 +93,8 @@ pub fn push(path: &Path, server: &str, json: bool) -> Result<(), CliError> {
 pub fn pull(text: &str, out: &Path) -> Result<(), CliError> {
     let link = link(text)?;
     let bytes = client::pull(&link).map_err(share_error)?;
-    let world = strata::save::format::decode(&bytes).map_err(|e| CliError::Share(format!("the server sent a world that cannot be opened: {e}")))?;
+    let world =
+        strata::save::format::decode(&bytes).map_err(|e| CliError::Share(format!("the server sent a world that cannot be opened: {e}")))?;
     file::write_atomic(out, &bytes)?;
     let revision = world.revision.unwrap_or_default();
     println!("wrote {} (world {} at revision {revision}, {} edited chunks)", out.display(), link.world, world.chunks.len());

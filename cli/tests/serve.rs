@@ -258,7 +258,10 @@ fn a_view_link_watches_but_cannot_edit() {
     // The command line says so in one sentence and exits 2.
     let script = temp("view-cli").join("s.json");
     std::fs::write(&script, r#"[{"mode": "dig", "centre": [0, 40, 0], "radius": 6}]"#).expect("writes");
-    let o = Command::new(env!("CARGO_BIN_EXE_strata")).args(["edit", &view.url(), "--edits", script.to_str().expect("utf-8")]).output().expect("runs");
+    let o = Command::new(env!("CARGO_BIN_EXE_strata"))
+        .args(["edit", &view.url(), "--edits", script.to_str().expect("utf-8")])
+        .output()
+        .expect("runs");
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("strata: error: this is a view link"), "{}", String::from_utf8_lossy(&o.stderr));
 }
@@ -274,7 +277,13 @@ fn raw(server: &Server) -> Socket {
 }
 
 fn hello(link: &ShareLink, version: u16) -> Vec<u8> {
-    protocol::encode(&ClientMessage::Hello { version, world: link.world.clone(), token: link.token.clone(), name: "Eve".into(), since: None })
+    protocol::encode(&ClientMessage::Hello {
+        version,
+        world: link.world.clone(),
+        token: link.token.clone(),
+        name: "Eve".into(),
+        since: None,
+    })
 }
 
 /// Reads until the server's `Error` (its sentence) or the end of the connection (None).
@@ -299,10 +308,16 @@ fn hostile_messages_get_a_sentence_or_a_close_and_the_server_serves_on() {
     let wrong_key = ShareLink { token: "0".repeat(32), ..link.clone() };
     let wrong_world = ShareLink { world: "0".repeat(16), ..link.clone() };
     let good_hello = hello(&link, PROTOCOL_VERSION);
-    let valid = protocol::encode(&ClientMessage::Edit { id: EditId([4; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 40.0, 0.0], 6.0)) });
-    let nan = protocol::encode(&ClientMessage::Edit { id: EditId([1; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [f64::NAN, 0.0, 0.0], 6.0)) });
-    let far = protocol::encode(&ClientMessage::Edit { id: EditId([2; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 1e9, 0.0], 6.0)) });
-    let huge_radius = protocol::encode(&ClientMessage::Edit { id: EditId([3; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 0.0, 0.0], 1e6)) });
+    let valid =
+        protocol::encode(&ClientMessage::Edit { id: EditId([4; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 40.0, 0.0], 6.0)) });
+    let nan = protocol::encode(&ClientMessage::Edit {
+        id: EditId([1; 16]),
+        edit: Edit::Stroke(stroke(BrushMode::Dig, [f64::NAN, 0.0, 0.0], 6.0)),
+    });
+    let far =
+        protocol::encode(&ClientMessage::Edit { id: EditId([2; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 1e9, 0.0], 6.0)) });
+    let huge_radius =
+        protocol::encode(&ClientMessage::Edit { id: EditId([3; 16]), edit: Edit::Stroke(stroke(BrushMode::Dig, [0.0, 0.0, 0.0], 1e6)) });
     // (what is sent first, what follows a good Hello, the words the sentence must have)
     let first_messages: Vec<(&str, Vec<u8>, &str)> = vec![
         ("garbage", b"\xff\xfe garbage".to_vec(), "not a Strata message"),

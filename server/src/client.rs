@@ -95,6 +95,8 @@ pub struct LiveClient {
     pub chunks: BTreeMap<[i32; 3], ChunkPatch>,
     /// Bytes received, every message counted.
     pub bytes_in: u64,
+    /// Whether the chunks are checked and kept (a load test's clients only count them).
+    pub keep_world: bool,
 }
 
 impl std::fmt::Debug for LiveClient {
@@ -113,9 +115,24 @@ impl LiveClient {
             let _ = tcp.set_nodelay(true);
         }
         let (since, chunks) = held.map_or((None, BTreeMap::new()), |(r, c)| (Some(r), c));
-        let hello = ClientMessage::Hello { version: PROTOCOL_VERSION, world: link.world.clone(), token: link.token.clone(), name: name.into(), since };
+        let hello = ClientMessage::Hello {
+            version: PROTOCOL_VERSION,
+            world: link.world.clone(),
+            token: link.token.clone(),
+            name: name.into(),
+            since,
+        };
         socket.send(Message::Binary(protocol::encode(&hello).into())).map_err(|e| ClientError::Lost(e.to_string()))?;
-        let mut client = Self { socket, you: 0, access: Access::View, header: format::new_world(DensityParams::terrain(0), Brush::default()).header, revision: 0, chunks, bytes_in: 0 };
+        let mut client = Self {
+            socket,
+            you: 0,
+            access: Access::View,
+            header: format::new_world(DensityParams::terrain(0), Brush::default()).header,
+            revision: 0,
+            chunks,
+            bytes_in: 0,
+            keep_world: true,
+        };
         match client.receive(Some(Duration::from_secs(30)))? {
             Some(ServerMessage::Welcome { header, revision, access, you, .. }) => {
                 client.header = format::decode(&header).map_err(|e| ClientError::World(e.to_string()))?.header;
@@ -164,6 +181,9 @@ impl LiveClient {
         self.bytes_in += bytes.len() as u64;
         let message = protocol::decode_server(&bytes).map_err(|e| ClientError::Protocol(e.to_string()))?;
         match &message {
+            ServerMessage::Chunks { revision, .. } | ServerMessage::Update { revision, .. } if !self.keep_world => {
+                self.revision = self.revision.max(*revision);
+            }
             ServerMessage::Chunks { chunks, revision } | ServerMessage::Update { chunks, revision, .. } => {
                 for c in chunks {
                     let patch = ChunkPatch::from_bytes(c.patch.clone());

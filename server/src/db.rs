@@ -212,6 +212,13 @@ impl Db {
         Ok(())
     }
 
+    /// Moves the write-ahead log into the database file and empties it, so the file's size is
+    /// what the worlds take.
+    pub fn checkpoint(&self) -> Result<(), DbError> {
+        self.0.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()))?;
+        Ok(())
+    }
+
     /// Bytes of the database file and its write-ahead log.
     pub fn bytes(path: &Path) -> u64 {
         let wal = path.with_extension(format!("{}-wal", path.extension().and_then(|e| e.to_str()).unwrap_or_default()));

@@ -49,16 +49,18 @@ pub fn router(app: App, web: Option<std::path::PathBuf>) -> Router {
         .with_state(app);
     match web {
         Some(dir) => router.fallback_service(tower_http::services::ServeDir::new(dir)),
-        None => router.fallback(|| async { fail(StatusCode::NOT_FOUND, "no such page (this server serves no web app: start it with --web DIR)") }),
+        None => router
+            .fallback(|| async { fail(StatusCode::NOT_FOUND, "no such page (this server serves no web app: start it with --web DIR)") }),
     }
 }
 
 /// `http://HOST` as the client reached the server (the request's Host header when it is a
 /// plain host name), else the address it listens on.
 fn origin(headers: &HeaderMap, addr: SocketAddr) -> String {
-    let host = headers.get(header::HOST).and_then(|h| h.to_str().ok()).filter(|h| {
-        !h.is_empty() && h.len() <= 255 && h.bytes().all(|b| b.is_ascii_alphanumeric() || b".-:[]".contains(&b))
-    });
+    let host = headers
+        .get(header::HOST)
+        .and_then(|h| h.to_str().ok())
+        .filter(|h| !h.is_empty() && h.len() <= 255 && h.bytes().all(|b| b.is_ascii_alphanumeric() || b".-:[]".contains(&b)));
     format!("http://{}", host.map_or_else(|| addr.to_string(), str::to_string))
 }
 
@@ -70,7 +72,12 @@ async fn create(State(app): State<App>, headers: HeaderMap, body: Bytes) -> Resp
     let path = app.registry.db_path().clone();
     let created = tokio::task::spawn_blocking(move || {
         let (id, edit, view) = (token::world_id()?, token::token()?, token::token()?);
-        let row = WorldRow { header: format::encode(&file.header, []), revision: 0, edit_hash: token::hash(&edit), view_hash: token::hash(&view) };
+        let row = WorldRow {
+            header: format::encode(&file.header, []),
+            revision: 0,
+            edit_hash: token::hash(&edit),
+            view_hash: token::hash(&view),
+        };
         Db::open(&path)?.create_world(&id, &row, &file.chunks)?;
         Ok::<_, Box<dyn std::error::Error + Send + Sync>>((id, edit, view))
     })
@@ -109,5 +116,7 @@ async fn pull(State(app): State<App>, Path(id): Path<String>, headers: HeaderMap
 }
 
 async fn live(State(app): State<App>, ws: WebSocketUpgrade) -> Response {
-    ws.max_message_size(MAX_CLIENT_MESSAGE).max_frame_size(MAX_CLIENT_MESSAGE).on_upgrade(move |socket| live::connection(socket, app.registry, app.limits))
+    ws.max_message_size(MAX_CLIENT_MESSAGE)
+        .max_frame_size(MAX_CLIENT_MESSAGE)
+        .on_upgrade(move |socket| live::connection(socket, app.registry, app.limits))
 }

@@ -60,7 +60,8 @@ pub async fn connection(mut socket: WebSocket, registry: Registry, limits: Limit
     let (world, token, name, since) = match hello {
         Ok(ClientMessage::Hello { version, world, token, name, since }) if version == PROTOCOL_VERSION => (world, token, name, since),
         Ok(ClientMessage::Hello { version, .. }) => {
-            let why = format!("this server speaks protocol {PROTOCOL_VERSION} and the client {version}: load the page again or update Strata");
+            let why =
+                format!("this server speaks protocol {PROTOCOL_VERSION} and the client {version}: load the page again or update Strata");
             return close(socket, why).await;
         }
         Ok(_) => return close(socket, "the first message must be Hello").await,

@@ -4,8 +4,8 @@
 //! transaction and only then acknowledges and broadcasts. A world with nobody in it closes after
 //! a while and is loaded again when someone comes back.
 
-use crate::{Limits, token};
 use crate::db::{Db, DbError, LoggedEdit, Tick};
+use crate::{Limits, token};
 use axum::body::Bytes;
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::path::PathBuf;
@@ -52,14 +52,36 @@ fn brings_to(message: &ServerMessage) -> Option<u64> {
 pub enum Request {
     /// A connection showing a token: it joins with the access the token gives, or gets one
     /// sentence (the same for a wrong token as for no world, so it learns nothing of any world).
-    Join { token: String, name: String, since: Option<u64>, outbox: mpsc::Sender<Out>, reply: oneshot::Sender<Result<(PeerId, Access), String>> },
+    Join {
+        token: String,
+        name: String,
+        since: Option<u64>,
+        outbox: mpsc::Sender<Out>,
+        reply: oneshot::Sender<Result<(PeerId, Access), String>>,
+    },
     /// The connection's outbox filled and was dropped; this one takes over from `since`.
-    Resync { peer: PeerId, since: u64, outbox: mpsc::Sender<Out> },
-    Edit { peer: PeerId, id: EditId, edit: Edit },
-    Presence { peer: PeerId, presence: Presence },
-    Leave { peer: PeerId },
+    Resync {
+        peer: PeerId,
+        since: u64,
+        outbox: mpsc::Sender<Out>,
+    },
+    Edit {
+        peer: PeerId,
+        id: EditId,
+        edit: Edit,
+    },
+    Presence {
+        peer: PeerId,
+        presence: Presence,
+    },
+    Leave {
+        peer: PeerId,
+    },
     /// The world as a world file, at its last committed revision, for either token.
-    Pull { token: String, reply: oneshot::Sender<Result<Vec<u8>, String>> },
+    Pull {
+        token: String,
+        reply: oneshot::Sender<Result<Vec<u8>, String>>,
+    },
 }
 
 /// Acknowledgements kept per connection, to send again after it fell behind.
@@ -195,8 +217,37 @@ impl WorldState {
         format::encode_shared(&self.header, self.authority.chunks(), self.authority.revision())
     }
 
+    /// Generates the chunks the batch's strokes need and the cache lacks, on every core: a
+    /// stroke on new ground costs a dozen milliseconds a chunk, which would hold up the tick.
+    fn prepare(&mut self, batch: &[Request]) {
+        let mut needed: Vec<ChunkCoord> = batch
+            .iter()
+            .filter_map(|r| match r {
+                Request::Edit { edit, .. } => Some(self.authority.uncached(edit)),
+                _ => None,
+            })
+            .flatten()
+            .collect();
+        needed.sort_by_key(|c| c.0.to_array());
+        needed.dedup();
+        let params = *self.authority.params();
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(needed.len().max(1));
+        let per = needed.len().div_ceil(threads).max(1);
+        let generated: Vec<(ChunkCoord, Vec<f32>)> = std::thread::scope(|scope| {
+            let workers: Vec<_> = needed
+                .chunks(per)
+                .map(|part| scope.spawn(move || part.iter().map(|&c| (c, params.chunk_field(c))).collect::<Vec<_>>()))
+                .collect();
+            workers.into_iter().filter_map(|w| w.join().ok()).flatten().collect()
+        });
+        for (c, field) in generated {
+            self.authority.cache_generated(c, field);
+        }
+    }
+
     /// One tick: every queued request, one commit, then the acknowledgements and broadcasts.
     fn tick(&mut self, batch: Vec<Request>) -> Result<(), DbError> {
+        self.prepare(&batch);
         let mut tick = Tick::default();
         let mut changed: BTreeMap<[i32; 3], (u64, ChunkPatch)> = BTreeMap::new();
         let mut applied = Vec::new();
@@ -207,7 +258,10 @@ impl WorldState {
                 Request::Edit { peer, id, edit } => {
                     let Some(p) = self.peers.get(&peer) else { continue };
                     if p.info.access != Access::Edit {
-                        self.send(peer, &ServerMessage::Refused { id, why: "this is a view link: it can watch the world but not edit it".into() });
+                        self.send(
+                            peer,
+                            &ServerMessage::Refused { id, why: "this is a view link: it can watch the world but not edit it".into() },
+                        );
                         continue;
                     }
                     let author = p.info.name.clone();
@@ -278,7 +332,8 @@ impl WorldState {
                         }
                         // The world was loaded again since this connection joined.
                         None => {
-                            let _ = outbox.try_send(Out::new(&ServerMessage::Error { why: "the server reloaded this world; reconnect".into() }));
+                            let _ = outbox
+                                .try_send(Out::new(&ServerMessage::Error { why: "the server reloaded this world; reconnect".into() }));
                         }
                     }
                 }

@@ -4,6 +4,7 @@
 mod edit;
 mod flight;
 mod mesh;
+mod serve;
 mod walk;
 mod world;
 
@@ -22,6 +23,8 @@ pub enum Benchmark {
     World,
     /// Walk over the terrain, digging ahead now and then: frame times and the walker's step.
     Walk,
+    /// Headless clients sculpting through a real `strata serve`: strokes a second, latency, bytes, memory.
+    Serve,
 }
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
@@ -31,6 +34,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         Benchmark::Edit => edit::run(density, args),
         Benchmark::World => world::run(density, args),
         Benchmark::Walk => walk::run(density, args),
+        Benchmark::Serve => serve::run(density, args),
     }
 }
 

@@ -205,16 +205,44 @@ impl Authority {
         }
     }
 
-    /// The chunk's generated density, from the bounded cache.
-    fn generated(&mut self, coord: ChunkCoord) -> &[f32] {
+    /// The chunks a stroke needs whose generated density is not cached: a server generates them
+    /// on all its cores ([`cache_generated`](Self::cache_generated)) before applying a batch.
+    pub fn uncached(&self, edit: &Edit) -> Vec<ChunkCoord> {
+        match edit {
+            Edit::Stroke(stroke) => stroke
+                .dabs()
+                .first()
+                .map(|d| d.chunks())
+                .unwrap_or_default()
+                .into_iter()
+                .filter(|c| !self.generated.contains_key(c))
+                .collect(),
+            Edit::Undo(_) | Edit::Redo(_) => Vec::new(),
+        }
+    }
+
+    /// Keeps a chunk's generated density (`params().chunk_field(coord)`) made elsewhere.
+    pub fn cache_generated(&mut self, coord: ChunkCoord, field: Vec<f32>) {
+        self.evict_for(coord);
         self.uses += 1;
-        let uses = self.uses;
+        self.generated.insert(coord, (field, self.uses));
+    }
+
+    /// Makes room in the cache for `coord`.
+    fn evict_for(&mut self, coord: ChunkCoord) {
         if !self.generated.contains_key(&coord) && self.generated.len() >= GENERATED_CACHE_CHUNKS {
             let oldest = self.generated.iter().min_by_key(|(_, (_, used))| *used).map(|(&c, _)| c);
             if let Some(oldest) = oldest {
                 self.generated.remove(&oldest);
             }
         }
+    }
+
+    /// The chunk's generated density, from the bounded cache.
+    fn generated(&mut self, coord: ChunkCoord) -> &[f32] {
+        self.uses += 1;
+        let uses = self.uses;
+        self.evict_for(coord);
         let params = self.params;
         let entry = self.generated.entry(coord).or_insert_with(|| (params.chunk_field(coord), 0));
         entry.1 = uses;
@@ -260,6 +288,19 @@ mod tests {
         assert_eq!(a.revision(), 1);
         assert_eq!(a.changed_since(1), vec![]);
         assert_eq!(a.changed_since(0).len(), a.chunks().len());
+    }
+
+    #[test]
+    fn chunks_generated_elsewhere_are_used_as_they_are() {
+        let dig = stroke(BrushMode::Dig, [31.0, 20.0, 5.0]);
+        let (mut a, mut b) = (world(), world());
+        let needed = b.uncached(&dig);
+        assert!(needed.len() >= 2);
+        for c in needed {
+            b.cache_generated(c, a.params().chunk_field(c));
+        }
+        assert_eq!(b.uncached(&dig), vec![]);
+        assert_eq!(a.apply(id(1), &dig), b.apply(id(1), &dig));
     }
 
     #[test]
