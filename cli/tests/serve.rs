@@ -125,7 +125,7 @@ fn nth(i: usize) -> EditId {
     EditId(id)
 }
 
-fn chunks_of(a: &Authority) -> BTreeMap<[i32; 3], ChunkPatch> {
+fn chunks_of(a: &mut Authority) -> BTreeMap<[i32; 3], ChunkPatch> {
     a.chunks().into_iter().map(|(c, p)| (c.0.to_array(), p.clone())).collect()
 }
 
@@ -163,7 +163,7 @@ fn two_peoples_interleaved_strokes_reach_both_and_the_pulled_world_is_the_server
     for id in order.values() {
         replay.apply(*id, &Edit::Stroke(sent[id].clone()));
     }
-    assert_eq!(world, chunks_of(&replay), "the world is the strokes replayed in the server's order");
+    assert_eq!(world, chunks_of(&mut replay), "the world is the strokes replayed in the server's order");
     assert!(!world.is_empty());
 }
 
@@ -215,7 +215,7 @@ fn a_server_killed_twenty_times_keeps_every_acknowledged_stroke_and_applies_each
         for (i, s) in all.iter().enumerate().take(revision as usize).skip(replay.revision() as usize) {
             replay.apply(nth(i), &Edit::Stroke(s.clone()));
         }
-        assert_eq!(world, chunks_of(&replay), "kill {kills}: the world at revision {revision} is its first {revision} strokes");
+        assert_eq!(world, chunks_of(&mut replay), "kill {kills}: the world at revision {revision} is its first {revision} strokes");
         eprintln!("kill {kills}: {before} strokes acknowledged before it, {revision} in the world after it");
     }
     let status = editor.wait().expect("strata edit ends");
@@ -226,7 +226,7 @@ fn a_server_killed_twenty_times_keeps_every_acknowledged_stroke_and_applies_each
     for (i, s) in all.iter().enumerate().skip(replay.revision() as usize) {
         replay.apply(nth(i), &Edit::Stroke(s.clone()));
     }
-    assert_eq!(world, chunks_of(&replay));
+    assert_eq!(world, chunks_of(&mut replay));
 }
 
 #[test]

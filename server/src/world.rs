@@ -11,7 +11,6 @@ use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use strata_core::edit::store::ChunkPatch;
 use strata_core::save::format::{self, WorldHeader};
 use strata_core::share::authority::{Authority, Edit, Outcome};
 use strata_core::share::protocol::{self, Access, Applied, CATCH_UP_BYTES, EditId, Peer, PeerId, Presence, ServerMessage, WireChunk};
@@ -151,7 +150,7 @@ impl WorldState {
     }
 
     /// The world's chunks changed after `since` (all of them without it), then `Live`.
-    fn catch_up(&self, since: Option<u64>) -> Vec<ServerMessage> {
+    fn catch_up(&mut self, since: Option<u64>) -> Vec<ServerMessage> {
         let revision = self.authority.revision();
         let chunks = match since.filter(|&s| s <= revision) {
             Some(s) => self.authority.changed_since(s),
@@ -213,8 +212,9 @@ impl WorldState {
     }
 
     /// The world file at the committed revision.
-    fn world_file(&self) -> Vec<u8> {
-        format::encode_shared(&self.header, self.authority.chunks(), self.authority.revision())
+    fn world_file(&mut self) -> Vec<u8> {
+        let revision = self.authority.revision();
+        format::encode_shared(&self.header, self.authority.chunks(), revision)
     }
 
     /// Generates the chunks the batch's strokes need and the cache lacks, on every core: a
@@ -249,7 +249,6 @@ impl WorldState {
     fn tick(&mut self, batch: Vec<Request>) -> Result<(), DbError> {
         self.prepare(&batch);
         let mut tick = Tick::default();
-        let mut changed: BTreeMap<[i32; 3], (u64, ChunkPatch)> = BTreeMap::new();
         let mut applied = Vec::new();
         let mut acks = Vec::new();
         let mut after_commit = Vec::new();
@@ -266,11 +265,8 @@ impl WorldState {
                     }
                     let author = p.info.name.clone();
                     match self.authority.apply(id, &edit) {
-                        Outcome::Applied { revision, chunks } => {
+                        Outcome::Applied { revision, .. } => {
                             tick.edits.push(LoggedEdit { revision, author, id, edit: protocol::encode(&edit) });
-                            for (c, patch) in chunks {
-                                changed.insert(c.0.to_array(), (revision, patch));
-                            }
                             applied.push(Applied { revision, author: peer });
                             acks.push((peer, id, revision));
                         }
@@ -298,9 +294,10 @@ impl WorldState {
         }
         if !tick.edits.is_empty() {
             tick.revision = self.authority.revision();
-            tick.chunks = changed.iter().map(|(&c, (r, p))| (ChunkCoord::new(c[0], c[1], c[2]), *r, p.clone())).collect();
+            tick.chunks = self.authority.settle();
             self.db.commit(&self.id, &tick)?;
-            let chunks = changed.into_iter().map(|(coord, (_, patch))| WireChunk { coord, patch: patch.as_bytes().to_vec() }).collect();
+            let chunks =
+                tick.chunks.iter().map(|(c, _, patch)| WireChunk { coord: c.0.to_array(), patch: patch.as_bytes().to_vec() }).collect();
             self.broadcast(&ServerMessage::Update { revision: tick.revision, applied, chunks }, None);
         }
         for (peer, id, revision) in acks {
