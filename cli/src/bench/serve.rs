@@ -27,13 +27,27 @@ const DAB_EVERY: Duration = Duration::from_millis(100);
 const RADIUS: f32 = 6.0;
 /// How long the clients wait for their last acknowledgements after sending stops.
 const DRAIN: Duration = Duration::from_secs(10);
-/// Strokes sent in the first this long are warm-up: they land on ground the server has not
-/// generated yet (a dozen milliseconds of CPU a chunk), and their latency is reported apart.
-const WARM_UP: Duration = Duration::from_secs(2);
+
+/// A radius-6 dab of one step.
+fn dab(centre: [f64; 3], mode: BrushMode) -> ScriptedStroke {
+    ScriptedStroke {
+        mode,
+        shape: BrushShape::Sphere,
+        centre,
+        radius: RADIUS,
+        strength: 1.0,
+        steps: 1,
+        normal: None,
+        material: Material::Auto,
+        falloff: 0.5,
+    }
+}
 
 /// What one client saw.
 #[derive(Default)]
 struct ClientFigures {
+    /// From the first dab on new ground to its acknowledgement.
+    first_ms: f64,
     sent: usize,
     acked: usize,
     /// (revision, when this client saw it) for others' strokes.
@@ -67,6 +81,20 @@ fn client_run(
     // as a browser on its own machine would.
     live.keep_world = false;
     let mut figures = ClientFigures::default();
+    // A first dab, acknowledged before the clock starts: it lands on ground the server has not
+    // generated yet (a dozen milliseconds of CPU a chunk), which is timed apart.
+    let first = Instant::now();
+    let id = client::edit_id().map_err(failed)?;
+    live.edit(id, Edit::Stroke(dab(centre, BrushMode::Raise))).map_err(failed)?;
+    loop {
+        match live.receive(Some(DRAIN)).map_err(failed)? {
+            Some(ServerMessage::Ack { id: acked, .. }) if acked == id => break,
+            Some(ServerMessage::Refused { why, .. }) => return Err(failed(format!("a stroke was refused: {why}"))),
+            Some(_) => {}
+            None => return Err(failed("the first dab was not acknowledged")),
+        }
+    }
+    figures.first_ms = first.elapsed().as_secs_f64() * 1e3;
     let mut pending: HashMap<EditId, Instant> = HashMap::new();
     start.wait();
     let begin = Instant::now();
@@ -81,17 +109,7 @@ fn client_run(
         if sending && now >= next {
             let mode = if figures.sent % 2 == 0 { BrushMode::Dig } else { BrushMode::Raise };
             let jitter = (figures.sent % 5) as f64 - 2.0;
-            let stroke = ScriptedStroke {
-                mode,
-                shape: BrushShape::Sphere,
-                centre: [centre[0] + jitter, centre[1], centre[2] - jitter],
-                radius: RADIUS,
-                strength: 1.0,
-                steps: 1,
-                normal: None,
-                material: Material::Auto,
-                falloff: 0.5,
-            };
+            let stroke = dab([centre[0] + jitter, centre[1], centre[2] - jitter], mode);
             let id = client::edit_id().map_err(failed)?;
             live.edit(id, Edit::Stroke(stroke)).map_err(failed)?;
             pending.insert(id, Instant::now());
@@ -166,20 +184,17 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
             })
             .collect();
         start.wait();
-        let warm = Instant::now() + WARM_UP;
         let mut figures = Vec::new();
         for t in threads {
             figures.push(t.join().map_err(|_| failed("a client thread panicked"))??);
         }
         let (rss, peak) = memory_mib(server.id());
         let sent_at = sent_at.lock().map_err(|_| failed("a client thread failed"))?;
-        let (mut latencies, mut warm_up) = (Vec::new(), Vec::new());
-        for (r, seen) in figures.iter().flat_map(|f| &f.seen) {
-            if let Some(sent) = sent_at.get(r) {
-                let ms = seen.duration_since(*sent).as_secs_f64() * 1e3;
-                if *sent < warm { warm_up.push(ms) } else { latencies.push(ms) }
-            }
-        }
+        let latencies: Vec<f64> = figures
+            .iter()
+            .flat_map(|f| &f.seen)
+            .filter_map(|(r, t)| sent_at.get(r).map(|s| t.duration_since(*s).as_secs_f64() * 1e3))
+            .collect();
         let sent: usize = figures.iter().map(|f| f.sent).sum();
         let acked: usize = figures.iter().map(|f| f.acked).sum();
         let (revision, _) = {
@@ -189,21 +204,8 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
         };
         let bytes_in: u64 = figures.iter().map(|f| f.bytes_in).sum();
         let db_growth = db_bytes()?.saturating_sub(db_before);
-        let up = protocol::encode(&ClientMessage::Edit {
-            id: EditId([0; 16]),
-            edit: Edit::Stroke(ScriptedStroke {
-                mode: BrushMode::Dig,
-                shape: BrushShape::Sphere,
-                centre: [0.0; 3],
-                radius: RADIUS,
-                strength: 1.0,
-                steps: 1,
-                normal: None,
-                material: Material::Auto,
-                falloff: 0.5,
-            }),
-        })
-        .len();
+        let up = protocol::encode(&ClientMessage::Edit { id: EditId([0; 16]), edit: Edit::Stroke(dab([0.0; 3], BrushMode::Dig)) }).len();
+        let first: Vec<f64> = figures.iter().map(|f| f.first_ms).collect();
         let per = |n: f64| if acked == 0 { f64::NAN } else { n / acked as f64 };
         let value = serde_json::json!({
             "clients": clients,
@@ -214,7 +216,8 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
             "committed_per_second": acked as f64 / seconds,
             "seen_by_others_ms_p50": percentile(&latencies, 0.5),
             "seen_by_others_ms_p99": percentile(&latencies, 0.99),
-            "warm_up_seen_by_others_ms_p99": percentile(&warm_up, 0.99),
+            "first_stroke_ack_ms_p50": percentile(&first, 0.5),
+            "first_stroke_ack_ms_max": percentile(&first, 1.0),
             "strokes_lost": sent - acked,
             "bytes_per_stroke_up": up,
             "bytes_per_stroke_down_per_client": per(bytes_in as f64 / clients as f64),
@@ -223,19 +226,21 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
             "server_peak_rss_mib": peak,
         });
         println!(
-            "  {clients:>3} clients: {:>6.1} strokes/s committed, seen by others in p50 {:>6.1} ms, p99 {:>6.1} ms (warm-up p99 {:.0} ms); lost {}; {up} B up and {:.0} B down per stroke, {:.0} B in the database; server {:.0} MiB (peak {:.0})",
+            "  {clients:>3} clients: {:>6.1} strokes/s committed, seen by others in p50 {:>6.1} ms, p99 {:>6.1} ms (first stroke on new ground acknowledged in p50 {:.0} ms, at worst {:.0}); lost {}; {up} B up and {:.0} B down per stroke, {:.0} B in the database; server {:.0} MiB (peak {:.0})",
             acked as f64 / seconds,
             percentile(&latencies, 0.5),
             percentile(&latencies, 0.99),
-            percentile(&warm_up, 0.99),
+            percentile(&first, 0.5),
+            percentile(&first, 1.0),
             sent - acked,
             per(bytes_in as f64 / clients as f64),
             per(db_growth as f64),
             rss,
             peak
         );
-        if revision as usize != acked {
-            return Err(failed(format!("the server has {revision} strokes but {acked} were acknowledged")));
+        // Each client's first dab, then the timed ones.
+        if revision as usize != acked + clients {
+            return Err(failed(format!("the server has {revision} strokes but {} were acknowledged", acked + clients)));
         }
         Ok(value)
     })();

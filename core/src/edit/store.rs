@@ -27,13 +27,18 @@ pub enum StoreError {
 impl ChunkPatch {
     /// The difference of `edited` from `generated` (one chunk each).
     pub fn diff(edited: &[f32], generated: &[f32]) -> Self {
+        let changed = edited.iter().zip(generated).enumerate().take(SAMPLES).filter(|(_, (e, g))| e.to_bits() != g.to_bits());
+        Self::from_changes(changed.map(|(i, (e, _))| (i as u32, e.to_bits())))
+    }
+
+    /// The patch holding exactly these samples, `(sample index, f32 bits)` in increasing index
+    /// order (an index out of the chunk is left out): what [`entries`](Self::entries) gives back.
+    pub fn from_changes(changes: impl IntoIterator<Item = (u32, u32)>) -> Self {
         let mut mask = vec![0u8; MASK_BYTES];
         let mut values = Vec::new();
-        for (i, (e, g)) in edited.iter().zip(generated).enumerate().take(SAMPLES) {
-            if e.to_bits() != g.to_bits() {
-                mask[i / 8] |= 1 << (i % 8);
-                values.push(*e);
-            }
+        for (i, bits) in changes.into_iter().filter(|&(i, _)| (i as usize) < SAMPLES) {
+            mask[i as usize / 8] |= 1 << (i % 8);
+            values.push(bits);
         }
         let n = values.len();
         let mut bytes = mask;
@@ -238,6 +243,7 @@ mod tests {
         assert_eq!(patch.entries().expect("decodes").len(), 3002);
         assert!(patch.len() < 3002 * 4 + 600, "{} bytes for 3002 changed samples", patch.len());
         assert!(ChunkPatch::diff(&generated, &generated).is_unchanged());
+        assert_eq!(ChunkPatch::from_changes(patch.entries().expect("decodes")), patch, "entries make the same patch");
         assert!(ChunkPatch::unchanged().len() < 64);
     }
 

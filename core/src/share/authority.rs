@@ -19,9 +19,9 @@ use glam::IVec3;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 
-/// Chunks whose generated density is kept (171 KB each; made again when dropped), and as many
-/// again of edited density.
-pub const CACHED_CHUNKS: usize = 384;
+/// Chunks kept as edited density while they are sculpted (171 KB each; made again from the
+/// generation and their patch when dropped, a dozen milliseconds of CPU).
+pub const CACHED_CHUNKS: usize = 512;
 /// Strokes whose changed samples are kept, so their authors can undo them.
 pub const UNDO_STROKES: usize = 512;
 
@@ -49,40 +49,52 @@ pub enum Outcome {
 /// The samples a stroke changed in one chunk: index, bits before, bits after.
 type Changes = Vec<(ChunkCoord, Vec<(u32, u32, u32)>)>;
 
-/// Chunk fields by coordinate, the least recently used dropped first (never a pinned one).
-#[derive(Default)]
-struct FieldCache {
-    fields: HashMap<ChunkCoord, (Vec<f32>, u64)>,
-    uses: u64,
+/// A chunk being sculpted: its edited density, and the generated bits of every sample that is
+/// or was edited (every other sample still has its generated value), so its patch is made from
+/// those samples alone.
+struct Sculpted {
+    field: Vec<f32>,
+    base: BTreeMap<u32, u32>,
 }
 
-impl FieldCache {
+impl Sculpted {
+    /// Sample `i` is about to be written over `old` bits.
+    fn writing(&mut self, i: u32, old: u32) {
+        // A sample not in `base` was never edited, so its old bits are the generated ones.
+        self.base.entry(i).or_insert(old);
+    }
+
+    fn patch(&self) -> ChunkPatch {
+        let changed = self.base.iter().map(|(&i, &generated)| (i, self.field[i as usize].to_bits(), generated));
+        ChunkPatch::from_changes(changed.filter(|&(_, now, generated)| now != generated).map(|(i, now, _)| (i, now)))
+    }
+}
+
+/// The chunks being sculpted, the least recently used dropped first (never a pinned one).
+struct SculptCache {
+    chunks: HashMap<ChunkCoord, (Sculpted, u64)>,
+    uses: u64,
+    limit: usize,
+}
+
+impl SculptCache {
     fn contains(&self, c: ChunkCoord) -> bool {
-        self.fields.contains_key(&c)
+        self.chunks.contains_key(&c)
     }
 
-    fn take(&mut self, c: ChunkCoord) -> Option<Vec<f32>> {
-        self.fields.remove(&c).map(|(f, _)| f)
+    fn take(&mut self, c: ChunkCoord) -> Option<Sculpted> {
+        self.chunks.remove(&c).map(|(s, _)| s)
     }
 
-    fn get(&mut self, c: ChunkCoord) -> Option<&[f32]> {
-        self.uses += 1;
-        let uses = self.uses;
-        self.fields.get_mut(&c).map(|(f, used)| {
-            *used = uses;
-            f.as_slice()
-        })
-    }
-
-    fn put(&mut self, c: ChunkCoord, field: Vec<f32>, pinned: impl Fn(ChunkCoord) -> bool) {
-        if self.fields.len() >= CACHED_CHUNKS && !self.fields.contains_key(&c) {
-            let oldest = self.fields.iter().filter(|(k, _)| !pinned(**k)).min_by_key(|(_, (_, used))| *used).map(|(&k, _)| k);
+    fn put(&mut self, c: ChunkCoord, chunk: Sculpted, pinned: impl Fn(ChunkCoord) -> bool) {
+        if self.chunks.len() >= self.limit && !self.chunks.contains_key(&c) {
+            let oldest = self.chunks.iter().filter(|(k, _)| !pinned(**k)).min_by_key(|(_, (_, used))| *used).map(|(&k, _)| k);
             if let Some(oldest) = oldest {
-                self.fields.remove(&oldest);
+                self.chunks.remove(&oldest);
             }
         }
         self.uses += 1;
-        self.fields.insert(c, (field, self.uses));
+        self.chunks.insert(c, (chunk, self.uses));
     }
 }
 
@@ -95,9 +107,7 @@ pub struct Authority {
     applied: HashMap<EditId, u64>,
     undoable: HashMap<EditId, Changes>,
     undo_order: VecDeque<EditId>,
-    generated: FieldCache,
-    /// Edited density of the chunks being sculpted (generated + patch + unsettled strokes).
-    edited: FieldCache,
+    sculpting: SculptCache,
     /// Chunks changed since the last settle, with the revision of their last change.
     dirty: BTreeMap<[i32; 3], u64>,
 }
@@ -124,10 +134,15 @@ impl Authority {
             applied: applied.into_iter().collect(),
             undoable: HashMap::new(),
             undo_order: VecDeque::new(),
-            generated: FieldCache::default(),
-            edited: FieldCache::default(),
+            sculpting: SculptCache { chunks: HashMap::new(), uses: 0, limit: CACHED_CHUNKS },
             dirty: BTreeMap::new(),
         }
+    }
+
+    /// The same authority keeping at most `chunks` chunks in memory (at least 1).
+    pub fn with_cache_limit(mut self, chunks: usize) -> Self {
+        self.sculpting.limit = chunks.max(1);
+        self
     }
 
     pub fn revision(&self) -> u64 {
@@ -186,28 +201,27 @@ impl Authority {
         self.revision += 1;
         let revision = self.revision;
         self.applied.insert(id, revision);
-        let touched: Vec<ChunkCoord> = changes.iter().filter(|(_, s)| !s.is_empty()).map(|(c, _)| *c).collect();
-        for c in &touched {
-            self.dirty.insert(c.0.to_array(), revision);
-        }
+        let touched = changes.iter().filter(|(_, s)| !s.is_empty()).map(|(c, _)| *c).collect();
         Outcome::Applied { revision, touched }
     }
 
     /// The patches of the chunks changed since the last settle, with the revision of each one's
     /// last change (an unchanged patch: the chunk is generated again).
     pub fn settle(&mut self) -> Vec<(ChunkCoord, u64, ChunkPatch)> {
-        let dirty = std::mem::take(&mut self.dirty);
+        let dirty: Vec<([i32; 3], u64)> = self.dirty.iter().map(|(&c, &r)| (c, r)).collect();
         let mut settled = Vec::with_capacity(dirty.len());
-        for (c, revision) in dirty {
-            let c = ChunkCoord::new(c[0], c[1], c[2]);
-            let field = self.field(c);
-            let patch = ChunkPatch::diff(&field, self.generated(c));
-            self.put_field(c, field);
+        for (key, revision) in dirty {
+            let c = ChunkCoord::new(key[0], key[1], key[2]);
+            let chunk = self.sculpted(c);
+            let patch = chunk.patch();
             if patch.is_unchanged() {
                 self.patches.remove(&c);
             } else {
                 self.patches.insert(c, (revision, patch.clone()));
             }
+            // Unpinned only once its patch holds it; the chunks still to settle stay pinned.
+            self.dirty.remove(&key);
+            self.put(c, chunk);
             settled.push((c, revision, patch));
         }
         settled
@@ -219,27 +233,40 @@ impl Authority {
         let Some(first) = dabs.first() else { return Vec::new() };
         let coords = first.chunks();
         let (lo, hi) = first.sample_box();
-        let mut fields: HashMap<ChunkCoord, Vec<f32>> = coords.iter().map(|&c| (c, self.field(c))).collect();
+        let mut chunks: HashMap<ChunkCoord, Sculpted> = coords.iter().map(|&c| (c, self.sculpted(c))).collect();
+        let mut fields: HashMap<ChunkCoord, Vec<f32>> = chunks.iter_mut().map(|(&c, s)| (c, std::mem::take(&mut s.field))).collect();
         // The samples of each chunk inside the dab's box: the only ones it can change.
         let inside: Vec<(ChunkCoord, Vec<u32>)> = coords.iter().map(|&c| (c, box_samples(c, lo, hi))).collect();
         let before: Vec<Vec<u32>> = inside.iter().map(|(c, idx)| idx.iter().map(|&i| fields[c][i as usize].to_bits()).collect()).collect();
         for dab in &dabs {
             apply_cpu(dab, &mut fields);
         }
-        let changes = inside
-            .into_iter()
-            .zip(before)
-            .map(|((c, idx), before)| {
-                let field = &fields[&c];
-                let changed =
-                    idx.into_iter().zip(before).map(|(i, b)| (i, b, field[i as usize].to_bits())).filter(|(_, b, a)| b != a).collect();
-                (c, changed)
-            })
-            .collect();
-        for (c, field) in fields {
-            self.put_field(c, field);
+        let mut changes: Changes = Vec::with_capacity(inside.len());
+        for ((c, idx), before) in inside.into_iter().zip(before) {
+            let (Some(chunk), Some(field)) = (chunks.get_mut(&c), fields.remove(&c)) else { continue };
+            let changed: Vec<(u32, u32, u32)> =
+                idx.into_iter().zip(before).map(|(i, b)| (i, b, field[i as usize].to_bits())).filter(|(_, b, a)| b != a).collect();
+            chunk.field = field;
+            for &(i, before, _) in &changed {
+                chunk.writing(i, before);
+            }
+            changes.push((c, changed));
+        }
+        // Marked before they go back, so that putting one back cannot drop another unsettled.
+        self.mark_dirty(&changes);
+        for (c, chunk) in chunks {
+            self.put(c, chunk);
         }
         changes
+    }
+
+    /// The changed chunks wait for the next settle, as the coming revision's.
+    fn mark_dirty(&mut self, changes: &Changes) {
+        for (c, samples) in changes {
+            if !samples.is_empty() {
+                self.dirty.insert(c.0.to_array(), self.revision + 1);
+            }
+        }
     }
 
     /// Undoes (or redoes) a stroke where every sample it changed is still as it left it (or as
@@ -256,17 +283,22 @@ impl Authority {
                 (*c, samples.iter().map(|&(i, before, after)| if undo { (i, after, before) } else { (i, before, after) }).collect())
             })
             .collect();
-        let mut fields: Vec<Vec<f32>> = planned.iter().map(|(c, _)| self.field(*c)).collect();
-        let intact = fields.iter().zip(&planned).all(|(f, (_, samples))| samples.iter().all(|&(i, now, _)| f[i as usize].to_bits() == now));
+        let mut chunks: Vec<Sculpted> = planned.iter().map(|(c, _)| self.sculpted(*c)).collect();
+        let intact =
+            chunks.iter().zip(&planned).all(|(s, (_, samples))| samples.iter().all(|&(i, now, _)| s.field[i as usize].to_bits() == now));
         if intact {
-            for (f, (_, samples)) in fields.iter_mut().zip(&planned) {
-                for &(i, _, write) in samples {
-                    f[i as usize] = f32::from_bits(write);
+            for (s, (_, samples)) in chunks.iter_mut().zip(&planned) {
+                for &(i, now, write) in samples {
+                    s.writing(i, now);
+                    s.field[i as usize] = f32::from_bits(write);
                 }
             }
         }
-        for (f, (c, _)) in fields.into_iter().zip(&planned) {
-            self.put_field(*c, f);
+        if intact {
+            self.mark_dirty(&planned);
+        }
+        for (s, (c, _)) in chunks.into_iter().zip(&planned) {
+            self.put(*c, s);
         }
         if !intact {
             return Err(format!("someone has edited there since, so this {what} would break their work"));
@@ -284,49 +316,51 @@ impl Authority {
         }
     }
 
-    /// The chunk's edited density, taken out of the cache (or made: generated + patch).
-    fn field(&mut self, c: ChunkCoord) -> Vec<f32> {
-        if let Some(field) = self.edited.take(c) {
-            return field;
+    /// The chunk as it is being sculpted, taken out of the cache (or made from its generation
+    /// and its patch).
+    fn sculpted(&mut self, c: ChunkCoord) -> Sculpted {
+        match self.sculpting.take(c) {
+            Some(chunk) => chunk,
+            None => self.from_generated(c, self.params.chunk_field(c)),
         }
-        let mut field = self.generated(c).to_vec();
-        if let Some((_, patch)) = self.patches.get(&c) {
-            // Patches in the authority were made by it or checked when read from storage.
-            let _ = patch.apply(&mut field);
-        }
-        field
     }
 
-    fn put_field(&mut self, c: ChunkCoord, field: Vec<f32>) {
+    fn from_generated(&self, c: ChunkCoord, generated: Vec<f32>) -> Sculpted {
+        let mut chunk = Sculpted { field: generated, base: BTreeMap::new() };
+        // Patches in the authority were made by it or checked when read from storage.
+        let entries = self.patches.get(&c).and_then(|(_, p)| p.entries().ok()).unwrap_or_default();
+        for (i, bits) in entries {
+            if let Some(s) = chunk.field.get_mut(i as usize) {
+                chunk.base.insert(i, s.to_bits());
+                *s = f32::from_bits(bits);
+            }
+        }
+        chunk
+    }
+
+    fn put(&mut self, c: ChunkCoord, chunk: Sculpted) {
         let dirty = &self.dirty;
-        self.edited.put(c, field, |k| dirty.contains_key(&k.0.to_array()));
+        self.sculpting.put(c, chunk, |k| dirty.contains_key(&k.0.to_array()));
     }
 
-    /// The chunks a stroke needs whose generated density is not cached: a server generates them
-    /// on all its cores ([`cache_generated`](Self::cache_generated)) before applying a batch.
+    /// The chunks a stroke needs that are not in memory: a server generates them on all its
+    /// cores ([`cache_generated`](Self::cache_generated)) before applying a batch.
     pub fn uncached(&self, edit: &Edit) -> Vec<ChunkCoord> {
         match edit {
             Edit::Stroke(stroke) => {
                 let chunks = stroke.dabs().first().map(|d| d.chunks()).unwrap_or_default();
-                chunks.into_iter().filter(|&c| !self.generated.contains(c) && !self.edited.contains(c)).collect()
+                chunks.into_iter().filter(|&c| !self.sculpting.contains(c)).collect()
             }
             Edit::Undo(_) | Edit::Redo(_) => Vec::new(),
         }
     }
 
-    /// Keeps a chunk's generated density (`params().chunk_field(coord)`) made elsewhere.
-    pub fn cache_generated(&mut self, coord: ChunkCoord, field: Vec<f32>) {
-        self.generated.put(coord, field, |_| false);
-    }
-
-    /// The chunk's generated density, from the bounded cache.
-    fn generated(&mut self, c: ChunkCoord) -> &[f32] {
-        if !self.generated.contains(c) {
-            let field = self.params.chunk_field(c);
-            self.generated.put(c, field, |_| false);
+    /// Takes a chunk's generated density (`params().chunk_field(coord)`) made elsewhere.
+    pub fn cache_generated(&mut self, coord: ChunkCoord, generated: Vec<f32>) {
+        if !self.sculpting.contains(coord) {
+            let chunk = self.from_generated(coord, generated);
+            self.put(coord, chunk);
         }
-        // Just put there, so present.
-        self.generated.get(c).unwrap_or_default()
     }
 }
 
@@ -392,6 +426,28 @@ mod tests {
         assert_eq!(a.changed_since(1), vec![]);
         let all = a.chunks().len();
         assert_eq!(a.changed_since(0).len(), all);
+    }
+
+    #[test]
+    fn chunks_dropped_from_memory_come_back_from_their_patches_with_the_same_bits() {
+        let edits: Vec<Edit> = (0..12)
+            .map(|i| {
+                let mode = [BrushMode::Dig, BrushMode::Raise, BrushMode::Smooth, BrushMode::Paint][i % 4];
+                stroke(mode, [(i % 3) as f64 * 30.0 - 1.0, 12.0, (i / 3) as f64 * 20.0 - 30.0])
+            })
+            .collect();
+        let run = |limit: usize| {
+            let mut a = world().with_cache_limit(limit);
+            for (i, e) in edits.iter().enumerate() {
+                a.apply(id(i as u8), e);
+                a.settle();
+            }
+            // Undo of the first stroke, whose chunks have long left a small cache.
+            let undone = a.apply(id(100), &Edit::Undo(id(0)));
+            assert!(matches!(undone, Outcome::Applied { .. }), "limit {limit}: {undone:?}");
+            a.chunks().into_iter().map(|(c, p)| (c, p.clone())).collect::<Vec<_>>()
+        };
+        assert_eq!(run(2), run(CACHED_CHUNKS));
     }
 
     #[test]

@@ -57,6 +57,7 @@ pub enum Access {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WireChunk {
     pub coord: [i32; 3],
+    #[serde(with = "serde_bytes")]
     pub patch: Vec<u8>,
 }
 
