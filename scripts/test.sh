@@ -14,21 +14,23 @@ stage() { echo "== $1 (at $((SECONDS / 60)) min $((SECONDS % 60)) s)"; }
 stage "formatting (cargo fmt --check)"
 cargo fmt --check
 
-stage "strata-core depends on no GPU, UI or browser crate (cargo tree)"
-# A server or converter links core alone: none of these may enter its tree, on any target.
-if cargo tree --locked -p strata-core -e normal,build --target all --prefix none \
-    | grep -E '^(wgpu|naga|eframe|egui|egui-wgpu|winit|web-sys|js-sys|wasm-bindgen|rexie|idb|pollster) '; then
-  echo "strata-core depends on the crates above; it must build without a GPU" >&2
-  exit 1
-fi
+stage "strata-core and strata-server depend on no GPU, UI or browser crate (cargo tree)"
+# A server or converter links core alone: none of these may enter their trees, on any target.
+for crate in strata-core strata-server; do
+  if cargo tree --locked -p "$crate" -e normal,build --target all --prefix none \
+      | grep -E '^(wgpu|naga|eframe|egui|egui-wgpu|winit|web-sys|js-sys|wasm-bindgen|rexie|idb|pollster) '; then
+    echo "$crate depends on the crates above; it must build without a GPU" >&2
+    exit 1
+  fi
+done
 
-stage "native tests (cargo test --release: core, the library, the command and the web crate)"
+stage "native tests (cargo test --release: core, the server, the library, the command and the web crate)"
 cargo test --release --locked --workspace
 
 stage "the headless example (examples/headless.rs), and the library's documentation"
 cargo run --release --locked --example headless -- target/example
 test -s target/example/terrain.png && test -s target/example/crater.glb
-RUSTDOCFLAGS="-D warnings" cargo doc --release --locked --no-deps -p strata-core -p strata
+RUSTDOCFLAGS="-D warnings" cargo doc --release --locked --no-deps -p strata-core -p strata-server -p strata
 
 stage "web build (trunk build)"
 trunk build
