@@ -7,7 +7,6 @@ use crate::Limits;
 use crate::world::{NO_SUCH_WORLD, Out, Registry, Request, WorldError};
 use axum::extract::ws::{Message, WebSocket};
 use std::time::{Duration, Instant};
-use strata_core::share::authority::Edit;
 use strata_core::share::protocol::{self, ClientMessage, PROTOCOL_VERSION, ServerMessage};
 use tokio::sync::{mpsc, oneshot};
 
@@ -92,7 +91,7 @@ pub async fn connection(mut socket: WebSocket, registry: Registry, limits: Limit
                 };
                 let request = match protocol::decode(&bytes) {
                     Ok(ClientMessage::Edit { id, edit }) => {
-                        let cost = match &edit { Edit::Stroke(s) => f64::from(s.steps), _ => 1.0 };
+                        let cost = edit.steps() as f64;
                         if !bucket.take(cost) {
                             let why = format!("too many edits at once: this server takes {} brush steps a second from one connection; send it again", limits.edit_steps_per_second);
                             if !send(&mut socket, &ServerMessage::Refused { id, why }).await {

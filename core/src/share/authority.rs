@@ -11,11 +11,14 @@
 
 use super::protocol::EditId;
 use crate::density::params::DensityParams;
-use crate::edit::brush::apply_cpu;
+use crate::edit::brush::{Brush, Dab, Plane, STRENGTH_LIMIT, apply_cpu};
 use crate::edit::script::ScriptedStroke;
 use crate::edit::store::ChunkPatch;
+use crate::material::Material;
+use crate::world::chunk::WORLD_LIMIT;
 use crate::world::chunk::{CHUNK_SAMPLES, ChunkCoord, sample_index};
 use glam::IVec3;
+use glam::{DVec3, Vec3};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap, VecDeque};
 
@@ -28,11 +31,95 @@ pub const UNDO_STROKES: usize = 512;
 /// One change to a shared world, as clients send it and the edit log keeps it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Edit {
+    /// A scripted stroke: one brush held at one place for some steps.
     Stroke(ScriptedStroke),
+    /// A stretch of a person's drag: one brush, the dabs of consecutive frames.
+    Drag(Drag),
     /// Takes back the stroke with this id.
     Undo(EditId),
     /// Puts an undone stroke back.
     Redo(EditId),
+}
+
+/// The most dabs one drag message carries (a client sends a long drag in several).
+pub const MAX_DRAG_DABS: usize = 120;
+
+/// Dabs of one drag: a brush, what paint lays down, flatten's plane (fixed for the stroke), and
+/// where each frame's dab fell with how much it laid on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Drag {
+    pub brush: Brush,
+    pub material: Material,
+    /// Flatten's plane: a point on it and its normal.
+    pub plane: Option<([f64; 3], [f32; 3])>,
+    pub dabs: Vec<DragDab>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DragDab {
+    pub centre: [f64; 3],
+    /// As `Dab::amount`: density or blend this frame (the brush's rate times the frame time).
+    pub amount: f32,
+}
+
+impl Drag {
+    /// The drag of these dabs of one stroke (all with its brush, plane and material).
+    pub fn of(dabs: &[Dab]) -> Option<Self> {
+        let first = dabs.first()?;
+        Some(Self {
+            brush: first.brush,
+            material: first.material,
+            plane: first.plane.map(|p| (p.point.to_array(), p.normal.to_array())),
+            dabs: dabs.iter().map(|d| DragDab { centre: d.centre.to_array(), amount: d.amount }).collect(),
+        })
+    }
+
+    pub fn to_dabs(&self) -> Vec<Dab> {
+        let plane = self
+            .plane
+            .map(|(point, normal)| Plane { point: DVec3::from_array(point), normal: Vec3::from_array(normal).normalize_or(Vec3::Y) });
+        let (brush, material) = (self.brush, self.material);
+        self.dabs.iter().map(|d| Dab { brush, centre: DVec3::from_array(d.centre), amount: d.amount, plane, material }).collect()
+    }
+
+    /// What it needs to be applied, if it cannot be: as "it needs …" ends.
+    pub fn problem(&self) -> Option<String> {
+        let inside = |v: &[f64; 3]| v.iter().all(|c| c.is_finite() && c.abs() <= WORLD_LIMIT);
+        if !(1..=MAX_DRAG_DABS).contains(&self.dabs.len()) {
+            return Some(format!("from 1 to {MAX_DRAG_DABS} dabs"));
+        }
+        if let Some(why) = self.brush.problem() {
+            return Some(why);
+        }
+        if !self.dabs.iter().all(|d| inside(&d.centre)) {
+            return Some(format!("dabs within ±{WORLD_LIMIT} voxels"));
+        }
+        if !self.dabs.iter().all(|d| d.amount.is_finite() && d.amount >= 0.0 && d.amount <= STRENGTH_LIMIT) {
+            return Some(format!("amounts from 0 to {STRENGTH_LIMIT}"));
+        }
+        if let Some((point, normal)) = &self.plane
+            && !(inside(point) && normal.iter().all(|v| v.is_finite()) && Vec3::from_array(*normal).length() > 1e-6)
+        {
+            return Some("a plane through a point within the world and a finite, non-zero normal".into());
+        }
+        None
+    }
+}
+
+impl Edit {
+    /// The dabs it lays down (none for undo and redo).
+    pub fn dabs(&self) -> Vec<Dab> {
+        match self {
+            Self::Stroke(s) => s.dabs(),
+            Self::Drag(d) => d.to_dabs(),
+            Self::Undo(_) | Self::Redo(_) => Vec::new(),
+        }
+    }
+
+    /// What it costs against a connection's rate: its dabs (one for undo and redo).
+    pub fn steps(&self) -> usize {
+        self.dabs().len().max(1)
+    }
 }
 
 /// What became of an edit.
@@ -185,8 +272,8 @@ impl Authority {
             return Outcome::Duplicate { revision };
         }
         let changes = match edit {
-            Edit::Stroke(stroke) => {
-                let changes = self.stroke(stroke);
+            Edit::Stroke(_) | Edit::Drag(_) => {
+                let changes = self.dabs(&edit.dabs());
                 self.remember(id, changes.clone());
                 changes
             }
@@ -227,18 +314,18 @@ impl Authority {
         settled
     }
 
-    /// A stroke's dabs on the CPU twin; what it changed, sample by sample.
-    fn stroke(&mut self, stroke: &ScriptedStroke) -> Changes {
-        let dabs = stroke.dabs();
-        let Some(first) = dabs.first() else { return Vec::new() };
-        let coords = first.chunks();
-        let (lo, hi) = first.sample_box();
+    /// Dabs on the CPU twin; what they changed, sample by sample.
+    fn dabs(&mut self, dabs: &[Dab]) -> Changes {
+        let Some((lo, hi)) = dabs.iter().map(Dab::sample_box).reduce(|(a, b), (c, d)| (a.min(c), b.max(d))) else { return Vec::new() };
+        let mut coords: Vec<ChunkCoord> = dabs.iter().flat_map(Dab::chunks).collect();
+        coords.sort_by_key(|c| c.0.to_array());
+        coords.dedup();
         let mut chunks: HashMap<ChunkCoord, Sculpted> = coords.iter().map(|&c| (c, self.sculpted(c))).collect();
         let mut fields: HashMap<ChunkCoord, Vec<f32>> = chunks.iter_mut().map(|(&c, s)| (c, std::mem::take(&mut s.field))).collect();
         // The samples of each chunk inside the dab's box: the only ones it can change.
         let inside: Vec<(ChunkCoord, Vec<u32>)> = coords.iter().map(|&c| (c, box_samples(c, lo, hi))).collect();
         let before: Vec<Vec<u32>> = inside.iter().map(|(c, idx)| idx.iter().map(|&i| fields[c][i as usize].to_bits()).collect()).collect();
-        for dab in &dabs {
+        for dab in dabs {
             apply_cpu(dab, &mut fields);
         }
         let mut changes: Changes = Vec::with_capacity(inside.len());
@@ -346,13 +433,10 @@ impl Authority {
     /// The chunks a stroke needs that are not in memory: a server generates them on all its
     /// cores ([`cache_generated`](Self::cache_generated)) before applying a batch.
     pub fn uncached(&self, edit: &Edit) -> Vec<ChunkCoord> {
-        match edit {
-            Edit::Stroke(stroke) => {
-                let chunks = stroke.dabs().first().map(|d| d.chunks()).unwrap_or_default();
-                chunks.into_iter().filter(|&c| !self.sculpting.contains(c)).collect()
-            }
-            Edit::Undo(_) | Edit::Redo(_) => Vec::new(),
-        }
+        let mut chunks: Vec<ChunkCoord> = edit.dabs().iter().flat_map(Dab::chunks).filter(|&c| !self.sculpting.contains(c)).collect();
+        chunks.sort_by_key(|c| c.0.to_array());
+        chunks.dedup();
+        chunks
     }
 
     /// Takes a chunk's generated density (`params().chunk_field(coord)`) made elsewhere.
@@ -465,9 +549,17 @@ mod tests {
 
     #[test]
     fn the_same_edits_in_the_same_order_give_the_same_bits() {
+        let flatten = Brush { mode: BrushMode::Flatten, radius: 5.0, ..Brush::default() };
+        let drag = Drag {
+            brush: flatten,
+            material: Material::Auto,
+            plane: Some(([2.0, 9.0, 2.0], [0.2, 1.0, 0.0])),
+            dabs: (0..20).map(|i| DragDab { centre: [f64::from(i) * 1.5 - 10.0, 10.0, 3.0], amount: 0.3 }).collect(),
+        };
         let edits = [
             stroke(BrushMode::Raise, [3.0, 10.0, 3.0]),
             stroke(BrushMode::Smooth, [5.0, 10.0, 2.0]),
+            Edit::Drag(drag),
             stroke(BrushMode::Paint, [4.0, 9.0, 4.0]),
         ];
         // Settled after every stroke, or once for the batch: the same bits.
@@ -487,8 +579,7 @@ mod tests {
         let params = DensityParams::terrain(3);
         let mut fields: HashMap<ChunkCoord, Vec<f32>> = HashMap::new();
         for e in &edits {
-            let Edit::Stroke(s) = e else { unreachable!() };
-            for dab in s.dabs() {
+            for dab in e.dabs() {
                 for c in dab.chunks() {
                     fields.entry(c).or_insert_with(|| params.chunk_field(c));
                 }

@@ -201,6 +201,11 @@ pub fn decode(bytes: &[u8]) -> Result<ClientMessage, MessageError> {
                 return Err(MessageError::BadPresence);
             }
         }
+        ClientMessage::Edit { edit: Edit::Drag(drag), .. } => {
+            if let Some(why) = drag.problem() {
+                return Err(MessageError::BadStroke(why));
+            }
+        }
         ClientMessage::Edit { .. } => {}
     }
     Ok(message)
@@ -217,9 +222,10 @@ fn decode_exact<T: for<'a> Deserialize<'a>>(bytes: &[u8]) -> Result<T, MessageEr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::edit::brush::{BrushMode, BrushShape};
+    use crate::edit::brush::{Brush, BrushMode, BrushShape};
     use crate::edit::script::ScriptedStroke;
     use crate::material::Material;
+    use crate::share::authority::{Drag, DragDab};
 
     fn stroke() -> ScriptedStroke {
         ScriptedStroke {
@@ -261,7 +267,22 @@ mod tests {
         let far = ScriptedStroke { centre: [2e7, 0.0, 0.0], ..stroke() };
         let steps = ScriptedStroke { steps: MAX_LIVE_STEPS + 1, ..stroke() };
         let big = ScriptedStroke { radius: 1e9, ..stroke() };
+        let drag = |dabs: usize, amount: f32, plane: Option<([f64; 3], [f32; 3])>| {
+            let d = DragDab { centre: [0.0, 10.0, 0.0], amount };
+            encode(&ClientMessage::Edit {
+                id: EditId([5; 16]),
+                edit: Edit::Drag(Drag { brush: Brush::default(), material: Material::Auto, plane, dabs: vec![d; dabs] }),
+            })
+        };
+        assert!(decode(&drag(60, 0.2, Some(([0.0; 3], [0.0, 1.0, 0.0])))).is_ok());
         let cases: Vec<(Vec<u8>, &str)> = vec![
+            (drag(0, 0.2, None), "from 1 to 120 dabs"),
+            (drag(121, 0.2, None), "from 1 to 120 dabs"),
+            (drag(1000, 0.2, None), "more than"),
+            (drag(3, f32::NAN, None), "amounts from 0"),
+            (drag(3, 1e6, None), "amounts from 0"),
+            (drag(3, 0.2, Some(([0.0; 3], [0.0, 0.0, 0.0]))), "non-zero normal"),
+            (drag(3, 0.2, Some(([1e300, 0.0, 0.0], [0.0, 1.0, 0.0]))), "a plane through a point"),
             (vec![], "not a Strata message"),
             (b"GET / HTTP/1.1".to_vec(), "not a Strata message"),
             (good[..good.len() - 3].to_vec(), "not a Strata message"),
