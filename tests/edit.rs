@@ -553,3 +553,45 @@ fn undo_during_a_drag_undoes_the_drag_so_far_and_the_brush_goes_on() {
     // The rest of the drag is a new stroke: undoable, and what was undone can no longer be redone.
     assert_eq!((dragged.stats().undo_steps, dragged.stats().redo_steps), (1, 0));
 }
+
+#[test]
+fn an_adopted_patch_replaces_local_edits_bit_for_bit_even_with_their_save_on_its_way() {
+    use strata::edit::store::ChunkPatch;
+    use strata_core::share::authority::{Authority, Edit, Outcome};
+    use strata_core::share::protocol::EditId;
+    let gpu = common::gpu();
+    let params = DensityParams::terrain(6);
+    let centre = surface(&params, 31.5, 2.0);
+    // The server's truth: a dig here, applied by the CPU authority.
+    let dig = ScriptedStroke {
+        mode: BrushMode::Dig,
+        shape: BrushShape::Sphere,
+        centre: centre.to_array(),
+        radius: 6.0,
+        strength: 2.0,
+        steps: 2,
+        normal: None,
+        material: Material::Auto,
+        falloff: 0.5,
+    };
+    let mut server = Authority::new(params, 0, [], []);
+    let Outcome::Applied { touched, .. } = server.apply(EditId([1; 16]), &Edit::Stroke(dig)) else { panic!("applies") };
+    let patches: Vec<(ChunkCoord, ChunkPatch)> = server.settle().into_iter().map(|(c, _, p)| (c, p)).collect();
+    assert!(touched.len() >= 2);
+    // This client raised the ground there meanwhile (its own stroke, shown at once), and a save
+    // of that is on its way back from the GPU when the server's patches arrive.
+    let mut editor = Editor::new(&gpu, &params);
+    editor.dab(&gpu, &dab(BrushMode::Raise, BrushShape::Sphere, centre, 8.0, 3.0)).expect("dab applies");
+    let _ticket = editor.flush(&gpu);
+    editor.adopt(patches.clone());
+    settle(&gpu, &mut editor).expect("settles");
+    for (coord, patch) in &patches {
+        assert_eq!(editor.store().get(*coord), Some(patch), "the store holds the server's patch for {coord:?}");
+        let density = editor.density(&gpu, *coord).expect("reads back");
+        for (i, bits) in patch.entries().expect("decodes") {
+            assert_eq!(density[i as usize].to_bits(), bits, "sample {i} of {coord:?} is the server's, bit for bit");
+        }
+    }
+    // Chunks the local stroke touched but the server's did not keep the local edit.
+    assert_eq!(editor.stats().undo_steps, 0, "local undo is the server's now");
+}

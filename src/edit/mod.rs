@@ -31,7 +31,7 @@ use glam::IVec3;
 use history::{History, StrokeRecord};
 pub use readback::{FlushFailed, FlushTicket};
 use readback::{Purpose, Readback, Readbacks};
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
 use store::{ChunkPatch, EditStore, StoreError};
 use strata_core::density::params::DensityParams;
 use strata_core::world::chunk::{CHUNK_SAMPLES, ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK, sample_index, sample_point};
@@ -119,6 +119,9 @@ pub struct Editor {
     /// Chunks whose stored patch changed, for the world's coarser levels.
     stored: Vec<ChunkCoord>,
     strokes: u64,
+    /// Chunks whose density was adopted from a shared world, with the last readback started
+    /// before: readbacks of them up to that one carry what was replaced, and are ignored.
+    adopted: HashMap<ChunkCoord, u64>,
 }
 
 impl Editor {
@@ -166,6 +169,7 @@ impl Editor {
             changed: Vec::new(),
             stored: Vec::new(),
             strokes: 0,
+            adopted: HashMap::new(),
         }
     }
 
@@ -184,6 +188,27 @@ impl Editor {
         self.redoing = None;
         self.changed.clear();
         self.stored.clear();
+        self.adopted.clear();
+    }
+
+    /// Takes a shared world's authoritative patches: each chunk's density becomes its generated
+    /// density with the patch, whatever this editor held. Resident copies are dropped unsaved,
+    /// readbacks of them already on their way are ignored when they land, and the local undo
+    /// history, which could not be replayed over them, is cleared (a shared world's undo is the
+    /// server's). The chunks are re-meshed like any edit.
+    pub fn adopt(&mut self, chunks: Vec<(ChunkCoord, ChunkPatch)>) {
+        if chunks.is_empty() {
+            return;
+        }
+        let seq = self.readbacks.started();
+        for (coord, patch) in chunks {
+            self.slots.forget(coord);
+            self.adopted.insert(coord, seq);
+            self.store.insert(coord, patch);
+            self.stored.push(coord);
+            self.changed.push(coord);
+        }
+        self.history = History::default();
     }
 
     /// Chunks whose stored patch changed since the last call (coarser levels show them).
@@ -310,6 +335,9 @@ impl Editor {
             }
             self.land(r)?;
         }
+        // Once every readback started before an adoption has landed, it is behind us.
+        let oldest = self.readbacks.oldest().unwrap_or(u64::MAX);
+        self.adopted.retain(|_, at| *at >= oldest);
         self.request_references(gpu, quiet);
         while self.closing.front().is_some_and(|s| s.waiting == 0 && s.priors.is_empty()) {
             let Some(s) = self.closing.pop_front() else { break };
@@ -366,8 +394,10 @@ impl Editor {
             Purpose::Save(ref tags) | Purpose::Flush(ref tags) => {
                 let (edited, generated) = chunks.split_at(r.coords.len());
                 for (((&coord, e), g), &(slot, tag)) in r.coords.iter().zip(edited).zip(generated).zip(tags) {
-                    self.store.insert(coord, ChunkPatch::diff(e, g));
-                    self.stored.push(coord);
+                    if self.adopted.get(&coord).is_none_or(|&at| r.seq() > at) {
+                        self.store.insert(coord, ChunkPatch::diff(e, g));
+                        self.stored.push(coord);
+                    }
                     match r.purpose {
                         Purpose::Save(_) => self.slots.finish_eviction(slot, tag),
                         _ => self.slots.finish_flush(slot, coord, tag),

@@ -40,6 +40,11 @@ pub(super) struct Readback {
 }
 
 impl Readback {
+    /// Its place in the order readbacks started.
+    pub fn seq(&self) -> u64 {
+        self.seq
+    }
+
     /// The mapped samples, one vector per chunk copied; the staging buffer is unmapped.
     pub fn chunks(&self) -> Result<Vec<Vec<f32>>, GpuError> {
         let chunks = self
@@ -114,6 +119,16 @@ impl Readbacks {
 
     pub fn is_empty(&self) -> bool {
         self.queue.is_empty()
+    }
+
+    /// Readbacks started so far (the last one's `seq`).
+    pub fn started(&self) -> u64 {
+        self.started
+    }
+
+    /// The `seq` of the oldest readback still on its way, if any.
+    pub fn oldest(&self) -> Option<u64> {
+        self.queue.front().map(|r| r.seq)
     }
 
     /// Forgets every readback on its way (a new world).

@@ -157,6 +157,14 @@ impl SlotMap {
         Some(Eviction::Save { slot, id: self.evictions })
     }
 
+    /// Drops a chunk from the cache at once, edited or not, saving nothing: its density is
+    /// replaced from elsewhere (a shared world's authoritative patch).
+    pub fn forget(&mut self, coord: ChunkCoord) {
+        if let Some(&slot) = self.index.get(&coord) {
+            self.release(slot);
+        }
+    }
+
     /// The readback of eviction `id` reached the store: the slot is free unless the chunk was
     /// taken back meanwhile (then it stays, still dirty, as it may have been written since).
     pub fn finish_eviction(&mut self, slot: u32, id: u64) {
