@@ -12,7 +12,9 @@ use crate::scene::Scene;
 use crate::world::strokes::ScriptRun;
 use eframe::egui;
 use strata_core::density::params::DensityParams;
-use strata_core::edit::brush::Brush;
+use strata_core::edit::brush::{Brush, Dab};
+use strata_core::edit::store::ChunkPatch;
+use strata_core::world::chunk::ChunkCoord;
 use strata_core::edit::script::ScriptedStroke;
 use strata_core::material::Material;
 use strata_core::motion::MotionMode;
@@ -48,6 +50,26 @@ pub struct Screenshot {
     pub rgba: Vec<u8>,
 }
 
+/// A person in a shared world, as the host hears of them: drawn over the view as a marker.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PeerMarker {
+    pub name: String,
+    /// sRGB.
+    pub colour: [u8; 3],
+    pub position: glam::DVec3,
+    /// Where their brush points, when it is on the terrain.
+    pub cursor: Option<glam::DVec3>,
+}
+
+/// The world is shared through a server: the host (its live connection) sends the person's
+/// dabs and takes their undo and redo to the server, and tells the app who is here and how the
+/// connection is, in words for the panel.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sharing {
+    pub status: String,
+    pub peers: Vec<PeerMarker>,
+}
+
 /// What a host asks of the app; each is acted on at the next frame, and those with a reply
 /// answer once done.
 pub enum Command {
@@ -65,6 +87,11 @@ pub enum Command {
     Save(Reply<Vec<u8>>),
     /// Opens a world file's bytes in place of the world.
     Open(Vec<u8>, Reply<()>),
+    /// A shared world's authoritative chunks: each becomes its generated density with this
+    /// patch, over whatever was drawn (`Editor::adopt`).
+    Adopt(Vec<(ChunkCoord, ChunkPatch)>),
+    /// The world is shared (or, with `None`, no longer): see [`Sharing`].
+    Sharing(Option<Sharing>),
 }
 
 /// What a frame reports to its host (the page turns it into events and data attributes).
@@ -98,6 +125,14 @@ pub struct FrameReport<'a> {
     pub motion: MotionMode,
     pub grounded: bool,
     pub error: Option<&'a str>,
+    /// The terrain under the cursor.
+    pub cursor: Option<glam::DVec3>,
+    /// While shared: the dabs the person laid this frame, whether their stroke ended, and
+    /// whether they asked to undo or redo (the host takes these to the server).
+    pub dabs: &'a [Dab],
+    pub stroke_ended: bool,
+    pub undo_asked: bool,
+    pub redo_asked: bool,
 }
 
 /// What the storage works on this frame.
@@ -134,6 +169,8 @@ impl StrataApp {
                 Command::Strokes(strokes, reply) => self.scripts.push((ScriptRun::new(&strokes), reply)),
                 Command::Screenshot(reply) => self.capture_next.push(reply),
                 Command::Save(reply) => self.saves.push((self.scene.world.flush(&self.gpu), reply)),
+                Command::Adopt(chunks) => self.scene.world.edits.adopt(chunks),
+                Command::Sharing(sharing) => self.sharing = sharing,
                 Command::Open(bytes, reply) => match format::decode(&bytes) {
                     Err(e) => reply(Err(format!("this is not a world Strata can open: {e}"))),
                     Ok(file) => {

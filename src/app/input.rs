@@ -81,11 +81,17 @@ impl StrataApp {
         let edits = &mut self.scene.world.edits;
         let undo = undo || std::mem::take(&mut self.controls.undo);
         let redo = redo || std::mem::take(&mut self.controls.redo);
-        if undo {
-            edits.undo();
-        }
-        if redo {
-            edits.redo();
+        // A shared world's undo is the server's: the host takes it there.
+        if self.sharing.is_some() {
+            self.shared_input.undo |= undo;
+            self.shared_input.redo |= redo;
+        } else {
+            if undo {
+                edits.undo();
+            }
+            if redo {
+                edits.redo();
+            }
         }
         let mode = if invert { brush.mode.inverted() } else { brush.mode };
         // A click captures the mouse (where the host offers it); a press held or dragged sculpts.
@@ -96,6 +102,7 @@ impl StrataApp {
         self.wants_lock = !self.locked && response.clicked();
         let ended = !held && edits.is_stroking();
         self.edits += u64::from(undo) + u64::from(redo) + u64::from(ended);
+        self.shared_input.stroke_ended |= ended && self.sharing.is_some();
         if !held {
             edits.end_stroke();
             self.stroke_plane = None;
@@ -121,6 +128,7 @@ impl StrataApp {
             material: self.controls.paint,
         };
         match self.scene.world.dab(&self.gpu, &dab) {
+            Ok(()) if self.sharing.is_some() => self.shared_input.dabs.push(dab),
             // The undo or redo asked for first is still landing: this frame's dab waits.
             Ok(()) | Err(EditError::Undoing) => {}
             Err(e) => self.errors.push(e.to_string()),

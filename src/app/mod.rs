@@ -7,7 +7,7 @@ mod host;
 mod input;
 mod view;
 
-pub use host::{Command, FrameReport, FrameSink, Hosting, Reply, Screenshot};
+pub use host::{Command, FrameReport, FrameSink, Hosting, PeerMarker, Reply, Screenshot, Sharing};
 pub use view::{eframe_gpu, wgpu_options};
 
 use crate::edit::FlushTicket;
@@ -26,6 +26,15 @@ use crate::world::strokes::ScriptRun;
 use eframe::egui;
 use strata_core::density::params::DensityKind;
 use strata_core::edit::brush::Plane;
+
+/// The person's edits of one frame in a shared world, reported to the host.
+#[derive(Default)]
+struct SharedInput {
+    dabs: Vec<strata_core::edit::brush::Dab>,
+    stroke_ended: bool,
+    undo: bool,
+    redo: bool,
+}
 
 pub struct StrataApp {
     gpu: Gpu,
@@ -78,6 +87,10 @@ pub struct StrataApp {
     frames: u64,
     frame_ms: f32,
     errors: Vec<String>,
+    /// The world is shared: who is here, and the connection in words.
+    sharing: Option<Sharing>,
+    /// While shared, what this frame's person did, for the host: see [`FrameReport::dabs`].
+    shared_input: SharedInput,
 }
 
 /// How long a change of level of detail dissolves on screen (seconds).
@@ -152,6 +165,8 @@ impl StrataApp {
             frames: 0,
             frame_ms: 0.0,
             errors: Vec::new(),
+            sharing: None,
+            shared_input: SharedInput::default(),
         })
     }
 
@@ -252,6 +267,7 @@ impl eframe::App for StrataApp {
                 edited: self.scene.world.edits.is_edited(),
                 chunk_ms: (self.build_rate.0 > 4.0).then(|| self.build_rate.1 * 1000.0 / self.build_rate.0),
                 waiting_for_ground: self.motion.controller.is_waiting(),
+                sharing: self.sharing.as_ref(),
             };
             ui::side_panel(ui, &mut self.controls, &status);
         }
@@ -284,8 +300,14 @@ impl eframe::App for StrataApp {
                 storage_error: storage.error.as_deref(),
                 hit: self.hover.is_some(),
                 error: self.errors.last().map(String::as_str),
+                cursor: self.hover.map(|h| h.position),
+                dabs: &self.shared_input.dabs,
+                stroke_ended: self.shared_input.stroke_ended,
+                undo_asked: self.shared_input.undo,
+                redo_asked: self.shared_input.redo,
             });
         }
+        self.shared_input = SharedInput::default();
         ui.ctx().request_repaint();
     }
 }

@@ -4,7 +4,7 @@
 use super::{LOADING_DRAW_SECONDS, StrataApp};
 use crate::gpu::{DeviceErrors, Gpu};
 use crate::motion::MotionInput;
-use crate::render::RenderTarget;
+use crate::render::{Camera, RenderTarget};
 use crate::ui;
 use eframe::egui;
 
@@ -83,6 +83,9 @@ impl StrataApp {
             let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
             ui.painter().image(id, rect, uv, egui::Color32::WHITE);
         }
+        if let Some(sharing) = &self.sharing {
+            peer_markers(ui, rect, &self.scene.camera, &sharing.peers);
+        }
         if self.controls.view.minimap {
             ui::minimap::show(ui, rect, &self.minimap, self.scene.camera.position, self.scene.camera.yaw);
         }
@@ -125,5 +128,34 @@ impl StrataApp {
             self.screenshots.push(target.capture(&self.gpu));
         }
         Some(*id)
+    }
+}
+
+/// Where world point `p` is drawn in the view `rect`, if it is in front of the camera.
+fn screen_point(camera: &crate::render::Camera, rect: egui::Rect, p: glam::DVec3) -> Option<egui::Pos2> {
+    let clip = camera.view_proj(rect.aspect_ratio()) * (p - camera.position).as_vec3().extend(1.0);
+    if clip.w <= Camera::NEAR {
+        return None;
+    }
+    let ndc = clip.truncate() / clip.w;
+    let at = egui::pos2(rect.center().x + ndc.x * rect.width() / 2.0, rect.center().y - ndc.y * rect.height() / 2.0);
+    rect.expand(40.0).contains(at).then_some(at)
+}
+
+/// The others in a shared world: a ring in their colour where each one's camera is, with their
+/// name, and a dot where their brush points.
+fn peer_markers(ui: &egui::Ui, rect: egui::Rect, camera: &crate::render::Camera, peers: &[crate::app::PeerMarker]) {
+    let painter = ui.painter().with_clip_rect(rect);
+    for peer in peers {
+        let [r, g, b] = peer.colour;
+        let colour = egui::Color32::from_rgb(r, g, b);
+        if let Some(at) = screen_point(camera, rect, peer.position) {
+            painter.circle(at, 7.0, colour.gamma_multiply(0.6), egui::Stroke::new(2.0, egui::Color32::WHITE));
+            let font = egui::FontId::proportional(13.0);
+            painter.text(at + egui::vec2(0.0, -12.0), egui::Align2::CENTER_BOTTOM, &peer.name, font, egui::Color32::WHITE);
+        }
+        if let Some(at) = peer.cursor.and_then(|c| screen_point(camera, rect, c)) {
+            painter.circle(at, 4.0, colour, egui::Stroke::new(1.0, egui::Color32::BLACK));
+        }
     }
 }

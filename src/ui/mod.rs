@@ -145,6 +145,8 @@ pub struct Status<'a> {
     pub chunk_ms: Option<f32>,
     /// The walker waits for ground that is not built (or not read back) yet.
     pub waiting_for_ground: bool,
+    /// The world is shared: the connection in words and who is here.
+    pub sharing: Option<&'a crate::app::Sharing>,
 }
 
 pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
@@ -161,6 +163,13 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
         ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
     }
     world_status(ui, controls, s.storage);
+    if let Some(sharing) = s.sharing {
+        ui.label(egui::RichText::new(format!("Shared: {}", sharing.status)).strong());
+        for p in &sharing.peers {
+            let [r, g, b] = p.colour;
+            ui.colored_label(egui::Color32::from_rgb(r, g, b), format!("● {}", p.name));
+        }
+    }
     ui.separator();
     egui::Grid::new("stats").num_columns(2).show(ui, |ui| {
         let mut row = |k: &str, v: String| {
