@@ -104,6 +104,8 @@ pub struct HostOptions {
     pub memory: GpuMemory,
     /// A world saved in this browser, by its id (a link's).
     pub world: Option<String>,
+    /// A shared world on a server, by its edit or view link (`world="http://…#world=…&key=…"`).
+    pub shared: Option<strata_core::share::link::ShareLink>,
     /// Run the meshing benchmark ([`crate::bench`]) instead of showing a world.
     pub bench: bool,
 }
@@ -122,6 +124,7 @@ impl Default for HostOptions {
             render_scale: RenderScale::Auto,
             memory: GpuMemory::Normal,
             world: None,
+            shared: None,
             bench: false,
         }
     }
@@ -159,6 +162,11 @@ impl HostOptions {
                     "small" => GpuMemory::Small,
                     _ => return Err("expected `normal` (about 100 MiB of GPU memory) or `small` (about 38 MiB)".into()),
                 }
+            }
+            "world" if value.trim().starts_with("http://") || value.trim().starts_with("https://") => {
+                let link = strata_core::share::link::ShareLink::parse(value)
+                    .map_err(|e| format!("expected a shared world's whole link, and this link {e}"))?;
+                self.shared = Some(link);
             }
             "world" => {
                 let id = value.trim();

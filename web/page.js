@@ -5,6 +5,10 @@ import { mountPage } from './strata.js';
 
 const host = document.getElementById('strata');
 const copy = document.getElementById('strata-copy-link');
+const share = document.getElementById('strata-share');
+const shared = document.getElementById('strata-shared');
+// Share is offered where a Strata server (`strata serve --web`) serves the page.
+const serverHere = fetch('api/health').then((r) => r.ok, () => false);
 const help = document.getElementById('strata-help');
 const HELP_SEEN = 'strata.help-seen';
 
@@ -16,10 +20,41 @@ function seen() {
   }
 }
 
-host.addEventListener('ready', () => {
+host.addEventListener('ready', async () => {
   copy.hidden = false;
   if (!seen()) help.hidden = false;
+  if (await serverHere && !location.hash.includes('world=')) share.hidden = false;
 }, { once: true });
+
+// The shared world's state in words, and who is here.
+host.addEventListener('share', (e) => {
+  const { state, peers, message } = e.detail;
+  shared.hidden = false;
+  share.hidden = true;
+  shared.querySelector('.state').textContent = message && !e.detail.live ? `${state}: ${message}` : state;
+  const list = shared.querySelector('.peers');
+  list.replaceChildren(...peers.map((p) => Object.assign(document.createElement('li'), { textContent: p.name })));
+});
+
+function showLink(kind, link) {
+  const input = shared.querySelector(`input.${kind}`);
+  input.value = link;
+  input.closest('label').hidden = false;
+}
+
+shared.addEventListener('click', async (e) => {
+  const kind = e.target.dataset?.copy;
+  if (!kind) return;
+  const input = shared.querySelector(`input.${kind}`);
+  try {
+    await navigator.clipboard.writeText(input.value);
+    e.target.textContent = 'Copied';
+  } catch {
+    input.select();
+    e.target.textContent = 'Selected';
+  }
+  setTimeout(() => { e.target.textContent = 'Copy'; }, 2000);
+});
 
 help.querySelector('button').addEventListener('click', () => {
   help.hidden = true;
@@ -31,6 +66,24 @@ help.querySelector('button').addEventListener('click', () => {
 });
 
 mountPage(host).then((handle) => {
+  if (location.hash.includes('world=')) showLink('edit', location.href);
+  share.addEventListener('click', async () => {
+    share.disabled = true;
+    try {
+      const links = await handle.share();
+      showLink('edit', links.edit);
+      showLink('view', links.view);
+      share.dataset.strataEdit = links.edit;
+      share.dataset.strataView = links.view;
+      // A reload comes back to the shared world.
+      history.replaceState(null, '', links.edit);
+    } catch (e) {
+      shared.hidden = false;
+      shared.querySelector('.state').textContent = e.message;
+    } finally {
+      share.disabled = false;
+    }
+  });
   copy.addEventListener('click', async () => {
     const link = `${location.origin}${location.pathname}?${handle.viewQuery()}`;
     copy.dataset.strataLink = link;

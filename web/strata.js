@@ -172,7 +172,7 @@ export function mountPage(element) {
   return start(element, () => wasm.mountPage(element));
 }
 
-const ATTRIBUTES = ['seed', 'density', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory', 'bench'];
+const ATTRIBUTES = ['seed', 'density', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory', 'bench', 'world'];
 
 /** `<strata-terrain>`: its attributes are `mount`'s options, reflected as properties. */
 export class StrataTerrain extends HTMLElement {

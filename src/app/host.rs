@@ -13,11 +13,11 @@ use crate::world::strokes::ScriptRun;
 use eframe::egui;
 use strata_core::density::params::DensityParams;
 use strata_core::edit::brush::{Brush, Dab};
-use strata_core::edit::store::ChunkPatch;
-use strata_core::world::chunk::ChunkCoord;
 use strata_core::edit::script::ScriptedStroke;
+use strata_core::edit::store::ChunkPatch;
 use strata_core::material::Material;
 use strata_core::motion::MotionMode;
+use strata_core::world::chunk::ChunkCoord;
 
 /// How the app is hosted: what it shows and who hears about its frames.
 pub struct Hosting {

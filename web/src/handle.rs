@@ -2,6 +2,7 @@
 //! screenshots, saving and loading, and `destroy()`. Methods that act on the next frame return
 //! promises; bad input rejects (or throws) with one sentence and changes nothing.
 
+use crate::live;
 use crate::option_field;
 use crate::report::Reporter;
 use js_sys::{Promise, Uint8Array};
@@ -11,6 +12,7 @@ use strata::edit::brush::{Brush, BrushMode, BrushShape};
 use strata::edit::script::{self, ScriptedStroke};
 use strata::material::Material;
 use strata::options;
+use strata_core::share::link::ShareLink;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
@@ -56,6 +58,8 @@ pub struct Handle {
     report: Reporter,
     /// Whether the runner runs a world (a `StrataApp`) and not the benchmark.
     world: bool,
+    /// The shared world's live session, once there is one.
+    live: live::Slot,
 }
 
 /// The app inside a runner, or why there is none.
@@ -106,7 +110,19 @@ impl Handle {
         if world {
             follow_captured_mouse(&runner, &canvas).map_err(|_| "the mouse could not be listened to".to_string())?;
         }
-        Ok(Self { runner: Some(runner), canvas, report, world })
+        Ok(Self { runner: Some(runner), canvas, report, world, live: live::Slot::default() })
+    }
+
+    /// The slot the frame sink hands the person's frames to.
+    pub fn share_through(&mut self, slot: live::Slot) {
+        self.live = slot;
+    }
+
+    /// Opens a shared world live (its link came with the page or the options).
+    pub fn open_shared(&self, link: ShareLink) {
+        if let Some(runner) = &self.runner {
+            live::start(&self.live, link, runner.clone(), self.report.clone());
+        }
     }
 
     /// Hands a command to the app for its next frame.
@@ -220,7 +236,46 @@ impl Handle {
         if let Err((index, why)) = script::check(&strokes) {
             return rejected(&format!("stroke {index} is not valid: it needs {why}"));
         }
+        // A shared world's strokes are the server's to apply: they come back as its patches.
+        if let Some(session) = self.live.borrow_mut().as_mut() {
+            return session.strokes(strokes);
+        }
         self.ask(|reply| Command::Strokes(strokes, reply), |()| Ok(JsValue::UNDEFINED))
+    }
+
+    /// Shares the world through the server this page came from: its file goes there, and the
+    /// instance goes on live on it. Resolves to `{ world, edit, view }` (the two links); rejects
+    /// with one sentence when the page has no Strata server behind it.
+    pub fn share(&self) -> Promise {
+        let (runner, world, slot, report) = (self.runner.clone(), self.world, self.live.clone(), self.report.clone());
+        let future = async move {
+            let (saved, reply) = promise(|bytes: Vec<u8>| Ok(Uint8Array::from(bytes.as_slice()).into()));
+            app_of(runner.as_ref(), world).map_err(|e| bad(&e))?.command(Command::Save(reply));
+            let bytes = wasm_bindgen_futures::JsFuture::from(saved).await?;
+            let window = web_sys::window().ok_or_else(|| bad("there is no window"))?;
+            let origin = window.location().origin().map_err(|_| bad("the page's address could not be read"))?;
+            let init = web_sys::RequestInit::new();
+            init.set_method("POST");
+            init.set_body(&bytes);
+            let unreachable = "the world could not be shared: this page is not served by a Strata server (start one with `strata serve --web dist`, as scripts/serve.sh does)";
+            let response = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str_and_init(&format!("{origin}/api/worlds"), &init))
+                .await
+                .map_err(|_| bad(unreachable))?;
+            let response: web_sys::Response = response.dyn_into().map_err(|_| bad(unreachable))?;
+            let text =
+                wasm_bindgen_futures::JsFuture::from(response.text().map_err(|_| bad(unreachable))?).await?.as_string().unwrap_or_default();
+            if !response.ok() {
+                let why = if response.status() == 404 || response.status() == 405 { unreachable.to_string() } else { text };
+                return Err(bad(&why));
+            }
+            let links = js_sys::JSON::parse(&text).map_err(|_| bad(unreachable))?;
+            let edit = js_sys::Reflect::get(&links, &"edit".into()).ok().and_then(|v| v.as_string()).unwrap_or_default();
+            let link = ShareLink::parse(&edit).map_err(|e| bad(&format!("the server answered a link that {e}")))?;
+            let runner = runner.ok_or_else(|| bad("this Strata instance was destroyed"))?;
+            live::start(&slot, link, runner, report);
+            Ok(links)
+        };
+        wasm_bindgen_futures::future_to_promise(future)
     }
 
     /// The next frame's terrain view as a PNG `Blob`.

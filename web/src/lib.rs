@@ -8,6 +8,7 @@
 
 mod gpu;
 mod handle;
+mod live;
 mod report;
 
 use gpu::{PageGpu, WHERE_IT_WORKS};
@@ -56,6 +57,12 @@ pub async fn mount_page(element: web_sys::HtmlElement) -> Result<Handle, JsValue
     for key in js_sys::Array::from(&params.keys().into()).iter().filter_map(|k| k.as_string()) {
         let value = params.get(&key).unwrap_or_default();
         pairs.push((key, value));
+    }
+    // A shared world's link: this page's own server, the world and key in the fragment.
+    let hash = web_sys::window().and_then(|w| w.location().hash().ok()).unwrap_or_default();
+    if hash.contains("world=") {
+        let origin = web_sys::window().and_then(|w| w.location().origin().ok()).unwrap_or_default();
+        pairs.push(("world".into(), format!("{origin}/{hash}")));
     }
     let url_sets_world = pairs.iter().any(|(k, _)| k == "seed" || k == "density");
     match HostOptions::parse(pairs.iter().map(|(k, v)| (k.as_str(), v.as_str())), |k, v| format!("URL parameter `{k}={v}`")) {
@@ -143,13 +150,31 @@ async fn launch(element: web_sys::HtmlElement, host: HostOptions, url_sets_world
         return launch_bench(element, host, gpu, report).await;
     }
     let mut scene = host.scene();
+    // A shared world comes from its server; the browser's storage keeps it too, but does not
+    // pick which world opens.
     let storage: Box<dyn WorldStorage> = match host.keep {
+        Keep::Browser if host.shared.is_some() => Box::new(browser_storage(&mut scene, true, None).await),
         Keep::Browser => Box::new(browser_storage(&mut scene, url_sets_world, host.world.as_deref()).await),
         Keep::Host => Box::new(HostStorage::default()),
     };
-    let hosting =
-        Hosting { panel: host.panel, render_scale: host.render_scale, sink: Some(report.sink()), shared_device: Some(gpu.errors.clone()) };
-    run_app(element, &gpu, report, true, Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &scene, storage, hosting)?)))).await
+    let slot = live::Slot::default();
+    let sink = {
+        let (mut report_sink, slot) = (report.sink(), slot.clone());
+        Box::new(move |r: &strata::app::FrameReport| {
+            report_sink(r);
+            if let Some(session) = slot.borrow_mut().as_mut() {
+                session.frame(r);
+            }
+        })
+    };
+    let hosting = Hosting { panel: host.panel, render_scale: host.render_scale, sink: Some(sink), shared_device: Some(gpu.errors.clone()) };
+    let app: eframe::AppCreator<'static> = Box::new(move |cc| Ok(Box::new(StrataApp::new(cc, &scene, storage, hosting)?)));
+    let mut handle = run_app(element, &gpu, report.clone(), true, app).await?;
+    handle.share_through(slot);
+    if let Some(link) = host.shared {
+        handle.open_shared(link);
+    }
+    Ok(handle)
 }
 
 /// `bench=mesh`: the meshing benchmark on this browser's GPU instead of a world; its progress

@@ -82,13 +82,13 @@ impl Reporter {
         self.state.borrow().stats.clone()
     }
 
-    fn set(&self, key: &str, value: &str) {
+    pub fn set(&self, key: &str, value: &str) {
         let _ = self.element.set_attribute(key, value);
     }
 
     /// Sends an event once the current frame has returned (a microtask later), so that its
     /// listeners can call the instance's handle, which is busy during the frame.
-    fn emit(&self, name: &str, detail: &impl Serialize) {
+    pub fn emit(&self, name: &str, detail: &impl Serialize) {
         let detail = serde_wasm_bindgen::to_value(detail).unwrap_or(JsValue::NULL);
         let init = web_sys::CustomEventInit::new();
         init.set_detail(&detail);
