@@ -291,7 +291,7 @@ fn error_or_close(socket: &mut Socket) -> Option<String> {
     loop {
         match socket.read() {
             Ok(tungstenite::Message::Binary(b)) => {
-                if let Ok(ServerMessage::Error { why }) = protocol::decode_server(&b) {
+                if let Ok(ServerMessage::Error { why, .. }) = protocol::decode_server(&b) {
                     return Some(why);
                 }
             }

@@ -197,7 +197,8 @@ impl LiveClient {
                 self.revision = self.revision.max(*revision);
             }
             ServerMessage::Live { revision } => self.revision = *revision,
-            ServerMessage::Error { why } => return Err(ClientError::Server(why.clone())),
+            ServerMessage::Error { why, retry: true } => return Err(ClientError::Lost(why.clone())),
+            ServerMessage::Error { why, retry: false } => return Err(ClientError::Server(why.clone())),
             _ => {}
         }
         Ok(Some(message))

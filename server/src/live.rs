@@ -41,12 +41,17 @@ async fn send(socket: &mut WebSocket, message: &ServerMessage) -> bool {
     socket.send(Message::Binary(protocol::encode(message).into())).await.is_ok()
 }
 
-/// Says why in one sentence, then closes.
-async fn close(mut socket: WebSocket, why: impl Into<String>) {
+/// Says why in one sentence, then closes; `retry`: whether connecting again may work.
+async fn close_with(mut socket: WebSocket, why: impl Into<String>, retry: bool) {
     let why = why.into();
     log::debug!("closing a live connection: {why}");
-    send(&mut socket, &ServerMessage::Error { why }).await;
+    send(&mut socket, &ServerMessage::Error { why, retry }).await;
     let _ = socket.send(Message::Close(None)).await;
+}
+
+/// Closes for something the client sent or showed: connecting again would not help.
+async fn close(socket: WebSocket, why: impl Into<String>) {
+    close_with(socket, why, false).await;
 }
 
 pub async fn connection(mut socket: WebSocket, registry: Registry, limits: Limits) {
@@ -67,16 +72,29 @@ pub async fn connection(mut socket: WebSocket, registry: Registry, limits: Limit
         Err(e) => return close(socket, e.to_string()).await,
     };
     let (outbox, mut inbox) = mpsc::channel(limits.outbox);
-    let (reply, answer) = oneshot::channel();
-    let join = Request::Join { token, name, since, outbox, reply };
-    let joined = match registry.request(&world, join).await {
-        Ok(()) => answer.await.unwrap_or_else(|_| Err(WorldError::Closed.to_string())),
-        Err(WorldError::NotFound) => Err(NO_SUCH_WORLD.to_string()),
-        Err(e) => Err(e.to_string()),
-    };
+    // A world that closed as the request reached it (idle, or reloading) is loaded again.
+    let mut joined = Err((WorldError::Closed.to_string(), true));
+    for _ in 0..3 {
+        let (reply, answer) = oneshot::channel();
+        let join = Request::Join { token: token.clone(), name: name.clone(), since, outbox: outbox.clone(), reply };
+        joined = match registry.request(&world, join).await {
+            Ok(()) => match answer.await {
+                // A full world may have room later; a wrong key never opens it.
+                Ok(result) => result.map_err(|why| {
+                    let retry = why != NO_SUCH_WORLD;
+                    (why, retry)
+                }),
+                Err(_) => continue,
+            },
+            Err(WorldError::NotFound) => Err((NO_SUCH_WORLD.to_string(), false)),
+            Err(e) => Err((e.to_string(), true)),
+        };
+        break;
+    }
+    drop(outbox);
     let (peer, _) = match joined {
         Ok(joined) => joined,
-        Err(why) => return close(socket, why).await,
+        Err((why, retry)) => return close_with(socket, why, retry).await,
     };
     let mut bucket = Bucket::new(limits.edit_steps_per_second);
     let mut revision = 0;
@@ -85,7 +103,7 @@ pub async fn connection(mut socket: WebSocket, registry: Registry, limits: Limit
             incoming = socket.recv() => {
                 let bytes = match incoming {
                     Some(Ok(Message::Binary(bytes))) => bytes,
-                    Some(Ok(Message::Text(_))) => break Some("this server takes binary Strata messages, not text".to_string()),
+                    Some(Ok(Message::Text(_))) => break Some(("this server takes binary Strata messages, not text".to_string(), false)),
                     Some(Ok(Message::Ping(_) | Message::Pong(_))) => continue,
                     _ => break None,
                 };
@@ -102,11 +120,11 @@ pub async fn connection(mut socket: WebSocket, registry: Registry, limits: Limit
                         Request::Edit { peer, id, edit }
                     }
                     Ok(ClientMessage::Presence(presence)) => Request::Presence { peer, presence },
-                    Ok(ClientMessage::Hello { .. }) => break Some("Hello came twice".to_string()),
-                    Err(e) => break Some(e.to_string()),
+                    Ok(ClientMessage::Hello { .. }) => break Some(("Hello came twice".to_string(), false)),
+                    Err(e) => break Some((e.to_string(), false)),
                 };
                 if let Err(e) = registry.request(&world, request).await {
-                    break Some(e.to_string());
+                    break Some((e.to_string(), true));
                 }
             }
             out = inbox.recv() => match out {
@@ -122,14 +140,14 @@ pub async fn connection(mut socket: WebSocket, registry: Registry, limits: Limit
                     let (outbox, new_inbox) = mpsc::channel(limits.outbox);
                     inbox = new_inbox;
                     if let Err(e) = registry.request(&world, Request::Resync { peer, since: revision, outbox }).await {
-                        break Some(e.to_string());
+                        break Some((e.to_string(), true));
                     }
                 }
             }
         }
     };
     let _ = registry.request(&world, Request::Leave { peer }).await;
-    if let Some(why) = ending {
-        close(socket, why).await;
+    if let Some((why, retry)) = ending {
+        close_with(socket, why, retry).await;
     }
 }

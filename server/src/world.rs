@@ -329,8 +329,10 @@ impl WorldState {
                         }
                         // The world was loaded again since this connection joined.
                         None => {
-                            let _ = outbox
-                                .try_send(Out::new(&ServerMessage::Error { why: "the server reloaded this world; reconnect".into() }));
+                            let _ = outbox.try_send(Out::new(&ServerMessage::Error {
+                                why: "the server reloaded this world; reconnect".into(),
+                                retry: true,
+                            }));
                         }
                     }
                 }
@@ -437,7 +439,8 @@ async fn run(mut state: WorldState, mut rx: mpsc::Receiver<Request>, registry: R
                 // Nothing of the failed tick was acknowledged; whoever reconnects gets the world
                 // as it is on disk and resends what was not acknowledged.
                 log::error!("world {}: a commit failed, closing the world: {e}", s.id);
-                let why = ServerMessage::Error { why: "the server could not save the last edits; reconnect to resend them".into() };
+                let why =
+                    ServerMessage::Error { why: "the server could not save the last edits; reconnect to resend them".into(), retry: true };
                 s.broadcast(&why, None);
                 registry.open.lock().await.remove(&s.id);
                 return;

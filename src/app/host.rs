@@ -68,6 +68,8 @@ pub struct PeerMarker {
 pub struct Sharing {
     pub status: String,
     pub peers: Vec<PeerMarker>,
+    /// False for a view link: the brush does nothing and says why.
+    pub can_edit: bool,
 }
 
 /// What a host asks of the app; each is acted on at the next frame, and those with a reply

@@ -62,7 +62,7 @@ impl StrataApp {
         });
     }
 
-    /// The brush: held left button sculpts at the cursor, Alt inverts raise/dig, the wheel or
+    /// The brush: held left button sculpts at the cursor (not on a shared world's view link), Alt inverts raise/dig, the wheel or
     /// `[` `]` size it, Ctrl+Z / Ctrl+Shift+Z (or Ctrl+Y) undo and redo.
     pub(super) fn sculpt(&mut self, ui: &egui::Ui, response: &egui::Response, dt: f32) {
         use egui::{Key, KeyboardShortcut, Modifiers};
@@ -115,6 +115,12 @@ impl StrataApp {
             color: mode_color(mode, self.controls.paint),
         });
         let Some(hit) = self.hover.filter(|_| held) else { return };
+        if self.sharing.as_ref().is_some_and(|s| !s.can_edit) {
+            if self.errors.last().map(String::as_str) != Some(VIEW_ONLY) {
+                self.errors.push(VIEW_ONLY.into());
+            }
+            return;
+        }
         if !edits.is_stroking() {
             edits.begin_stroke();
             let normal = if self.controls.flatten_level { Vec3::Y } else { hit.normal };
@@ -164,3 +170,6 @@ impl StrataApp {
         self.motion.step(&self.gpu, &mut self.scene.world, &mut self.scene.camera, input, dt);
     }
 }
+
+/// What a view link's brush says.
+const VIEW_ONLY: &str = "this is a view link: it can watch the world but not edit it";

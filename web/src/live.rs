@@ -344,9 +344,9 @@ impl Session {
                     *at = Some(presence);
                 }
             }
-            ServerMessage::Error { why } => {
-                // Before a welcome the link itself is refused: trying again would not help.
-                if self.revision.is_none() {
+            ServerMessage::Error { why, retry } => {
+                // A link refused, or a message the server could not take: trying again would not help.
+                if !retry {
                     self.state = State::Closed;
                 }
                 self.why = Some(why.clone());
@@ -383,6 +383,7 @@ impl Session {
     }
 
     /// Tells the app (markers, the panel) and the page (`data-strata-share`, a `share` event).
+    /// Not from inside a frame, where the app is busy: see [`tell_page`](Self::tell_page).
     fn tell(&self) {
         let words = self.state_words();
         let peers: Vec<PeerMarker> = self
@@ -398,7 +399,14 @@ impl Session {
                 })
             })
             .collect();
-        self.command(Command::Sharing(Some(Sharing { status: words.clone(), peers })));
+        let can_edit = self.access == Access::Edit || self.revision.is_none();
+        self.command(Command::Sharing(Some(Sharing { status: words, peers, can_edit })));
+        self.tell_page();
+    }
+
+    /// Tells the page: `data-strata-share` (JSON) and a `share` event.
+    fn tell_page(&self) {
+        let words = self.state_words();
         let detail = ShareDetail {
             state: &words,
             live: self.state == State::Live,
@@ -467,7 +475,7 @@ impl Session {
             }));
         }
         if self.outbox.len() != before {
-            self.report.set("data-strata-share-waiting", &self.outbox.len().to_string());
+            self.tell_page();
         }
     }
 

@@ -143,9 +143,11 @@ pub enum ServerMessage {
         id: PeerId,
         presence: Presence,
     },
-    /// Why the server is closing this connection, in one sentence.
+    /// Why the server is closing this connection, in one sentence; `retry`: connecting again
+    /// may work (the world was busy or reloading), rather than never (a wrong link, a bad message).
     Error {
         why: String,
+        retry: bool,
     },
 }
 

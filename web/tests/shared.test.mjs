@@ -1,0 +1,196 @@
+// Shared worlds in the browser, as two people use them: a real `strata serve --web dist` on a
+// free loopback port, two browser contexts as two people. One shares the world, the other opens
+// its edit link; a stroke by one shows in the other's view and each sees the other's marker; a
+// view link watches and cannot edit; the server killed and started again shows reconnecting,
+// then live, with the strokes made meanwhile applied; a reload comes back to the shared world.
+
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { createServer } from 'node:net';
+import { mkdtemp, writeFile } from 'node:fs/promises';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { createInterface } from 'node:readline';
+import { afterFrames, artifacts, close, framesOf, launch, open, pixels } from './harness.mjs';
+
+const root = new URL('../..', import.meta.url).pathname;
+const strata = join(root, 'target', 'release', 'strata');
+
+/** A free loopback port, chosen once so that a restarted server is where the pages look. */
+async function freePort() {
+  const probe = createServer();
+  await new Promise((ok) => probe.listen(0, '127.0.0.1', ok));
+  const { port } = probe.address();
+  await new Promise((ok) => probe.close(ok));
+  return port;
+}
+
+/** `strata serve` with the web app, once its first line says where it listens. */
+async function startServer(db, port) {
+  const child = spawn(strata, ['serve', '--web', join(root, 'dist'), '--db', db, '--addr', `127.0.0.1:${port}`],
+    { stdio: ['ignore', 'pipe', 'inherit'], env: { ...process.env, RUST_LOG: 'warn' } });
+  const first = await new Promise((ok, fail) => {
+    createInterface({ input: child.stdout }).once('line', ok);
+    child.once('exit', (code) => fail(new Error(`strata serve exited with ${code}`)));
+  });
+  assert.equal(first, `strata serve: listening on http://127.0.0.1:${port}`);
+  return child;
+}
+
+/**
+ * The page's shared-world state (`data-strata-share`) once it matches `want`: any of `live`,
+ * `access`, `waiting` (a number), `waitingAbove`, `state` (a prefix) and `peerHere` (someone
+ * else is here, with a position).
+ */
+async function share(page, want, what) {
+  const handle = await page.waitForFunction((w) => {
+    const text = document.getElementById('strata').dataset.strataShare;
+    const s = text && JSON.parse(text);
+    const fits = s
+      && (w.live === undefined || s.live === w.live)
+      && (w.access === undefined || s.access === w.access)
+      && (w.waiting === undefined || s.waiting === w.waiting)
+      && (w.waitingAbove === undefined || s.waiting > w.waitingAbove)
+      && (w.state === undefined || s.state.startsWith(w.state))
+      && (!w.peerHere || s.peers.some((p) => p.position));
+    return fits ? s : null;
+  }, want, { timeout: 120_000, polling: 100 }).catch(async (e) => {
+    const now = await page.evaluate(() => [document.getElementById('strata').dataset.strataShare, document.getElementById('strata').dataset.strataError]);
+    throw new Error(`${what}: ${e.message} (share state ${now[0]}, error ${now[1]})`);
+  });
+  return handle.jsonValue();
+}
+
+const triangles = (page) => page.evaluate(() => Number(document.getElementById('strata').dataset.strataTriangles));
+
+const ready = (page) => page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+
+/** Holds the left button on the ground in the lower middle of the view for 12 frames and 1.5 s. */
+async function sculpt(page) {
+  await page.mouse.move(690, 480);
+  await page.waitForFunction(() => document.getElementById('strata').dataset.strataHit === 'true', null, { timeout: 60_000 });
+  const frames = await framesOf(page);
+  await page.mouse.down();
+  await Promise.all([page.waitForTimeout(1500), afterFrames(page, 12, { since: frames })]);
+  await page.mouse.up();
+}
+
+/** The mean absolute difference (0 to 255) of two screenshots over the terrain view: right of
+ * the panel and below the shared world's box. */
+async function difference(browser, a, b) {
+  const [p, q] = [await pixels(browser, a), await pixels(browser, b)];
+  let [sum, n] = [0, 0];
+  for (let y = 220; y < p.height; y++) {
+    for (let x = 270; x < p.width; x++) {
+      const i = (y * p.width + x) * 4;
+      sum += Math.abs(p.rgba[i] - q.rgba[i]) + Math.abs(p.rgba[i + 1] - q.rgba[i + 1]) + Math.abs(p.rgba[i + 2] - q.rgba[i + 2]);
+      n += 3;
+    }
+  }
+  return sum / n;
+}
+
+/** Counts `remote-edit` events on the page's instance, each with its time (ms since 1970). */
+async function countRemoteEdits(page) {
+  await page.evaluate(() => {
+    window.remoteEdits = [];
+    document.getElementById('strata').addEventListener('remote-edit', (e) => window.remoteEdits.push([Date.now(), e.detail]));
+  });
+}
+
+/** Notes when the page first has an edit waiting for the server: when it sent its first drag. */
+async function noteFirstSend(page) {
+  await page.evaluate(() => {
+    const element = document.getElementById('strata');
+    new MutationObserver(() => {
+      const s = JSON.parse(element.dataset.strataShare ?? '{}');
+      if (s.waiting > 0 && !window.firstSend) window.firstSend = Date.now();
+    }).observe(element, { attributes: true, attributeFilter: ['data-strata-share'] });
+  });
+}
+
+test('two people sculpt one shared world, see each other, a view link watches, and a server restart loses nothing', { timeout: 900_000 }, async () => {
+  const dir = await mkdtemp(join(tmpdir(), 'strata-shared-'));
+  const db = join(dir, 'worlds.sqlite');
+  const port = await freePort();
+  let server = await startServer(db, port);
+  const url = `http://127.0.0.1:${port}/`;
+  const browser = await launch(true);
+  try {
+    // Ann builds a world and shares it.
+    const { page: ann, errors: annErrors } = await open(browser, `${url}?radius=2&levels=0&look=0,-55`);
+    await ready(ann);
+    await ann.waitForSelector('#strata-share:not([hidden])', { timeout: 60_000 });
+    await ann.click('#strata-share');
+    const links = await (await ann.waitForFunction(() => {
+      const d = document.getElementById('strata-share').dataset;
+      return d.strataEdit && { edit: d.strataEdit, view: d.strataView };
+    }, null, { timeout: 60_000 })).jsonValue();
+    assert.match(links.edit, /^http:\/\/127\.0\.0\.1:\d+\/#world=[0-9a-f]{16}&key=[0-9a-f]{32}$/);
+    assert.notEqual(links.edit, links.view);
+    await share(ann, { live: true }, 'Ann is live');
+    // Bo opens the edit link in another browser context (another person).
+    const fragment = (link) => link.slice(link.indexOf('#'));
+    const { page: bo, errors: boErrors } = await open(browser, `${url}?radius=2&levels=0${fragment(links.edit)}`);
+    await ready(bo);
+    await share(bo, { live: true, access: 'edit' }, 'Bo is live');
+    // Each sees the other: in the page's list and as a marker with a position.
+    await share(ann, { peerHere: true }, 'Ann sees Bo');
+    await share(bo, { peerHere: true }, 'Bo sees Ann');
+    // Bo sculpts; Ann hears of it within a second of Bo sending it, and her mesh and view change.
+    await countRemoteEdits(ann);
+    await noteFirstSend(bo);
+    await afterFrames(ann, 4);
+    const annBefore = await ann.screenshot();
+    const trianglesBefore = await triangles(ann);
+    await sculpt(bo);
+    await ann.waitForFunction(() => window.remoteEdits.length > 0, null, { timeout: 60_000, polling: 50 });
+    const [sent, seen] = [await bo.evaluate(() => window.firstSend), await ann.evaluate(() => window.remoteEdits[0][0])];
+    console.log(`Ann heard of Bo's first drag ${seen - sent} ms after Bo sent it`);
+    assert.ok(seen - sent < 1000, `Ann saw Bo's stroke ${seen - sent} ms after it was sent`);
+    await share(bo, { waiting: 0 }, 'Bo\'s stroke is acknowledged');
+    await ann.waitForFunction((t) => Number(document.getElementById('strata').dataset.strataTriangles) !== t, trianglesBefore, { timeout: 60_000 });
+    await afterFrames(ann, 10);
+    const annAfter = await ann.screenshot();
+    await writeFile(join(artifacts, 'shared-ann-before.png'), annBefore);
+    await writeFile(join(artifacts, 'shared-ann.png'), annAfter);
+    await writeFile(join(artifacts, 'shared-bo.png'), await bo.screenshot());
+    const changed = await difference(browser, annBefore, annAfter);
+    assert.ok(changed > 1, `Bo's stroke changed Ann's view (mean difference ${changed.toFixed(2)})`);
+    // The server goes away: both say so, and Bo's strokes wait; it comes back: they are applied.
+    server.kill('SIGKILL');
+    await share(bo, { state: 'reconnecting' }, 'Bo says reconnecting');
+    await share(ann, { state: 'reconnecting' }, 'Ann says reconnecting');
+    await sculpt(bo);
+    const waiting = await share(bo, { waitingAbove: 0 }, 'Bo\'s offline strokes wait');
+    assert.match(waiting.state, /edits? waiting/);
+    const heard = await ann.evaluate(() => window.remoteEdits.length);
+    server = await startServer(db, port);
+    await share(bo, { live: true, waiting: 0 }, 'Bo is live again with nothing waiting');
+    await share(ann, { live: true }, 'Ann is live again');
+    await ann.waitForFunction((n) => window.remoteEdits.length > n, heard, { timeout: 60_000, polling: 100 });
+    // A reload comes back to the shared world, as the server has it.
+    const revision = (await share(ann, { live: true }, 'Ann')).revision;
+    await ann.close();
+    await bo.reload();
+    await ready(bo);
+    const back = await share(bo, { live: true }, 'Bo is back after a reload');
+    assert.ok(back.revision >= revision, `the reloaded page has revision ${back.revision}, the server ${revision}`);
+    await bo.close();
+    // A view link: it watches, and its strokes are refused in one sentence.
+    const { page: cy } = await open(browser, `${url}?radius=2&levels=0${fragment(links.view)}`);
+    await ready(cy);
+    const watching = await share(cy, { live: true, access: 'view' }, 'Cy watches');
+    assert.ok(watching.state.includes('view only'), watching.state);
+    await sculpt(cy);
+    await cy.waitForFunction(() => (document.getElementById('strata').dataset.strataError ?? '').includes('view link'), null, { timeout: 60_000 });
+    const cyRevision = (await share(cy, { live: true }, 'Cy')).revision;
+    assert.equal(cyRevision, back.revision, 'the view link changed nothing');
+    await cy.close();
+    assert.deepEqual([...annErrors, ...boErrors].filter((e) => !e.includes('WebSocket')), [], 'no console errors but the lost connection');
+  } finally {
+    await close(browser);
+    server.kill('SIGKILL');
+  }
+});
