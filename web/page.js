@@ -7,8 +7,6 @@ const host = document.getElementById('strata');
 const copy = document.getElementById('strata-copy-link');
 const share = document.getElementById('strata-share');
 const shared = document.getElementById('strata-shared');
-// Share is offered where a Strata server (`strata serve --web`) serves the page.
-const serverHere = fetch('api/health').then((r) => r.ok, () => false);
 const help = document.getElementById('strata-help');
 const HELP_SEEN = 'strata.help-seen';
 
@@ -20,10 +18,11 @@ function seen() {
   }
 }
 
-host.addEventListener('ready', async () => {
+host.addEventListener('ready', () => {
   copy.hidden = false;
   if (!seen()) help.hidden = false;
-  if (await serverHere && !location.hash.includes('world=')) share.hidden = false;
+  // Share needs a Strata server behind the page (`strata serve --web`); elsewhere it says so.
+  if (!location.hash.includes('world=')) share.hidden = false;
 }, { once: true });
 
 // The shared world's state in words, and who is here.
