@@ -10,8 +10,9 @@ use std::time::{Duration, Instant};
 use strata_core::share::protocol::{self, ClientMessage, PROTOCOL_VERSION, ServerMessage};
 use tokio::sync::{mpsc, oneshot};
 
-/// How long a new connection has to say `Hello`.
-const HELLO_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long a new connection has to say `Hello`: long, since a page building its first ring on
+/// a software GPU may not run its socket's callbacks for seconds.
+const HELLO_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// A token bucket: `rate` a second, up to two seconds' worth at once.
 struct Bucket {
@@ -59,7 +60,8 @@ pub async fn connection(mut socket: WebSocket, registry: Registry, limits: Limit
         Ok(Some(Ok(Message::Binary(bytes)))) => protocol::decode(&bytes),
         Ok(Some(Ok(Message::Text(_)))) => return close(socket, "this server takes binary Strata messages, not text").await,
         Ok(_) => return,
-        Err(_) => return close(socket, format!("no Hello within {} seconds", HELLO_TIMEOUT.as_secs())).await,
+        // A client too busy to say it in time may well manage on its next try.
+        Err(_) => return close_with(socket, format!("no Hello within {} seconds", HELLO_TIMEOUT.as_secs()), true).await,
     };
     let (world, token, name, since) = match hello {
         Ok(ClientMessage::Hello { version, world, token, name, since }) if version == PROTOCOL_VERSION => (world, token, name, since),

@@ -152,6 +152,9 @@ impl Handle {
         let Some(runner) = self.runner.take() else {
             return;
         };
+        if let Some(session) = self.live.borrow_mut().take() {
+            session.close();
+        }
         self.canvas.remove();
         let _ = self.report.element().set_attribute("data-strata-destroyed", "true");
         let canvas = self.canvas.clone();

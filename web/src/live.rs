@@ -124,8 +124,36 @@ struct RemoteEdit<'a> {
     chunks: usize,
 }
 
+/// Where the browser keeps a world's unacknowledged edits, so a page reloaded (or navigated away
+/// from and back to) while the server was away sends them when it is back (the server applies
+/// each id once). Session storage: each tab keeps its own, so two tabs never overwrite each
+/// other's.
+fn outbox_key(world: &str) -> String {
+    format!("strata.outbox.{world}")
+}
+
+fn tab_storage() -> Option<web_sys::Storage> {
+    web_sys::window().and_then(|w| w.session_storage().ok().flatten())
+}
+
+/// The edits a page of this tab left waiting for this world, each checked as the server
+/// would check it (a damaged entry is dropped).
+fn kept(world: &str) -> VecDeque<Waiting> {
+    let text = tab_storage().and_then(|s| s.get_item(&outbox_key(world)).ok().flatten()).unwrap_or_default();
+    text.split(',')
+        .filter_map(|hex| {
+            (0..hex.len()).step_by(2).map(|i| hex.get(i..i + 2).and_then(|b| u8::from_str_radix(b, 16).ok())).collect::<Option<Vec<u8>>>()
+        })
+        .filter_map(|bytes| match protocol::decode(&bytes) {
+            Ok(ClientMessage::Edit { id, edit }) => Some(Waiting { id, edit, reply: None }),
+            _ => None,
+        })
+        .collect()
+}
+
 /// Starts a session on `link` in `slot` (replacing one there).
 pub fn start(slot: &Slot, link: ShareLink, runner: eframe::WebRunner, report: Reporter) {
+    let outbox = kept(&link.world);
     let session = Session {
         link,
         name: guest_name(),
@@ -138,7 +166,7 @@ pub fn start(slot: &Slot, link: ShareLink, runner: eframe::WebRunner, report: Re
         you: 0,
         access: Access::View,
         peers: BTreeMap::new(),
-        outbox: VecDeque::new(),
+        outbox,
         drag: Vec::new(),
         drag_started: 0.0,
         stroke: Vec::new(),
@@ -253,7 +281,26 @@ impl Session {
         }
     }
 
-    fn close(self) {
+    /// Keeps the unacknowledged edits in the browser's storage (see [`kept`]). A full or
+    /// refused storage keeps them in memory only, and the page says so.
+    fn keep(&self) {
+        let Some(storage) = tab_storage() else { return };
+        let key = outbox_key(&self.link.world);
+        if self.outbox.is_empty() {
+            let _ = storage.remove_item(&key);
+            return;
+        }
+        let entries: Vec<String> = self
+            .outbox
+            .iter()
+            .map(|w| protocol::encode(&ClientMessage::Edit { id: w.id, edit: w.edit.clone() }).iter().map(|b| format!("{b:02x}")).collect())
+            .collect();
+        if storage.set_item(&key, &entries.join(",")).is_err() {
+            self.report.fail("the browser's storage is full: the edits waiting for the server are kept only until this page closes");
+        }
+    }
+
+    pub fn close(self) {
         if let Some(socket) = &self.socket {
             socket.set_onclose(None);
             let _ = socket.close();
@@ -404,8 +451,9 @@ impl Session {
         self.tell_page();
     }
 
-    /// Tells the page: `data-strata-share` (JSON) and a `share` event.
+    /// Tells the page: `data-strata-share` (JSON) and a `share` event; keeps the waiting edits.
     fn tell_page(&self) {
+        self.keep();
         let words = self.state_words();
         let detail = ShareDetail {
             state: &words,

@@ -2,7 +2,8 @@
 // free loopback port, two browser contexts as two people. One shares the world, the other opens
 // its edit link; a stroke by one shows in the other's view and each sees the other's marker; a
 // view link watches and cannot edit; the server killed and started again shows reconnecting,
-// then live, with the strokes made meanwhile applied; a reload comes back to the shared world.
+// then live, with the strokes made meanwhile applied (also from a page that went away and came
+// back); a reload comes back to the shared world.
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
@@ -170,6 +171,18 @@ test('two people sculpt one shared world, see each other, a view link watches, a
     await share(bo, { live: true, waiting: 0 }, 'Bo is live again with nothing waiting');
     await share(ann, { live: true }, 'Ann is live again');
     await ann.waitForFunction((n) => window.remoteEdits.length > n, heard, { timeout: 60_000, polling: 100 });
+    // Strokes still waiting when the page goes away are kept by the tab and sent when it is back.
+    server.kill('SIGKILL');
+    await share(bo, { state: 'reconnecting' }, 'Bo says reconnecting again');
+    await sculpt(bo);
+    await share(bo, { waitingAbove: 0 }, 'Bo\'s second offline stroke waits');
+    const heardBefore = await ann.evaluate(() => window.remoteEdits.length);
+    await bo.goto('about:blank');
+    server = await startServer(db, port);
+    await bo.goto(`${url}?radius=2&levels=0${fragment(links.edit)}`);
+    await ready(bo);
+    await share(bo, { live: true, waiting: 0 }, 'Bo\'s kept strokes are sent');
+    await ann.waitForFunction((n) => window.remoteEdits.length > n, heardBefore, { timeout: 60_000, polling: 100 });
     // A reload comes back to the shared world, as the server has it.
     const revision = (await share(ann, { live: true }, 'Ann')).revision;
     await ann.close();
