@@ -267,7 +267,10 @@ impl eframe::App for StrataApp {
                 edited: self.scene.world.edits.is_edited(),
                 chunk_ms: (self.build_rate.0 > 4.0).then(|| self.build_rate.1 * 1000.0 / self.build_rate.0),
                 waiting_for_ground: self.motion.controller.is_waiting(),
-                sharing: self.sharing.as_ref(),
+                sharing: self
+                    .sharing
+                    .as_ref()
+                    .map(|s| ui::SharedStatus { status: &s.status, peers: s.peers.iter().map(|p| (p.name.as_str(), p.colour)).collect() }),
             };
             ui::side_panel(ui, &mut self.controls, &status);
         }

@@ -145,8 +145,15 @@ pub struct Status<'a> {
     pub chunk_ms: Option<f32>,
     /// The walker waits for ground that is not built (or not read back) yet.
     pub waiting_for_ground: bool,
-    /// The world is shared: the connection in words and who is here.
-    pub sharing: Option<&'a crate::app::Sharing>,
+    /// The world is shared: the connection in words, and who is here with their colour.
+    pub sharing: Option<SharedStatus<'a>>,
+}
+
+/// A shared world as the panel shows it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SharedStatus<'a> {
+    pub status: &'a str,
+    pub peers: Vec<(&'a str, [u8; 3])>,
 }
 
 pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
@@ -163,11 +170,10 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
         ui.colored_label(egui::Color32::from_rgb(255, 120, 100), e);
     }
     world_status(ui, controls, s.storage);
-    if let Some(sharing) = s.sharing {
+    if let Some(sharing) = &s.sharing {
         ui.label(egui::RichText::new(format!("Shared: {}", sharing.status)).strong());
-        for p in &sharing.peers {
-            let [r, g, b] = p.colour;
-            ui.colored_label(egui::Color32::from_rgb(r, g, b), format!("● {}", p.name));
+        for &(name, [r, g, b]) in &sharing.peers {
+            ui.colored_label(egui::Color32::from_rgb(r, g, b), format!("● {name}"));
         }
     }
     ui.separator();
