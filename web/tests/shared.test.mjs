@@ -201,7 +201,10 @@ test('two people sculpt one shared world, see each other, a view link watches, a
     const cyRevision = (await share(cy, { live: true }, 'Cy')).revision;
     assert.equal(cyRevision, back.revision, 'the view link changed nothing');
     await cy.close();
-    assert.deepEqual([...annErrors, ...boErrors].filter((e) => !e.includes('WebSocket')), [], 'no console errors but the lost connection');
+    // Left out: the lost connection's own messages, and about:blank refusing the harness's
+    // init script its localStorage while Bo's page was away.
+    const unexpected = [...annErrors, ...boErrors].filter((e) => !e.includes('WebSocket') && !e.includes("Failed to read the 'localStorage' property"));
+    assert.deepEqual(unexpected, [], 'no console errors but the lost connection');
   } finally {
     await close(browser);
     server.kill('SIGKILL');
