@@ -8,7 +8,7 @@
 
 use super::brush::{Brush, BrushMode, BrushShape, Dab, Plane};
 use crate::material::Material;
-use crate::world::chunk::WORLD_LIMIT;
+use crate::world::chunk::{WORLD_LIMIT, within_world};
 use glam::{DVec3, Vec3};
 
 /// One stroke of a script.
@@ -58,7 +58,7 @@ pub const MAX_STEPS: u32 = 10_000;
 impl ScriptedStroke {
     /// Why the stroke cannot be applied, if it cannot: what it needs, as "it needs …" ends.
     pub fn problem(&self) -> Option<String> {
-        if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= WORLD_LIMIT) {
+        if !within_world(&self.centre) {
             return Some(format!("a centre within ±{WORLD_LIMIT} voxels"));
         }
         if let Some(why) = self.brush().problem() {

@@ -15,8 +15,8 @@ use crate::edit::brush::{Brush, Dab, Plane, STRENGTH_LIMIT, apply_cpu};
 use crate::edit::script::ScriptedStroke;
 use crate::edit::store::ChunkPatch;
 use crate::material::Material;
-use crate::world::chunk::WORLD_LIMIT;
 use crate::world::chunk::{CHUNK_SAMPLES, ChunkCoord, sample_index};
+use crate::world::chunk::{WORLD_LIMIT, within_world};
 use glam::IVec3;
 use glam::{DVec3, Vec3};
 use serde::{Deserialize, Serialize};
@@ -84,7 +84,7 @@ impl Drag {
 
     /// What it needs to be applied, if it cannot be: as "it needs …" ends.
     pub fn problem(&self) -> Option<String> {
-        let inside = |v: &[f64; 3]| v.iter().all(|c| c.is_finite() && c.abs() <= WORLD_LIMIT);
+        let inside = within_world;
         if !(1..=MAX_DRAG_DABS).contains(&self.dabs.len()) {
             return Some(format!("from 1 to {MAX_DRAG_DABS} dabs"));
         }
@@ -317,9 +317,7 @@ impl Authority {
     /// Dabs on the CPU twin; what they changed, sample by sample.
     fn dabs(&mut self, dabs: &[Dab]) -> Changes {
         let Some((lo, hi)) = dabs.iter().map(Dab::sample_box).reduce(|(a, b), (c, d)| (a.min(c), b.max(d))) else { return Vec::new() };
-        let mut coords: Vec<ChunkCoord> = dabs.iter().flat_map(Dab::chunks).collect();
-        coords.sort_by_key(|c| c.0.to_array());
-        coords.dedup();
+        let coords = chunks_of(dabs);
         let mut chunks: HashMap<ChunkCoord, Sculpted> = coords.iter().map(|&c| (c, self.sculpted(c))).collect();
         let mut fields: HashMap<ChunkCoord, Vec<f32>> = chunks.iter_mut().map(|(&c, s)| (c, std::mem::take(&mut s.field))).collect();
         // The samples of each chunk inside the dab's box: the only ones it can change.
@@ -433,10 +431,7 @@ impl Authority {
     /// The chunks a stroke needs that are not in memory: a server generates them on all its
     /// cores ([`cache_generated`](Self::cache_generated)) before applying a batch.
     pub fn uncached(&self, edit: &Edit) -> Vec<ChunkCoord> {
-        let mut chunks: Vec<ChunkCoord> = edit.dabs().iter().flat_map(Dab::chunks).filter(|&c| !self.sculpting.contains(c)).collect();
-        chunks.sort_by_key(|c| c.0.to_array());
-        chunks.dedup();
-        chunks
+        chunks_of(&edit.dabs()).into_iter().filter(|&c| !self.sculpting.contains(c)).collect()
     }
 
     /// Takes a chunk's generated density (`params().chunk_field(coord)`) made elsewhere.
@@ -446,6 +441,14 @@ impl Authority {
             self.put(coord, chunk);
         }
     }
+}
+
+/// Every chunk some dab touches, once each, in coordinate order.
+fn chunks_of(dabs: &[Dab]) -> Vec<ChunkCoord> {
+    let mut chunks: Vec<ChunkCoord> = dabs.iter().flat_map(Dab::chunks).collect();
+    chunks.sort_by_key(|c| c.0.to_array());
+    chunks.dedup();
+    chunks
 }
 
 /// The indices of chunk `c`'s samples (aprons included) whose world positions lie in `lo..=hi`.

@@ -198,7 +198,7 @@ pub fn decode(bytes: &[u8]) -> Result<ClientMessage, MessageError> {
             }
         }
         ClientMessage::Presence(p) => {
-            let inside = |v: &[f64; 3]| v.iter().all(|c| c.is_finite() && c.abs() <= crate::world::chunk::WORLD_LIMIT);
+            let inside = crate::world::chunk::within_world;
             if !(inside(&p.position) && p.cursor.as_ref().is_none_or(inside) && p.yaw.is_finite() && p.pitch.is_finite()) {
                 return Err(MessageError::BadPresence);
             }

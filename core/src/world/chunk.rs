@@ -24,6 +24,12 @@ pub const COLUMNS_PER_CHUNK: u32 = CHUNK_POINTS * CHUNK_POINTS;
 /// place things: f32 sample positions stay exact integers well beyond it (2²⁴).
 pub const WORLD_LIMIT: f64 = 1.0e7;
 
+/// Whether a world position is finite and within [`WORLD_LIMIT`] on every axis (the rule for
+/// every position a file, a script or a client gives).
+pub fn within_world(p: &[f64; 3]) -> bool {
+    p.iter().all(|c| c.is_finite() && c.abs() <= WORLD_LIMIT)
+}
+
 /// Integer coordinate of a chunk; chunk `c` covers world cells `c * CHUNK_CELLS ..`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct ChunkCoord(pub IVec3);
