@@ -281,8 +281,8 @@ impl Session {
         }
     }
 
-    /// Keeps the unacknowledged edits in the browser's storage (see [`kept`]). A full or
-    /// refused storage keeps them in memory only, and the page says so.
+    /// Keeps the unacknowledged edits in the browser's storage (see [`kept`]), whenever they
+    /// change. A full or refused storage keeps them in memory only, and the page says so.
     fn keep(&self) {
         let Some(storage) = tab_storage() else { return };
         let key = outbox_key(&self.link.world);
@@ -321,6 +321,7 @@ impl Session {
             self.send(&ClientMessage::Edit { id, edit: edit.clone() });
         }
         self.outbox.push_back(Waiting { id, edit, reply });
+        self.keep();
         Some(id)
     }
 
@@ -361,10 +362,11 @@ impl Session {
                 }
             }
             ServerMessage::Ack { id, .. } => {
-                if let Some(at) = self.outbox.iter().position(|w| w.id == id)
-                    && let Some(Waiting { reply: Some((resolve, _)), .. }) = self.outbox.remove(at)
-                {
-                    let _ = resolve.call0(&JsValue::NULL);
+                if let Some(at) = self.outbox.iter().position(|w| w.id == id) {
+                    if let Some(Waiting { reply: Some((resolve, _)), .. }) = self.outbox.remove(at) {
+                        let _ = resolve.call0(&JsValue::NULL);
+                    }
+                    self.keep();
                 }
             }
             ServerMessage::Refused { id, why } => {
@@ -375,6 +377,7 @@ impl Session {
                         Some((_, reject)) => drop(reject.call1(&JsValue::NULL, &js_sys::Error::new(&why))),
                         None => drop(self.report.fail(&why)),
                     }
+                    self.keep();
                 }
             }
             ServerMessage::Joined(peer) => {
@@ -451,9 +454,8 @@ impl Session {
         self.tell_page();
     }
 
-    /// Tells the page: `data-strata-share` (JSON) and a `share` event; keeps the waiting edits.
+    /// Tells the page: `data-strata-share` (JSON) and a `share` event.
     fn tell_page(&self) {
-        self.keep();
         let words = self.state_words();
         let detail = ShareDetail {
             state: &words,
