@@ -48,6 +48,12 @@ impl Camera {
     }
 }
 
+/// A camera above the surface near `(x, z)`, looking out over the terrain.
+pub fn start_camera(density: &DensityParams, x: f64, z: f64) -> Camera {
+    let ground = density.ground_level(x as f32, z as f32).unwrap_or(0);
+    Camera { position: DVec3::new(x, f64::from(ground) + 45.0, z), yaw: 1.85, pitch: -0.2, ..Camera::default() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -67,10 +73,4 @@ mod tests {
         assert!((p.x / p.w).abs() < 1e-6 && (p.y / p.w).abs() < 1e-6);
         assert!(p.z / p.w > 0.0 && p.z / p.w < 1.0);
     }
-}
-
-/// A camera above the surface near `(x, z)`, looking out over the terrain.
-pub fn start_camera(density: &DensityParams, x: f64, z: f64) -> Camera {
-    let ground = density.ground_level(x as f32, z as f32).unwrap_or(0);
-    Camera { position: DVec3::new(x, f64::from(ground) + 45.0, z), yaw: 1.85, pitch: -0.2, ..Camera::default() }
 }

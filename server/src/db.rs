@@ -5,8 +5,9 @@
 //! - `worlds`: a world's header (a world file without chunks), its revision and the hashes of
 //!   its two tokens;
 //! - `chunks`: each edited chunk's exact patch and the revision of its last change;
-//! - `edits`: the edit log, one row per applied edit in the server's order, with its author and
-//!   the id its client gave it (unique per world, so a resend is recognised after a restart).
+//! - `edits`: the edit log, one row per applied edit in the server's order, with its author, the
+//!   id its client gave it (unique per world, so a resend is recognised after a restart) and the
+//!   protocol version its bytes are in.
 
 use rusqlite::{Connection, OptionalExtension, params};
 use std::path::Path;
@@ -16,7 +17,8 @@ use strata_core::share::protocol::EditId;
 use strata_core::world::chunk::ChunkCoord;
 
 /// Each migration takes the schema from its index to the next version.
-const MIGRATIONS: &[&str] = &["
+const MIGRATIONS: &[&str] = &[
+    "
     CREATE TABLE worlds (
         id TEXT PRIMARY KEY,
         header BLOB NOT NULL,
@@ -41,7 +43,11 @@ const MIGRATIONS: &[&str] = &["
         PRIMARY KEY (world, revision),
         UNIQUE (world, edit_id)
     ) WITHOUT ROWID;
-"];
+",
+    "
+    ALTER TABLE edits ADD COLUMN protocol INTEGER NOT NULL DEFAULT 1;
+",
+];
 
 /// The schema version this server writes.
 pub const SCHEMA_VERSION: usize = MIGRATIONS.len();
@@ -71,8 +77,9 @@ pub struct LoggedEdit {
     pub revision: u64,
     pub author: String,
     pub id: EditId,
-    /// The edit in postcard (`share::authority::Edit`).
+    /// The edit in postcard (`share::authority::Edit`), as protocol `protocol` writes it.
     pub edit: Vec<u8>,
+    pub protocol: u16,
 }
 
 /// What one tick commits for one world.
@@ -172,15 +179,15 @@ impl Db {
 
     /// A world's edit log in order.
     pub fn edits(&self, world: &str) -> Result<Vec<LoggedEdit>, DbError> {
-        let mut q = self.0.prepare("SELECT revision, author, edit_id, edit FROM edits WHERE world = ?1 ORDER BY revision")?;
+        let mut q = self.0.prepare("SELECT revision, author, edit_id, edit, protocol FROM edits WHERE world = ?1 ORDER BY revision")?;
         let rows = q.query_map([world], |r| {
-            Ok((r.get::<_, i64>(0)? as u64, r.get::<_, String>(1)?, r.get::<_, Vec<u8>>(2)?, r.get::<_, Vec<u8>>(3)?))
+            Ok((r.get::<_, i64>(0)? as u64, r.get::<_, String>(1)?, r.get::<_, Vec<u8>>(2)?, r.get::<_, Vec<u8>>(3)?, r.get::<_, u16>(4)?))
         })?;
         let mut out = Vec::new();
         for row in rows {
-            let (revision, author, id, edit) = row?;
+            let (revision, author, id, edit, protocol) = row?;
             let id: [u8; 16] = id.try_into().map_err(|_| DbError::Damaged(format!("an edit id of world {world} is not 16 bytes")))?;
-            out.push(LoggedEdit { revision, author, id: EditId(id), edit });
+            out.push(LoggedEdit { revision, author, id: EditId(id), edit, protocol });
         }
         Ok(out)
     }
@@ -190,9 +197,10 @@ impl Db {
     pub fn commit(&mut self, world: &str, tick: &Tick) -> Result<(), DbError> {
         let tx = self.0.transaction()?;
         {
-            let mut edit = tx.prepare_cached("INSERT INTO edits (world, revision, author, edit_id, edit) VALUES (?1, ?2, ?3, ?4, ?5)")?;
+            let mut edit =
+                tx.prepare_cached("INSERT INTO edits (world, revision, author, edit_id, edit, protocol) VALUES (?1, ?2, ?3, ?4, ?5, ?6)")?;
             for e in &tick.edits {
-                edit.execute(params![world, e.revision as i64, e.author, e.id.0.as_slice(), e.edit])?;
+                edit.execute(params![world, e.revision as i64, e.author, e.id.0.as_slice(), e.edit, e.protocol])?;
             }
             let mut put = tx.prepare_cached(
                 "INSERT INTO chunks (world, x, y, z, revision, patch) VALUES (?1, ?2, ?3, ?4, ?5, ?6)
@@ -243,7 +251,7 @@ mod tests {
         let mut db = Db::open(&path).expect("opens");
         db.create_world("w", &row(), &[]).expect("creates");
         let patch = ChunkPatch::diff(&[1.0; 4], &[0.0; 4]);
-        let edit = LoggedEdit { revision: 1, author: "Ann".into(), id: EditId([9; 16]), edit: vec![0] };
+        let edit = LoggedEdit { revision: 1, author: "Ann".into(), id: EditId([9; 16]), edit: vec![0], protocol: 2 };
         let tick = Tick { revision: 1, edits: vec![edit.clone()], chunks: vec![(ChunkCoord::new(1, 2, 3), 1, patch.clone())] };
         db.commit("w", &tick).expect("commits");
         drop(db);
@@ -258,6 +266,29 @@ mod tests {
         db.0.pragma_update(None, "user_version", 99).expect("sets");
         drop(db);
         assert!(matches!(Db::open(&path), Err(DbError::Newer(99))));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it() {
+        let dir = std::env::temp_dir().join(format!("strata-db-migrate-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("w.sqlite");
+        let _ = std::fs::remove_file(&path);
+        {
+            let conn = Connection::open(&path).expect("opens");
+            conn.execute_batch(MIGRATIONS[0]).expect("the first schema");
+            conn.pragma_update(None, "user_version", 1).expect("sets");
+            conn.execute("INSERT INTO worlds VALUES ('w', x'01', 1, x'04', x'05', 0)", []).expect("a world");
+            conn.execute("INSERT INTO edits VALUES ('w', 1, 'Ann', zeroblob(16), x'00')", []).expect("an edit of protocol 1");
+        }
+        let mut db = Db::open(&path).expect("migrates");
+        let version: i64 = db.0.pragma_query_value(None, "user_version", |r| r.get(0)).expect("reads");
+        assert_eq!(version as usize, SCHEMA_VERSION);
+        let edit = LoggedEdit { revision: 2, author: "Bo".into(), id: EditId([3; 16]), edit: vec![1], protocol: 2 };
+        db.commit("w", &Tick { revision: 2, edits: vec![edit], chunks: vec![] }).expect("commits");
+        let log: Vec<(u64, u16)> = db.edits("w").expect("reads").iter().map(|e| (e.revision, e.protocol)).collect();
+        assert_eq!(log, vec![(1, 1), (2, 2)]);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

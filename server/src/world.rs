@@ -125,7 +125,7 @@ const COLOURS: [[u8; 3]; 8] =
     [[230, 80, 60], [60, 140, 230], [250, 190, 40], [120, 200, 90], [200, 90, 210], [40, 200, 200], [250, 130, 170], [160, 110, 60]];
 
 impl WorldState {
-    fn load(db_path: &PathBuf, id: &str, limits: Limits) -> Result<Option<Self>, DbError> {
+    fn load(db_path: &std::path::Path, id: &str, limits: Limits) -> Result<Option<Self>, DbError> {
         let db = Db::open(db_path)?;
         let Some(row) = db.world(id)? else { return Ok(None) };
         let header = format::decode(&row.header).map_err(|e| DbError::Damaged(format!("the header of world {id}: {e}")))?.header;
@@ -266,7 +266,13 @@ impl WorldState {
                     let author = p.info.name.clone();
                     match self.authority.apply(id, &edit) {
                         Outcome::Applied { revision, .. } => {
-                            tick.edits.push(LoggedEdit { revision, author, id, edit: protocol::encode(&edit) });
+                            tick.edits.push(LoggedEdit {
+                                revision,
+                                author,
+                                id,
+                                edit: protocol::encode(&edit),
+                                protocol: protocol::PROTOCOL_VERSION,
+                            });
                             applied.push(Applied { revision, author: peer });
                             acks.push((peer, id, revision));
                         }

@@ -3,7 +3,8 @@
 //! undo and redo as the server's undo of their own strokes, their camera a few times a second;
 //! what comes back is the world's exact patches, adopted over what was drawn, and who is here.
 //! Edits not yet acknowledged stay queued, in order, through a lost connection: each reconnect
-//! (with backoff) sends them again, and the server applies each id once.
+//! (with backoff) sends them again, and the server applies each id once. A drawn edit the server
+//! refuses is taken back by loading the world from the server again.
 //!
 //! The session lives in the frame sink (`frame`, called inside the app's frame, only queues and
 //! sends) and in the socket's callbacks (outside any frame, they may command the app).
@@ -68,10 +69,13 @@ pub struct Session {
     outbox: VecDeque<Waiting>,
     drag: Vec<Dab>,
     drag_started: f64,
-    /// The edits of the stroke being drawn, then of each finished stroke (undo takes them back).
-    stroke: Vec<EditId>,
-    undo: Vec<Vec<EditId>>,
-    redo: Vec<Vec<EditId>>,
+    /// The stroke being drawn (the id of its first drag), then each finished one (undo takes
+    /// them back).
+    stroke: Option<EditId>,
+    undo: Vec<EditId>,
+    redo: Vec<EditId>,
+    /// The server refused something this page drew: the world is loaded from it again.
+    reload: bool,
     presence_at: f64,
     /// The socket's callbacks, kept alive with it.
     callbacks: Vec<Closure<dyn FnMut(JsValue)>>,
@@ -169,9 +173,10 @@ pub fn start(slot: &Slot, link: ShareLink, runner: eframe::WebRunner, report: Re
         outbox,
         drag: Vec::new(),
         drag_started: 0.0,
-        stroke: Vec::new(),
+        stroke: None,
         undo: Vec::new(),
         redo: Vec::new(),
+        reload: false,
         presence_at: 0.0,
         callbacks: Vec::new(),
     };
@@ -254,7 +259,13 @@ fn received(slot: &Slot, event: JsValue) {
     let mut guard = slot.borrow_mut();
     let Some(s) = guard.as_mut() else { return };
     match protocol::decode_server(&bytes) {
-        Ok(message) => s.handle(message),
+        Ok(message) => {
+            s.handle(message);
+            if std::mem::take(&mut s.reload) {
+                drop(guard);
+                reload(slot);
+            }
+        }
         Err(e) => {
             s.state = State::Closed;
             s.why = Some(format!("the server sent something this page cannot read ({e}); load the page again"));
@@ -264,6 +275,20 @@ fn received(slot: &Slot, event: JsValue) {
             }
         }
     }
+}
+
+/// Connects again as a newcomer: the world as the server has it replaces what is shown (what
+/// still waits is sent again once live).
+fn reload(slot: &Slot) {
+    if let Some(s) = slot.borrow_mut().as_mut() {
+        if let Some(socket) = s.socket.take() {
+            socket.set_onclose(None);
+            let _ = socket.close();
+        }
+        s.revision = None;
+        s.state = State::Connecting;
+    }
+    connect(slot);
 }
 
 impl Session {
@@ -308,21 +333,18 @@ impl Session {
         self.command(Command::Sharing(None));
     }
 
+    /// A new edit id (the page is told when the browser cannot make one).
+    fn new_id(&self) -> Option<EditId> {
+        edit_id().map_err(|e| self.report.fail(&e)).ok()
+    }
+
     /// Queues an edit (sent now when live, else on reconnect).
-    fn queue(&mut self, edit: Edit, reply: Option<(js_sys::Function, js_sys::Function)>) -> Option<EditId> {
-        let id = match edit_id() {
-            Ok(id) => id,
-            Err(e) => {
-                self.report.fail(&e);
-                return None;
-            }
-        };
+    fn queue(&mut self, id: EditId, edit: Edit, reply: Option<(js_sys::Function, js_sys::Function)>) {
         if self.state == State::Live {
             self.send(&ClientMessage::Edit { id, edit: edit.clone() });
         }
         self.outbox.push_back(Waiting { id, edit, reply });
         self.keep();
-        Some(id)
     }
 
     fn handle(&mut self, message: ServerMessage) {
@@ -373,9 +395,20 @@ impl Session {
                 if let Some(at) = self.outbox.iter().position(|w| w.id == id)
                     && let Some(w) = self.outbox.remove(at)
                 {
-                    match w.reply {
-                        Some((_, reject)) => drop(reject.call1(&JsValue::NULL, &js_sys::Error::new(&why))),
-                        None => drop(self.report.fail(&why)),
+                    match (w.reply, &w.edit) {
+                        (Some((_, reject)), _) => drop(reject.call1(&JsValue::NULL, &js_sys::Error::new(&why))),
+                        (None, edit) => {
+                            self.report.fail(&why);
+                            match *edit {
+                                // The stroke stays where it was: undoable (or redoable) again.
+                                Edit::Undo(stroke) => move_stroke(&mut self.redo, &mut self.undo, stroke),
+                                Edit::Redo(stroke) => move_stroke(&mut self.undo, &mut self.redo, stroke),
+                                // What was drawn of it is not in the world.
+                                Edit::Drag(_) => self.reload = true,
+                                // Scripted strokes are only ever drawn by the server.
+                                Edit::Stroke(_) => {}
+                            }
+                        }
                     }
                     self.keep();
                 }
@@ -487,32 +520,33 @@ impl Session {
         let before = self.outbox.len();
         if due && !self.drag.is_empty() {
             for part in std::mem::take(&mut self.drag).chunks(MAX_DRAG_DABS) {
-                if let Some(drag) = Drag::of(part)
-                    && let Some(id) = self.queue(Edit::Drag(drag), None)
+                if let Some(drag) = Drag::of(part, self.stroke)
+                    && let Some(id) = self.new_id()
                 {
-                    self.stroke.push(id);
+                    self.queue(id, Edit::Drag(drag), None);
+                    self.stroke.get_or_insert(id);
                 }
             }
         }
-        if r.stroke_ended && !self.stroke.is_empty() {
-            self.undo.push(std::mem::take(&mut self.stroke));
+        if r.stroke_ended
+            && let Some(stroke) = self.stroke.take()
+        {
+            self.undo.push(stroke);
             self.redo.clear();
         }
         if r.undo_asked
-            && let Some(ids) = self.undo.pop()
+            && let Some(stroke) = self.undo.pop()
+            && let Some(id) = self.new_id()
         {
-            for &id in ids.iter().rev() {
-                self.queue(Edit::Undo(id), None);
-            }
-            self.redo.push(ids);
+            self.queue(id, Edit::Undo(stroke), None);
+            self.redo.push(stroke);
         }
         if r.redo_asked
-            && let Some(ids) = self.redo.pop()
+            && let Some(stroke) = self.redo.pop()
+            && let Some(id) = self.new_id()
         {
-            for &id in &ids {
-                self.queue(Edit::Redo(id), None);
-            }
-            self.undo.push(ids);
+            self.queue(id, Edit::Redo(stroke), None);
+            self.undo.push(stroke);
         }
         if self.state == State::Live && t - self.presence_at >= PRESENCE_EVERY_MS {
             self.presence_at = t;
@@ -534,11 +568,14 @@ impl Session {
         if self.access == Access::View && self.revision.is_some() {
             return js_sys::Promise::reject(&js_sys::Error::new("this is a view link: it can watch the world but not edit it"));
         }
+        let Some(ids) = strokes.iter().map(|_| self.new_id()).collect::<Option<Vec<EditId>>>() else {
+            return js_sys::Promise::reject(&js_sys::Error::new("this browser has no random source (crypto)"));
+        };
         let mut settle = None;
         let promise = js_sys::Promise::new(&mut |resolve, reject| settle = Some((resolve, reject)));
         let count = strokes.len();
-        for (i, s) in strokes.into_iter().enumerate() {
-            self.queue(Edit::Stroke(s), if i + 1 == count { settle.take() } else { None });
+        for (i, (id, s)) in ids.into_iter().zip(strokes).enumerate() {
+            self.queue(id, Edit::Stroke(s), if i + 1 == count { settle.take() } else { None });
         }
         if let Some((resolve, _)) = settle {
             let _ = resolve.call0(&JsValue::NULL);
@@ -549,6 +586,14 @@ impl Session {
 
     pub fn link(&self) -> &ShareLink {
         &self.link
+    }
+}
+
+/// Moves a stroke from the top of one stack back to the other (a refused undo or redo).
+fn move_stroke(from: &mut Vec<EditId>, to: &mut Vec<EditId>, stroke: EditId) {
+    if let Some(at) = from.iter().rposition(|&s| s == stroke) {
+        from.remove(at);
+        to.push(stroke);
     }
 }
 

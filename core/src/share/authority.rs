@@ -5,9 +5,10 @@
 //!
 //! The chunks being sculpted stay in memory as edited density, so a stroke costs its own box of
 //! samples; their patches are made once per batch ([`Authority::settle`]), however many strokes
-//! the batch laid on them. Undo and redo are edits too, and exact: a stroke keeps the bits of each
-//! sample it changed, before and after; undo puts the befores back only where every one of those
-//! samples is still as the stroke left it, so it never breaks someone else's later work.
+//! the batch laid on them. Undo and redo are edits too, and exact: a stroke (a person's whole
+//! drag, however many messages it took) keeps the bits of each sample it changed, before and
+//! after; undo puts the befores back only where every one of those samples is still as the stroke
+//! left it, all or nothing, so it never breaks someone else's later work.
 
 use super::protocol::EditId;
 use crate::density::params::DensityParams;
@@ -35,7 +36,7 @@ pub enum Edit {
     Stroke(ScriptedStroke),
     /// A stretch of a person's drag: one brush, the dabs of consecutive frames.
     Drag(Drag),
-    /// Takes back the stroke with this id.
+    /// Takes back the stroke with this id (a drag's: the id of its first stretch), all of it.
     Undo(EditId),
     /// Puts an undone stroke back.
     Redo(EditId),
@@ -48,6 +49,9 @@ pub const MAX_DRAG_DABS: usize = 120;
 /// where each frame's dab fell with how much it laid on.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Drag {
+    /// The stroke this stretch goes on with: the id of its first stretch (none for the first).
+    /// Undo takes the whole stroke back.
+    pub continues: Option<EditId>,
     pub brush: Brush,
     pub material: Material,
     /// Flatten's plane: a point on it and its normal.
@@ -63,10 +67,12 @@ pub struct DragDab {
 }
 
 impl Drag {
-    /// The drag of these dabs of one stroke (all with its brush, plane and material).
-    pub fn of(dabs: &[Dab]) -> Option<Self> {
+    /// The drag of these dabs of one stroke (all with its brush, plane and material), going on
+    /// with the stroke whose first stretch was `continues`.
+    pub fn of(dabs: &[Dab], continues: Option<EditId>) -> Option<Self> {
         let first = dabs.first()?;
         Some(Self {
+            continues,
             brush: first.brush,
             material: first.material,
             plane: first.plane.map(|p| (p.point.to_array(), p.normal.to_array())),
@@ -133,8 +139,12 @@ pub enum Outcome {
     Refused(String),
 }
 
-/// The samples a stroke changed in one chunk: index, bits before, bits after.
+/// The samples an edit changed in one chunk: index, bits before, bits after.
 type Changes = Vec<(ChunkCoord, Vec<(u32, u32, u32)>)>;
+
+/// The samples a whole stroke changed, by chunk and index: bits before its first change and
+/// after its last.
+type StrokeChanges = BTreeMap<[i32; 3], BTreeMap<u32, (u32, u32)>>;
 
 /// A chunk being sculpted: its edited density, and the generated bits of every sample that is
 /// or was edited (every other sample still has its generated value), so its patch is made from
@@ -192,7 +202,8 @@ pub struct Authority {
     revision: u64,
     /// Every edit id ever applied, with its revision (resends are recognised across restarts).
     applied: HashMap<EditId, u64>,
-    undoable: HashMap<EditId, Changes>,
+    /// The last strokes, by the id of their first edit, with what they changed.
+    undoable: HashMap<EditId, StrokeChanges>,
     undo_order: VecDeque<EditId>,
     sculpting: SculptCache,
     /// Chunks changed since the last settle, with the revision of their last change.
@@ -274,7 +285,11 @@ impl Authority {
         let changes = match edit {
             Edit::Stroke(_) | Edit::Drag(_) => {
                 let changes = self.dabs(&edit.dabs());
-                self.remember(id, changes.clone());
+                let stroke = match edit {
+                    Edit::Drag(Drag { continues: Some(first), .. }) => *first,
+                    _ => id,
+                };
+                self.remember(stroke, &changes);
                 changes
             }
             Edit::Undo(target) | Edit::Redo(target) => {
@@ -354,8 +369,8 @@ impl Authority {
         }
     }
 
-    /// Undoes (or redoes) a stroke where every sample it changed is still as it left it (or as
-    /// it found it).
+    /// Undoes (or redoes) a whole stroke where every sample it changed is still as it left it (or
+    /// as it found it); else changes nothing.
     fn restore(&mut self, target: EditId, undo: bool) -> Result<Changes, String> {
         let what = if undo { "undo" } else { "redo" };
         let Some(changes) = self.undoable.get(&target) else {
@@ -364,8 +379,9 @@ impl Authority {
         // Each sample as (index, the bits it must have now, the bits to write).
         let planned: Changes = changes
             .iter()
-            .map(|(c, samples)| {
-                (*c, samples.iter().map(|&(i, before, after)| if undo { (i, after, before) } else { (i, before, after) }).collect())
+            .map(|(&[x, y, z], samples)| {
+                let swap = |(&i, &(before, after)): (&u32, &(u32, u32))| if undo { (i, after, before) } else { (i, before, after) };
+                (ChunkCoord::new(x, y, z), samples.iter().map(swap).collect())
             })
             .collect();
         let mut chunks: Vec<Sculpted> = planned.iter().map(|(c, _)| self.sculpted(*c)).collect();
@@ -378,8 +394,6 @@ impl Authority {
                     s.field[i as usize] = f32::from_bits(write);
                 }
             }
-        }
-        if intact {
             self.mark_dirty(&planned);
         }
         for (s, (c, _)) in chunks.into_iter().zip(&planned) {
@@ -391,12 +405,21 @@ impl Authority {
         Ok(planned)
     }
 
-    fn remember(&mut self, id: EditId, changes: Changes) {
-        self.undoable.insert(id, changes);
-        self.undo_order.push_back(id);
-        while self.undo_order.len() > UNDO_STROKES {
-            if let Some(old) = self.undo_order.pop_front() {
-                self.undoable.remove(&old);
+    /// Adds what an edit changed to its stroke's record (a new stroke's first).
+    fn remember(&mut self, stroke: EditId, changes: &Changes) {
+        if !self.undoable.contains_key(&stroke) {
+            self.undo_order.push_back(stroke);
+            while self.undo_order.len() > UNDO_STROKES {
+                if let Some(old) = self.undo_order.pop_front() {
+                    self.undoable.remove(&old);
+                }
+            }
+        }
+        let record = self.undoable.entry(stroke).or_default();
+        for (c, samples) in changes.iter().filter(|(_, s)| !s.is_empty()) {
+            let chunk = record.entry(c.0.to_array()).or_default();
+            for &(i, before, after) in samples {
+                chunk.entry(i).and_modify(|(_, last)| *last = after).or_insert((before, after));
             }
         }
     }
@@ -406,11 +429,11 @@ impl Authority {
     fn sculpted(&mut self, c: ChunkCoord) -> Sculpted {
         match self.sculpting.take(c) {
             Some(chunk) => chunk,
-            None => self.from_generated(c, self.params.chunk_field(c)),
+            None => self.sculpted_from(c, self.params.chunk_field(c)),
         }
     }
 
-    fn from_generated(&self, c: ChunkCoord, generated: Vec<f32>) -> Sculpted {
+    fn sculpted_from(&self, c: ChunkCoord, generated: Vec<f32>) -> Sculpted {
         let mut chunk = Sculpted { field: generated, base: BTreeMap::new() };
         // Patches in the authority were made by it or checked when read from storage.
         let entries = self.patches.get(&c).and_then(|(_, p)| p.entries().ok()).unwrap_or_default();
@@ -437,7 +460,7 @@ impl Authority {
     /// Takes a chunk's generated density (`params().chunk_field(coord)`) made elsewhere.
     pub fn cache_generated(&mut self, coord: ChunkCoord, generated: Vec<f32>) {
         if !self.sculpting.contains(coord) {
-            let chunk = self.from_generated(coord, generated);
+            let chunk = self.sculpted_from(coord, generated);
             self.put(coord, chunk);
         }
     }
@@ -498,6 +521,10 @@ mod tests {
         Authority::new(DensityParams::terrain(3), 0, [], [])
     }
 
+    fn patches(a: &mut Authority) -> Vec<(ChunkCoord, ChunkPatch)> {
+        a.chunks().into_iter().map(|(c, p)| (c, p.clone())).collect()
+    }
+
     #[test]
     fn strokes_change_the_chunks_they_touch_and_resends_apply_once() {
         let mut a = world();
@@ -532,7 +559,7 @@ mod tests {
             // Undo of the first stroke, whose chunks have long left a small cache.
             let undone = a.apply(id(100), &Edit::Undo(id(0)));
             assert!(matches!(undone, Outcome::Applied { .. }), "limit {limit}: {undone:?}");
-            a.chunks().into_iter().map(|(c, p)| (c, p.clone())).collect::<Vec<_>>()
+            patches(&mut a)
         };
         assert_eq!(run(2), run(CACHED_CHUNKS));
     }
@@ -554,6 +581,7 @@ mod tests {
     fn the_same_edits_in_the_same_order_give_the_same_bits() {
         let flatten = Brush { mode: BrushMode::Flatten, radius: 5.0, ..Brush::default() };
         let drag = Drag {
+            continues: None,
             brush: flatten,
             material: Material::Auto,
             plane: Some(([2.0, 9.0, 2.0], [0.2, 1.0, 0.0])),
@@ -574,7 +602,7 @@ mod tests {
                     a.settle();
                 }
             }
-            a.chunks().into_iter().map(|(c, p)| (c, p.clone())).collect::<Vec<_>>()
+            patches(&mut a)
         };
         assert_eq!(run(true), run(false));
         assert!(!run(false).is_empty());
@@ -599,11 +627,11 @@ mod tests {
     fn undo_restores_every_bit_and_refuses_to_break_a_later_stroke_by_someone_else() {
         let mut a = world();
         a.apply(id(1), &stroke(BrushMode::Dig, [0.0, 12.0, 0.0]));
-        let after_first: Vec<_> = a.chunks().into_iter().map(|(c, p)| (c, p.clone())).collect();
+        let after_first = patches(&mut a);
         a.apply(id(2), &stroke(BrushMode::Raise, [40.0, 12.0, 40.0]));
         // Undoing the second (elsewhere) gives back the world after the first, bit for bit.
         assert!(matches!(a.apply(id(3), &Edit::Undo(id(2))), Outcome::Applied { .. }));
-        assert_eq!(a.chunks().into_iter().map(|(c, p)| (c, p.clone())).collect::<Vec<_>>(), after_first);
+        assert_eq!(patches(&mut a), after_first);
         assert!(matches!(a.apply(id(4), &Edit::Redo(id(2))), Outcome::Applied { .. }));
         // A later stroke in the same chunk but on other samples does not stand in undo's way; one
         // over the first stroke's samples does: undoing the first is refused, in one sentence.
@@ -617,5 +645,35 @@ mod tests {
             assert!(matches!(a.apply(id(n), &Edit::Undo(id(target))), Outcome::Applied { .. }), "undo {target}");
         }
         assert_eq!(a.chunks(), vec![]);
+    }
+
+    #[test]
+    fn undo_takes_back_a_whole_drag_or_none_of_it() {
+        let drag = |x: f64, continues: Option<EditId>| {
+            let dabs = (0..6).map(|i| DragDab { centre: [x + f64::from(i), 12.0, 0.0], amount: 0.5 }).collect();
+            Edit::Drag(Drag { continues, brush: Brush::default(), material: Material::Auto, plane: None, dabs })
+        };
+        let mut a = world();
+        let untouched = patches(&mut a);
+        // One stroke in three stretches, along x from 0 to 18 (it crosses a chunk border).
+        a.apply(id(1), &drag(0.0, None));
+        a.apply(id(2), &drag(6.0, Some(id(1))));
+        a.apply(id(3), &drag(12.0, Some(id(1))));
+        let stroked = patches(&mut a);
+        assert!(!stroked.is_empty());
+        // Someone raises over its last stretch only: the undo is refused and changes nothing.
+        a.apply(id(10), &stroke(BrushMode::Raise, [16.0, 12.0, 0.0]));
+        let raised = patches(&mut a);
+        let Outcome::Refused(why) = a.apply(id(4), &Edit::Undo(id(1))) else { panic!("undo over someone's stroke") };
+        assert!(why.contains("edited there since"), "{why}");
+        assert_eq!(patches(&mut a), raised, "a refused undo changes nothing");
+        // Once theirs is undone, the whole stroke goes in one undo and comes back in one redo.
+        assert!(matches!(a.apply(id(11), &Edit::Undo(id(10))), Outcome::Applied { .. }));
+        assert!(matches!(a.apply(id(5), &Edit::Undo(id(1))), Outcome::Applied { .. }));
+        assert_eq!(patches(&mut a), untouched);
+        assert!(matches!(a.apply(id(6), &Edit::Redo(id(1))), Outcome::Applied { .. }));
+        assert_eq!(patches(&mut a), stroked);
+        // A stretch is not a stroke of its own.
+        assert!(matches!(a.apply(id(7), &Edit::Undo(id(2))), Outcome::Refused(_)));
     }
 }

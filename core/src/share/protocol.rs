@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// The protocol this build speaks. A `Hello` with another version is answered with one sentence
 /// and a close.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 /// The largest message a client may send (a stroke is about a hundred bytes).
 pub const MAX_CLIENT_MESSAGE: usize = 16 * 1024;
 /// The most bytes of patches one catch-up message carries; a world's catch-up is as many of
@@ -273,7 +273,7 @@ mod tests {
             let d = DragDab { centre: [0.0, 10.0, 0.0], amount };
             encode(&ClientMessage::Edit {
                 id: EditId([5; 16]),
-                edit: Edit::Drag(Drag { brush: Brush::default(), material: Material::Auto, plane, dabs: vec![d; dabs] }),
+                edit: Edit::Drag(Drag { continues: None, brush: Brush::default(), material: Material::Auto, plane, dabs: vec![d; dabs] }),
             })
         };
         assert!(decode(&drag(60, 0.2, Some(([0.0; 3], [0.0, 1.0, 0.0])))).is_ok());
@@ -300,11 +300,23 @@ mod tests {
                 "presence is not valid",
             ),
             (
-                encode(&ClientMessage::Hello { version: 1, world: "w".into(), token: "t".into(), name: "a\nb".into(), since: None }),
+                encode(&ClientMessage::Hello {
+                    version: PROTOCOL_VERSION,
+                    world: "w".into(),
+                    token: "t".into(),
+                    name: "a\nb".into(),
+                    since: None,
+                }),
                 "name is not valid",
             ),
             (
-                encode(&ClientMessage::Hello { version: 1, world: "w".into(), token: "t".into(), name: String::new(), since: None }),
+                encode(&ClientMessage::Hello {
+                    version: PROTOCOL_VERSION,
+                    world: "w".into(),
+                    token: "t".into(),
+                    name: String::new(),
+                    since: None,
+                }),
                 "name is not valid",
             ),
         ];
