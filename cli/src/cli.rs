@@ -404,11 +404,34 @@ fn edit(world: &WorldArgs, args: &EditArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// SHA-256 of a world's edited samples, each as its chunk, index and bits, in order: two files
+/// with the same digest hold the same density bit for bit, however their patches were packed.
+fn edits_digest(path: &Path, world: &WorldFile) -> Result<String, CliError> {
+    use sha2::{Digest, Sha256};
+    let mut chunks: Vec<_> = world.chunks.iter().collect();
+    chunks.sort_by_key(|(c, _)| c.0.to_array());
+    let mut hash = Sha256::new();
+    for (c, patch) in chunks {
+        let mut entries =
+            patch.entries().map_err(|e| FileError::Read { path: path.display().to_string(), reason: format!("chunk {}: {e}", c.0) })?;
+        entries.sort_unstable();
+        for (i, bits) in entries {
+            for v in [c.0.x, c.0.y, c.0.z] {
+                hash.update(v.to_le_bytes());
+            }
+            hash.update(i.to_le_bytes());
+            hash.update(bits.to_le_bytes());
+        }
+    }
+    Ok(hash.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
 /// `strata world info`.
 fn world_info(path: &Path, json: bool) -> Result<(), CliError> {
     let world = file::read(path)?;
     let bytes = std::fs::read(path).map_err(|e| FileError::Read { path: path.display().to_string(), reason: e.to_string() })?;
     let sections = format::sections(&bytes).map_err(|source| FileError::Format { path: path.display().to_string(), source })?;
+    let digest = edits_digest(path, &world)?;
     let version = u16::from_le_bytes([bytes[8], bytes[9]]);
     let patch_bytes: usize = world.chunks.iter().map(|(_, p)| p.len()).sum();
     let h = world.header;
@@ -426,6 +449,7 @@ fn world_info(path: &Path, json: bool) -> Result<(), CliError> {
             "camera": h.camera,
             "brush": h.brush,
             "revision": world.revision,
+            "edits_sha256": digest,
         });
         println!("{value}");
         return Ok(());
@@ -446,7 +470,7 @@ fn world_info(path: &Path, json: bool) -> Result<(), CliError> {
         p.mountains,
         p.cave_amount
     );
-    println!("  edited chunks: {} ({patch_bytes} bytes of patches)", world.chunks.len());
+    println!("  edited chunks: {} ({patch_bytes} bytes of patches; edits sha256 {digest})", world.chunks.len());
     if let Some(revision) = world.revision {
         println!("  pulled from a shared world at revision {revision}");
     }

@@ -261,6 +261,14 @@ fn edit_makes_and_extends_a_world_file_that_info_render_and_export_read() {
     let second = info(w);
     assert!(second["edited_chunks"].as_u64().expect("a count") > dug, "{second}");
     assert_eq!(second["params"]["shape"], first["params"]["shape"]);
+    // The digest of the edits follows the density, not the file: the same world copied has the
+    // same one, more edits another.
+    let digest = |v: &serde_json::Value| v["edits_sha256"].as_str().expect("a digest").to_string();
+    assert!(digest(&first).len() == 64 && digest(&first).bytes().all(|b| b.is_ascii_hexdigit()), "{first}");
+    assert_ne!(digest(&second), digest(&first));
+    let copy = dir.join("copy.strata");
+    std::fs::copy(&world, &copy).expect("copies");
+    assert_eq!(digest(&info(copy.to_str().unwrap())), digest(&second));
     let text = String::from_utf8_lossy(&strata(&["world", "info", w]).stdout).into_owned();
     let format = format!("format {}", strata::save::format::FORMAT_VERSION);
     assert!(text.contains(&format) && text.contains("sphere") && text.contains("edited chunks"), "{text}");
