@@ -3,13 +3,15 @@
 // its edit link; a stroke by one shows in the other's view and each sees the other's marker; a
 // view link watches and cannot edit; the server killed and started again shows reconnecting,
 // then live, with the strokes made meanwhile applied (also from a page that went away and came
-// back); a reload comes back to the shared world.
+// back); a reload comes back to the shared world. And the embed: `handle.share()`, the `world`
+// attribute, `peer` and `remote-edit` events, undo through the server, and every client's
+// density equal to the server's bit for bit.
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
+import { spawn, spawnSync } from 'node:child_process';
 import { createServer } from 'node:net';
-import { mkdtemp, writeFile } from 'node:fs/promises';
+import { mkdtemp, readFile, writeFile } from 'node:fs/promises';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { createInterface } from 'node:readline';
@@ -41,7 +43,7 @@ async function startServer(db, port) {
 
 /**
  * The page's shared-world state (`data-strata-share`) once it matches `want`: any of `live`,
- * `access`, `waiting` (a number), `waitingAbove`, `state` (a prefix) and `peerHere` (someone
+ * `access`, `waiting` (a number), `revision`, `waitingAbove`, `state` (a prefix) and `peerHere` (someone
  * else is here, with a position).
  */
 async function share(page, want, what) {
@@ -52,6 +54,7 @@ async function share(page, want, what) {
       && (w.live === undefined || s.live === w.live)
       && (w.access === undefined || s.access === w.access)
       && (w.waiting === undefined || s.waiting === w.waiting)
+      && (w.revision === undefined || s.revision === w.revision)
       && (w.waitingAbove === undefined || s.waiting > w.waitingAbove)
       && (w.state === undefined || s.state.startsWith(w.state))
       && (!w.peerHere || s.peers.some((p) => p.position));
@@ -61,6 +64,19 @@ async function share(page, want, what) {
     throw new Error(`${what}: ${e.message} (share state ${now[0]}, error ${now[1]})`);
   });
   return handle.jsonValue();
+}
+
+/** `strata ARGS…`, which must succeed; its standard output. */
+function run(...args) {
+  const o = spawnSync(strata, args, { encoding: 'utf8', env: { ...process.env, RUST_LOG: 'warn' } });
+  assert.equal(o.status, 0, `strata ${args.join(' ')}: ${o.stderr}`);
+  return o.stdout;
+}
+
+/** A world file's revision and the digest of its edited samples (`strata world info --json`). */
+function worldInfo(path) {
+  const info = JSON.parse(run('world', 'info', path, '--json'));
+  return { revision: info.revision, edits: info.edits_sha256 };
 }
 
 const triangles = (page) => page.evaluate(() => Number(document.getElementById('strata').dataset.strataTriangles));
@@ -205,6 +221,109 @@ test('two people sculpt one shared world, see each other, a view link watches, a
     // init script its localStorage while Bo's page was away.
     const unexpected = [...annErrors, ...boErrors].filter((e) => !e.includes('WebSocket') && !e.includes("Failed to read the 'localStorage' property"));
     assert.deepEqual(unexpected, [], 'no console errors but the lost connection');
+  } finally {
+    await close(browser);
+    server.kill('SIGKILL');
+  }
+});
+
+/** An embed on a page of the server's origin (its health check's, emptied: the server has no
+ * page with an embed): `mount` with `options`, or `<strata-terrain>` with `attributes`; either
+ * way its element is `#strata` and its handle `window.handle`. */
+async function embed(browser, url, { options, attributes }) {
+  const { page, errors } = await open(browser, `${url}api/health`);
+  await page.evaluate(async ({ options, attributes }) => {
+    document.body.replaceChildren();
+    document.body.style.margin = '0';
+    const { mount } = await import('/strata.js');
+    const element = document.createElement(attributes ? 'strata-terrain' : 'div');
+    element.id = 'strata';
+    element.style.cssText = 'display: block; width: 960px; height: 540px';
+    for (const [k, v] of Object.entries(attributes ?? {})) element.setAttribute(k, v);
+    window.heard = [];
+    for (const kind of ['peer', 'remote-edit']) element.addEventListener(kind, (e) => window.heard.push([kind, e.detail]));
+    document.body.append(element);
+    window.handle = attributes ? element.started : mount(element, options);
+  }, { options, attributes });
+  await ready(page);
+  return { page, errors };
+}
+
+/** What the page's instance saves, as a world file on disk: its revision and digest. */
+async function saved(page, dir, name) {
+  const bytes = await page.evaluate(async () => {
+    const blob = await (await window.handle).save();
+    return Array.from(new Uint8Array(await blob.arrayBuffer()));
+  });
+  const path = join(dir, `${name}.strata`);
+  await writeFile(path, Buffer.from(bytes));
+  return worldInfo(path).edits;
+}
+
+/** The world on the server now (`strata world pull`). */
+function pulled(link, dir) {
+  const path = join(dir, 'pulled.strata');
+  run('world', 'pull', link, '--out', path);
+  return worldInfo(path);
+}
+
+const heard = (page, kind) => page.evaluate((k) => window.heard.filter(([type]) => type === k).map(([, d]) => d), kind);
+
+test('an embed shares its world and hears who comes and goes; undo through the server takes back only your own strokes; every density ends equal to the server\'s', { timeout: 900_000 }, async () => {
+  const dir = await mkdtemp(join(tmpdir(), 'strata-embed-shared-'));
+  const port = await freePort();
+  const server = await startServer(join(dir, 'worlds.sqlite'), port);
+  const url = `http://127.0.0.1:${port}/`;
+  const browser = await launch(true);
+  try {
+    // Dee's embed shares its world: the handle resolves to the two links.
+    const { page: dee, errors: deeErrors } = await embed(browser, url, { options: { radius: 2, levels: 0, look: [0, -55] } });
+    const links = await dee.evaluate(async () => (await window.handle).share());
+    assert.match(links.edit, /^http:\/\/127\.0\.0\.1:\d+\/#world=[0-9a-f]{16}&key=[0-9a-f]{32}$/);
+    assert.ok(links.view.includes(`#world=${links.world}&key=`) && links.view !== links.edit, JSON.stringify(links));
+    await share(dee, { live: true, access: 'edit' }, 'Dee is live');
+    const pristine = pulled(links.edit, dir).edits;
+    // Eve's embed opens the edit link from its `world` attribute; Dee hears her come.
+    const { page: eve, errors: eveErrors } = await embed(browser, url, { attributes: { world: links.edit, radius: 2, levels: 0 } });
+    await share(eve, { live: true, access: 'edit' }, 'Eve is live');
+    await dee.waitForFunction(() => window.heard.some(([type, d]) => type === 'peer' && d.kind === 'join'), null, { timeout: 60_000 });
+    // Dee sculpts: Eve hears of it, and once it settles both densities are the server's, bit for bit.
+    await sculpt(dee);
+    await share(dee, { waiting: 0 }, 'Dee\'s stroke is acknowledged');
+    await eve.waitForFunction(() => window.heard.some(([type]) => type === 'remote-edit'), null, { timeout: 60_000 });
+    const afterDee = pulled(links.edit, dir);
+    assert.notEqual(afterDee.edits, pristine, 'Dee\'s stroke is in the world');
+    for (const page of [dee, eve]) await share(page, { revision: afterDee.revision }, 'at the server\'s revision');
+    assert.equal(await saved(dee, dir, 'dee'), afterDee.edits, 'Dee, who drew the stroke, holds the server\'s density bit for bit');
+    assert.equal(await saved(eve, dir, 'eve'), afterDee.edits, 'Eve holds the server\'s density bit for bit');
+    // Eve sculpts over the same ground (the world's camera is Dee's): Dee's undo would break her
+    // work, so it is refused in one sentence and changes nothing.
+    await sculpt(eve);
+    await share(eve, { waiting: 0 }, 'Eve\'s stroke is acknowledged');
+    const afterEve = pulled(links.edit, dir);
+    await dee.keyboard.press('Control+z');
+    await dee.waitForFunction(() => (document.getElementById('strata').dataset.strataError ?? '').includes('edited there since'), null, { timeout: 60_000 });
+    await share(dee, { waiting: 0 }, 'Dee\'s undo is answered');
+    assert.deepEqual(pulled(links.edit, dir), afterEve, 'a refused undo changes nothing');
+    // Eve undoes hers; then Dee's undo goes through, and the world is as it was made.
+    await eve.keyboard.press('Control+z');
+    await share(eve, { waiting: 0, revision: afterEve.revision + 1 }, 'Eve\'s undo is applied');
+    await dee.keyboard.press('Control+z');
+    await share(dee, { waiting: 0, revision: afterEve.revision + 2 }, 'Dee\'s undo is applied after all');
+    await share(eve, { revision: afterEve.revision + 2 }, 'Eve sees both undos');
+    assert.equal(pulled(links.edit, dir).edits, pristine, 'both strokes are taken back, bit for bit');
+    assert.equal(await saved(eve, dir, 'eve-undone'), pristine);
+    assert.equal(await saved(dee, dir, 'dee-undone'), pristine);
+    assert.ok((await heard(dee, 'remote-edit')).some((e) => e.by.length > 0), 'Dee heard of Eve\'s edits, by name');
+    // Eve leaves; Dee hears her go.
+    const eveName = (await heard(dee, 'peer')).find((e) => e.kind === 'join').name;
+    await eve.close();
+    await dee.waitForFunction((n) => window.heard.some(([type, d]) => type === 'peer' && d.kind === 'leave' && d.name === n), eveName, { timeout: 60_000 });
+    await dee.close();
+    // Left out: the refused undo's sentence, and the browser asking the health check's page for
+    // a /favicon.ico that the server does not have.
+    const unexpected = [...deeErrors, ...eveErrors].filter((e) => !e.includes('edited there since') && !e.includes('404 (Not Found)'));
+    assert.deepEqual(unexpected, [], 'no console errors but the refused undo');
   } finally {
     await close(browser);
     server.kill('SIGKILL');
