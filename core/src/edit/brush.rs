@@ -262,12 +262,17 @@ pub fn owner(p: IVec3) -> (ChunkCoord, usize) {
 pub fn apply_cpu(dab: &Dab, chunks: &mut HashMap<ChunkCoord, Vec<f32>>) {
     let u = dab.uniform();
     let lo = IVec3::from_slice(&u.box_lo[..3]);
-    let [sx, sy, _, samples] = u.box_size;
+    let [sx, sy, sz, samples] = u.box_size;
+    let hi = lo + glam::UVec3::new(sx, sy, sz).as_ivec3() - 1;
     // The box sample with flat index i, as `box_local` in brush_common.wgsl.
     let box_local = |i: u32| glam::UVec3::new(i % sx, i / sx % sy, i / (sx * sy));
-    let read = |chunks: &HashMap<ChunkCoord, Vec<f32>>, p: IVec3| {
+    // The few chunks a read can land in (the box and one sample around it, for smooth), kept
+    // as a list: finding a sample's chunk by hashing was most of a dab's cost.
+    let near: Vec<(ChunkCoord, &[f32])> =
+        chunks.iter().filter(|(c, _)| overlap(c.sample_box(), (lo - 1, hi + 1)).is_some()).map(|(&c, s)| (c, s.as_slice())).collect();
+    let read = |p: IVec3| {
         let (c, i) = owner(p);
-        chunks.get(&c).map_or(0.0, |s| s[i])
+        near.iter().find(|(k, _)| *k == c).map_or(0.0, |(_, s)| s[i])
     };
     let centre = Vec3::from_slice(&u.centre[..3]);
     let normal = Vec3::from_slice(&u.plane[..3]);
@@ -276,7 +281,7 @@ pub fn apply_cpu(dab: &Dab, chunks: &mut HashMap<ChunkCoord, Vec<f32>>) {
         .map(|i| {
             let local = box_local(i);
             let p = lo + local.as_ivec3();
-            let old = read(chunks, p);
+            let old = read(p);
             let rel = local.as_vec3();
             let w = weight(&u, rel - centre);
             if w <= 0.0 {
@@ -289,7 +294,7 @@ pub fn apply_cpu(dab: &Dab, chunks: &mut HashMap<ChunkCoord, Vec<f32>>) {
                 BrushMode::Smooth => {
                     let mut sum = old;
                     for axis in [IVec3::X, IVec3::Y, IVec3::Z] {
-                        sum += read(chunks, p + axis) + read(chunks, p - axis);
+                        sum += read(p + axis) + read(p - axis);
                     }
                     old + (sum / 7.0 - old) * blend
                 }
@@ -303,20 +308,25 @@ pub fn apply_cpu(dab: &Dab, chunks: &mut HashMap<ChunkCoord, Vec<f32>>) {
         })
         .collect();
     // The store pass: each value into every chunk holding its sample.
-    let (cells, edge) = (IVec3::splat(CHUNK_CELLS as i32), CHUNK_SAMPLES as i32 - 1);
-    for (i, &v) in (0..).zip(&out) {
-        let p = lo + box_local(i).as_ivec3();
-        for c in ChunkCoord::all_in((p - 2).div_euclid(cells), (p + 1).div_euclid(cells)) {
-            let l = p - c.0 * CHUNK_CELLS as i32 + 1;
-            if l.min_element() >= 0
-                && l.max_element() <= edge
-                && let Some(s) = chunks.get_mut(&c)
-            {
-                let l = l.as_uvec3();
-                s[sample_index(l.x, l.y, l.z)] = v;
+    for (c, field) in chunks.iter_mut() {
+        let held = c.sample_box();
+        let Some((a, b)) = overlap(held, (lo, hi)) else { continue };
+        let base = held.0;
+        for z in a.z..=b.z {
+            for y in a.y..=b.y {
+                for x in a.x..=b.x {
+                    let (l, k) = ((IVec3::new(x, y, z) - base).as_uvec3(), (IVec3::new(x, y, z) - lo).as_uvec3());
+                    field[sample_index(l.x, l.y, l.z)] = out[(k.x + sx * (k.y + sy * k.z)) as usize];
+                }
             }
         }
     }
+}
+
+/// Where two inclusive boxes of samples meet, if they do.
+fn overlap((alo, ahi): (IVec3, IVec3), (blo, bhi): (IVec3, IVec3)) -> Option<(IVec3, IVec3)> {
+    let (lo, hi) = (alo.max(blo), ahi.min(bhi));
+    lo.cmple(hi).all().then_some((lo, hi))
 }
 
 #[cfg(test)]

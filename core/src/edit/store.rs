@@ -116,7 +116,9 @@ impl ChunkPatch {
 
     /// Whether no sample differs (checked without decompressing the values).
     pub fn is_unchanged(&self) -> bool {
-        *self == Self::unchanged()
+        // Made once: a server asks this of every chunk it settles and commits.
+        static UNCHANGED: std::sync::OnceLock<ChunkPatch> = std::sync::OnceLock::new();
+        self == UNCHANGED.get_or_init(Self::unchanged)
     }
 
     /// Wraps bytes read back from storage (checked when used).

@@ -337,7 +337,13 @@ impl Authority {
         let mut fields: HashMap<ChunkCoord, Vec<f32>> = chunks.iter_mut().map(|(&c, s)| (c, std::mem::take(&mut s.field))).collect();
         // The samples of each chunk inside the dab's box: the only ones it can change.
         let inside: Vec<(ChunkCoord, Vec<u32>)> = coords.iter().map(|&c| (c, box_samples(c, lo, hi))).collect();
-        let before: Vec<Vec<u32>> = inside.iter().map(|(c, idx)| idx.iter().map(|&i| fields[c][i as usize].to_bits()).collect()).collect();
+        let before: Vec<Vec<u32>> = inside
+            .iter()
+            .map(|(c, idx)| {
+                let field = &fields[c];
+                idx.iter().map(|&i| field[i as usize].to_bits()).collect()
+            })
+            .collect();
         for dab in dabs {
             apply_cpu(dab, &mut fields);
         }
