@@ -110,7 +110,11 @@ impl LiveClient {
     /// `chunks`: a reconnect that keeps the world it had.
     pub fn connect(link: &ShareLink, name: &str, held: Option<(u64, BTreeMap<[i32; 3], ChunkPatch>)>) -> Result<Self, ClientError> {
         let connect = |reason: String| ClientError::Connect { server: link.server.clone(), reason };
-        let (mut socket, _) = tungstenite::connect(link.live_url()).map_err(|e| connect(e.to_string()))?;
+        // The socket zeroes the free part of its read buffer before each read: 16 KiB a read,
+        // not the default 128 KiB, where most reads bring a few kilobytes.
+        let config = tungstenite::protocol::WebSocketConfig::default().read_buffer_size(16 * 1024);
+        let (mut socket, _) =
+            tungstenite::client::connect_with_config(link.live_url(), Some(config), 3).map_err(|e| connect(e.to_string()))?;
         if let MaybeTlsStream::Plain(tcp) = socket.get_ref() {
             let _ = tcp.set_nodelay(true);
         }

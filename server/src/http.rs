@@ -115,8 +115,15 @@ async fn pull(State(app): State<App>, Path(id): Path<String>, headers: HeaderMap
     }
 }
 
+/// Bytes a connection reads at a time.
+const READ_BUFFER: usize = 4096;
+
 async fn live(State(app): State<App>, ws: WebSocketUpgrade) -> Response {
+    // A client's messages are small (a drag is a few hundred bytes), and the socket zeroes the
+    // free part of its read buffer before each read: at the default 128 KiB that was a sixth of
+    // the server's CPU with 64 people sculpting.
     ws.max_message_size(MAX_CLIENT_MESSAGE)
         .max_frame_size(MAX_CLIENT_MESSAGE)
+        .read_buffer_size(READ_BUFFER)
         .on_upgrade(move |socket| live::connection(socket, app.registry, app.limits))
 }
