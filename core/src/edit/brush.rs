@@ -7,7 +7,7 @@
 //! borders, whatever the mode — smoothing included, which reads beyond a chunk's apron.
 
 use crate::material::{Material, material_of, with_material};
-use crate::world::chunk::{CHUNK_CELLS, CHUNK_SAMPLES, ChunkCoord, sample_index};
+use crate::world::chunk::{CHUNK_CELLS, ChunkCoord, sample_index};
 use glam::{DVec3, IVec3, Vec3};
 use std::collections::HashMap;
 
@@ -332,7 +332,7 @@ fn overlap((alo, ahi): (IVec3, IVec3), (blo, bhi): (IVec3, IVec3)) -> Option<(IV
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::chunk::SAMPLES_PER_CHUNK;
+    use crate::world::chunk::{CHUNK_SAMPLES, SAMPLES_PER_CHUNK};
 
     fn dab(mode: BrushMode, centre: DVec3, radius: f32) -> Dab {
         Dab {
