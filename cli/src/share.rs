@@ -29,6 +29,10 @@ pub struct ServeArgs {
     /// The most people in one world at once.
     #[arg(long, default_value_t = Limits::default().peers_per_world)]
     pub max_peers: usize,
+    /// The most brush steps one connection may send a second (twice that at once); the rest are
+    /// refused.
+    #[arg(long, default_value_t = Limits::default().edit_steps_per_second)]
+    pub max_brush_steps: f64,
 }
 
 /// How long `strata edit LINK` keeps trying to reach a server that went away.
@@ -54,7 +58,10 @@ pub fn serve(args: &ServeArgs) -> Result<(), CliError> {
     if !(1..=10_000).contains(&args.max_peers) {
         return Err(CliError::Usage("`--max-peers` must be from 1 to 10000".into()));
     }
-    let limits = Limits { peers_per_world: args.max_peers, ..Limits::default() };
+    if !(1.0..=100_000.0).contains(&args.max_brush_steps) {
+        return Err(CliError::Usage("`--max-brush-steps` must be from 1 to 100000".into()));
+    }
+    let limits = Limits { peers_per_world: args.max_peers, edit_steps_per_second: args.max_brush_steps, ..Limits::default() };
     let options = ServeOptions { db: args.db.clone(), addr, web: args.web.clone(), limits };
     strata_server::run(options, |addr| {
         // The first line: tests and scripts read the address (and a port 0's choice) from it.

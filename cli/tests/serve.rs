@@ -428,6 +428,8 @@ fn the_command_line_pushes_and_pulls_worlds_and_names_bad_links() {
         (&["world", "pull", unreachable, "--out", "x.strata"], 1, "cannot reach the server"),
         (&["edit", unreachable, "--edits", "missing.json"], 2, "missing.json"),
         (&["serve", "--addr", "nowhere"], 2, "`--addr nowhere` is not valid"),
+        (&["serve", "--max-brush-steps", "0", "--addr", "127.0.0.1:0"], 2, "`--max-brush-steps` must be from 1 to 100000"),
+        (&["serve", "--max-brush-steps", "NaN", "--addr", "127.0.0.1:0"], 2, "`--max-brush-steps` must be from 1 to 100000"),
         (&["serve", "--web", "/nonexistent", "--addr", "127.0.0.1:0"], 2, "has no index.html"),
     ];
     for (args, code, expected) in cases {

@@ -287,6 +287,7 @@ fn reload(slot: &Slot) {
         }
         s.revision = None;
         s.state = State::Connecting;
+        s.tell();
     }
     connect(slot);
 }

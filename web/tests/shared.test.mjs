@@ -29,9 +29,9 @@ async function freePort() {
   return port;
 }
 
-/** `strata serve` with the web app, once its first line says where it listens. */
-async function startServer(db, port) {
-  const child = spawn(strata, ['serve', '--web', join(root, 'dist'), '--db', db, '--addr', `127.0.0.1:${port}`],
+/** `strata serve` with the web app (and `more` arguments), once its first line says where it listens. */
+async function startServer(db, port, more = []) {
+  const child = spawn(strata, ['serve', '--web', join(root, 'dist'), '--db', db, '--addr', `127.0.0.1:${port}`, ...more],
     { stdio: ['ignore', 'pipe', 'inherit'], env: { ...process.env, RUST_LOG: 'warn' } });
   const first = await new Promise((ok, fail) => {
     createInterface({ input: child.stdout }).once('line', ok);
@@ -269,10 +269,10 @@ function pulled(link, dir) {
 
 const heard = (page, kind) => page.evaluate((k) => window.heard.filter(([type]) => type === k).map(([, d]) => d), kind);
 
-test('an embed shares its world and hears who comes and goes; undo through the server takes back only your own strokes; every density ends equal to the server\'s', { timeout: 900_000 }, async () => {
+test('an embed shares its world and hears who comes and goes; undo through the server takes back only your own strokes; what the server refuses is taken back; every density ends equal to the server\'s', { timeout: 900_000 }, async () => {
   const dir = await mkdtemp(join(tmpdir(), 'strata-embed-shared-'));
-  const port = await freePort();
-  const server = await startServer(join(dir, 'worlds.sqlite'), port);
+  const [db, port] = [join(dir, 'worlds.sqlite'), await freePort()];
+  let server = await startServer(db, port);
   const url = `http://127.0.0.1:${port}/`;
   const browser = await launch(true);
   try {
@@ -319,11 +319,23 @@ test('an embed shares its world and hears who comes and goes; undo through the s
     const eveName = (await heard(dee, 'peer')).find((e) => e.kind === 'join').name;
     await eve.close();
     await dee.waitForFunction((n) => window.heard.some(([type, d]) => type === 'peer' && d.kind === 'leave' && d.name === n), eveName, { timeout: 60_000 });
+    // A server that takes one brush step a second from a connection refuses most of Dee's drags:
+    // what her page drew of them is taken back (it loads the world from the server again).
+    server.kill('SIGKILL');
+    server = await startServer(db, port, ['--max-brush-steps', '1']);
+    await share(dee, { live: true }, 'Dee is live on the strict server');
+    await sculpt(dee);
+    await dee.waitForFunction(() => (document.getElementById('strata').dataset.strataError ?? '').includes('brush steps a second'), null, { timeout: 60_000 });
+    await share(dee, { live: true, waiting: 0 }, 'Dee has nothing waiting');
+    const strict = pulled(links.edit, dir);
+    await share(dee, { revision: strict.revision }, 'Dee is at the strict server\'s revision');
+    assert.equal(await saved(dee, dir, 'dee-refused'), strict.edits, 'Dee\'s density is the server\'s, without the refused drags');
     await dee.close();
-    // Left out: the refused undo's sentence, and the browser asking the health check's page for
-    // a /favicon.ico that the server does not have.
-    const unexpected = [...deeErrors, ...eveErrors].filter((e) => !e.includes('edited there since') && !e.includes('404 (Not Found)'));
-    assert.deepEqual(unexpected, [], 'no console errors but the refused undo');
+    // Left out: the refused undo's and drags' sentences, the lost connection's own messages, and
+    // the browser asking the health check's page for a /favicon.ico that the server lacks.
+    const expected = ['edited there since', 'brush steps a second', 'WebSocket', '404 (Not Found)'];
+    const unexpected = [...deeErrors, ...eveErrors].filter((e) => !expected.some((x) => e.includes(x)));
+    assert.deepEqual(unexpected, [], 'no console errors but the refusals and the lost connection');
   } finally {
     await close(browser);
     server.kill('SIGKILL');
