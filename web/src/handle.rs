@@ -4,6 +4,7 @@
 
 use crate::live;
 use crate::option_field;
+use crate::promise::Settle;
 use crate::report::Reporter;
 use js_sys::{Promise, Uint8Array};
 use strata::app::{Command, Reply, Screenshot, StrataApp};
@@ -72,17 +73,15 @@ fn app_of(runner: Option<&eframe::WebRunner>, world: bool) -> Result<std::cell::
 }
 
 /// A promise and the reply that settles it; `finish` turns the app's answer into its value.
+/// A reply dropped unanswered (the instance destroyed first) rejects it.
 fn promise<T: 'static>(finish: impl FnOnce(T) -> Result<JsValue, String> + 'static) -> (Promise, Reply<T>) {
-    let mut settle = None;
-    let promise = Promise::new(&mut |resolve, reject| settle = Some((resolve, reject)));
-    let Some((resolve, reject)) = settle else {
+    let (promise, settle) = Settle::new();
+    let Some(settle) = settle else {
         return (promise, Box::new(|_| {}));
     };
-    let reply: Reply<T> = Box::new(move |answer| {
-        let _ = match answer.and_then(finish) {
-            Ok(v) => resolve.call1(&JsValue::NULL, &v),
-            Err(e) => reject.call1(&JsValue::NULL, &js_sys::Error::new(&e)),
-        };
+    let reply: Reply<T> = Box::new(move |answer| match answer.and_then(finish) {
+        Ok(v) => settle.resolve(&v),
+        Err(e) => settle.reject(&e),
     });
     (promise, reply)
 }
@@ -274,7 +273,8 @@ impl Handle {
             let links = js_sys::JSON::parse(&text).map_err(|_| bad(unreachable))?;
             let edit = js_sys::Reflect::get(&links, &"edit".into()).ok().and_then(|v| v.as_string()).unwrap_or_default();
             let link = ShareLink::parse(&edit).map_err(|e| bad(&format!("the server answered a link that {e}")))?;
-            let runner = runner.ok_or_else(|| bad("this Strata instance was destroyed"))?;
+            // Destroyed while the world was on its way: the world is shared, this instance is not live.
+            let runner = runner.filter(|r| r.app_mut::<StrataApp>().is_some()).ok_or_else(|| bad(crate::promise::DESTROYED))?;
             live::start(&slot, link, runner, report);
             Ok(links)
         };

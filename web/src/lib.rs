@@ -9,6 +9,7 @@
 mod gpu;
 mod handle;
 mod live;
+mod promise;
 mod report;
 
 use gpu::{PageGpu, WHERE_IT_WORKS};

@@ -9,6 +9,7 @@
 //! The session lives in the frame sink (`frame`, called inside the app's frame, only queues and
 //! sends) and in the socket's callbacks (outside any frame, they may command the app).
 
+use crate::promise::Settle;
 use crate::report::Reporter;
 use glam::DVec3;
 use serde::Serialize;
@@ -46,11 +47,12 @@ enum State {
     Closed,
 }
 
-/// An edit waiting for its acknowledgement, and the promise waiting with it (scripted strokes).
+/// An edit waiting for its acknowledgement, and the promise waiting with it (scripted strokes;
+/// it rejects if the session closes first).
 struct Waiting {
     id: EditId,
     edit: Edit,
-    reply: Option<(js_sys::Function, js_sys::Function)>,
+    reply: Option<Settle>,
 }
 
 pub struct Session {
@@ -340,7 +342,7 @@ impl Session {
     }
 
     /// Queues an edit (sent now when live, else on reconnect).
-    fn queue(&mut self, id: EditId, edit: Edit, reply: Option<(js_sys::Function, js_sys::Function)>) {
+    fn queue(&mut self, id: EditId, edit: Edit, reply: Option<Settle>) {
         if self.state == State::Live {
             self.send(&ClientMessage::Edit { id, edit: edit.clone() });
         }
@@ -386,8 +388,8 @@ impl Session {
             }
             ServerMessage::Ack { id, .. } => {
                 if let Some(at) = self.outbox.iter().position(|w| w.id == id) {
-                    if let Some(Waiting { reply: Some((resolve, _)), .. }) = self.outbox.remove(at) {
-                        let _ = resolve.call0(&JsValue::NULL);
+                    if let Some(Waiting { reply: Some(settle), .. }) = self.outbox.remove(at) {
+                        settle.resolve(&JsValue::UNDEFINED);
                     }
                     self.keep();
                 }
@@ -397,7 +399,7 @@ impl Session {
                     && let Some(w) = self.outbox.remove(at)
                 {
                     match (w.reply, &w.edit) {
-                        (Some((_, reject)), _) => drop(reject.call1(&JsValue::NULL, &js_sys::Error::new(&why))),
+                        (Some(settle), _) => settle.reject(&why),
                         (None, edit) => {
                             self.report.fail(&why);
                             match *edit {
@@ -572,14 +574,14 @@ impl Session {
         let Some(ids) = strokes.iter().map(|_| self.new_id()).collect::<Option<Vec<EditId>>>() else {
             return js_sys::Promise::reject(&js_sys::Error::new("this browser has no random source (crypto)"));
         };
-        let mut settle = None;
-        let promise = js_sys::Promise::new(&mut |resolve, reject| settle = Some((resolve, reject)));
+        let (promise, mut settle) = Settle::new();
         let count = strokes.len();
         for (i, (id, s)) in ids.into_iter().zip(strokes).enumerate() {
             self.queue(id, Edit::Stroke(s), if i + 1 == count { settle.take() } else { None });
         }
-        if let Some((resolve, _)) = settle {
-            let _ = resolve.call0(&JsValue::NULL);
+        // No strokes: nothing to wait for.
+        if let Some(settle) = settle {
+            settle.resolve(&JsValue::UNDEFINED);
         }
         self.tell();
         promise

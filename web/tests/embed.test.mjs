@@ -216,7 +216,7 @@ test('terrains swapped on one page, each asked and removed by its own ready list
   }
 });
 
-test('a stroke through one handle changes that instance only, and destroying one leaves the other running', { timeout: 600_000 }, async () => {
+test('a stroke through one handle changes that instance only, destroying one leaves the other running, and destroy() rejects what waits on it', { timeout: 600_000 }, async () => {
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
@@ -260,6 +260,17 @@ test('a stroke through one handle changes that instance only, and destroying one
     await afterFrames(page, 6, { id: 'right' });
     const right = await shoot(page, browser, 'right', 'embed-right-after-destroy');
     assert.ok(spread(right) > 10, 'the right instance still renders');
+    // Destroying an instance settles what still waits on it: save(), applyStrokes() and
+    // screenshot() reject with one sentence instead of leaving their callers waiting.
+    const pending = await page.evaluate(async () => {
+      const handle = await (await import('./embed.js')).rightHandle;
+      const [x, y, z] = handle.stats().position;
+      const waits = [handle.save(), handle.applyStrokes([{ mode: 'raise', centre: [x, y - 30, z + 30], radius: 8, strength: 2, steps: 2 }]), handle.screenshot()];
+      handle.destroy();
+      const late = new Promise((settle) => setTimeout(() => settle('still waiting 20 s later'), 20_000));
+      return Promise.all(waits.map((p) => Promise.race([p.then(() => 'resolved', (e) => e.message), late])));
+    });
+    assert.deepEqual(pending, Array(3).fill('this Strata instance was destroyed before it answered'));
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
