@@ -45,8 +45,17 @@ fn set_current_world(id: &str) {
     }
 }
 
+/// A new world's id: 64 bits from the browser's random source, so that two tabs making a world
+/// in the same millisecond never share one.
 fn new_id() -> String {
-    format!("w{}", js_sys::Date::now() as u64)
+    let mut bits = [0u8; 8];
+    let drawn = web_sys::window().and_then(|w| w.crypto().ok()).is_some_and(|c| c.get_random_values_with_u8_array(&mut bits).is_ok());
+    if !drawn {
+        // No random source (it is in every browser with WebGPU): the time and Math.random.
+        let mixed = (js_sys::Date::now() as u64) ^ ((js_sys::Math::random() * 2f64.powi(53)) as u64).rotate_left(11);
+        bits = mixed.to_le_bytes();
+    }
+    format!("w{}", bits.iter().map(|b| format!("{b:02x}")).collect::<String>())
 }
 
 /// A name for a new world: its kind, seed and when it was made.
