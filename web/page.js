@@ -25,6 +25,14 @@ host.addEventListener('ready', () => {
   if (!location.hash.includes('world=')) share.hidden = false;
 }, { once: true });
 
+// Leaving with edits that are not kept yet (by this browser's storage, or by the shared
+// world's server) asks first. Browsers show their own words; the page's line says what is at risk.
+addEventListener('beforeunload', (e) => {
+  const { strataSaved, strataShare } = host.dataset;
+  const waiting = strataShare ? JSON.parse(strataShare).waiting : 0;
+  if (strataSaved === 'false' || waiting > 0) e.preventDefault();
+});
+
 // The shared world's state in words, and who is here.
 host.addEventListener('share', (e) => {
   const { state, peers, message } = e.detail;

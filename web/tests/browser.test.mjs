@@ -99,7 +99,7 @@ test('flying never freezes and the world follows the camera', { timeout: 400_000
   }
 });
 
-test('a person sculpts with the brush, sees its preview, undoes and redoes the stroke', { timeout: 300_000 }, async () => {
+test('a person sculpts with the brush, sees its preview, undoes and redoes the stroke, and closes the saved page unasked', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, `${base}?radius=2&levels=0`);
@@ -137,6 +137,15 @@ test('a person sculpts with the brush, sees its preview, undoes and redoes the s
     await settled(1, 0);
     assert.equal(Number(await data('strataTriangles')), sculpted, 'redo brings the stroke back');
     assert.deepEqual(errors, [], 'no console errors');
+    // Once every edit is kept, closing the page asks nothing.
+    await settledAndSaved(page, 1);
+    let asked = false;
+    page.on('dialog', (d) => {
+      asked = true;
+      d.accept();
+    });
+    await Promise.all([page.waitForEvent('close'), page.close({ runBeforeUnload: true })]);
+    assert.equal(asked, false, 'no question when nothing would be lost');
   } finally {
     await browser.close();
   }
@@ -292,7 +301,7 @@ test('Copy link on a sculpted world reopens it, edits and all, in this browser, 
   }
 });
 
-test('a full storage quota is said in one sentence and the edits stay', { timeout: 300_000 }, async () => {
+test('a full storage quota is said in one sentence, the edits stay, and closing the tab asks first', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
     const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
@@ -324,6 +333,15 @@ test('a full storage quota is said in one sentence and the edits stay', { timeou
     await page.mouse.move(690, 480);
     const [download] = await Promise.all([page.waitForEvent('download'), page.keyboard.press('Control+Shift+S')]);
     assert.ok((await readFile(await download.path())).length > 100, 'the world downloads');
+    // Closing the tab with the edits in this page's memory only asks first; staying keeps it.
+    const asked = new Promise((settle) => page.once('dialog', async (d) => {
+      settle(d.type());
+      await d.dismiss();
+    }));
+    await page.close({ runBeforeUnload: true });
+    assert.equal(await asked, 'beforeunload');
+    await afterFrames(page, 2);
+    assert.ok(!page.isClosed(), 'the page stays when the person stays');
     assert.deepEqual(errors, [], 'no uncaught errors');
   } finally {
     await browser.close();
