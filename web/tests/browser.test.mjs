@@ -278,7 +278,7 @@ test('Copy link on a sculpted world reopens it, edits and all, in this browser, 
     assert.notEqual(sculpted, before);
     await page.click('#strata-copy-link');
     const link = await (await page.waitForFunction(() => document.getElementById('strata-copy-link').dataset.strataLink, null, { timeout: 10_000 })).jsonValue();
-    assert.match(link, /[?&]world=w\d+/, link);
+    assert.match(link, /[?&]world=w[0-9a-f]{16}(&|$)/, `the link names the world by its random id: ${link}`);
     const shows = (p, n) => p.waitForFunction((t) => document.getElementById('strata').dataset.strataReady === 'true'
       && Number(document.getElementById('strata').dataset.strataTriangles) === t, n, { timeout: 200_000, polling: 250 });
     // Here (the same browser's storage): the sculpted world, at the link's view.
