@@ -266,8 +266,18 @@ impl StrataApp {
         if ui.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S))) {
             requests.push(WorldRequest::Save);
         }
+        // A dropped world replaces this one: with edits not yet saved, only once the person has
+        // said to discard them (as New and Open ask).
+        let may_leave = self.controls.discard_unsaved || self.storage.status(&self.scene.world).saved;
         for f in ui.input(|i| i.raw.dropped_files.clone()) {
-            requests.extend(self.storage.dropped(f));
+            if may_leave {
+                requests.extend(self.storage.dropped(f));
+            } else {
+                let name = f.path().display().to_string();
+                self.errors.push(format!(
+                    "`{name}` was not opened: this world has edits that are not saved yet; save or download it first, or tick \"discard unsaved edits\" in the panel and drop it again"
+                ));
+            }
         }
         let now = ui.input(|i| i.time);
         let mut cx = save_context(&mut self.scene, &self.gpu, &self.controls.brush, now);

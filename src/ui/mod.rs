@@ -280,26 +280,30 @@ fn world_status(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
 /// Saving and opening worlds: the actions this platform has.
 fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus, params: &DensityParams) {
     ui.strong("World");
-    let mut ask = |r: WorldRequest| controls.world_request = Some(r);
     let web = cfg!(target_arch = "wasm32");
+    // Opening or starting another world (a button, a dropped file) drops edits that are not
+    // saved: ask first.
+    let may_leave = s.saved || controls.discard_unsaved;
+    let mut request = None;
     ui.horizontal_wrapped(|ui| {
         if ui.button("Save").on_hover_text("Ctrl+S").clicked() {
-            ask(WorldRequest::Save);
+            request = Some(WorldRequest::Save);
         }
         if web {
             if ui.button("Download world").on_hover_text("Ctrl+Shift+S").clicked() {
-                ask(WorldRequest::Download);
+                request = Some(WorldRequest::Download);
             }
-            if ui.button("Open file…").clicked() {
-                ask(WorldRequest::Pick);
+            if ui.add_enabled(may_leave, egui::Button::new("Open file…")).clicked() {
+                request = Some(WorldRequest::Pick);
             }
         }
     });
-    // Opening or starting another world drops edits that are not saved: ask first.
-    let may_leave = s.saved || {
+    if !s.saved {
         ui.checkbox(&mut controls.discard_unsaved, "discard unsaved edits to open another world");
-        controls.discard_unsaved
-    };
+    }
+    if request.is_some() {
+        controls.world_request = request;
+    }
     if web {
         if ui.add_enabled(may_leave, egui::Button::new("New world")).clicked() {
             controls.world_request = Some(WorldRequest::New(*params));

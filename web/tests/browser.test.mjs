@@ -301,7 +301,7 @@ test('Copy link on a sculpted world reopens it, edits and all, in this browser, 
   }
 });
 
-test('a full storage quota is said in one sentence, the edits stay, and closing the tab asks first', { timeout: 300_000 }, async () => {
+test('a full storage quota is said in one sentence, the edits stay, a dropped world is refused, and closing the tab asks first', { timeout: 300_000 }, async () => {
   const browser = await launch(true);
   try {
     const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
@@ -332,7 +332,14 @@ test('a full storage quota is said in one sentence, the edits stay, and closing 
     // The offered way out works.
     await page.mouse.move(690, 480);
     const [download] = await Promise.all([page.waitForEvent('download'), page.keyboard.press('Control+Shift+S')]);
-    assert.ok((await readFile(await download.path())).length > 100, 'the world downloads');
+    const file = await readFile(await download.path());
+    assert.ok(file.length > 100, 'the world downloads');
+    // A world dropped on the page would replace the unsaved one: it is refused in one sentence.
+    const sculpted = await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles);
+    await dropFile(page, 'again.strata', file);
+    await page.waitForFunction(() => (document.getElementById('strata').dataset.strataError ?? '').includes('was not opened'), null, { timeout: 60_000 });
+    await afterFrames(page, 6);
+    assert.equal(await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles), sculpted, 'the world stays as it was');
     // Closing the tab with the edits in this page's memory only asks first; staying keeps it.
     const asked = new Promise((settle) => page.once('dialog', async (d) => {
       settle(d.type());
