@@ -44,7 +44,7 @@ fn bits(v: &[f32]) -> Vec<u32> {
 /// Flushes the world's edits into its store, waits, and writes the world file's bytes.
 fn save(gpu: &Gpu, world: &mut World, camera: &Camera) -> Vec<u8> {
     flush_all(gpu, &mut world.edits).expect("the flush lands");
-    Snapshot::of(world, camera, &Brush::default()).encode()
+    Snapshot::of(world, camera, &Brush::default()).encode().expect("encodes")
 }
 
 fn open(bytes: &[u8]) -> WorldFile {

@@ -28,7 +28,7 @@ fn world(seed: u32, n: i32) -> Vec<u8> {
         (c, ChunkPatch::diff(&edited, &generated))
     }));
     let camera = CameraPose { position: [f64::from(seed), 40.0, 0.0], yaw: 0.0, pitch: 0.0 };
-    Snapshot::new(&params, &store, camera, Brush::default()).encode()
+    Snapshot::new(&params, &store, camera, Brush::default()).encode().expect("encodes")
 }
 
 /// The two worlds' bytes, kept beside the file the child saves to.

@@ -198,6 +198,8 @@ pub enum CliError {
     Export(#[from] ExportError),
     #[error(transparent)]
     File(#[from] FileError),
+    #[error(transparent)]
+    Encode(#[from] format::EncodeError),
     #[error("cannot write `{path}`: {reason}")]
     Write { path: String, reason: String },
     #[error("{0}")]
@@ -398,7 +400,7 @@ fn edit(world: &WorldArgs, args: &EditArgs) -> Result<(), CliError> {
     script::apply(&gpu, &mut editor, &strokes)?;
     script::flush_all(&gpu, &mut editor)?;
     let snapshot = Snapshot::new(&density, editor.store(), camera, brush);
-    let bytes = snapshot.encode();
+    let bytes = snapshot.encode()?;
     file::write_atomic(&args.path, &bytes)?;
     println!("wrote {} ({} edited chunks, {} bytes)", args.path.display(), snapshot.chunks.len(), bytes.len());
     Ok(())

@@ -87,7 +87,7 @@ fn params() -> DensityParams {
 /// A new world pushed to the server: its edit and view links.
 fn push(server: &Server) -> (ShareLink, ShareLink) {
     let world = format::new_world(params(), Brush::default());
-    let created = client::push(&server.url(), &format::encode(&world.header, [])).expect("pushes");
+    let created = client::push(&server.url(), &format::encode(&world.header, []).expect("encodes")).expect("pushes");
     (ShareLink::parse(&created.edit).expect("edit link"), ShareLink::parse(&created.view).expect("view link"))
 }
 
@@ -406,7 +406,7 @@ fn the_command_line_pushes_and_pulls_worlds_and_names_bad_links() {
     let strata = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_strata")).args(args).env("RUST_LOG", "warn").output().expect("runs");
     let world = dir.join("w.strata");
     let file = format::new_world(params(), Brush::default());
-    std::fs::write(&world, format::encode(&file.header, [])).expect("writes");
+    std::fs::write(&world, format::encode(&file.header, []).expect("encodes")).expect("writes");
     let o = strata(&["world", "push", world.to_str().expect("utf-8"), "--server", &server.url(), "--json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let links: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");

@@ -7,7 +7,7 @@ use strata::save::format;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(world) = format::decode(data) {
-        let again = format::encode(&world.header, world.chunks.iter().map(|(c, p)| (*c, p)));
+        let again = format::encode(&world.header, world.chunks.iter().map(|(c, p)| (*c, p))).expect("a header it read encodes");
         assert_eq!(format::decode(&again).as_ref(), Ok(&world));
     }
 });

@@ -14,7 +14,6 @@ use strata_core::save::format::{self, WorldHeader};
 use strata_core::share::authority::Edit;
 use strata_core::share::link::ShareLink;
 use strata_core::share::protocol::{self, Access, ClientMessage, EditId, PROTOCOL_VERSION, PeerId, Presence, ServerMessage};
-use strata_core::world::chunk::ChunkCoord;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
 
@@ -206,12 +205,6 @@ impl LiveClient {
             _ => {}
         }
         Ok(Some(message))
-    }
-
-    /// The world this client holds, as world file bytes.
-    pub fn world_file(&self) -> Vec<u8> {
-        let chunks = self.chunks.iter().map(|(c, p)| (ChunkCoord::new(c[0], c[1], c[2]), p));
-        format::encode_shared(&self.header, chunks, self.revision)
     }
 
     pub fn close(mut self) {

@@ -73,7 +73,7 @@ async fn create(State(app): State<App>, headers: HeaderMap, body: Bytes) -> Resp
     let created = tokio::task::spawn_blocking(move || {
         let (id, edit, view) = (token::world_id()?, token::token()?, token::token()?);
         let row = WorldRow {
-            header: format::encode(&file.header, []),
+            header: format::encode(&file.header, [])?,
             revision: 0,
             edit_hash: token::hash(&edit),
             view_hash: token::hash(&view),

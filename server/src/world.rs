@@ -195,7 +195,7 @@ impl WorldState {
         let info = Peer { id, name, colour: COLOURS[id as usize % COLOURS.len()], access };
         let welcome = ServerMessage::Welcome {
             world: self.id.clone(),
-            header: format::encode(&self.header, []),
+            header: format::encode(&self.header, []).map_err(|e| e.to_string())?,
             revision: self.authority.revision(),
             access,
             you: id,
@@ -212,9 +212,9 @@ impl WorldState {
     }
 
     /// The world file at the committed revision.
-    fn world_file(&mut self) -> Vec<u8> {
+    fn world_file(&mut self) -> Result<Vec<u8>, String> {
         let revision = self.authority.revision();
-        format::encode_shared(&self.header, self.authority.chunks(), revision)
+        format::encode_shared(&self.header, self.authority.chunks(), revision).map_err(|e| e.to_string())
     }
 
     /// Generates the chunks the batch's strokes need and the cache lacks, on every core: a
@@ -343,7 +343,7 @@ impl WorldState {
                     }
                 }
                 Request::Pull { token, reply } => {
-                    let _ = reply.send(self.access(&token).map(|_| self.world_file()));
+                    let _ = reply.send(self.access(&token).and_then(|_| self.world_file()));
                 }
                 _ => {}
             }

@@ -217,9 +217,10 @@ impl StrataApp {
             let world = &self.scene.world;
             match world.flushed(ticket) {
                 Ok(false) => self.saves.push((ticket, reply)),
-                done => {
-                    reply(done.map(|_| Snapshot::of(world, &self.scene.camera, &self.controls.brush).encode()).map_err(|e| e.to_string()))
-                }
+                done => reply(
+                    done.map_err(|e| e.to_string())
+                        .and_then(|_| Snapshot::of(world, &self.scene.camera, &self.controls.brush).encode().map_err(|e| e.to_string())),
+                ),
             }
         }
         for (capture, reply) in std::mem::take(&mut self.captures) {

@@ -184,7 +184,7 @@ impl BrowserStorage {
         let (db, id, name) = (self.db.clone(), self.id.clone(), self.name.clone());
         Box::new(move |world, marks| {
             let db = db.ok_or(NO_STORAGE)?;
-            let header = WorldHeader { params: *world.params(), camera, brush };
+            let header = format::encode(&WorldHeader { params: *world.params(), camera, brush }, []).map_err(|e| e.to_string())?;
             let store = world.edits.store();
             let pending = marks.pending(store);
             let chunks = pending.iter().map(|&(c, _, p)| (c, p.map(|p| p.as_bytes().to_vec()))).collect();
@@ -192,7 +192,7 @@ impl BrowserStorage {
             let slot: Slot<Result<(), String>> = Rc::default();
             let done = slot.clone();
             wasm_bindgen_futures::spawn_local(async move {
-                let result = write_world(db, id, name, format::encode(&header, []), chunks).await;
+                let result = write_world(db, id, name, header, chunks).await;
                 *done.borrow_mut() = Some(result);
             });
             Ok((IdbWrite(slot), revisions))
@@ -336,7 +336,7 @@ impl WorldStorage for BrowserStorage {
                 let name = if self.name.is_empty() { "world".to_string() } else { self.name.replace([' ', '·', ':'], "-") };
                 let start: StartWrite<Downloaded> = Box::new(move |world, _| {
                     let snapshot = Snapshot::of(world, &camera, &brush);
-                    let done = download(&format!("{name}.strata"), &snapshot.encode());
+                    let done = snapshot.encode().map_err(|e| e.to_string()).and_then(|bytes| download(&format!("{name}.strata"), &bytes));
                     Ok((Downloaded(Some(done)), Vec::new()))
                 });
                 self.downloads.request(cx.world, cx.gpu, start);

@@ -36,7 +36,8 @@ pub struct DiskStorage {
 fn start_file(path: PathBuf, camera: Camera, brush: Brush) -> StartWrite<FileSave> {
     Box::new(move |world, _| {
         let snapshot = Snapshot::of(world, &camera, &brush);
-        Ok((FileSave::start(path, snapshot.encode()), snapshot.revisions))
+        let bytes = snapshot.encode().map_err(|e| e.to_string())?;
+        Ok((FileSave::start(path, bytes), snapshot.revisions))
     })
 }
 

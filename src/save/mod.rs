@@ -52,7 +52,7 @@ impl Snapshot {
     }
 
     /// The world file's bytes.
-    pub fn encode(&self) -> Vec<u8> {
+    pub fn encode(&self) -> Result<Vec<u8>, format::EncodeError> {
         format::encode(&self.header, self.chunks.iter().map(|(c, p)| (*c, p)))
     }
 }

@@ -168,7 +168,7 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
         BufReader::new(server.stdout.take().ok_or_else(|| failed("no server output"))?).read_line(&mut first).map_err(failed)?;
         let url = first.trim().rsplit(' ').next().unwrap_or_default().to_string();
         let world = format::new_world(*density, Default::default());
-        let created = client::push(&url, &format::encode(&world.header, [])).map_err(failed)?;
+        let created = client::push(&url, &format::encode(&world.header, [])?).map_err(failed)?;
         let link = ShareLink::parse(&created.edit).map_err(|e| failed(format!("the server's link {e}")))?;
         let db_bytes = || -> Result<u64, CliError> {
             Db::open(&db).and_then(|d| d.checkpoint()).map_err(failed)?;

@@ -64,7 +64,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         let (mut save_ms, mut load_ms, mut bytes) = (Vec::new(), Vec::new(), 0);
         for _ in 0..REPEATS {
             let t = Instant::now();
-            let encoded = Snapshot::new(density, store, strata::save::format::CameraPose::of(&scene.camera), Brush::default()).encode();
+            let encoded = Snapshot::new(density, store, strata::save::format::CameraPose::of(&scene.camera), Brush::default()).encode()?;
             file::write_atomic(&path, &encoded)?;
             save_ms.push(t.elapsed().as_secs_f64() * 1e3);
             bytes = encoded.len();
@@ -121,7 +121,8 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
                 let target = path.clone();
                 let start: StartWrite<FileSave> = Box::new(move |world, _| {
                     let s = Snapshot::of(world, &camera, &brush);
-                    Ok((FileSave::start(target, s.encode()), s.revisions))
+                    let bytes = s.encode().map_err(|e| e.to_string())?;
+                    Ok((FileSave::start(target, bytes), s.revisions))
                 });
                 autosaves += usize::from(saver.request(&mut scene.world, &gpu, start));
             }

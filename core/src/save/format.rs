@@ -126,14 +126,24 @@ fn tag_name(tag: [u8; 4]) -> String {
     tag.iter().map(|&b| if b.is_ascii_graphic() { b as char } else { '?' }).collect()
 }
 
+/// Why a world could not be put into bytes: its header did not serialise. Never seen, but a file
+/// without its header could not be opened, so nothing is written instead.
+#[derive(Debug, thiserror::Error)]
+#[error("the world could not be written: its header could not be encoded ({0})")]
+pub struct EncodeError(String);
+
 /// The bytes of a world file. Chunks are written in coordinate order, so the same world always
 /// gives the same bytes.
-pub fn encode<'a>(header: &WorldHeader, chunks: impl IntoIterator<Item = (ChunkCoord, &'a ChunkPatch)>) -> Vec<u8> {
+pub fn encode<'a>(header: &WorldHeader, chunks: impl IntoIterator<Item = (ChunkCoord, &'a ChunkPatch)>) -> Result<Vec<u8>, EncodeError> {
     encode_sections(header, chunks, None)
 }
 
 /// The bytes of a world file pulled from a shared world at `revision`.
-pub fn encode_shared<'a>(header: &WorldHeader, chunks: impl IntoIterator<Item = (ChunkCoord, &'a ChunkPatch)>, revision: u64) -> Vec<u8> {
+pub fn encode_shared<'a>(
+    header: &WorldHeader,
+    chunks: impl IntoIterator<Item = (ChunkCoord, &'a ChunkPatch)>,
+    revision: u64,
+) -> Result<Vec<u8>, EncodeError> {
     encode_sections(header, chunks, Some(revision))
 }
 
@@ -141,9 +151,8 @@ fn encode_sections<'a>(
     header: &WorldHeader,
     chunks: impl IntoIterator<Item = (ChunkCoord, &'a ChunkPatch)>,
     revision: Option<u64>,
-) -> Vec<u8> {
-    // Serialising plain numbers into a growable vector cannot fail.
-    let head = postcard::to_allocvec(header).unwrap_or_default();
+) -> Result<Vec<u8>, EncodeError> {
+    let head = postcard::to_allocvec(header).map_err(|e| EncodeError(e.to_string()))?;
     let mut sorted: Vec<(ChunkCoord, &ChunkPatch)> = chunks.into_iter().collect();
     sorted.sort_by_key(|(c, _)| c.0.to_array());
     let mut chnk = Vec::with_capacity(4 + sorted.iter().map(|(_, p)| RECORD + p.len()).sum::<usize>());
@@ -178,7 +187,7 @@ fn encode_sections<'a>(
     for (_, bytes) in sections {
         out.extend(bytes);
     }
-    out
+    Ok(out)
 }
 
 /// The CRC over the preamble (its CRC field excluded) and the section table.
@@ -393,23 +402,23 @@ mod tests {
 
     fn file(n: i32) -> Vec<u8> {
         let chunks = patches(n);
-        encode(&header(), chunks.iter().map(|(c, p)| (*c, p)))
+        encode(&header(), chunks.iter().map(|(c, p)| (*c, p))).expect("encodes")
     }
 
     #[test]
     fn a_world_round_trips_and_encodes_deterministically() {
         let chunks = patches(5);
-        let bytes = encode(&header(), chunks.iter().map(|(c, p)| (*c, p)));
+        let bytes = encode(&header(), chunks.iter().map(|(c, p)| (*c, p))).expect("encodes");
         let back = decode(&bytes).expect("decodes");
         assert_eq!(back.header, header());
         let mut sorted = chunks.clone();
         sorted.sort_by_key(|(c, _)| c.0.to_array());
         assert_eq!(back.chunks, sorted);
-        let reversed = encode(&header(), chunks.iter().rev().map(|(c, p)| (*c, p)));
+        let reversed = encode(&header(), chunks.iter().rev().map(|(c, p)| (*c, p))).expect("encodes");
         assert_eq!(bytes, reversed, "the same world gives the same bytes");
         assert_eq!(&bytes[..8], &MAGIC);
         // An empty world is a valid world.
-        let empty = decode(&encode(&header(), [])).expect("decodes");
+        let empty = decode(&encode(&header(), []).expect("encodes")).expect("decodes");
         assert!(empty.chunks.is_empty());
         assert_eq!(back.revision, None);
     }
@@ -417,7 +426,7 @@ mod tests {
     #[test]
     fn a_pulled_world_keeps_its_revision_and_a_damaged_one_is_refused() {
         let chunks = patches(2);
-        let bytes = encode_shared(&header(), chunks.iter().map(|(c, p)| (*c, p)), 41);
+        let bytes = encode_shared(&header(), chunks.iter().map(|(c, p)| (*c, p)), 41).expect("encodes");
         let back = decode(&bytes).expect("decodes");
         assert_eq!((back.revision, back.chunks.len()), (Some(41), 2));
         let mut damaged = bytes.clone();
@@ -582,7 +591,7 @@ mod tests {
 
     #[test]
     fn parameters_camera_and_brush_that_are_not_valid_are_refused() {
-        let encode_header = |h: WorldHeader| encode(&h, []);
+        let encode_header = |h: WorldHeader| encode(&h, []).expect("encodes");
         let cases = [
             (WorldHeader { params: DensityParams { frequency: f32::NAN, ..header().params }, ..header() }, "`frequency`"),
             (WorldHeader { params: DensityParams { octaves: 40, ..header().params }, ..header() }, "`octaves`"),
@@ -606,7 +615,7 @@ mod tests {
     /// checksums mended: decoding never panics, and whatever it accepts is a valid world.
     #[test]
     fn seeded_mutations_of_real_files_never_panic() {
-        let files = [file(4), file(9), encode(&header(), [])];
+        let files = [file(4), file(9), encode(&header(), []).expect("encodes")];
         let mut rng = crate::rng::Xorshift::new(0x9e37_79b9_7f4a_7c15);
         let mut next = move || rng.next_u64();
         let mut accepted = 0;
