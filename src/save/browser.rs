@@ -9,6 +9,7 @@
 //! `localStorage["strata.world"]` names the world the page opens.
 
 use super::format::{self, WorldFile, WorldHeader};
+pub use super::idb::ReadWorld;
 pub use super::idb::open_database;
 use super::idb::{delete_world, list_worlds, read_world, write_world};
 use super::saver::{PendingWrite, Saver, StartWrite};
@@ -28,6 +29,8 @@ const RETRY_SECONDS: f64 = 10.0;
 /// The camera alone is written at most this often.
 const CAMERA_SECONDS: f64 = 5.0;
 
+/// A world the list or a link names that is not stored here (any more).
+pub const MISSING: &str = "that world is no longer in the browser's storage";
 const NO_STORAGE: &str = "the browser's storage is not available; use Download world to keep your edits";
 
 fn local_storage() -> Option<web_sys::Storage> {
@@ -166,8 +169,8 @@ impl BrowserStorage {
         let Some(db) = self.db.clone() else { return };
         let arrivals = self.arrivals.clone();
         wasm_bindgen_futures::spawn_local(async move {
-            let worlds = list_worlds(&db).await;
-            arrivals.borrow_mut().push(Arrival::Worlds(worlds));
+            let listed = listed(&db).await;
+            arrivals.borrow_mut().push(listed);
         });
     }
 
@@ -351,8 +354,9 @@ impl WorldStorage for BrowserStorage {
                 let arrivals = self.arrivals.clone();
                 wasm_bindgen_futures::spawn_local(async move {
                     let arrival = match read_world(&db, &id).await {
-                        Ok((name, file)) => Arrival::Stored { id, name, file },
-                        Err(e) => Arrival::Failed(e),
+                        ReadWorld::World { name, file } => Arrival::Stored { id, name, file },
+                        ReadWorld::Missing => Arrival::Failed(MISSING.into()),
+                        ReadWorld::Unreadable(e) => Arrival::Failed(e),
                     };
                     arrivals.borrow_mut().push(arrival);
                 });
@@ -374,8 +378,8 @@ impl WorldStorage for BrowserStorage {
                     if let Err(e) = delete_world(&db, &id).await {
                         arrivals.borrow_mut().push(Arrival::Failed(e));
                     }
-                    let worlds = list_worlds(&db).await;
-                    arrivals.borrow_mut().push(Arrival::Worlds(worlds));
+                    let listed = listed(&db).await;
+                    arrivals.borrow_mut().push(listed);
                 });
             }
             WorldRequest::SaveAs(_) => self.error = Some("in the browser, use Download world to keep a copy as a file".into()),
@@ -398,8 +402,19 @@ impl WorldStorage for BrowserStorage {
     }
 }
 
-/// The world the page opens: the one `asked` for (a link's), or the one saved last here.
-pub async fn restore(db: &Rexie, asked: Option<&str>) -> Option<Result<(String, String, WorldFile), String>> {
-    let id = asked.map(str::to_string).or_else(current_world)?;
-    Some(read_world(db, &id).await.map(|(name, file)| (id, name, file)))
+/// The saved worlds, newest first, or why they cannot be listed.
+async fn listed(db: &Rexie) -> Arrival {
+    list_worlds(db).await.map_or_else(Arrival::Failed, Arrival::Worlds)
+}
+
+/// The world the page opens, with its id: the one `asked` for (a link's), or the one this
+/// browser noted last, or (when it could not note one: `localStorage` refused) the one saved
+/// last.
+pub async fn restore(db: &Rexie, asked: Option<&str>) -> Option<(String, ReadWorld)> {
+    let id = match asked.map(str::to_string).or_else(current_world) {
+        Some(id) => id,
+        None => list_worlds(db).await.ok()?.into_iter().next()?.0,
+    };
+    let read = read_world(db, &id).await;
+    Some((id, read))
 }

@@ -96,12 +96,32 @@ pub(super) async fn write_world(
     }
 }
 
+/// A world read from the browser's storage, or why not.
+pub enum ReadWorld {
+    World {
+        name: String,
+        file: WorldFile,
+    },
+    /// No world with that id is stored here.
+    Missing,
+    /// It is there but cannot be read or is damaged (one sentence).
+    Unreadable(String),
+}
+
 /// Reads a world: its header and every chunk, checked like a file's.
-pub async fn read_world(db: &Rexie, id: &str) -> Result<(String, WorldFile), String> {
+pub async fn read_world(db: &Rexie, id: &str) -> ReadWorld {
+    match read(db, id).await {
+        Ok(Some((name, file))) => ReadWorld::World { name, file },
+        Ok(None) => ReadWorld::Missing,
+        Err(e) => ReadWorld::Unreadable(e),
+    }
+}
+
+async fn read(db: &Rexie, id: &str) -> Result<Option<(String, WorldFile)>, String> {
     let unreadable = |e: &dyn std::fmt::Display| format!("the saved world could not be read from the browser's storage ({e})");
     let tx = db.transaction(&[WORLDS, CHUNKS], TransactionMode::ReadOnly).map_err(|e| unreadable(&e))?;
     let meta = tx.store(WORLDS).map_err(|e| unreadable(&e))?.get(id.into()).await.map_err(|e| unreadable(&e))?;
-    let meta = meta.ok_or_else(|| "that world is no longer in the browser's storage".to_string())?;
+    let Some(meta) = meta else { return Ok(None) };
     let store = tx.store(CHUNKS).map_err(|e| unreadable(&e))?;
     let range = world_range(id)?;
     let keys = store.get_all_keys(Some(range.clone()), None).await.map_err(|e| unreadable(&e))?;
@@ -120,14 +140,16 @@ pub async fn read_world(db: &Rexie, id: &str) -> Result<(String, WorldFile), Str
             .map_err(|e| format!("the saved world's chunk {x},{y},{z} is damaged: {e}"))?;
         chunks.push((ChunkCoord(IVec3::new(x, y, z)), patch));
     }
-    Ok((name, WorldFile { header, chunks, revision: None }))
+    Ok(Some((name, WorldFile { header, chunks, revision: None })))
 }
 
 /// The saved worlds, `(id, name)`, newest first.
-pub(super) async fn list_worlds(db: &Rexie) -> Vec<(String, String)> {
-    let Ok(tx) = db.transaction(&[WORLDS], TransactionMode::ReadOnly) else { return Vec::new() };
-    let Ok(store) = tx.store(WORLDS) else { return Vec::new() };
-    let (Ok(keys), Ok(values)) = (store.get_all_keys(None, None).await, store.get_all(None, None).await) else { return Vec::new() };
+pub(super) async fn list_worlds(db: &Rexie) -> Result<Vec<(String, String)>, String> {
+    let unreadable = |e: rexie::Error| format!("the list of saved worlds could not be read from the browser's storage ({e})");
+    let tx = db.transaction(&[WORLDS], TransactionMode::ReadOnly).map_err(unreadable)?;
+    let store = tx.store(WORLDS).map_err(unreadable)?;
+    let keys = store.get_all_keys(None, None).await.map_err(unreadable)?;
+    let values = store.get_all(None, None).await.map_err(unreadable)?;
     let mut worlds: Vec<(f64, String, String)> = keys
         .into_iter()
         .zip(values)
@@ -137,7 +159,7 @@ pub(super) async fn list_worlds(db: &Rexie) -> Vec<(String, String)> {
         })
         .collect();
     worlds.sort_by(|a, b| b.0.total_cmp(&a.0));
-    worlds.into_iter().map(|(_, id, name)| (id, name)).collect()
+    Ok(worlds.into_iter().map(|(_, id, name)| (id, name)).collect())
 }
 
 pub(super) async fn delete_world(db: &Rexie, id: &str) -> Result<(), String> {

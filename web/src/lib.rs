@@ -19,7 +19,7 @@ use std::rc::Rc;
 use strata::app::{Hosting, StrataApp};
 use strata::bench::MeshBenchApp;
 use strata::options::{HostOptions, Keep};
-use strata::save::browser::{self, BrowserStorage};
+use strata::save::browser::{self, BrowserStorage, ReadWorld};
 use strata::save::{HostStorage, SavedMarks, WorldStorage};
 use strata::scene::SceneOptions;
 use wasm_bindgen::JsCast;
@@ -125,20 +125,25 @@ async fn browser_storage(options: &mut SceneOptions, url_sets_world: bool, linke
         Ok(db) => db,
         Err(e) => return BrowserStorage::new(None, None, None, SavedMarks::default(), Some(e)),
     };
+    let fresh = |db, e: Option<String>| BrowserStorage::new(Some(db), None, None, SavedMarks::default(), e);
     match browser::restore(&db, linked).await {
-        Some(Err(_)) if linked.is_some() => {
+        Some((_, ReadWorld::Missing)) if linked.is_some() => {
             let e = "the world in this link is not saved in this browser (it was made in another one); a new world with the link's generation was started";
-            BrowserStorage::new(Some(db), None, None, SavedMarks::default(), Some(e.into()))
+            fresh(db, Some(e.into()))
         }
-        Some(Ok((id, name, file))) if linked.is_some() || !url_sets_world || file.header.params == options.density => {
+        Some((_, ReadWorld::Unreadable(e))) if linked.is_some() => {
+            fresh(db, Some(format!("{e}; a new world with the link's generation was started")))
+        }
+        Some((id, ReadWorld::World { name, file })) if linked.is_some() || !url_sets_world || file.header.params == options.density => {
             let marks = SavedMarks::of_file(&file);
             options.density = file.header.params;
             // A camera in the URL wins over the saved one.
             options.world = Some(file);
             BrowserStorage::new(Some(db), Some(id), Some(name), marks, None)
         }
-        Some(Err(e)) => BrowserStorage::new(Some(db), None, None, SavedMarks::default(), Some(format!("{e}; a new world was started"))),
-        _ => BrowserStorage::new(Some(db), None, None, SavedMarks::default(), None),
+        Some((_, ReadWorld::Missing)) => fresh(db, Some(format!("{}; a new world was started", browser::MISSING))),
+        Some((_, ReadWorld::Unreadable(e))) => fresh(db, Some(format!("{e}; a new world was started"))),
+        _ => fresh(db, None),
     }
 }
 

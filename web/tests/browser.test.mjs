@@ -261,7 +261,7 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
   }
 });
 
-test('Copy link on a sculpted world reopens it, edits and all, in this browser, and says so elsewhere', { timeout: 500_000 }, async () => {
+test('Copy link on a sculpted world reopens it, edits and all, in this browser, says when it is damaged here, and says so elsewhere', { timeout: 500_000 }, async () => {
   const browser = await launch(true);
   try {
     const context = await browser.newContext({ viewport: { width: 960, height: 540 } });
@@ -288,6 +288,29 @@ test('Copy link on a sculpted world reopens it, edits and all, in this browser, 
     // Two software-GPU pages are enough for two cores: the third waits for them to go.
     await here.close();
     await page.close();
+    // Damaged in this browser's storage (its header, changed from a page of the same origin that
+    // runs no Strata): the sentence says so, not that the world was made elsewhere.
+    const tamper = await context.newPage();
+    await tamper.goto(`${base}strata.css`);
+    await tamper.evaluate((id) => new Promise((done, fail) => {
+      const open = indexedDB.open('strata');
+      open.onerror = () => fail(open.error);
+      open.onsuccess = () => {
+        const tx = open.result.transaction('worlds', 'readwrite');
+        const worlds = tx.objectStore('worlds');
+        const read = worlds.get(id);
+        read.onsuccess = () => worlds.put([read.result[0], new Uint8Array([1, 2, 3]), read.result[2]], id);
+        tx.oncomplete = () => done(open.result.close());
+        tx.onerror = () => fail(tx.error);
+      };
+    }), new URL(link).searchParams.get('world'));
+    const damaged = await context.newPage();
+    await damaged.goto(link);
+    const said = await (await damaged.waitForFunction(() => document.getElementById('strata').dataset.strataStorageError, null, { timeout: 120_000, polling: 250 })).jsonValue();
+    assert.match(said, /damaged/, said);
+    assert.ok(!said.includes('another'), said);
+    await damaged.close();
+    await tamper.close();
     // Elsewhere: the generation, and a sentence saying the edits live in another browser.
     const elsewhere = await (await browser.newContext({ viewport: { width: 960, height: 540 } })).newPage();
     await elsewhere.goto(link);
@@ -295,6 +318,36 @@ test('Copy link on a sculpted world reopens it, edits and all, in this browser, 
       null, { timeout: 120_000, polling: 250 });
     await shows(elsewhere, before);
     await writeFile(join(artifacts, 'link-elsewhere.png'), await elsewhere.screenshot());
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await browser.close();
+  }
+});
+
+test('a sculpted world comes back on the next visit even when this browser refuses to note which world it was', { timeout: 300_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const context = await browser.newContext({ viewport: { width: 960, height: 540 } });
+    // localStorage refuses the one key that names the world the page opens.
+    await context.addInitScript(() => {
+      const setItem = Storage.prototype.setItem;
+      Storage.prototype.setItem = function set(key, value) {
+        if (key === 'strata.world') throw new DOMException('The quota has been exceeded.', 'QuotaExceededError');
+        return setItem.call(this, key, value);
+      };
+      localStorage.setItem('strata.help-seen', 'yes');
+    });
+    const page = await context.newPage();
+    const errors = watch(page);
+    await page.goto(`${base}?radius=2&levels=0`);
+    await ready(page);
+    await settledAndSaved(page, 0);
+    await sculpt(page);
+    await settledAndSaved(page, 1);
+    const sculpted = await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles);
+    await page.reload();
+    await page.waitForFunction((t) => document.getElementById('strata').dataset.strataReady === 'true'
+      && document.getElementById('strata').dataset.strataTriangles === t, sculpted, { timeout: 200_000, polling: 250 });
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
