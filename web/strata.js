@@ -126,6 +126,8 @@ async function start(element, begin) {
   if (!(element instanceof HTMLElement)) throw new TypeError('Strata needs an element to draw in, e.g. mount(document.querySelector("#terrain"))');
   if (hosts.has(element)) throw fail(element, 'this element already shows Strata: destroy its handle before mounting another');
   hosts.add(element);
+  // The element may have shown an instance before (a restart, or mount after destroy).
+  element.removeAttribute('data-strata-destroyed');
   const removeOverlay = overlay(element);
   const report = (loaded, total) => element.dispatchEvent(new CustomEvent('progress', { detail: { phase: 'download', loaded, total } }));
   downloads.add(report);
@@ -172,6 +174,14 @@ export function mountPage(element) {
   return start(element, () => wasm.mountPage(element));
 }
 
+/** Whether every edit of the element's instance is in the browser's storage within `ms`. */
+async function savedWithin(element, ms) {
+  for (const end = Date.now() + ms; Date.now() < end; await new Promise((ok) => setTimeout(ok, 100))) {
+    if (element.dataset.strataSaved === 'true') return true;
+  }
+  return false;
+}
+
 const ATTRIBUTES = ['seed', 'density', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory', 'bench', 'world'];
 
 /** `<strata-terrain>`: its attributes are `mount`'s options, reflected as properties. */
@@ -182,6 +192,10 @@ export class StrataTerrain extends HTMLElement {
   /** Settles once an instance stopped while starting is gone: the next one waits for it. */
   #stopped = Promise.resolve();
   #restart = false;
+  /** The attributes changed since the last restart (see attributeChangedCallback). */
+  #changed = new Set();
+  /** Set while the element puts back an attribute it refused, so that is not a change. */
+  #reverting = false;
   /** Whether the current mount has read its options (see #start). */
   #begun = false;
 
@@ -197,15 +211,18 @@ export class StrataTerrain extends HTMLElement {
 
   connectedCallback() {
     if (getComputedStyle(this).display === 'inline') style(this, { display: 'block' });
-    this.#start();
+    // Moved in the page (taken out and put back in one task): the instance goes on.
+    if (!this.#mounting) this.#start();
   }
 
   disconnectedCallback() {
-    this.#stop();
+    queueMicrotask(() => {
+      if (!this.isConnected) this.#stop();
+    });
   }
 
   attributeChangedCallback(name, old, value) {
-    if (!this.#mounting || old === value) return;
+    if (!this.#mounting || old === value || this.#reverting) return;
     if (this.#handle && (name === 'position' || name === 'look') && value !== null) {
       try {
         this.#handle.setCamera({ [name]: value });
@@ -216,18 +233,48 @@ export class StrataTerrain extends HTMLElement {
     }
     // A mount that has not begun reads the change as it begins.
     if (!this.#begun) return;
-    // Other options make a new instance; several changes in one task make one.
-    if (!this.#restart) {
-      this.#restart = true;
-      queueMicrotask(() => {
-        this.#restart = false;
-        this.#stop();
-        if (this.isConnected) this.#start();
+    // Seed and density are the world's: applied in place, and refused (the attribute put back)
+    // once the world has edits, as setParams is.
+    if (this.#handle && (name === 'seed' || name === 'density')) {
+      const params = { seed: this.getAttribute('seed') ?? undefined, density: this.getAttribute('density') ?? undefined };
+      this.#handle.setParams(params).catch((e) => {
+        this.#reverting = true;
+        if (old === null) this.removeAttribute(name);
+        else this.setAttribute(name, old);
+        this.#reverting = false;
+        fail(this, e.message);
       });
+      return;
     }
+    // Other options make a new instance, which the world goes over to unless the change is
+    // of which world (a shared one's link) or of no world (the benchmark); several changes in
+    // one task make one.
+    this.#changed.add(name);
+    if (this.#restart) return;
+    this.#restart = true;
+    queueMicrotask(async () => {
+      const carried = await this.#carry();
+      this.#changed.clear();
+      this.#restart = false;
+      this.#stop();
+      if (this.isConnected) this.#start(carried);
+    });
   }
 
-  #start() {
+  /**
+   * The world file the next instance opens in place of a new world: none for a change of which
+   * world (or of none, the benchmark), or when the browser's storage holds every edit (the
+   * next instance opens it from there).
+   */
+  async #carry() {
+    if (!this.#handle || this.#changed.has('world') || this.#changed.has('bench')) return null;
+    const stored = this.getAttribute('storage') === 'browser' && !this.#changed.has('storage');
+    if (stored && await savedWithin(this, 10_000)) return null;
+    return this.#handle.save().catch(() => null);
+  }
+
+  /** `carried`: a world file for the new instance to open (see #carry). */
+  #start(carried = null) {
     this.removeAttribute('data-strata-error');
     // The options are read as the mount begins, so attributes set in the same task as the
     // element's insertion start one instance with them, not one to throw away.
@@ -244,7 +291,11 @@ export class StrataTerrain extends HTMLElement {
           return null;
         }
         this.#handle = handle;
-        return handle;
+        if (!carried) return handle;
+        return handle.load(carried).then(() => handle, (e) => {
+          fail(this, e.message);
+          return handle;
+        });
       },
       () => null,
     );

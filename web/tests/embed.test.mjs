@@ -3,11 +3,14 @@
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
+import { spawnSync } from 'node:child_process';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
 import { afterFrames, artifacts, base, close, echoSteps, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
+
+const strata = join(new URL('../..', import.meta.url).pathname, 'target', 'release', 'strata');
 
 const example = () => `${base}examples/embed.html`;
 
@@ -216,7 +219,7 @@ test('terrains swapped on one page, each asked and removed by its own ready list
   }
 });
 
-test('a stroke through one handle changes that instance only, destroying one leaves the other running, and destroy() rejects what waits on it', { timeout: 600_000 }, async () => {
+test('a stroke through one handle changes that instance only; another radius keeps the world, another seed on an edited one is refused, a moved element keeps its instance; destroying one leaves the other running, and destroy() rejects what waits on it', { timeout: 600_000 }, async () => {
   const browser = await launch(true);
   try {
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
@@ -253,6 +256,49 @@ test('a stroke through one handle changes that instance only, destroying one lea
     await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
       && document.getElementById('left').dataset.strataTriangles === n, after.right.strataTriangles, { timeout: 120_000, polling: 250 });
     assert.equal((await data(page, 'left')).strataPosition, (await data(page, 'right')).strataPosition, 'with its camera');
+
+    // Another radius restarts the instance with the same world, bit for bit.
+    const digest = async (name) => {
+      const bytes = await page.evaluate(async () => Array.from(new Uint8Array(await (await document.getElementById('left').handle.save()).arrayBuffer())));
+      const path = join(artifacts, `${name}.strata`);
+      await writeFile(path, Buffer.from(bytes));
+      const o = spawnSync(strata, ['world', 'info', path, '--json'], { encoding: 'utf8' });
+      assert.equal(o.status, 0, o.stderr);
+      return JSON.parse(o.stdout).edits_sha256;
+    };
+    const beforeRestart = { digest: await digest('embed-left-before-restart'), chunks: (await data(page, 'left')).strataChunks };
+    await page.evaluate(async () => {
+      const left = document.getElementById('left');
+      const old = left.handle;
+      left.setAttribute('radius', '2');
+      while (left.handle === old || !left.handle) await new Promise((ok) => setTimeout(ok, 100));
+      await left.started;
+    });
+    await page.waitForFunction((n) => document.getElementById('left').dataset.strataReady === 'true'
+      && document.getElementById('left').dataset.strataChunks !== n, beforeRestart.chunks, { timeout: 200_000, polling: 250 });
+    assert.equal(await digest('embed-left-after-restart'), beforeRestart.digest, 'the restarted instance holds the same edits');
+    // An edited world refuses another seed: an error event, the attribute back, the same instance.
+    const refused = await page.evaluate(async () => {
+      const left = document.getElementById('left');
+      const [handle, seed] = [left.handle, left.getAttribute('seed')];
+      const said = new Promise((ok) => left.addEventListener('error', (e) => ok(e.detail.message), { once: true }));
+      left.setAttribute('seed', '12345');
+      return { message: await said, kept: left.getAttribute('seed') === seed, same: left.handle === handle };
+    });
+    assert.match(refused.message, /edit/, refused.message);
+    assert.deepEqual([refused.kept, refused.same], [true, true]);
+    // Moved to another place in the page, it is the same instance, still drawing.
+    const relocated = await page.evaluate(async () => {
+      const left = document.getElementById('left');
+      const handle = left.handle;
+      const box = document.createElement('div');
+      document.body.append(box);
+      box.append(left);
+      await new Promise((ok) => setTimeout(ok, 500));
+      return { same: left.handle === handle, destroyed: left.dataset.strataDestroyed ?? null };
+    });
+    assert.deepEqual(relocated, { same: true, destroyed: null });
+    await afterFrames(page, 3, { id: 'left' });
 
     // Removing the <strata-terrain> element destroys its instance; the other goes on.
     await page.click('#remove');
