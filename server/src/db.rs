@@ -242,12 +242,18 @@ mod tests {
         WorldRow { header: vec![1, 2, 3], revision: 0, edit_hash: vec![4; 32], view_hash: vec![5; 32] }
     }
 
-    #[test]
-    fn a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema() {
-        let dir = std::env::temp_dir().join(format!("strata-db-{}", std::process::id()));
+    /// A folder of this test's own and a database path in it that holds nothing yet.
+    fn fresh(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+        let dir = std::env::temp_dir().join(format!("strata-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
         let path = dir.join("w.sqlite");
         let _ = std::fs::remove_file(&path);
+        (dir, path)
+    }
+
+    #[test]
+    fn a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema() {
+        let (dir, path) = fresh("db");
         let mut db = Db::open(&path).expect("opens");
         db.create_world("w", &row(), &[]).expect("creates");
         let patch = ChunkPatch::diff(&[1.0; 4], &[0.0; 4]);
@@ -271,10 +277,7 @@ mod tests {
 
     #[test]
     fn a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it() {
-        let dir = std::env::temp_dir().join(format!("strata-db-migrate-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("temp dir");
-        let path = dir.join("w.sqlite");
-        let _ = std::fs::remove_file(&path);
+        let (dir, path) = fresh("db-migrate");
         {
             let conn = Connection::open(&path).expect("opens");
             conn.execute_batch(MIGRATIONS[0]).expect("the first schema");

@@ -267,10 +267,10 @@ impl StrataApp {
         if ui.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S))) {
             requests.push(WorldRequest::Save);
         }
-        // A dropped world replaces this one: with edits not yet saved, only once the person has
-        // said to discard them (as New and Open ask).
-        let may_leave = self.controls.discard_unsaved || self.storage.status(&self.scene.world).saved;
-        for f in ui.input(|i| i.raw.dropped_files.clone()) {
+        // A dropped world replaces this one, so it asks first as New and Open do.
+        let dropped = ui.input(|i| i.raw.dropped_files.clone());
+        let may_leave = !dropped.is_empty() && self.controls.may_leave(self.storage.status(&self.scene.world).saved);
+        for f in dropped {
             if may_leave {
                 requests.extend(self.storage.dropped(f));
             } else {

@@ -80,6 +80,14 @@ impl Default for Controls {
     }
 }
 
+impl Controls {
+    /// Whether another world may replace this one (a button, a dropped file): nothing unsaved
+    /// would be lost (`saved`), or the person said to discard it.
+    pub fn may_leave(&self, saved: bool) -> bool {
+        saved || self.discard_unsaved
+    }
+}
+
 /// The part of the controls remembered between sessions (eframe keeps it: in a file natively,
 /// in the browser's local storage on the web).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -281,9 +289,8 @@ fn world_status(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
 fn world_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus, params: &DensityParams) {
     ui.strong("World");
     let web = cfg!(target_arch = "wasm32");
-    // Opening or starting another world (a button, a dropped file) drops edits that are not
-    // saved: ask first.
-    let may_leave = s.saved || controls.discard_unsaved;
+    // Opening or starting another world drops edits that are not saved: ask first.
+    let may_leave = controls.may_leave(s.saved);
     let mut request = None;
     ui.horizontal_wrapped(|ui| {
         if ui.button("Save").on_hover_text("Ctrl+S").clicked() {

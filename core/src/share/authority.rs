@@ -90,21 +90,20 @@ impl Drag {
 
     /// What it needs to be applied, if it cannot be: as "it needs …" ends.
     pub fn problem(&self) -> Option<String> {
-        let inside = within_world;
         if !(1..=MAX_DRAG_DABS).contains(&self.dabs.len()) {
             return Some(format!("from 1 to {MAX_DRAG_DABS} dabs"));
         }
         if let Some(why) = self.brush.problem() {
             return Some(why);
         }
-        if !self.dabs.iter().all(|d| inside(&d.centre)) {
+        if !self.dabs.iter().all(|d| within_world(&d.centre)) {
             return Some(format!("dabs within ±{WORLD_LIMIT} voxels"));
         }
         if !self.dabs.iter().all(|d| d.amount.is_finite() && d.amount >= 0.0 && d.amount <= STRENGTH_LIMIT) {
             return Some(format!("amounts from 0 to {STRENGTH_LIMIT}"));
         }
         if let Some((point, normal)) = &self.plane
-            && !(inside(point) && normal.iter().all(|v| v.is_finite()) && Vec3::from_array(*normal).length() > 1e-6)
+            && !(within_world(point) && normal.iter().all(|v| v.is_finite()) && Vec3::from_array(*normal).length() > 1e-6)
         {
             return Some("a plane through a point within the world and a finite, non-zero normal".into());
         }
