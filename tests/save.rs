@@ -1,6 +1,7 @@
 //! Worlds that last, on lavapipe: a flush puts every edit into the store without evicting it,
 //! a saved and reopened world is the same density, meshes and frame, and random strokes,
-//! flights and saves and loads at random points never lose a bit.
+//! flights and saves and loads at random points never lose a bit, and closing the window writes
+//! what is unsaved, its autosaves offered on the next start and never lost.
 
 mod common;
 
@@ -14,8 +15,9 @@ use strata::edit::script::{ScriptedStroke, flush_all, settle};
 use strata::gpu::Gpu;
 use strata::material::Material;
 use strata::render::Camera;
+use strata::save::file::{Autosaves, DiskStorage};
 use strata::save::format::{self, WorldFile};
-use strata::save::{SavedMarks, Snapshot};
+use strata::save::{SaveContext, SavedMarks, Snapshot, WorldRequest, WorldStorage};
 use strata::scene::{Scene, SceneOptions};
 use strata::world::World;
 use strata::world::chunk::ChunkCoord;
@@ -219,4 +221,114 @@ fn new_parameters_need_a_new_world_once_there_are_edits() {
     assert!(e.contains("starts a new world"), "{e}");
     assert_eq!(*world.params(), other);
     assert!(world.edits.is_edited());
+}
+
+/// Drives the window's storage frame by frame as the app does when its window is asked to
+/// close, until it may close (or a write fails), the GPU settling between frames.
+fn close(gpu: &Gpu, world: &mut World, storage: &mut DiskStorage, now: f64) -> Result<(), String> {
+    let (camera, brush) = (Camera::default(), Brush::default());
+    for _ in 0..500 {
+        settle(gpu, &mut world.edits).expect("settles");
+        let mut cx = SaveContext { world: &mut *world, gpu, camera: &camera, brush: &brush, now, stroking: false };
+        storage.update(&mut cx);
+        if storage.closing(&mut cx)? {
+            return Ok(());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    panic!("the window never got to close");
+}
+
+/// The edited chunks of a store (or a file), bit for bit.
+fn patches(chunks: impl IntoIterator<Item = (ChunkCoord, Vec<u8>)>) -> Vec<(ChunkCoord, Vec<u8>)> {
+    let mut p: Vec<_> = chunks.into_iter().collect();
+    p.sort_by_key(|(c, _)| (c.0.x, c.0.y, c.0.z));
+    p
+}
+
+fn store_patches(world: &World) -> Vec<(ChunkCoord, Vec<u8>)> {
+    patches(world.edits.store().iter().map(|(c, p)| (c, p.as_bytes().to_vec())))
+}
+
+fn file_patches(path: &std::path::Path) -> Vec<(ChunkCoord, Vec<u8>)> {
+    let file = strata::save::file::read(path).expect("the world file opens");
+    patches(file.chunks.iter().map(|(c, p)| (*c, p.as_bytes().to_vec())))
+}
+
+#[test]
+fn closing_the_window_keeps_every_edit_and_the_next_start_offers_what_was_never_saved() {
+    let gpu = common::gpu();
+    let dir = std::env::temp_dir().join(format!("strata-close-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let data = dir.join("data");
+    let session = |s: &str| Autosaves::new(data.clone(), s.into());
+    let params = DensityParams::terrain(6);
+    let at = surface(&params, 20.0, 20.0);
+    let mut world = World::new(&gpu, params, LAYOUT);
+    world.build_all(&gpu, at).expect("builds");
+    world.apply_strokes(&gpu, &[stroke(BrushMode::Dig, at, 7.0, 3)]).expect("stroke applies");
+    // The edits are still only on the GPU: closing flushes them and writes the world's file.
+    let cave = dir.join("cave.strata");
+    let mut titled = DiskStorage::new(Some(cave.clone()), SavedMarks::default(), session("1-1"));
+    close(&gpu, &mut world, &mut titled, 0.0).expect("closes");
+    assert!(!store_patches(&world).is_empty());
+    assert_eq!(file_patches(&cave), store_patches(&world), "the file holds every edit");
+
+    // Untitled: closing keeps the world as the session's autosave, which the next start offers.
+    world.apply_strokes(&gpu, &[stroke(BrushMode::Raise, at, 5.0, 2)]).expect("stroke applies");
+    let mut untitled = DiskStorage::new(None, SavedMarks::default(), session("1-1"));
+    close(&gpu, &mut world, &mut untitled, 0.0).expect("closes");
+    let kept = session("1-1").path(None);
+    assert_eq!(file_patches(&kept), store_patches(&world));
+    let mut next = DiskStorage::new(None, SavedMarks::default(), session("2-2"));
+    let mut fresh = World::new(&gpu, params, LAYOUT);
+    let offers = next.status(&fresh).offers;
+    assert_eq!(offers.len(), 1, "{offers:?}");
+    assert!(offers[0].sentence.contains("never saved"), "{}", offers[0].sentence);
+    let (label, recover) = offers[0].choices[0].clone();
+    assert_eq!((label.as_str(), &recover), ("Open it", &WorldRequest::Recover(kept.display().to_string())));
+    let (camera, brush) = (Camera::default(), Brush::default());
+    let mut cx = SaveContext { world: &mut fresh, gpu: &gpu, camera: &camera, brush: &brush, now: 0.0, stroking: false };
+    assert!(next.request(recover, &mut cx).is_some(), "the autosave opens");
+    assert_eq!(store_patches(&fresh), store_patches(&world), "every edit came back");
+    assert!(next.status(&fresh).offers.is_empty() && !next.status(&fresh).saved, "recovered, and not saved anywhere yet");
+    // This session's own autosave goes under its own name; once it holds every edit, the one it
+    // recovered is redundant.
+    let own = session("2-2").path(None);
+    assert_ne!(own, kept);
+    close(&gpu, &mut fresh, &mut next, 100.0).expect("closes");
+    assert_eq!(file_patches(&own), store_patches(&world));
+    assert!(!kept.exists(), "its edits are all in this session's autosave");
+    // Once the world is saved to a file, the autosaves it was made of are redundant.
+    let mut cx = SaveContext { world: &mut fresh, gpu: &gpu, camera: &camera, brush: &brush, now: 100.0, stroking: false };
+    next.request(WorldRequest::SaveAs(dir.join("found").display().to_string()), &mut cx);
+    close(&gpu, &mut fresh, &mut next, 100.0).expect("closes");
+    assert_eq!(file_patches(&dir.join("found.strata")), store_patches(&world));
+    assert!(!own.exists(), "saved, the autosave goes");
+
+    // An autosave newer than its world is offered, is never deleted by a save, and set aside
+    // keeps its bytes.
+    let left = dir.join("cave.autosave-3-3.strata");
+    std::fs::copy(&cave, &left).expect("copies");
+    let file = strata::save::file::read(&cave).expect("opens");
+    let mut opened = DiskStorage::new(Some(cave.clone()), SavedMarks::of_file(&file), session("4-4"));
+    assert_eq!(opened.status(&world).offers.len(), 1);
+    world.apply_strokes(&gpu, &[stroke(BrushMode::Dig, at, 4.0, 2)]).expect("stroke applies");
+    close(&gpu, &mut world, &mut opened, 0.0).expect("closes");
+    assert_eq!(file_patches(&cave), store_patches(&world));
+    assert!(left.exists(), "the autosave another session left is still there");
+    let bytes = std::fs::read(&left).expect("reads");
+    let mut cx = SaveContext { world: &mut world, gpu: &gpu, camera: &camera, brush: &brush, now: 0.0, stroking: false };
+    opened.request(WorldRequest::SetAside(left.display().to_string()), &mut cx);
+    let aside = dir.join("cave.recovered-3-3.strata");
+    assert_eq!(std::fs::read(&aside).expect("kept aside"), bytes);
+    let status = opened.status(&world);
+    assert!(status.offers.is_empty() && status.notice.is_some_and(|n| n.contains("cave.recovered-3-3.strata")));
+
+    // A save that cannot land keeps the window open and says why.
+    let mut nowhere = DiskStorage::new(Some("/proc/strata/cave.strata".into()), SavedMarks::default(), session("5-5"));
+    let e = close(&gpu, &mut world, &mut nowhere, 0.0).expect_err("cannot write there");
+    assert!(e.contains("cannot be saved"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

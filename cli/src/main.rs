@@ -9,8 +9,7 @@ mod strokes;
 
 use clap::Parser;
 use cli::{Cli, CliError, run};
-use strata::save::SavedMarks;
-use strata::save::file::DiskStorage;
+use strata::save::file::{Autosaves, DiskStorage};
 
 fn main() -> std::process::ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn,strata=info")).init();
@@ -28,15 +27,15 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-/// The window, on the world file `--world` names (made on its first save when missing).
+/// The window, on the world file `--world` names (made on its first save when missing; an
+/// autosave named there is recovered into the world it belongs to).
 fn window(cli: &Cli) -> Result<(), CliError> {
     let file = match &cli.world_file {
         Some(path) if path.exists() => Some(cli.world.open(path)?),
         _ => None,
     };
-    let saved = file.as_ref().map(SavedMarks::of_file);
     let density = file.as_ref().map_or_else(|| cli.world.density(), |f| Ok(f.header.params))?;
-    let storage = DiskStorage::new(cli.world_file.clone(), saved.unwrap_or_default());
+    let storage = DiskStorage::at_start(cli.world_file.clone(), file.as_ref(), Autosaves::for_this_session());
     let options = strata::scene::SceneOptions { density, world: file, ..Default::default() };
     strata::app::run_window(options, storage).map_err(CliError::Window)
 }

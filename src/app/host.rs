@@ -2,7 +2,7 @@
 //! [`Reply`]s), the [`FrameReport`] it hears after every frame, and the storage's requests
 //! (saving, opening) the app serves each frame.
 
-use super::StrataApp;
+use super::{Close, StrataApp};
 use crate::gpu::{DeviceErrors, Gpu};
 use crate::render::Camera;
 use crate::render::scale::RenderScale;
@@ -251,6 +251,38 @@ impl StrataApp {
         self.controls.discard_unsaved = false;
         self.controls.generation = None;
         self.hover = None;
+    }
+
+    /// The window's close: it waits until the storage has written every edit (a save in flight
+    /// lands first; an untitled world goes to its autosave, which the next start offers). A
+    /// write that fails keeps the window open and says why; closing again then quits.
+    pub(super) fn guard_close(&mut self, ui: &egui::Ui) {
+        let asked = ui.input(|i| i.viewport().close_requested());
+        if self.close == Close::Allowed {
+            return;
+        }
+        if asked {
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            self.close = Close::Saving;
+        }
+        if self.close == Close::Open {
+            return;
+        }
+        let now = ui.input(|i| i.time);
+        let mut cx = save_context(&mut self.scene, &self.gpu, &self.controls.brush, now);
+        match self.storage.closing(&mut cx) {
+            Ok(false) => {}
+            Ok(true) => {
+                self.close = Close::Allowed;
+                ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+            Err(e) => {
+                self.errors.push(format!(
+                    "the window stayed open to keep your edits ({e}): save them somewhere else with Save as, or close it again to quit without them"
+                ));
+                self.close = Close::Allowed;
+            }
+        }
     }
 
     /// Saving and opening: the storage's own pace (autosaves), Ctrl+S, the panel's requests and

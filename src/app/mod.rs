@@ -91,6 +91,18 @@ pub struct StrataApp {
     sharing: Option<Sharing>,
     /// While shared, what this frame's person did, for the host: see [`FrameReport::dabs`].
     shared_input: SharedInput,
+    close: Close,
+}
+
+/// Where closing the window stands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Close {
+    Open,
+    /// Asked: the storage is writing what is unsaved first.
+    Saving,
+    /// Nothing is left to write (or a write failed and the person was told): the next close
+    /// request closes.
+    Allowed,
 }
 
 /// How long a change of level of detail dissolves on screen (seconds).
@@ -167,6 +179,7 @@ impl StrataApp {
             errors: Vec::new(),
             sharing: None,
             shared_input: SharedInput::default(),
+            close: Close::Open,
         })
     }
 
@@ -234,6 +247,7 @@ impl eframe::App for StrataApp {
         self.shortcuts(ui);
         self.regenerate();
         self.keep(ui);
+        self.guard_close(ui);
         let world = &self.scene.world;
         let reach = world.reach();
         self.controls.view.apply(&mut self.scene.renderer.look, reach, world.params().kind() == DensityKind::Terrain);

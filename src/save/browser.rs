@@ -383,6 +383,9 @@ impl WorldStorage for BrowserStorage {
                 });
             }
             WorldRequest::SaveAs(_) => self.error = Some("in the browser, use Download world to keep a copy as a file".into()),
+            WorldRequest::Recover(_) | WorldRequest::SetAside(_) => {
+                self.error = Some("that is for the window's autosaves; the browser saves every edit as it goes".into());
+            }
         }
         None
     }
@@ -398,6 +401,7 @@ impl WorldStorage for BrowserStorage {
             error: self.error.clone(),
             autosave: Some("in this browser, within a second or two of each edit".into()),
             worlds: others,
+            ..Default::default()
         }
     }
 }

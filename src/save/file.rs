@@ -1,11 +1,14 @@
 //! The window's world files: saves through [`Saver`] (the file itself, atomic, is
-//! `strata_core::save::file`), the autosave beside the world, and the world files in its folder.
+//! `strata_core::save::file`), the session's autosave and the ones other sessions left, the close
+//! that saves first, and the world files in its folder.
 
+pub use strata_core::save::autosave::*;
 pub use strata_core::save::file::*;
 
 use super::saver::{PendingWrite, Saver, StartWrite};
-use super::{Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
+use super::{Offer, Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
 use std::path::{Path, PathBuf};
+use std::time::SystemTime;
 use strata_core::camera::Camera;
 use strata_core::edit::brush::Brush;
 
@@ -18,16 +21,25 @@ impl PendingWrite for FileSave {
 /// How often the window autosaves while there are unsaved edits.
 pub const AUTOSAVE_SECONDS: f64 = 30.0;
 
-/// The window's storage: the world's file, its autosave beside it, and the world files in its
-/// folder to open.
+/// The window's storage: the world's file, this session's autosave (see
+/// [`strata_core::save::autosave`]), the autosaves other sessions left that it offers, and the
+/// world files in its folder to open.
 pub struct DiskStorage {
     path: Option<PathBuf>,
     main: Saver<FileSave>,
     autosave: Saver<FileSave>,
+    autosaves: Autosaves,
     last_autosave: f64,
     error: Option<String>,
-    /// An autosave newer than the world was found when it was opened.
-    newer_autosave: bool,
+    notice: Option<String>,
+    /// Autosaves another session left with work this world lacks, offered until the person
+    /// opens one or sets it aside.
+    waiting: Vec<Waiting>,
+    /// Autosave files whose every edit the world in memory holds (this session's own, one it
+    /// recovered): once the world's file holds them too, they go.
+    held: Vec<PathBuf>,
+    /// The window is closing and the save that lets it close has started.
+    closing: bool,
     /// World files beside the world, refreshed now and then.
     listed: (f64, Vec<(String, String)>),
 }
@@ -41,32 +53,66 @@ fn start_file(path: PathBuf, camera: Camera, brush: Brush) -> StartWrite<FileSav
     })
 }
 
-fn modified(path: &Path) -> Option<std::time::SystemTime> {
-    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+/// How long ago `when` was, in words.
+fn ago(when: SystemTime) -> String {
+    let seconds = SystemTime::now().duration_since(when).map_or(0, |d| d.as_secs());
+    match seconds {
+        0..60 => "less than a minute ago".into(),
+        60..7200 => format!("{} minutes ago", seconds / 60),
+        7200..172_800 => format!("{} hours ago", seconds / 3600),
+        _ => format!("{} days ago", seconds / 86_400),
+    }
 }
 
 impl DiskStorage {
     /// Storage for a world that lives at `path` (if it was opened from a file, `saved` holds
-    /// what it held then).
-    pub fn new(path: Option<PathBuf>, saved: SavedMarks) -> Self {
-        let autosave = autosave_path(path.as_deref());
-        let newer_autosave = match (path.as_deref().and_then(modified), modified(&autosave)) {
-            (Some(world), Some(auto)) => auto > world,
-            (None, Some(_)) => true,
-            _ => false,
-        };
+    /// what it held then), autosaving as `autosaves` says.
+    pub fn new(path: Option<PathBuf>, saved: SavedMarks, autosaves: Autosaves) -> Self {
         Self {
+            waiting: autosaves.waiting(path.as_deref()),
             path,
             main: Saver::new(saved.clone()),
             autosave: Saver::new(saved),
+            autosaves,
             last_autosave: 0.0,
             error: None,
-            newer_autosave,
+            notice: None,
+            held: Vec::new(),
+            closing: false,
             listed: (f64::NEG_INFINITY, Vec::new()),
         }
     }
 
-    /// The world files in the world's folder (or the current one).
+    /// The window's storage at start, for the world file it was asked to open (`file`: what
+    /// that held, when it exists). An autosave asked for is a recovery: it belongs to the world
+    /// it was made for (or is untitled), its edits unsaved until they are saved there.
+    pub fn at_start(path: Option<PathBuf>, file: Option<&super::format::WorldFile>, autosaves: Autosaves) -> Self {
+        match path {
+            Some(autosave) if is_autosave(&autosave) => {
+                let mut storage = Self::new(world_of(&autosave), SavedMarks::default(), autosaves);
+                storage.recovered(autosave);
+                storage
+            }
+            path => Self::new(path, file.map(SavedMarks::of_file).unwrap_or_default(), autosaves),
+        }
+    }
+
+    /// The world in memory was opened from `autosave`: it is offered no more, and goes once
+    /// the world's file holds its edits.
+    fn recovered(&mut self, autosave: PathBuf) {
+        self.waiting.retain(|w| w.path != autosave);
+        self.held.push(autosave);
+    }
+
+    /// This storage for another world (opened, or new): the session and its notice stay.
+    fn become_world(&mut self, path: Option<PathBuf>, saved: SavedMarks) {
+        let notice = self.notice.take();
+        *self = Self::new(path, saved, self.autosaves.clone());
+        self.notice = notice;
+    }
+
+    /// The world files in the world's folder (or the current one), autosaves left out: the
+    /// ones worth opening are offered.
     fn list(&self) -> Vec<(String, String)> {
         let folder = self.path.as_deref().and_then(Path::parent).filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
         let mut found: Vec<(String, String)> = std::fs::read_dir(folder)
@@ -74,13 +120,9 @@ impl DiskStorage {
             .flatten()
             .flatten()
             .map(|e| e.path())
-            .filter(|p| p.extension().is_some_and(|e| e == EXTENSION))
+            .filter(|p| p.extension().is_some_and(|e| e == EXTENSION) && !is_autosave(p))
             .map(|p| (p.display().to_string(), p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()))
             .collect();
-        let autosave = autosave_path(self.path.as_deref());
-        if self.newer_autosave && !found.iter().any(|(p, _)| Path::new(p) == autosave) {
-            found.push((autosave.display().to_string(), "autosave".into()));
-        }
         found.sort();
         found
     }
@@ -92,14 +134,45 @@ impl DiskStorage {
     }
 
     fn open(&mut self, path: PathBuf, cx: &mut SaveContext) -> Option<Opened> {
+        if is_autosave(&path) {
+            return self.recover(path, cx);
+        }
         let file = read(&path).map_err(|e| self.error = Some(e.to_string())).ok()?;
         let opened = super::open(cx.world, cx.gpu, file);
-        let is_autosave = path.to_string_lossy().ends_with(&format!(".autosave.{EXTENSION}"));
-        // An autosave opened is saved nowhere yet: the next Save asks where to.
-        let (home, saved) =
-            if is_autosave { (None, SavedMarks::default()) } else { (Some(path), SavedMarks::all_saved(cx.world.edits.store())) };
-        *self = Self::new(home, saved);
+        self.become_world(Some(path), SavedMarks::all_saved(cx.world.edits.store()));
         Some(opened)
+    }
+
+    /// Opens an autosave in place of the world: it belongs to the world it was made for (the
+    /// next Save writes there), its edits unsaved until then.
+    fn recover(&mut self, autosave: PathBuf, cx: &mut SaveContext) -> Option<Opened> {
+        let file = read(&autosave).map_err(|e| self.error = Some(e.to_string())).ok()?;
+        let opened = super::open(cx.world, cx.gpu, file);
+        self.become_world(world_of(&autosave), SavedMarks::default());
+        self.recovered(autosave);
+        Some(opened)
+    }
+
+    fn set_aside(&mut self, autosave: PathBuf) {
+        match set_aside(&autosave) {
+            Ok(kept) => {
+                self.waiting.retain(|w| w.path != autosave);
+                self.notice = Some(format!("the autosave is kept as `{}`; open it from there whenever you like", kept.display()));
+                self.listed.0 = f64::NEG_INFINITY;
+            }
+            Err(e) => self.error = Some(e.to_string()),
+        }
+    }
+
+    /// Where this session autosaves the world.
+    fn own_autosave(&self) -> PathBuf {
+        self.autosaves.path(self.path.as_deref())
+    }
+
+    fn start_autosave(&mut self, cx: &mut SaveContext) {
+        self.last_autosave = cx.now;
+        let path = self.own_autosave();
+        self.autosave.request(cx.world, cx.gpu, start_file(path, *cx.camera, *cx.brush));
     }
 }
 
@@ -110,25 +183,37 @@ impl WorldStorage for DiskStorage {
 
     fn update(&mut self, cx: &mut SaveContext) -> Option<Opened> {
         match self.main.update(cx.world) {
-            Some(Ok(())) => {
-                self.error = None;
-                // The world file now holds everything its autosave did.
-                if !self.autosave.is_busy() {
-                    let _ = std::fs::remove_file(autosave_path(self.path.as_deref()));
-                    self.newer_autosave = false;
-                }
-            }
+            Some(Ok(())) => self.error = None,
             Some(Err(e)) => self.error = Some(e),
             None => {}
         }
-        if let Some(Err(e)) = self.autosave.update(cx.world) {
-            self.error = Some(format!("the autosave failed: {e}"));
+        match self.autosave.update(cx.world) {
+            Some(Ok(())) => {
+                let own = self.own_autosave();
+                if !self.held.contains(&own) {
+                    self.held.push(own);
+                }
+            }
+            Some(Err(e)) => self.error = Some(format!("the autosave failed: {e}")),
+            None => {}
+        }
+        // Once the world's file holds every edit, the autosaves this world was made of are
+        // redundant; once this session's autosave does, the ones it recovered are.
+        let idle = !self.main.is_busy() && !self.autosave.is_busy();
+        if idle && !self.held.is_empty() {
+            let own = self.own_autosave();
+            let kept_in =
+                |storage: &Self, path: &Path| storage.main.is_saved(cx.world) || (*path != own && storage.autosave.is_saved(cx.world));
+            let (redundant, still): (Vec<PathBuf>, Vec<PathBuf>) =
+                std::mem::take(&mut self.held).into_iter().partition(|p| kept_in(self, p));
+            for path in redundant {
+                let _ = std::fs::remove_file(path);
+            }
+            self.held = still;
         }
         let due = cx.now - self.last_autosave >= AUTOSAVE_SECONDS;
-        if due && !cx.stroking && !self.main.is_busy() && !self.main.is_saved(cx.world) && !self.autosave.is_saved(cx.world) {
-            self.last_autosave = cx.now;
-            let path = autosave_path(self.path.as_deref());
-            self.autosave.request(cx.world, cx.gpu, start_file(path, *cx.camera, *cx.brush));
+        if due && idle && !cx.stroking && !self.main.is_saved(cx.world) && !self.autosave.is_saved(cx.world) {
+            self.start_autosave(cx);
         }
         if cx.now - self.listed.0 > 2.0 {
             self.listed = (cx.now, self.list());
@@ -136,7 +221,34 @@ impl WorldStorage for DiskStorage {
         None
     }
 
+    fn closing(&mut self, cx: &mut SaveContext) -> Result<bool, String> {
+        if self.main.is_busy() || self.autosave.is_busy() {
+            return Ok(false);
+        }
+        // An untitled world is kept as this session's autosave, which the next start offers.
+        let kept = match self.path {
+            Some(_) => self.main.is_saved(cx.world),
+            None => self.main.is_saved(cx.world) || self.autosave.is_saved(cx.world),
+        };
+        if kept {
+            return Ok(true);
+        }
+        if std::mem::replace(&mut self.closing, true)
+            && let Some(e) = &self.error
+        {
+            self.closing = false;
+            return Err(e.clone());
+        }
+        self.error = None;
+        match self.path.clone() {
+            Some(p) => self.save_to(p, cx),
+            None => self.start_autosave(cx),
+        }
+        Ok(false)
+    }
+
     fn request(&mut self, request: WorldRequest, cx: &mut SaveContext) -> Option<Opened> {
+        self.notice = None;
         match request {
             WorldRequest::Save => match self.path.clone() {
                 Some(p) => self.save_to(p, cx),
@@ -152,20 +264,26 @@ impl WorldStorage for DiskStorage {
                 if path.extension().is_none_or(|e| e != EXTENSION) {
                     path.set_extension(EXTENSION);
                 }
+                if is_autosave(&path) {
+                    self.error = Some("that name is for autosaves: choose another, such as cave.strata".into());
+                    return None;
+                }
                 self.path = Some(path.clone());
                 // A new place holds nothing yet.
                 self.main = Saver::new(SavedMarks::default());
                 self.save_to(path, cx);
             }
             WorldRequest::Open(p) => return self.open(PathBuf::from(p), cx),
+            WorldRequest::Recover(p) => return self.recover(PathBuf::from(p), cx),
+            WorldRequest::SetAside(p) => self.set_aside(PathBuf::from(p)),
             WorldRequest::OpenFile { file, .. } => {
                 let opened = super::open(cx.world, cx.gpu, file);
-                *self = Self::new(None, SavedMarks::default());
+                self.become_world(None, SavedMarks::default());
                 return Some(opened);
             }
             WorldRequest::New(params) => {
                 let opened = super::open(cx.world, cx.gpu, super::new_world(params, *cx.brush));
-                *self = Self::new(None, SavedMarks::default());
+                self.become_world(None, SavedMarks::default());
                 return Some(opened);
             }
             WorldRequest::Download | WorldRequest::Pick | WorldRequest::Delete(_) => {
@@ -177,15 +295,31 @@ impl WorldStorage for DiskStorage {
 
     fn status(&self, world: &crate::world::World) -> StorageStatus {
         let name = self.path.as_deref().map_or_else(|| "untitled".to_string(), |p| p.display().to_string());
-        let autosave = autosave_path(self.path.as_deref()).display().to_string();
+        let whose = if self.path.is_some() { "this world" } else { "an untitled world" };
+        let offers = self
+            .waiting
+            .iter()
+            .map(|w| {
+                let path = w.path.display().to_string();
+                Offer {
+                    sentence: format!("`{path}`, an autosave of {whose} from {}, holds edits that were never saved", ago(w.modified)),
+                    choices: vec![
+                        ("Open it".into(), WorldRequest::Recover(path.clone())),
+                        ("Keep it aside".into(), WorldRequest::SetAside(path)),
+                    ],
+                }
+            })
+            .collect();
         StorageStatus {
             name,
             saved: self.main.is_saved(world),
             saving: self.main.is_busy(),
             error: self.error.clone(),
-            autosave: Some(if self.newer_autosave { format!("{autosave} (newer than the world: open it to recover)") } else { autosave }),
+            autosave: Some(self.own_autosave().display().to_string()),
             worlds: self.listed.1.clone(),
             id: None,
+            offers,
+            notice: self.notice.clone(),
         }
     }
 }

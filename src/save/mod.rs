@@ -76,6 +76,25 @@ pub enum WorldRequest {
     New(DensityParams),
     /// Forget a saved world (browser).
     Delete(String),
+    /// Open an autosave another session left (native): the edits it holds come back, unsaved,
+    /// in the world it belongs to.
+    Recover(String),
+    /// Keep an autosave as a world file of its own and offer it no more (native).
+    SetAside(String),
+}
+
+impl WorldRequest {
+    /// Whether acting on it replaces the world in memory (so unsaved edits would go).
+    pub fn replaces_world(&self) -> bool {
+        matches!(self, Self::Open(_) | Self::OpenFile { .. } | Self::Pick | Self::New(_) | Self::Recover(_))
+    }
+}
+
+/// Something the person decides: a sentence, and the choices the panel shows as buttons.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Offer {
+    pub sentence: String,
+    pub choices: Vec<(String, WorldRequest)>,
 }
 
 /// Where saving stands, for the panel.
@@ -94,6 +113,10 @@ pub struct StorageStatus {
     pub autosave: Option<String>,
     /// Saved worlds to open: `(id, name)` (browser: its list; native: world files beside this one).
     pub worlds: Vec<(String, String)>,
+    /// What waits on the person's choice (natively, autosaves with work the world lacks).
+    pub offers: Vec<Offer>,
+    /// Said once, not an error (where an autosave was moved aside).
+    pub notice: Option<String>,
 }
 
 /// The world opened by a request: the camera and brush it was saved with.
@@ -124,6 +147,12 @@ pub trait WorldStorage {
     /// Acts on a request; an opened world's camera and brush come back.
     fn request(&mut self, request: WorldRequest, cx: &mut SaveContext) -> Option<Opened>;
     fn status(&self, world: &World) -> StorageStatus;
+    /// The window is closing: writes what is not saved yet, and lets a save in flight finish.
+    /// `Ok(true)` once nothing is left to write; `Err` holds one sentence when a write failed.
+    /// Storage that a host or the page guards itself has nothing to do.
+    fn closing(&mut self, _cx: &mut SaveContext) -> Result<bool, String> {
+        Ok(true)
+    }
 }
 
 /// A world kept only in memory, for a host that saves and loads it itself (an embedded

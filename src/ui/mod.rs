@@ -283,6 +283,21 @@ fn world_status(ui: &mut egui::Ui, controls: &mut Controls, s: &StorageStatus) {
             controls.world_request = Some(WorldRequest::Download);
         }
     }
+    if let Some(n) = &s.notice {
+        ui.label(egui::RichText::new(n).small());
+    }
+    for offer in &s.offers {
+        ui.colored_label(egui::Color32::from_rgb(240, 200, 110), &offer.sentence);
+        ui.horizontal_wrapped(|ui| {
+            for (label, request) in &offer.choices {
+                // A choice that replaces the world asks first, as Open does.
+                let enabled = !request.replaces_world() || controls.may_leave(s.saved);
+                if ui.add_enabled(enabled, egui::Button::new(label)).clicked() {
+                    controls.world_request = Some(request.clone());
+                }
+            }
+        });
+    }
 }
 
 /// Saving and opening worlds: the actions this platform has.

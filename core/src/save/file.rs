@@ -69,24 +69,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     result.map_err(write_error)
 }
 
-/// Where the autosave of a world goes: beside it (`w.strata` → `w.autosave.strata`), or for a
-/// world never saved, `untitled.autosave.strata` in the user's data folder.
-pub fn autosave_path(world: Option<&Path>) -> PathBuf {
-    match world {
-        Some(p) => {
-            let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "world".into());
-            p.with_file_name(format!("{stem}.autosave.{EXTENSION}"))
-        }
-        None => {
-            let data = std::env::var_os("XDG_DATA_HOME")
-                .map(PathBuf::from)
-                .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".local/share")))
-                .unwrap_or_else(std::env::temp_dir);
-            data.join("strata").join(format!("untitled.autosave.{EXTENSION}"))
-        }
-    }
-}
-
 /// A save running on its own thread.
 #[derive(Debug)]
 pub struct FileSave {
@@ -134,9 +116,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn autosaves_go_beside_their_world() {
-        assert_eq!(autosave_path(Some(Path::new("/w/cave.strata"))), Path::new("/w/cave.autosave.strata"));
-        assert!(autosave_path(None).ends_with("strata/untitled.autosave.strata"));
+    fn a_save_goes_first_to_a_hidden_file_beside_the_world() {
         assert_eq!(temporary_path(Path::new("/w/cave.strata")), Path::new("/w/.cave.strata.saving"));
     }
 

@@ -4,4 +4,6 @@
 pub mod format;
 
 #[cfg(not(target_arch = "wasm32"))]
+pub mod autosave;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod file;
