@@ -3,7 +3,9 @@
 //! difference (a perceptual tolerance for a software rasteriser's rounding, strict enough to catch
 //! a changed material, light or sea). On failure `target/golden/NAME-actual.png` and
 //! `NAME-difference.png` are written for a person to open. `STRATA_BLESS=1` rewrites the
-//! references on purpose; look at them before committing.
+//! references on purpose and then fails each test: a run that blesses has compared nothing, so
+//! it must never pass (nor may a CI run with the variable left set). Look at the new references,
+//! then run again without it.
 
 mod common;
 
@@ -32,22 +34,39 @@ fn differences(a: &[u8], b: &[u8]) -> Vec<u8> {
     a.chunks(4).zip(b.chunks(4)).map(|(p, q)| (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0)).collect()
 }
 
+/// The mean and the 99th percentile of per-pixel differences.
+fn statistics(diff: &[u8]) -> (f64, u8) {
+    let mean = diff.iter().map(|&d| f64::from(d)).sum::<f64>() / diff.len() as f64;
+    let mut sorted = diff.to_vec();
+    sorted.sort_unstable();
+    (mean, sorted[sorted.len() * 99 / 100])
+}
+
+/// Rewrites `name`'s reference with `rgba`, checks that it reads back as the frame, and fails
+/// saying how far the new reference is from the old one.
+fn bless(name: &str, reference: &Path, rgba: &[u8]) -> ! {
+    let old = image::open(reference).ok().map(|i| i.to_rgba8()).filter(|i| i.dimensions() == (WIDTH, HEIGHT));
+    image::save_buffer(reference, rgba, WIDTH, HEIGHT, image::ColorType::Rgba8).expect("the reference is written");
+    let written = image::open(reference).expect("the new reference reads back").to_rgba8();
+    assert!(written.as_raw() == rgba, "{name}: the written reference does not read back as the rendered frame");
+    let change = old.map_or("no usable reference before".into(), |o| {
+        let (mean, p99) = statistics(&differences(rgba, o.as_raw()));
+        format!("from the old one: mean {mean:.3}, 99th percentile {p99}")
+    });
+    panic!("{name}: blessed {} ({change}); look at it, then run again without STRATA_BLESS to compare", reference.display());
+}
+
 fn check(name: &str, rgba: &[u8]) {
     let reference = golden_dir().join(format!("{name}.png"));
     if std::env::var_os("STRATA_BLESS").is_some() {
-        image::save_buffer(&reference, rgba, WIDTH, HEIGHT, image::ColorType::Rgba8).expect("the reference is written");
-        eprintln!("blessed {}", reference.display());
-        return;
+        bless(name, &reference, rgba);
     }
     let want = image::open(&reference)
         .unwrap_or_else(|e| panic!("{} cannot be read ({e}); render it with STRATA_BLESS=1", reference.display()))
         .to_rgba8();
     assert_eq!(want.dimensions(), (WIDTH, HEIGHT), "{name}: the reference has another size");
     let diff = differences(rgba, want.as_raw());
-    let mean = diff.iter().map(|&d| f64::from(d)).sum::<f64>() / diff.len() as f64;
-    let mut sorted = diff.clone();
-    sorted.sort_unstable();
-    let p99 = sorted[sorted.len() * 99 / 100];
+    let (mean, p99) = statistics(&diff);
     eprintln!("{name}: mean difference {mean:.3}, 99th percentile {p99}");
     if mean > MEAN_LIMIT || p99 > P99_LIMIT {
         let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/golden");

@@ -212,7 +212,8 @@ fn a_change_of_level_dissolves_with_every_pixel_covered_by_one_of_the_two() {
     settle(&mut world, start);
     world.set_clock(10.0);
     settle(&mut world, start);
-    assert!(world.drawn().all(|(_, d)| d == Dither::ALL), "a settled world draws every chunk whole");
+    let whole = |world: &World| world.drawn().all(|(_, d)| d == Dither::ALL) && world.drawn().count() > 0;
+    assert!(whole(&world), "a settled world draws chunks, every one whole");
     // Fly far enough that finer chunks take over coarse ones and the other way round.
     let there = start + DVec3::new(300.0, 0.0, 0.0);
     world.set_clock(20.0);
@@ -228,13 +229,18 @@ fn a_change_of_level_dissolves_with_every_pixel_covered_by_one_of_the_two() {
         a0.cmplt(b0 + DVec3::splat(b.size())).all() && b0.cmplt(a0 + DVec3::splat(a.size())).all()
     };
     for (key, d) in &fading_in {
+        // A chunk fades in only over the meshes it replaces, and on this flight none of those is
+        // empty (185 chunks fade in over 196 meshes, each over 1 to 36 of them): one over nothing
+        // would pass the check below without checking anything.
+        let under: Vec<_> = fading_out.iter().filter(|(old, _)| overlap(*old, *key)).collect();
+        assert!(!under.is_empty(), "{key:?} fades in over no mesh fading out");
         // Every pixel the new chunk leaves out is kept by the old mesh over the same space.
-        let covered = fading_out.iter().filter(|(old, _)| overlap(*old, *key)).all(|(_, out)| out.0[0] <= d.0[1]);
+        let covered = under.iter().all(|(_, out)| out.0[0] <= d.0[1]);
         assert!(covered, "{key:?} fades in at {:?} over older meshes fading out later", d.0);
     }
     // After the fade, only whole chunks remain.
     world.set_clock(21.5);
     world.update(&gpu, there, glam::Vec3::NEG_Z).expect("updates");
-    assert!(world.drawn().all(|(_, d)| d == Dither::ALL), "the fade has ended");
+    assert!(whole(&world), "the fade has ended: chunks are drawn, every one whole");
     assert!(world.is_complete());
 }

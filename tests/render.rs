@@ -1,11 +1,14 @@
 //! Headless frames through the same renderer the window uses: the sky has the colours its
-//! formula gives, and the default view shows terrain below it.
+//! formula gives, the default view shows terrain below it, and the terrain pass chooses materials
+//! by the CPU's rules.
 
 mod common;
 
 use glam::{DVec3, Vec3, Vec4};
+use strata::gpu::{bind_buffers, compute_pipeline_in, storage_buffer};
+use strata::material::MaterialRules;
 use strata::render::Camera;
-use strata::render::renderer::Look;
+use strata::render::renderer::{FrameUniforms, Look, TERRAIN};
 use strata::scene::{Scene, SceneOptions};
 use strata::world::ring::RingLayout;
 
@@ -140,4 +143,88 @@ fn chunks_beyond_the_fog_are_left_out_without_changing_the_frame() {
     );
     let worst = culled.iter().zip(&drawn).map(|(a, b)| a.abs_diff(*b)).max().unwrap_or(0);
     assert!(worst <= 1, "leaving them out changes no pixel by more than 1 ({worst})");
+}
+
+/// A compute entry point added to the terrain pass's own source: `material_weights` of each
+/// (slope, height), as the fragment shader calls it.
+const MATERIAL_PROBE: &str = "
+@group(0) @binding(1) var<storage, read> probes: array<vec2<f32>>;
+@group(0) @binding(2) var<storage, read_write> probed: array<array<f32, 5>>;
+
+@compute @workgroup_size(64)
+fn probe_materials(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x < arrayLength(&probes) {
+        probed[id.x] = material_weights(probes[id.x].x, probes[id.x].y);
+    }
+}
+";
+
+/// `material_weights` in shaders/terrain.wgsl at each (slope, height), on lavapipe, with the
+/// frame's rules packed as the renderer packs them.
+fn shader_material_weights(rules: &MaterialRules, sea_level: f32, probes: &[[f32; 2]]) -> Vec<[f32; 5]> {
+    use wgpu::util::DeviceExt;
+    let gpu = common::gpu();
+    let source = TERRAIN.source() + MATERIAL_PROBE;
+    let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("material probe"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let pipeline = compute_pipeline_in(&gpu.device, &module, "material probe", "probe_materials", &[]);
+    let frame = FrameUniforms { rules: FrameUniforms::pack_rules(rules, Some(sea_level)), ..bytemuck::Zeroable::zeroed() };
+    let frame = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("frame"),
+        contents: bytemuck::bytes_of(&frame),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let input = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("probes"),
+        contents: bytemuck::cast_slice(probes),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let output = storage_buffer(&gpu.device, "probed", (probes.len() * 5 * 4) as u64, wgpu::BufferUsages::COPY_SRC);
+    let group = bind_buffers(&gpu.device, "material probe", &pipeline.get_bind_group_layout(0), &[&frame, &input, &output]);
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    {
+        let mut pass = encoder.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups((probes.len() as u32).div_ceil(64), 1, 1);
+    }
+    gpu.queue.submit([encoder.finish()]);
+    let weights = strata::gpu::readback::read_pod::<f32>(&gpu, &output, 0, probes.len() as u64 * 5).expect("the weights read back");
+    gpu.errors.check().expect("no GPU errors");
+    weights.chunks(5).map(|w| std::array::from_fn(|i| w[i])).collect()
+}
+
+#[test]
+fn the_terrain_shader_chooses_materials_by_the_cpu_s_rules() {
+    // The shipped rules, and rules whose every value differs from the others and from the
+    // defaults, so that a parameter read in another's place, or a changed order of blends, shows.
+    let distinct = MaterialRules {
+        beach: 3.5,
+        snow_line: 41.0,
+        dirt_slope: 0.14,
+        cliff_slope: 0.47,
+        snow_slope: 0.26,
+        height_blend: 9.0,
+        slope_blend: 0.13,
+    };
+    let sea_level = -6.0;
+    // Slopes from below flat to overhanging, heights from the sea floor to above the snow line,
+    // each step a fraction of a blend's width, so every blend is crossed in many places.
+    let probes: Vec<[f32; 2]> =
+        (0..=440).flat_map(|s| (0..=760).map(move |h| [-0.2 + s as f32 * 0.005, -70.0 + h as f32 * 0.25])).collect();
+    for rules in [MaterialRules::default(), distinct] {
+        let gpu = shader_material_weights(&rules, sea_level, &probes);
+        assert_eq!(gpu.len(), probes.len());
+        let mut worst = 0.0f32;
+        for (&[slope, height], shader) in probes.iter().zip(&gpu) {
+            let cpu = rules.weights(slope, height, sea_level);
+            let d = cpu.iter().zip(shader).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+            // Rounding alone (the GPU's division and fused multiply-adds) gave at most 3e-8 on lavapipe.
+            assert!(d <= 1e-6, "{rules:?} at slope {slope}, height {height}: the shader gives {shader:?}, the CPU {cpu:?}");
+            worst = worst.max(d);
+        }
+        eprintln!("{} probes: the shader's weights are within {worst:e} of the CPU's", probes.len());
+    }
 }

@@ -12,6 +12,7 @@ use crate::mesh::pool::{DRAW_ARGS_SIZE, MeshPool};
 use crate::world::Dither;
 use crate::world::build::ChunkMesh;
 use glam::Vec3;
+use strata_core::material::MaterialRules;
 use strata_core::material::textures::PALETTE;
 use strata_core::mesh::Vertex;
 
@@ -29,7 +30,7 @@ pub struct FrameUniforms {
     pub brush: [f32; 4],
     /// The preview's colour; w: 1 for a cube, 0 for a sphere.
     pub brush_style: [f32; 4],
-    /// [`MaterialRules`](strata_core::material::MaterialRules), and the sea level (world height) last.
+    /// [`MaterialRules`], and the sea level (world height) last ([`FrameUniforms::pack_rules`]).
     pub rules: [[f32; 4]; 2],
     /// Each material's dark and light colour ([`PALETTE`]).
     pub palette: [[f32; 4]; 10],
@@ -37,6 +38,14 @@ pub struct FrameUniforms {
     pub water: [f32; 4],
     /// What the terrain shows ([`TerrainView`]); 1 to mark chunk borders; 1 for textures.
     pub view: [f32; 4],
+}
+
+impl FrameUniforms {
+    /// [`FrameUniforms::rules`] for these rules and sea level (none: one far below any ground,
+    /// so no sand by it), as `material_weights` in `shaders/terrain.wgsl` reads them.
+    pub fn pack_rules(r: &MaterialRules, sea_level: Option<f32>) -> [[f32; 4]; 2] {
+        [[r.beach, r.snow_line, r.dirt_slope, r.cliff_slope], [r.snow_slope, r.height_blend, r.slope_blend, sea_level.unwrap_or(-1.0e9)]]
+    }
 }
 
 /// `ChunkDraw` in `shaders/terrain.wgsl`; one per drawn chunk at a 256-byte stride.
@@ -281,13 +290,7 @@ impl Renderer {
             fog: [look.fog_start, look.fog_end, 0.0, 0.0],
             brush: self.brush.map_or([0.0; 4], |b| (b.centre - camera.position).as_vec3().extend(b.radius).to_array()),
             brush_style: self.brush.map_or([0.0; 4], |b| b.color.extend(if b.cube { 1.0 } else { 0.0 }).to_array()),
-            rules: {
-                let r = look.materials;
-                [
-                    [r.beach, r.snow_line, r.dirt_slope, r.cliff_slope],
-                    [r.snow_slope, r.height_blend, r.slope_blend, look.sea_level.unwrap_or(-1.0e9)],
-                ]
-            },
+            rules: FrameUniforms::pack_rules(&look.materials, look.sea_level),
             palette: std::array::from_fn(|i| PALETTE[i / 2][i % 2].extend(1.0).to_array()),
             water: {
                 let wrapped = camera.position.rem_euclid(glam::DVec3::splat(SURFACE_PERIOD));

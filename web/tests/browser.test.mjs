@@ -3,11 +3,16 @@
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
 import { readFile, writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
 import { afterFrames, animationFrames, artifacts, base, framesOf, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
+
+/** What the native `strata world info --json` (target/release) reads in the world file at `path`. */
+const worldInfo = (path) => JSON.parse(execFileSync(new URL('../../target/release/strata', import.meta.url).pathname,
+  ['world', 'info', '--json', path], { encoding: 'utf8' }));
 
 /** Waits until the first ring is built. */
 const ready = (page) => page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
@@ -242,6 +247,8 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     await download.saveAs(file);
     const bytes = await readFile(file);
     assert.deepEqual([...bytes.subarray(0, 8)], [0x89, 0x53, 0x54, 0x52, 0x41, 0x54, 0x41, 0x0a], 'a Strata world file');
+    const info = worldInfo(file);
+    assert.equal(info.edited_chunks, stored.chunks.length, `the file holds the chunks this browser stored: ${JSON.stringify(info)}`);
     const fresh = await (await browser.newContext({ viewport: { width: 960, height: 540 } })).newPage();
     fresh.on('pageerror', (e) => errors.push(String(e)));
     await fresh.goto(`${base}?radius=2&levels=0`);
@@ -354,7 +361,7 @@ test('a sculpted world comes back on the next visit even when this browser refus
   }
 });
 
-test('a full storage quota is said in one sentence, the edits stay, a dropped world is refused, and closing the tab asks first', { timeout: 300_000 }, async () => {
+test('a full storage quota is said in one sentence, the edits stay and download, a dropped world is refused, and closing the tab asks first', { timeout: 500_000 }, async () => {
   const browser = await launch(true);
   try {
     const context = await browser.newContext({ viewport: { width: 960, height: 540 }, acceptDownloads: true });
@@ -385,8 +392,12 @@ test('a full storage quota is said in one sentence, the edits stay, a dropped wo
     // The offered way out works.
     await page.mouse.move(690, 480);
     const [download] = await Promise.all([page.waitForEvent('download'), page.keyboard.press('Control+Shift+S')]);
-    const file = await readFile(await download.path());
-    assert.ok(file.length > 100, 'the world downloads');
+    const saved = join(artifacts, 'quota.strata');
+    await download.saveAs(saved);
+    const file = await readFile(saved);
+    // An unedited world's file is a header alone (about 180 bytes): this one holds the stroke.
+    const info = worldInfo(saved);
+    assert.ok(info.edited_chunks >= 1 && info.patch_bytes > 0, `the world downloads with its edits: ${JSON.stringify(info)}`);
     // A world dropped on the page would replace the unsaved one: it is refused in one sentence.
     const sculpted = await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles);
     await dropFile(page, 'again.strata', file);
@@ -403,6 +414,17 @@ test('a full storage quota is said in one sentence, the edits stay, a dropped wo
     await afterFrames(page, 2);
     assert.ok(!page.isClosed(), 'the page stays when the person stays');
     assert.deepEqual(errors, [], 'no uncaught errors');
+    // The download is the world the page holds: in a browser whose storage works it opens as
+    // the sculpted terrain, triangle for triangle (one software-GPU page at a time).
+    await page.close();
+    const fresh = await (await browser.newContext({ viewport: { width: 960, height: 540 } })).newPage();
+    const freshErrors = watch(fresh);
+    await fresh.goto(`${base}?radius=2&levels=0`);
+    await ready(fresh);
+    await dropFile(fresh, 'quota.strata', file);
+    await fresh.waitForFunction((n) => document.getElementById('strata').dataset.strataReady === 'true'
+      && document.getElementById('strata').dataset.strataTriangles === n, sculpted, { timeout: 200_000, polling: 250 });
+    assert.deepEqual(freshErrors, [], 'no console errors where it reopens');
   } finally {
     await browser.close();
   }
@@ -499,17 +521,23 @@ test('the same URL gives the same image twice, and Copy link reproduces the view
     const here = await page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
     assert.ok(here.strataLook !== "200.0,-30.0", `the camera turned before the link was made (${here.strataLook})`);
     // The view the link was made from, once the chunks the move brought in are built; then the
-    // link opens in a page of its own (one software-GPU page at a time builds fastest).
+    // link opens in a page of its own (one software-GPU page at a time builds fastest), at the
+    // source's render scale: the link leaves the scale to the device, and a lower one blurs the
+    // image as much as a moved camera changes it.
     const original = await view(page, browser, 'link-source');
     await page.close();
-    const there = await open(browser, href);
+    const there = await open(browser, `${href}&render-scale=1`);
     const shown = await view(there.page, browser, 'copied-link');
     const arrived = await there.page.evaluate(() => ({ ...document.getElementById('strata').dataset }));
     const near = (p, q, tol) => p.split(',').every((v, i) => Math.abs(Number(v) - Number(q.split(',')[i])) <= tol);
     assert.ok(near(arrived.strataPosition, here.strataPosition, 0.11), `${arrived.strataPosition} vs ${here.strataPosition}`);
     assert.ok(near(arrived.strataLook, here.strataLook, 0.11), `${arrived.strataLook} vs ${here.strataLook}`);
+    // Measured in Chromium on software WebGPU: the link's view differs from its source by a mean
+    // of 0.17 (the link rounds to 0.1 voxel and 0.1°); the same link with the camera moved 0.5
+    // voxels sideways gives 0.84, turned 0.5° 0.67. (At the adaptive render scale, 0.5 there, the
+    // three were 0.55, 0.76 and 0.75: too close to tell apart.)
     const dl = difference(original, shown);
-    assert.ok(dl < 12, `the link shows the same view (mean difference ${dl.toFixed(2)}; the render scale may differ)`);
+    assert.ok(dl < 0.4, `the link shows the same view (mean difference ${dl.toFixed(2)}; a camera 0.5 voxels or 0.5° off gives 0.67 or more)`);
     assert.deepEqual([...errors, ...there.errors], [], 'no console errors');
   } finally {
     await browser.close();
@@ -553,7 +581,7 @@ test('G walks on the ground: the camera comes down, stands, walks, and flies aga
   }
 });
 
-test('a click on the terrain asks for pointer lock, and the captured mouse looks around', { timeout: 300_000 }, async () => {
+test('a click on the terrain asks for pointer lock, and the captured mouse looks around', { timeout: 300_000 }, async (t) => {
   const browser = await launch(true);
   try {
     const page = await browser.newPage({ viewport: { width: 960, height: 540 } });
@@ -582,12 +610,31 @@ test('a click on the terrain asks for pointer lock, and the captured mouse looks
     // Under Xvfb the browser may or may not grant it; where it does, the app follows.
     if (requestedBy !== 'not granted') {
       await page.waitForFunction(() => document.getElementById('strata').dataset.strataLocked === 'true', null, { timeout: 30_000 });
-      const look = await page.evaluate(() => document.getElementById('strata').dataset.strataLook);
-      await page.mouse.move(800, 300, { steps: 5 });
-      await page.waitForFunction((l) => document.getElementById('strata').dataset.strataLook !== l, look, { timeout: 30_000 });
+      const look = async () => (await page.evaluate(() => document.getElementById('strata').dataset.strataLook)).split(',').map(Number);
+      const turn = (from, to) => [((to[0] - from[0] + 540) % 360) - 180, to[1] - from[1]];
+      const still = await look();
+      await afterFrames(page, 10);
+      assert.deepEqual(await look(), still, 'captured, a mouse that does not move does not turn the view');
+      // 160 px right and 40 px down from the click, at 0.004 radians a pixel (motion_input in
+      // src/app/input.rs): 36.7° of yaw to the right and 9.2° of pitch down.
+      await page.mouse.move(800, 340, { steps: 5 });
+      await page.waitForFunction((l) => document.getElementById('strata').dataset.strataLook !== l, still.join(','), { timeout: 30_000 });
+      await afterFrames(page, 5);
+      const turned = await look();
+      const [yaw, pitch] = turn(still, turned);
+      t.diagnostic(`the captured mouse turned the view by ${yaw.toFixed(1)}° of yaw and ${pitch.toFixed(1)}° of pitch`);
+      assert.ok(Math.abs(yaw - 36.7) < 2 && Math.abs(pitch + 9.2) < 1, `the view turns by the mouse's movement: ${still} → ${turned}`);
+      await afterFrames(page, 10);
+      assert.deepEqual(await look(), turned, 'the view stops turning when the mouse stops');
       // Esc is the browser's own (a synthetic key press does not reach it): release as it does.
       await page.evaluate(() => document.exitPointerLock());
       await page.waitForFunction(() => document.getElementById('strata').dataset.strataLocked === 'false', null, { timeout: 30_000 });
+      // Released, the mouse moving over the view no longer turns it.
+      await page.mouse.move(700, 260, { steps: 5 });
+      await afterFrames(page, 10);
+      assert.deepEqual(await look(), turned, 'a released mouse does not turn the view');
+    } else {
+      t.diagnostic('pointer lock was not granted under this display: the captured mouse was not tried');
     }
     assert.equal(await page.evaluate(() => window.lockRequests), 1, 'one click, one request');
   } finally {
