@@ -87,13 +87,17 @@ pub enum Command {
     Screenshot(Reply<Screenshot>),
     /// The world file's bytes, with every edit flushed from the GPU first.
     Save(Reply<Vec<u8>>),
-    /// Opens a world file's bytes in place of the world.
-    Open(Vec<u8>, Reply<()>),
+    /// Opens a world file's bytes in place of the world; refused while the world has edits
+    /// that are not saved, unless `discard_unsaved`.
+    Open { bytes: Vec<u8>, discard_unsaved: bool, reply: Reply<()> },
     /// A shared world's authoritative chunks: each becomes its generated density with this
     /// patch, over whatever was drawn (`Editor::adopt`).
     Adopt(Vec<(ChunkCoord, ChunkPatch)>),
     /// The world is shared (or, with `None`, no longer): see [`Sharing`].
     Sharing(Option<Sharing>),
+    /// Take over the world another tab edits, or go on with a copy of it (see
+    /// [`WorldRequest::TakeOver`]); answered once asked.
+    Handover(WorldRequest, Reply<()>),
 }
 
 /// What a frame reports to its host (the page turns it into events and data attributes).
@@ -121,6 +125,8 @@ pub struct FrameReport<'a> {
     pub saved: bool,
     /// Why the last save failed, in one sentence.
     pub storage_error: Option<&'a str>,
+    /// Why the world may not be edited here (another tab edits it), in one sentence.
+    pub read_only: Option<&'a str>,
     /// Whether the cursor is on the terrain.
     pub hit: bool,
     /// Flying or walking, and whether the walker stands on the ground.
@@ -136,6 +142,9 @@ pub struct FrameReport<'a> {
     pub undo_asked: bool,
     pub redo_asked: bool,
 }
+
+const UNSAVED: &str =
+    "this instance has edits that are not saved, so the world was not opened over them: save them first, or load with { discard: true }";
 
 /// What the storage works on this frame.
 fn save_context<'a>(scene: &'a mut Scene, gpu: &'a Gpu, brush: &'a Brush, now: f64) -> SaveContext<'a> {
@@ -168,12 +177,29 @@ impl StrataApp {
                     self.controls.paint = paint.unwrap_or(self.controls.paint);
                 }
                 Command::Params(p, reply) => reply(self.scene.world.set_params(&self.gpu, p).map_err(|e| e.to_string())),
-                Command::Strokes(strokes, reply) => self.scripts.push((ScriptRun::new(&strokes), reply)),
+                Command::Strokes(strokes, reply) => match self.storage.read_only() {
+                    Some(why) => reply(Err(why.to_string())),
+                    None => self.scripts.push((ScriptRun::new(&strokes), reply)),
+                },
                 Command::Screenshot(reply) => self.capture_next.push(reply),
                 Command::Save(reply) => self.saves.push((self.scene.world.flush(&self.gpu), reply)),
                 Command::Adopt(chunks) => self.scene.world.edits.adopt(chunks),
                 Command::Sharing(sharing) => self.sharing = sharing,
-                Command::Open(bytes, reply) => match format::decode(&bytes) {
+                Command::Handover(request, reply) => {
+                    if request == WorldRequest::TakeOver && self.storage.read_only().is_none() {
+                        reply(Err("this instance edits its world already: there is nothing to take over".into()));
+                        continue;
+                    }
+                    let mut cx = save_context(&mut self.scene, &self.gpu, &self.controls.brush, 0.0);
+                    if let Some(o) = self.storage.request(request, &mut cx) {
+                        self.adopt(o);
+                    }
+                    reply(Ok(()));
+                }
+                Command::Open { discard_unsaved: false, reply, .. } if !self.storage.status(&self.scene.world).saved => {
+                    reply(Err(UNSAVED.into()));
+                }
+                Command::Open { bytes, reply, .. } => match format::decode(&bytes) {
                     Err(e) => reply(Err(format!("this is not a world Strata can open: {e}"))),
                     Ok(file) => {
                         let request = WorldRequest::OpenFile { name: "world".into(), file };

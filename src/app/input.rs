@@ -115,9 +115,10 @@ impl StrataApp {
             color: mode_color(mode, self.controls.paint),
         });
         let Some(hit) = self.hover.filter(|_| held) else { return };
-        if self.sharing.as_ref().is_some_and(|s| !s.can_edit) {
-            if self.errors.last().map(String::as_str) != Some(VIEW_ONLY) {
-                self.errors.push(VIEW_ONLY.into());
+        let view_only = self.sharing.as_ref().is_some_and(|s| !s.can_edit).then_some(VIEW_ONLY);
+        if let Some(why) = view_only.or_else(|| self.storage.read_only()) {
+            if self.errors.last().map(String::as_str) != Some(why) {
+                self.errors.push(why.into());
             }
             return;
         }

@@ -315,6 +315,7 @@ impl eframe::App for StrataApp {
                 redo_steps: edits.redo_steps,
                 saved: storage.saved,
                 storage_error: storage.error.as_deref(),
+                read_only: self.storage.read_only(),
                 hit: self.hover.is_some(),
                 error: self.errors.last().map(String::as_str),
                 cursor: self.hover.map(|h| h.position),
@@ -325,6 +326,7 @@ impl eframe::App for StrataApp {
             });
         }
         self.shared_input = SharedInput::default();
+        self.storage.end_frame(&self.scene.world);
         ui.ctx().request_repaint();
     }
 }

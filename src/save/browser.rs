@@ -7,18 +7,27 @@
 //! The database itself is `idb.rs`.
 //!
 //! `localStorage["strata.world"]` names the world the page opens.
+//!
+//! One instance writes a world at a time (`lock.rs`): a second tab on it shows it read-only,
+//! with one sentence and two ways on — Take over (the writer saves, hands the world over and
+//! shows it read-only in turn; this one reads it again as the writer left it) or Open a copy
+//! (the world as shown, under a new id). Whenever the lock is granted, the world is read again
+//! first, so no write is ever made over a chunk another instance saved meanwhile.
 
 use super::format::{self, WorldFile, WorldHeader};
 pub use super::idb::ReadWorld;
 pub use super::idb::open_database;
 use super::idb::{delete_world, list_worlds, read_world, write_world};
+use super::lock::{Holding, Lock, WorldLock};
 use super::saver::{PendingWrite, Saver, StartWrite};
-use super::{CameraPose, Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
+use super::{CameraPose, Offer, Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
 use eframe::egui;
 use js_sys::{Array, Uint8Array};
 use rexie::Rexie;
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::rc::Rc;
+use strata_core::edit::store::{ChunkPatch, EditStore};
+use strata_core::world::chunk::ChunkCoord;
 use wasm_bindgen::{JsCast, JsValue};
 
 const CURRENT: &str = "strata.world";
@@ -32,6 +41,13 @@ const CAMERA_SECONDS: f64 = 5.0;
 /// A world the list or a link names that is not stored here (any more).
 pub const MISSING: &str = "that world is no longer in the browser's storage";
 const NO_STORAGE: &str = "the browser's storage is not available; use Download world to keep your edits";
+const ELSEWHERE: &str =
+    "this world is open for editing in another tab or embed, so here it is only shown: Take over to edit it here, or Open a copy";
+const ASKING: &str = "a moment: this page is checking whether another tab is editing this world";
+const RELOADING: &str = "a moment: this page is reading the world as the other tab left it";
+const HANDED_OVER: &str = "another tab took this world over; here it is only shown now";
+/// The channel on which an instance asks the writer of a world (named by its id) to hand it over.
+const HAND_OVERS: &str = "strata.hand-over";
 
 fn local_storage() -> Option<web_sys::Storage> {
     web_sys::window()?.local_storage().ok().flatten()
@@ -79,7 +95,7 @@ impl PendingWrite for IdbWrite {
     }
 }
 
-/// A download, done as soon as it is started.
+/// A download, answered as soon as it is started.
 pub struct Downloaded(Option<Result<(), String>>);
 
 impl PendingWrite for Downloaded {
@@ -103,8 +119,13 @@ pub fn download(name: &str, bytes: &[u8]) -> Result<(), String> {
     document.body().ok_or("the page has no body")?.append_child(&a).map_err(fail)?;
     a.click();
     a.remove();
-    // The download has its own reference to the blob once it started.
-    let _ = web_sys::Url::revoke_object_url(&url);
+    // The browser reads the blob after the click returns (and may ask where to save it first):
+    // the URL goes a minute later, not at once.
+    let revoke = wasm_bindgen::closure::Closure::once_into_js(move || {
+        let _ = web_sys::Url::revoke_object_url(&url);
+    });
+    let window = web_sys::window().ok_or("the page has no window")?;
+    window.set_timeout_with_callback_and_timeout_and_arguments_0(revoke.unchecked_ref(), 60_000).map_err(fail)?;
     Ok(())
 }
 
@@ -123,6 +144,54 @@ enum Arrival {
     },
     Worlds(Vec<(String, String)>),
     Failed(String),
+    /// Another instance asks for this world.
+    HandOverAsked,
+    /// It was handed over between frames.
+    HandedOver,
+    /// The world as storage holds it, read again once the lock was granted.
+    Reread(ReadWorld),
+}
+
+/// Hears other instances of the origin ask for this one's world.
+struct HandOvers {
+    channel: web_sys::BroadcastChannel,
+    _heard: wasm_bindgen::closure::Closure<dyn FnMut(web_sys::MessageEvent)>,
+}
+
+impl HandOvers {
+    /// Hears asks for world `id`. One that comes while `idle` (every edit saved as the last frame
+    /// ended, see `end_frame`) is answered at once, `lock` handed over: a tab in the background
+    /// draws no frames, and must not keep the world from the tab a person is looking at.
+    /// Otherwise it waits for the frames to save what is unsaved first.
+    fn listen(id: &str, arrivals: &Rc<RefCell<Vec<Arrival>>>, idle: &Rc<Cell<bool>>, lock: Lock) -> Option<Self> {
+        let channel = web_sys::BroadcastChannel::new(HAND_OVERS).ok()?;
+        let (id, arrivals, idle) = (id.to_string(), arrivals.clone(), idle.clone());
+        let heard = wasm_bindgen::closure::Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
+            if e.data().as_string().is_none_or(|asked| asked != id) || lock.holding() != Holding::Held {
+                return;
+            }
+            if idle.replace(false) {
+                lock.hand_over();
+                arrivals.borrow_mut().push(Arrival::HandedOver);
+            } else {
+                arrivals.borrow_mut().push(Arrival::HandOverAsked);
+            }
+        });
+        channel.set_onmessage(Some(heard.as_ref().unchecked_ref()));
+        Some(Self { channel, _heard: heard })
+    }
+}
+
+impl Drop for HandOvers {
+    fn drop(&mut self) {
+        self.channel.set_onmessage(None);
+        self.channel.close();
+    }
+}
+
+/// Whether `store` holds exactly `chunks`.
+fn holds(store: &EditStore, chunks: &[(ChunkCoord, ChunkPatch)]) -> bool {
+    store.iter().count() == chunks.len() && chunks.iter().all(|(c, p)| store.get(*c).is_some_and(|q| q.as_bytes() == p.as_bytes()))
 }
 
 /// The page's storage.
@@ -142,14 +211,36 @@ pub struct BrowserStorage {
     persisted: bool,
     worlds: Vec<(String, String)>,
     arrivals: Rc<RefCell<Vec<Arrival>>>,
+    /// Whether this instance writes the world (see `lock.rs`).
+    lock: WorldLock,
+    hand_overs: Option<HandOvers>,
+    /// Asked to hand the world over: it goes once every edit is saved.
+    handing_over: bool,
+    /// This instance asked for the world and waits for the writer to hand it over.
+    taking_over: bool,
+    /// The world is being read again, the lock just granted: nothing is written until it is in.
+    rereading: bool,
+    /// Every edit was saved as the last frame ended (see `HandOvers::listen`).
+    idle: Rc<Cell<bool>>,
+    notice: Option<String>,
 }
 
 impl BrowserStorage {
     /// Storage for the world `id` (read from the database, or new), which holds `saved`.
     pub fn new(db: Option<Rc<Rexie>>, id: Option<String>, name: Option<String>, saved: SavedMarks, error: Option<String>) -> Self {
+        let id = id.unwrap_or_else(new_id);
+        let (arrivals, idle) = (Rc::default(), Rc::default());
+        let lock = WorldLock::ask(&id, true);
         let storage = Self {
             db,
-            id: id.unwrap_or_else(new_id),
+            hand_overs: HandOvers::listen(&id, &arrivals, &idle, lock.lock()),
+            lock,
+            idle,
+            handing_over: false,
+            taking_over: false,
+            rereading: false,
+            notice: None,
+            id,
             name: name.unwrap_or_default(),
             saver: Saver::new(saved),
             downloads: Saver::new(SavedMarks::default()),
@@ -159,7 +250,7 @@ impl BrowserStorage {
             camera_saved: (CameraPose { position: [f64::NAN; 3], yaw: 0.0, pitch: 0.0 }, f64::NEG_INFINITY),
             persisted: false,
             worlds: Vec::new(),
-            arrivals: Rc::default(),
+            arrivals,
         };
         storage.refresh_list();
         storage
@@ -221,8 +312,60 @@ impl BrowserStorage {
                 Err(e) => self.error = Some(format!("`{name}` cannot be opened: {e}")),
             },
             Arrival::Stored { id, name, file } => return Some(self.adopt(file, Some(id), name, true, cx)),
+            Arrival::HandOverAsked => self.handing_over |= self.lock.holding() == Holding::Held,
+            Arrival::HandedOver => self.notice = Some(HANDED_OVER.into()),
+            Arrival::Reread(read) => self.reread(read, cx),
         }
         None
+    }
+
+    /// The lock was just granted: the world as storage holds it now replaces the one in memory
+    /// (which has no edits of its own: an instance that does not write refuses them), unless
+    /// they are the same. The camera stays where the person has it.
+    fn reread(&mut self, read: ReadWorld, cx: &mut SaveContext) {
+        self.rereading = false;
+        match read {
+            ReadWorld::World { file, .. } => {
+                if file.header.params != *cx.world.params() || !holds(cx.world.edits.store(), &file.chunks) {
+                    cx.world.replace(cx.gpu, file.header.params, EditStore::from_chunks(file.chunks));
+                }
+                self.saver = Saver::new(SavedMarks::all_saved(cx.world.edits.store()));
+            }
+            // Never stored (a new world), or deleted: what is here is all of it.
+            ReadWorld::Missing => {}
+            ReadWorld::Unreadable(e) => self.error = Some(e),
+        }
+    }
+
+    /// Whether this instance may write the world now.
+    fn writes(&self) -> bool {
+        self.lock.holding() == Holding::Held && !self.rereading
+    }
+
+    /// The lock's changes: granted (read the world again), or asked for by another instance
+    /// (hand it over once every edit is saved).
+    fn follow_lock(&mut self, cx: &mut SaveContext) {
+        if self.lock.take_granted()
+            && let Some(db) = self.db.clone()
+        {
+            self.rereading = true;
+            self.taking_over = false;
+            let (id, arrivals) = (self.id.clone(), self.arrivals.clone());
+            wasm_bindgen_futures::spawn_local(async move {
+                let read = read_world(&db, &id).await;
+                arrivals.borrow_mut().push(Arrival::Reread(read));
+            });
+        }
+        if self.handing_over && !self.saver.is_busy() && !cx.stroking {
+            if self.saver.is_saved(cx.world) {
+                self.handing_over = false;
+                self.lock.hand_over();
+                self.notice = Some(HANDED_OVER.into());
+            } else if cx.now - self.failed_at >= RETRY_SECONDS {
+                let start = self.start_write(cx.world, CameraPose::of(cx.camera), *cx.brush);
+                self.saver.request(cx.world, cx.gpu, start);
+            }
+        }
     }
 
     /// Asks the browser to keep this page's storage (best effort until granted).
@@ -288,8 +431,12 @@ impl WorldStorage for BrowserStorage {
         for a in arrivals {
             opened = self.arrive(a, cx).or(opened);
         }
-        if let Some(Err(e)) = self.downloads.update(cx.world) {
-            self.error = Some(e);
+        self.follow_lock(cx);
+        match self.downloads.update(cx.world) {
+            // Started: where it ends up is the browser's to say (its downloads list).
+            Some(Ok(())) => self.notice = Some("the world's download has started: your browser keeps it with its downloads".into()),
+            Some(Err(e)) => self.error = Some(e),
+            None => {}
         }
         match self.saver.update(cx.world) {
             Some(Ok(())) => {
@@ -317,7 +464,7 @@ impl WorldStorage for BrowserStorage {
         let stored = cx.world.edits.is_edited() || self.worlds.iter().any(|(id, _)| *id == self.id);
         let camera_due = stored && pose != self.camera_saved.0 && cx.now - self.camera_saved.1 >= CAMERA_SECONDS;
         let quiet = !cx.stroking && cx.now - self.last_stroke >= AUTOSAVE_DELAY && cx.now - self.failed_at >= RETRY_SECONDS;
-        if quiet && (unsaved || camera_due) && !self.saver.is_busy() {
+        if quiet && (unsaved || camera_due) && !self.saver.is_busy() && self.writes() {
             let start = self.start_write(cx.world, pose, *cx.brush);
             if self.saver.request(cx.world, cx.gpu, start) {
                 self.camera_saved = (pose, cx.now);
@@ -328,6 +475,7 @@ impl WorldStorage for BrowserStorage {
 
     fn request(&mut self, request: WorldRequest, cx: &mut SaveContext) -> Option<Opened> {
         match request {
+            WorldRequest::Save if !self.writes() => self.error = self.read_only().map(str::to_string),
             WorldRequest::Save => {
                 let start = self.start_write(cx.world, CameraPose::of(cx.camera), *cx.brush);
                 if !self.saver.request(cx.world, cx.gpu, start) {
@@ -375,7 +523,15 @@ impl WorldStorage for BrowserStorage {
                 };
                 let arrivals = self.arrivals.clone();
                 wasm_bindgen_futures::spawn_local(async move {
-                    if let Err(e) = delete_world(&db, &id).await {
+                    // Held while it is deleted, so no tab writes it meanwhile.
+                    let lock = WorldLock::ask(&id, false);
+                    lock.answered().await;
+                    let deleted = match lock.holding() {
+                        Holding::Held => delete_world(&db, &id).await,
+                        _ => Err("that world is open in another tab: close it there before deleting it".into()),
+                    };
+                    drop(lock);
+                    if let Err(e) = deleted {
                         arrivals.borrow_mut().push(Arrival::Failed(e));
                     }
                     let listed = listed(&db).await;
@@ -383,6 +539,21 @@ impl WorldStorage for BrowserStorage {
                 });
             }
             WorldRequest::SaveAs(_) => self.error = Some("in the browser, use Download world to keep a copy as a file".into()),
+            WorldRequest::TakeOver => {
+                if self.lock.holding() == Holding::Elsewhere
+                    && let Some(h) = &self.hand_overs
+                {
+                    let _ = h.channel.post_message(&self.id.as_str().into());
+                    self.taking_over = true;
+                    self.notice = None;
+                }
+            }
+            WorldRequest::OpenCopy => {
+                // The world as shown, under a new id: this instance writes the copy.
+                let name = if self.name.is_empty() { world_name(cx.world.params()) } else { self.name.clone() };
+                let db = self.db.take();
+                *self = Self::new(db, None, Some(format!("{name} (copy)")), SavedMarks::default(), None);
+            }
             WorldRequest::Recover(_) | WorldRequest::SetAside(_) => {
                 self.error = Some("that is for the window's autosaves; the browser saves every edit as it goes".into());
             }
@@ -390,9 +561,34 @@ impl WorldStorage for BrowserStorage {
         None
     }
 
+    fn end_frame(&mut self, world: &crate::world::World) {
+        let idle = self.writes() && !self.saver.is_busy() && !world.edits.is_stroking() && self.saver.is_saved(world);
+        self.idle.set(idle);
+    }
+
+    fn read_only(&self) -> Option<&str> {
+        match self.lock.holding() {
+            Holding::Asking => Some(ASKING),
+            Holding::Elsewhere => Some(ELSEWHERE),
+            Holding::Held if self.rereading => Some(RELOADING),
+            Holding::Held => None,
+        }
+    }
+
     fn status(&self, world: &crate::world::World) -> StorageStatus {
         let others = self.worlds.iter().filter(|(id, _)| *id != self.id).cloned().collect();
         let stored = self.worlds.iter().any(|(id, _)| *id == self.id);
+        let offers = match self.lock.holding() {
+            Holding::Elsewhere if self.taking_over => vec![Offer {
+                sentence: "waiting for the other tab to save this world and hand it over…".into(),
+                choices: vec![("Open a copy".into(), WorldRequest::OpenCopy)],
+            }],
+            Holding::Elsewhere => vec![Offer {
+                sentence: ELSEWHERE.into(),
+                choices: vec![("Take over".into(), WorldRequest::TakeOver), ("Open a copy".into(), WorldRequest::OpenCopy)],
+            }],
+            _ => Vec::new(),
+        };
         StorageStatus {
             name: if self.name.is_empty() { "this world".into() } else { self.name.clone() },
             id: stored.then(|| self.id.clone()),
@@ -401,7 +597,8 @@ impl WorldStorage for BrowserStorage {
             error: self.error.clone(),
             autosave: Some("in this browser, within a second or two of each edit".into()),
             worlds: others,
-            ..Default::default()
+            offers,
+            notice: self.notice.clone(),
         }
     }
 }

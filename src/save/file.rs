@@ -286,7 +286,7 @@ impl WorldStorage for DiskStorage {
                 self.become_world(None, SavedMarks::default());
                 return Some(opened);
             }
-            WorldRequest::Download | WorldRequest::Pick | WorldRequest::Delete(_) => {
+            WorldRequest::Download | WorldRequest::Pick | WorldRequest::Delete(_) | WorldRequest::TakeOver | WorldRequest::OpenCopy => {
                 self.error = Some("that is for worlds in the browser; natively, use Save as and Open".into());
             }
         }

@@ -21,8 +21,8 @@ const DATABASE: &str = "strata";
 const WORLDS: &str = "worlds";
 const CHUNKS: &str = "chunks";
 
-const QUOTA: &str = "The browser's storage for this page is full, so your latest edits are kept in memory only: \
-    use Download world to keep them.";
+const QUOTA: &str = "The browser's storage for this page is full, so your latest edits are kept in memory only and \
+    closing or reloading the page would lose them: use Download world to keep them.";
 
 /// Opens the database (made on first use).
 pub async fn open_database() -> Result<Rc<Rexie>, String> {

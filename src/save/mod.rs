@@ -16,6 +16,8 @@ pub mod browser;
 pub mod file;
 #[cfg(target_arch = "wasm32")]
 mod idb;
+#[cfg(target_arch = "wasm32")]
+mod lock;
 
 use crate::world::World;
 use eframe::egui;
@@ -81,6 +83,10 @@ pub enum WorldRequest {
     Recover(String),
     /// Keep an autosave as a world file of its own and offer it no more (native).
     SetAside(String),
+    /// Ask the tab that edits this world to hand it over (browser).
+    TakeOver,
+    /// Go on with the world as shown, as a new world of its own (browser).
+    OpenCopy,
 }
 
 impl WorldRequest {
@@ -152,6 +158,12 @@ pub trait WorldStorage {
     /// Storage that a host or the page guards itself has nothing to do.
     fn closing(&mut self, _cx: &mut SaveContext) -> Result<bool, String> {
         Ok(true)
+    }
+    /// The frame has ended: nothing changes the world until the next one.
+    fn end_frame(&mut self, _world: &World) {}
+    /// Why the world may not be edited here now (another tab edits it), in one sentence.
+    fn read_only(&self) -> Option<&str> {
+        None
     }
 }
 

@@ -13,6 +13,7 @@ use strata::edit::brush::{Brush, BrushMode, BrushShape};
 use strata::edit::script::{self, ScriptedStroke};
 use strata::material::Material;
 use strata::options;
+use strata::save::WorldRequest;
 use strata_core::share::link::ShareLink;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
@@ -286,13 +287,35 @@ impl Handle {
         self.ask(Command::Screenshot, |shot: Screenshot| png(&shot).map_err(|_| "the screenshot could not be encoded".to_string()))
     }
 
+    /// With `storage: "browser"`, a world another tab (or embed) edits is only shown here (the
+    /// element's `data-strata-read-only` says why): this asks that tab to save and hand it over;
+    /// the attribute goes once this instance edits it, read again as the other left it.
+    #[wasm_bindgen(js_name = takeOver)]
+    pub fn take_over(&self) -> Promise {
+        self.ask(|reply| Command::Handover(WorldRequest::TakeOver, reply), |()| Ok(JsValue::UNDEFINED))
+    }
+
+    /// Goes on with the world as shown here as a new world of its own, which this instance edits.
+    #[wasm_bindgen(js_name = openCopy)]
+    pub fn open_copy(&self) -> Promise {
+        self.ask(|reply| Command::Handover(WorldRequest::OpenCopy, reply), |()| Ok(JsValue::UNDEFINED))
+    }
+
     /// The world as a `.strata` file's bytes, in a `Blob` (every edit included).
     pub fn save(&self) -> Promise {
         self.ask(Command::Save, |bytes: Vec<u8>| blob(&bytes).map_err(|_| "the world could not be packed into a Blob".to_string()))
     }
 
     /// Opens a world file (a `Blob`, an `ArrayBuffer` or a `Uint8Array`) in place of the world.
-    pub fn load(&self, file: JsValue) -> Promise {
+    /// While the world has edits that are not saved it refuses, in one sentence, unless
+    /// `options` is `{ discard: true }`.
+    pub fn load(&self, file: JsValue, options: JsValue) -> Promise {
+        let discard_unsaved = match option_field(&options, "discard") {
+            Ok(None) => false,
+            Ok(Some(d)) if d == "true" || d == "false" => d == "true",
+            Ok(Some(d)) => return rejected(&format!("`discard` is not valid: expected true or false, not `{d}`")),
+            Err(e) => return rejected(&e),
+        };
         let bytes = if let Some(b) = file.dyn_ref::<web_sys::Blob>() {
             b.array_buffer()
         } else if file.is_instance_of::<js_sys::ArrayBuffer>() || file.is_instance_of::<Uint8Array>() {
@@ -305,7 +328,7 @@ impl Handle {
             let buffer = wasm_bindgen_futures::JsFuture::from(bytes).await.map_err(|_| bad("the file could not be read"))?;
             let bytes = Uint8Array::new(&buffer).to_vec();
             let (promise, reply) = promise(|()| Ok(JsValue::UNDEFINED));
-            app_of(this.as_ref(), world).map_err(|e| bad(&e))?.command(Command::Open(bytes, reply));
+            app_of(this.as_ref(), world).map_err(|e| bad(&e))?.command(Command::Open { bytes, discard_unsaved, reply });
             wasm_bindgen_futures::JsFuture::from(promise).await
         };
         wasm_bindgen_futures::future_to_promise(future)

@@ -355,7 +355,7 @@ impl Session {
             ServerMessage::Welcome { header, revision, access, you, peers, .. } => {
                 if self.revision.is_none() {
                     // The world as the server keeps it, in place of whatever was shown.
-                    self.command(Command::Open(header, Box::new(|_| {})));
+                    self.command(Command::Open { bytes: header, discard_unsaved: true, reply: Box::new(|_| {}) });
                 }
                 self.revision = Some(revision);
                 (self.access, self.you) = (access, you);

@@ -195,6 +195,13 @@ impl Reporter {
             }
             self.state.borrow_mut().storage_error = storage_error;
         }
+        // Shown, not edited here: another tab or embed edits this world (see the panel's offer).
+        match r.read_only {
+            Some(why) => self.set("data-strata-read-only", why),
+            None => {
+                let _ = self.element.remove_attribute("data-strata-read-only");
+            }
+        }
         if let Some(e) = r.error {
             self.fail(e);
         }

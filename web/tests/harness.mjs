@@ -16,6 +16,9 @@ const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'applic
 /** The policy a careful host serves Strata under: no inline script, no eval. */
 export const CSP = "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; style-src 'self'; img-src 'self' data: blob:; object-src 'none'; base-uri 'none'";
 
+/** An empty page of the served origin, for tests that build their own (`${base}blank.html`). */
+export const BLANK = '/blank.html';
+
 let server;
 /** The served build's address, e.g. `http://127.0.0.1:40123/`. */
 export let base;
@@ -26,6 +29,11 @@ export function serve() {
     await mkdir(artifacts, { recursive: true });
     server = createServer(async (req, res) => {
       const path = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname)).replace(/^(\.\.[/\\])+/, '');
+      if (path === BLANK) {
+        res.writeHead(200, { 'content-type': 'text/html', 'content-security-policy': CSP });
+        res.end('<!doctype html><html lang="en"><head><meta charset="utf-8"><title>Strata test</title><link rel="icon" href="data:,"></head><body></body></html>');
+        return;
+      }
       const file = join(dist, path.endsWith('/') ? join(path, 'index.html') : path);
       try {
         const body = await readFile(file);
