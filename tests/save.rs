@@ -293,19 +293,23 @@ fn closing_the_window_keeps_every_edit_and_the_next_start_offers_what_was_never_
     assert!(next.request(recover, &mut cx).is_some(), "the autosave opens");
     assert_eq!(store_patches(&fresh), store_patches(&world), "every edit came back");
     assert!(next.status(&fresh).offers.is_empty() && !next.status(&fresh).saved, "recovered, and not saved anywhere yet");
-    // This session's own autosave goes under its own name; once it holds every edit, the one it
-    // recovered is redundant.
+    // This session's own autosave goes under its own name, and the one it recovered stays.
     let own = session("2-2").path(None);
     assert_ne!(own, kept);
     close(&gpu, &mut fresh, &mut next, 100.0).expect("closes");
     assert_eq!(file_patches(&own), store_patches(&world));
-    assert!(!kept.exists(), "its edits are all in this session's autosave");
+    assert!(kept.exists(), "an autosave goes only once the world's file holds it");
+    // A Save as that cannot land deletes nothing: the autosaves are all there is of the edits.
+    let mut cx = SaveContext { world: &mut fresh, gpu: &gpu, camera: &camera, brush: &brush, now: 100.0, stroking: false };
+    next.request(WorldRequest::SaveAs("/proc/strata/found".into()), &mut cx);
+    assert!(close(&gpu, &mut fresh, &mut next, 100.0).is_err(), "the save fails");
+    assert!(own.exists() && kept.exists(), "a failed save keeps every autosave");
     // Once the world is saved to a file, the autosaves it was made of are redundant.
     let mut cx = SaveContext { world: &mut fresh, gpu: &gpu, camera: &camera, brush: &brush, now: 100.0, stroking: false };
     next.request(WorldRequest::SaveAs(dir.join("found").display().to_string()), &mut cx);
     close(&gpu, &mut fresh, &mut next, 100.0).expect("closes");
     assert_eq!(file_patches(&dir.join("found.strata")), store_patches(&world));
-    assert!(!own.exists(), "saved, the autosave goes");
+    assert!(!own.exists() && !kept.exists(), "saved, the autosaves go");
 
     // An autosave newer than its world is offered, is never deleted by a save, and set aside
     // keeps its bytes.
@@ -325,6 +329,22 @@ fn closing_the_window_keeps_every_edit_and_the_next_start_offers_what_was_never_
     assert_eq!(std::fs::read(&aside).expect("kept aside"), bytes);
     let status = opened.status(&world);
     assert!(status.offers.is_empty() && status.notice.is_some_and(|n| n.contains("cave.recovered-3-3.strata")));
+
+    // A world file another window wrote since this one opened it is not overwritten: closing
+    // keeps this window's edits in its autosave instead.
+    let mut this =
+        DiskStorage::new(Some(cave.clone()), SavedMarks::of_file(&strata::save::file::read(&cave).expect("opens")), session("6-6"));
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    let theirs = std::fs::read(&cave).expect("reads");
+    std::fs::write(&cave, &theirs).expect("another window saves");
+    world.apply_strokes(&gpu, &[stroke(BrushMode::Raise, at, 4.0, 2)]).expect("stroke applies");
+    let mut cx = SaveContext { world: &mut world, gpu: &gpu, camera: &camera, brush: &brush, now: 0.0, stroking: false };
+    this.request(WorldRequest::Save, &mut cx);
+    let e = this.status(&world).error.expect("refused");
+    assert!(e.contains("was not overwritten"), "{e}");
+    close(&gpu, &mut world, &mut this, 0.0).expect("closes");
+    assert_eq!(std::fs::read(&cave).expect("reads"), theirs, "their save stays");
+    assert_eq!(file_patches(&session("6-6").path(Some(&cave))), store_patches(&world), "this window's edits are in its autosave");
 
     // A save that cannot land keeps the window open and says why.
     let mut nowhere = DiskStorage::new(Some("/proc/strata/cave.strata".into()), SavedMarks::default(), session("5-5"));

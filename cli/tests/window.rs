@@ -130,7 +130,8 @@ fn closing_the_window_writes_its_unsaved_edits_first() {
     assert!(!autosave.exists(), "once saved, the autosave it came from goes");
 
     // An untitled world's autosave, opened and closed: it is kept as this session's own
-    // autosave, which the next start offers.
+    // autosave, which the next start offers (the one it came from stays: no world's file holds
+    // its edits yet).
     let untitled = untitled_folder.join("untitled.autosave-1-1.strata");
     std::fs::copy(&edited, &untitled).expect("copies");
     open_and_close(&x, &dir, &["--world", untitled.to_str().unwrap()]);
@@ -141,7 +142,8 @@ fn closing_the_window_writes_its_unsaved_edits_first() {
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|e| e == "strata"))
         .collect();
-    assert_eq!(kept.len(), 1, "{kept:?}");
-    assert_ne!(kept[0], untitled, "this session's autosave has a name of its own");
-    assert_eq!(edits_digest(&kept[0]), digest);
+    assert_eq!(kept.len(), 2, "{kept:?}");
+    let own: Vec<_> = kept.iter().filter(|p| **p != untitled).collect();
+    assert_eq!(own.len(), 1, "this session's autosave has a name of its own: {kept:?}");
+    assert_eq!(edits_digest(own[0]), digest);
 }

@@ -176,7 +176,10 @@ impl StrataApp {
                     self.controls.brush = b;
                     self.controls.paint = paint.unwrap_or(self.controls.paint);
                 }
-                Command::Params(p, reply) => reply(self.scene.world.set_params(&self.gpu, p).map_err(|e| e.to_string())),
+                Command::Params(p, reply) => match self.storage.read_only() {
+                    Some(why) => reply(Err(why.to_string())),
+                    None => reply(self.scene.world.set_params(&self.gpu, p).map_err(|e| e.to_string())),
+                },
                 Command::Strokes(strokes, reply) => match self.storage.read_only() {
                     Some(why) => reply(Err(why.to_string())),
                     None => self.scripts.push((ScriptRun::new(&strokes), reply)),
@@ -284,8 +287,16 @@ impl StrataApp {
     /// write that fails keeps the window open and says why; closing again then quits.
     pub(super) fn guard_close(&mut self, ui: &egui::Ui) {
         let asked = ui.input(|i| i.viewport().close_requested());
-        if self.close == Close::Allowed {
-            return;
+        match self.close {
+            Close::Allowed => return,
+            Close::Failed if asked => return,
+            Close::Failed => {
+                if self.storage.status(&self.scene.world).saved {
+                    self.close = Close::Open;
+                }
+                return;
+            }
+            Close::Open | Close::Saving => {}
         }
         if asked {
             ui.ctx().send_viewport_cmd(egui::ViewportCommand::CancelClose);
@@ -306,7 +317,7 @@ impl StrataApp {
                 self.errors.push(format!(
                     "the window stayed open to keep your edits ({e}): save them somewhere else with Save as, or close it again to quit without them"
                 ));
-                self.close = Close::Allowed;
+                self.close = Close::Failed;
             }
         }
     }

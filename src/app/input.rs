@@ -85,6 +85,11 @@ impl StrataApp {
         if self.sharing.is_some() {
             self.shared_input.undo |= undo;
             self.shared_input.redo |= redo;
+        } else if let Some(why) = (undo || redo).then(|| self.storage.read_only()).flatten() {
+            // Shown, not edited here: an undo would change what is never written.
+            if self.errors.last().map(String::as_str) != Some(why) {
+                self.errors.push(why.into());
+            }
         } else {
             if undo {
                 edits.undo();

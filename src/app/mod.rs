@@ -100,9 +100,11 @@ enum Close {
     Open,
     /// Asked: the storage is writing what is unsaved first.
     Saving,
-    /// Nothing is left to write (or a write failed and the person was told): the next close
-    /// request closes.
+    /// Nothing is left to write: the close goes ahead.
     Allowed,
+    /// A write failed and the person was told: closing again quits without it (until the
+    /// world is saved again, when closing is guarded anew).
+    Failed,
 }
 
 /// How long a change of level of detail dissolves on screen (seconds).

@@ -46,6 +46,7 @@ const ELSEWHERE: &str =
 const ASKING: &str = "a moment: this page is checking whether another tab is editing this world";
 const RELOADING: &str = "a moment: this page is reading the world as the other tab left it";
 const HANDED_OVER: &str = "another tab took this world over; here it is only shown now";
+const NO_LOCKS: &str = "this browser cannot tell whether another tab edits this world (it lacks Web Locks): keep it open in one tab only";
 /// The channel on which an instance asks the writer of a world (named by its id) to hand it over.
 const HAND_OVERS: &str = "strata.hand-over";
 
@@ -239,7 +240,8 @@ impl BrowserStorage {
             handing_over: false,
             taking_over: false,
             rereading: false,
-            notice: None,
+            // Without Web Locks nothing keeps two tabs from writing one world: the person is told.
+            notice: (!WorldLock::is_supported()).then(|| NO_LOCKS.to_string()),
             id,
             name: name.unwrap_or_default(),
             saver: Saver::new(saved),
@@ -331,15 +333,17 @@ impl BrowserStorage {
                 }
                 self.saver = Saver::new(SavedMarks::all_saved(cx.world.edits.store()));
             }
-            // Never stored (a new world), or deleted: what is here is all of it.
-            ReadWorld::Missing => {}
+            // Never stored (a new world), or deleted meanwhile: what is here is all of it, and
+            // all of it is written.
+            ReadWorld::Missing => self.saver = Saver::new(SavedMarks::default()),
             ReadWorld::Unreadable(e) => self.error = Some(e),
         }
     }
 
-    /// Whether this instance may write the world now.
+    /// Whether this instance may write the world now: it holds the lock, and has read the world
+    /// again since it was granted.
     fn writes(&self) -> bool {
-        self.lock.holding() == Holding::Held && !self.rereading
+        self.lock.holding() == Holding::Held && !self.rereading && !self.lock.is_granted_unseen()
     }
 
     /// The lock's changes: granted (read the world again), or asked for by another instance
@@ -361,7 +365,7 @@ impl BrowserStorage {
                 self.handing_over = false;
                 self.lock.hand_over();
                 self.notice = Some(HANDED_OVER.into());
-            } else if cx.now - self.failed_at >= RETRY_SECONDS {
+            } else if self.writes() && cx.now - self.failed_at >= RETRY_SECONDS {
                 let start = self.start_write(cx.world, CameraPose::of(cx.camera), *cx.brush);
                 self.saver.request(cx.world, cx.gpu, start);
             }
@@ -539,15 +543,15 @@ impl WorldStorage for BrowserStorage {
                 });
             }
             WorldRequest::SaveAs(_) => self.error = Some("in the browser, use Download world to keep a copy as a file".into()),
-            WorldRequest::TakeOver => {
-                if self.lock.holding() == Holding::Elsewhere
-                    && let Some(h) = &self.hand_overs
-                {
-                    let _ = h.channel.post_message(&self.id.as_str().into());
+            WorldRequest::TakeOver => match (&self.hand_overs, self.lock.holding()) {
+                (Some(h), Holding::Elsewhere) if h.channel.post_message(&self.id.as_str().into()).is_ok() => {
                     self.taking_over = true;
                     self.notice = None;
                 }
-            }
+                _ => {
+                    self.error = Some("the other tab could not be asked for this world; close it there, and this tab takes it over".into())
+                }
+            },
             WorldRequest::OpenCopy => {
                 // The world as shown, under a new id: this instance writes the copy.
                 let name = if self.name.is_empty() { world_name(cx.world.params()) } else { self.name.clone() };
@@ -562,7 +566,8 @@ impl WorldStorage for BrowserStorage {
     }
 
     fn end_frame(&mut self, world: &crate::world::World) {
-        let idle = self.writes() && !self.saver.is_busy() && !world.edits.is_stroking() && self.saver.is_saved(world);
+        let edits = &world.edits;
+        let idle = self.writes() && !self.saver.is_busy() && !edits.is_stroking() && !edits.is_busy() && self.saver.is_saved(world);
         self.idle.set(idle);
     }
 
@@ -570,7 +575,7 @@ impl WorldStorage for BrowserStorage {
         match self.lock.holding() {
             Holding::Asking => Some(ASKING),
             Holding::Elsewhere => Some(ELSEWHERE),
-            Holding::Held if self.rereading => Some(RELOADING),
+            Holding::Held if self.rereading || self.lock.is_granted_unseen() => Some(RELOADING),
             Holding::Held => None,
         }
     }

@@ -40,6 +40,9 @@ pub struct DiskStorage {
     held: Vec<PathBuf>,
     /// The window is closing and the save that lets it close has started.
     closing: bool,
+    /// When the world's file was last changed as this window knows it (opened or saved here):
+    /// a file changed since then was written by someone else, and is not overwritten unasked.
+    known: Option<SystemTime>,
     /// World files beside the world, refreshed now and then.
     listed: (f64, Vec<(String, String)>),
 }
@@ -51,6 +54,14 @@ fn start_file(path: PathBuf, camera: Camera, brush: Brush) -> StartWrite<FileSav
         let bytes = snapshot.encode().map_err(|e| e.to_string())?;
         Ok((FileSave::start(path, bytes), snapshot.revisions))
     })
+}
+
+/// Why a save did not overwrite the world's file.
+fn changed_elsewhere(path: &Path) -> String {
+    format!(
+        "`{}` was changed by another window or program since it was opened or saved here, so it was not overwritten: use Save as to keep this window's edits under another name",
+        path.display()
+    )
 }
 
 /// How long ago `when` was, in words.
@@ -70,6 +81,7 @@ impl DiskStorage {
     pub fn new(path: Option<PathBuf>, saved: SavedMarks, autosaves: Autosaves) -> Self {
         Self {
             waiting: autosaves.waiting(path.as_deref()),
+            known: path.as_deref().and_then(modified),
             path,
             main: Saver::new(saved.clone()),
             autosave: Saver::new(saved),
@@ -125,6 +137,12 @@ impl DiskStorage {
             .collect();
         found.sort();
         found
+    }
+
+    /// Whether the world's file changed since this window opened or saved it (another window
+    /// or program wrote it).
+    fn changed_elsewhere(&self) -> bool {
+        self.known.is_some() && self.path.as_deref().and_then(modified) != self.known
     }
 
     fn save_to(&mut self, path: PathBuf, cx: &mut SaveContext) {
@@ -183,7 +201,10 @@ impl WorldStorage for DiskStorage {
 
     fn update(&mut self, cx: &mut SaveContext) -> Option<Opened> {
         match self.main.update(cx.world) {
-            Some(Ok(())) => self.error = None,
+            Some(Ok(())) => {
+                self.error = None;
+                self.known = self.path.as_deref().and_then(modified);
+            }
             Some(Err(e)) => self.error = Some(e),
             None => {}
         }
@@ -198,18 +219,12 @@ impl WorldStorage for DiskStorage {
             None => {}
         }
         // Once the world's file holds every edit, the autosaves this world was made of are
-        // redundant; once this session's autosave does, the ones it recovered are.
+        // redundant (and only then: an autosave may be all there is of an edit).
         let idle = !self.main.is_busy() && !self.autosave.is_busy();
-        if idle && !self.held.is_empty() {
-            let own = self.own_autosave();
-            let kept_in =
-                |storage: &Self, path: &Path| storage.main.is_saved(cx.world) || (*path != own && storage.autosave.is_saved(cx.world));
-            let (redundant, still): (Vec<PathBuf>, Vec<PathBuf>) =
-                std::mem::take(&mut self.held).into_iter().partition(|p| kept_in(self, p));
-            for path in redundant {
+        if idle && !self.held.is_empty() && self.main.is_saved(cx.world) {
+            for path in self.held.drain(..) {
                 let _ = std::fs::remove_file(path);
             }
-            self.held = still;
         }
         let due = cx.now - self.last_autosave >= AUTOSAVE_SECONDS;
         if due && idle && !cx.stroking && !self.main.is_saved(cx.world) && !self.autosave.is_saved(cx.world) {
@@ -225,12 +240,10 @@ impl WorldStorage for DiskStorage {
         if self.main.is_busy() || self.autosave.is_busy() {
             return Ok(false);
         }
-        // An untitled world is kept as this session's autosave, which the next start offers.
-        let kept = match self.path {
-            Some(_) => self.main.is_saved(cx.world),
-            None => self.main.is_saved(cx.world) || self.autosave.is_saved(cx.world),
-        };
-        if kept {
+        // An untitled world is kept as this session's autosave, which the next start offers; so
+        // is one whose file someone else wrote meanwhile (it is not overwritten unasked).
+        let to_autosave = self.path.is_none() || self.changed_elsewhere();
+        if self.main.is_saved(cx.world) || (to_autosave && self.autosave.is_saved(cx.world)) {
             return Ok(true);
         }
         if std::mem::replace(&mut self.closing, true)
@@ -241,8 +254,8 @@ impl WorldStorage for DiskStorage {
         }
         self.error = None;
         match self.path.clone() {
-            Some(p) => self.save_to(p, cx),
-            None => self.start_autosave(cx),
+            Some(p) if !to_autosave => self.save_to(p, cx),
+            _ => self.start_autosave(cx),
         }
         Ok(false)
     }
@@ -251,6 +264,7 @@ impl WorldStorage for DiskStorage {
         self.notice = None;
         match request {
             WorldRequest::Save => match self.path.clone() {
+                Some(p) if self.changed_elsewhere() => self.error = Some(changed_elsewhere(&p)),
                 Some(p) => self.save_to(p, cx),
                 None => self.error = Some("this world has no file yet: type a path under Save as".into()),
             },
@@ -269,8 +283,10 @@ impl WorldStorage for DiskStorage {
                     return None;
                 }
                 self.path = Some(path.clone());
-                // A new place holds nothing yet.
+                // A new place holds nothing yet, and neither does the autosave beside it.
                 self.main = Saver::new(SavedMarks::default());
+                self.autosave = Saver::new(SavedMarks::default());
+                self.known = None;
                 self.save_to(path, cx);
             }
             WorldRequest::Open(p) => return self.open(PathBuf::from(p), cx),

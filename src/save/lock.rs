@@ -83,6 +83,16 @@ impl WorldLock {
         std::mem::take(&mut self.0.state.borrow_mut().granted)
     }
 
+    /// Whether the lock was granted and [`WorldLock::take_granted`] has not yet been asked.
+    pub fn is_granted_unseen(&self) -> bool {
+        self.0.state.borrow().granted
+    }
+
+    /// Whether the browser can name one writer at all (it has the Web Locks API).
+    pub fn is_supported() -> bool {
+        lock_manager().is_some()
+    }
+
     /// Settles once the first answer (held, or held elsewhere) is in.
     pub async fn answered(&self) {
         if self.holding() != Holding::Asking {
@@ -197,9 +207,10 @@ fn request(name: &str, state: &Rc<RefCell<State>>, ask: Ask) {
             let ignore = Closure::once_into_js(|_: JsValue| {});
             let _ = Reflect::get(&p, &"catch".into()).ok().and_then(|c| c.dyn_into::<Function>().ok()).map(|c| c.call1(&p, &ignore));
         }
+        // Refused: this tab cannot know whether another one writes the world, so it does not.
         None => {
-            log::warn!("the browser refused to name this world's writer; this tab writes it");
-            answer(state, Holding::Held);
+            log::warn!("the browser refused to name this world's writer; this tab only shows it");
+            answer(state, Holding::Elsewhere);
         }
     }
 }

@@ -28,7 +28,8 @@ pub struct Waiting {
 /// The name untitled worlds autosave under.
 const UNTITLED: &str = "untitled";
 
-fn modified(path: &Path) -> Option<SystemTime> {
+/// When a file was last changed, if it is there.
+pub fn modified(path: &Path) -> Option<SystemTime> {
     std::fs::metadata(path).and_then(|m| m.modified()).ok()
 }
 
