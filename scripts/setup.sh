@@ -14,6 +14,8 @@ if [ "$mode" = test ]; then
   [ -x /usr/bin/chromium ] || need_apt+=(chromium)
   command -v xvfb-run >/dev/null || need_apt+=(xvfb xauth)
   command -v npm >/dev/null || need_apt+=(npm)
+  # The server's PostgreSQL tests run a throwaway cluster of their own (scripts/postgres.sh).
+  compgen -G '/usr/lib/postgresql/*/bin/initdb' >/dev/null || need_apt+=(postgresql)
 fi
 if [ ${#need_apt[@]} -gt 0 ]; then
   echo "setup: apt-get install ${need_apt[*]}"

@@ -15,14 +15,23 @@ stage "formatting (cargo fmt --check)"
 cargo fmt --check
 
 stage "strata-core and strata-server depend on no GPU, UI or browser crate (cargo tree)"
-# A server or converter links core alone: none of these may enter their trees, on any target.
-for crate in strata-core strata-server; do
-  if cargo tree --locked -p "$crate" -e normal,build --target all --prefix none \
+# A server or converter links core alone: none of these may enter their trees. Core builds for
+# the browser too, so it is checked on every target; the server runs natively only, so on the
+# native ones (tokio-postgres's user-name crate reaches web-sys on wasm32 alone).
+for check in "strata-core all" "strata-server x86_64-unknown-linux-gnu" "strata-server aarch64-unknown-linux-gnu"; do
+  read -r crate target <<<"$check"
+  if cargo tree --locked -p "$crate" -e normal,build --target "$target" --prefix none \
       | grep -E '^(wgpu|naga|eframe|egui|egui-wgpu|winit|web-sys|js-sys|wasm-bindgen|rexie|idb|pollster) '; then
-    echo "$crate depends on the crates above; it must build without a GPU" >&2
+    echo "$crate depends on the crates above ($target); it must build without a GPU" >&2
     exit 1
   fi
 done
+
+stage "a throwaway PostgreSQL for the server's tests (initdb and pg_ctl in a temporary folder)"
+pg_dir=$(mktemp -d /tmp/strata-pg.XXXXXX)
+trap 'scripts/postgres.sh stop "$pg_dir"' EXIT
+STRATA_TEST_POSTGRES=$(scripts/postgres.sh start "$pg_dir")
+export STRATA_TEST_POSTGRES
 
 stage "native tests (cargo test --release: core, the server, the library, the command and the web crate)"
 cargo test --release --locked --workspace

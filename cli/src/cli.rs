@@ -79,6 +79,15 @@ pub enum WorldCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Copy every world of one server database into another, exactly (rows, chunks and edit
+    /// log): a SQLite file or a `postgres://` URL each way. A world the target has already is
+    /// refused before anything is copied.
+    Migrate {
+        #[arg(long)]
+        from: String,
+        #[arg(long)]
+        to: String,
+    },
 }
 
 #[derive(Args, Debug)]
@@ -503,6 +512,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Some(Command::World(WorldCommand::Info { path, json })) => world_info(path, *json),
         Some(Command::World(WorldCommand::Push { path, server, json })) => crate::share::push(path, server, *json),
         Some(Command::World(WorldCommand::Pull { link, out })) => crate::share::pull(link, out),
+        Some(Command::World(WorldCommand::Migrate { from, to })) => crate::share::migrate(from, to),
         Some(Command::Serve(args)) => crate::share::serve(args),
         Some(Command::Bench(args)) => {
             if args.batch == 0 || args.batch > 256 || args.batches == 0 || args.batches > 1000 {

@@ -13,13 +13,15 @@ use strata_core::share::authority::Edit;
 use strata_core::share::link::ShareLink;
 use strata_core::share::protocol::{Access, EditId, ServerMessage};
 use strata_server::client::{self, ClientError, LiveClient};
+use strata_server::db::{Db, DbError, DbPlace};
 use strata_server::{Limits, ServeOptions};
 
 #[derive(clap::Args, Debug)]
 pub struct ServeArgs {
-    /// The SQLite database that keeps the worlds (made when missing).
+    /// Where the worlds are kept: a SQLite file (made when missing), or a PostgreSQL database
+    /// by its URL (`postgres://user@host:port/name`).
     #[arg(long, default_value = "worlds.sqlite")]
-    pub db: PathBuf,
+    pub db: String,
     /// Where to listen; port 0 picks a free one (the first line printed says which).
     #[arg(long, default_value = "127.0.0.1:8090")]
     pub addr: String,
@@ -62,7 +64,7 @@ pub fn serve(args: &ServeArgs) -> Result<(), CliError> {
         return Err(CliError::Usage("`--max-brush-steps` must be from 1 to 100000".into()));
     }
     let limits = Limits { peers_per_world: args.max_peers, edit_steps_per_second: args.max_brush_steps, ..Limits::default() };
-    let options = ServeOptions { db: args.db.clone(), addr, web: args.web.clone(), limits };
+    let options = ServeOptions { db: DbPlace::parse(&args.db), addr, web: args.web.clone(), limits };
     strata_server::run(options, |addr| {
         // The first line: tests and scripts read the address (and a port 0's choice) from it.
         println!("strata serve: listening on http://{addr}");
@@ -105,6 +107,35 @@ pub fn pull(text: &str, out: &Path) -> Result<(), CliError> {
     file::write_atomic(out, &bytes)?;
     let revision = world.revision.unwrap_or_default();
     println!("wrote {} (world {} at revision {revision}, {} edited chunks)", out.display(), link.world, world.chunks.len());
+    Ok(())
+}
+
+/// `strata world migrate --from A --to B`: every world of A copied into B exactly, each in one
+/// transaction; refused before anything is written if B has any of them already.
+pub fn migrate(from: &str, to: &str) -> Result<(), CliError> {
+    let (from, to) = (DbPlace::parse(from), DbPlace::parse(to));
+    if from == to {
+        return Err(CliError::Usage(format!("`--from` and `--to` are the same database ({from})")));
+    }
+    let open = |place: &DbPlace| Db::open(place).map_err(|e| CliError::Usage(format!("cannot open the database `{place}`: {e}")));
+    let (mut source, mut target) = (open(&from)?, open(&to)?);
+    let failed = |place: &DbPlace, e: DbError| CliError::Share(format!("the database `{place}` failed: {e}"));
+    let ids = source.world_ids().map_err(|e| failed(&from, e))?;
+    for id in &ids {
+        if target.world(id).map_err(|e| failed(&to, e))?.is_some() {
+            return Err(CliError::Usage(format!("`{to}` has a world {id} already: nothing was copied")));
+        }
+    }
+    let (mut chunks, mut edits) = (0, 0);
+    for id in &ids {
+        let copy = source
+            .copy_of(id)
+            .map_err(|e| failed(&from, e))?
+            .ok_or_else(|| CliError::Share(format!("world {id} went from `{from}` while it was copied")))?;
+        (chunks, edits) = (chunks + copy.chunks.len(), edits + copy.edits.len());
+        target.insert_copy(id, &copy).map_err(|e| failed(&to, e))?;
+    }
+    println!("copied {} worlds ({chunks} edited chunks, {edits} logged edits) from {from} to {to}", ids.len());
     Ok(())
 }
 

@@ -1,7 +1,10 @@
 //! Shared worlds through a real `strata serve` process on a free loopback port: two people's
 //! strokes reach both and a pulled world is the server's order replayed; a server killed with
 //! SIGKILL twenty times loses no acknowledged stroke and applies each once; view links watch but
-//! cannot edit; and hostile messages get a sentence or a close while the server serves on.
+//! cannot edit; and hostile messages get a sentence or a close while the server serves on. On
+//! PostgreSQL (the cluster the test script starts) the same: killed ten times, nothing
+//! acknowledged is lost; and a world migrated SQLite → PostgreSQL → SQLite pulls byte for byte
+//! the same.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -33,20 +36,37 @@ fn temp(name: &str) -> PathBuf {
 /// A `strata serve` process on one loopback port, which can be killed and started again there.
 struct Server {
     child: Child,
-    db: PathBuf,
+    /// `--db`: a SQLite file or a PostgreSQL URL.
+    db: String,
     port: u16,
+}
+
+/// A free port, chosen once, so that a restarted server is where its clients look.
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port()
+}
+
+/// An empty PostgreSQL database of this test's own, on the cluster the test script starts
+/// (`STRATA_TEST_POSTGRES`). Without one the test fails: it never skips.
+fn fresh_postgres(name: &str) -> String {
+    let admin = std::env::var("STRATA_TEST_POSTGRES")
+        .expect("the PostgreSQL tests need STRATA_TEST_POSTGRES: scripts/test.sh starts a throwaway cluster and sets it");
+    let mut client = postgres::Client::connect(&admin, postgres::NoTls).expect("the test cluster answers");
+    let db = format!("strata_serve_{name}_{}", std::process::id());
+    client.batch_execute(&format!("DROP DATABASE IF EXISTS {db}")).expect("drops");
+    client.batch_execute(&format!("CREATE DATABASE {db}")).expect("creates");
+    let (cluster, _) = admin.rsplit_once('/').expect("a URL with a database name");
+    format!("{cluster}/{db}")
 }
 
 impl Server {
     fn start(dir: &Path) -> Self {
-        // A free port, chosen once, so that a restarted server is where its clients look.
-        let port = TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port();
-        Self::on(dir.join("worlds.sqlite"), port)
+        Self::on(dir.join("worlds.sqlite").to_str().expect("utf-8").to_string(), free_port())
     }
 
-    fn on(db: PathBuf, port: u16) -> Self {
+    fn on(db: String, port: u16) -> Self {
         let mut child = Command::new(env!("CARGO_BIN_EXE_strata"))
-            .args(["serve", "--db", db.to_str().expect("utf-8"), "--addr", &format!("127.0.0.1:{port}")])
+            .args(["serve", "--db", &db, "--addr", &format!("127.0.0.1:{port}")])
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
             .spawn()
@@ -170,7 +190,18 @@ fn two_peoples_interleaved_strokes_reach_both_and_the_pulled_world_is_the_server
 #[test]
 fn a_server_killed_twenty_times_keeps_every_acknowledged_stroke_and_applies_each_once() {
     let dir = temp("kill");
-    let mut server = Server::start(&dir);
+    killed(Server::start(&dir), &dir, 20);
+}
+
+#[test]
+fn a_server_on_postgres_killed_ten_times_keeps_every_acknowledged_stroke_and_applies_each_once() {
+    let dir = temp("kill-postgres");
+    killed(Server::on(fresh_postgres("kill"), free_port()), &dir, 10);
+}
+
+/// `strata edit` streams strokes to `server`, which is SIGKILLed `times` times at random moments
+/// and restarted: every acknowledged stroke is in the world after each restart, each once.
+fn killed(mut server: Server, dir: &Path, times: usize) {
     let (link, _) = push(&server);
     let all = strokes(400, 11);
     let script = dir.join("strokes.json");
@@ -204,7 +235,7 @@ fn a_server_killed_twenty_times_keeps_every_acknowledged_stroke_and_applies_each
     let mut replay = Authority::new(params(), 0, [], []);
     let mut rng = Xorshift::new(5);
     let mut kills = 0;
-    while kills < 20 {
+    while kills < times {
         std::thread::sleep(Duration::from_millis(rng.range(60.0, 300.0) as u64));
         let before = acked.load(Ordering::SeqCst);
         assert!(before < all.len(), "kill {} came after the editor had finished: the test needs more strokes", kills + 1);
@@ -219,6 +250,7 @@ fn a_server_killed_twenty_times_keeps_every_acknowledged_stroke_and_applies_each
         eprintln!("kill {kills}: {before} strokes acknowledged before it, {revision} in the world after it");
     }
     let status = editor.wait().expect("strata edit ends");
+    assert_eq!(kills, times);
     reader.join().expect("the editor's lines were in order");
     assert!(status.success(), "strata edit finished through {kills} restarts");
     let (revision, world) = pulled(&link);
@@ -360,19 +392,24 @@ fn hostile_messages_get_a_sentence_or_a_close_and_the_server_serves_on() {
     for _ in 0..1500 {
         flood.edit(client::edit_id().expect("random"), Edit::Stroke(stroke(BrushMode::Raise, [5.0, 40.0, 5.0], 2.0))).expect("sends");
     }
-    let (mut acks, mut refusals) = (0, 0);
-    while acks + refusals < 1500 {
+    // By id: a connection that fell behind is caught up and sent its recent acknowledgements
+    // again, so one may come twice.
+    let (mut acked, mut refused) = (std::collections::HashSet::new(), std::collections::HashSet::new());
+    while acked.len() + refused.len() < 1500 {
         match flood.receive(Some(Duration::from_secs(30))).expect("the flooding connection stays open") {
-            Some(ServerMessage::Ack { .. }) => acks += 1,
-            Some(ServerMessage::Refused { why, .. }) => {
+            Some(ServerMessage::Ack { id, .. }) => {
+                acked.insert(id);
+            }
+            Some(ServerMessage::Refused { id, why }) => {
                 assert!(why.contains("too many edits"), "{why}");
-                refusals += 1;
+                refused.insert(id);
             }
             Some(_) => {}
-            None => panic!("no answer after {acks} acks and {refusals} refusals"),
+            None => panic!("no answer after {} acks and {} refusals", acked.len(), refused.len()),
         }
     }
-    assert!(acks >= 1 && refusals >= 1, "{acks} acknowledged, {refusals} refused");
+    let (acks, refusals) = (acked.len(), refused.len());
+    assert!(acks >= 1 && refusals >= 1 && acked.is_disjoint(&refused), "{acks} acknowledged, {refusals} refused");
     // HTTP: a damaged world, a missing or wrong key, a bad id: one sentence each.
     let url = server.url();
     let created = client::push(&url, b"not a world");
@@ -438,4 +475,49 @@ fn the_command_line_pushes_and_pulls_worlds_and_names_bad_links() {
         assert_eq!(o.status.code(), Some(*code), "{args:?}: {stderr}");
         assert!(stderr.contains(expected) && stderr.lines().count() == 1, "{args:?}: {stderr}");
     }
+}
+
+#[test]
+fn a_world_migrated_from_sqlite_to_postgres_and_back_pulls_byte_for_byte_the_same() {
+    let dir = temp("migrate");
+    let strata = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_strata")).args(args).env("RUST_LOG", "warn").output().expect("runs");
+    let sqlite = dir.join("worlds.sqlite").to_str().expect("utf-8").to_string();
+    let (link, original) = {
+        let server = Server::on(sqlite.clone(), free_port());
+        let (link, _) = push(&server);
+        let mut ann = LiveClient::connect(&link, "Ann", None).expect("connects");
+        for s in strokes(12, 17) {
+            ann.edit(client::edit_id().expect("random"), Edit::Stroke(s)).expect("sends");
+        }
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while ann.revision < 12 && Instant::now() < deadline {
+            ann.receive(Some(Duration::from_millis(20))).expect("stays connected");
+        }
+        assert_eq!(ann.revision, 12);
+        (link.clone(), client::pull(&link).expect("pulls"))
+    };
+    // Served from each database in turn, the same link (on that server's address) pulls the same bytes.
+    let pull_from = |db: &str| {
+        let server = Server::on(db.to_string(), free_port());
+        client::pull(&ShareLink { server: server.url(), ..link.clone() }).expect("pulls")
+    };
+    let postgres = fresh_postgres("migrate");
+    let migrate = |from: &str, to: &str| strata(&["world", "migrate", "--from", from, "--to", to]);
+    let o = migrate(&sqlite, &postgres);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("copied 1 worlds"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(pull_from(&postgres) == original, "pulled from PostgreSQL, the world is the same bytes");
+    let back = dir.join("back.sqlite").to_str().expect("utf-8").to_string();
+    let o = migrate(&postgres, &back);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(pull_from(&back) == original, "and back in SQLite, the same bytes again");
+    // A world the target has already is never overwritten.
+    let o = migrate(&sqlite, &postgres);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("already: nothing was copied") && stderr.lines().count() == 1, "{stderr}");
+    let o = migrate(&sqlite, "postgres://nobody@127.0.0.1:1/none");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("cannot open the database `postgres://nobody@127.0.0.1:1/none`"), "{stderr}");
 }

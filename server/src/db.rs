@@ -1,6 +1,7 @@
-//! The embedded store: one SQLite file in WAL mode with `synchronous=FULL`, so a commit that
-//! returned is on disk. The schema has a version (`PRAGMA user_version`) and migrations; a
-//! database from a newer server is refused, never changed.
+//! Where the worlds are kept: one SQLite file (the default: WAL mode with `synchronous=FULL`,
+//! so a commit that returned is on disk), or a PostgreSQL database (`postgres://…`), the same
+//! schema in both. The schema has a version and migrations; a database from a newer server is
+//! refused, never changed.
 //!
 //! - `worlds`: a world's header (a world file without chunks), its revision and the hashes of
 //!   its two tokens;
@@ -8,15 +9,19 @@
 //! - `edits`: the edit log, one row per applied edit in the server's order, with its author, the
 //!   id its client gave it (unique per world, so a resend is recognised after a restart) and the
 //!   protocol version its bytes are in.
+//!
+//! The statements are written once for both engines where their SQL agrees (`$1…` numbered in
+//! the order they first appear, which SQLite binds positionally too); a tick on PostgreSQL is a
+//! few array statements (`UNNEST`), not one round trip per chunk.
 
 use rusqlite::{Connection, OptionalExtension, params};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 use strata_core::edit::store::ChunkPatch;
 use strata_core::share::protocol::EditId;
 use strata_core::world::chunk::ChunkCoord;
 
-/// Each migration takes the schema from its index to the next version.
+/// Each migration takes the schema from its index to the next version (SQLite).
 const MIGRATIONS: &[&str] = &[
     "
     CREATE TABLE worlds (
@@ -49,21 +54,107 @@ const MIGRATIONS: &[&str] = &[
 ",
 ];
 
+/// The same migrations for PostgreSQL: its types, the same tables.
+const PG_MIGRATIONS: [&str; MIGRATIONS.len()] = [
+    "
+    CREATE TABLE worlds (
+        id TEXT PRIMARY KEY,
+        header BYTEA NOT NULL,
+        revision BIGINT NOT NULL,
+        edit_hash BYTEA NOT NULL,
+        view_hash BYTEA NOT NULL,
+        created BIGINT NOT NULL
+    );
+    CREATE TABLE chunks (
+        world TEXT NOT NULL REFERENCES worlds(id),
+        x INTEGER NOT NULL, y INTEGER NOT NULL, z INTEGER NOT NULL,
+        revision BIGINT NOT NULL,
+        patch BYTEA NOT NULL,
+        PRIMARY KEY (world, x, y, z)
+    );
+    CREATE TABLE edits (
+        world TEXT NOT NULL REFERENCES worlds(id),
+        revision BIGINT NOT NULL,
+        author TEXT NOT NULL,
+        edit_id BYTEA NOT NULL,
+        edit BYTEA NOT NULL,
+        PRIMARY KEY (world, revision),
+        UNIQUE (world, edit_id)
+    );
+",
+    "
+    ALTER TABLE edits ADD COLUMN protocol INTEGER NOT NULL DEFAULT 1;
+",
+];
+
 /// The schema version this server writes.
 pub const SCHEMA_VERSION: usize = MIGRATIONS.len();
+
+/// Any number: the advisory lock servers take while migrating a PostgreSQL schema, so two
+/// starting at once do not both run a migration.
+const MIGRATION_LOCK: i64 = 0x5354_5241_5441;
 
 #[derive(Debug, thiserror::Error)]
 pub enum DbError {
     #[error("the database says: {0}")]
     Sqlite(#[from] rusqlite::Error),
+    #[error("PostgreSQL says: {}", postgres_reason(.0))]
+    Postgres(#[from] postgres::Error),
     #[error("the database was written by a newer Strata server (schema {0}; this one knows up to {SCHEMA_VERSION})")]
     Newer(usize),
     #[error("the database holds a damaged row: {0}")]
     Damaged(String),
+    #[error("the database has a world {0} already")]
+    Exists(String),
+}
+
+/// PostgreSQL's own words for a failure (its message, without the driver's wrapping).
+fn postgres_reason(e: &postgres::Error) -> String {
+    match e.as_db_error() {
+        Some(db) => db.message().to_string(),
+        None => e.to_string(),
+    }
+}
+
+/// Where a server keeps its worlds.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DbPlace {
+    /// A SQLite file (made when missing).
+    Sqlite(PathBuf),
+    /// A PostgreSQL database, by its connection URL (`postgres://user@host:port/name`).
+    Postgres(String),
+}
+
+impl DbPlace {
+    /// A `postgres://` or `postgresql://` URL, else a SQLite file's path.
+    pub fn parse(text: &str) -> Self {
+        if text.starts_with("postgres://") || text.starts_with("postgresql://") {
+            Self::Postgres(text.to_string())
+        } else {
+            Self::Sqlite(PathBuf::from(text))
+        }
+    }
+}
+
+impl std::fmt::Display for DbPlace {
+    /// The place as a person may see it: a URL's password left out.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Sqlite(path) => write!(f, "{}", path.display()),
+            Self::Postgres(url) => {
+                let (scheme, rest) = url.split_once("://").unwrap_or(("postgres", url));
+                let rest = match rest.split_once('@') {
+                    Some((user, host)) => format!("{}@{host}", user.split(':').next().unwrap_or_default()),
+                    None => rest.to_string(),
+                };
+                write!(f, "{scheme}://{rest}")
+            }
+        }
+    }
 }
 
 /// A world's row.
-#[derive(Debug)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct WorldRow {
     pub header: Vec<u8>,
     pub revision: u64,
@@ -72,7 +163,7 @@ pub struct WorldRow {
 }
 
 /// One edit as the log keeps it.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LoggedEdit {
     pub revision: u64,
     pub author: String,
@@ -91,147 +182,313 @@ pub struct Tick {
     pub chunks: Vec<(ChunkCoord, u64, ChunkPatch)>,
 }
 
-#[derive(Debug)]
-pub struct Db(Connection);
+/// Everything a database holds of one world, to copy it into another exactly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldCopy {
+    pub row: WorldRow,
+    /// When it was made (Unix seconds).
+    pub created: i64,
+    pub chunks: Vec<(ChunkCoord, u64, ChunkPatch)>,
+    pub edits: Vec<LoggedEdit>,
+}
+
+/// A world's row as both engines read it: header, revision, the tokens' hashes, created.
+type WorldFields = (Vec<u8>, i64, Vec<u8>, Vec<u8>, i64);
+/// An edit's row: revision, author, id, bytes, protocol.
+type EditFields = (i64, String, Vec<u8>, Vec<u8>, i32);
+
+enum Engine {
+    Sqlite(Connection),
+    Postgres(Box<postgres::Client>),
+}
+
+pub struct Db(Engine);
+
+impl std::fmt::Debug for Db {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self.0 {
+            Engine::Sqlite(_) => "Db(SQLite)",
+            Engine::Postgres(_) => "Db(PostgreSQL)",
+        })
+    }
+}
+
+fn now() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs() as i64)
+}
+
+fn edit_id(world: &str, bytes: Vec<u8>) -> Result<EditId, DbError> {
+    let id: [u8; 16] = bytes.try_into().map_err(|_| DbError::Damaged(format!("an edit id of world {world} is not 16 bytes")))?;
+    Ok(EditId(id))
+}
+
+fn checked(world: &str, c: ChunkCoord, patch: ChunkPatch) -> Result<ChunkPatch, DbError> {
+    patch.check().map_err(|e| DbError::Damaged(format!("chunk {:?} of world {world}: {e}", c.0)))?;
+    Ok(patch)
+}
+
+/// A stored number as the unsigned one it was written from.
+fn unsigned(world: &str, what: &str, n: i64) -> Result<u64, DbError> {
+    u64::try_from(n).map_err(|_| DbError::Damaged(format!("a {what} of world {world} is negative")))
+}
+
+const INSERT_WORLD: &str = "INSERT INTO worlds (id, header, revision, edit_hash, view_hash, created) VALUES ($1, $2, $3, $4, $5, $6)";
+const SELECT_WORLD: &str = "SELECT header, revision, edit_hash, view_hash, created FROM worlds WHERE id = $1";
+const SELECT_CHUNKS: &str = "SELECT x, y, z, revision, patch FROM chunks WHERE world = $1 ORDER BY x, y, z";
+const SELECT_EDITS: &str = "SELECT revision, author, edit_id, edit, protocol FROM edits WHERE world = $1 ORDER BY revision";
+const UPDATE_REVISION: &str = "UPDATE worlds SET revision = $1 WHERE id = $2";
 
 impl Db {
-    /// Opens (or creates) the database and brings its schema up to date.
-    pub fn open(path: &Path) -> Result<Self, DbError> {
-        let conn = Connection::open(path)?;
-        conn.busy_timeout(Duration::from_secs(10))?;
-        conn.pragma_update(None, "journal_mode", "WAL")?;
-        conn.pragma_update(None, "synchronous", "FULL")?;
-        conn.pragma_update(None, "foreign_keys", "ON")?;
-        let mut db = Self(conn);
+    /// Opens the database (a SQLite file is made when missing) and brings its schema up to date.
+    pub fn open(place: &DbPlace) -> Result<Self, DbError> {
+        let mut db = match place {
+            DbPlace::Sqlite(path) => {
+                let conn = Connection::open(path)?;
+                conn.busy_timeout(Duration::from_secs(10))?;
+                conn.pragma_update(None, "journal_mode", "WAL")?;
+                conn.pragma_update(None, "synchronous", "FULL")?;
+                conn.pragma_update(None, "foreign_keys", "ON")?;
+                Self(Engine::Sqlite(conn))
+            }
+            DbPlace::Postgres(url) => Self(Engine::Postgres(Box::new(postgres::Client::connect(url, postgres::NoTls)?))),
+        };
         db.migrate()?;
         Ok(db)
     }
 
     fn migrate(&mut self) -> Result<(), DbError> {
-        let tx = self.0.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
-        let version: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0))?;
-        let version = usize::try_from(version).unwrap_or(usize::MAX);
-        if version > SCHEMA_VERSION {
-            return Err(DbError::Newer(version));
+        let newer = |version: usize| if version > SCHEMA_VERSION { Err(DbError::Newer(version)) } else { Ok(version) };
+        match &mut self.0 {
+            Engine::Sqlite(conn) => {
+                let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+                let version: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0))?;
+                let version = newer(usize::try_from(version).unwrap_or(usize::MAX))?;
+                for migration in &MIGRATIONS[version..] {
+                    tx.execute_batch(migration)?;
+                }
+                tx.pragma_update(None, "user_version", SCHEMA_VERSION as i64)?;
+                tx.commit()?;
+            }
+            Engine::Postgres(client) => {
+                let mut tx = client.transaction()?;
+                tx.execute("SELECT pg_advisory_xact_lock($1)", &[&MIGRATION_LOCK])?;
+                tx.batch_execute("CREATE TABLE IF NOT EXISTS strata_schema (version INTEGER NOT NULL)")?;
+                let version: Option<i32> = tx.query_opt("SELECT version FROM strata_schema", &[])?.map(|r| r.get(0));
+                let version = newer(version.map_or(0, |v| usize::try_from(v).unwrap_or(usize::MAX)))?;
+                for migration in &PG_MIGRATIONS[version..] {
+                    tx.batch_execute(migration)?;
+                }
+                tx.execute("DELETE FROM strata_schema", &[])?;
+                tx.execute("INSERT INTO strata_schema (version) VALUES ($1)", &[&(SCHEMA_VERSION as i32)])?;
+                tx.commit()?;
+            }
         }
-        for migration in &MIGRATIONS[version..] {
-            tx.execute_batch(migration)?;
-        }
-        tx.pragma_update(None, "user_version", SCHEMA_VERSION as i64)?;
-        tx.commit()?;
         Ok(())
     }
 
     /// A new world at revision 0 with the chunks of the file it came from, in one transaction.
     pub fn create_world(&mut self, id: &str, row: &WorldRow, chunks: &[(ChunkCoord, ChunkPatch)]) -> Result<(), DbError> {
-        let tx = self.0.transaction()?;
-        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs() as i64);
-        tx.execute(
-            "INSERT INTO worlds (id, header, revision, edit_hash, view_hash, created) VALUES (?1, ?2, 0, ?3, ?4, ?5)",
-            params![id, row.header, row.edit_hash, row.view_hash, now],
-        )?;
-        {
-            let mut insert = tx.prepare("INSERT INTO chunks (world, x, y, z, revision, patch) VALUES (?1, ?2, ?3, ?4, 0, ?5)")?;
-            for (c, patch) in chunks {
-                insert.execute(params![id, c.0.x, c.0.y, c.0.z, patch.as_bytes()])?;
+        let copy = WorldCopy {
+            row: WorldRow { revision: 0, ..row.clone() },
+            created: now(),
+            chunks: chunks.iter().map(|(c, p)| (*c, 0, p.clone())).collect(),
+            edits: Vec::new(),
+        };
+        self.insert_copy(id, &copy)
+    }
+
+    /// Writes a world exactly as `copy` holds it (its row, chunks and edit log), in one
+    /// transaction; a world with its id already there is refused.
+    pub fn insert_copy(&mut self, id: &str, copy: &WorldCopy) -> Result<(), DbError> {
+        if self.world(id)?.is_some() {
+            return Err(DbError::Exists(id.to_string()));
+        }
+        let r = &copy.row;
+        match &mut self.0 {
+            Engine::Sqlite(conn) => {
+                let tx = conn.transaction()?;
+                tx.execute(INSERT_WORLD, params![id, r.header, r.revision as i64, r.edit_hash, r.view_hash, copy.created])?;
+                let tick = Tick { revision: r.revision, edits: copy.edits.clone(), chunks: copy.chunks.clone() };
+                sqlite_tick(&tx, id, &tick)?;
+                tx.commit()?;
+            }
+            Engine::Postgres(client) => {
+                let mut tx = client.transaction()?;
+                tx.execute(INSERT_WORLD, &[&id, &r.header, &(r.revision as i64), &r.edit_hash, &r.view_hash, &copy.created])?;
+                let tick = Tick { revision: r.revision, edits: copy.edits.clone(), chunks: copy.chunks.clone() };
+                postgres_tick(&mut tx, id, &tick)?;
+                tx.commit()?;
             }
         }
-        tx.commit()?;
         Ok(())
     }
 
-    pub fn world(&self, id: &str) -> Result<Option<WorldRow>, DbError> {
-        Ok(self
-            .0
-            .query_row("SELECT header, revision, edit_hash, view_hash FROM worlds WHERE id = ?1", [id], |r| {
-                Ok(WorldRow { header: r.get(0)?, revision: r.get::<_, i64>(1)? as u64, edit_hash: r.get(2)?, view_hash: r.get(3)? })
-            })
-            .optional()?)
+    /// Everything the database holds of world `id`, to copy elsewhere.
+    pub fn copy_of(&mut self, id: &str) -> Result<Option<WorldCopy>, DbError> {
+        let Some((row, created)) = self.world_and_created(id)? else { return Ok(None) };
+        Ok(Some(WorldCopy { row, created, chunks: self.chunks(id)?, edits: self.edits(id)? }))
+    }
+
+    /// The ids of every world, in order.
+    pub fn world_ids(&mut self) -> Result<Vec<String>, DbError> {
+        const IDS: &str = "SELECT id FROM worlds ORDER BY id";
+        Ok(match &mut self.0 {
+            Engine::Sqlite(conn) => conn.prepare(IDS)?.query_map([], |r| r.get(0))?.collect::<Result<_, _>>()?,
+            Engine::Postgres(client) => client.query(IDS, &[])?.iter().map(|r| r.get(0)).collect(),
+        })
+    }
+
+    pub fn world(&mut self, id: &str) -> Result<Option<WorldRow>, DbError> {
+        Ok(self.world_and_created(id)?.map(|(row, _)| row))
+    }
+
+    fn world_and_created(&mut self, id: &str) -> Result<Option<(WorldRow, i64)>, DbError> {
+        let raw: Option<WorldFields> = match &mut self.0 {
+            Engine::Sqlite(conn) => {
+                conn.query_row(SELECT_WORLD, [id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))).optional()?
+            }
+            Engine::Postgres(client) => client.query_opt(SELECT_WORLD, &[&id])?.map(|r| (r.get(0), r.get(1), r.get(2), r.get(3), r.get(4))),
+        };
+        let Some((header, revision, edit_hash, view_hash, created)) = raw else { return Ok(None) };
+        Ok(Some((WorldRow { header, revision: unsigned(id, "revision", revision)?, edit_hash, view_hash }, created)))
     }
 
     /// Every edited chunk of a world: coordinate, revision of its last change, patch (checked).
-    pub fn chunks(&self, world: &str) -> Result<Vec<(ChunkCoord, u64, ChunkPatch)>, DbError> {
-        let mut q = self.0.prepare("SELECT x, y, z, revision, patch FROM chunks WHERE world = ?1")?;
-        let rows = q.query_map([world], |r| {
-            Ok((ChunkCoord::new(r.get(0)?, r.get(1)?, r.get(2)?), r.get::<_, i64>(3)? as u64, ChunkPatch::from_bytes(r.get(4)?)))
-        })?;
-        let mut out = Vec::new();
-        for row in rows {
-            let (c, revision, patch) = row?;
-            patch.check().map_err(|e| DbError::Damaged(format!("chunk {:?} of world {world}: {e}", c.0)))?;
-            out.push((c, revision, patch));
-        }
-        Ok(out)
+    pub fn chunks(&mut self, world: &str) -> Result<Vec<(ChunkCoord, u64, ChunkPatch)>, DbError> {
+        let raw: Vec<(i32, i32, i32, i64, Vec<u8>)> = match &mut self.0 {
+            Engine::Sqlite(conn) => conn
+                .prepare(SELECT_CHUNKS)?
+                .query_map([world], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+                .collect::<Result<_, _>>()?,
+            Engine::Postgres(client) => {
+                client.query(SELECT_CHUNKS, &[&world])?.iter().map(|r| (r.get(0), r.get(1), r.get(2), r.get(3), r.get(4))).collect()
+            }
+        };
+        raw.into_iter()
+            .map(|(x, y, z, revision, patch)| {
+                let c = ChunkCoord::new(x, y, z);
+                Ok((c, unsigned(world, "chunk revision", revision)?, checked(world, c, ChunkPatch::from_bytes(patch))?))
+            })
+            .collect()
     }
 
     /// Every edit id a world has applied, with its revision.
-    pub fn edit_ids(&self, world: &str) -> Result<Vec<(EditId, u64)>, DbError> {
-        let mut q = self.0.prepare("SELECT edit_id, revision FROM edits WHERE world = ?1")?;
-        let rows = q.query_map([world], |r| Ok((r.get::<_, Vec<u8>>(0)?, r.get::<_, i64>(1)? as u64)))?;
-        let mut out = Vec::new();
-        for row in rows {
-            let (id, revision) = row?;
-            let id: [u8; 16] = id.try_into().map_err(|_| DbError::Damaged(format!("an edit id of world {world} is not 16 bytes")))?;
-            out.push((EditId(id), revision));
-        }
-        Ok(out)
+    pub fn edit_ids(&mut self, world: &str) -> Result<Vec<(EditId, u64)>, DbError> {
+        Ok(self.edits(world)?.into_iter().map(|e| (e.id, e.revision)).collect())
     }
 
     /// A world's edit log in order.
-    pub fn edits(&self, world: &str) -> Result<Vec<LoggedEdit>, DbError> {
-        let mut q = self.0.prepare("SELECT revision, author, edit_id, edit, protocol FROM edits WHERE world = ?1 ORDER BY revision")?;
-        let rows = q.query_map([world], |r| {
-            Ok((r.get::<_, i64>(0)? as u64, r.get::<_, String>(1)?, r.get::<_, Vec<u8>>(2)?, r.get::<_, Vec<u8>>(3)?, r.get::<_, u16>(4)?))
-        })?;
-        let mut out = Vec::new();
-        for row in rows {
-            let (revision, author, id, edit, protocol) = row?;
-            let id: [u8; 16] = id.try_into().map_err(|_| DbError::Damaged(format!("an edit id of world {world} is not 16 bytes")))?;
-            out.push(LoggedEdit { revision, author, id: EditId(id), edit, protocol });
-        }
-        Ok(out)
+    pub fn edits(&mut self, world: &str) -> Result<Vec<LoggedEdit>, DbError> {
+        let raw: Vec<EditFields> = match &mut self.0 {
+            Engine::Sqlite(conn) => conn
+                .prepare(SELECT_EDITS)?
+                .query_map([world], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+                .collect::<Result<_, _>>()?,
+            Engine::Postgres(client) => {
+                client.query(SELECT_EDITS, &[&world])?.iter().map(|r| (r.get(0), r.get(1), r.get(2), r.get(3), r.get(4))).collect()
+            }
+        };
+        raw.into_iter()
+            .map(|(revision, author, id, edit, protocol)| {
+                let protocol =
+                    u16::try_from(protocol).map_err(|_| DbError::Damaged(format!("an edit of world {world} has protocol {protocol}")))?;
+                Ok(LoggedEdit { revision: unsigned(world, "revision", revision)?, author, id: edit_id(world, id)?, edit, protocol })
+            })
+            .collect()
     }
 
     /// One tick of a world: its edits, its chunks' final patches and its new revision, in one
-    /// transaction. When this returns Ok the tick is on disk.
+    /// transaction. When this returns Ok the tick is committed (on disk, for SQLite).
     pub fn commit(&mut self, world: &str, tick: &Tick) -> Result<(), DbError> {
-        let tx = self.0.transaction()?;
-        {
-            let mut edit =
-                tx.prepare_cached("INSERT INTO edits (world, revision, author, edit_id, edit, protocol) VALUES (?1, ?2, ?3, ?4, ?5, ?6)")?;
-            for e in &tick.edits {
-                edit.execute(params![world, e.revision as i64, e.author, e.id.0.as_slice(), e.edit, e.protocol])?;
+        match &mut self.0 {
+            Engine::Sqlite(conn) => {
+                let tx = conn.transaction()?;
+                sqlite_tick(&tx, world, tick)?;
+                tx.commit()?;
             }
-            let mut put = tx.prepare_cached(
-                "INSERT INTO chunks (world, x, y, z, revision, patch) VALUES (?1, ?2, ?3, ?4, ?5, ?6)
-                 ON CONFLICT (world, x, y, z) DO UPDATE SET revision = excluded.revision, patch = excluded.patch",
-            )?;
-            let mut remove = tx.prepare_cached("DELETE FROM chunks WHERE world = ?1 AND x = ?2 AND y = ?3 AND z = ?4")?;
-            for (c, revision, patch) in &tick.chunks {
-                if patch.is_unchanged() {
-                    remove.execute(params![world, c.0.x, c.0.y, c.0.z])?;
-                } else {
-                    put.execute(params![world, c.0.x, c.0.y, c.0.z, *revision as i64, patch.as_bytes()])?;
-                }
+            Engine::Postgres(client) => {
+                let mut tx = client.transaction()?;
+                postgres_tick(&mut tx, world, tick)?;
+                tx.commit()?;
             }
         }
-        tx.execute("UPDATE worlds SET revision = ?2 WHERE id = ?1", params![world, tick.revision as i64])?;
-        tx.commit()?;
         Ok(())
     }
 
-    /// Moves the write-ahead log into the database file and empties it, so the file's size is
-    /// what the worlds take.
+    /// Moves a SQLite file's write-ahead log into the database file and empties it, so the
+    /// file's size is what the worlds take (PostgreSQL keeps its own files).
     pub fn checkpoint(&self) -> Result<(), DbError> {
-        self.0.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()))?;
+        if let Engine::Sqlite(conn) = &self.0 {
+            conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()))?;
+        }
         Ok(())
     }
 
-    /// Bytes of the database file and its write-ahead log.
+    /// Bytes of a SQLite database file and its write-ahead log.
     pub fn bytes(path: &Path) -> u64 {
         let wal = path.with_extension(format!("{}-wal", path.extension().and_then(|e| e.to_str()).unwrap_or_default()));
         [path.to_path_buf(), wal].iter().filter_map(|p| std::fs::metadata(p).ok()).map(|m| m.len()).sum()
     }
+}
+
+const UPSERT_CHUNK: &str = "INSERT INTO chunks (world, x, y, z, revision, patch) VALUES ($1, $2, $3, $4, $5, $6)
+     ON CONFLICT (world, x, y, z) DO UPDATE SET revision = excluded.revision, patch = excluded.patch";
+const INSERT_EDIT: &str = "INSERT INTO edits (world, revision, author, edit_id, edit, protocol) VALUES ($1, $2, $3, $4, $5, $6)";
+
+/// A tick's rows, inside a SQLite transaction.
+fn sqlite_tick(tx: &rusqlite::Transaction, world: &str, tick: &Tick) -> Result<(), DbError> {
+    let mut edit = tx.prepare_cached(INSERT_EDIT)?;
+    for e in &tick.edits {
+        edit.execute(params![world, e.revision as i64, e.author, e.id.0.as_slice(), e.edit, e.protocol])?;
+    }
+    let mut put = tx.prepare_cached(UPSERT_CHUNK)?;
+    let mut remove = tx.prepare_cached("DELETE FROM chunks WHERE world = $1 AND x = $2 AND y = $3 AND z = $4")?;
+    for (c, revision, patch) in &tick.chunks {
+        if patch.is_unchanged() {
+            remove.execute(params![world, c.0.x, c.0.y, c.0.z])?;
+        } else {
+            put.execute(params![world, c.0.x, c.0.y, c.0.z, *revision as i64, patch.as_bytes()])?;
+        }
+    }
+    tx.execute(UPDATE_REVISION, params![tick.revision as i64, world])?;
+    Ok(())
+}
+
+/// A tick's rows inside a PostgreSQL transaction: each kind of row in one statement over arrays.
+fn postgres_tick(tx: &mut postgres::Transaction, world: &str, tick: &Tick) -> Result<(), DbError> {
+    if !tick.edits.is_empty() {
+        let e = &tick.edits;
+        let revisions: Vec<i64> = e.iter().map(|e| e.revision as i64).collect();
+        let authors: Vec<&str> = e.iter().map(|e| e.author.as_str()).collect();
+        let ids: Vec<&[u8]> = e.iter().map(|e| e.id.0.as_slice()).collect();
+        let bytes: Vec<&[u8]> = e.iter().map(|e| e.edit.as_slice()).collect();
+        let protocols: Vec<i32> = e.iter().map(|e| i32::from(e.protocol)).collect();
+        tx.execute(
+            "INSERT INTO edits (world, revision, author, edit_id, edit, protocol)
+             SELECT $1, * FROM UNNEST($2::bigint[], $3::text[], $4::bytea[], $5::bytea[], $6::integer[])",
+            &[&world, &revisions, &authors, &ids, &bytes, &protocols],
+        )?;
+    }
+    let (gone, kept): (Vec<_>, Vec<_>) = tick.chunks.iter().partition(|(_, _, p)| p.is_unchanged());
+    let axis = |chunks: &[&(ChunkCoord, u64, ChunkPatch)], a: usize| -> Vec<i32> { chunks.iter().map(|(c, _, _)| c.0[a]).collect() };
+    if !kept.is_empty() {
+        let revisions: Vec<i64> = kept.iter().map(|(_, r, _)| *r as i64).collect();
+        let patches: Vec<&[u8]> = kept.iter().map(|(_, _, p)| p.as_bytes()).collect();
+        tx.execute(
+            "INSERT INTO chunks (world, x, y, z, revision, patch)
+             SELECT $1, * FROM UNNEST($2::integer[], $3::integer[], $4::integer[], $5::bigint[], $6::bytea[])
+             ON CONFLICT (world, x, y, z) DO UPDATE SET revision = excluded.revision, patch = excluded.patch",
+            &[&world, &axis(&kept, 0), &axis(&kept, 1), &axis(&kept, 2), &revisions, &patches],
+        )?;
+    }
+    if !gone.is_empty() {
+        tx.execute(
+            "DELETE FROM chunks WHERE world = $1 AND (x, y, z) IN (SELECT * FROM UNNEST($2::integer[], $3::integer[], $4::integer[]))",
+            &[&world, &axis(&gone, 0), &axis(&gone, 1), &axis(&gone, 2)],
+        )?;
+    }
+    tx.execute(UPDATE_REVISION, &[&(tick.revision as i64), &world])?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -242,56 +499,157 @@ mod tests {
         WorldRow { header: vec![1, 2, 3], revision: 0, edit_hash: vec![4; 32], view_hash: vec![5; 32] }
     }
 
-    /// A folder of this test's own and a database path in it that holds nothing yet.
-    fn fresh(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    /// A SQLite file of this test's own that holds nothing yet (and its folder, to remove).
+    fn fresh_sqlite(name: &str) -> (DbPlace, PathBuf) {
         let dir = std::env::temp_dir().join(format!("strata-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
         let path = dir.join("w.sqlite");
-        let _ = std::fs::remove_file(&path);
-        (dir, path)
+        for suffix in ["", "-wal", "-shm"] {
+            let _ = std::fs::remove_file(format!("{}{suffix}", path.display()));
+        }
+        (DbPlace::Sqlite(path), dir)
     }
 
-    #[test]
-    fn a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema() {
-        let (dir, path) = fresh("db");
-        let mut db = Db::open(&path).expect("opens");
+    /// An empty PostgreSQL database of this test's own, on the cluster the test script starts
+    /// (`STRATA_TEST_POSTGRES` names a database there that may create others). Without one the
+    /// test fails: it never skips.
+    pub(crate) fn fresh_postgres(name: &str) -> DbPlace {
+        let admin = std::env::var("STRATA_TEST_POSTGRES")
+            .expect("the PostgreSQL tests need STRATA_TEST_POSTGRES: scripts/test.sh starts a throwaway cluster and sets it");
+        let mut client = postgres::Client::connect(&admin, postgres::NoTls).expect("the test cluster answers");
+        let db = format!("strata_{name}_{}", std::process::id());
+        client.batch_execute(&format!("DROP DATABASE IF EXISTS {db}")).expect("drops");
+        client.batch_execute(&format!("CREATE DATABASE {db}")).expect("creates");
+        let (server, _) = admin.rsplit_once('/').expect("a URL with a database name");
+        DbPlace::Postgres(format!("{server}/{db}"))
+    }
+
+    /// Sets the schema version a database says it has, as another server would have left it.
+    fn set_version(db: &mut Db, version: i32) {
+        match &mut db.0 {
+            Engine::Sqlite(conn) => conn.pragma_update(None, "user_version", version).expect("sets"),
+            Engine::Postgres(client) => {
+                client.execute("UPDATE strata_schema SET version = $1", &[&version]).expect("sets");
+            }
+        }
+    }
+
+    fn a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema(place: &DbPlace) {
+        let mut db = Db::open(place).expect("opens");
         db.create_world("w", &row(), &[]).expect("creates");
+        assert!(matches!(db.create_world("w", &row(), &[]), Err(DbError::Exists(_))), "a world is made once");
         let patch = ChunkPatch::diff(&[1.0; 4], &[0.0; 4]);
         let edit = LoggedEdit { revision: 1, author: "Ann".into(), id: EditId([9; 16]), edit: vec![0], protocol: 2 };
-        let tick = Tick { revision: 1, edits: vec![edit.clone()], chunks: vec![(ChunkCoord::new(1, 2, 3), 1, patch.clone())] };
+        let tick = Tick { revision: 1, edits: vec![edit.clone()], chunks: vec![(ChunkCoord::new(1, -2, 3), 1, patch.clone())] };
         db.commit("w", &tick).expect("commits");
         drop(db);
-        let mut db = Db::open(&path).expect("reopens");
+        let mut db = Db::open(place).expect("reopens");
         assert_eq!(db.world("w").expect("reads").map(|w| w.revision), Some(1));
-        assert_eq!(db.chunks("w").expect("reads"), vec![(ChunkCoord::new(1, 2, 3), 1, patch)]);
+        assert_eq!(db.chunks("w").expect("reads"), vec![(ChunkCoord::new(1, -2, 3), 1, patch)]);
         assert_eq!(db.edit_ids("w").expect("reads"), vec![(EditId([9; 16]), 1)]);
         let again = Tick { revision: 2, edits: vec![LoggedEdit { revision: 2, ..edit }], chunks: vec![] };
         assert!(db.commit("w", &again).is_err(), "an edit id is applied once");
         assert_eq!(db.world("w").expect("reads").map(|w| w.revision), Some(1), "a failed tick leaves nothing");
+        // A chunk undone to its generated density leaves the table.
+        let undone = Tick { revision: 2, edits: vec![], chunks: vec![(ChunkCoord::new(1, -2, 3), 2, ChunkPatch::unchanged())] };
+        db.commit("w", &undone).expect("commits");
+        assert!(db.chunks("w").expect("reads").is_empty());
         // A database from a newer server is refused, not changed.
-        db.0.pragma_update(None, "user_version", 99).expect("sets");
+        set_version(&mut db, 99);
         drop(db);
-        assert!(matches!(Db::open(&path), Err(DbError::Newer(99))));
+        assert!(matches!(Db::open(place), Err(DbError::Newer(99))));
+    }
+
+    #[test]
+    fn a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema_in_sqlite() {
+        let (place, dir) = fresh_sqlite("db");
+        a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema(&place);
         let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
-    fn a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it() {
-        let (dir, path) = fresh("db-migrate");
-        {
-            let conn = Connection::open(&path).expect("opens");
-            conn.execute_batch(MIGRATIONS[0]).expect("the first schema");
-            conn.pragma_update(None, "user_version", 1).expect("sets");
-            conn.execute("INSERT INTO worlds VALUES ('w', x'01', 1, x'04', x'05', 0)", []).expect("a world");
-            conn.execute("INSERT INTO edits VALUES ('w', 1, 'Ann', zeroblob(16), x'00')", []).expect("an edit of protocol 1");
+    fn a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema_in_postgres() {
+        a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema(&fresh_postgres("tick"));
+    }
+
+    fn a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it(place: &DbPlace) {
+        match place {
+            DbPlace::Sqlite(path) => {
+                let conn = Connection::open(path).expect("opens");
+                conn.execute_batch(MIGRATIONS[0]).expect("the first schema");
+                conn.pragma_update(None, "user_version", 1).expect("sets");
+                conn.execute("INSERT INTO worlds VALUES ('w', x'01', 1, x'04', x'05', 0)", []).expect("a world");
+                conn.execute("INSERT INTO edits VALUES ('w', 1, 'Ann', zeroblob(16), x'00')", []).expect("an edit of protocol 1");
+            }
+            DbPlace::Postgres(url) => {
+                let mut client = postgres::Client::connect(url, postgres::NoTls).expect("connects");
+                client.batch_execute(PG_MIGRATIONS[0]).expect("the first schema");
+                client
+                    .batch_execute("CREATE TABLE strata_schema (version INTEGER NOT NULL); INSERT INTO strata_schema VALUES (1)")
+                    .expect("sets");
+                client.batch_execute("INSERT INTO worlds VALUES ('w', '\\x01', 1, '\\x04', '\\x05', 0)").expect("a world");
+                client
+                    .batch_execute("INSERT INTO edits VALUES ('w', 1, 'Ann', '\\x00000000000000000000000000000000', '\\x00')")
+                    .expect("an edit of protocol 1");
+            }
         }
-        let mut db = Db::open(&path).expect("migrates");
-        let version: i64 = db.0.pragma_query_value(None, "user_version", |r| r.get(0)).expect("reads");
-        assert_eq!(version as usize, SCHEMA_VERSION);
+        let mut db = Db::open(place).expect("migrates");
         let edit = LoggedEdit { revision: 2, author: "Bo".into(), id: EditId([3; 16]), edit: vec![1], protocol: 2 };
         db.commit("w", &Tick { revision: 2, edits: vec![edit], chunks: vec![] }).expect("commits");
         let log: Vec<(u64, u16)> = db.edits("w").expect("reads").iter().map(|e| (e.revision, e.protocol)).collect();
         assert_eq!(log, vec![(1, 1), (2, 2)]);
+        drop(db);
+        // Migrated once: opening again changes nothing.
+        let mut db = Db::open(place).expect("opens");
+        assert_eq!(db.edits("w").expect("reads").len(), 2);
+    }
+
+    #[test]
+    fn a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it_in_sqlite() {
+        let (place, dir) = fresh_sqlite("db-migrate");
+        a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it(&place);
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it_in_postgres() {
+        a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it(&fresh_postgres("migrate"));
+    }
+
+    #[test]
+    fn a_world_copied_from_sqlite_to_postgres_and_back_is_the_same_row_for_row() {
+        let (sqlite, dir) = fresh_sqlite("db-copy");
+        let mut from = Db::open(&sqlite).expect("opens");
+        let patch = |v: f32| ChunkPatch::diff(&[v; 8], &[0.0; 8]);
+        from.create_world("w", &row(), &[(ChunkCoord::new(0, 0, 0), patch(1.0))]).expect("creates");
+        for r in 1..=3u64 {
+            let edit = LoggedEdit { revision: r, author: format!("P{r}"), id: EditId([r as u8; 16]), edit: vec![r as u8; 5], protocol: 2 };
+            let tick = Tick { revision: r, edits: vec![edit], chunks: vec![(ChunkCoord::new(r as i32, -1, 7), r, patch(r as f32))] };
+            from.commit("w", &tick).expect("commits");
+        }
+        let original = from.copy_of("w").expect("reads").expect("there");
+        assert_eq!((original.chunks.len(), original.edits.len(), original.row.revision), (4, 3, 3));
+        let postgres = fresh_postgres("copy");
+        let mut there = Db::open(&postgres).expect("opens");
+        there.insert_copy("w", &original).expect("copies");
+        assert!(matches!(there.insert_copy("w", &original), Err(DbError::Exists(_))), "a copy never overwrites a world");
+        let in_postgres = there.copy_of("w").expect("reads").expect("there");
+        assert_eq!(in_postgres, original);
+        let (back, back_dir) = fresh_sqlite("db-copy-back");
+        let mut back = Db::open(&back).expect("opens");
+        back.insert_copy("w", &in_postgres).expect("copies");
+        assert_eq!(back.copy_of("w").expect("reads"), Some(original));
+        assert_eq!(back.world_ids().expect("lists"), vec!["w".to_string()]);
+        let _ = std::fs::remove_dir_all(&dir);
+        let _ = std::fs::remove_dir_all(&back_dir);
+    }
+
+    #[test]
+    fn a_place_is_a_postgres_url_or_a_file_and_shows_no_password() {
+        assert_eq!(DbPlace::parse("worlds.sqlite"), DbPlace::Sqlite("worlds.sqlite".into()));
+        let url = DbPlace::parse("postgres://strata:secret@db.local:5432/worlds");
+        assert_eq!(url, DbPlace::Postgres("postgres://strata:secret@db.local:5432/worlds".into()));
+        assert_eq!(url.to_string(), "postgres://strata@db.local:5432/worlds");
+        assert_eq!(DbPlace::parse("postgresql://db/w").to_string(), "postgresql://db/w");
     }
 }

@@ -69,7 +69,7 @@ async fn create(State(app): State<App>, headers: HeaderMap, body: Bytes) -> Resp
         Ok(file) => file,
         Err(e) => return fail(StatusCode::BAD_REQUEST, format!("the uploaded world cannot be shared: {e}")),
     };
-    let path = app.registry.db_path().clone();
+    let place = app.registry.db().clone();
     let created = tokio::task::spawn_blocking(move || {
         let (id, edit, view) = (token::world_id()?, token::token()?, token::token()?);
         let row = WorldRow {
@@ -78,7 +78,7 @@ async fn create(State(app): State<App>, headers: HeaderMap, body: Bytes) -> Resp
             edit_hash: token::hash(&edit),
             view_hash: token::hash(&view),
         };
-        Db::open(&path)?.create_world(&id, &row, &file.chunks)?;
+        Db::open(&place)?.create_world(&id, &row, &file.chunks)?;
         Ok::<_, Box<dyn std::error::Error + Send + Sync>>((id, edit, view))
     })
     .await;

@@ -1,6 +1,6 @@
 //! `strata serve`: a server that keeps shared worlds. HTTP and a live WebSocket (axum on tokio)
 //! in front, one task per open world applying everyone's edits in one order with the CPU
-//! authority (`strata_core::share`), SQLite underneath. It links no GPU code.
+//! authority (`strata_core::share`), SQLite (or PostgreSQL) underneath. It links no GPU code.
 //!
 //! - `db`: the schema, its migrations and the one transaction per tick;
 //! - `world`: a world's task, its ticks, catch-ups and broadcasts;
@@ -41,7 +41,7 @@ impl Default for Limits {
 
 #[derive(Debug)]
 pub struct ServeOptions {
-    pub db: PathBuf,
+    pub db: db::DbPlace,
     pub addr: SocketAddr,
     /// The built web app to serve at `/`.
     pub web: Option<PathBuf>,
@@ -70,7 +70,7 @@ pub fn run(options: ServeOptions, listening: impl FnOnce(SocketAddr)) -> Result<
     }
     // Opening the database here creates it and runs its migrations, so a bad path is one sentence
     // before the port opens.
-    db::Db::open(&options.db).map_err(|e| ServeError::Db { path: options.db.display().to_string(), reason: e.to_string() })?;
+    db::Db::open(&options.db).map_err(|e| ServeError::Db { path: options.db.to_string(), reason: e.to_string() })?;
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(options.addr)

@@ -4,11 +4,10 @@
 //! transaction and only then acknowledges and broadcasts. A world with nobody in it closes after
 //! a while and is loaded again when someone comes back.
 
-use crate::db::{Db, DbError, LoggedEdit, Tick};
+use crate::db::{Db, DbError, DbPlace, LoggedEdit, Tick};
 use crate::{Limits, token};
 use axum::body::Bytes;
 use std::collections::{BTreeMap, HashMap, VecDeque};
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use strata_core::save::format::{self, WorldHeader};
@@ -125,8 +124,8 @@ const COLOURS: [[u8; 3]; 8] =
     [[230, 80, 60], [60, 140, 230], [250, 190, 40], [120, 200, 90], [200, 90, 210], [40, 200, 200], [250, 130, 170], [160, 110, 60]];
 
 impl WorldState {
-    fn load(db_path: &std::path::Path, id: &str, limits: Limits) -> Result<Option<Self>, DbError> {
-        let db = Db::open(db_path)?;
+    fn load(db_place: &DbPlace, id: &str, limits: Limits) -> Result<Option<Self>, DbError> {
+        let mut db = Db::open(db_place)?;
         let Some(row) = db.world(id)? else { return Ok(None) };
         let header = format::decode(&row.header).map_err(|e| DbError::Damaged(format!("the header of world {id}: {e}")))?.header;
         let authority = Authority::new(header.params, row.revision, db.chunks(id)?, db.edit_ids(id)?);
@@ -355,7 +354,7 @@ impl WorldState {
 /// The worlds loaded now, each by the sender of its task's queue.
 #[derive(Clone)]
 pub struct Registry {
-    db_path: PathBuf,
+    db: DbPlace,
     limits: Limits,
     open: Arc<Mutex<HashMap<String, mpsc::Sender<Request>>>>,
 }
@@ -371,12 +370,13 @@ pub enum WorldError {
 }
 
 impl Registry {
-    pub fn new(db_path: PathBuf, limits: Limits) -> Self {
-        Self { db_path, limits, open: Arc::default() }
+    pub fn new(db: DbPlace, limits: Limits) -> Self {
+        Self { db, limits, open: Arc::default() }
     }
 
-    pub fn db_path(&self) -> &PathBuf {
-        &self.db_path
+    /// Where the worlds are kept.
+    pub fn db(&self) -> &DbPlace {
+        &self.db
     }
 
     /// The queue of the world's task, loading the world first when nobody has it open.
@@ -385,8 +385,8 @@ impl Registry {
         if let Some(tx) = open.get(id).filter(|tx| !tx.is_closed()) {
             return Ok(tx.clone());
         }
-        let (path, key, limits) = (self.db_path.clone(), id.to_string(), self.limits);
-        let state = tokio::task::spawn_blocking(move || WorldState::load(&path, &key, limits)).await.map_err(|_| WorldError::Closed)??;
+        let (place, key, limits) = (self.db.clone(), id.to_string(), self.limits);
+        let state = tokio::task::spawn_blocking(move || WorldState::load(&place, &key, limits)).await.map_err(|_| WorldError::Closed)??;
         let state = state.ok_or(WorldError::NotFound)?;
         let (tx, rx) = mpsc::channel(QUEUE);
         open.insert(id.to_string(), tx.clone());

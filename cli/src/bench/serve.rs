@@ -21,7 +21,7 @@ use strata_core::share::authority::Edit;
 use strata_core::share::link::ShareLink;
 use strata_core::share::protocol::{self, ClientMessage, EditId, ServerMessage};
 use strata_server::client::{self, LiveClient};
-use strata_server::db::Db;
+use strata_server::db::{Db, DbPlace};
 
 const DAB_EVERY: Duration = Duration::from_millis(100);
 const RADIUS: f32 = 6.0;
@@ -171,7 +171,7 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
         let created = client::push(&url, &format::encode(&world.header, [])?).map_err(failed)?;
         let link = ShareLink::parse(&created.edit).map_err(|e| failed(format!("the server's link {e}")))?;
         let db_bytes = || -> Result<u64, CliError> {
-            Db::open(&db).and_then(|d| d.checkpoint()).map_err(failed)?;
+            Db::open(&DbPlace::Sqlite(db.clone())).and_then(|d| d.checkpoint()).map_err(failed)?;
             Ok(Db::bytes(&db))
         };
         let db_before = db_bytes()?;
