@@ -3,6 +3,8 @@
 #   scripts/postgres.sh start DIR   makes a cluster in DIR (initdb), starts it on a free loopback
 #                                   port (pg_ctl) and prints the URL of its `postgres` database
 #   scripts/postgres.sh stop DIR    stops it and removes DIR
+#   scripts/postgres.sh pause DIR   stops the server and keeps its data; resume starts it again
+#                                   on the same port (a database restarted under a running server)
 # As root, the server runs as the `postgres` user (PostgreSQL refuses to run as root).
 set -euo pipefail
 what=${1:?start or stop}
@@ -23,16 +25,23 @@ case "$what" in
     # The first port from 55432 on that nothing answers on.
     port=55432
     while (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null; do port=$((port + 1)); done
-    "${as[@]}" "$bin/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
-      -o "-c listen_addresses=127.0.0.1 -p $port -c unix_socket_directories=$dir -c max_connections=200" start >/dev/null
+    echo "$port" >"$dir/port"
+    "$0" resume "$dir"
     echo "postgres://postgres@127.0.0.1:$port/postgres"
+    ;;
+  resume)
+    "${as[@]}" "$bin/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
+      -o "-c listen_addresses=127.0.0.1 -p $(cat "$dir/port") -c unix_socket_directories=$dir -c max_connections=200" start >/dev/null
+    ;;
+  pause)
+    "${as[@]}" "$bin/pg_ctl" -D "$dir/data" -m fast -w stop >/dev/null
     ;;
   stop)
     if [ -d "$dir/data" ]; then "${as[@]}" "$bin/pg_ctl" -D "$dir/data" -m fast -w stop >/dev/null || true; fi
     rm -rf "$dir"
     ;;
   *)
-    echo "postgres.sh: start or stop, not $what" >&2
+    echo "postgres.sh: start, stop, pause or resume, not $what" >&2
     exit 2
     ;;
 esac

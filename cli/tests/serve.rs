@@ -39,6 +39,8 @@ struct Server {
     /// `--db`: a SQLite file or a PostgreSQL URL.
     db: String,
     port: u16,
+    /// What it printed on stderr, echoed as it comes.
+    stderr: Arc<std::sync::Mutex<String>>,
 }
 
 /// A free port, chosen once, so that a restarted server is where its clients look.
@@ -69,12 +71,26 @@ impl Server {
             .args(["serve", "--db", &db, "--addr", &format!("127.0.0.1:{port}")])
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
             .spawn()
             .expect("strata serve starts");
+        let stderr = Arc::new(std::sync::Mutex::new(String::new()));
+        let (kept, from) = (stderr.clone(), child.stderr.take().expect("stderr"));
+        std::thread::spawn(move || {
+            for line in BufReader::new(from).lines().map_while(Result::ok) {
+                eprintln!("strata serve: {line}");
+                kept.lock().map(|mut k| k.push_str(&(line + "\n"))).ok();
+            }
+        });
         let mut first = String::new();
         BufReader::new(child.stdout.take().expect("stdout")).read_line(&mut first).expect("its first line");
         assert_eq!(first.trim(), format!("strata serve: listening on http://127.0.0.1:{port}"), "the first line is the address");
-        Self { child, db, port }
+        Self { child, db, port, stderr }
+    }
+
+    /// Whether any of its threads panicked so far.
+    fn panicked(&self) -> bool {
+        self.stderr.lock().is_ok_and(|s| s.contains("panicked"))
     }
 
     fn url(&self) -> String {
@@ -520,4 +536,70 @@ fn a_world_migrated_from_sqlite_to_postgres_and_back_pulls_byte_for_byte_the_sam
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("cannot open the database `postgres://nobody@127.0.0.1:1/none`"), "{stderr}");
+}
+
+/// A PostgreSQL cluster of one test's own (`scripts/postgres.sh`), to stop and start under a
+/// running server; removed when dropped.
+struct Cluster {
+    dir: PathBuf,
+    url: String,
+}
+
+impl Cluster {
+    fn script(what: &str, dir: &Path) -> String {
+        let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/postgres.sh");
+        let o = Command::new(script).args([what, dir.to_str().expect("utf-8")]).output().expect("postgres.sh runs");
+        assert!(o.status.success(), "postgres.sh {what}: {}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    }
+
+    fn start(dir: PathBuf) -> Self {
+        let url = Self::script("start", &dir);
+        Self { dir, url }
+    }
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        Self::script("stop", &self.dir);
+    }
+}
+
+#[test]
+fn a_database_restarted_under_a_running_server_loses_nothing_acknowledged_and_the_server_recovers() {
+    let dir = temp("restart-postgres");
+    let cluster = Cluster::start(dir.join("cluster"));
+    let server = Server::on(cluster.url.clone(), free_port());
+    let (link, _) = push(&server);
+    let mut ann = LiveClient::connect(&link, "Ann", None).expect("connects");
+    let ack = |client: &mut LiveClient, id: EditId| loop {
+        match client.receive(Some(Duration::from_secs(30))) {
+            Ok(Some(ServerMessage::Ack { id: a, revision })) if a == id => return Ok(revision),
+            Ok(Some(ServerMessage::Error { why, .. })) => return Err(why),
+            Ok(Some(_)) => {}
+            Ok(None) => return Err("no answer in 30 s".to_string()),
+            Err(e) => return Err(e.to_string()),
+        }
+    };
+    let first = client::edit_id().expect("random");
+    ann.edit(first, Edit::Stroke(stroke(BrushMode::Dig, [0.0, 40.0, 0.0], 5.0))).expect("sends");
+    assert_eq!(ack(&mut ann, first), Ok(1));
+    // The database goes away: the next stroke is not acknowledged, and the server says why.
+    Cluster::script("pause", &cluster.dir);
+    let second = client::edit_id().expect("random");
+    ann.edit(second, Edit::Stroke(stroke(BrushMode::Raise, [8.0, 40.0, 0.0], 5.0))).expect("sends");
+    let why = ack(&mut ann, second).expect_err("nothing is acknowledged that is not committed");
+    assert!(why.contains("could not save the last edits"), "{why}");
+    // While it is away, joining says so in one sentence; the server itself runs on.
+    let refused = LiveClient::connect(&link, "Bo", None).map(|_| ()).expect_err("no world to join");
+    assert!(refused.to_string().contains("cannot read this world"), "{refused}");
+    Cluster::script("resume", &cluster.dir);
+    // Back: reconnected, the resent stroke is applied once, after the first.
+    let mut ann = LiveClient::connect(&link, "Ann", None).expect("reconnects");
+    ann.edit(second, Edit::Stroke(stroke(BrushMode::Raise, [8.0, 40.0, 0.0], 5.0))).expect("resends");
+    assert_eq!(ack(&mut ann, second), Ok(2));
+    let (revision, world) = pulled(&link);
+    assert_eq!(revision, 2);
+    assert!(!world.is_empty());
+    assert!(!server.panicked(), "no thread of the server panicked");
 }

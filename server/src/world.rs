@@ -413,7 +413,16 @@ impl Registry {
     }
 }
 
-async fn run(mut state: WorldState, mut rx: mpsc::Receiver<Request>, registry: Registry) {
+/// A world's task: serves it until it goes idle or fails, then lets its database connection
+/// go on a blocking thread (a PostgreSQL client may not be dropped where tasks run).
+async fn run(state: WorldState, rx: mpsc::Receiver<Request>, registry: Registry) {
+    if let Some(state) = serve(state, rx, registry).await {
+        let _ = tokio::task::spawn_blocking(move || drop(state)).await;
+    }
+}
+
+/// Ticks the world's requests in batches; returns the world when it is done with it.
+async fn serve(mut state: WorldState, mut rx: mpsc::Receiver<Request>, registry: Registry) -> Option<WorldState> {
     loop {
         let first = if state.peers.is_empty() {
             match tokio::time::timeout(IDLE, rx.recv()).await {
@@ -449,12 +458,13 @@ async fn run(mut state: WorldState, mut rx: mpsc::Receiver<Request>, registry: R
                     ServerMessage::Error { why: "the server could not save the last edits; reconnect to resend them".into(), retry: true };
                 s.broadcast(&why, None);
                 registry.open.lock().await.remove(&s.id);
-                return;
+                return Some(s);
             }
             Err(_) => {
                 log::error!("a world's tick panicked; closing it");
-                return;
+                return None;
             }
         }
     }
+    Some(state)
 }
