@@ -184,6 +184,10 @@ pub struct BenchArgs {
     /// Seconds each run sends for (`bench serve`).
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// A PostgreSQL database (`postgres://…`) to run each `bench serve` count on as well as on a
+    /// fresh SQLite file.
+    #[arg(long)]
+    pub db: Option<String>,
 }
 
 /// Everything a command can fail with, as one sentence each.

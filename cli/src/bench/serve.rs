@@ -2,7 +2,8 @@
 //! a radius-6 dab every 100 ms near a spot of its own (every fourth shares its neighbour's), for
 //! a fixed time. Per client count: committed strokes a second, stroke → seen-by-others latency
 //! (p50, p99), strokes lost (must be 0), bytes per stroke on the wire and in the database, and
-//! the server's memory.
+//! the server's memory. `--db postgres://…` runs the server on PostgreSQL instead of a fresh
+//! SQLite file (each run pushes a world of its own there).
 
 use super::percentile;
 use crate::cli::{BenchArgs, CliError};
@@ -151,14 +152,40 @@ fn memory_mib(pid: u32) -> (f64, f64) {
     (field("VmRSS:"), field("VmHWM:"))
 }
 
-fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) -> Result<serde_json::Value, CliError> {
-    let db = dir.join(format!("bench-{clients}.sqlite"));
-    for suffix in ["", "-wal", "-shm"] {
-        let _ = std::fs::remove_file(format!("{}{suffix}", db.display()));
+/// The bytes the worlds take in the database now: a SQLite file (its log checkpointed first),
+/// or a PostgreSQL database's size.
+fn db_bytes(place: &DbPlace) -> Result<u64, CliError> {
+    match place {
+        DbPlace::Sqlite(path) => {
+            Db::open(place).and_then(|d| d.checkpoint()).map_err(failed)?;
+            Ok(Db::bytes(path))
+        }
+        DbPlace::Postgres(url) => {
+            let mut client = postgres::Client::connect(url, postgres::NoTls).map_err(failed)?;
+            let size: i64 = client.query_one("SELECT pg_database_size(current_database())", &[]).map_err(failed)?.get(0);
+            Ok(size.max(0) as u64)
+        }
     }
+}
+
+fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path, on: Option<&str>) -> Result<serde_json::Value, CliError> {
+    let place = match on {
+        Some(url) => DbPlace::parse(url),
+        None => {
+            let db = dir.join(format!("bench-{clients}.sqlite"));
+            for suffix in ["", "-wal", "-shm"] {
+                let _ = std::fs::remove_file(format!("{}{suffix}", db.display()));
+            }
+            DbPlace::Sqlite(db)
+        }
+    };
+    let db_arg = match &place {
+        DbPlace::Sqlite(path) => path.display().to_string(),
+        DbPlace::Postgres(url) => url.clone(),
+    };
     let exe = std::env::current_exe().map_err(failed)?;
     let mut server = Command::new(exe)
-        .args(["serve", "--db", &db.display().to_string(), "--addr", "127.0.0.1:0"])
+        .args(["serve", "--db", &db_arg, "--addr", "127.0.0.1:0"])
         .env("RUST_LOG", "warn")
         .stdout(Stdio::piped())
         .spawn()
@@ -170,11 +197,7 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
         let world = format::new_world(*density, Default::default());
         let created = client::push(&url, &format::encode(&world.header, [])?).map_err(failed)?;
         let link = ShareLink::parse(&created.edit).map_err(|e| failed(format!("the server's link {e}")))?;
-        let db_bytes = || -> Result<u64, CliError> {
-            Db::open(&DbPlace::Sqlite(db.clone())).and_then(|d| d.checkpoint()).map_err(failed)?;
-            Ok(Db::bytes(&db))
-        };
-        let db_before = db_bytes()?;
+        let db_before = db_bytes(&place)?;
         let start = Arc::new(Barrier::new(clients + 1));
         let sent_at = Arc::new(Mutex::new(HashMap::new()));
         let threads: Vec<_> = (0..clients)
@@ -203,11 +226,12 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
             (w.revision.unwrap_or_default(), w.chunks.len())
         };
         let bytes_in: u64 = figures.iter().map(|f| f.bytes_in).sum();
-        let db_growth = db_bytes()?.saturating_sub(db_before);
+        let db_growth = db_bytes(&place)?.saturating_sub(db_before);
         let up = protocol::encode(&ClientMessage::Edit { id: EditId([0; 16]), edit: Edit::Stroke(dab([0.0; 3], BrushMode::Dig)) }).len();
         let first: Vec<f64> = figures.iter().map(|f| f.first_ms).collect();
         let per = |n: f64| if acked == 0 { f64::NAN } else { n / acked as f64 };
         let value = serde_json::json!({
+            "db": if matches!(place, DbPlace::Postgres(_)) { "postgres" } else { "sqlite" },
             "clients": clients,
             "seconds": seconds,
             "strokes_sent": sent,
@@ -226,7 +250,8 @@ fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path) 
             "server_peak_rss_mib": peak,
         });
         println!(
-            "  {clients:>3} clients: {:>6.1} strokes/s committed, seen by others in p50 {:>6.1} ms, p99 {:>6.1} ms (first stroke on new ground acknowledged in p50 {:.0} ms, at worst {:.0}); lost {}; {up} B up and {:.0} B down per stroke, {:.0} B in the database; server {:.0} MiB (peak {:.0})",
+            "  {clients:>3} clients on {}: {:>6.1} strokes/s committed, seen by others in p50 {:>6.1} ms, p99 {:>6.1} ms (first stroke on new ground acknowledged in p50 {:.0} ms, at worst {:.0}); lost {}; {up} B up and {:.0} B down per stroke, {:.0} B in the database; server {:.0} MiB (peak {:.0})",
+            if matches!(place, DbPlace::Postgres(_)) { "PostgreSQL" } else { "SQLite" },
             acked as f64 / seconds,
             percentile(&latencies, 0.5),
             percentile(&latencies, 0.99),
@@ -268,9 +293,20 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         DAB_EVERY.as_millis(),
         args.seconds
     );
+    if let Some(db) = &args.db
+        && !matches!(DbPlace::parse(db), DbPlace::Postgres(_))
+    {
+        return Err(CliError::Usage(format!(
+            "`--db {db}` is not valid: expected a postgres:// URL (without one, each run has a fresh SQLite file)"
+        )));
+    }
     let mut rows = Vec::new();
     for &n in &counts {
-        rows.push(one_count(density, n, args.seconds, &dir)?);
+        // With a PostgreSQL database, each count runs on SQLite too, for the ratio in one run.
+        rows.push(one_count(density, n, args.seconds, &dir, None)?);
+        if let Some(db) = &args.db {
+            rows.push(one_count(density, n, args.seconds, &dir, Some(db))?);
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
     if args.json {
