@@ -173,13 +173,17 @@ pub struct LoggedEdit {
     pub protocol: u16,
 }
 
+/// An edited chunk's row: its coordinate, the revision of its last change and its patch (in a
+/// tick, unchanged: the row goes).
+pub type ChunkRow = (ChunkCoord, u64, ChunkPatch);
+
 /// What one tick commits for one world.
 #[derive(Debug, Default)]
 pub struct Tick {
     pub revision: u64,
     pub edits: Vec<LoggedEdit>,
     /// Each chunk's final patch in the tick (unchanged: the row goes).
-    pub chunks: Vec<(ChunkCoord, u64, ChunkPatch)>,
+    pub chunks: Vec<ChunkRow>,
 }
 
 /// Everything a database holds of one world, to copy it into another exactly.
@@ -188,7 +192,7 @@ pub struct WorldCopy {
     pub row: WorldRow,
     /// When it was made (Unix seconds).
     pub created: i64,
-    pub chunks: Vec<(ChunkCoord, u64, ChunkPatch)>,
+    pub chunks: Vec<ChunkRow>,
     pub edits: Vec<LoggedEdit>,
 }
 
@@ -287,11 +291,11 @@ impl Db {
     }
 
     /// A new world at revision 0 with the chunks of the file it came from, in one transaction.
-    pub fn create_world(&mut self, id: &str, row: &WorldRow, chunks: &[(ChunkCoord, ChunkPatch)]) -> Result<(), DbError> {
+    pub fn create_world(&mut self, id: &str, row: &WorldRow, chunks: Vec<(ChunkCoord, ChunkPatch)>) -> Result<(), DbError> {
         let copy = WorldCopy {
             row: WorldRow { revision: 0, ..row.clone() },
             created: now(),
-            chunks: chunks.iter().map(|(c, p)| (*c, 0, p.clone())).collect(),
+            chunks: chunks.into_iter().map(|(c, p)| (c, 0, p)).collect(),
             edits: Vec::new(),
         };
         self.insert_copy(id, &copy)
@@ -308,15 +312,13 @@ impl Db {
             Engine::Sqlite(conn) => {
                 let tx = conn.transaction()?;
                 tx.execute(INSERT_WORLD, params![id, r.header, r.revision as i64, r.edit_hash, r.view_hash, copy.created])?;
-                let tick = Tick { revision: r.revision, edits: copy.edits.clone(), chunks: copy.chunks.clone() };
-                sqlite_tick(&tx, id, &tick)?;
+                sqlite_tick(&tx, id, r.revision, &copy.edits, &copy.chunks)?;
                 tx.commit()?;
             }
             Engine::Postgres(client) => {
                 let mut tx = client.transaction()?;
                 tx.execute(INSERT_WORLD, &[&id, &r.header, &(r.revision as i64), &r.edit_hash, &r.view_hash, &copy.created])?;
-                let tick = Tick { revision: r.revision, edits: copy.edits.clone(), chunks: copy.chunks.clone() };
-                postgres_tick(&mut tx, id, &tick)?;
+                postgres_tick(&mut tx, id, r.revision, &copy.edits, &copy.chunks)?;
                 tx.commit()?;
             }
         }
@@ -354,7 +356,7 @@ impl Db {
     }
 
     /// Every edited chunk of a world: coordinate, revision of its last change, patch (checked).
-    pub fn chunks(&mut self, world: &str) -> Result<Vec<(ChunkCoord, u64, ChunkPatch)>, DbError> {
+    pub fn chunks(&mut self, world: &str) -> Result<Vec<ChunkRow>, DbError> {
         let raw: Vec<(i32, i32, i32, i64, Vec<u8>)> = match &mut self.0 {
             Engine::Sqlite(conn) => conn
                 .prepare(SELECT_CHUNKS)?
@@ -403,12 +405,12 @@ impl Db {
         match &mut self.0 {
             Engine::Sqlite(conn) => {
                 let tx = conn.transaction()?;
-                sqlite_tick(&tx, world, tick)?;
+                sqlite_tick(&tx, world, tick.revision, &tick.edits, &tick.chunks)?;
                 tx.commit()?;
             }
             Engine::Postgres(client) => {
                 let mut tx = client.transaction()?;
-                postgres_tick(&mut tx, world, tick)?;
+                postgres_tick(&mut tx, world, tick.revision, &tick.edits, &tick.chunks)?;
                 tx.commit()?;
             }
         }
@@ -435,29 +437,35 @@ const UPSERT_CHUNK: &str = "INSERT INTO chunks (world, x, y, z, revision, patch)
      ON CONFLICT (world, x, y, z) DO UPDATE SET revision = excluded.revision, patch = excluded.patch";
 const INSERT_EDIT: &str = "INSERT INTO edits (world, revision, author, edit_id, edit, protocol) VALUES ($1, $2, $3, $4, $5, $6)";
 
-/// A tick's rows, inside a SQLite transaction.
-fn sqlite_tick(tx: &rusqlite::Transaction, world: &str, tick: &Tick) -> Result<(), DbError> {
+/// A tick's rows (a whole world's, for a copy), inside a SQLite transaction.
+fn sqlite_tick(tx: &rusqlite::Transaction, world: &str, revision: u64, edits: &[LoggedEdit], chunks: &[ChunkRow]) -> Result<(), DbError> {
     let mut edit = tx.prepare_cached(INSERT_EDIT)?;
-    for e in &tick.edits {
+    for e in edits {
         edit.execute(params![world, e.revision as i64, e.author, e.id.0.as_slice(), e.edit, e.protocol])?;
     }
     let mut put = tx.prepare_cached(UPSERT_CHUNK)?;
     let mut remove = tx.prepare_cached("DELETE FROM chunks WHERE world = $1 AND x = $2 AND y = $3 AND z = $4")?;
-    for (c, revision, patch) in &tick.chunks {
+    for (c, at, patch) in chunks {
         if patch.is_unchanged() {
             remove.execute(params![world, c.0.x, c.0.y, c.0.z])?;
         } else {
-            put.execute(params![world, c.0.x, c.0.y, c.0.z, *revision as i64, patch.as_bytes()])?;
+            put.execute(params![world, c.0.x, c.0.y, c.0.z, *at as i64, patch.as_bytes()])?;
         }
     }
-    tx.execute(UPDATE_REVISION, params![tick.revision as i64, world])?;
+    tx.execute(UPDATE_REVISION, params![revision as i64, world])?;
     Ok(())
 }
 
 /// A tick's rows inside a PostgreSQL transaction: each kind of row in one statement over arrays.
-fn postgres_tick(tx: &mut postgres::Transaction, world: &str, tick: &Tick) -> Result<(), DbError> {
-    if !tick.edits.is_empty() {
-        let e = &tick.edits;
+fn postgres_tick(
+    tx: &mut postgres::Transaction,
+    world: &str,
+    revision: u64,
+    edits: &[LoggedEdit],
+    chunks: &[ChunkRow],
+) -> Result<(), DbError> {
+    if !edits.is_empty() {
+        let e = edits;
         let revisions: Vec<i64> = e.iter().map(|e| e.revision as i64).collect();
         let authors: Vec<&str> = e.iter().map(|e| e.author.as_str()).collect();
         let ids: Vec<&[u8]> = e.iter().map(|e| e.id.0.as_slice()).collect();
@@ -469,8 +477,8 @@ fn postgres_tick(tx: &mut postgres::Transaction, world: &str, tick: &Tick) -> Re
             &[&world, &revisions, &authors, &ids, &bytes, &protocols],
         )?;
     }
-    let (gone, kept): (Vec<_>, Vec<_>) = tick.chunks.iter().partition(|(_, _, p)| p.is_unchanged());
-    let axis = |chunks: &[&(ChunkCoord, u64, ChunkPatch)], a: usize| -> Vec<i32> { chunks.iter().map(|(c, _, _)| c.0[a]).collect() };
+    let (gone, kept): (Vec<_>, Vec<_>) = chunks.iter().partition(|(_, _, p)| p.is_unchanged());
+    let axis = |chunks: &[&ChunkRow], a: usize| -> Vec<i32> { chunks.iter().map(|(c, _, _)| c.0[a]).collect() };
     if !kept.is_empty() {
         let revisions: Vec<i64> = kept.iter().map(|(_, r, _)| *r as i64).collect();
         let patches: Vec<&[u8]> = kept.iter().map(|(_, _, p)| p.as_bytes()).collect();
@@ -487,7 +495,7 @@ fn postgres_tick(tx: &mut postgres::Transaction, world: &str, tick: &Tick) -> Re
             &[&world, &axis(&gone, 0), &axis(&gone, 1), &axis(&gone, 2)],
         )?;
     }
-    tx.execute(UPDATE_REVISION, &[&(tick.revision as i64), &world])?;
+    tx.execute(UPDATE_REVISION, &[&(revision as i64), &world])?;
     Ok(())
 }
 
@@ -513,7 +521,7 @@ mod tests {
     /// An empty PostgreSQL database of this test's own, on the cluster the test script starts
     /// (`STRATA_TEST_POSTGRES` names a database there that may create others). Without one the
     /// test fails: it never skips.
-    pub(crate) fn fresh_postgres(name: &str) -> DbPlace {
+    fn fresh_postgres(name: &str) -> DbPlace {
         let admin = std::env::var("STRATA_TEST_POSTGRES")
             .expect("the PostgreSQL tests need STRATA_TEST_POSTGRES: scripts/test.sh starts a throwaway cluster and sets it");
         let mut client = postgres::Client::connect(&admin, postgres::NoTls).expect("the test cluster answers");
@@ -536,8 +544,8 @@ mod tests {
 
     fn a_tick_is_kept_and_a_resent_edit_id_is_refused_by_the_schema(place: &DbPlace) {
         let mut db = Db::open(place).expect("opens");
-        db.create_world("w", &row(), &[]).expect("creates");
-        assert!(matches!(db.create_world("w", &row(), &[]), Err(DbError::Exists(_))), "a world is made once");
+        db.create_world("w", &row(), Vec::new()).expect("creates");
+        assert!(matches!(db.create_world("w", &row(), Vec::new()), Err(DbError::Exists(_))), "a world is made once");
         let patch = ChunkPatch::diff(&[1.0; 4], &[0.0; 4]);
         let edit = LoggedEdit { revision: 1, author: "Ann".into(), id: EditId([9; 16]), edit: vec![0], protocol: 2 };
         let tick = Tick { revision: 1, edits: vec![edit.clone()], chunks: vec![(ChunkCoord::new(1, -2, 3), 1, patch.clone())] };
@@ -621,7 +629,7 @@ mod tests {
         let (sqlite, dir) = fresh_sqlite("db-copy");
         let mut from = Db::open(&sqlite).expect("opens");
         let patch = |v: f32| ChunkPatch::diff(&[v; 8], &[0.0; 8]);
-        from.create_world("w", &row(), &[(ChunkCoord::new(0, 0, 0), patch(1.0))]).expect("creates");
+        from.create_world("w", &row(), vec![(ChunkCoord::new(0, 0, 0), patch(1.0))]).expect("creates");
         for r in 1..=3u64 {
             let edit = LoggedEdit { revision: r, author: format!("P{r}"), id: EditId([r as u8; 16]), edit: vec![r as u8; 5], protocol: 2 };
             let tick = Tick { revision: r, edits: vec![edit], chunks: vec![(ChunkCoord::new(r as i32, -1, 7), r, patch(r as f32))] };

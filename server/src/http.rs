@@ -78,7 +78,7 @@ async fn create(State(app): State<App>, headers: HeaderMap, body: Bytes) -> Resp
             edit_hash: token::hash(&edit),
             view_hash: token::hash(&view),
         };
-        Db::open(&place)?.create_world(&id, &row, &file.chunks)?;
+        Db::open(&place)?.create_world(&id, &row, file.chunks)?;
         Ok::<_, Box<dyn std::error::Error + Send + Sync>>((id, edit, view))
     })
     .await;

@@ -87,9 +87,7 @@ impl StrataApp {
             self.shared_input.redo |= redo;
         } else if let Some(why) = (undo || redo).then(|| self.storage.read_only()).flatten() {
             // Shown, not edited here: an undo would change what is never written.
-            if self.errors.last().map(String::as_str) != Some(why) {
-                self.errors.push(why.into());
-            }
+            say_once(&mut self.errors, why);
         } else {
             if undo {
                 edits.undo();
@@ -122,9 +120,7 @@ impl StrataApp {
         let Some(hit) = self.hover.filter(|_| held) else { return };
         let view_only = self.sharing.as_ref().is_some_and(|s| !s.can_edit).then_some(VIEW_ONLY);
         if let Some(why) = view_only.or_else(|| self.storage.read_only()) {
-            if self.errors.last().map(String::as_str) != Some(why) {
-                self.errors.push(why.into());
-            }
+            say_once(&mut self.errors, why);
             return;
         }
         if !edits.is_stroking() {
@@ -178,4 +174,11 @@ impl StrataApp {
 }
 
 /// What a view link's brush says.
+/// Says `why` unless it is what was said last (a refusal repeats every frame the person tries).
+fn say_once(errors: &mut Vec<String>, why: &str) {
+    if errors.last().map(String::as_str) != Some(why) {
+        errors.push(why.into());
+    }
+}
+
 const VIEW_ONLY: &str = "this is a view link: it can watch the world but not edit it";

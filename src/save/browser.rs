@@ -192,7 +192,7 @@ impl Drop for HandOvers {
 
 /// Whether `store` holds exactly `chunks`.
 fn holds(store: &EditStore, chunks: &[(ChunkCoord, ChunkPatch)]) -> bool {
-    store.iter().count() == chunks.len() && chunks.iter().all(|(c, p)| store.get(*c).is_some_and(|q| q.as_bytes() == p.as_bytes()))
+    store.len() == chunks.len() && chunks.iter().all(|(c, p)| store.get(*c) == Some(p))
 }
 
 /// The page's storage.
@@ -341,9 +341,9 @@ impl BrowserStorage {
     }
 
     /// Whether this instance may write the world now: it holds the lock, and has read the world
-    /// again since it was granted.
+    /// again since it was granted (see `read_only`).
     fn writes(&self) -> bool {
-        self.lock.holding() == Holding::Held && !self.rereading && !self.lock.is_granted_unseen()
+        self.read_only().is_none()
     }
 
     /// The lock's changes: granted (read the world again), or asked for by another instance

@@ -16,6 +16,9 @@ const worldInfo = (path) => JSON.parse(execFileSync(new URL('../../target/releas
 
 /** Waits until the first ring is built. */
 const ready = (page) => page.waitForFunction(() => document.getElementById('strata').dataset.strataReady === 'true', null, { timeout: 200_000, polling: 250 });
+/** Waits until the page has built its first ring showing `triangles` triangles (a world opened again). */
+const readyWith = (page, triangles) => page.waitForFunction((t) => document.getElementById('strata').dataset.strataReady === 'true'
+  && document.getElementById('strata').dataset.strataTriangles === t, String(triangles), { timeout: 200_000, polling: 250 });
 
 test('the page renders the terrain on WebGPU under a strict CSP with no console errors', { timeout: 240_000 }, async () => {
   const browser = await launch(true);
@@ -255,8 +258,7 @@ test('a sculpted world comes back after a reload, and downloads and reopens the 
     await ready(fresh);
     assert.notEqual(Number(await fresh.evaluate(() => document.getElementById('strata').dataset.strataTriangles)), sculpted, 'a fresh browser starts unsculpted');
     await dropFile(fresh, 'downloaded.strata', bytes);
-    await fresh.waitForFunction((n) => document.getElementById('strata').dataset.strataReady === 'true'
-      && Number(document.getElementById('strata').dataset.strataTriangles) === n, sculpted, { timeout: 200_000, polling: 250 });
+    await readyWith(fresh, sculpted);
     await writeFile(join(artifacts, 'reopened.png'), await fresh.screenshot());
     // A file that is not a world is refused in one sentence, and the world stays.
     await dropFile(fresh, 'notes.strata', Buffer.from('these are my notes'));
@@ -353,8 +355,7 @@ test('a sculpted world comes back on the next visit even when this browser refus
     await settledAndSaved(page, 1);
     const sculpted = await page.evaluate(() => document.getElementById('strata').dataset.strataTriangles);
     await page.reload();
-    await page.waitForFunction((t) => document.getElementById('strata').dataset.strataReady === 'true'
-      && document.getElementById('strata').dataset.strataTriangles === t, sculpted, { timeout: 200_000, polling: 250 });
+    await readyWith(page, sculpted);
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
     await browser.close();
@@ -422,8 +423,7 @@ test('a full storage quota is said in one sentence, the edits stay and download,
     await fresh.goto(`${base}?radius=2&levels=0`);
     await ready(fresh);
     await dropFile(fresh, 'quota.strata', file);
-    await fresh.waitForFunction((n) => document.getElementById('strata').dataset.strataReady === 'true'
-      && document.getElementById('strata').dataset.strataTriangles === n, sculpted, { timeout: 200_000, polling: 250 });
+    await readyWith(fresh, sculpted);
     assert.deepEqual(freshErrors, [], 'no console errors where it reopens');
   } finally {
     await browser.close();

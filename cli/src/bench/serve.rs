@@ -168,9 +168,15 @@ fn db_bytes(place: &DbPlace) -> Result<u64, CliError> {
     }
 }
 
-fn one_count(density: &DensityParams, clients: usize, seconds: f64, dir: &Path, on: Option<&str>) -> Result<serde_json::Value, CliError> {
+fn one_count(
+    density: &DensityParams,
+    clients: usize,
+    seconds: f64,
+    dir: &Path,
+    on: Option<&DbPlace>,
+) -> Result<serde_json::Value, CliError> {
     let place = match on {
-        Some(url) => DbPlace::parse(url),
+        Some(place) => place.clone(),
         None => {
             let db = dir.join(format!("bench-{clients}.sqlite"));
             for suffix in ["", "-wal", "-shm"] {
@@ -293,9 +299,8 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         DAB_EVERY.as_millis(),
         args.seconds
     );
-    if let Some(db) = &args.db
-        && !matches!(DbPlace::parse(db), DbPlace::Postgres(_))
-    {
+    let postgres = args.db.as_deref().map(DbPlace::parse);
+    if let (Some(db), Some(DbPlace::Sqlite(_))) = (&args.db, &postgres) {
         return Err(CliError::Usage(format!(
             "`--db {db}` is not valid: expected a postgres:// URL (without one, each run has a fresh SQLite file)"
         )));
@@ -304,7 +309,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     for &n in &counts {
         // With a PostgreSQL database, each count runs on SQLite too, for the ratio in one run.
         rows.push(one_count(density, n, args.seconds, &dir, None)?);
-        if let Some(db) = &args.db {
+        if let Some(db) = &postgres {
             rows.push(one_count(density, n, args.seconds, &dir, Some(db))?);
         }
     }
