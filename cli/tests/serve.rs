@@ -3,8 +3,10 @@
 //! SIGKILL twenty times loses no acknowledged stroke and applies each once; view links watch but
 //! cannot edit; and hostile messages get a sentence or a close while the server serves on. On
 //! PostgreSQL (the cluster the test script starts) the same: killed ten times, nothing
-//! acknowledged is lost; and a world migrated SQLite → PostgreSQL → SQLite pulls byte for byte
-//! the same.
+//! acknowledged is lost; two servers on one database serve one world to people on either (a
+//! stroke through one reaches the other's client within a second) and, killed by turns while
+//! both stream, lose nothing acknowledged and apply each stroke once; and a world migrated
+//! SQLite → PostgreSQL → SQLite pulls byte for byte the same.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -12,7 +14,6 @@ use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 use strata_core::density::params::DensityParams;
 use strata_core::edit::brush::{Brush, BrushMode, BrushShape};
@@ -25,6 +26,7 @@ use strata_core::share::authority::{Authority, Edit};
 use strata_core::share::link::ShareLink;
 use strata_core::share::protocol::{self, Access, ClientMessage, EditId, MAX_CLIENT_MESSAGE, PROTOCOL_VERSION, ServerMessage};
 use strata_server::client::{self, LiveClient};
+use strata_server::db::{Db, DbPlace};
 
 fn temp(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("serve").join(name);
@@ -90,7 +92,12 @@ impl Server {
 
     /// Whether any of its threads panicked so far.
     fn panicked(&self) -> bool {
-        self.stderr.lock().is_ok_and(|s| s.contains("panicked"))
+        self.said("panicked")
+    }
+
+    /// Whether it has printed this on stderr so far.
+    fn said(&self, what: &str) -> bool {
+        self.stderr.lock().is_ok_and(|s| s.contains(what))
     }
 
     fn url(&self) -> String {
@@ -215,45 +222,78 @@ fn a_server_on_postgres_killed_ten_times_keeps_every_acknowledged_stroke_and_app
     killed(Server::on(fresh_postgres("kill"), free_port()), &dir, 10);
 }
 
-/// `strata edit` streams strokes to `server`, which is SIGKILLed `times` times at random moments
-/// and restarted: every acknowledged stroke is in the world after each restart, each once.
-fn killed(mut server: Server, dir: &Path, times: usize) {
-    let (link, _) = push(&server);
-    let all = strokes(400, 11);
-    let script = dir.join("strokes.json");
-    let json: Vec<serde_json::Value> = all
+/// A `strata edit` process streaming strokes through one link, one at a time, each acknowledged
+/// before the next, reconnecting through restarts.
+struct Editor {
+    child: Child,
+    /// `(K, R)` of each `stroke K of N committed as revision R` it printed, in order.
+    acks: Arc<std::sync::Mutex<Vec<(usize, usize)>>>,
+    reader: std::thread::JoinHandle<()>,
+}
+
+/// Writes strokes as a `strata edit` script; returns them as it reads them back (a centre in
+/// JSON may come back a bit away from the `f64` it was written from).
+fn script(strokes: &[ScriptedStroke], path: &Path) -> Vec<ScriptedStroke> {
+    let json: Vec<serde_json::Value> = strokes
         .iter()
         .map(|s| serde_json::json!({ "mode": s.mode, "centre": s.centre, "radius": s.radius, "strength": s.strength, "material": s.material }))
         .collect();
-    std::fs::write(&script, serde_json::to_string(&json).expect("json")).expect("writes the strokes");
-    let mut editor = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args(["edit", &link.url(), "--edits", script.to_str().expect("utf-8")])
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("strata edit starts");
-    // The editor prints `stroke K of N committed as revision R` for each acknowledgement.
-    let acked = Arc::new(AtomicUsize::new(0));
-    let reader = {
-        let (acked, stdout) = (acked.clone(), editor.stdout.take().expect("stdout"));
-        std::thread::spawn(move || {
+    let text = serde_json::to_string(&json).expect("json");
+    std::fs::write(path, &text).expect("writes the strokes");
+    serde_json::from_str(&text).expect("reads back")
+}
+
+impl Editor {
+    /// `strata edit` on the script at `script` (see [`script`]).
+    fn start(link: &ShareLink, script: &Path) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_strata"))
+            .args(["edit", &link.url(), "--edits", script.to_str().expect("utf-8")])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("strata edit starts");
+        let acks = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let (kept, stdout) = (acks.clone(), child.stdout.take().expect("stdout"));
+        let reader = std::thread::spawn(move || {
             for line in BufReader::new(stdout).lines().map_while(Result::ok) {
                 if let Some(rest) = line.strip_prefix("stroke ") {
                     let words: Vec<&str> = rest.split(' ').collect();
                     let (k, r): (usize, usize) = (words[0].parse().expect("K"), words[6].parse().expect("R"));
-                    assert_eq!(k, r, "stroke {k} became revision {r}: a stroke was applied twice or lost");
-                    acked.store(k, Ordering::SeqCst);
+                    kept.lock().expect("acks").push((k, r));
                 }
             }
-        })
-    };
+        });
+        Self { child, acks, reader }
+    }
+
+    /// How many of its strokes are acknowledged so far.
+    fn acked(&self) -> usize {
+        self.acks.lock().expect("acks").len()
+    }
+
+    /// Waits for it to end: whether it succeeded, and its acknowledgements.
+    fn finish(mut self) -> (bool, Vec<(usize, usize)>) {
+        let status = self.child.wait().expect("strata edit ends");
+        self.reader.join().expect("its lines were read");
+        let acks = self.acks.lock().expect("acks").clone();
+        (status.success(), acks)
+    }
+}
+
+/// `strata edit` streams strokes to `server`, which is SIGKILLed `times` times at random moments
+/// and restarted: every acknowledged stroke is in the world after each restart, each once.
+fn killed(mut server: Server, dir: &Path, times: usize) {
+    let (link, _) = push(&server);
+    let path = dir.join("strokes.json");
+    let all = script(&strokes(400, 11), &path);
+    let editor = Editor::start(&link, &path);
     let mut replay = Authority::new(params(), 0, [], []);
     let mut rng = Xorshift::new(5);
     let mut kills = 0;
     while kills < times {
         std::thread::sleep(Duration::from_millis(rng.range(60.0, 300.0) as u64));
-        let before = acked.load(Ordering::SeqCst);
+        let before = editor.acked();
         assert!(before < all.len(), "kill {} came after the editor had finished: the test needs more strokes", kills + 1);
         server.kill_and_restart();
         kills += 1;
@@ -265,10 +305,11 @@ fn killed(mut server: Server, dir: &Path, times: usize) {
         assert_eq!(world, chunks_of(&mut replay), "kill {kills}: the world at revision {revision} is its first {revision} strokes");
         eprintln!("kill {kills}: {before} strokes acknowledged before it, {revision} in the world after it");
     }
-    let status = editor.wait().expect("strata edit ends");
-    assert_eq!(kills, times);
-    reader.join().expect("the editor's lines were in order");
-    assert!(status.success(), "strata edit finished through {kills} restarts");
+    let (finished, acks) = editor.finish();
+    assert!(finished, "strata edit finished through {kills} restarts");
+    for (k, r) in acks {
+        assert_eq!(k, r, "stroke {k} became revision {r}: a stroke was applied twice or lost");
+    }
     let (revision, world) = pulled(&link);
     assert_eq!(revision as usize, all.len(), "every stroke exactly once");
     for (i, s) in all.iter().enumerate().skip(replay.revision() as usize) {
@@ -276,6 +317,116 @@ fn killed(mut server: Server, dir: &Path, times: usize) {
     }
     assert_eq!(world, chunks_of(&mut replay));
 }
+
+/// Two `strata serve` processes on one fresh PostgreSQL database, and a new world's edit link
+/// through each.
+fn two_servers(name: &str) -> ([Server; 2], [ShareLink; 2]) {
+    let db = fresh_postgres(name);
+    let servers = [Server::on(db.clone(), free_port()), Server::on(db, free_port())];
+    let (through_a, _) = push(&servers[0]);
+    let through_b = ShareLink { server: servers[1].url(), ..through_a.clone() };
+    (servers, [through_a, through_b])
+}
+
+#[test]
+fn a_stroke_through_one_server_reaches_a_client_of_the_other_within_a_second_and_both_pull_the_same_world() {
+    let (servers, links) = two_servers("two_servers");
+    let mut ann = LiveClient::connect(&links[0], "Ann", None).expect("Ann connects to server A");
+    let mut bo = LiveClient::connect(&links[1], "Bo", None).expect("Bo connects to server B");
+    let all = strokes(16, 17);
+    let mut slowest = Duration::ZERO;
+    for (i, s) in all.iter().enumerate() {
+        // By turns through either server, each on the other's ground too.
+        let (from, to) = if i % 2 == 0 { (&mut ann, &mut bo) } else { (&mut bo, &mut ann) };
+        let revision = i as u64 + 1;
+        let sent = Instant::now();
+        from.edit(client::edit_id().expect("random"), Edit::Stroke(s.clone())).expect("sends");
+        while to.revision < revision && sent.elapsed() < Duration::from_secs(5) {
+            to.receive(Some(Duration::from_millis(5))).expect("stays connected");
+        }
+        let took = sent.elapsed();
+        assert_eq!(to.revision, revision, "stroke {i} reached the client of the other server");
+        assert!(took < Duration::from_secs(1), "stroke {i} took {took:?} to reach the client of the other server");
+        slowest = slowest.max(took);
+        while from.revision < revision {
+            from.receive(Some(Duration::from_secs(5))).expect("stays connected");
+        }
+    }
+    eprintln!("the slowest of {} strokes reached the other server's client in {slowest:?}", all.len());
+    assert_eq!(ann.chunks, bo.chunks, "Ann's world and Bo's are the same bits");
+    let (from_a, from_b) = (client::pull(&links[0]).expect("pulls"), client::pull(&links[1]).expect("pulls"));
+    assert_eq!(from_a, from_b, "pulled from either server, the world is the same bytes");
+    let (revision, world) = pulled(&links[1]);
+    assert_eq!((revision, &world), (all.len() as u64, &ann.chunks));
+    assert!(servers.iter().all(|s| !s.panicked()), "no thread of either server panicked");
+}
+
+#[test]
+fn two_servers_killed_by_turns_ten_times_while_both_stream_lose_no_acknowledged_stroke_and_apply_each_once() {
+    let dir = temp("kill-two-servers");
+    let (mut servers, links) = two_servers("kill_two");
+    let paths = [0, 1].map(|i| dir.join(format!("strokes-{i}.json")));
+    let scripts = [0, 1].map(|i| script(&strokes(STROKES_EACH, 21 + i as u64), &paths[i]));
+    let editors = [0, 1].map(|i| Editor::start(&links[i], &paths[i]));
+    let mut rng = Xorshift::new(9);
+    for kill in 1..=10 {
+        std::thread::sleep(Duration::from_millis(rng.range(60.0, 300.0) as u64));
+        let before: usize = editors.iter().map(Editor::acked).sum();
+        assert!(
+            editors.iter().all(|e| e.acked() < STROKES_EACH),
+            "kill {kill} came after an editor had finished: the test needs more strokes"
+        );
+        let (victim, other) = (kill % 2, 1 - kill % 2);
+        // A server that wrote a revision another had written would fail its commit and close
+        // the world; its people would resend, so only its log would tell.
+        assert!(!servers[victim].said("a commit failed"), "kill {kill}: no commit failed before it");
+        servers[victim].child.kill().expect("SIGKILL");
+        let _ = servers[victim].child.wait();
+        // The other server has the world alone: its editor's strokes go on being committed.
+        let (mark, down) = (editors[other].acked(), Instant::now());
+        while editors[other].acked() == mark && down.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let (alone, took) = (editors[other].acked() - mark, down.elapsed());
+        assert!(alone > 0, "kill {kill}: the other server committed nothing in 5 s with the first server dead");
+        std::thread::sleep(Duration::from_millis(200));
+        let (db, port) = (servers[victim].db.clone(), servers[victim].port);
+        servers[victim] = Server::on(db, port);
+        let (revision, _) = pulled(&links[victim]);
+        assert!(revision as usize >= before, "kill {kill}: {before} strokes were acknowledged, the world has {revision}");
+        eprintln!(
+            "kill {kill} (server {victim}): {before} acknowledged before it, the other server's next in {took:?}, {revision} in the world after it"
+        );
+    }
+    for (i, editor) in editors.into_iter().enumerate() {
+        let (finished, acks) = editor.finish();
+        assert!(finished, "editor {i} finished through the kills");
+        assert!(acks.windows(2).all(|w| w[0].0 < w[1].0 && w[0].1 < w[1].1), "editor {i}'s acknowledgements came in order");
+    }
+    let (from_a, from_b) = (client::pull(&links[0]).expect("pulls"), client::pull(&links[1]).expect("pulls"));
+    assert_eq!(from_a, from_b, "pulled from either server, the world is the same bytes");
+    let (revision, world) = pulled(&links[0]);
+    assert_eq!(revision as usize, 2 * STROKES_EACH, "every stroke of both once");
+    // The log: each editor's strokes once each, in its order, and the world is the log replayed.
+    let url = &servers[0].db;
+    let log = Db::open(&DbPlace::Postgres(url.clone())).and_then(|mut db| db.edits(&links[0].world)).expect("reads the log");
+    let mut replay = Authority::new(params(), 0, [], []);
+    let mut through = [Vec::new(), Vec::new()];
+    for (i, logged) in log.iter().enumerate() {
+        assert_eq!(logged.revision, i as u64 + 1);
+        let edit = protocol::decode_logged(&logged.edit).expect("a logged edit");
+        let Edit::Stroke(stroke) = &edit else { panic!("revision {} is not a stroke", logged.revision) };
+        let from = scripts.iter().position(|s| s.contains(stroke)).expect("every logged stroke was sent");
+        through[from].push(stroke.clone());
+        replay.apply(logged.id, &edit);
+    }
+    assert_eq!(through, scripts, "each editor's strokes are in the log once each, in its order");
+    assert_eq!(world, chunks_of(&mut replay), "the world is its log replayed");
+    assert!(servers.iter().all(|s| !s.panicked() && !s.said("a commit failed")), "no thread panicked and no commit failed");
+}
+
+/// Strokes each editor streams in the two-server test: enough to outlast ten kills.
+const STROKES_EACH: usize = 600;
 
 #[test]
 fn a_view_link_watches_but_cannot_edit() {
@@ -566,10 +717,11 @@ impl Drop for Cluster {
 }
 
 #[test]
-fn a_database_restarted_under_a_running_server_loses_nothing_acknowledged_and_the_server_recovers() {
+fn a_database_restarted_under_running_servers_loses_nothing_acknowledged_and_both_recover() {
     let dir = temp("restart-postgres");
     let cluster = Cluster::start(dir.join("cluster"));
     let server = Server::on(cluster.url.clone(), free_port());
+    let other = Server::on(cluster.url.clone(), free_port());
     let (link, _) = push(&server);
     let mut ann = LiveClient::connect(&link, "Ann", None).expect("connects");
     let ack = |client: &mut LiveClient, id: EditId| loop {
@@ -601,5 +753,19 @@ fn a_database_restarted_under_a_running_server_loses_nothing_acknowledged_and_th
     let (revision, world) = pulled(&link);
     assert_eq!(revision, 2);
     assert!(!world.is_empty());
-    assert!(!server.panicked(), "no thread of the server panicked");
+    // A second server on the database heard nothing while it was away; it listens again, and
+    // what comes through the first reaches its people.
+    let mut bo = LiveClient::connect(&ShareLink { server: other.url(), ..link.clone() }, "Bo", None).expect("Bo connects");
+    assert_eq!(bo.revision, 2);
+    let third = client::edit_id().expect("random");
+    ann.edit(third, Edit::Stroke(stroke(BrushMode::Dig, [16.0, 40.0, 0.0], 5.0))).expect("sends");
+    assert_eq!(ack(&mut ann, third), Ok(3));
+    let sent = Instant::now();
+    while bo.revision < 3 && sent.elapsed() < Duration::from_secs(15) {
+        bo.receive(Some(Duration::from_millis(20))).expect("Bo stays connected");
+    }
+    assert_eq!(bo.revision, 3, "a stroke through the first server reached the second's client after the restart");
+    assert_eq!(bo.chunks, pulled(&link).1);
+    assert!(other.said("notices of other servers' edits stopped"), "the second server said so");
+    assert!(!server.panicked() && !other.panicked(), "no thread of either server panicked");
 }

@@ -5,7 +5,9 @@
 //!
 //! - `worlds`: a world's header (a world file without chunks), its revision and the hashes of
 //!   its two tokens;
-//! - `chunks`: each edited chunk's exact patch and the revision of its last change;
+//! - `chunks`: each edited chunk's exact patch and the revision of its last change (a chunk
+//!   undone to its generation keeps its row, with an unchanged patch, so a server reading what
+//!   changed after a revision sees it go back);
 //! - `edits`: the edit log, one row per applied edit in the server's order, with its author, the
 //!   id its client gave it (unique per world, so a resend is recognised after a restart) and the
 //!   protocol version its bytes are in.
@@ -13,6 +15,11 @@
 //! The statements are written once for both engines where their SQL agrees (`$1…` numbered in
 //! the order they first appear, which SQLite binds positionally too); a tick on PostgreSQL is a
 //! few array statements (`UNNEST`), not one round trip per chunk.
+//!
+//! Several servers may share one PostgreSQL database. A tick locks its world's row (`FOR
+//! UPDATE`), so one server at a time orders a world's edits; under that lock it first reads what
+//! the others committed since its own revision ([`Newer`]), and its commit tells them with a
+//! `NOTIFY` on [`CHANNEL`] (payload: world and revision).
 
 use rusqlite::{Connection, OptionalExtension, params};
 use std::path::{Path, PathBuf};
@@ -52,6 +59,9 @@ const MIGRATIONS: &[&str] = &[
     "
     ALTER TABLE edits ADD COLUMN protocol INTEGER NOT NULL DEFAULT 1;
 ",
+    "
+    CREATE INDEX chunks_by_revision ON chunks (world, revision);
+",
 ];
 
 /// The same migrations for PostgreSQL: its types, the same tables.
@@ -85,7 +95,13 @@ const PG_MIGRATIONS: [&str; MIGRATIONS.len()] = [
     "
     ALTER TABLE edits ADD COLUMN protocol INTEGER NOT NULL DEFAULT 1;
 ",
+    "
+    CREATE INDEX chunks_by_revision ON chunks (world, revision);
+",
 ];
+
+/// The channel a PostgreSQL commit notifies, with `WORLD REVISION` as its payload.
+pub const CHANNEL: &str = "strata_worlds";
 
 /// The schema version this server writes.
 pub const SCHEMA_VERSION: usize = MIGRATIONS.len();
@@ -173,8 +189,8 @@ pub struct LoggedEdit {
     pub protocol: u16,
 }
 
-/// An edited chunk's row: its coordinate, the revision of its last change and its patch (in a
-/// tick, unchanged: the row goes).
+/// An edited chunk's row: its coordinate, the revision of its last change and its patch
+/// (unchanged: the chunk went back to its generation).
 pub type ChunkRow = (ChunkCoord, u64, ChunkPatch);
 
 /// What one tick commits for one world.
@@ -182,8 +198,18 @@ pub type ChunkRow = (ChunkCoord, u64, ChunkPatch);
 pub struct Tick {
     pub revision: u64,
     pub edits: Vec<LoggedEdit>,
-    /// Each chunk's final patch in the tick (unchanged: the row goes).
+    /// Each chunk's final patch in the tick.
     pub chunks: Vec<ChunkRow>,
+}
+
+/// What a world's rows say after a revision: its revision now, the chunks changed since (an
+/// unchanged patch: the chunk went back to its generation) and the edit ids applied since. A
+/// server adopts it to catch up with what other servers committed.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Newer {
+    pub revision: u64,
+    pub chunks: Vec<ChunkRow>,
+    pub applied: Vec<(EditId, u64)>,
 }
 
 /// Everything a database holds of one world, to copy it into another exactly.
@@ -238,7 +264,9 @@ fn unsigned(world: &str, what: &str, n: i64) -> Result<u64, DbError> {
 
 const INSERT_WORLD: &str = "INSERT INTO worlds (id, header, revision, edit_hash, view_hash, created) VALUES ($1, $2, $3, $4, $5, $6)";
 const SELECT_WORLD: &str = "SELECT header, revision, edit_hash, view_hash, created FROM worlds WHERE id = $1";
-const SELECT_CHUNKS: &str = "SELECT x, y, z, revision, patch FROM chunks WHERE world = $1 ORDER BY x, y, z";
+/// A world's chunks changed after revision `$2` (all of them for -1), tombstones included.
+const SELECT_CHUNKS: &str = "SELECT x, y, z, revision, patch FROM chunks WHERE world = $1 AND revision > $2 ORDER BY x, y, z";
+const SELECT_APPLIED: &str = "SELECT edit_id, revision FROM edits WHERE world = $1 AND revision > $2 ORDER BY revision";
 const SELECT_EDITS: &str = "SELECT revision, author, edit_id, edit, protocol FROM edits WHERE world = $1 ORDER BY revision";
 const UPDATE_REVISION: &str = "UPDATE worlds SET revision = $1 WHERE id = $2";
 
@@ -357,26 +385,34 @@ impl Db {
 
     /// Every edited chunk of a world: coordinate, revision of its last change, patch (checked).
     pub fn chunks(&mut self, world: &str) -> Result<Vec<ChunkRow>, DbError> {
-        let raw: Vec<(i32, i32, i32, i64, Vec<u8>)> = match &mut self.0 {
-            Engine::Sqlite(conn) => conn
-                .prepare(SELECT_CHUNKS)?
-                .query_map([world], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
-                .collect::<Result<_, _>>()?,
+        let chunks = self.newer(world, None)?.map(|(_, newer)| newer.chunks).unwrap_or_default();
+        Ok(chunks.into_iter().filter(|(_, _, p)| !p.is_unchanged()).collect())
+    }
+
+    /// A world's row and what changed after revision `since` (everything, for None), read in one
+    /// snapshot so that they agree even while another server commits.
+    pub fn newer(&mut self, world: &str, since: Option<u64>) -> Result<Option<(WorldRow, Newer)>, DbError> {
+        let raw = match &mut self.0 {
+            Engine::Sqlite(conn) => {
+                let tx = conn.transaction()?;
+                let raw = sqlite_rows(&tx, world, since)?;
+                tx.commit()?;
+                raw
+            }
             Engine::Postgres(client) => {
-                client.query(SELECT_CHUNKS, &[&world])?.iter().map(|r| (r.get(0), r.get(1), r.get(2), r.get(3), r.get(4))).collect()
+                let mut tx =
+                    client.build_transaction().isolation_level(postgres::IsolationLevel::RepeatableRead).read_only(true).start()?;
+                let raw = postgres_rows(&mut tx, world, since, false)?;
+                tx.commit()?;
+                raw
             }
         };
-        raw.into_iter()
-            .map(|(x, y, z, revision, patch)| {
-                let c = ChunkCoord::new(x, y, z);
-                Ok((c, unsigned(world, "chunk revision", revision)?, checked(world, c, ChunkPatch::from_bytes(patch))?))
-            })
-            .collect()
+        raw.map(|raw| raw.checked(world)).transpose()
     }
 
     /// Every edit id a world has applied, with its revision.
     pub fn edit_ids(&mut self, world: &str) -> Result<Vec<(EditId, u64)>, DbError> {
-        Ok(self.edits(world)?.into_iter().map(|e| (e.id, e.revision)).collect())
+        Ok(self.newer(world, None)?.map(|(_, newer)| newer.applied).unwrap_or_default())
     }
 
     /// A world's edit log in order.
@@ -399,22 +435,41 @@ impl Db {
             .collect()
     }
 
-    /// One tick of a world: its edits, its chunks' final patches and its new revision, in one
-    /// transaction. When this returns Ok the tick is committed (on disk, for SQLite).
-    pub fn commit(&mut self, world: &str, tick: &Tick) -> Result<(), DbError> {
-        match &mut self.0 {
+    /// One tick of a world, in one transaction: it locks the world (so one server at a time
+    /// orders its edits), reads what was committed after revision `since` ([`Newer`]: other
+    /// servers' ticks, for `make` to adopt first), writes the tick `make` returns (nothing when
+    /// it has no edits) and, on PostgreSQL, notifies [`CHANNEL`]. When this returns the tick, it
+    /// is committed (on disk, for SQLite).
+    pub fn tick(&mut self, world: &str, since: u64, make: impl FnOnce(Newer) -> Tick) -> Result<Tick, DbError> {
+        let missing = || DbError::Damaged(format!("world {world} is no longer in the database"));
+        Ok(match &mut self.0 {
             Engine::Sqlite(conn) => {
-                let tx = conn.transaction()?;
-                sqlite_tick(&tx, world, tick.revision, &tick.edits, &tick.chunks)?;
+                let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+                let (_, newer) = sqlite_rows(&tx, world, Some(since))?.ok_or_else(missing)?.checked(world)?;
+                let tick = make(newer);
+                if !tick.edits.is_empty() {
+                    sqlite_tick(&tx, world, tick.revision, &tick.edits, &tick.chunks)?;
+                }
                 tx.commit()?;
+                tick
             }
             Engine::Postgres(client) => {
                 let mut tx = client.transaction()?;
-                postgres_tick(&mut tx, world, tick.revision, &tick.edits, &tick.chunks)?;
+                let (_, newer) = postgres_rows(&mut tx, world, Some(since), true)?.ok_or_else(missing)?.checked(world)?;
+                let tick = make(newer);
+                if !tick.edits.is_empty() {
+                    postgres_tick(&mut tx, world, tick.revision, &tick.edits, &tick.chunks)?;
+                    tx.execute("SELECT pg_notify($1, $2)", &[&CHANNEL, &format!("{world} {}", tick.revision)])?;
+                }
                 tx.commit()?;
+                tick
             }
-        }
-        Ok(())
+        })
+    }
+
+    /// Commits a tick made without reading what came before it (a world one server alone writes).
+    pub fn commit(&mut self, world: &str, tick: Tick) -> Result<(), DbError> {
+        self.tick(world, tick.revision, |_| tick).map(drop)
     }
 
     /// Moves a SQLite file's write-ahead log into the database file and empties it, so the
@@ -433,30 +488,89 @@ impl Db {
     }
 }
 
+/// A world's rows as both engines read them, before they are checked.
+struct Rows {
+    world: WorldFields,
+    chunks: Vec<(i32, i32, i32, i64, Vec<u8>)>,
+    applied: Vec<(Vec<u8>, i64)>,
+}
+
+impl Rows {
+    fn checked(self, world: &str) -> Result<(WorldRow, Newer), DbError> {
+        let (header, revision, edit_hash, view_hash, _) = self.world;
+        let revision = unsigned(world, "revision", revision)?;
+        let chunks = self
+            .chunks
+            .into_iter()
+            .map(|(x, y, z, revision, patch)| {
+                let c = ChunkCoord::new(x, y, z);
+                Ok((c, unsigned(world, "chunk revision", revision)?, checked(world, c, ChunkPatch::from_bytes(patch))?))
+            })
+            .collect::<Result<_, DbError>>()?;
+        let applied = self
+            .applied
+            .into_iter()
+            .map(|(id, revision)| Ok((edit_id(world, id)?, unsigned(world, "revision", revision)?)))
+            .collect::<Result<_, DbError>>()?;
+        Ok((WorldRow { header, revision, edit_hash, view_hash }, Newer { revision, chunks, applied }))
+    }
+}
+
+/// The bound value of a `revision > $2` for rows after `since` (every row for None).
+fn after(since: Option<u64>) -> i64 {
+    since.map_or(-1, |s| s as i64)
+}
+
+/// A world's row and its rows after `since`, inside a SQLite transaction.
+fn sqlite_rows(tx: &rusqlite::Transaction, world: &str, since: Option<u64>) -> Result<Option<Rows>, DbError> {
+    let Some(fields) = tx.query_row(SELECT_WORLD, [world], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))).optional()?
+    else {
+        return Ok(None);
+    };
+    let chunks = tx
+        .prepare_cached(SELECT_CHUNKS)?
+        .query_map(params![world, after(since)], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+        .collect::<Result<_, _>>()?;
+    let applied = tx
+        .prepare_cached(SELECT_APPLIED)?
+        .query_map(params![world, after(since)], |r| Ok((r.get(0)?, r.get(1)?)))?
+        .collect::<Result<_, _>>()?;
+    Ok(Some(Rows { world: fields, chunks, applied }))
+}
+
+/// A world's row (locked until the transaction ends, with `lock`) and its rows after `since`,
+/// inside a PostgreSQL transaction.
+fn postgres_rows(tx: &mut postgres::Transaction, world: &str, since: Option<u64>, lock: bool) -> Result<Option<Rows>, DbError> {
+    let select = if lock { format!("{SELECT_WORLD} FOR UPDATE") } else { SELECT_WORLD.to_string() };
+    let Some(row) = tx.query_opt(&select, &[&world])? else { return Ok(None) };
+    let fields = (row.get(0), row.get(1), row.get(2), row.get(3), row.get(4));
+    let chunks =
+        tx.query(SELECT_CHUNKS, &[&world, &after(since)])?.iter().map(|r| (r.get(0), r.get(1), r.get(2), r.get(3), r.get(4))).collect();
+    let applied = tx.query(SELECT_APPLIED, &[&world, &after(since)])?.iter().map(|r| (r.get(0), r.get(1))).collect();
+    Ok(Some(Rows { world: fields, chunks, applied }))
+}
+
 const UPSERT_CHUNK: &str = "INSERT INTO chunks (world, x, y, z, revision, patch) VALUES ($1, $2, $3, $4, $5, $6)
      ON CONFLICT (world, x, y, z) DO UPDATE SET revision = excluded.revision, patch = excluded.patch";
 const INSERT_EDIT: &str = "INSERT INTO edits (world, revision, author, edit_id, edit, protocol) VALUES ($1, $2, $3, $4, $5, $6)";
 
-/// A tick's rows (a whole world's, for a copy), inside a SQLite transaction.
+/// A tick's rows (a whole world's, for a copy), inside a SQLite transaction; a chunk undone to its
+/// generation keeps its row as a tombstone, as on PostgreSQL.
 fn sqlite_tick(tx: &rusqlite::Transaction, world: &str, revision: u64, edits: &[LoggedEdit], chunks: &[ChunkRow]) -> Result<(), DbError> {
     let mut edit = tx.prepare_cached(INSERT_EDIT)?;
     for e in edits {
         edit.execute(params![world, e.revision as i64, e.author, e.id.0.as_slice(), e.edit, e.protocol])?;
     }
     let mut put = tx.prepare_cached(UPSERT_CHUNK)?;
-    let mut remove = tx.prepare_cached("DELETE FROM chunks WHERE world = $1 AND x = $2 AND y = $3 AND z = $4")?;
     for (c, at, patch) in chunks {
-        if patch.is_unchanged() {
-            remove.execute(params![world, c.0.x, c.0.y, c.0.z])?;
-        } else {
-            put.execute(params![world, c.0.x, c.0.y, c.0.z, *at as i64, patch.as_bytes()])?;
-        }
+        put.execute(params![world, c.0.x, c.0.y, c.0.z, *at as i64, patch.as_bytes()])?;
     }
     tx.execute(UPDATE_REVISION, params![revision as i64, world])?;
     Ok(())
 }
 
 /// A tick's rows inside a PostgreSQL transaction: each kind of row in one statement over arrays.
+/// A chunk undone to its generation keeps its row as a tombstone, so other servers see it go.
 fn postgres_tick(
     tx: &mut postgres::Transaction,
     world: &str,
@@ -477,22 +591,15 @@ fn postgres_tick(
             &[&world, &revisions, &authors, &ids, &bytes, &protocols],
         )?;
     }
-    let (gone, kept): (Vec<_>, Vec<_>) = chunks.iter().partition(|(_, _, p)| p.is_unchanged());
-    let axis = |chunks: &[&ChunkRow], a: usize| -> Vec<i32> { chunks.iter().map(|(c, _, _)| c.0[a]).collect() };
-    if !kept.is_empty() {
-        let revisions: Vec<i64> = kept.iter().map(|(_, r, _)| *r as i64).collect();
-        let patches: Vec<&[u8]> = kept.iter().map(|(_, _, p)| p.as_bytes()).collect();
+    if !chunks.is_empty() {
+        let axis = |a: usize| -> Vec<i32> { chunks.iter().map(|(c, _, _)| c.0[a]).collect() };
+        let revisions: Vec<i64> = chunks.iter().map(|(_, r, _)| *r as i64).collect();
+        let patches: Vec<&[u8]> = chunks.iter().map(|(_, _, p)| p.as_bytes()).collect();
         tx.execute(
             "INSERT INTO chunks (world, x, y, z, revision, patch)
              SELECT $1, * FROM UNNEST($2::integer[], $3::integer[], $4::integer[], $5::bigint[], $6::bytea[])
              ON CONFLICT (world, x, y, z) DO UPDATE SET revision = excluded.revision, patch = excluded.patch",
-            &[&world, &axis(&kept, 0), &axis(&kept, 1), &axis(&kept, 2), &revisions, &patches],
-        )?;
-    }
-    if !gone.is_empty() {
-        tx.execute(
-            "DELETE FROM chunks WHERE world = $1 AND (x, y, z) IN (SELECT * FROM UNNEST($2::integer[], $3::integer[], $4::integer[]))",
-            &[&world, &axis(&gone, 0), &axis(&gone, 1), &axis(&gone, 2)],
+            &[&world, &axis(0), &axis(1), &axis(2), &revisions, &patches],
         )?;
     }
     tx.execute(UPDATE_REVISION, &[&(revision as i64), &world])?;
@@ -549,19 +656,25 @@ mod tests {
         let patch = ChunkPatch::diff(&[1.0; 4], &[0.0; 4]);
         let edit = LoggedEdit { revision: 1, author: "Ann".into(), id: EditId([9; 16]), edit: vec![0], protocol: 2 };
         let tick = Tick { revision: 1, edits: vec![edit.clone()], chunks: vec![(ChunkCoord::new(1, -2, 3), 1, patch.clone())] };
-        db.commit("w", &tick).expect("commits");
+        db.commit("w", tick).expect("commits");
         drop(db);
         let mut db = Db::open(place).expect("reopens");
         assert_eq!(db.world("w").expect("reads").map(|w| w.revision), Some(1));
         assert_eq!(db.chunks("w").expect("reads"), vec![(ChunkCoord::new(1, -2, 3), 1, patch)]);
         assert_eq!(db.edit_ids("w").expect("reads"), vec![(EditId([9; 16]), 1)]);
         let again = Tick { revision: 2, edits: vec![LoggedEdit { revision: 2, ..edit }], chunks: vec![] };
-        assert!(db.commit("w", &again).is_err(), "an edit id is applied once");
+        assert!(db.commit("w", again).is_err(), "an edit id is applied once");
         assert_eq!(db.world("w").expect("reads").map(|w| w.revision), Some(1), "a failed tick leaves nothing");
-        // A chunk undone to its generated density leaves the table.
-        let undone = Tick { revision: 2, edits: vec![], chunks: vec![(ChunkCoord::new(1, -2, 3), 2, ChunkPatch::unchanged())] };
-        db.commit("w", &undone).expect("commits");
+        // A chunk undone to its generated density is no longer an edited chunk, but a server that
+        // was at revision 1 reads that it went back.
+        let undo = LoggedEdit { revision: 2, author: "Ann".into(), id: EditId([8; 16]), edit: vec![2], protocol: 2 };
+        let undone = Tick { revision: 2, edits: vec![undo], chunks: vec![(ChunkCoord::new(1, -2, 3), 2, ChunkPatch::unchanged())] };
+        db.commit("w", undone).expect("commits");
         assert!(db.chunks("w").expect("reads").is_empty());
+        let (_, newer) = db.newer("w", Some(1)).expect("reads").expect("there");
+        let went_back = vec![(ChunkCoord::new(1, -2, 3), 2, ChunkPatch::unchanged())];
+        assert_eq!(newer, Newer { revision: 2, chunks: went_back, applied: vec![(EditId([8; 16]), 2)] });
+        assert_eq!(db.newer("w", Some(2)).expect("reads").map(|(_, n)| n), Some(Newer { revision: 2, ..Newer::default() }));
         // A database from a newer server is refused, not changed.
         set_version(&mut db, 99);
         drop(db);
@@ -603,7 +716,7 @@ mod tests {
         }
         let mut db = Db::open(place).expect("migrates");
         let edit = LoggedEdit { revision: 2, author: "Bo".into(), id: EditId([3; 16]), edit: vec![1], protocol: 2 };
-        db.commit("w", &Tick { revision: 2, edits: vec![edit], chunks: vec![] }).expect("commits");
+        db.commit("w", Tick { revision: 2, edits: vec![edit], chunks: vec![] }).expect("commits");
         let log: Vec<(u64, u16)> = db.edits("w").expect("reads").iter().map(|e| (e.revision, e.protocol)).collect();
         assert_eq!(log, vec![(1, 1), (2, 2)]);
         drop(db);
@@ -624,6 +737,50 @@ mod tests {
         a_first_schema_database_is_migrated_and_its_log_says_which_protocol_wrote_it(&fresh_postgres("migrate"));
     }
 
+    /// Two servers' connections on one database: a tick first reads what the other committed
+    /// after its revision, and the other reads the tick back the same way.
+    fn a_tick_first_reads_what_another_server_committed_since_its_revision(place: &DbPlace) {
+        let (mut a, mut b) = (Db::open(place).expect("opens"), Db::open(place).expect("opens"));
+        a.create_world("w", &row(), Vec::new()).expect("creates");
+        let (c, patch) = (ChunkCoord::new(0, 1, 0), |v: f32| ChunkPatch::diff(&[v; 4], &[0.0; 4]));
+        let edit = |r: u64| LoggedEdit { revision: r, author: "Ann".into(), id: EditId([r as u8; 16]), edit: vec![r as u8], protocol: 2 };
+        a.commit("w", Tick { revision: 1, edits: vec![edit(1)], chunks: vec![(c, 1, patch(1.0))] }).expect("commits");
+        let mut seen = None;
+        b.tick("w", 0, |newer| {
+            seen = Some(newer);
+            Tick { revision: 2, edits: vec![edit(2)], chunks: vec![(c, 2, patch(2.0))] }
+        })
+        .expect("commits");
+        assert_eq!(seen, Some(Newer { revision: 1, chunks: vec![(c, 1, patch(1.0))], applied: vec![(EditId([1; 16]), 1)] }));
+        let (_, newer) = a.newer("w", Some(1)).expect("reads").expect("there");
+        assert_eq!(newer, Newer { revision: 2, chunks: vec![(c, 2, patch(2.0))], applied: vec![(EditId([2; 16]), 2)] });
+        // A server that did not adopt revision 2 and writes its own revision 2 is refused.
+        assert!(a.commit("w", Tick { revision: 2, edits: vec![edit(2)], chunks: vec![] }).is_err());
+        assert_eq!(a.world("w").expect("reads").map(|w| w.revision), Some(2));
+    }
+
+    #[test]
+    fn a_tick_first_reads_what_another_server_committed_since_its_revision_in_sqlite() {
+        let (place, dir) = fresh_sqlite("db-newer");
+        a_tick_first_reads_what_another_server_committed_since_its_revision(&place);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_tick_first_reads_what_another_server_committed_since_its_revision_in_postgres_and_notifies_them() {
+        let place = fresh_postgres("newer");
+        let DbPlace::Postgres(url) = &place else { unreachable!("a PostgreSQL place") };
+        let mut listener = postgres::Client::connect(url, postgres::NoTls).expect("connects");
+        listener.batch_execute(&format!("LISTEN {CHANNEL}")).expect("listens");
+        a_tick_first_reads_what_another_server_committed_since_its_revision(&place);
+        use postgres::fallible_iterator::FallibleIterator;
+        let mut notices = listener.notifications();
+        let heard: Vec<String> =
+            notices.timeout_iter(Duration::from_secs(2)).map(|n| Ok(n.payload().to_string())).take(3).collect().expect("hears");
+        // Each commit once; the refused one told nobody (the third wait ends at the timeout).
+        assert_eq!(heard, vec!["w 1".to_string(), "w 2".to_string()]);
+    }
+
     #[test]
     fn a_world_copied_from_sqlite_to_postgres_and_back_is_the_same_row_for_row() {
         let (sqlite, dir) = fresh_sqlite("db-copy");
@@ -633,7 +790,7 @@ mod tests {
         for r in 1..=3u64 {
             let edit = LoggedEdit { revision: r, author: format!("P{r}"), id: EditId([r as u8; 16]), edit: vec![r as u8; 5], protocol: 2 };
             let tick = Tick { revision: r, edits: vec![edit], chunks: vec![(ChunkCoord::new(r as i32, -1, 7), r, patch(r as f32))] };
-            from.commit("w", &tick).expect("commits");
+            from.commit("w", tick).expect("commits");
         }
         let original = from.copy_of("w").expect("reads").expect("there");
         assert_eq!((original.chunks.len(), original.edits.len(), original.row.revision), (4, 3, 3));

@@ -5,6 +5,7 @@
 //! - `db`: the schema, its migrations and the one transaction per tick;
 //! - `world`: a world's task, its ticks, catch-ups and broadcasts;
 //! - `live`: one WebSocket connection, its checks and limits;
+//! - `notices`: what other servers on the same PostgreSQL database committed;
 //! - `http`: the routes;
 //! - `token`: capability tokens.
 
@@ -12,6 +13,7 @@ pub mod client;
 pub mod db;
 pub mod http;
 pub mod live;
+pub mod notices;
 pub mod token;
 pub mod world;
 
@@ -77,7 +79,10 @@ pub fn run(options: ServeOptions, listening: impl FnOnce(SocketAddr)) -> Result<
             .await
             .map_err(|e| ServeError::Listen { addr: options.addr, reason: e.to_string() })?;
         let addr = listener.local_addr()?;
-        let registry = world::Registry::new(options.db, options.limits);
+        let registry = world::Registry::new(options.db.clone(), options.limits);
+        if let db::DbPlace::Postgres(url) = options.db {
+            notices::listen(url, registry.clone(), tokio::runtime::Handle::current())?;
+        }
         let app = http::App { registry, limits: options.limits, addr };
         listening(addr);
         axum::serve(listener, http::router(app, options.web)).with_graceful_shutdown(interrupted()).await?;

@@ -3,16 +3,23 @@
 //! takes all that have queued, applies them on a blocking thread, commits the tick in one
 //! transaction and only then acknowledges and broadcasts. A world with nobody in it closes after
 //! a while and is loaded again when someone comes back.
+//!
+//! Servers sharing a PostgreSQL database may each have the world open: a tick locks the world's
+//! row, adopts what the others committed since and then applies its own requests, and a notice
+//! (`notices`) that another server committed makes the world read it and pass it on.
 
-use crate::db::{Db, DbError, DbPlace, LoggedEdit, Tick};
+use crate::db::{Db, DbError, DbPlace, LoggedEdit, Newer, Tick};
 use crate::{Limits, token};
 use axum::body::Bytes;
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use strata_core::edit::store::ChunkPatch;
 use strata_core::save::format::{self, WorldHeader};
 use strata_core::share::authority::{Authority, Edit, Outcome};
-use strata_core::share::protocol::{self, Access, Applied, CATCH_UP_BYTES, EditId, Peer, PeerId, Presence, ServerMessage, WireChunk};
+use strata_core::share::protocol::{
+    self, Access, Applied, CATCH_UP_BYTES, ELSEWHERE, EditId, Peer, PeerId, Presence, ServerMessage, WireChunk,
+};
 use strata_core::world::chunk::ChunkCoord;
 use tokio::sync::{Mutex, mpsc, oneshot};
 
@@ -75,6 +82,11 @@ pub enum Request {
     Leave {
         peer: PeerId,
     },
+    /// Another server committed this revision of the world (None: it may have, while this
+    /// server was not hearing their notices); the world reads what it lacks from the database.
+    Behind {
+        revision: Option<u64>,
+    },
     /// The world as a world file, at its last committed revision, for either token.
     Pull {
         token: String,
@@ -126,9 +138,10 @@ const COLOURS: [[u8; 3]; 8] =
 impl WorldState {
     fn load(db_place: &DbPlace, id: &str, limits: Limits) -> Result<Option<Self>, DbError> {
         let mut db = Db::open(db_place)?;
-        let Some(row) = db.world(id)? else { return Ok(None) };
+        let Some((row, all)) = db.newer(id, None)? else { return Ok(None) };
         let header = format::decode(&row.header).map_err(|e| DbError::Damaged(format!("the header of world {id}: {e}")))?.header;
-        let authority = Authority::new(header.params, row.revision, db.chunks(id)?, db.edit_ids(id)?);
+        let chunks = all.chunks.into_iter().filter(|(_, _, patch)| !patch.is_unchanged());
+        let authority = Authority::new(header.params, row.revision, chunks, all.applied);
         let (edit_hash, view_hash) = (row.edit_hash, row.view_hash);
         Ok(Some(Self { id: id.into(), header, edit_hash, view_hash, authority, db, peers: BTreeMap::new(), next_peer: 1, limits }))
     }
@@ -245,12 +258,13 @@ impl WorldState {
     }
 
     /// One tick: every queued request, one commit, then the acknowledgements and broadcasts.
+    /// Under the world's lock the tick first adopts what other servers committed since this
+    /// one's revision, so that its edits follow theirs and everyone here is sent both.
     fn tick(&mut self, batch: Vec<Request>) -> Result<(), DbError> {
         self.prepare(&batch);
-        let mut tick = Tick::default();
-        let mut applied = Vec::new();
-        let mut acks = Vec::new();
+        let mut pending = Vec::new();
         let mut after_commit = Vec::new();
+        let mut behind = false;
         for request in batch {
             match request {
                 Request::Edit { peer, id, edit } => {
@@ -262,22 +276,8 @@ impl WorldState {
                         );
                         continue;
                     }
-                    let author = p.info.name.clone();
-                    match self.authority.apply(id, &edit) {
-                        Outcome::Applied { revision, .. } => {
-                            tick.edits.push(LoggedEdit {
-                                revision,
-                                author,
-                                id,
-                                edit: protocol::encode(&edit),
-                                protocol: protocol::PROTOCOL_VERSION,
-                            });
-                            applied.push(Applied { revision, author: peer });
-                            acks.push((peer, id, revision));
-                        }
-                        Outcome::Duplicate { revision } => acks.push((peer, id, revision)),
-                        Outcome::Refused(why) => self.send(peer, &ServerMessage::Refused { id, why }),
-                    }
+                    // The author's name is taken now: they may leave before the commit.
+                    pending.push((peer, p.info.name.clone(), id, edit));
                 }
                 Request::Presence { peer, presence } => {
                     let interval = Duration::from_secs_f64(1.0 / self.limits.presence_per_second);
@@ -293,19 +293,65 @@ impl WorldState {
                         self.broadcast(&ServerMessage::Left { id: peer }, None);
                     }
                 }
-                // What a joiner or a puller sees must be committed: they wait for the commit.
-                other => after_commit.push(other),
+                // Nobody here to pass it on to: a joiner or a puller reads the database anyway.
+                Request::Behind { revision } => {
+                    behind |= !self.peers.is_empty() && revision.is_none_or(|r| r > self.authority.revision());
+                }
+                // What a joiner or a puller sees must be committed, and the database's latest.
+                other => {
+                    behind = true;
+                    after_commit.push(other);
+                }
             }
         }
-        if !tick.edits.is_empty() {
-            tick.revision = self.authority.revision();
-            tick.chunks = self.authority.settle();
-            self.db.commit(&self.id, &tick)?;
-            let chunks =
-                tick.chunks.iter().map(|(c, _, patch)| WireChunk { coord: c.0.to_array(), patch: patch.as_bytes().to_vec() }).collect();
-            self.broadcast(&ServerMessage::Update { revision: tick.revision, applied, chunks }, None);
+        let since = self.authority.revision();
+        let mut adopted = Newer::default();
+        let mut outcomes = Vec::new();
+        let mut settled = Vec::new();
+        if !pending.is_empty() {
+            let authority = &mut self.authority;
+            let tick = self.db.tick(&self.id, since, |newer| {
+                authority.adopt(newer.revision, newer.chunks.iter().cloned(), newer.applied.iter().copied());
+                adopted = newer;
+                let mut tick = Tick::default();
+                for (peer, author, id, edit) in pending {
+                    let outcome = authority.apply(id, &edit);
+                    if let Outcome::Applied { revision, .. } = outcome {
+                        let edit = protocol::encode(&edit);
+                        tick.edits.push(LoggedEdit { revision, author, id, edit, protocol: protocol::PROTOCOL_VERSION });
+                    }
+                    outcomes.push((peer, id, outcome));
+                }
+                tick.revision = authority.revision();
+                tick.chunks = authority.settle();
+                tick
+            })?;
+            settled = tick.chunks;
+        } else if behind && let Some((_, newer)) = self.db.newer(&self.id, Some(since))? {
+            self.authority.adopt(newer.revision, newer.chunks.iter().cloned(), newer.applied.iter().copied());
+            adopted = newer;
         }
-        for (peer, id, revision) in acks {
+        let revision = self.authority.revision();
+        if revision > since {
+            let mut applied: Vec<Applied> = adopted.applied.iter().map(|&(_, revision)| Applied { revision, author: ELSEWHERE }).collect();
+            applied.extend(outcomes.iter().filter_map(|(peer, _, o)| match o {
+                Outcome::Applied { revision, .. } => Some(Applied { revision: *revision, author: *peer }),
+                _ => None,
+            }));
+            // Each chunk once, as this tick left it (this server's edits came after the adopted).
+            let chunks: BTreeMap<[i32; 3], &ChunkPatch> =
+                adopted.chunks.iter().chain(&settled).map(|(c, _, patch)| (c.0.to_array(), patch)).collect();
+            let chunks = chunks.into_iter().map(|(coord, patch)| WireChunk { coord, patch: patch.as_bytes().to_vec() }).collect();
+            self.broadcast(&ServerMessage::Update { revision, applied, chunks }, None);
+        }
+        for (peer, id, outcome) in outcomes {
+            let revision = match outcome {
+                Outcome::Applied { revision, .. } | Outcome::Duplicate { revision } => revision,
+                Outcome::Refused(why) => {
+                    self.send(peer, &ServerMessage::Refused { id, why });
+                    continue;
+                }
+            };
             if let Some(p) = self.peers.get_mut(&peer) {
                 p.send(Out::new(&ServerMessage::Ack { id, revision }));
                 p.recent_acks.push_back((id, revision));
@@ -402,6 +448,24 @@ impl Registry {
         }
     }
 
+    /// Tells world `id`, if it is open here, that another server committed `revision` of it
+    /// (None: it may have). A world not open here is read whole when someone comes.
+    pub async fn behind(&self, id: &str, revision: Option<u64>) {
+        let tx = self.open.lock().await.get(id).cloned();
+        if let Some(tx) = tx {
+            // A world that closed meanwhile reads the database when it is next loaded.
+            let _ = tx.send(Request::Behind { revision }).await;
+        }
+    }
+
+    /// Tells every open world that it may be behind the database.
+    pub async fn all_behind(&self) {
+        let ids: Vec<String> = self.open.lock().await.keys().cloned().collect();
+        for id in ids {
+            self.behind(&id, None).await;
+        }
+    }
+
     /// Removes the world if nothing has queued for it since it went idle.
     async fn retire(&self, id: &str, rx: &mpsc::Receiver<Request>) -> bool {
         let mut open = self.open.lock().await;
@@ -423,15 +487,20 @@ async fn run(state: WorldState, rx: mpsc::Receiver<Request>, registry: Registry)
 
 /// Ticks the world's requests in batches; returns the world when it is done with it.
 async fn serve(mut state: WorldState, mut rx: mpsc::Receiver<Request>, registry: Registry) -> Option<WorldState> {
+    // When the world closes if nobody comes: counted from when the last person left, however
+    // many notices of other servers' edits come meanwhile.
+    let mut idle_until = None;
     loop {
         let first = if state.peers.is_empty() {
-            match tokio::time::timeout(IDLE, rx.recv()).await {
+            let deadline = *idle_until.get_or_insert_with(|| tokio::time::Instant::now() + IDLE);
+            match tokio::time::timeout_at(deadline, rx.recv()).await {
                 Ok(Some(r)) => r,
                 Ok(None) => break,
                 Err(_) if registry.retire(&state.id, &rx).await => break,
                 Err(_) => continue,
             }
         } else {
+            idle_until = None;
             match rx.recv().await {
                 Some(r) => r,
                 None => break,

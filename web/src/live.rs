@@ -23,7 +23,7 @@ use strata::world::chunk::ChunkCoord;
 use strata_core::share::authority::{Drag, Edit, MAX_DRAG_DABS};
 use strata_core::share::link::ShareLink;
 use strata_core::share::protocol::{
-    self, Access, ClientMessage, EditId, PROTOCOL_VERSION, Peer, PeerId, Presence, ServerMessage, WireChunk,
+    self, Access, ClientMessage, ELSEWHERE, EditId, PROTOCOL_VERSION, Peer, PeerId, Presence, ServerMessage, WireChunk,
 };
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
@@ -380,7 +380,11 @@ impl Session {
                 let by: Vec<&str> = applied
                     .iter()
                     .filter(|a| a.author != self.you)
-                    .filter_map(|a| self.peers.get(&a.author).map(|(p, _)| p.name.as_str()))
+                    .filter_map(|a| match a.author {
+                        // People on another server sharing the world are not in this one's list.
+                        ELSEWHERE => Some("someone on another server"),
+                        author => self.peers.get(&author).map(|(p, _)| p.name.as_str()),
+                    })
                     .collect();
                 if !by.is_empty() {
                     self.report.emit("remote-edit", &RemoteEdit { revision, by, chunks: n });

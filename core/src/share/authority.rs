@@ -328,6 +328,36 @@ impl Authority {
         settled
     }
 
+    /// Takes what other servers committed after this authority's revision, between batches
+    /// (after a settle): their chunks' rows (an unchanged patch: back to its generation), the
+    /// edit ids they applied and the revision they reached. A chunk being sculpted here is made
+    /// again from its generated density, which it still holds, and the new patch. Strokes made
+    /// here keep their undo records: undo's check refuses where the others have edited since.
+    pub fn adopt(
+        &mut self,
+        revision: u64,
+        chunks: impl IntoIterator<Item = (ChunkCoord, u64, ChunkPatch)>,
+        applied: impl IntoIterator<Item = (EditId, u64)>,
+    ) {
+        debug_assert!(self.dirty.is_empty(), "adopted between batches only");
+        for (c, at, patch) in chunks {
+            if patch.is_unchanged() {
+                self.patches.remove(&c);
+            } else {
+                self.patches.insert(c, (at, patch));
+            }
+            if let Some(mut chunk) = self.sculpting.take(c) {
+                for (&i, &generated) in &chunk.base {
+                    chunk.field[i as usize] = f32::from_bits(generated);
+                }
+                let again = self.sculpted_from(c, chunk.field);
+                self.put(c, again);
+            }
+        }
+        self.applied.extend(applied);
+        self.revision = self.revision.max(revision);
+    }
+
     /// Dabs on the CPU twin; what they changed, sample by sample.
     fn dabs(&mut self, dabs: &[Dab]) -> Changes {
         let Some((lo, hi)) = dabs.iter().map(Dab::sample_box).reduce(|(a, b), (c, d)| (a.min(c), b.max(d))) else { return Vec::new() };
@@ -545,6 +575,46 @@ mod tests {
         assert_eq!(a.changed_since(1), vec![]);
         let all = a.chunks().len();
         assert_eq!(a.changed_since(0).len(), all);
+    }
+
+    /// Two servers sharing a world by turns, each adopting the rows the other committed, end
+    /// with the bits of one server applying every edit in the same order.
+    #[test]
+    fn two_authorities_adopting_each_others_rows_end_as_one_applying_every_edit_in_order() {
+        let (mut a, mut b, mut one) = (world(), world(), world());
+        // Both sculpt the same chunks, so each adopts rows over chunks it holds in memory.
+        let edits: Vec<Edit> = (0..10)
+            .map(|i| {
+                let mode = [BrushMode::Dig, BrushMode::Raise, BrushMode::Smooth, BrushMode::Paint, BrushMode::Flatten][i % 5];
+                stroke(mode, [28.0 + (i % 3) as f64 * 2.0, 12.0, 4.0 + (i % 2) as f64 * 3.0])
+            })
+            .collect();
+        for (i, e) in edits.iter().enumerate() {
+            let id = id(i as u8);
+            let (writer, reader) = if i % 3 == 1 { (&mut b, &mut a) } else { (&mut a, &mut b) };
+            let Outcome::Applied { revision, .. } = writer.apply(id, e) else { panic!("edit {i} applies") };
+            reader.adopt(revision, writer.settle(), [(id, revision)]);
+            one.apply(id, e);
+            one.settle();
+            assert_eq!(patches(writer), patches(&mut one), "edit {i}: the writer holds the world");
+            assert_eq!(patches(reader), patches(&mut one), "edit {i}: the reader adopted it");
+        }
+        assert_eq!((a.revision(), b.revision()), (10, 10));
+        // A resend to the other server is recognised from the adopted ids.
+        assert_eq!(b.apply(id(0), &edits[0]), Outcome::Duplicate { revision: 1 });
+        // B's own stroke (edit 7) cannot be undone over A's later strokes there.
+        assert!(matches!(b.apply(id(50), &Edit::Undo(id(7))), Outcome::Refused(_)));
+        // A chunk taken back to its generation by A leaves B too.
+        let (mut c, mut d) = (world(), world());
+        let dig = stroke(BrushMode::Dig, [100.0, 12.0, 100.0]);
+        c.apply(id(1), &dig);
+        d.adopt(1, c.settle(), [(id(1), 1)]);
+        assert!(!patches(&mut d).is_empty());
+        c.apply(id(2), &Edit::Undo(id(1)));
+        let back = c.settle();
+        assert!(back.iter().all(|(_, _, p)| p.is_unchanged()));
+        d.adopt(2, back, [(id(2), 2)]);
+        assert_eq!(patches(&mut d), vec![]);
     }
 
     #[test]

@@ -31,8 +31,11 @@ impl EditId {
     }
 }
 
-/// A person in a world, numbered by the server for as long as they are connected.
+/// A person in a world, numbered by the server for as long as they are connected (from 1).
 pub type PeerId = u32;
+
+/// The author of an edit that came through another server sharing the world's database.
+pub const ELSEWHERE: PeerId = 0;
 
 /// Where a person is and what their brush points at (drawn for the others as a marker).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -211,6 +214,11 @@ pub fn decode(bytes: &[u8]) -> Result<ClientMessage, MessageError> {
         ClientMessage::Edit { .. } => {}
     }
     Ok(message)
+}
+
+/// An edit as a server's log keeps it (written by this protocol version), to replay or inspect.
+pub fn decode_logged(bytes: &[u8]) -> Result<Edit, MessageError> {
+    decode_exact(bytes)
 }
 
 fn decode_exact<T: for<'a> Deserialize<'a>>(bytes: &[u8]) -> Result<T, MessageError> {
