@@ -188,6 +188,10 @@ pub struct BenchArgs {
     /// fresh SQLite file.
     #[arg(long)]
     pub db: Option<String>,
+    /// Server counts sharing the `--db` PostgreSQL database, one run each, the clients dealt
+    /// among them (`bench serve`).
+    #[arg(long, default_value = "1")]
+    pub servers: String,
 }
 
 /// Everything a command can fail with, as one sentence each.

@@ -38,6 +38,9 @@ fn bad_arguments_get_one_sentence_and_exit_status_2() {
         (&["export", "--out", "t.glb", "--chunks", "0,0,0"], "expected `x0,y0,z0:x1,y1,z1`"),
         (&["export", "--out", "t.glb", "--chunks", "0,0,0:100,100,100"], "at most 4096"),
         (&["bench", "mesh", "--batch", "0"], "`--batch` must be from 1 to 256"),
+        (&["bench", "serve", "--clients", "0,16"], "`--clients 0,16` is not valid: expected counts from 1 to 100"),
+        (&["bench", "serve", "--servers", "2"], "`--servers` needs `--db postgres://…`"),
+        (&["bench", "serve", "--db", "postgres://127.0.0.1:1/x", "--servers", "1,9"], "`--servers 1,9` is not valid"),
         (&["render", "--seed", "-1"], "error"),
         (&["fly"], "error"),
     ];

@@ -2,15 +2,18 @@
 //! a radius-6 dab every 100 ms near a spot of its own (every fourth shares its neighbour's), for
 //! a fixed time. Per client count: committed strokes a second, stroke → seen-by-others latency
 //! (p50, p99), strokes lost (must be 0), bytes per stroke on the wire and in the database, and
-//! the server's memory. `--db postgres://…` runs the server on PostgreSQL instead of a fresh
-//! SQLite file (each run pushes a world of its own there).
+//! the server's memory. `--db postgres://…` runs each count on PostgreSQL as well as on a fresh
+//! SQLite file (each run pushes a world of its own there), and `--servers 1,2` with it runs that
+//! many servers on the one database, client `i` on server `i mod n`: the latency is then also
+//! given for strokes seen by clients of another server than the author's, and the database's
+//! own time per stroke (PostgreSQL's `active_time`) says how many servers it would carry.
 
 use super::percentile;
 use crate::cli::{BenchArgs, CliError};
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Barrier, Mutex};
 use std::time::{Duration, Instant};
 use strata::density::params::DensityParams;
@@ -75,7 +78,8 @@ fn client_run(
     centre: [f64; 3],
     seconds: f64,
     start: &Barrier,
-    sent_at: &Mutex<HashMap<u64, Instant>>,
+    sent_at: &Mutex<HashMap<u64, (Instant, usize)>>,
+    server: usize,
 ) -> Result<ClientFigures, CliError> {
     let mut live = LiveClient::connect(link, &format!("bench {i}"), None).map_err(failed)?;
     // The clients share the server's two cores: they count what arrives but do not unpack it,
@@ -123,7 +127,7 @@ fn client_run(
                 if let Some(at) = pending.remove(&id) {
                     figures.acked += 1;
                     last_ack = Instant::now();
-                    sent_at.lock().map_err(|_| failed("a client thread failed"))?.insert(revision, at);
+                    sent_at.lock().map_err(|_| failed("a client thread failed"))?.insert(revision, (at, server));
                 }
             }
             Some(ServerMessage::Update { applied, .. }) => {
@@ -168,9 +172,42 @@ fn db_bytes(place: &DbPlace) -> Result<u64, CliError> {
     }
 }
 
+/// A `strata serve` process on a free loopback port, and its address.
+fn start_server(db: &str) -> Result<(Child, String), CliError> {
+    let exe = std::env::current_exe().map_err(failed)?;
+    let mut server = Command::new(exe)
+        .args(["serve", "--db", db, "--addr", "127.0.0.1:0"])
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .spawn()
+        .map_err(failed)?;
+    let mut first = String::new();
+    let read = server
+        .stdout
+        .take()
+        .ok_or_else(|| failed("no server output"))
+        .and_then(|out| BufReader::new(out).read_line(&mut first).map_err(failed));
+    if let Err(e) = read {
+        let _ = server.kill();
+        let _ = server.wait();
+        return Err(e);
+    }
+    Ok((server, first.trim().rsplit(' ').next().unwrap_or_default().to_string()))
+}
+
+/// Milliseconds PostgreSQL has spent executing statements in the database (its `active_time`);
+/// nothing for SQLite, which runs inside the server.
+fn db_active_ms(place: &DbPlace) -> Result<Option<f64>, CliError> {
+    let DbPlace::Postgres(url) = place else { return Ok(None) };
+    let mut client = postgres::Client::connect(url, postgres::NoTls).map_err(failed)?;
+    let row = client.query_one("SELECT active_time FROM pg_stat_database WHERE datname = current_database()", &[]).map_err(failed)?;
+    Ok(row.get::<_, Option<f64>>(0))
+}
+
 fn one_count(
     density: &DensityParams,
     clients: usize,
+    servers: usize,
     seconds: f64,
     dir: &Path,
     on: Option<&DbPlace>,
@@ -189,55 +226,71 @@ fn one_count(
         DbPlace::Sqlite(path) => path.display().to_string(),
         DbPlace::Postgres(url) => url.clone(),
     };
-    let exe = std::env::current_exe().map_err(failed)?;
-    let mut server = Command::new(exe)
-        .args(["serve", "--db", &db_arg, "--addr", "127.0.0.1:0"])
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .spawn()
-        .map_err(failed)?;
+    let mut running: Vec<Child> = Vec::new();
     let result = (|| {
-        let mut first = String::new();
-        BufReader::new(server.stdout.take().ok_or_else(|| failed("no server output"))?).read_line(&mut first).map_err(failed)?;
-        let url = first.trim().rsplit(' ').next().unwrap_or_default().to_string();
+        let running = &mut running;
+        let mut urls = Vec::new();
+        for _ in 0..servers {
+            let (child, url) = start_server(&db_arg)?;
+            running.push(child);
+            urls.push(url);
+        }
         let world = format::new_world(*density, Default::default());
-        let created = client::push(&url, &format::encode(&world.header, [])?).map_err(failed)?;
+        let created = client::push(&urls[0], &format::encode(&world.header, [])?).map_err(failed)?;
         let link = ShareLink::parse(&created.edit).map_err(|e| failed(format!("the server's link {e}")))?;
+        let links: Vec<ShareLink> = urls.iter().map(|url| ShareLink { server: url.clone(), ..link.clone() }).collect();
         let db_before = db_bytes(&place)?;
         let start = Arc::new(Barrier::new(clients + 1));
         let sent_at = Arc::new(Mutex::new(HashMap::new()));
         let threads: Vec<_> = (0..clients)
             .map(|i| {
-                let (link, start, sent_at, centre) = (link.clone(), start.clone(), sent_at.clone(), spot(density, i));
-                std::thread::spawn(move || client_run(&link, i, centre, seconds, &start, &sent_at))
+                let (link, start, sent_at, centre) = (links[i % servers].clone(), start.clone(), sent_at.clone(), spot(density, i));
+                std::thread::spawn(move || client_run(&link, i, centre, seconds, &start, &sent_at, i % servers))
             })
             .collect();
         start.wait();
+        let active_before = db_active_ms(&place)?;
         let mut figures = Vec::new();
         for t in threads {
             figures.push(t.join().map_err(|_| failed("a client thread panicked"))??);
         }
-        let (rss, peak) = memory_mib(server.id());
+        let memory: Vec<(f64, f64)> = running.iter().map(|s| memory_mib(s.id())).collect();
+        let (rss, peak) = memory.iter().fold((0.0, 0.0), |(r, p), (a, b)| (r + a, p + b));
         let sent_at = sent_at.lock().map_err(|_| failed("a client thread failed"))?;
-        let latencies: Vec<f64> = figures
+        // Each stroke as seen by each other client, and whether that client was on another server.
+        let seen: Vec<(f64, bool)> = figures
             .iter()
-            .flat_map(|f| &f.seen)
-            .filter_map(|(r, t)| sent_at.get(r).map(|s| t.duration_since(*s).as_secs_f64() * 1e3))
+            .enumerate()
+            .flat_map(|(i, f)| f.seen.iter().map(move |s| (i % servers, s)))
+            .filter_map(|(on, (r, t))| sent_at.get(r).map(|(s, from)| (t.duration_since(*s).as_secs_f64() * 1e3, *from != on)))
             .collect();
+        let latencies: Vec<f64> = seen.iter().map(|(ms, _)| *ms).collect();
+        let across: Vec<f64> = seen.iter().filter(|(_, other)| *other).map(|(ms, _)| *ms).collect();
         let sent: usize = figures.iter().map(|f| f.sent).sum();
         let acked: usize = figures.iter().map(|f| f.acked).sum();
-        let (revision, _) = {
-            let bytes = client::pull(&link).map_err(failed)?;
-            let w = format::decode(&bytes).map_err(failed)?;
-            (w.revision.unwrap_or_default(), w.chunks.len())
-        };
+        let pulls = links.iter().map(|l| client::pull(l).map_err(failed)).collect::<Result<Vec<_>, _>>()?;
+        if pulls.windows(2).any(|w| w[0] != w[1]) {
+            return Err(failed("the servers pulled different worlds"));
+        }
+        let revision = format::decode(&pulls[0]).map_err(failed)?.revision.unwrap_or_default();
         let bytes_in: u64 = figures.iter().map(|f| f.bytes_in).sum();
         let db_growth = db_bytes(&place)?.saturating_sub(db_before);
+        // A connection reports its statistics at most once a second, and at its end: the servers
+        // stop before the database's time is read.
+        for server in running.iter_mut() {
+            let _ = server.kill();
+            let _ = server.wait();
+        }
+        std::thread::sleep(Duration::from_millis(500));
+        let active_after = db_active_ms(&place)?;
         let up = protocol::encode(&ClientMessage::Edit { id: EditId([0; 16]), edit: Edit::Stroke(dab([0.0; 3], BrushMode::Dig)) }).len();
         let first: Vec<f64> = figures.iter().map(|f| f.first_ms).collect();
         let per = |n: f64| if acked == 0 { f64::NAN } else { n / acked as f64 };
+        let db_ms_per_stroke = active_before.zip(active_after).map(|(a, b)| per(b - a));
+        let engine = if matches!(place, DbPlace::Postgres(_)) { "postgres" } else { "sqlite" };
         let value = serde_json::json!({
-            "db": if matches!(place, DbPlace::Postgres(_)) { "postgres" } else { "sqlite" },
+            "db": engine,
+            "servers": servers,
             "clients": clients,
             "seconds": seconds,
             "strokes_sent": sent,
@@ -246,6 +299,9 @@ fn one_count(
             "committed_per_second": acked as f64 / seconds,
             "seen_by_others_ms_p50": percentile(&latencies, 0.5),
             "seen_by_others_ms_p99": percentile(&latencies, 0.99),
+            "seen_across_servers_ms_p50": percentile(&across, 0.5),
+            "seen_across_servers_ms_p99": percentile(&across, 0.99),
+            "db_ms_per_stroke": db_ms_per_stroke,
             "first_stroke_ack_ms_p50": percentile(&first, 0.5),
             "first_stroke_ack_ms_max": percentile(&first, 1.0),
             "strokes_lost": sent - acked,
@@ -255,9 +311,16 @@ fn one_count(
             "server_rss_mib": rss,
             "server_peak_rss_mib": peak,
         });
+        let across_text = if servers > 1 {
+            format!(" (by another server's clients p50 {:.1} ms, p99 {:.1} ms)", percentile(&across, 0.5), percentile(&across, 0.99))
+        } else {
+            String::new()
+        };
+        let db_text = db_ms_per_stroke.map_or(String::new(), |ms| format!(", {ms:.2} ms of database time"));
         println!(
-            "  {clients:>3} clients on {}: {:>6.1} strokes/s committed, seen by others in p50 {:>6.1} ms, p99 {:>6.1} ms (first stroke on new ground acknowledged in p50 {:.0} ms, at worst {:.0}); lost {}; {up} B up and {:.0} B down per stroke, {:.0} B in the database; server {:.0} MiB (peak {:.0})",
-            if matches!(place, DbPlace::Postgres(_)) { "PostgreSQL" } else { "SQLite" },
+            "  {clients:>3} clients on {servers} server{} on {}: {:>6.1} strokes/s committed, seen by others in p50 {:>6.1} ms, p99 {:>6.1} ms{across_text} (first stroke on new ground acknowledged in p50 {:.0} ms, at worst {:.0}); lost {}; {up} B up and {:.0} B down per stroke, {:.0} B in the database{db_text}; servers {:.0} MiB (peak {:.0})",
+            if servers == 1 { "" } else { "s" },
+            if engine == "postgres" { "PostgreSQL" } else { "SQLite" },
             acked as f64 / seconds,
             percentile(&latencies, 0.5),
             percentile(&latencies, 0.99),
@@ -275,42 +338,52 @@ fn one_count(
         }
         Ok(value)
     })();
-    let _ = server.kill();
-    let _ = server.wait();
+    for mut server in running {
+        let _ = server.kill();
+        let _ = server.wait();
+    }
     result
 }
 
-pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
-    let counts: Vec<usize> = args
-        .clients
-        .split(',')
-        .map(|c| c.trim().parse::<usize>().ok().filter(|n| (1..=100).contains(n)))
+/// A flag's comma-separated counts, each from 1 to `most`.
+fn parse_counts(flag: &str, text: &str, most: usize, example: &str) -> Result<Vec<usize>, CliError> {
+    text.split(',')
+        .map(|c| c.trim().parse::<usize>().ok().filter(|n| (1..=most).contains(n)))
         .collect::<Option<_>>()
-        .ok_or_else(|| {
-            CliError::Usage(format!("`--clients {}` is not valid: expected counts from 1 to 100, such as 2,16,64", args.clients))
-        })?;
+        .ok_or_else(|| CliError::Usage(format!("`{flag} {text}` is not valid: expected counts from 1 to {most}, such as {example}")))
+}
+
+pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
+    let counts = parse_counts("--clients", &args.clients, 100, "2,16,64")?;
     if !(1.0..=600.0).contains(&args.seconds) {
         return Err(CliError::Usage("`--seconds` must be from 1 to 600".into()));
     }
-    let dir = std::env::temp_dir().join(format!("strata-bench-serve-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(failed)?;
-    println!(
-        "bench serve: clients each sending a radius-{RADIUS} dab every {} ms for {} s, through a real server on loopback",
-        DAB_EVERY.as_millis(),
-        args.seconds
-    );
     let postgres = args.db.as_deref().map(DbPlace::parse);
     if let (Some(db), Some(DbPlace::Sqlite(_))) = (&args.db, &postgres) {
         return Err(CliError::Usage(format!(
             "`--db {db}` is not valid: expected a postgres:// URL (without one, each run has a fresh SQLite file)"
         )));
     }
+    let servers = parse_counts("--servers", &args.servers, 8, "1,2")?;
+    if postgres.is_none() && servers != [1] {
+        return Err(CliError::Usage("`--servers` needs `--db postgres://…`: servers share a world through PostgreSQL".into()));
+    }
+    let dir = std::env::temp_dir().join(format!("strata-bench-serve-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(failed)?;
+    println!(
+        "bench serve: clients each sending a radius-{RADIUS} dab every {} ms for {} s, through real servers on loopback",
+        DAB_EVERY.as_millis(),
+        args.seconds
+    );
     let mut rows = Vec::new();
     for &n in &counts {
-        // With a PostgreSQL database, each count runs on SQLite too, for the ratio in one run.
-        rows.push(one_count(density, n, args.seconds, &dir, None)?);
+        // With a PostgreSQL database, each count runs on SQLite with one server too, for the
+        // ratio in one run.
+        rows.push(one_count(density, n, 1, args.seconds, &dir, None)?);
         if let Some(db) = &postgres {
-            rows.push(one_count(density, n, args.seconds, &dir, Some(db))?);
+            for &s in &servers {
+                rows.push(one_count(density, n, s, args.seconds, &dir, Some(db))?);
+            }
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
