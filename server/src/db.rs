@@ -122,6 +122,8 @@ pub enum DbError {
     Damaged(String),
     #[error("the database has a world {0} already")]
     Exists(String),
+    #[error("another server wrote world {0} at the same moment (servers share a world through PostgreSQL, not SQLite)")]
+    Raced(String),
 }
 
 /// PostgreSQL's own words for a failure (its message, without the driver's wrapping).
@@ -282,7 +284,15 @@ impl Db {
                 conn.pragma_update(None, "foreign_keys", "ON")?;
                 Self(Engine::Sqlite(conn))
             }
-            DbPlace::Postgres(url) => Self(Engine::Postgres(Box::new(postgres::Client::connect(url, postgres::NoTls)?))),
+            DbPlace::Postgres(url) => {
+                let mut client = postgres::Client::connect(url, postgres::NoTls)?;
+                // A server that stops in a tick (stopped, or cut off) would hold its world's row
+                // lock for good: PostgreSQL ends its session after a minute idle in a transaction
+                // (a tick's own work between statements is milliseconds), before another server's
+                // tick gives up waiting for the lock. A dead server's session ends at once.
+                client.batch_execute("SET idle_in_transaction_session_timeout = '60s'; SET lock_timeout = '90s'")?;
+                Self(Engine::Postgres(Box::new(client)))
+            }
         };
         db.migrate()?;
         Ok(db)
@@ -393,12 +403,7 @@ impl Db {
     /// snapshot so that they agree even while another server commits.
     pub fn newer(&mut self, world: &str, since: Option<u64>) -> Result<Option<(WorldRow, Newer)>, DbError> {
         let raw = match &mut self.0 {
-            Engine::Sqlite(conn) => {
-                let tx = conn.transaction()?;
-                let raw = sqlite_rows(&tx, world, since)?;
-                tx.commit()?;
-                raw
-            }
+            Engine::Sqlite(conn) => sqlite_read(conn, world, since)?,
             Engine::Postgres(client) => {
                 let mut tx =
                     client.build_transaction().isolation_level(postgres::IsolationLevel::RepeatableRead).read_only(true).start()?;
@@ -407,7 +412,8 @@ impl Db {
                 raw
             }
         };
-        raw.map(|raw| raw.checked(world)).transpose()
+        let Some((row, newer)) = raw.map(|raw| raw.checked(world)).transpose()? else { return Ok(None) };
+        Ok(Some((row, not_behind(world, newer, since.unwrap_or(0))?)))
     }
 
     /// Every edit id a world has applied, with its revision.
@@ -444,19 +450,28 @@ impl Db {
         let missing = || DbError::Damaged(format!("world {world} is no longer in the database"));
         Ok(match &mut self.0 {
             Engine::Sqlite(conn) => {
-                let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
-                let (_, newer) = sqlite_rows(&tx, world, Some(since))?.ok_or_else(missing)?.checked(world)?;
+                // SQLite has one write lock for the whole file, which every world's connection
+                // shares: the tick is made before it is taken, so that one world's work never
+                // holds up another's commit, and under it the world must still be as it was read.
+                let (_, newer) = sqlite_read(conn, world, Some(since))?.ok_or_else(missing)?.checked(world)?;
+                let newer = not_behind(world, newer, since)?;
+                let read = newer.revision;
                 let tick = make(newer);
                 if !tick.edits.is_empty() {
+                    let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+                    let now: i64 = tx.query_row("SELECT revision FROM worlds WHERE id = $1", [world], |r| r.get(0))?;
+                    if now != read as i64 {
+                        return Err(DbError::Raced(world.to_string()));
+                    }
                     sqlite_tick(&tx, world, tick.revision, &tick.edits, &tick.chunks)?;
+                    tx.commit()?;
                 }
-                tx.commit()?;
                 tick
             }
             Engine::Postgres(client) => {
                 let mut tx = client.transaction()?;
                 let (_, newer) = postgres_rows(&mut tx, world, Some(since), true)?.ok_or_else(missing)?.checked(world)?;
-                let tick = make(newer);
+                let tick = make(not_behind(world, newer, since)?);
                 if !tick.edits.is_empty() {
                     postgres_tick(&mut tx, world, tick.revision, &tick.edits, &tick.chunks)?;
                     tx.execute("SELECT pg_notify($1, $2)", &[&CHANNEL, &format!("{world} {}", tick.revision)])?;
@@ -465,11 +480,6 @@ impl Db {
                 tick
             }
         })
-    }
-
-    /// Commits a tick made without reading what came before it (a world one server alone writes).
-    pub fn commit(&mut self, world: &str, tick: Tick) -> Result<(), DbError> {
-        self.tick(world, tick.revision, |_| tick).map(drop)
     }
 
     /// Moves a SQLite file's write-ahead log into the database file and empties it, so the
@@ -519,6 +529,26 @@ impl Rows {
 /// The bound value of a `revision > $2` for rows after `since` (every row for None).
 fn after(since: Option<u64>) -> i64 {
     since.map_or(-1, |s| s as i64)
+}
+
+/// What the database says after `since`, unless it is behind it: a server's world never runs
+/// ahead of the database except when the database was replaced under it.
+fn not_behind(world: &str, newer: Newer, since: u64) -> Result<Newer, DbError> {
+    if newer.revision < since {
+        return Err(DbError::Damaged(format!(
+            "world {world} is at revision {} in the database, behind the {since} this server holds (was the database restored under it?)",
+            newer.revision
+        )));
+    }
+    Ok(newer)
+}
+
+/// A world's row and its rows after `since`, read in one SQLite transaction.
+fn sqlite_read(conn: &mut Connection, world: &str, since: Option<u64>) -> Result<Option<Rows>, DbError> {
+    let tx = conn.transaction()?;
+    let rows = sqlite_rows(&tx, world, since)?;
+    tx.commit()?;
+    Ok(rows)
 }
 
 /// A world's row and its rows after `since`, inside a SQLite transaction.
@@ -639,6 +669,12 @@ mod tests {
         DbPlace::Postgres(format!("{server}/{db}"))
     }
 
+    /// Commits a tick as a server at the revision before its first edit would.
+    fn commit(db: &mut Db, world: &str, tick: Tick) -> Result<(), DbError> {
+        let since = tick.edits.first().map_or(tick.revision, |e| e.revision - 1);
+        db.tick(world, since, |_| tick).map(drop)
+    }
+
     /// Sets the schema version a database says it has, as another server would have left it.
     fn set_version(db: &mut Db, version: i32) {
         match &mut db.0 {
@@ -656,25 +692,28 @@ mod tests {
         let patch = ChunkPatch::diff(&[1.0; 4], &[0.0; 4]);
         let edit = LoggedEdit { revision: 1, author: "Ann".into(), id: EditId([9; 16]), edit: vec![0], protocol: 2 };
         let tick = Tick { revision: 1, edits: vec![edit.clone()], chunks: vec![(ChunkCoord::new(1, -2, 3), 1, patch.clone())] };
-        db.commit("w", tick).expect("commits");
+        commit(&mut db, "w", tick).expect("commits");
         drop(db);
         let mut db = Db::open(place).expect("reopens");
         assert_eq!(db.world("w").expect("reads").map(|w| w.revision), Some(1));
         assert_eq!(db.chunks("w").expect("reads"), vec![(ChunkCoord::new(1, -2, 3), 1, patch)]);
         assert_eq!(db.edit_ids("w").expect("reads"), vec![(EditId([9; 16]), 1)]);
         let again = Tick { revision: 2, edits: vec![LoggedEdit { revision: 2, ..edit }], chunks: vec![] };
-        assert!(db.commit("w", again).is_err(), "an edit id is applied once");
+        assert!(commit(&mut db, "w", again).is_err(), "an edit id is applied once");
         assert_eq!(db.world("w").expect("reads").map(|w| w.revision), Some(1), "a failed tick leaves nothing");
         // A chunk undone to its generated density is no longer an edited chunk, but a server that
         // was at revision 1 reads that it went back.
         let undo = LoggedEdit { revision: 2, author: "Ann".into(), id: EditId([8; 16]), edit: vec![2], protocol: 2 };
         let undone = Tick { revision: 2, edits: vec![undo], chunks: vec![(ChunkCoord::new(1, -2, 3), 2, ChunkPatch::unchanged())] };
-        db.commit("w", undone).expect("commits");
+        commit(&mut db, "w", undone).expect("commits");
         assert!(db.chunks("w").expect("reads").is_empty());
         let (_, newer) = db.newer("w", Some(1)).expect("reads").expect("there");
         let went_back = vec![(ChunkCoord::new(1, -2, 3), 2, ChunkPatch::unchanged())];
         assert_eq!(newer, Newer { revision: 2, chunks: went_back, applied: vec![(EditId([8; 16]), 2)] });
         assert_eq!(db.newer("w", Some(2)).expect("reads").map(|(_, n)| n), Some(Newer { revision: 2, ..Newer::default() }));
+        // A server further on than the database (it was restored under it) is told, not obeyed.
+        let behind = db.tick("w", 5, |_| Tick::default()).map(drop);
+        assert!(matches!(&behind, Err(DbError::Damaged(why)) if why.contains("behind the 5")), "{behind:?}");
         // A database from a newer server is refused, not changed.
         set_version(&mut db, 99);
         drop(db);
@@ -716,7 +755,7 @@ mod tests {
         }
         let mut db = Db::open(place).expect("migrates");
         let edit = LoggedEdit { revision: 2, author: "Bo".into(), id: EditId([3; 16]), edit: vec![1], protocol: 2 };
-        db.commit("w", Tick { revision: 2, edits: vec![edit], chunks: vec![] }).expect("commits");
+        commit(&mut db, "w", Tick { revision: 2, edits: vec![edit], chunks: vec![] }).expect("commits");
         let log: Vec<(u64, u16)> = db.edits("w").expect("reads").iter().map(|e| (e.revision, e.protocol)).collect();
         assert_eq!(log, vec![(1, 1), (2, 2)]);
         drop(db);
@@ -744,7 +783,7 @@ mod tests {
         a.create_world("w", &row(), Vec::new()).expect("creates");
         let (c, patch) = (ChunkCoord::new(0, 1, 0), |v: f32| ChunkPatch::diff(&[v; 4], &[0.0; 4]));
         let edit = |r: u64| LoggedEdit { revision: r, author: "Ann".into(), id: EditId([r as u8; 16]), edit: vec![r as u8], protocol: 2 };
-        a.commit("w", Tick { revision: 1, edits: vec![edit(1)], chunks: vec![(c, 1, patch(1.0))] }).expect("commits");
+        commit(&mut a, "w", Tick { revision: 1, edits: vec![edit(1)], chunks: vec![(c, 1, patch(1.0))] }).expect("commits");
         let mut seen = None;
         b.tick("w", 0, |newer| {
             seen = Some(newer);
@@ -755,7 +794,7 @@ mod tests {
         let (_, newer) = a.newer("w", Some(1)).expect("reads").expect("there");
         assert_eq!(newer, Newer { revision: 2, chunks: vec![(c, 2, patch(2.0))], applied: vec![(EditId([2; 16]), 2)] });
         // A server that did not adopt revision 2 and writes its own revision 2 is refused.
-        assert!(a.commit("w", Tick { revision: 2, edits: vec![edit(2)], chunks: vec![] }).is_err());
+        assert!(commit(&mut a, "w", Tick { revision: 2, edits: vec![edit(2)], chunks: vec![] }).is_err());
         assert_eq!(a.world("w").expect("reads").map(|w| w.revision), Some(2));
     }
 
@@ -763,6 +802,16 @@ mod tests {
     fn a_tick_first_reads_what_another_server_committed_since_its_revision_in_sqlite() {
         let (place, dir) = fresh_sqlite("db-newer");
         a_tick_first_reads_what_another_server_committed_since_its_revision(&place);
+        // SQLite's tick is made before the file's write lock is taken: a commit landing between
+        // the read and the write fails the tick rather than forking the world.
+        let (mut a, mut b) = (Db::open(&place).expect("opens"), Db::open(&place).expect("opens"));
+        let edit = |r: u64, n: u8| LoggedEdit { revision: r, author: "Bo".into(), id: EditId([n; 16]), edit: vec![n], protocol: 2 };
+        let raced = b.tick("w", 2, |_| {
+            commit(&mut a, "w", Tick { revision: 3, edits: vec![edit(3, 30)], chunks: vec![] }).expect("the other commits first");
+            Tick { revision: 3, edits: vec![edit(3, 31)], chunks: vec![] }
+        });
+        assert!(matches!(raced, Err(DbError::Raced(_))), "{raced:?}");
+        assert_eq!(b.edit_ids("w").expect("reads").last(), Some(&(EditId([30; 16]), 3)));
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -790,7 +839,7 @@ mod tests {
         for r in 1..=3u64 {
             let edit = LoggedEdit { revision: r, author: format!("P{r}"), id: EditId([r as u8; 16]), edit: vec![r as u8; 5], protocol: 2 };
             let tick = Tick { revision: r, edits: vec![edit], chunks: vec![(ChunkCoord::new(r as i32, -1, 7), r, patch(r as f32))] };
-            from.commit("w", tick).expect("commits");
+            commit(&mut from, "w", tick).expect("commits");
         }
         let original = from.copy_of("w").expect("reads").expect("there");
         assert_eq!((original.chunks.len(), original.edits.len(), original.row.revision), (4, 3, 3));

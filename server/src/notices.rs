@@ -12,6 +12,8 @@ use tokio::runtime::Handle;
 
 /// The longest wait between tries to connect again.
 const MOST_BACKOFF: Duration = Duration::from_secs(5);
+/// How long the connection may be silent before it is checked.
+const QUIET: Duration = Duration::from_secs(10);
 
 /// Listens on a thread of its own (the driver blocks) for as long as the server runs.
 pub fn listen(url: String, registry: Registry, runtime: Handle) -> std::io::Result<()> {
@@ -33,21 +35,33 @@ pub fn listen(url: String, registry: Registry, runtime: Handle) -> std::io::Resu
 
 /// One connection's notices, until it is lost.
 fn hear(url: &str, registry: &Registry, runtime: &Handle, lost: &mut bool) -> Result<(), postgres::Error> {
-    let mut client = postgres::Client::connect(url, postgres::NoTls)?;
+    let mut config: postgres::Config = url.parse()?;
+    // Data the database does not take within this long ends the connection, so a link that died
+    // without a word is found by the next quiet check, not by TCP hours later.
+    config.tcp_user_timeout(QUIET).keepalives_idle(QUIET);
+    let mut client = config.connect(postgres::NoTls)?;
     client.batch_execute(&format!("LISTEN {CHANNEL}"))?;
+    // Commits made before this listened (while it started, or was away) were not heard: every
+    // world open here reads the database once.
     if std::mem::take(lost) {
         log::warn!("hearing other servers' edits again");
-        let registry = registry.clone();
-        runtime.spawn(async move { registry.all_behind().await });
     }
-    let mut notices = client.notifications();
-    let mut notices = notices.blocking_iter();
-    while let Some(notice) = notices.next()? {
+    let all = registry.clone();
+    runtime.spawn(async move { all.all_behind().await });
+    loop {
+        let notice = client.notifications().timeout_iter(QUIET).next()?;
+        let Some(notice) = notice else {
+            // Quiet for a while, or closed: a statement tells which.
+            if client.is_closed() {
+                return Ok(());
+            }
+            client.batch_execute("SELECT 1")?;
+            continue;
+        };
         // Written by `Db::tick`; anything else on the channel is not ours and is passed over.
         let Some((world, revision)) = notice.payload().split_once(' ') else { continue };
         let Ok(revision) = revision.parse::<u64>() else { continue };
         let (registry, world) = (registry.clone(), world.to_string());
         runtime.spawn(async move { registry.behind(&world, Some(revision)).await });
     }
-    Ok(())
 }

@@ -140,8 +140,8 @@ impl WorldState {
         let mut db = Db::open(db_place)?;
         let Some((row, all)) = db.newer(id, None)? else { return Ok(None) };
         let header = format::decode(&row.header).map_err(|e| DbError::Damaged(format!("the header of world {id}: {e}")))?.header;
-        let chunks = all.chunks.into_iter().filter(|(_, _, patch)| !patch.is_unchanged());
-        let authority = Authority::new(header.params, row.revision, chunks, all.applied);
+        // Chunks taken back to their generation too, for catch-ups from before that.
+        let authority = Authority::new(header.params, row.revision, all.chunks, all.applied);
         let (edit_hash, view_hash) = (row.edit_hash, row.view_hash);
         Ok(Some(Self { id: id.into(), header, edit_hash, view_hash, authority, db, peers: BTreeMap::new(), next_peer: 1, limits }))
     }
@@ -168,22 +168,22 @@ impl WorldState {
             Some(s) => self.authority.changed_since(s),
             None => self.authority.chunks(),
         };
-        let mut messages = Vec::new();
-        let mut batch = Vec::new();
-        let mut bytes = 0;
-        for (c, patch) in chunks {
-            bytes += patch.len();
-            batch.push(WireChunk { coord: c.0.to_array(), patch: patch.as_bytes().to_vec() });
-            if bytes >= CATCH_UP_BYTES {
-                messages.push(ServerMessage::Chunks { revision, chunks: std::mem::take(&mut batch) });
-                bytes = 0;
-            }
-        }
-        if !batch.is_empty() {
-            messages.push(ServerMessage::Chunks { revision, chunks: batch });
-        }
+        let chunks = chunks.into_iter().map(|(c, patch)| WireChunk { coord: c.0.to_array(), patch: patch.as_bytes().to_vec() });
+        let mut messages: Vec<ServerMessage> =
+            in_runs(chunks).into_iter().filter(|run| !run.is_empty()).map(|chunks| ServerMessage::Chunks { revision, chunks }).collect();
         messages.push(ServerMessage::Live { revision });
         messages
+    }
+
+    /// An `Update` to everyone; when its chunks are many (a server far behind the others
+    /// catching up in one go) they go ahead in `Chunks` of about `CATCH_UP_BYTES` each.
+    fn broadcast_update(&mut self, revision: u64, applied: Vec<Applied>, chunks: Vec<WireChunk>) {
+        let mut runs = in_runs(chunks);
+        let last = runs.pop().unwrap_or_default();
+        for chunks in runs {
+            self.broadcast(&ServerMessage::Chunks { revision, chunks }, None);
+        }
+        self.broadcast(&ServerMessage::Update { revision, applied, chunks: last }, None);
     }
 
     /// The access a token gives here.
@@ -342,7 +342,7 @@ impl WorldState {
             let chunks: BTreeMap<[i32; 3], &ChunkPatch> =
                 adopted.chunks.iter().chain(&settled).map(|(c, _, patch)| (c.0.to_array(), patch)).collect();
             let chunks = chunks.into_iter().map(|(coord, patch)| WireChunk { coord, patch: patch.as_bytes().to_vec() }).collect();
-            self.broadcast(&ServerMessage::Update { revision, applied, chunks }, None);
+            self.broadcast_update(revision, applied, chunks);
         }
         for (peer, id, outcome) in outcomes {
             let revision = match outcome {
@@ -395,6 +395,21 @@ impl WorldState {
         }
         Ok(())
     }
+}
+
+/// Chunks in runs of about `CATCH_UP_BYTES` each, in order (one run, maybe empty, for few).
+fn in_runs(chunks: impl IntoIterator<Item = WireChunk>) -> Vec<Vec<WireChunk>> {
+    let (mut runs, mut run, mut bytes) = (Vec::new(), Vec::new(), 0);
+    for chunk in chunks {
+        if bytes >= CATCH_UP_BYTES {
+            runs.push(std::mem::take(&mut run));
+            bytes = 0;
+        }
+        bytes += chunk.patch.len();
+        run.push(chunk);
+    }
+    runs.push(run);
+    runs
 }
 
 /// The worlds loaded now, each by the sender of its task's queue.

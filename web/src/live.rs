@@ -377,7 +377,7 @@ impl Session {
                 let n = chunks.len();
                 self.adopt(chunks);
                 self.revision = Some(revision);
-                let by: Vec<&str> = applied
+                let mut by: Vec<&str> = applied
                     .iter()
                     .filter(|a| a.author != self.you)
                     .filter_map(|a| match a.author {
@@ -386,6 +386,8 @@ impl Session {
                         author => self.peers.get(&author).map(|(p, _)| p.name.as_str()),
                     })
                     .collect();
+                by.sort_unstable();
+                by.dedup();
                 if !by.is_empty() {
                     self.report.emit("remote-edit", &RemoteEdit { revision, by, chunks: n });
                 }

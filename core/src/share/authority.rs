@@ -196,7 +196,9 @@ impl SculptCache {
 
 pub struct Authority {
     params: DensityParams,
-    /// Every edited chunk as of the last settle: the revision of its last change and its patch.
+    /// Every chunk ever edited, as of the last settle: the revision of its last change and its
+    /// patch. A chunk taken back to its generation stays, with an unchanged patch, so that a
+    /// catch-up from before that revision sends it back too.
     patches: HashMap<ChunkCoord, (u64, ChunkPatch)>,
     revision: u64,
     /// Every edit id ever applied, with its revision (resends are recognised across restarts).
@@ -250,22 +252,18 @@ impl Authority {
         &self.params
     }
 
-    /// The chunk's patch, when it is edited.
-    pub fn patch(&mut self, coord: ChunkCoord) -> Option<&ChunkPatch> {
-        self.settle();
-        self.patches.get(&coord).map(|(_, p)| p)
-    }
-
     /// Every edited chunk, in coordinate order.
     pub fn chunks(&mut self) -> Vec<(ChunkCoord, &ChunkPatch)> {
         self.changed_since(0)
     }
 
-    /// The chunks changed after `revision` (all edited chunks for 0), in coordinate order: a
-    /// reconnecting client's catch-up.
+    /// The chunks changed after `revision`, in coordinate order: a reconnecting client's
+    /// catch-up (an unchanged patch: the chunk went back to its generation). For 0, every
+    /// edited chunk.
     pub fn changed_since(&mut self, revision: u64) -> Vec<(ChunkCoord, &ChunkPatch)> {
         self.settle();
-        let mut all: Vec<_> = self.patches.iter().filter(|(_, (r, _))| revision == 0 || *r > revision).map(|(&c, (_, p))| (c, p)).collect();
+        let wanted = |(r, p): &(u64, ChunkPatch)| if revision == 0 { !p.is_unchanged() } else { *r > revision };
+        let mut all: Vec<_> = self.patches.iter().filter(|(_, rp)| wanted(rp)).map(|(&c, (_, p))| (c, p)).collect();
         all.sort_by_key(|(c, _)| c.0.to_array());
         all
     }
@@ -284,11 +282,16 @@ impl Authority {
         let changes = match edit {
             Edit::Stroke(_) | Edit::Drag(_) => {
                 let changes = self.dabs(&edit.dabs());
-                let stroke = match edit {
-                    Edit::Drag(Drag { continues: Some(first), .. }) => *first,
-                    _ => id,
-                };
-                self.remember(stroke, &changes);
+                match edit {
+                    // A stretch of a stroke whose record is not here (it began on another server,
+                    // before a restart, or long ago) starts none: undo would take back only part.
+                    Edit::Drag(Drag { continues: Some(first), .. }) => {
+                        if self.undoable.contains_key(first) {
+                            self.remember(*first, &changes);
+                        }
+                    }
+                    _ => self.remember(id, &changes),
+                }
                 changes
             }
             Edit::Undo(target) | Edit::Redo(target) => {
@@ -315,11 +318,7 @@ impl Authority {
             let c = ChunkCoord::new(key[0], key[1], key[2]);
             let chunk = self.sculpted(c);
             let patch = chunk.patch();
-            if patch.is_unchanged() {
-                self.patches.remove(&c);
-            } else {
-                self.patches.insert(c, (revision, patch.clone()));
-            }
+            self.patches.insert(c, (revision, patch.clone()));
             // Unpinned only once its patch holds it; the chunks still to settle stay pinned.
             self.dirty.remove(&key);
             self.put(c, chunk);
@@ -341,11 +340,7 @@ impl Authority {
     ) {
         debug_assert!(self.dirty.is_empty(), "adopted between batches only");
         for (c, at, patch) in chunks {
-            if patch.is_unchanged() {
-                self.patches.remove(&c);
-            } else {
-                self.patches.insert(c, (at, patch));
-            }
+            self.patches.insert(c, (at, patch));
             if let Some(mut chunk) = self.sculpting.take(c) {
                 for (&i, &generated) in &chunk.base {
                     chunk.field[i as usize] = f32::from_bits(generated);
@@ -750,5 +745,31 @@ mod tests {
         assert_eq!(patches(&mut a), stroked);
         // A stretch is not a stroke of its own.
         assert!(matches!(a.apply(id(7), &Edit::Undo(id(2))), Outcome::Refused(_)));
+        // A stroke whose first stretch came through another server (or before a restart) cannot
+        // be undone here: its later stretches alone would be a part of it.
+        let mut b = world();
+        b.apply(id(2), &drag(6.0, Some(id(1))));
+        b.apply(id(3), &drag(12.0, Some(id(1))));
+        let Outcome::Refused(why) = b.apply(id(4), &Edit::Undo(id(1))) else { panic!("a partial undo") };
+        assert!(why.contains("cannot be undone here"), "{why}");
+    }
+
+    #[test]
+    fn a_chunk_taken_back_to_its_generation_is_in_a_catch_up_from_before_but_not_in_the_world() {
+        let mut a = world();
+        a.apply(id(1), &stroke(BrushMode::Dig, [100.0, 12.0, 100.0]));
+        let dug = a.changed_since(0).len();
+        assert!(dug > 0);
+        a.apply(id(2), &Edit::Undo(id(1)));
+        assert_eq!(a.chunks(), vec![], "no chunk is edited");
+        let back = a.changed_since(1);
+        assert_eq!(back.len(), dug, "a client at revision 1 is sent every chunk going back");
+        assert!(back.iter().all(|(_, p)| p.is_unchanged()));
+        assert_eq!(a.changed_since(2), vec![]);
+        // Loaded again from storage, tombstones and all, the same.
+        let rows: Vec<_> = a.patches.iter().map(|(&c, (r, p))| (c, *r, p.clone())).collect();
+        let mut again = Authority::new(DensityParams::terrain(3), 2, rows, []);
+        assert_eq!(again.chunks(), vec![]);
+        assert_eq!(again.changed_since(1).len(), dug);
     }
 }
