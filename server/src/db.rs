@@ -97,6 +97,9 @@ const PG_MIGRATIONS: [&str; MIGRATIONS.len()] = [
 ",
     "
     CREATE INDEX chunks_by_revision ON chunks (world, revision);
+    -- Patches are compressed already (LZ4): kept out of line as they are, PostgreSQL does not
+    -- try to compress them again (pglz, measured at a quarter of a tick's write time).
+    ALTER TABLE chunks ALTER COLUMN patch SET STORAGE EXTERNAL;
 ",
 ];
 
@@ -356,7 +359,7 @@ impl Db {
             Engine::Postgres(client) => {
                 let mut tx = client.transaction()?;
                 tx.execute(INSERT_WORLD, &[&id, &r.header, &(r.revision as i64), &r.edit_hash, &r.view_hash, &copy.created])?;
-                postgres_tick(&mut tx, id, r.revision, &copy.edits, &copy.chunks)?;
+                postgres_tick(&mut tx, id, r.revision, &copy.edits, &copy.chunks, None)?;
                 tx.commit()?;
             }
         }
@@ -472,9 +475,10 @@ impl Db {
                 let mut tx = client.transaction()?;
                 let (_, newer) = postgres_rows(&mut tx, world, Some(since), true)?.ok_or_else(missing)?.checked(world)?;
                 let tick = make(not_behind(world, newer, since)?);
+
                 if !tick.edits.is_empty() {
-                    postgres_tick(&mut tx, world, tick.revision, &tick.edits, &tick.chunks)?;
-                    tx.execute("SELECT pg_notify($1, $2)", &[&CHANNEL, &format!("{world} {}", tick.revision)])?;
+                    let notice = format!("{world} {}", tick.revision);
+                    postgres_tick(&mut tx, world, tick.revision, &tick.edits, &tick.chunks, Some(notice))?;
                 }
                 tx.commit()?;
                 tick
@@ -526,6 +530,12 @@ impl Rows {
     }
 }
 
+/// Whether the world is still at `since`: nothing after it to read (the common case, where no
+/// other server committed since, skips two queries under the lock).
+fn current(world: &WorldFields, since: Option<u64>) -> bool {
+    since.is_some_and(|s| world.1 == s as i64)
+}
+
 /// The bound value of a `revision > $2` for rows after `since` (every row for None).
 fn after(since: Option<u64>) -> i64 {
     since.map_or(-1, |s| s as i64)
@@ -557,6 +567,9 @@ fn sqlite_rows(tx: &rusqlite::Transaction, world: &str, since: Option<u64>) -> R
     else {
         return Ok(None);
     };
+    if current(&fields, since) {
+        return Ok(Some(Rows { world: fields, chunks: Vec::new(), applied: Vec::new() }));
+    }
     let chunks = tx
         .prepare_cached(SELECT_CHUNKS)?
         .query_map(params![world, after(since)], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
@@ -574,6 +587,9 @@ fn postgres_rows(tx: &mut postgres::Transaction, world: &str, since: Option<u64>
     let select = if lock { format!("{SELECT_WORLD} FOR UPDATE") } else { SELECT_WORLD.to_string() };
     let Some(row) = tx.query_opt(&select, &[&world])? else { return Ok(None) };
     let fields = (row.get(0), row.get(1), row.get(2), row.get(3), row.get(4));
+    if current(&fields, since) {
+        return Ok(Some(Rows { world: fields, chunks: Vec::new(), applied: Vec::new() }));
+    }
     let chunks =
         tx.query(SELECT_CHUNKS, &[&world, &after(since)])?.iter().map(|r| (r.get(0), r.get(1), r.get(2), r.get(3), r.get(4))).collect();
     let applied = tx.query(SELECT_APPLIED, &[&world, &after(since)])?.iter().map(|r| (r.get(0), r.get(1))).collect();
@@ -599,40 +615,42 @@ fn sqlite_tick(tx: &rusqlite::Transaction, world: &str, revision: u64, edits: &[
     Ok(())
 }
 
-/// A tick's rows inside a PostgreSQL transaction: each kind of row in one statement over arrays.
-/// A chunk undone to its generation keeps its row as a tombstone, so other servers see it go.
+/// A tick's rows inside a PostgreSQL transaction, in one statement (each kind of row over arrays,
+/// then the revision, then the notice with `notice` as its payload, if any): the world's row
+/// lock is held for as few round trips as can be. A chunk undone to its generation keeps its row
+/// as a tombstone, so other servers see it go.
 fn postgres_tick(
     tx: &mut postgres::Transaction,
     world: &str,
     revision: u64,
     edits: &[LoggedEdit],
     chunks: &[ChunkRow],
+    notice: Option<String>,
 ) -> Result<(), DbError> {
-    if !edits.is_empty() {
-        let e = edits;
-        let revisions: Vec<i64> = e.iter().map(|e| e.revision as i64).collect();
-        let authors: Vec<&str> = e.iter().map(|e| e.author.as_str()).collect();
-        let ids: Vec<&[u8]> = e.iter().map(|e| e.id.0.as_slice()).collect();
-        let bytes: Vec<&[u8]> = e.iter().map(|e| e.edit.as_slice()).collect();
-        let protocols: Vec<i32> = e.iter().map(|e| i32::from(e.protocol)).collect();
-        tx.execute(
-            "INSERT INTO edits (world, revision, author, edit_id, edit, protocol)
-             SELECT $1, * FROM UNNEST($2::bigint[], $3::text[], $4::bytea[], $5::bytea[], $6::integer[])",
-            &[&world, &revisions, &authors, &ids, &bytes, &protocols],
-        )?;
-    }
-    if !chunks.is_empty() {
-        let axis = |a: usize| -> Vec<i32> { chunks.iter().map(|(c, _, _)| c.0[a]).collect() };
-        let revisions: Vec<i64> = chunks.iter().map(|(_, r, _)| *r as i64).collect();
-        let patches: Vec<&[u8]> = chunks.iter().map(|(_, _, p)| p.as_bytes()).collect();
-        tx.execute(
-            "INSERT INTO chunks (world, x, y, z, revision, patch)
-             SELECT $1, * FROM UNNEST($2::integer[], $3::integer[], $4::integer[], $5::bigint[], $6::bytea[])
-             ON CONFLICT (world, x, y, z) DO UPDATE SET revision = excluded.revision, patch = excluded.patch",
-            &[&world, &axis(0), &axis(1), &axis(2), &revisions, &patches],
-        )?;
-    }
-    tx.execute(UPDATE_REVISION, &[&(revision as i64), &world])?;
+    let e = edits;
+    let revisions: Vec<i64> = e.iter().map(|e| e.revision as i64).collect();
+    let authors: Vec<&str> = e.iter().map(|e| e.author.as_str()).collect();
+    let ids: Vec<&[u8]> = e.iter().map(|e| e.id.0.as_slice()).collect();
+    let bytes: Vec<&[u8]> = e.iter().map(|e| e.edit.as_slice()).collect();
+    let protocols: Vec<i32> = e.iter().map(|e| i32::from(e.protocol)).collect();
+    let axis = |a: usize| -> Vec<i32> { chunks.iter().map(|(c, _, _)| c.0[a]).collect() };
+    let (x, y, z) = (axis(0), axis(1), axis(2));
+    let at: Vec<i64> = chunks.iter().map(|(_, r, _)| *r as i64).collect();
+    let patches: Vec<&[u8]> = chunks.iter().map(|(_, _, p)| p.as_bytes()).collect();
+    tx.execute(
+        "WITH logged AS (
+             INSERT INTO edits (world, revision, author, edit_id, edit, protocol)
+             SELECT $1, * FROM UNNEST($2::bigint[], $3::text[], $4::bytea[], $5::bytea[], $6::integer[])
+         ), patched AS (
+             INSERT INTO chunks (world, x, y, z, revision, patch)
+             SELECT $1, * FROM UNNEST($7::integer[], $8::integer[], $9::integer[], $10::bigint[], $11::bytea[])
+             ON CONFLICT (world, x, y, z) DO UPDATE SET revision = excluded.revision, patch = excluded.patch
+         ), moved AS (
+             UPDATE worlds SET revision = $12 WHERE id = $1
+         )
+         SELECT pg_notify($13, $14) WHERE $14::text IS NOT NULL",
+        &[&world, &revisions, &authors, &ids, &bytes, &protocols, &x, &y, &z, &at, &patches, &(revision as i64), &CHANNEL, &notice],
+    )?;
     Ok(())
 }
 
