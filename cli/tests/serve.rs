@@ -45,6 +45,18 @@ struct Server {
     stderr: Arc<std::sync::Mutex<String>>,
 }
 
+/// The `strata` binary with these arguments, logging warnings only.
+fn strata(args: &[&str]) -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_strata"));
+    command.args(args).env("RUST_LOG", "warn");
+    command
+}
+
+/// Runs `strata` to its end: its status and output.
+fn run_strata(args: &[&str]) -> std::process::Output {
+    strata(args).output().expect("strata runs")
+}
+
 /// A free port, chosen once, so that a restarted server is where its clients look.
 fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port()
@@ -69,9 +81,7 @@ impl Server {
     }
 
     fn on(db: String, port: u16) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_strata"))
-            .args(["serve", "--db", &db, "--addr", &format!("127.0.0.1:{port}")])
-            .env("RUST_LOG", "warn")
+        let mut child = strata(&["serve", "--db", &db, "--addr", &format!("127.0.0.1:{port}")])
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -246,9 +256,7 @@ fn script(strokes: &[ScriptedStroke], path: &Path) -> Vec<ScriptedStroke> {
 impl Editor {
     /// `strata edit` on the script at `script` (see [`script`]).
     fn start(link: &ShareLink, script: &Path) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_strata"))
-            .args(["edit", &link.url(), "--edits", script.to_str().expect("utf-8")])
-            .env("RUST_LOG", "warn")
+        let mut child = strata(&["edit", &link.url(), "--edits", script.to_str().expect("utf-8")])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
@@ -457,10 +465,7 @@ fn a_view_link_watches_but_cannot_edit() {
     // The command line says so in one sentence and exits 2.
     let script = temp("view-cli").join("s.json");
     std::fs::write(&script, r#"[{"mode": "dig", "centre": [0, 40, 0], "radius": 6}]"#).expect("writes");
-    let o = Command::new(env!("CARGO_BIN_EXE_strata"))
-        .args(["edit", &view.url(), "--edits", script.to_str().expect("utf-8")])
-        .output()
-        .expect("runs");
+    let o = run_strata(&["edit", &view.url(), "--edits", script.to_str().expect("utf-8")]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("strata: error: this is a view link"), "{}", String::from_utf8_lossy(&o.stderr));
 }
@@ -607,20 +612,19 @@ fn hostile_messages_get_a_sentence_or_a_close_and_the_server_serves_on() {
 fn the_command_line_pushes_and_pulls_worlds_and_names_bad_links() {
     let dir = temp("cli");
     let server = Server::start(&dir);
-    let strata = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_strata")).args(args).env("RUST_LOG", "warn").output().expect("runs");
     let world = dir.join("w.strata");
     let file = format::new_world(params(), Brush::default());
     std::fs::write(&world, format::encode(&file.header, []).expect("encodes")).expect("writes");
-    let o = strata(&["world", "push", world.to_str().expect("utf-8"), "--server", &server.url(), "--json"]);
+    let o = run_strata(&["world", "push", world.to_str().expect("utf-8"), "--server", &server.url(), "--json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let links: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     let edit = links["edit"].as_str().expect("an edit link");
     assert!(ShareLink::parse(edit).is_ok() && ShareLink::parse(links["view"].as_str().expect("a view link")).is_ok());
     assert_eq!(links["world"].as_str(), Some(ShareLink::parse(edit).expect("parses").world.as_str()));
     let out = dir.join("pulled.strata");
-    let o = strata(&["world", "pull", edit, "--out", out.to_str().expect("utf-8")]);
+    let o = run_strata(&["world", "pull", edit, "--out", out.to_str().expect("utf-8")]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = strata(&["world", "info", out.to_str().expect("utf-8"), "--json"]);
+    let o = run_strata(&["world", "info", out.to_str().expect("utf-8"), "--json"]);
     let info: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert_eq!(info["revision"], 0);
     let unreachable = "http://127.0.0.1:1/#world=0123456789abcdef&key=00112233445566778899aabbccddeeff";
@@ -637,7 +641,7 @@ fn the_command_line_pushes_and_pulls_worlds_and_names_bad_links() {
         (&["serve", "--web", "/nonexistent", "--addr", "127.0.0.1:0"], 2, "has no index.html"),
     ];
     for (args, code, expected) in cases {
-        let o = strata(args);
+        let o = run_strata(args);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(*code), "{args:?}: {stderr}");
         assert!(stderr.contains(expected) && stderr.lines().count() == 1, "{args:?}: {stderr}");
@@ -647,7 +651,6 @@ fn the_command_line_pushes_and_pulls_worlds_and_names_bad_links() {
 #[test]
 fn a_world_migrated_from_sqlite_to_postgres_and_back_pulls_byte_for_byte_the_same() {
     let dir = temp("migrate");
-    let strata = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_strata")).args(args).env("RUST_LOG", "warn").output().expect("runs");
     let sqlite = dir.join("worlds.sqlite").to_str().expect("utf-8").to_string();
     let (link, original) = {
         let server = Server::on(sqlite.clone(), free_port());
@@ -669,7 +672,7 @@ fn a_world_migrated_from_sqlite_to_postgres_and_back_pulls_byte_for_byte_the_sam
         client::pull(&ShareLink { server: server.url(), ..link.clone() }).expect("pulls")
     };
     let postgres = fresh_postgres("migrate");
-    let migrate = |from: &str, to: &str| strata(&["world", "migrate", "--from", from, "--to", to]);
+    let migrate = |from: &str, to: &str| run_strata(&["world", "migrate", "--from", from, "--to", to]);
     let o = migrate(&sqlite, &postgres);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("copied 1 worlds"), "{}", String::from_utf8_lossy(&o.stdout));

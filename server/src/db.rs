@@ -475,7 +475,6 @@ impl Db {
                 let mut tx = client.transaction()?;
                 let (_, newer) = postgres_rows(&mut tx, world, Some(since), true)?.ok_or_else(missing)?.checked(world)?;
                 let tick = make(not_behind(world, newer, since)?);
-
                 if !tick.edits.is_empty() {
                     let notice = format!("{world} {}", tick.revision);
                     postgres_tick(&mut tx, world, tick.revision, &tick.edits, &tick.chunks, Some(notice))?;

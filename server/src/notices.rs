@@ -41,11 +41,11 @@ fn hear(url: &str, registry: &Registry, runtime: &Handle, lost: &mut bool) -> Re
     config.tcp_user_timeout(QUIET).keepalives_idle(QUIET);
     let mut client = config.connect(postgres::NoTls)?;
     client.batch_execute(&format!("LISTEN {CHANNEL}"))?;
-    // Commits made before this listened (while it started, or was away) were not heard: every
-    // world open here reads the database once.
     if std::mem::take(lost) {
         log::warn!("hearing other servers' edits again");
     }
+    // Commits made before this listened (while it started, or was away) were not heard: every
+    // world open here reads the database once.
     let all = registry.clone();
     runtime.spawn(async move { all.all_behind().await });
     loop {

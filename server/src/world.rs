@@ -311,7 +311,7 @@ impl WorldState {
         if !pending.is_empty() {
             let authority = &mut self.authority;
             let tick = self.db.tick(&self.id, since, |newer| {
-                authority.adopt(newer.revision, newer.chunks.iter().cloned(), newer.applied.iter().copied());
+                authority.adopt(newer.revision, &newer.chunks, &newer.applied);
                 adopted = newer;
                 let mut tick = Tick::default();
                 for (peer, author, id, edit) in pending {
@@ -328,7 +328,7 @@ impl WorldState {
             })?;
             settled = tick.chunks;
         } else if behind && let Some((_, newer)) = self.db.newer(&self.id, Some(since))? {
-            self.authority.adopt(newer.revision, newer.chunks.iter().cloned(), newer.applied.iter().copied());
+            self.authority.adopt(newer.revision, &newer.chunks, &newer.applied);
             adopted = newer;
         }
         let revision = self.authority.revision();

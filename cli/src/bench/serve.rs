@@ -287,7 +287,10 @@ fn one_count(
         let first: Vec<f64> = figures.iter().map(|f| f.first_ms).collect();
         let per = |n: f64| if acked == 0 { f64::NAN } else { n / acked as f64 };
         let db_ms_per_stroke = active_before.zip(active_after).map(|(a, b)| per(b - a));
-        let engine = if matches!(place, DbPlace::Postgres(_)) { "postgres" } else { "sqlite" };
+        let (engine, engine_name) = match place {
+            DbPlace::Postgres(_) => ("postgres", "PostgreSQL"),
+            DbPlace::Sqlite(_) => ("sqlite", "SQLite"),
+        };
         let value = serde_json::json!({
             "db": engine,
             "servers": servers,
@@ -320,7 +323,7 @@ fn one_count(
         println!(
             "  {clients:>3} clients on {servers} server{} on {}: {:>6.1} strokes/s committed, seen by others in p50 {:>6.1} ms, p99 {:>6.1} ms{across_text} (first stroke on new ground acknowledged in p50 {:.0} ms, at worst {:.0}); lost {}; {up} B up and {:.0} B down per stroke, {:.0} B in the database{db_text}; servers {:.0} MiB (peak {:.0})",
             if servers == 1 { "" } else { "s" },
-            if engine == "postgres" { "PostgreSQL" } else { "SQLite" },
+            engine_name,
             acked as f64 / seconds,
             percentile(&latencies, 0.5),
             percentile(&latencies, 0.99),

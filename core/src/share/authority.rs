@@ -332,15 +332,10 @@ impl Authority {
     /// edit ids they applied and the revision they reached. A chunk being sculpted here is made
     /// again from its generated density, which it still holds, and the new patch. Strokes made
     /// here keep their undo records: undo's check refuses where the others have edited since.
-    pub fn adopt(
-        &mut self,
-        revision: u64,
-        chunks: impl IntoIterator<Item = (ChunkCoord, u64, ChunkPatch)>,
-        applied: impl IntoIterator<Item = (EditId, u64)>,
-    ) {
+    pub fn adopt(&mut self, revision: u64, chunks: &[(ChunkCoord, u64, ChunkPatch)], applied: &[(EditId, u64)]) {
         debug_assert!(self.dirty.is_empty(), "adopted between batches only");
-        for (c, at, patch) in chunks {
-            self.patches.insert(c, (at, patch));
+        for &(c, at, ref patch) in chunks {
+            self.patches.insert(c, (at, patch.clone()));
             if let Some(mut chunk) = self.sculpting.take(c) {
                 for (&i, &generated) in &chunk.base {
                     chunk.field[i as usize] = f32::from_bits(generated);
@@ -349,7 +344,7 @@ impl Authority {
                 self.put(c, again);
             }
         }
-        self.applied.extend(applied);
+        self.applied.extend(applied.iter().copied());
         self.revision = self.revision.max(revision);
     }
 
@@ -588,7 +583,7 @@ mod tests {
             let id = id(i as u8);
             let (writer, reader) = if i % 3 == 1 { (&mut b, &mut a) } else { (&mut a, &mut b) };
             let Outcome::Applied { revision, .. } = writer.apply(id, e) else { panic!("edit {i} applies") };
-            reader.adopt(revision, writer.settle(), [(id, revision)]);
+            reader.adopt(revision, &writer.settle(), &[(id, revision)]);
             one.apply(id, e);
             one.settle();
             assert_eq!(patches(writer), patches(&mut one), "edit {i}: the writer holds the world");
@@ -603,12 +598,12 @@ mod tests {
         let (mut c, mut d) = (world(), world());
         let dig = stroke(BrushMode::Dig, [100.0, 12.0, 100.0]);
         c.apply(id(1), &dig);
-        d.adopt(1, c.settle(), [(id(1), 1)]);
+        d.adopt(1, &c.settle(), &[(id(1), 1)]);
         assert!(!patches(&mut d).is_empty());
         c.apply(id(2), &Edit::Undo(id(1)));
         let back = c.settle();
         assert!(back.iter().all(|(_, _, p)| p.is_unchanged()));
-        d.adopt(2, back, [(id(2), 2)]);
+        d.adopt(2, &back, &[(id(2), 2)]);
         assert_eq!(patches(&mut d), vec![]);
     }
 
