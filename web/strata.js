@@ -11,32 +11,96 @@
 
 import init, * as wasm from './strata-web.js';
 
+/**
+ * The SHA-384 of the wasm built beside this file, as Subresource Integrity writes it
+ * ("sha384-…"). scripts/wasm-integrity.sh (Trunk's post-build hook) writes it into the built
+ * copy; the source keeps null, and a wasm fetched without it is not checked. So a page that
+ * pins this script with `integrity` pins the wasm too.
+ */
+const WASM_INTEGRITY = null;
+
 const downloads = new Set();
 /** Elements that show an instance (or are starting one): one each. */
 const hosts = new WeakSet();
 let loading;
 
-/** Downloads and starts the WebAssembly once for the page, reporting its progress. */
-function load() {
-  loading ??= (async () => {
-    const url = new URL('./strata-web_bg.wasm', import.meta.url);
-    const response = await fetch(url);
-    if (!response.ok) {
-      throw new Error(`Strata's WebAssembly could not be downloaded (${response.status} ${response.statusText}); check that strata-web_bg.wasm and strata-web.js are served beside strata.js.`);
-    }
-    const total = Number(response.headers.get('content-length')) || 0;
-    let loaded = 0;
-    const counted = new TransformStream({
-      transform(chunk, controller) {
-        loaded += chunk.byteLength;
-        for (const report of downloads) report(loaded, total);
-        controller.enqueue(chunk);
-      },
-    });
-    const body = response.body ? response.body.pipeThrough(counted) : await response.arrayBuffer();
-    await init({ module_or_path: new Response(body, { headers: { 'content-type': 'application/wasm' } }) });
-  })();
+/**
+ * Where the wasm is: beside this module (the literal `new URL('./…', import.meta.url)` is also
+ * what bundlers look for to ship the file), or in the folder `baseUrl` names (a CDN, or where a
+ * bundler put it), relative to the page.
+ */
+function wasmUrl(baseUrl) {
+  if (baseUrl === undefined || baseUrl === null) return new URL('./strata-web_bg.wasm', import.meta.url);
+  try {
+    const folder = new URL(String(baseUrl), document.baseURI);
+    if (!folder.pathname.endsWith('/')) folder.pathname += '/';
+    return new URL('strata-web_bg.wasm', folder);
+  } catch {
+    throw new Error(`option \`baseUrl: ${baseUrl}\` is not valid: expected the URL of the folder that holds strata-web_bg.wasm`);
+  }
+}
+
+/** SHA-384 in Subresource Integrity's form. */
+async function integrityOf(bytes) {
+  const digest = new Uint8Array(await crypto.subtle.digest('SHA-384', bytes));
+  return `sha384-${btoa(String.fromCharCode(...digest))}`;
+}
+
+/**
+ * Downloads, checks and starts the WebAssembly once for the page, reporting its progress. It
+ * compiles as it arrives, but runs only once its SHA-384 is the one this build carries.
+ */
+function load(baseUrl) {
+  if (!loading) {
+    loading = download(baseUrl);
+    // A failed download may be tried again by the next instance (another baseUrl, the network back).
+    loading.catch(() => { loading = undefined; });
+  }
   return loading;
+}
+
+async function download(baseUrl) {
+  const url = wasmUrl(baseUrl);
+  let response;
+  try {
+    response = await fetch(url);
+  } catch {
+    throw new Error(`Strata's WebAssembly could not be downloaded from ${url}: the network failed, or that server (another origin) does not allow this page with CORS (Access-Control-Allow-Origin).`);
+  }
+  if (!response.ok) {
+    throw new Error(`Strata's WebAssembly could not be downloaded from ${url} (${response.status} ${response.statusText}); check that strata-web_bg.wasm and strata-web.js are served beside strata.js, or set baseUrl to their folder.`);
+  }
+  const total = Number(response.headers.get('content-length')) || 0;
+  const parts = [];
+  let loaded = 0;
+  const counted = new TransformStream({
+    transform(chunk, controller) {
+      loaded += chunk.byteLength;
+      parts.push(chunk);
+      for (const report of downloads) report(loaded, total);
+      controller.enqueue(chunk);
+    },
+  });
+  const compiling = WebAssembly.compileStreaming(new Response(response.body?.pipeThrough(counted), { headers: { 'content-type': 'application/wasm' } }));
+  const module = await compiling.catch(() => null);
+  const bytes = new Uint8Array(loaded);
+  let at = 0;
+  for (const part of parts) {
+    bytes.set(part, at);
+    at += part.byteLength;
+  }
+  // "\0asm": a page or an error served in the wasm's place (a bundler's fallback, a proxy).
+  if (String.fromCharCode(...bytes.subarray(0, 4)) !== '\0asm') {
+    throw new Error(`Strata's WebAssembly from ${url} is not WebAssembly (it came as ${response.headers.get('content-type') ?? 'no type'}); serve strata-web_bg.wasm beside strata.js, or set baseUrl to its folder.`);
+  }
+  if (WASM_INTEGRITY) {
+    if (!globalThis.crypto?.subtle) throw new Error('Strata needs a secure context (https, or http on localhost) to check its WebAssembly.');
+    if (await integrityOf(bytes) !== WASM_INTEGRITY) {
+      throw new Error(`Strata's WebAssembly from ${url} is not the one this strata.js was built with (its SHA-384 differs: a changed or damaged file, or another version's), so it was not run.`);
+    }
+  }
+  if (!module) throw new Error(`Strata's WebAssembly from ${url} could not be compiled (a damaged download); reload the page to try again.`);
+  await init({ module_or_path: module });
 }
 
 function style(element, properties) {
@@ -122,7 +186,7 @@ function fail(element, message) {
   return new Error(message);
 }
 
-async function start(element, begin) {
+async function start(element, baseUrl, begin) {
   if (!(element instanceof HTMLElement)) throw new TypeError('Strata needs an element to draw in, e.g. mount(document.querySelector("#terrain"))');
   if (hosts.has(element)) throw fail(element, 'this element already shows Strata: destroy its handle before mounting another');
   hosts.add(element);
@@ -132,7 +196,7 @@ async function start(element, begin) {
   const report = (loaded, total) => element.dispatchEvent(new CustomEvent('progress', { detail: { phase: 'download', loaded, total } }));
   downloads.add(report);
   try {
-    await load();
+    await load(baseUrl);
   } catch (e) {
     hosts.delete(element);
     throw fail(element, e.message);
@@ -162,16 +226,20 @@ async function start(element, begin) {
  * beyond them, 0–12; with any, the radius is 3 or more), position ([x, y, z]), look ([yaw, pitch] in
  * degrees), storage ("none", or "browser" to keep the world in this browser), panel (false
  * hides the side panel), "render-scale" ("auto" or 0.25–1), memory ("normal", about 100 MiB of
- * GPU memory, or "small", about 38 MiB). A bad option rejects with one sentence and sends an
- * `error` event.
+ * GPU memory, or "small", about 38 MiB), baseUrl (the folder that holds strata-web_bg.wasm, when
+ * not beside this file: a CDN, or where a bundler put it; the page's first instance loads the
+ * wasm, for all). A bad option rejects with one sentence and sends an `error` event.
  */
 export function mount(element, options = {}) {
-  return start(element, () => wasm.mount(element, options));
+  let baseUrl;
+  // `baseUrl` is this file's to read (where the wasm is); the rest are the instance's.
+  if (options && typeof options === 'object' && 'baseUrl' in options) ({ baseUrl, ...options } = options);
+  return start(element, baseUrl, () => wasm.mount(element, options));
 }
 
 /** Strata's own page: URL parameters, and the world kept in this browser. */
 export function mountPage(element) {
-  return start(element, () => wasm.mountPage(element));
+  return start(element, undefined, () => wasm.mountPage(element));
 }
 
 /** Whether every edit of the element's instance is in the browser's storage within `ms`. */
@@ -183,8 +251,10 @@ async function savedWithin(element, ms) {
 }
 
 const ATTRIBUTES = ['seed', 'density', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory', 'bench', 'world'];
+/** Where the wasm is (`mount`'s baseUrl): read as an instance starts, and no reason to restart one. */
+const BASE_URL = 'base-url';
 
-/** `<strata-terrain>`: its attributes are `mount`'s options, reflected as properties. */
+/** `<strata-terrain>`: its attributes are `mount`'s options (`base-url` for baseUrl), reflected as properties. */
 export class StrataTerrain extends HTMLElement {
   static observedAttributes = ATTRIBUTES;
   #handle = null;
@@ -283,6 +353,7 @@ export class StrataTerrain extends HTMLElement {
       this.#begun = true;
       const options = {};
       for (const a of ATTRIBUTES) if (this.hasAttribute(a)) options[a] = this.getAttribute(a);
+      if (this.hasAttribute(BASE_URL)) options.baseUrl = this.getAttribute(BASE_URL);
       return mount(this, options);
     }).then(
       (handle) => {
@@ -316,7 +387,7 @@ export class StrataTerrain extends HTMLElement {
   }
 }
 
-for (const a of ATTRIBUTES) {
+for (const a of [...ATTRIBUTES, BASE_URL]) {
   const property = a.replace(/-(\w)/g, (_, c) => c.toUpperCase());
   Object.defineProperty(StrataTerrain.prototype, property, {
     get() {
