@@ -44,7 +44,8 @@ if ! wasm-bindgen --version 2>/dev/null | grep -q "$wb"; then
   cargo install wasm-bindgen-cli --version "$wb"
 fi
 
-if [ "$mode" = test ] && [ ! -d web/tests/node_modules/playwright-core ]; then
-  echo "setup: npm ci (playwright-core, gltf-validator)"
+# The tests' packages (web/tests/package.json), installed again when one is missing.
+if [ "$mode" = test ] && ! (cd web/tests && node -e "for (const p of Object.keys(require('./package.json').devDependencies)) require.resolve(p + '/package.json')" 2>/dev/null); then
+  echo "setup: npm ci (playwright-core, gltf-validator, vite, typescript)"
   (cd web/tests && npm ci --no-audit --no-fund --silent)
 fi

@@ -41,10 +41,10 @@ cargo run --release --locked --example headless -- target/example
 test -s target/example/terrain.png && test -s target/example/crater.glb
 RUSTDOCFLAGS="-D warnings" cargo doc --release --locked --no-deps -p strata-core -p strata-server -p strata
 
-stage "web build (trunk build)"
-trunk build
+stage "web build and npm package (scripts/package.sh: trunk build, npm pack into target/npm/)"
+scripts/package.sh
 
-stage "browser, embed, size and export tests (node --test, Chromium under Xvfb)"
+stage "browser, embed, package, size and export tests (node --test, Chromium under Xvfb)"
 # --test-force-exit: a test that times out must not keep its file's browser, and so the run, alive.
 # The bound is far above the ~15 minutes the browser tests take, and well inside CI's 90.
 timeout --kill-after=30s 45m xvfb-run -a node --test --test-force-exit --test-reporter=spec web/tests/

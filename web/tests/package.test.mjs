@@ -1,0 +1,183 @@
+// The npm package as an embedder meets it: the tarball scripts/package.sh packed into
+// target/npm/, installed into a new Vite app (web/tests/vite-app/, copied to target/npm/) and
+// type-checked there, run by Vite's dev server and by its production build, and loaded by a page
+// of one origin from another, pinned with Subresource Integrity.
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync, spawnSync } from 'node:child_process';
+import { cp, mkdir, readFile, readdir, rm, writeFile } from 'node:fs/promises';
+import { createServer } from 'node:http';
+import { extname, join, normalize } from 'node:path';
+import { build, createServer as createViteServer } from 'vite';
+import { artifacts, close, launch, pixels, recordEvents, spread, watch } from './harness.mjs';
+
+const root = new URL('../..', import.meta.url).pathname;
+const npm = join(root, 'target', 'npm');
+const app = join(npm, 'vite-app');
+const installed = join(app, 'node_modules', 'strata-terrain');
+const tsc = join(root, 'web', 'tests', 'node_modules', 'typescript', 'bin', 'tsc');
+const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css', '.json': 'application/json' };
+
+let browser;
+const servers = [];
+
+before(async () => {
+  await mkdir(artifacts, { recursive: true });
+  const tarball = (await readdir(npm)).find((f) => /^strata-terrain-\d+\.\d+\.\d+\.tgz$/.test(f));
+  assert.ok(tarball, 'scripts/package.sh packed target/npm/strata-terrain-VERSION.tgz');
+  const [packed] = JSON.parse(await readFile(join(npm, 'pack.json'), 'utf8'));
+  console.log(`${tarball}: ${(packed.size / 1e6).toFixed(2)} MB packed, ${(packed.unpackedSize / 1e6).toFixed(2)} MB unpacked, files ${packed.files.map((f) => f.path).join(' ')}`);
+  await rm(app, { recursive: true, force: true });
+  await cp(join(root, 'web', 'tests', 'vite-app'), app, { recursive: true });
+  execFileSync('npm', ['install', '--offline', '--no-audit', '--no-fund', join(npm, tarball)], { cwd: app, stdio: 'inherit' });
+  browser = await launch(true);
+});
+
+after(async () => {
+  for (const s of servers) s.close();
+  if (browser) await close(browser);
+});
+
+/**
+ * Serves files on 127.0.0.1 (a port, so an origin, of its own): `route(path)` gives the file
+ * and the headers to send, or null for a 404. Resolves to its origin.
+ */
+async function serveFiles(route) {
+  const server = createServer(async (req, res) => {
+    const asked = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname)).replace(/^(\.\.[/\\])+/, '');
+    const path = asked.endsWith('/') ? `${asked}index.html` : asked;
+    const found = await route(path);
+    if (!found) return res.writeHead(404).end('not found');
+    const body = typeof found.body === 'string' || found.body instanceof Buffer ? found.body : await readFile(found.file);
+    res.writeHead(200, { 'content-type': types[extname(path)] ?? 'application/octet-stream', ...found.headers }).end(body);
+  });
+  servers.push(server);
+  await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
+  return `http://127.0.0.1:${server.address().port}`;
+}
+
+const ELEMENTS = ['declared', 'mounted'];
+
+/** The Vite app at `url`: both its instances render and send their events, and a stroke through the handle lands. */
+async function twoInstances(url, name) {
+  const page = await browser.newPage({ viewport: { width: 980, height: 420 } });
+  const errors = watch(page);
+  await recordEvents(page);
+  try {
+    await page.goto(url);
+    await page.waitForFunction((ids) => ids.every((id) => document.getElementById(id)?.dataset.strataReady === 'true'),
+      ELEMENTS, { timeout: 240_000, polling: 250 });
+    const edits = await page.evaluate(async () => {
+      const handle = await window.strataHandle;
+      const [x, y, z] = handle.stats().position;
+      const edited = new Promise((ok) => document.getElementById('mounted').addEventListener('edit', (e) => ok(e.detail.edits), { once: true }));
+      await handle.applyStrokes([{ mode: 'dig', centre: [x, y - 30, z - 30], radius: 10, strength: 4, steps: 4 }]);
+      return edited;
+    });
+    assert.ok(edits >= 1, `the stroke through the handle is an edit (${edits})`);
+    await writeFile(join(artifacts, `${name}.png`), await page.screenshot());
+    for (const id of ELEMENTS) {
+      const b64 = await page.evaluate(async (i) => {
+        const handle = i === 'mounted' ? await window.strataHandle : await document.getElementById(i).started;
+        return btoa(String.fromCharCode(...new Uint8Array(await (await handle.screenshot()).arrayBuffer())));
+      }, id);
+      const shot = await pixels(browser, Buffer.from(b64, 'base64'));
+      assert.ok(spread(shot) > 10, `${name}: #${id} shows terrain (luminance spread ${spread(shot).toFixed(1)})`);
+      const kinds = (await page.evaluate(() => window.strataEvents)).filter(([target]) => target === id).map(([, type, phase]) => type + (phase && `:${phase}`));
+      for (const kind of ['progress:download', 'progress:build', 'ready', 'stats']) assert.ok(kinds.includes(kind), `${name}: #${id} sent ${kind}: ${kinds.slice(0, 6)}`);
+      assert.ok(!kinds.includes('error'), `${name}: #${id} sent no error`);
+    }
+    assert.deepEqual(errors, [], `${name}: no console errors`);
+  } finally {
+    await page.close();
+  }
+}
+
+test('the typed usage file type-checks against the package, and a copy with a misspelt option does not', async () => {
+  const check = (config) => spawnSync(process.execPath, [tsc, '-p', join(app, config)], { encoding: 'utf8' });
+  const good = check('tsconfig.json');
+  assert.equal(good.status, 0, `tsc: ${good.stdout}${good.stderr}`);
+  const usage = await readFile(join(app, 'usage.ts'), 'utf8');
+  assert.match(usage, /memory: 'small'/);
+  await writeFile(join(app, 'misspelt.ts'), usage.replace("memory: 'small'", "memroy: 'small'"));
+  await writeFile(join(app, 'tsconfig.misspelt.json'), JSON.stringify({ extends: './tsconfig.json', files: ['misspelt.ts'] }));
+  const bad = check('tsconfig.misspelt.json');
+  assert.notEqual(bad.status, 0, 'tsc refuses the misspelt option');
+  assert.match(bad.stdout, /'memroy' does not exist in type 'StrataOptions'/);
+});
+
+test("the package in Vite's dev server: two instances render, send their events, and take a stroke", { timeout: 400_000 }, async () => {
+  const server = await createViteServer({ root: app, logLevel: 'warn', server: { host: '127.0.0.1', port: 0, strictPort: false } });
+  try {
+    await server.listen();
+    await twoInstances(server.resolvedUrls.local[0], 'vite-dev');
+  } finally {
+    await server.close();
+  }
+});
+
+test("the package in Vite's production build: the wasm ships with it, and two instances render and take a stroke", { timeout: 400_000 }, async () => {
+  const out = join(app, 'dist');
+  await build({ root: app, logLevel: 'warn', build: { outDir: out, emptyOutDir: true } });
+  const assets = await readdir(join(out, 'assets'));
+  const shipped = assets.find((f) => f.endsWith('.wasm'));
+  assert.ok(shipped, `the build emitted the wasm: ${assets}`);
+  assert.deepEqual(await readFile(join(out, 'assets', shipped)), await readFile(join(installed, 'strata-web_bg.wasm')), 'the wasm as packed');
+  const origin = await serveFiles(async (path) => ({ file: join(out, path) }));
+  await twoInstances(`${origin}/`, 'vite-build');
+});
+
+test('a page loads the package from another origin with CORS, pinned by Subresource Integrity; a tampered or closed wasm is refused in one sentence', { timeout: 400_000 }, async () => {
+  const integrity = JSON.parse(await readFile(join(installed, 'integrity.json'), 'utf8'));
+  const wasm = await readFile(join(installed, 'strata-web_bg.wasm'));
+  const tampered = Buffer.from(wasm);
+  tampered[tampered.length >> 1] ^= 0x55;
+  const cors = { 'access-control-allow-origin': '*' };
+  // The CDN: the package as installed (/pkg/), a copy whose wasm was changed (/tampered/), and
+  // one served without CORS (/closed/).
+  const cdn = await serveFiles(async (path) => {
+    const [, folder, file] = path.match(/^\/(pkg|tampered|closed)\/([\w.-]+)$/) ?? [];
+    if (!file) return null;
+    if (folder === 'tampered' && file === 'strata-web_bg.wasm') return { body: tampered, headers: cors };
+    return { file: join(installed, file), headers: folder === 'closed' ? {} : cors };
+  });
+  const pageOf = (baseUrl) => `<!doctype html><html lang="en"><head><meta charset="utf-8"><title>Strata from a CDN</title><link rel="icon" href="data:,">
+<script type="module" src="${cdn}/pkg/strata.js" integrity="${integrity['strata.js']}" crossorigin="anonymous"></script>
+<link rel="modulepreload" href="${cdn}/pkg/strata-web.js" integrity="${integrity['strata-web.js']}" crossorigin="anonymous">
+</head><body><strata-terrain id="t" seed="7" radius="2" levels="0" memory="small" look="60,-40" ${baseUrl ? `base-url="${baseUrl}"` : ''} style="width: 480px; height: 400px"></strata-terrain></body></html>`;
+  const site = await serveFiles(async (path) => ({
+    '/pinned.html': { body: pageOf(null) },
+    '/tampered.html': { body: pageOf(`${cdn}/tampered/`) },
+    '/closed.html': { body: pageOf(`${cdn}/closed`) },
+  })[path] ?? null);
+  assert.notEqual(new URL(site).origin, new URL(cdn).origin);
+
+  const page = await browser.newPage({ viewport: { width: 500, height: 420 } });
+  const errors = watch(page);
+  try {
+    await page.goto(`${site}/pinned.html`);
+    await page.waitForFunction(() => document.getElementById('t')?.dataset.strataReady === 'true', null, { timeout: 240_000, polling: 250 });
+    await writeFile(join(artifacts, 'package-cdn.png'), await page.screenshot());
+    const b64 = await page.evaluate(async () => {
+      const handle = await document.getElementById('t').started;
+      return btoa(String.fromCharCode(...new Uint8Array(await (await handle.screenshot()).arrayBuffer())));
+    });
+    const shot = await pixels(browser, Buffer.from(b64, 'base64'));
+    assert.ok(spread(shot) > 10, `the pinned page shows terrain (luminance spread ${spread(shot).toFixed(1)})`);
+    assert.deepEqual(errors, [], 'no console errors');
+
+    for (const [name, why] of [['tampered', /is not the one this strata\.js was built with \(its SHA-384 differs/], ['closed', /does not allow this page with CORS/]]) {
+      await page.goto(`${site}/${name}.html`);
+      const message = await page.waitForFunction(() => document.getElementById('t')?.dataset.strataError, null, { timeout: 60_000, polling: 100 })
+        .then((h) => h.jsonValue());
+      assert.match(message, why, `${name}: ${message}`);
+      assert.match(message, /^[^\n]+\.$/, `${name}: one sentence`);
+      assert.ok(message.includes(`${cdn}/${name}/strata-web_bg.wasm`), `${name}: names the wasm's URL (baseUrl): ${message}`);
+      assert.equal(await page.evaluate(() => document.querySelector('#t canvas')), null, `${name}: no instance started`);
+      assert.match(await page.locator('#t .strata-message').innerText(), why, `${name}: the element says it`);
+    }
+  } finally {
+    await page.close();
+  }
+});
