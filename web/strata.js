@@ -91,6 +91,10 @@ async function download(baseUrl) {
   }
   // "\0asm": a page or an error served in the wasm's place (a bundler's fallback, a proxy).
   if (String.fromCharCode(...bytes.subarray(0, 4)) !== '\0asm') {
+    // Vite's cache of pre-bundled dependencies (node_modules/.vite/deps/ by default).
+    if (/\/\.vite[\w-]*\/deps\//.test(url.pathname)) {
+      throw new Error("Vite's dependency pre-bundling moved strata.js away from its wasm: add optimizeDeps: { exclude: ['strata-terrain'] } to vite.config.js (Vite 8 and later need nothing).");
+    }
     throw new Error(`Strata's WebAssembly from ${url} is not WebAssembly (it came as ${response.headers.get('content-type') ?? 'no type'}); serve strata-web_bg.wasm beside strata.js, or set baseUrl to its folder.`);
   }
   if (WASM_INTEGRITY) {

@@ -24,8 +24,9 @@ const servers = [];
 
 before(async () => {
   await mkdir(artifacts, { recursive: true });
-  const tarball = (await readdir(npm)).find((f) => /^strata-terrain-\d+\.\d+\.\d+\.tgz$/.test(f));
-  assert.ok(tarball, 'scripts/package.sh packed target/npm/strata-terrain-VERSION.tgz');
+  const version = (await readFile(join(root, 'web', 'Cargo.toml'), 'utf8')).match(/^version = "(.+)"$/m)[1];
+  const tarball = `strata-terrain-${version}.tgz`;
+  assert.ok((await readdir(npm)).includes(tarball), `scripts/package.sh packed target/npm/${tarball}, the web crate's version`);
   const [packed] = JSON.parse(await readFile(join(npm, 'pack.json'), 'utf8'));
   console.log(`${tarball}: ${(packed.size / 1e6).toFixed(2)} MB packed, ${(packed.unpackedSize / 1e6).toFixed(2)} MB unpacked, files ${packed.files.map((f) => f.path).join(' ')}`);
   await rm(app, { recursive: true, force: true });
@@ -108,7 +109,7 @@ test('the typed usage file type-checks against the package, and a copy with a mi
 });
 
 test("the package in Vite's dev server: two instances render, send their events, and take a stroke", { timeout: 400_000 }, async () => {
-  const server = await createViteServer({ root: app, logLevel: 'warn', server: { host: '127.0.0.1', port: 0, strictPort: false } });
+  const server = await createViteServer({ root: app, configFile: false, logLevel: 'warn', server: { host: '127.0.0.1', port: 0 } });
   try {
     await server.listen();
     await twoInstances(server.resolvedUrls.local[0], 'vite-dev');
@@ -117,9 +118,36 @@ test("the package in Vite's dev server: two instances render, send their events,
   }
 });
 
+test('in Vite 7, whose pre-bundling moves the module from its wasm, the one setting it needs is said in one sentence, and with it the package runs', { timeout: 400_000 }, async () => {
+  const vite7 = await import('vite7');
+  const dev = (optimizeDeps) => vite7.createServer({
+    root: app, configFile: false, cacheDir: join(app, 'node_modules', '.vite7'), logLevel: 'warn', optimizeDeps,
+    server: { host: '127.0.0.1', port: 0 },
+  });
+  const unset = await dev({});
+  try {
+    await unset.listen();
+    const page = await browser.newPage({ viewport: { width: 980, height: 420 } });
+    await page.goto(unset.resolvedUrls.local[0]);
+    const message = await page.waitForFunction(() => document.getElementById('declared')?.dataset.strataError, null, { timeout: 60_000, polling: 100 })
+      .then((h) => h.jsonValue());
+    assert.equal(message, "Vite's dependency pre-bundling moved strata.js away from its wasm: add optimizeDeps: { exclude: ['strata-terrain'] } to vite.config.js (Vite 8 and later need nothing).");
+    await page.close();
+  } finally {
+    await unset.close();
+  }
+  const set = await dev({ exclude: ['strata-terrain'] });
+  try {
+    await set.listen();
+    await twoInstances(set.resolvedUrls.local[0], 'vite7-dev');
+  } finally {
+    await set.close();
+  }
+});
+
 test("the package in Vite's production build: the wasm ships with it, and two instances render and take a stroke", { timeout: 400_000 }, async () => {
   const out = join(app, 'dist');
-  await build({ root: app, logLevel: 'warn', build: { outDir: out, emptyOutDir: true } });
+  await build({ root: app, configFile: false, logLevel: 'warn', build: { outDir: out, emptyOutDir: true } });
   const assets = await readdir(join(out, 'assets'));
   const shipped = assets.find((f) => f.endsWith('.wasm'));
   assert.ok(shipped, `the build emitted the wasm: ${assets}`);
