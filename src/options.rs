@@ -4,6 +4,7 @@
 
 use crate::render::scale::RenderScale;
 use crate::scene::{SceneOptions, start_camera};
+use crate::ui::PanelChoice;
 use crate::world::GpuMemory;
 use glam::DVec3;
 use strata_core::camera::Camera;
@@ -98,8 +99,9 @@ pub struct HostOptions {
     /// Yaw and pitch in radians.
     pub look: Option<(f32, f32)>,
     pub keep: Keep,
-    /// The side panel with stats, brush and world controls.
-    pub panel: bool,
+    /// The side panel with stats, brush and world controls: `true` open, `false` hidden, left
+    /// out chosen by the view's width.
+    pub panel: PanelChoice,
     pub render_scale: RenderScale,
     pub memory: GpuMemory,
     /// A world saved in this browser, by its id (a link's).
@@ -120,7 +122,7 @@ impl Default for HostOptions {
             position: None,
             look: None,
             keep: Keep::Host,
-            panel: true,
+            panel: PanelChoice::Auto,
             render_scale: RenderScale::Auto,
             memory: GpuMemory::Normal,
             world: None,
@@ -154,7 +156,7 @@ impl HostOptions {
                     _ => return Err("expected `browser` or `none`".into()),
                 }
             }
-            "panel" => self.panel = switch(value)?,
+            "panel" => self.panel = if switch(value)? { PanelChoice::Open } else { PanelChoice::Hidden },
             "render-scale" => self.render_scale = RenderScale::parse(value)?,
             "memory" => {
                 self.memory = match value.trim() {
@@ -309,7 +311,12 @@ mod tests {
             assert!(!e.contains('\n'), "{e}");
         }
         let ok = url("density=sphere:radius=20&seed=3&render-scale=0.5&panel=false&storage=browser&memory=small").expect("valid");
-        assert_eq!((ok.seed, ok.render_scale, ok.panel, ok.keep), (3, RenderScale::Fixed(0.5), false, Keep::Browser));
+        assert_eq!((ok.seed, ok.render_scale, ok.panel, ok.keep), (3, RenderScale::Fixed(0.5), PanelChoice::Hidden, Keep::Browser));
+        // The panel: forced open (an attribute without a value too), or left to the view's width.
+        assert_eq!(
+            [url("panel=true"), url("panel="), url("")].map(|o| o.map(|o| o.panel)),
+            [Ok(PanelChoice::Open), Ok(PanelChoice::Open), Ok(PanelChoice::Auto)]
+        );
         assert_eq!(ok.scene().memory, GpuMemory::Small);
         assert!(url("bench=mesh").expect("valid").bench && !url("").expect("valid").bench);
         // A small full-detail box is fine without coarse levels.

@@ -23,7 +23,7 @@ export interface StrataOptions {
   /** `"none"` (the default for embeds) or `"browser"`: keep the world in this browser's storage. */
   storage?: 'none' | 'browser';
   /**
-   * The side panel: left out, it starts open where the view is wide enough and collapsed
+   * The side panel: left out, it starts open where the view is 700 px wide or more and collapsed
    * behind a small button where it is not; `true` opens it, `false` hides it.
    */
   panel?: boolean | 'true' | 'false';

@@ -111,7 +111,7 @@ function style(element, properties) {
   for (const [k, v] of Object.entries(properties)) element.style.setProperty(k, v);
 }
 
-/** The loading bar and the message box an instance shows over its canvas. */
+/** The loading bar and the message box an instance shows over its view (right of its panel). */
 function overlay(element) {
   if (getComputedStyle(element).position === 'static') style(element, { position: 'relative' });
   const box = document.createElement('div');
@@ -152,8 +152,12 @@ function overlay(element) {
     bar.value = Math.max(bar.value, Math.min(1, fraction));
     label.textContent = text;
   };
+  // The box starts where the view does: right of the open panel, whose width the instance
+  // reports each frame (CSS pixels).
+  const place = () => style(box, { left: `${Number(element.dataset.strataPanel) || 0}px` });
   const listeners = {
     progress: ({ detail }) => {
+      place();
       if (detail.phase === 'download') {
         const part = detail.total ? detail.loaded / detail.total : 0;
         show(0.3 * part, `Downloading Strata… ${(detail.loaded / 1e6).toFixed(1)} MB`);
@@ -165,6 +169,7 @@ function overlay(element) {
     ready: () => style(box, { display: 'none' }),
     bench: () => style(box, { display: 'none' }),
     error: ({ detail }) => {
+      place();
       style(box, { display: 'flex' });
       style(card, { display: 'none' });
       message.textContent = detail.message;
@@ -228,8 +233,9 @@ async function start(element, baseUrl, begin) {
  * Starts Strata inside `element`. Options (all optional): seed, density ("terrain",
  * "sphere:radius=20", …), radius (full-detail chunks, 0–16), levels (coarser levels of detail
  * beyond them, 0–12; with any, the radius is 3 or more), position ([x, y, z]), look ([yaw, pitch] in
- * degrees), storage ("none", or "browser" to keep the world in this browser), panel (false
- * hides the side panel), "render-scale" ("auto" or 0.25–1), memory ("normal", about 100 MiB of
+ * degrees), storage ("none", or "browser" to keep the world in this browser), panel (left out,
+ * open where the view is 700 px wide or more and collapsed behind a button where it is
+ * narrower; true opens it, false hides it), "render-scale" ("auto" or 0.25–1), memory ("normal", about 100 MiB of
  * GPU memory, or "small", about 38 MiB), baseUrl (the folder that holds strata-web_bg.wasm, when
  * not beside this file: a CDN, or where a bundler put it; the page's first instance loads the
  * wasm, for all). A bad option rejects with one sentence and sends an `error` event.

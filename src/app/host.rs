@@ -9,6 +9,7 @@ use crate::render::scale::RenderScale;
 use crate::save::screenshot;
 use crate::save::{SaveContext, Snapshot, WorldRequest, format};
 use crate::scene::Scene;
+use crate::ui::PanelChoice;
 use crate::world::strokes::ScriptRun;
 use eframe::egui;
 use strata_core::density::params::DensityParams;
@@ -22,7 +23,7 @@ use strata_core::world::chunk::ChunkCoord;
 /// How the app is hosted: what it shows and who hears about its frames.
 pub struct Hosting {
     /// The side panel (stats, brush, world).
-    pub panel: bool,
+    pub panel: PanelChoice,
     pub render_scale: RenderScale,
     pub sink: Option<FrameSink>,
     /// The errors of a device the app shares with others (a page's instances share one); `None`
@@ -32,7 +33,7 @@ pub struct Hosting {
 
 impl Default for Hosting {
     fn default() -> Self {
-        Self { panel: true, render_scale: RenderScale::Auto, sink: None, shared_device: None }
+        Self { panel: PanelChoice::Auto, render_scale: RenderScale::Auto, sink: None, shared_device: None }
     }
 }
 
@@ -117,6 +118,8 @@ pub struct FrameReport<'a> {
     pub edits: u64,
     /// The mouse is captured by the view.
     pub locked: bool,
+    /// The open side panel's width in points, where the view begins (0 while it is closed).
+    pub panel_width: f32,
     /// A click on the view asks to capture the mouse (the host requests pointer lock).
     pub wants_pointer_lock: bool,
     pub undo_steps: usize,

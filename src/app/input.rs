@@ -58,7 +58,9 @@ impl StrataApp {
             }
             c.help ^= i.key_pressed(Key::F1) || i.key_pressed(Key::H);
             c.screenshot |= i.key_pressed(Key::F2);
-            self.panel ^= i.key_pressed(Key::Tab);
+            if i.key_pressed(Key::Tab) {
+                self.panel.toggle();
+            }
         });
     }
 

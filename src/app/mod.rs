@@ -21,7 +21,7 @@ use crate::render::{Camera, RenderTarget};
 use crate::save::{WorldRequest, WorldStorage};
 use crate::scene::{Scene, SceneOptions};
 use crate::ui::generation::GenerationRequest;
-use crate::ui::{self, Controls, Settings, Status};
+use crate::ui::{self, Controls, Settings, SidePanel, Status};
 use crate::world::strokes::ScriptRun;
 use eframe::egui;
 use strata_core::density::params::DensityKind;
@@ -48,7 +48,7 @@ pub struct StrataApp {
     stroke_plane: Option<Plane>,
     /// Where the world is saved: its file natively, IndexedDB in the browser.
     storage: Box<dyn WorldStorage>,
-    panel: bool,
+    panel: SidePanel,
     resolution: ResolutionGovernor,
     sink: Option<FrameSink>,
     /// Commands from the host, acted on at the next frame.
@@ -154,7 +154,7 @@ impl StrataApp {
             hover: None,
             stroke_plane: None,
             storage,
-            panel: hosting.panel,
+            panel: SidePanel::new(hosting.panel),
             resolution: ResolutionGovernor::new(hosting.render_scale),
             sink: hosting.sink,
             inbox: Vec::new(),
@@ -265,7 +265,10 @@ impl eframe::App for StrataApp {
             self.minimap.update(self.scene.world.params(), glam::DVec2::new(p.x, p.z), MINIMAP_ROWS);
         }
         let storage = self.storage.status(&self.scene.world);
-        if self.panel {
+        // Once the view's width is known (egui's content rect), the panel opens or waits behind its button.
+        self.panel.settle(ui.ctx().content_rect().width());
+        let mut panel_width = 0.0;
+        if self.panel.is_open() {
             let status = Status {
                 storage: &storage,
                 adapter: &self.gpu.info.name,
@@ -288,8 +291,9 @@ impl eframe::App for StrataApp {
                     .as_ref()
                     .map(|s| ui::SharedStatus { status: &s.status, peers: s.peers.iter().map(|p| (p.name.as_str(), p.colour)).collect() }),
             };
-            ui::side_panel(ui, &mut self.controls, &status);
+            panel_width = ui::side_panel(ui, &mut self.panel, &mut self.controls, &status);
         }
+        ui::panel_button(ui, &mut self.panel);
         ui::view::help_window(ui.ctx(), &mut self.controls.help);
         if std::mem::take(&mut self.controls.teleport) {
             self.scene.camera.position = glam::DVec3::from_array(self.controls.destination);
@@ -310,6 +314,7 @@ impl eframe::App for StrataApp {
                 render_scale: self.resolution.scale(),
                 edits: self.edits,
                 locked: self.locked,
+                panel_width,
                 motion: self.motion.controller.mode,
                 grounded: self.motion.controller.is_grounded(),
                 wants_pointer_lock: self.wants_lock,

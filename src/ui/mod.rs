@@ -164,14 +164,94 @@ pub struct SharedStatus<'a> {
     pub peers: Vec<(&'a str, [u8; 3])>,
 }
 
-pub fn side_panel(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
-    egui::Panel::left("strata-panel").resizable(false).default_size(230.0).show(ui, |ui| {
-        egui::ScrollArea::vertical().show(ui, |ui| panel_contents(ui, controls, s));
+/// The open side panel's width (points).
+const PANEL_WIDTH: f32 = 230.0;
+
+/// Views narrower than this (points) start with the panel collapsed: open, its 230 points would
+/// take more than a third of the view and crowd the terrain it is there to change.
+pub const PANEL_CROWDS_BELOW: f32 = 700.0;
+
+/// How the host set the side panel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PanelChoice {
+    /// Open where the view is at least [`PANEL_CROWDS_BELOW`] wide, else collapsed behind a button.
+    Auto,
+    /// Open at any size.
+    Open,
+    /// Neither panel nor button (Tab still shows it).
+    Hidden,
+}
+
+/// The side panel as shown: the host's choice and whether it is open, decided at the first
+/// frame that knows the view's width and the person's from then on (a resize leaves it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SidePanel {
+    choice: PanelChoice,
+    open: Option<bool>,
+}
+
+impl SidePanel {
+    pub fn new(choice: PanelChoice) -> Self {
+        Self { choice, open: None }
+    }
+
+    /// Decides, once, whether the panel starts open in a view `width` points wide (0 while the
+    /// width is not known).
+    pub fn settle(&mut self, width: f32) {
+        if self.open.is_none() && width > 0.0 {
+            self.open = Some(match self.choice {
+                PanelChoice::Auto => width >= PANEL_CROWDS_BELOW,
+                PanelChoice::Open => true,
+                PanelChoice::Hidden => false,
+            });
+        }
+    }
+
+    pub fn is_open(&self) -> bool {
+        self.open == Some(true)
+    }
+
+    /// Opens a closed panel or closes an open one (Tab, the panel's buttons).
+    pub fn toggle(&mut self) {
+        self.open = Some(!self.is_open());
+    }
+
+    /// A closed panel leaves a button that opens it, unless the host hid the panel.
+    pub fn has_button(&self) -> bool {
+        self.open == Some(false) && self.choice != PanelChoice::Hidden
+    }
+}
+
+/// The button a closed panel leaves at the view's top left.
+pub fn panel_button(ui: &egui::Ui, panel: &mut SidePanel) {
+    if !panel.has_button() {
+        return;
+    }
+    let corner = ui.ctx().content_rect().min + egui::vec2(8.0, 8.0);
+    egui::Area::new(egui::Id::unique("strata-panel-button")).fixed_pos(corner).show(ui.ctx(), |ui| {
+        if ui.button("» Panel").on_hover_text("Open the panel (Tab)").clicked() {
+            panel.toggle();
+        }
     });
 }
 
+/// The open panel, with a button that collapses it; returns its width (points).
+pub fn side_panel(ui: &mut egui::Ui, panel: &mut SidePanel, controls: &mut Controls, s: &Status) -> f32 {
+    let shown = egui::Panel::left("strata-panel").resizable(false).default_size(PANEL_WIDTH).show(ui, |ui| {
+        ui.horizontal(|ui| {
+            ui.heading("Strata");
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                if ui.button("«").on_hover_text("Collapse the panel (Tab)").clicked() {
+                    panel.toggle();
+                }
+            });
+        });
+        egui::ScrollArea::vertical().show(ui, |ui| panel_contents(ui, controls, s));
+    });
+    shown.response.rect.width()
+}
+
 fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
-    ui.heading("Strata");
     ui.label(egui::RichText::new(s.adapter).small());
     // Errors first, where they cannot scroll out of sight.
     for e in s.errors.iter().rev().take(3) {
@@ -477,5 +557,40 @@ mod tests {
         let (bearing, elevation) = look.sun_angles();
         assert!((bearing - 90.0).abs() < 1e-3 && (elevation - 30.0).abs() < 1e-3);
         assert!(ViewSettings::default().is_valid() && !ViewSettings { fog: f32::INFINITY, ..v }.is_valid());
+    }
+
+    #[test]
+    fn the_panel_starts_open_where_it_leaves_room_and_then_is_the_persons() {
+        let start = |choice, width| {
+            let mut p = SidePanel::new(choice);
+            p.settle(width);
+            (p.is_open(), p.has_button())
+        };
+        assert_eq!(start(PanelChoice::Auto, 480.0), (false, true), "a small embed: collapsed behind its button");
+        assert_eq!(start(PanelChoice::Auto, 699.0), (false, true));
+        assert_eq!(start(PanelChoice::Auto, PANEL_CROWDS_BELOW), (true, false));
+        assert_eq!(start(PanelChoice::Auto, 960.0), (true, false), "the page");
+        assert_eq!(start(PanelChoice::Open, 300.0), (true, false));
+        assert_eq!(start(PanelChoice::Hidden, 1920.0), (false, false), "neither panel nor button");
+
+        // Undecided until the width is known; decided once, then toggled by the person only.
+        let mut p = SidePanel::new(PanelChoice::Auto);
+        p.settle(0.0);
+        assert!(!p.is_open() && !p.has_button());
+        p.settle(480.0);
+        p.toggle();
+        p.settle(1920.0);
+        assert!(p.is_open(), "opened by the person, and left open by a resize");
+        p.toggle();
+        p.settle(1920.0);
+        assert_eq!((p.is_open(), p.has_button()), (false, true));
+
+        // A hidden panel opens with Tab and closes to nothing.
+        let mut p = SidePanel::new(PanelChoice::Hidden);
+        p.settle(480.0);
+        p.toggle();
+        assert!(p.is_open());
+        p.toggle();
+        assert_eq!((p.is_open(), p.has_button()), (false, false));
     }
 }

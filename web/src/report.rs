@@ -177,6 +177,8 @@ impl Reporter {
             ("data-strata-motion", if r.motion == MotionMode::Walk { "walk" } else { "fly" }.to_string()),
             ("data-strata-grounded", r.grounded.to_string()),
             ("data-strata-render-scale", format!("{:.2}", r.render_scale)),
+            // Where the view begins, in CSS pixels (egui's points): the loading card centres right of it.
+            ("data-strata-panel", format!("{:.0}", r.panel_width)),
         ];
         for (k, v) in attributes {
             self.set(k, &v);

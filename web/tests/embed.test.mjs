@@ -322,3 +322,57 @@ test('a stroke through one handle changes that instance only; another radius kee
     await browser.close();
   }
 });
+
+test('small embeds start with the panel collapsed behind a button that opens it, and the loading card lies over the view; panel="true" or a wide view opens it', { timeout: 400_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, `${base}blank.html`, { viewport: { width: 1000, height: 1240 } });
+    // id: [left, top, width, attributes, whether the panel starts open]; 400 px high each.
+    const embeds = { a: [0, 0, 480, {}, false], b: [500, 0, 480, {}, false], open: [0, 420, 480, { panel: 'true' }, true], wide: [0, 840, 1000, {}, true] };
+    await page.evaluate(async (all) => {
+      await import('/strata.js');
+      window.cards = {};
+      for (const [id, [left, top, width, attributes]] of Object.entries(all)) {
+        const element = document.createElement('strata-terrain');
+        element.id = id;
+        element.style.cssText = `position: absolute; left: ${left}px; top: ${top}px; width: ${width}px; height: 400px`;
+        for (const [k, v] of Object.entries({ seed: '5', radius: '2', levels: '0', memory: 'small', look: '200,-30', ...attributes })) element.setAttribute(k, v);
+        // Where the card lies while the ring builds, once the overlay has heard the same event.
+        element.addEventListener('progress', ({ detail }) => detail.phase === 'build' && queueMicrotask(() => {
+          const card = element.querySelector('.strata-progress-card').getBoundingClientRect();
+          if (card.width) window.cards[id] = { panel: Number(element.dataset.strataPanel), left: card.left - left, right: card.right - left };
+        }));
+        document.body.append(element);
+      }
+    }, embeds);
+    await page.waitForFunction((ids) => ids.every((id) => document.getElementById(id).dataset.strataReady === 'true'), Object.keys(embeds), { timeout: 240_000, polling: 250 });
+    const panel = async (id) => Number(await page.evaluate((i) => document.getElementById(i).dataset.strataPanel, id));
+    // Open, the panel is about 230 px (a little more where its figures are wider); collapsed, 0.
+    const opened = (w) => w >= 220 && w <= 320;
+    const cards = await page.evaluate(() => window.cards);
+    for (const [id, [, , width, , open]] of Object.entries(embeds)) {
+      const now = await panel(id);
+      assert.ok(open ? opened(now) : now === 0, `${id}: the panel is ${open ? 'open' : 'collapsed'} (${now} px)`);
+      const card = cards[id];
+      assert.ok(card && (open ? opened(card.panel) : card.panel === 0), `${id}: the card was seen while building, beside the panel: ${JSON.stringify(card)}`);
+      const view = card.panel + (width - card.panel) / 2;
+      assert.ok(card.left >= card.panel && Math.abs((card.left + card.right) / 2 - view) <= 2, `${id}: the card is centred over the view right of the ${card.panel} px panel: ${JSON.stringify(card)}`);
+    }
+
+    // The collapsed panel's button, 8 px in from the view's top left, opens it; the click is the
+    // button's, not the view's (no pointer lock). A click, not a press held over frames: a frame
+    // here may take a second, and egui counts a press of 0.8 s or more as a drag.
+    await page.mouse.move(28, 17);
+    await afterFrames(page, 2, { id: 'a' });
+    await page.mouse.click(28, 17);
+    await page.waitForFunction(() => Number(document.getElementById('a').dataset.strataPanel) > 0, null, { timeout: 30_000, polling: 100 });
+    assert.ok(opened(await panel('a')), `the button opens it (${await panel('a')} px)`);
+    await page.mouse.move(990, 1230);
+    await afterFrames(page, 3, { id: 'b' });
+    assert.deepEqual([await panel('b'), (await data(page, 'a')).strataLocked], [0, 'false'], 'the other stays collapsed, and the view was not clicked');
+    await writeFile(join(artifacts, 'embed-panel.png'), await page.screenshot());
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await close(browser);
+  }
+});
