@@ -1,4 +1,4 @@
-//! The minimap, painted over the view's top-right corner: water, height contours, an N and the
+//! The minimap, painted over the view's bottom-left corner: water, height contours, an N and the
 //! camera as an arrow at the centre. North is up: screen right is +x (east) and screen up is
 //! -z, the camera's forward at yaw 0, so the arrow points where the camera looks.
 
@@ -8,6 +8,9 @@ use glam::{DVec2, DVec3};
 
 /// The map's side in points, where the view has room for it.
 pub const SIDE: f32 = 200.0;
+/// Its largest share of the view's smaller side, so a small embed keeps the terrain in sight
+/// (a 480×400 view gets a map of 120 points).
+const SHARE_OF_VIEW: f32 = 0.3;
 /// Space between the map and the view's edges, in points.
 const MARGIN: f32 = 10.0;
 
@@ -50,7 +53,7 @@ pub fn heading(yaw: f32) -> Vec2 {
 /// Paints the map in the bottom-left corner of `view` (the page keeps the top-right for its
 /// Copy link button and the bottom-right for its help card), centred on the camera.
 pub fn show(ui: &egui::Ui, view: Rect, map: &Minimap, camera_position: DVec3, yaw: f32) {
-    let side = SIDE.min(view.width() / 2.0).min(view.height() / 2.0);
+    let side = SIDE.min(SHARE_OF_VIEW * view.width().min(view.height()));
     let rect = Rect::from_min_size(egui::pos2(view.left() + MARGIN, view.bottom() - MARGIN - side), egui::vec2(side, side));
     let frame = MapFrame { rect, centre: DVec2::new(camera_position.x, camera_position.z), radius: VIEW_RADIUS };
     let painter = ui.painter().with_clip_rect(rect);
