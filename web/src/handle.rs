@@ -214,7 +214,7 @@ impl Handle {
     /// | "auto" }` (left-out fields take the defaults; a left-out material stays as it was).
     #[wasm_bindgen(js_name = setBrush)]
     pub fn set_brush(&self, brush: JsValue) -> Result<(), JsValue> {
-        let given: BrushOptions = serde_wasm_bindgen::from_value(brush).map_err(|e| bad(&format!("the brush is not valid: {e}")))?;
+        let given: BrushOptions = plain_data(&brush).map_err(|e| bad(&format!("the brush is not valid: {e}")))?;
         let d = Brush::default();
         let b = Brush {
             mode: given.mode.unwrap_or(d.mode),
@@ -232,7 +232,7 @@ impl Handle {
     /// Applies scripted strokes (the same list as `strata --edits`); resolves once they show.
     #[wasm_bindgen(js_name = applyStrokes)]
     pub fn apply_strokes(&self, strokes: JsValue) -> Promise {
-        let strokes: Vec<ScriptedStroke> = match serde_wasm_bindgen::from_value(strokes) {
+        let strokes: Vec<ScriptedStroke> = match plain_data(&strokes) {
             Ok(s) => s,
             Err(e) => return rejected(&format!("the strokes are not a valid list of strokes: {e}")),
         };
@@ -342,8 +342,18 @@ impl Handle {
 
     /// The latest figures (as the `stats` event carries them).
     pub fn stats(&self) -> JsValue {
-        serde_wasm_bindgen::to_value(&self.report.stats()).unwrap_or(JsValue::NULL)
+        crate::report::to_js(&self.report.stats())
     }
+}
+
+/// Plain data from script as `T`, read through JSON as the CLI reads a strokes file: a field
+/// `T` does not know (a misspelt one) is refused, where serde-wasm-bindgen would pass over it, and
+/// one left `undefined` counts as left out.
+fn plain_data<T: serde::de::DeserializeOwned>(value: &JsValue) -> Result<T, String> {
+    let text = js_sys::JSON::stringify(value).ok().and_then(|t| t.as_string()).ok_or("expected plain data (an object or a list)")?;
+    let data: serde_json::Value = serde_json::from_str(&text).map_err(|_| "expected plain data (an object or a list)")?;
+    // From a `Value`, serde_json's errors name the field without a line and column.
+    serde_json::from_value(data).map_err(|e| e.to_string())
 }
 
 fn bad(message: &str) -> JsValue {

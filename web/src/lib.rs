@@ -85,6 +85,10 @@ fn option_pairs(options: &JsValue) -> Result<Vec<(String, String)>, String> {
     let mut pairs = Vec::new();
     for entry in entries.iter() {
         let entry = js_sys::Array::from(&entry);
+        // Left out, as a TypeScript caller's `{ seed: undefined }` means.
+        if entry.get(1).is_undefined() || entry.get(1).is_null() {
+            continue;
+        }
         let key = entry.get(0).as_string().unwrap_or_default();
         let text = option_text(&entry.get(1)).map_err(|why| format!("option `{key}` is not valid: {why}"))?;
         pairs.push((key, text));

@@ -513,7 +513,7 @@ impl Session {
                 .collect(),
             message: self.why.as_deref(),
         };
-        let json = serde_wasm_bindgen::to_value(&detail).ok().and_then(|v| js_sys::JSON::stringify(&v).ok()).and_then(|s| s.as_string());
+        let json = js_sys::JSON::stringify(&crate::report::to_js(&detail)).ok().and_then(|s| s.as_string());
         self.report.set("data-strata-share", &json.unwrap_or_default());
         self.report.emit("share", &detail);
     }

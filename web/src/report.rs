@@ -57,6 +57,12 @@ struct State {
     started_at: f64,
 }
 
+/// A value as the page sees it, `None` as `null` (serde-wasm-bindgen's default is `undefined`,
+/// which leaves a key out of JSON and breaks `=== null`; strata.d.ts types them `| null`).
+pub fn to_js(value: &impl Serialize) -> JsValue {
+    value.serialize(&serde_wasm_bindgen::Serializer::new().serialize_missing_as_null(true)).unwrap_or(JsValue::NULL)
+}
+
 #[derive(Clone)]
 pub struct Reporter {
     element: web_sys::HtmlElement,
@@ -89,7 +95,7 @@ impl Reporter {
     /// Sends an event once the current frame has returned (a microtask later), so that its
     /// listeners can call the instance's handle, which is busy during the frame.
     pub fn emit(&self, name: &str, detail: &impl Serialize) {
-        let detail = serde_wasm_bindgen::to_value(detail).unwrap_or(JsValue::NULL);
+        let detail = to_js(detail);
         let init = web_sys::CustomEventInit::new();
         init.set_detail(&detail);
         if let Ok(event) = web_sys::CustomEvent::new_with_event_init_dict(name, &init) {
@@ -124,7 +130,7 @@ impl Reporter {
                 me.emit("bench", &BenchDetail { done, of, figures: None });
             }
             Ok(MeshBenchProgress::Done(report)) => {
-                let json = serde_wasm_bindgen::to_value(report).ok().and_then(|v| js_sys::JSON::stringify(&v).ok());
+                let json = js_sys::JSON::stringify(&to_js(report)).ok();
                 me.set("data-strata-bench", &json.map(String::from).unwrap_or_default());
                 me.emit("bench", &BenchDetail { done: report.batches + 1, of: report.batches + 1, figures: Some(report) });
             }

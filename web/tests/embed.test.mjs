@@ -131,7 +131,15 @@ test('bad options and attributes give an error event and a rejected promise, and
       const handle = await (await import('./embed.js')).rightHandle;
       const strokes = await handle.applyStrokes([{ mode: 'dig', centre: [0, 0, 0], radius: 500 }]).then(() => 'applied', (e) => e.message);
       const brush = (() => { try { handle.setBrush({ mode: 'explode' }); return 'set'; } catch (e) { return e.message; } })();
-      return { results, strokes, brush, restarted };
+      // A misspelt field is refused, not passed over; one left undefined counts as left out.
+      const misspelt = (() => { try { handle.setBrush({ raduis: 8 }); return 'set'; } catch (e) { return e.message; } })();
+      const misspeltStroke = await handle.applyStrokes([{ mode: 'dig', centre: [0, 0, 0], radius: 8, stength: 4 }]).then(() => 'applied', (e) => e.message);
+      const leftOut = await handle.applyStrokes([{ mode: 'dig', centre: [0, 0, 0], radius: 8, strength: undefined }]).then(() => 'applied', (e) => e.message);
+      const spare = document.body.appendChild(document.createElement('div'));
+      const undefinedOption = await mount(spare, { seed: undefined, radius: 1, levels: 0, memory: 'small' })
+        .then((h) => { h.destroy(); return 'mounted'; }, (e) => e.message);
+      spare.remove();
+      return { results, strokes, brush, restarted, misspelt, misspeltStroke, leftOut, undefinedOption };
     });
     const expected = ['option `radius: 99` is not valid: expected 0 to 16 chunks', 'option `seed: seven` is not valid', 'unknown density preset `cube`',
       'option `colour: red` is not valid: it is not an option', 'expected three numbers `x,y,z`', 'the options must be a plain object'];
@@ -147,6 +155,10 @@ test('bad options and attributes give an error event and a rejected promise, and
     assert.ok(element.events[0].includes('option `seed: minus one` is not valid'), element.events[0]);
     assert.ok(outcome.strokes.includes('stroke 1 is not valid: it needs a radius from 1 to 32'), outcome.strokes);
     assert.ok(outcome.brush.includes('the brush is not valid'), outcome.brush);
+    assert.equal(outcome.misspelt, 'the brush is not valid: unknown field `raduis`, expected one of `mode`, `shape`, `radius`, `strength`, `falloff`, `material`');
+    assert.ok(outcome.misspeltStroke.includes('unknown field `stength`'), outcome.misspeltStroke);
+    assert.equal(outcome.leftOut, 'applied');
+    assert.equal(outcome.undefinedOption, 'mounted', 'an option left undefined is left out');
     assert.deepEqual(outcome.restarted.reflected, ['5', '1', '5', null]);
     assert.equal(outcome.restarted.canvases, 1, 'one instance after the fix');
     assert.equal(outcome.restarted.chunks, String(3 * 3 * 7), 'the radius-1 ring');
