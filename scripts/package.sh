@@ -7,11 +7,13 @@ cd "$(dirname "$0")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
 trunk build
 version=$(awk -F'"' '/^version = /{print $2; exit}' web/Cargo.toml)
+: "${version:?web/Cargo.toml names no version}"
 out=target/npm
 pkg=$out/strata-terrain
 rm -rf "$pkg" && mkdir -p "$pkg"
 cp dist/strata.js dist/strata-web.js dist/strata-web_bg.wasm web/strata.d.ts web/package/README.md LICENSE "$pkg/"
 sed "s/\"version\": \"0.0.0\"/\"version\": \"$version\"/" web/package/package.json >"$pkg/package.json"
+grep -qF "\"version\": \"$version\"" "$pkg/package.json" || { echo "package: web/package/package.json has no version 0.0.0 to fill" >&2; exit 1; }
 # Each file's SHA-384 in Subresource Integrity's form, for pinning the script from a CDN.
 node --input-type=module - "$pkg" <<'JS'
 import { createHash } from 'node:crypto';
@@ -19,7 +21,13 @@ import { readFileSync, writeFileSync } from 'node:fs';
 const dir = process.argv[2];
 const sri = (f) => `sha384-${createHash('sha384').update(readFileSync(`${dir}/${f}`)).digest('base64')}`;
 const files = ['strata.js', 'strata-web.js', 'strata-web_bg.wasm'];
-writeFileSync(`${dir}/integrity.json`, `${JSON.stringify(Object.fromEntries(files.map((f) => [f, sri(f)])), null, 2)}\n`);
+const hashes = Object.fromEntries(files.map((f) => [f, sri(f)]));
+// The built strata.js checks the wasm against the hash Trunk's hook wrote into it.
+if (!readFileSync(`${dir}/strata.js`, 'utf8').includes(`const WASM_INTEGRITY = '${hashes['strata-web_bg.wasm']}';`)) {
+  console.error("package: dist/strata.js does not carry the wasm's SHA-384 (scripts/wasm-integrity.sh, Trunk's post-build hook)");
+  process.exit(1);
+}
+writeFileSync(`${dir}/integrity.json`, `${JSON.stringify(hashes, null, 2)}\n`);
 JS
 rm -f "$out"/strata-terrain-*.tgz
 (cd "$out" && npm pack "./strata-terrain" --pack-destination . --json >pack.json)

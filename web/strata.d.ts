@@ -1,6 +1,6 @@
 // Types for strata.js: `mount()`, its handle, the options, every event's `detail`, and the
 // `<strata-terrain>` element (in `HTMLElementTagNameMap`, so `querySelector` knows it).
-// web/tests/types/ type-checks a usage file against this; keep both true to strata.js and
+// web/tests/vite-app/usage.ts type-checks against this; keep both true to strata.js and
 // the wasm (web/src: options in src/options.rs, events in report.rs and live.rs).
 
 /** A list of numbers, or the same as text with commas (`[0, 60, 0]` or `"0,60,0"`). */
@@ -110,7 +110,7 @@ export interface StrataHandle {
   destroy(): void;
   /** Moves the camera (degrees); throws on a bad value. */
   setCamera(camera: { position?: Numbers<[number, number, number]>; look?: Numbers<[number, number]> }): void;
-  /** New generation parameters; rejects once the world has edits. */
+  /** New generation parameters (one left out takes its default: seed 7, density "terrain"); rejects once the world has edits. */
   setParams(params: { seed?: number | string; density?: string }): Promise<void>;
   /** Chooses the brush; throws on a bad one. */
   setBrush(brush: Brush): void;

@@ -51,38 +51,57 @@ async function integrityOf(bytes) {
  * compiles as it arrives, but runs only once its SHA-384 is the one this build carries.
  */
 function load(baseUrl) {
+  const url = wasmUrl(baseUrl);
   if (!loading) {
-    loading = download(baseUrl);
+    loading = download(url);
+    loading.url = url.href;
     // A failed download may be tried again by the next instance (another baseUrl, the network back).
     loading.catch(() => { loading = undefined; });
+  } else if (loading.url !== url.href) {
+    console.warn(`Strata's WebAssembly is already loading from ${loading.url}: every instance on a page runs the first one's, not ${url.href}.`);
   }
   return loading;
 }
 
-async function download(baseUrl) {
-  const url = wasmUrl(baseUrl);
+async function download(url) {
+  const where = `Strata's WebAssembly from ${url}`;
+  // Vite's cache of pre-bundled dependencies (node_modules/.vite/deps/ by default), whatever the
+  // dev server then answers for the missing file (its fallback page, or a 404).
+  if (/\/\.vite[\w-]*\/deps\//.test(url.pathname)) {
+    throw new Error("Vite's dependency pre-bundling moved strata.js away from its wasm: add optimizeDeps: { exclude: ['strata-terrain'] } to vite.config.js (Vite 8 and later need nothing).");
+  }
+  if (WASM_INTEGRITY && !globalThis.crypto?.subtle) {
+    throw new Error('Strata needs a secure context (https, or http on localhost) to check its WebAssembly.');
+  }
   let response;
   try {
     response = await fetch(url);
   } catch {
-    throw new Error(`Strata's WebAssembly could not be downloaded from ${url}: the network failed, or that server (another origin) does not allow this page with CORS (Access-Control-Allow-Origin).`);
+    throw new Error(`${where} could not be downloaded: the network failed, or that server (another origin) does not allow this page with CORS (Access-Control-Allow-Origin).`);
   }
   if (!response.ok) {
-    throw new Error(`Strata's WebAssembly could not be downloaded from ${url} (${response.status} ${response.statusText}); check that strata-web_bg.wasm and strata-web.js are served beside strata.js, or set baseUrl to their folder.`);
+    const status = `${response.status}${response.statusText ? ` ${response.statusText}` : ''}`;
+    throw new Error(`${where} could not be downloaded (${status}); check that strata-web_bg.wasm is served beside strata.js, or set baseUrl to its folder.`);
   }
   const total = Number(response.headers.get('content-length')) || 0;
+  // One copy of the stream compiles as it arrives; the other is read whole, for the checks (a
+  // compile that fails part way stops reading its copy).
+  const [toCompile, toCheck] = response.body ? response.body.tee() : [null, null];
+  let compileError;
+  const compiled = WebAssembly.compileStreaming(new Response(toCompile, { headers: { 'content-type': 'application/wasm' } }))
+    .catch((e) => { compileError = e; });
   const parts = [];
   let loaded = 0;
-  const counted = new TransformStream({
-    transform(chunk, controller) {
-      loaded += chunk.byteLength;
-      parts.push(chunk);
+  try {
+    const reader = toCheck?.getReader();
+    for (let part = await reader?.read(); part && !part.done; part = await reader.read()) {
+      parts.push(part.value);
+      loaded += part.value.byteLength;
       for (const report of downloads) report(loaded, total);
-      controller.enqueue(chunk);
-    },
-  });
-  const compiling = WebAssembly.compileStreaming(new Response(response.body?.pipeThrough(counted), { headers: { 'content-type': 'application/wasm' } }));
-  const module = await compiling.catch(() => null);
+    }
+  } catch {
+    throw new Error(`${where} was cut off while downloading; reload the page to try again.`);
+  }
   const bytes = new Uint8Array(loaded);
   let at = 0;
   for (const part of parts) {
@@ -91,19 +110,13 @@ async function download(baseUrl) {
   }
   // "\0asm": a page or an error served in the wasm's place (a bundler's fallback, a proxy).
   if (String.fromCharCode(...bytes.subarray(0, 4)) !== '\0asm') {
-    // Vite's cache of pre-bundled dependencies (node_modules/.vite/deps/ by default).
-    if (/\/\.vite[\w-]*\/deps\//.test(url.pathname)) {
-      throw new Error("Vite's dependency pre-bundling moved strata.js away from its wasm: add optimizeDeps: { exclude: ['strata-terrain'] } to vite.config.js (Vite 8 and later need nothing).");
-    }
-    throw new Error(`Strata's WebAssembly from ${url} is not WebAssembly (it came as ${response.headers.get('content-type') ?? 'no type'}); serve strata-web_bg.wasm beside strata.js, or set baseUrl to its folder.`);
+    throw new Error(`${where} is not WebAssembly (it came as ${response.headers.get('content-type') ?? 'no type'}); serve strata-web_bg.wasm beside strata.js, or set baseUrl to its folder.`);
   }
-  if (WASM_INTEGRITY) {
-    if (!globalThis.crypto?.subtle) throw new Error('Strata needs a secure context (https, or http on localhost) to check its WebAssembly.');
-    if (await integrityOf(bytes) !== WASM_INTEGRITY) {
-      throw new Error(`Strata's WebAssembly from ${url} is not the one this strata.js was built with (its SHA-384 differs: a changed or damaged file, or another version's), so it was not run.`);
-    }
+  if (WASM_INTEGRITY && await integrityOf(bytes) !== WASM_INTEGRITY) {
+    throw new Error(`${where} is not the one this strata.js was built with (its SHA-384 differs: a changed or damaged file, or another version's), so it was not run.`);
   }
-  if (!module) throw new Error(`Strata's WebAssembly from ${url} could not be compiled (a damaged download); reload the page to try again.`);
+  const module = await compiled;
+  if (!module) throw new Error(`${where} could not be compiled by this browser (${String(compileError?.message ?? compileError).replace(/\.$/, '')}).`);
   await init({ module_or_path: module });
 }
 
@@ -197,10 +210,13 @@ function fail(element, message) {
 
 async function start(element, baseUrl, begin) {
   if (!(element instanceof HTMLElement)) throw new TypeError('Strata needs an element to draw in, e.g. mount(document.querySelector("#terrain"))');
-  if (hosts.has(element)) throw fail(element, 'this element already shows Strata: destroy its handle before mounting another');
+  // Refused without an `error` event, which would put an error card over the running instance.
+  if (hosts.has(element)) throw new Error('this element already shows Strata: destroy its handle before mounting another');
   hosts.add(element);
-  // The element may have shown an instance before (a restart, or mount after destroy).
+  // The element may have shown an instance before (a restart, mount after destroy, or after a
+  // failed start, whose message box goes now).
   element.removeAttribute('data-strata-destroyed');
+  for (const old of element.querySelectorAll(':scope > .strata-overlay')) old.remove();
   const removeOverlay = overlay(element);
   const report = (loaded, total) => element.dispatchEvent(new CustomEvent('progress', { detail: { phase: 'download', loaded, total } }));
   downloads.add(report);

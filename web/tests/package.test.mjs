@@ -65,6 +65,16 @@ async function twoInstances(url, name) {
   const page = await browser.newPage({ viewport: { width: 980, height: 420 } });
   const errors = watch(page);
   await recordEvents(page);
+  // The first detail of each kind of event per element, to check against strata.d.ts's shapes.
+  await page.addInitScript(() => {
+    window.strataDetails = {};
+    for (const type of ['progress', 'ready', 'stats', 'edit']) {
+      document.addEventListener(type, (e) => {
+        const key = `${e.target.id} ${type}${e.detail.phase ? `:${e.detail.phase}` : ''}`;
+        window.strataDetails[key] ??= e.detail;
+      }, true);
+    }
+  });
   try {
     await page.goto(url);
     await page.waitForFunction((ids) => ids.every((id) => document.getElementById(id)?.dataset.strataReady === 'true'),
@@ -89,16 +99,37 @@ async function twoInstances(url, name) {
       for (const kind of ['progress:download', 'progress:build', 'ready', 'stats']) assert.ok(kinds.includes(kind), `${name}: #${id} sent ${kind}: ${kinds.slice(0, 6)}`);
       assert.ok(!kinds.includes('error'), `${name}: #${id} sent no error`);
     }
+    const details = await page.evaluate(async () => ({ ...window.strataDetails, 'mounted handle.stats()': (await window.strataHandle).stats() }));
+    for (const [key, detail] of Object.entries(details)) {
+      const type = key.split(' ').at(-1);
+      assert.deepEqual(shapeOf(detail), SHAPES[type], `${name}: ${key} has the shape strata.d.ts gives it`);
+    }
+    assert.ok(details['mounted edit'], `${name}: an edit event's detail`);
     assert.deepEqual(errors, [], `${name}: no console errors`);
   } finally {
     await page.close();
   }
 }
 
+/** Each field's type, as strata.d.ts declares it (`array` for tuples). */
+const shapeOf = (detail) => Object.fromEntries(Object.entries(detail).map(([k, v]) => [k, Array.isArray(v) ? 'array' : typeof v]).sort());
+const STATS = { frames: 'number', ready: 'boolean', fps: 'number', frameMs: 'number', renderScale: 'number', chunks: 'number', queued: 'number',
+  triangles: 'number', position: 'array', yaw: 'number', pitch: 'number', edits: 'number', undoSteps: 'number', redoSteps: 'number', saved: 'boolean' };
+const SHAPES = Object.fromEntries(Object.entries({
+  'progress:download': { phase: 'string', loaded: 'number', total: 'number' },
+  'progress:build': { phase: 'string', chunks: 'number', queued: 'number', triangles: 'number' },
+  ready: { chunks: 'number', triangles: 'number', ms: 'number' },
+  edit: { edits: 'number', undoSteps: 'number', redoSteps: 'number' },
+  stats: STATS,
+  'handle.stats()': STATS,
+}).map(([k, v]) => [k, Object.fromEntries(Object.entries(v).sort())]));
+
 test('the typed usage file type-checks against the package, and a copy with a misspelt option does not', async () => {
   const check = (config) => spawnSync(process.execPath, [tsc, '-p', join(app, config)], { encoding: 'utf8' });
-  const good = check('tsconfig.json');
-  assert.equal(good.status, 0, `tsc: ${good.stdout}${good.stderr}`);
+  for (const config of ['tsconfig.json', 'tsconfig.node16.json']) {
+    const good = check(config);
+    assert.equal(good.status, 0, `tsc -p ${config}: ${good.stdout}${good.stderr}`);
+  }
   const usage = await readFile(join(app, 'usage.ts'), 'utf8');
   assert.match(usage, /memory: 'small'/);
   await writeFile(join(app, 'misspelt.ts'), usage.replace("memory: 'small'", "memroy: 'small'"));
@@ -147,13 +178,18 @@ test('in Vite 7, whose pre-bundling moves the module from its wasm, the one sett
 
 test("the package in Vite's production build: the wasm ships with it, and two instances render and take a stroke", { timeout: 400_000 }, async () => {
   const out = join(app, 'dist');
-  await build({ root: app, configFile: false, logLevel: 'warn', build: { outDir: out, emptyOutDir: true } });
+  const pages = { main: join(app, 'index.html'), element: join(app, 'element.html') };
+  await build({ root: app, configFile: false, logLevel: 'warn', build: { outDir: out, emptyOutDir: true, rollupOptions: { input: pages } } });
   const assets = await readdir(join(out, 'assets'));
   const shipped = assets.find((f) => f.endsWith('.wasm'));
   assert.ok(shipped, `the build emitted the wasm: ${assets}`);
   assert.deepEqual(await readFile(join(out, 'assets', shipped)), await readFile(join(installed, 'strata-web_bg.wasm')), 'the wasm as packed');
   const origin = await serveFiles(async (path) => ({ file: join(out, path) }));
   await twoInstances(`${origin}/`, 'vite-build');
+  const page = await browser.newPage();
+  await page.goto(`${origin}/element.html`);
+  await page.waitForFunction(() => customElements.get('strata-terrain'), null, { timeout: 30_000 });
+  await page.close();
 });
 
 test('a page loads the package from another origin with CORS, pinned by Subresource Integrity; a tampered or closed wasm is refused in one sentence', { timeout: 400_000 }, async () => {
@@ -162,22 +198,24 @@ test('a page loads the package from another origin with CORS, pinned by Subresou
   const tampered = Buffer.from(wasm);
   tampered[tampered.length >> 1] ^= 0x55;
   const cors = { 'access-control-allow-origin': '*' };
-  // The CDN: the package as installed (/pkg/), a copy whose wasm was changed (/tampered/), and
-  // one served without CORS (/closed/).
+  // The CDN: the package as installed (/pkg/), copies whose wasm (/tampered/) or glue (/glue/)
+  // was changed, and one served without CORS (/closed/).
   const cdn = await serveFiles(async (path) => {
-    const [, folder, file] = path.match(/^\/(pkg|tampered|closed)\/([\w.-]+)$/) ?? [];
+    const [, folder, file] = path.match(/^\/(pkg|tampered|glue|closed)\/([\w.-]+)$/) ?? [];
     if (!file) return null;
     if (folder === 'tampered' && file === 'strata-web_bg.wasm') return { body: tampered, headers: cors };
+    if (folder === 'glue' && file === 'strata-web.js') return { body: `${await readFile(join(installed, file), 'utf8')}\n// changed\n`, headers: cors };
     return { file: join(installed, file), headers: folder === 'closed' ? {} : cors };
   });
-  const pageOf = (baseUrl) => `<!doctype html><html lang="en"><head><meta charset="utf-8"><title>Strata from a CDN</title><link rel="icon" href="data:,">
-<script type="module" src="${cdn}/pkg/strata.js" integrity="${integrity['strata.js']}" crossorigin="anonymous"></script>
-<link rel="modulepreload" href="${cdn}/pkg/strata-web.js" integrity="${integrity['strata-web.js']}" crossorigin="anonymous">
+  const pageOf = (baseUrl, folder = 'pkg') => `<!doctype html><html lang="en"><head><meta charset="utf-8"><title>Strata from a CDN</title><link rel="icon" href="data:,">
+<script type="module" src="${cdn}/${folder}/strata.js" integrity="${integrity['strata.js']}" crossorigin="anonymous"></script>
+<link rel="modulepreload" href="${cdn}/${folder}/strata-web.js" integrity="${integrity['strata-web.js']}" crossorigin="anonymous">
 </head><body><strata-terrain id="t" seed="7" radius="2" levels="0" memory="small" look="60,-40" ${baseUrl ? `base-url="${baseUrl}"` : ''} style="width: 480px; height: 400px"></strata-terrain></body></html>`;
   const site = await serveFiles(async (path) => ({
     '/pinned.html': { body: pageOf(null) },
     '/tampered.html': { body: pageOf(`${cdn}/tampered/`) },
     '/closed.html': { body: pageOf(`${cdn}/closed`) },
+    '/glue.html': { body: pageOf(null, 'glue') },
   })[path] ?? null);
   assert.notEqual(new URL(site).origin, new URL(cdn).origin);
 
@@ -205,6 +243,14 @@ test('a page loads the package from another origin with CORS, pinned by Subresou
       assert.equal(await page.evaluate(() => document.querySelector('#t canvas')), null, `${name}: no instance started`);
       assert.match(await page.locator('#t .strata-message').innerText(), why, `${name}: the element says it`);
     }
+
+    // A changed glue fails its pin: the browser runs none of it, so the element is never defined.
+    const refused = watch(page);
+    await page.goto(`${site}/glue.html`);
+    await page.waitForLoadState('load');
+    await page.evaluate(() => new Promise((ok) => setTimeout(ok, 500)));
+    assert.equal(await page.evaluate(() => customElements.get('strata-terrain') === undefined), true, 'the changed glue did not run');
+    assert.ok(refused.some((e) => /integrity/i.test(e)), `the browser names the integrity check: ${refused}`);
   } finally {
     await page.close();
   }
