@@ -44,8 +44,10 @@ if ! wasm-bindgen --version 2>/dev/null | grep -q "$wb"; then
   cargo install wasm-bindgen-cli --version "$wb"
 fi
 
-# The tests' packages (web/tests/package.json), installed again when one is missing.
-if [ "$mode" = test ] && ! (cd web/tests && node -e "for (const p of Object.keys(require('./package.json').devDependencies)) require.resolve(p + '/package.json')" 2>/dev/null); then
+# The tests' packages (web/tests/package.json, exact versions), installed again when one is
+# missing or another version (after a bump).
+installed='for (const [p, v] of Object.entries(require("./package.json").devDependencies)) if (require(p + "/package.json").version !== v.replace(/^npm:.*@/, "")) process.exit(1)'
+if [ "$mode" = test ] && ! (cd web/tests && node -e "$installed" 2>/dev/null); then
   echo "setup: npm ci (playwright-core, gltf-validator, vite, typescript)"
   (cd web/tests && npm ci --no-audit --no-fund --silent)
 fi
