@@ -11,7 +11,16 @@ import { chromium } from 'playwright-core';
 const root = new URL('../..', import.meta.url).pathname;
 const dist = join(root, 'dist');
 export const artifacts = join(root, 'target', 'browser');
-const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css' };
+const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css', '.json': 'application/json' };
+
+/** The content type a test server sends for a file. */
+export const contentType = (file) => types[extname(file)] ?? 'application/octet-stream';
+
+/** A request's path, decoded and kept inside the served folder (`/` asks for `/index.html`). */
+export function requestPath(req) {
+  const path = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname)).replace(/^(\.\.[/\\])+/, '');
+  return path.endsWith('/') ? `${path}index.html` : path;
+}
 
 /** The policy a careful host serves Strata under: no inline script, no eval. */
 export const CSP = "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; style-src 'self'; img-src 'self' data: blob:; object-src 'none'; base-uri 'none'";
@@ -28,16 +37,16 @@ export function serve() {
   before(async () => {
     await mkdir(artifacts, { recursive: true });
     server = createServer(async (req, res) => {
-      const path = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname)).replace(/^(\.\.[/\\])+/, '');
+      const path = requestPath(req);
       if (path === BLANK) {
         res.writeHead(200, { 'content-type': 'text/html', 'content-security-policy': CSP });
         res.end('<!doctype html><html lang="en"><head><meta charset="utf-8"><title>Strata test</title><link rel="icon" href="data:,"></head><body></body></html>');
         return;
       }
-      const file = join(dist, path.endsWith('/') ? join(path, 'index.html') : path);
+      const file = join(dist, path);
       try {
         const body = await readFile(file);
-        res.writeHead(200, { 'content-type': types[extname(file)] ?? 'application/octet-stream', 'content-security-policy': CSP });
+        res.writeHead(200, { 'content-type': contentType(file), 'content-security-policy': CSP });
         res.end(body);
       } catch {
         res.writeHead(404).end('not found');

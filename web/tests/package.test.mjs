@@ -8,16 +8,15 @@ import assert from 'node:assert/strict';
 import { execFileSync, spawnSync } from 'node:child_process';
 import { cp, mkdir, readFile, readdir, rm, writeFile } from 'node:fs/promises';
 import { createServer } from 'node:http';
-import { extname, join, normalize } from 'node:path';
+import { join } from 'node:path';
 import { build, createServer as createViteServer } from 'vite';
-import { artifacts, close, launch, pixels, recordEvents, spread, watch } from './harness.mjs';
+import { artifacts, close, contentType, launch, pixels, recordEvents, requestPath, spread, watch } from './harness.mjs';
 
 const root = new URL('../..', import.meta.url).pathname;
 const npm = join(root, 'target', 'npm');
 const app = join(npm, 'vite-app');
 const installed = join(app, 'node_modules', 'strata-terrain');
 const tsc = join(root, 'web', 'tests', 'node_modules', 'typescript', 'bin', 'tsc');
-const types = { '.html': 'text/html', '.js': 'text/javascript', '.wasm': 'application/wasm', '.css': 'text/css', '.json': 'application/json' };
 
 let browser;
 const servers = [];
@@ -46,12 +45,11 @@ after(async () => {
  */
 async function serveFiles(route) {
   const server = createServer(async (req, res) => {
-    const asked = normalize(decodeURIComponent(new URL(req.url, 'http://x').pathname)).replace(/^(\.\.[/\\])+/, '');
-    const path = asked.endsWith('/') ? `${asked}index.html` : asked;
+    const path = requestPath(req);
     const found = await route(path);
     if (!found) return res.writeHead(404).end('not found');
     const body = typeof found.body === 'string' || found.body instanceof Buffer ? found.body : await readFile(found.file);
-    res.writeHead(200, { 'content-type': types[extname(path)] ?? 'application/octet-stream', ...found.headers }).end(body);
+    res.writeHead(200, { 'content-type': contentType(path), ...found.headers }).end(body);
   });
   servers.push(server);
   await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
@@ -59,6 +57,25 @@ async function serveFiles(route) {
 }
 
 const ELEMENTS = ['declared', 'mounted'];
+
+/** Runs `use(url)` against a Vite dev server, which is closed after, whatever happens. */
+async function onDevServer(server, use) {
+  try {
+    await server.listen();
+    return await use(server.resolvedUrls.local[0]);
+  } finally {
+    await server.close();
+  }
+}
+
+/** The terrain view of element `id`'s instance (an element's own, or the app's `mount()` handle), as pixels. */
+async function terrainOf(page, id) {
+  const b64 = await page.evaluate(async (i) => {
+    const handle = await (document.getElementById(i).started ?? window.strataHandle);
+    return btoa(String.fromCharCode(...new Uint8Array(await (await handle.screenshot()).arrayBuffer())));
+  }, id);
+  return pixels(browser, Buffer.from(b64, 'base64'));
+}
 
 /** The Vite app at `url`: both its instances render and send their events, and a stroke through the handle lands. */
 async function twoInstances(url, name) {
@@ -89,11 +106,7 @@ async function twoInstances(url, name) {
     assert.ok(edits >= 1, `the stroke through the handle is an edit (${edits})`);
     await writeFile(join(artifacts, `${name}.png`), await page.screenshot());
     for (const id of ELEMENTS) {
-      const b64 = await page.evaluate(async (i) => {
-        const handle = i === 'mounted' ? await window.strataHandle : await document.getElementById(i).started;
-        return btoa(String.fromCharCode(...new Uint8Array(await (await handle.screenshot()).arrayBuffer())));
-      }, id);
-      const shot = await pixels(browser, Buffer.from(b64, 'base64'));
+      const shot = await terrainOf(page, id);
       assert.ok(spread(shot) > 10, `${name}: #${id} shows terrain (luminance spread ${spread(shot).toFixed(1)})`);
       const kinds = (await page.evaluate(() => window.strataEvents)).filter(([target]) => target === id).map(([, type, phase]) => type + (phase && `:${phase}`));
       for (const kind of ['progress:download', 'progress:build', 'ready', 'stats']) assert.ok(kinds.includes(kind), `${name}: #${id} sent ${kind}: ${kinds.slice(0, 6)}`);
@@ -141,12 +154,7 @@ test('the typed usage file type-checks against the package, and a copy with a mi
 
 test("the package in Vite's dev server: two instances render, send their events, and take a stroke", { timeout: 400_000 }, async () => {
   const server = await createViteServer({ root: app, configFile: false, logLevel: 'warn', server: { host: '127.0.0.1', port: 0 } });
-  try {
-    await server.listen();
-    await twoInstances(server.resolvedUrls.local[0], 'vite-dev');
-  } finally {
-    await server.close();
-  }
+  await onDevServer(server, (url) => twoInstances(url, 'vite-dev'));
 });
 
 test('in Vite 7, whose pre-bundling moves the module from its wasm, the one setting it needs is said in one sentence, and with it the package runs', { timeout: 400_000 }, async () => {
@@ -155,25 +163,15 @@ test('in Vite 7, whose pre-bundling moves the module from its wasm, the one sett
     root: app, configFile: false, cacheDir: join(app, 'node_modules', '.vite7'), logLevel: 'warn', optimizeDeps,
     server: { host: '127.0.0.1', port: 0 },
   });
-  const unset = await dev({});
-  try {
-    await unset.listen();
+  await onDevServer(await dev({}), async (url) => {
     const page = await browser.newPage({ viewport: { width: 980, height: 420 } });
-    await page.goto(unset.resolvedUrls.local[0]);
+    await page.goto(url);
     const message = await page.waitForFunction(() => document.getElementById('declared')?.dataset.strataError, null, { timeout: 60_000, polling: 100 })
       .then((h) => h.jsonValue());
     assert.equal(message, "Vite's dependency pre-bundling moved strata.js away from its wasm: add optimizeDeps: { exclude: ['strata-terrain'] } to vite.config.js (Vite 8 and later need nothing).");
     await page.close();
-  } finally {
-    await unset.close();
-  }
-  const set = await dev({ exclude: ['strata-terrain'] });
-  try {
-    await set.listen();
-    await twoInstances(set.resolvedUrls.local[0], 'vite7-dev');
-  } finally {
-    await set.close();
-  }
+  });
+  await onDevServer(await dev({ exclude: ['strata-terrain'] }), (url) => twoInstances(url, 'vite7-dev'));
 });
 
 test("the package in Vite's production build: the wasm ships with it, and two instances render and take a stroke", { timeout: 400_000 }, async () => {
@@ -225,11 +223,7 @@ test('a page loads the package from another origin with CORS, pinned by Subresou
     await page.goto(`${site}/pinned.html`);
     await page.waitForFunction(() => document.getElementById('t')?.dataset.strataReady === 'true', null, { timeout: 240_000, polling: 250 });
     await writeFile(join(artifacts, 'package-cdn.png'), await page.screenshot());
-    const b64 = await page.evaluate(async () => {
-      const handle = await document.getElementById('t').started;
-      return btoa(String.fromCharCode(...new Uint8Array(await (await handle.screenshot()).arrayBuffer())));
-    });
-    const shot = await pixels(browser, Buffer.from(b64, 'base64'));
+    const shot = await terrainOf(page, 't');
     assert.ok(spread(shot) > 10, `the pinned page shows terrain (luminance spread ${spread(shot).toFixed(1)})`);
     assert.deepEqual(errors, [], 'no console errors');
 
