@@ -167,7 +167,7 @@ pub struct SharedStatus<'a> {
 /// The open side panel's width (points).
 const PANEL_WIDTH: f32 = 230.0;
 
-/// Views narrower than this (points) start with the panel collapsed: open, its 230 points would
+/// Views narrower than this (points) start with the panel collapsed: open, its `PANEL_WIDTH` would
 /// take more than a third of the view and crowd the terrain it is there to change.
 pub const PANEL_CROWDS_BELOW: f32 = 700.0;
 
