@@ -238,13 +238,12 @@ test('a page loads the package from another origin with CORS, pinned by Subresou
       assert.match(await page.locator('#t .strata-message').innerText(), why, `${name}: the element says it`);
     }
 
-    // A changed glue fails its pin: the browser runs none of it, so the element is never defined.
-    const refused = watch(page);
+    // A changed glue fails its pin: the browser names the integrity check and runs none of it (its
+    // module scripts have settled by the load event), so the element is never defined.
+    const refused = page.waitForEvent('console', { predicate: (m) => m.type() === 'error' && /integrity/i.test(m.text()), timeout: 60_000 });
     await page.goto(`${site}/glue.html`);
-    await page.waitForLoadState('load');
-    await page.evaluate(() => new Promise((ok) => setTimeout(ok, 500)));
+    await refused;
     assert.equal(await page.evaluate(() => customElements.get('strata-terrain') === undefined), true, 'the changed glue did not run');
-    assert.ok(refused.some((e) => /integrity/i.test(e)), `the browser names the integrity check: ${refused}`);
   } finally {
     await page.close();
   }
