@@ -21,6 +21,8 @@ struct DensityParams {
     shape: vec2<f32>,
     center: vec3<f32>,
     detail_reach: f32,
+    // By level, four a vector: how many of the detail's octaves it sums (detail_octaves).
+    detail_octaves: array<vec4<u32>, 4>,
 }
 
 @group(0) @binding(0) var<uniform> params: DensityParams;
@@ -37,10 +39,17 @@ fn column_height(xz: vec2<i32>) -> f32 {
 }
 
 // The 3D noises of one column of samples, filled by add_noise_pair before the samples are put
-// together: each sample's detail sum, and the sum of its two cave noises' squares.
+// together: each sample's detail sum, the sum of its two cave noises' squares, and in a chunk
+// with seams, the detail sum as its coarser neighbour takes it (fewer octaves, or as many).
 const DETAIL_NOISE: u32 = 0u;
 const CAVE_NOISE: u32 = CHUNK_SAMPLES;
-var<private> sampled_noise: array<f32, 2 * CHUNK_SAMPLES>;
+const COARSER_DETAIL: u32 = 2 * CHUNK_SAMPLES;
+var<private> sampled_noise: array<f32, 3 * CHUNK_SAMPLES>;
+
+// How many of the detail's octaves a level sums (DensityParams::detail_octaves in params.rs).
+fn detail_octaves(level: u32) -> u32 {
+    return params.detail_octaves[level / 4u][level % 4u];
+}
 
 // One 3D noise as a column takes it: frequency, offset, seed, and the weight of its value in the
 // sum it adds to.
@@ -131,30 +140,38 @@ fn octave(o: u32, freq: f32, amp: f32) -> Noise {
     return Noise(params.frequency * freq, octave_offset(o), params.seed + o, amp);
 }
 
-// Fills sampled_noise for the column from base: the detail's fractal sum, two octaves a pass,
-// and where caves are carved, the two cave noises.
-fn fill_column_noise(base: vec3<i32>, spacing: i32, carves: bool) {
-    var amp = 1.0;
-    var freq = 1.0;
-    // Tested after each pass (there is at least one octave, DensityParams::check): a test before
-    // it would cost a software GPU, which runs masked lanes through the body, one pass more.
-    var o = 0u;
-    loop {
+// Adds octaves first..end of the detail (fbm3 in noise.rs) to the column's sums, two a pass, from
+// the frequency factor and weight the CPU's sum reaches octave `first` with; returns those of
+// octave `end`. A count uniform over the chunk: a software GPU's lanes leave the loop together.
+fn add_octaves(base: vec3<i32>, spacing: i32, first: u32, end: u32, reached: vec2<f32>) -> vec2<f32> {
+    var freq = reached.x;
+    var amp = reached.y;
+    for (var o = first; o < end; o += 2u) {
         let a = octave(o, freq, amp);
         freq *= params.lacunarity;
         amp *= params.gain;
         // The pair's second: the next octave, or past the last, the first again weighing nothing.
-        let more = o + 1u < params.octaves;
+        let more = o + 1u < end;
         var b = octave(o + 1u, freq, amp);
         b = Noise(select(a.f, b.f, more), select(a.offset, b.offset, more), select(a.seed, b.seed, more), select(0.0, amp, more));
-        freq *= params.lacunarity;
-        amp *= params.gain;
+        freq = select(freq, freq * params.lacunarity, more);
+        amp = select(amp, amp * params.gain, more);
         add_noise_pair(DETAIL_NOISE, base, spacing, a, b, false);
-        continuing {
-            o += 2u;
-            break if o >= params.octaves;
+    }
+    return vec2<f32>(freq, amp);
+}
+
+// Fills sampled_noise for the column from base: the detail's fractal sum of `octaves`, and in a
+// chunk with seams, its first `coarser` octaves kept apart on the way (the sum is the same
+// sequence of additions either way, as on the CPU); where caves are carved, the two cave noises.
+fn fill_column_noise(base: vec3<i32>, spacing: i32, carves: bool, octaves: u32, coarser: u32, seamed: bool) {
+    let reached = add_octaves(base, spacing, 0u, coarser, vec2<f32>(1.0));
+    if seamed {
+        for (var y = 0u; y < CHUNK_SAMPLES; y++) {
+            sampled_noise[COARSER_DETAIL + y] = sampled_noise[DETAIL_NOISE + y];
         }
     }
+    _ = add_octaves(base, spacing, coarser, octaves, reached);
     if carves {
         let f = params.cave_frequency;
         let cave_a = Noise(f, vec3<f32>(0.0), params.seed ^ CAVE_SEED_A, 1.0);
@@ -164,13 +181,13 @@ fn fill_column_noise(base: vec3<i32>, spacing: i32, carves: bool) {
 }
 
 // The terrain at ip, sample y of its column; caves: whether tunnels are carved here (only the
-// levels below CAVE_LEVELS carve them).
-fn terrain(ip: vec3<i32>, y: u32, height: f32, caves: bool) -> f32 {
+// levels below CAVE_LEVELS carve them); coarser: whether it takes the coarser level's detail.
+fn terrain(ip: vec3<i32>, y: u32, height: f32, caves: bool, coarser: bool) -> f32 {
     let p = vec3<f32>(ip);
     var d = height - p.y;
     // Far above or below the surface the detail cannot change the sign: it is left out.
     if abs(d) <= params.detail_reach {
-        d += params.detail_amplitude * sampled_noise[DETAIL_NOISE + y];
+        d += params.detail_amplitude * sampled_noise[select(DETAIL_NOISE, COARSER_DETAIL, coarser) + y];
     }
     if caves && params.cave_amount > 0.0 {
         // Caves fade out towards the heightmap surface, so they only rarely break through.
@@ -237,13 +254,15 @@ fn generate(column: u32, chunk: u32) -> vec2<u32> {
         let height = column_height(base.xz);
         // Where no sample carves caves, their noise is not taken.
         let carves = level < CAVE_LEVELS && params.cave_amount > 0.0;
-        fill_column_noise(base, spacing, carves);
+        let octaves = detail_octaves(level);
+        let seamed = seams != 0u;
+        fill_column_noise(base, spacing, carves, octaves, select(octaves, detail_octaves(level + 1u), seamed), seamed);
         for (var y = 0u; y < CHUNK_SAMPLES; y++) {
             let p = base + vec3<i32>(0, i32(y) * spacing, 0);
             // A sample the coarser neighbour shares takes that level's density.
             let coarser = on_seam_lattice(seams, vec3<i32>(vec3<u32>(x, y, z)) - vec3<i32>(1));
             let caves = level + u32(coarser) < CAVE_LEVELS;
-            solid |= store_sample(first, y, terrain(p, y, height, caves));
+            solid |= store_sample(first, y, terrain(p, y, height, caves, coarser));
         }
     } else {
         for (var y = 0u; y < CHUNK_SAMPLES; y++) {

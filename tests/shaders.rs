@@ -69,7 +69,8 @@ fn density_params_match_their_rust_twin() {
         &module(&DENSITY),
         "DensityParams",
         fields!(DensityParams: kind, seed, octaves, height_octaves, frequency, lacunarity, gain, detail_amplitude,
-            surface_level, height_amplitude, height_frequency, mountains, cave_amount, cave_frequency, shape, center, detail_reach),
+            surface_level, height_amplitude, height_frequency, mountains, cave_amount, cave_frequency, shape, center, detail_reach,
+            detail_octaves),
         size_of::<DensityParams>(),
     );
     assert_layout(

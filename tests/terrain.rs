@@ -5,9 +5,9 @@ mod common;
 use strata::density::params::DensityParams;
 use strata::mesh::pool::MeshPool;
 use strata::world::build::{ChunkBuilder, DensitySource};
-use strata::world::chunk::{CHUNK_SAMPLES, ChunkCoord, SAMPLES_PER_CHUNK, sample_index};
+use strata::world::chunk::{ALL_SEAMS, CHUNK_SAMPLES, ChunkBuild, ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK, sample_index};
 
-fn compare(spec: &str, coords: &[ChunkCoord]) {
+fn compare(spec: &str, coords: &[impl Copy + Into<ChunkBuild> + std::fmt::Debug]) {
     let gpu = common::gpu();
     let params = DensityParams::parse(spec, 21).expect("a valid spec");
     let mut pool = MeshPool::new(&gpu.device, 1 << 16, 1 << 16, 8);
@@ -28,6 +28,19 @@ fn compare(spec: &str, coords: &[ChunkCoord]) {
 #[test]
 fn gpu_terrain_density_equals_the_cpu_reference() {
     compare("terrain", &[ChunkCoord::new(0, 0, 0), ChunkCoord::new(-3, -1, 7), ChunkCoord::new(12, 2, -9)]);
+}
+
+#[test]
+fn gpu_coarse_terrain_with_and_without_seams_equals_the_cpu_reference() {
+    // Levels 3 to 6 sum fewer octaves than the finest, and a seam sample takes its coarser
+    // neighbour's count: every level from 1 up, seamed on all sides and not.
+    let builds: Vec<ChunkBuild> = (1..=6)
+        .flat_map(|level| {
+            [(ChunkCoord::new(1, 0, -2), ALL_SEAMS), (ChunkCoord::new(0, 0, 0), 0)]
+                .map(|(coord, seams)| ChunkBuild { key: ChunkKey { level, coord }, seams })
+        })
+        .collect();
+    compare("terrain", &builds);
 }
 
 #[test]

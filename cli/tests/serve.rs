@@ -134,7 +134,7 @@ impl Drop for Server {
 }
 
 fn params() -> DensityParams {
-    DensityParams::terrain(7).with_detail_reach()
+    DensityParams::terrain(7).with_derived()
 }
 
 /// A new world pushed to the server: its edit and view links.

@@ -35,7 +35,7 @@ pub fn generation_panel(ui: &mut egui::Ui, controls: &mut Controls, current: &De
     released |= let_go(ui.add(egui::Slider::new(&mut draft.octaves, 1..=8).text("octaves")));
     released |= slider(ui, &mut draft.lacunarity, 1.5..=3.0, "lacunarity");
     released |= slider(ui, &mut draft.gain, 0.2..=0.8, "gain");
-    let draft = draft.with_detail_reach();
+    let draft = draft.with_derived();
     let changed = draft != *current;
     controls.generation = changed.then_some(draft);
     if edited && changed {

@@ -6,6 +6,7 @@ use super::noise::{Lattice3, fbm2, fbm3, perlin3};
 pub use super::spec::parse_seed;
 use crate::material::{Material, with_material};
 use crate::world::chunk::{CHUNK_SAMPLES, ChunkBuild, SAMPLES_PER_CHUNK, on_seam_lattice, sample_index};
+use crate::world::ring::MAX_COARSE_LEVELS;
 use glam::{IVec3, Vec2, Vec3};
 
 /// Which density function a [`DensityParams`] describes. The discriminants are shared with WGSL.
@@ -55,12 +56,20 @@ pub struct DensityParams {
     /// Preset size parameters: sphere radius; torus major, minor; gyroid period, thickness; plane height.
     pub shape: [f32; 2],
     pub center: [f32; 3],
-    /// Derived by [`with_detail_reach`](Self::with_detail_reach): how far from the heightmap
-    /// surface the detail noise can matter. Stored so that the CPU and the GPU use one value;
-    /// derived again when read from a world file, never trusted from one.
+    /// Derived by [`with_derived`](Self::with_derived): how far from the heightmap surface the
+    /// detail noise can matter. Stored so that the CPU and the GPU use one value; derived again
+    /// when read from a world file, never trusted from one.
     #[serde(skip)]
     pub detail_reach: f32,
+    /// Derived by [`with_derived`](Self::with_derived): how many of the detail's octaves each
+    /// level sums (see [`octaves_resolved_at`](Self::octaves_resolved_at)), by level from 0 to
+    /// [`MAX_COARSE_LEVELS`] + 1 and padded to 16 (WGSL's `array<vec4<u32>, 4>`).
+    #[serde(skip)]
+    pub detail_octaves: [u32; 16],
 }
+
+// Every level, and the coarser one its seams take, has a count in `detail_octaves`.
+const _: () = assert!(MAX_COARSE_LEVELS + 2 <= 16);
 
 /// Why a density description was refused; each reads as one sentence for the person who typed it.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -96,17 +105,45 @@ impl DensityParams {
             shape: [0.0; 2],
             center: [0.0; 3],
             detail_reach: 0.0,
+            detail_octaves: [0; 16],
         }
-        .with_detail_reach()
+        .with_derived()
     }
 
-    /// Recomputes [`detail_reach`](Self::detail_reach) after the detail parameters changed: the
-    /// most the detail noise can move the surface, plus a margin so that samples whose detail is
-    /// skipped never take part in a surface vertex or its normal.
-    pub fn with_detail_reach(mut self) -> Self {
+    /// Recomputes the derived fields after the detail parameters changed:
+    /// [`detail_reach`](Self::detail_reach), the most the detail noise can move the surface plus
+    /// a margin, so that samples whose detail is skipped never take part in a surface vertex or
+    /// its normal; and each level's [`detail_octaves`](Self::detail_octaves).
+    pub fn with_derived(mut self) -> Self {
         let amplitudes: f32 = (0..self.octaves).map(|o| self.gain.powi(o as i32)).sum();
-        self.detail_reach = self.detail_amplitude * amplitudes * 1.1 + DETAIL_MARGIN;
+        self.detail_reach = self.detail_amplitude * amplitudes * NOISE_BOUND + DETAIL_MARGIN;
+        self.detail_octaves = std::array::from_fn(|level| self.octaves_resolved_at(level as u32));
         self
+    }
+
+    /// How many of the detail's octaves a level's samples sum: the finest are left out while
+    /// their wavelength is below the level's cells, where they alias rather than add detail, and
+    /// while together they could change the density by at most half a cell
+    /// ([`skipped_detail_bound`](Self::skipped_detail_bound)): the level's own tolerance.
+    pub fn octaves_resolved_at(&self, level: u32) -> u32 {
+        let cell = f64::from(1u32 << level.min(30));
+        let mut kept = self.octaves;
+        while kept > 0 {
+            let o = kept - 1;
+            let wavelength = 1.0 / (f64::from(self.frequency) * f64::from(self.lacunarity).powi(o as i32));
+            if wavelength >= cell || self.skipped_detail_bound(o) > cell / 2.0 {
+                break;
+            }
+            kept = o;
+        }
+        kept
+    }
+
+    /// The most the detail's octaves from `kept` on can add to the density: its amplitude times
+    /// the noise's bound, each octave weighted by its gain.
+    pub fn skipped_detail_bound(&self, kept: u32) -> f64 {
+        let weights: f64 = (kept..self.octaves).map(|o| f64::from(self.gain).powi(o as i32)).sum();
+        f64::from(self.detail_amplitude) * f64::from(NOISE_BOUND) * weights
     }
 
     pub(super) fn preset(kind: DensityKind) -> Self {
@@ -147,15 +184,16 @@ impl DensityParams {
     /// Density at `p`, given its column's [`column_height`](Self::column_height): the column is
     /// computed once for all the samples above each other.
     pub fn eval_in_column(&self, p: Vec3, height: f32) -> f32 {
-        self.sample_in_column(p, height, true)
+        self.sample_at_level(p, height, 0)
     }
 
-    /// [`eval_in_column`](Self::eval_in_column) with or without the caves (levels from
-    /// [`CAVE_LEVELS`] up carve none).
-    fn sample_in_column(&self, p: Vec3, height: f32, caves: bool) -> f32 {
+    /// [`eval_in_column`](Self::eval_in_column) as level `level` samples it: levels from
+    /// [`CAVE_LEVELS`] up carve no caves, and each sums its
+    /// [`detail_octaves`](Self::detail_octaves).
+    fn sample_at_level(&self, p: Vec3, height: f32, level: u32) -> f32 {
         let c = Vec3::from_array(self.center);
         match self.kind() {
-            DensityKind::Terrain => self.terrain_density(p, height, caves),
+            DensityKind::Terrain => self.terrain_density(p, height, level < CAVE_LEVELS, self.detail_octaves[level as usize]),
             DensityKind::Sphere => self.shape[0] - (p - c).length(),
             DensityKind::Torus => {
                 let q = p - c;
@@ -171,11 +209,11 @@ impl DensityParams {
         }
     }
 
-    fn terrain_density(&self, p: Vec3, height: f32, caves: bool) -> f32 {
+    fn terrain_density(&self, p: Vec3, height: f32, caves: bool, octaves: u32) -> f32 {
         let mut d = height - p.y;
         // Far above or below the surface the detail cannot change the sign: skip it.
         if d.abs() <= self.detail_reach {
-            d += self.detail_amplitude * fbm3(p, self.frequency, self.octaves, self.lacunarity, self.gain, self.seed);
+            d += self.detail_amplitude * fbm3(p, self.frequency, octaves, self.lacunarity, self.gain, self.seed);
         }
         if caves && self.cave_amount > 0.0 {
             // Caves fade out towards the heightmap surface, so they only rarely break through.
@@ -201,8 +239,9 @@ impl DensityParams {
     }
 
     /// Fills `out` with the chunk's samples, apron included, at its level's spacing (the CPU
-    /// reference of the density pass). Levels from [`CAVE_LEVELS`] up carve no caves, and a
-    /// sample shared with a coarser neighbour across a seam takes that level's density.
+    /// reference of the density pass). Levels from [`CAVE_LEVELS`] up carve no caves, each level
+    /// sums its [`detail_octaves`](Self::detail_octaves), and a sample shared with a coarser
+    /// neighbour across a seam takes that level's density.
     pub fn fill_chunk(&self, chunk: impl Into<ChunkBuild>, out: &mut Vec<f32>) {
         let ChunkBuild { key, seams } = chunk.into();
         out.resize(SAMPLES_PER_CHUNK as usize, 0.0);
@@ -213,8 +252,8 @@ impl DensityParams {
                 let height = self.column_height(column.x, column.z);
                 for y in 0..CHUNK_SAMPLES {
                     let p = key.world_point(local(y)).as_vec3();
-                    let caves = key.level + u32::from(on_seam_lattice(seams, local(y))) < CAVE_LEVELS;
-                    out[sample_index(x, y, z)] = with_material(self.sample_in_column(p, height, caves), Material::Auto);
+                    let level = key.level + u32::from(on_seam_lattice(seams, local(y)));
+                    out[sample_index(x, y, z)] = with_material(self.sample_at_level(p, height, level), Material::Auto);
                 }
             }
         }
@@ -227,6 +266,9 @@ pub const CAVE_LEVELS: u32 = 2;
 
 /// Extra distance from the surface (voxels) inside which the detail noise is always evaluated.
 pub const DETAIL_MARGIN: f32 = 8.0;
+
+/// The most one octave of the noise can add, times its weight (|perlin3| stays below it).
+pub const NOISE_BOUND: f32 = 1.1;
 
 /// Depth below the heightmap surface where caves start to close up.
 pub const CAVE_ROOF: f32 = 12.0;
@@ -276,6 +318,49 @@ mod tests {
         // Without caves the depth alone decides.
         let (buried, carved) = buried_and_carved(&DensityParams::parse("terrain:caves=0", 7).expect("valid"));
         assert!(carved < 10 && buried.iter().all(|&b| b > 50), "{buried:?}, {carved} with air");
+    }
+
+    #[test]
+    fn coarse_levels_leave_out_only_octaves_below_their_cells_and_within_half_a_cell() {
+        let t = DensityParams::terrain(7);
+        // Wavelengths 40, 20, 10 and 5 voxels: levels 3 to 6 (cells of 8 to 64) drop them in turn.
+        assert_eq!(t.detail_octaves[..8], [4, 4, 4, 3, 2, 1, 0, 0]);
+        // Against the full sum, at samples of chunks the surface crosses: never further than the
+        // bound, which is within half the level's cell; and the levels that skip do differ.
+        let mut columns = ColumnBounds::default();
+        for level in 0..=6u32 {
+            let kept = t.detail_octaves[level as usize];
+            let bound = t.skipped_detail_bound(kept);
+            let cell = f64::from(1u32 << level);
+            assert!(bound <= cell / 2.0, "level {level}: {bound} voxels");
+            let mut largest = 0.0f64;
+            for (x, z) in [(0, 0), (3, -2), (-5, 4)] {
+                for y in -2..=2 {
+                    let key = ChunkKey { level, coord: crate::world::chunk::ChunkCoord::new(x, y, z) };
+                    if t.surely_empty(key, &mut columns) {
+                        continue;
+                    }
+                    for i in (0..SAMPLES_PER_CHUNK).step_by(7) {
+                        let (sx, sy, sz) = (i % CHUNK_SAMPLES, i / CHUNK_SAMPLES % CHUNK_SAMPLES, i / (CHUNK_SAMPLES * CHUNK_SAMPLES));
+                        let p = key.world_point(IVec3::new(sx as i32, sy as i32, sz as i32) - IVec3::ONE).as_vec3();
+                        let height = t.column_height(p.x, p.z);
+                        let full = t.terrain_density(p, height, level < CAVE_LEVELS, t.octaves);
+                        largest = largest.max(f64::from((t.sample_at_level(p, height, level) - full).abs()));
+                    }
+                }
+            }
+            assert!(largest <= bound, "level {level}: {largest} > {bound}");
+            assert_eq!(largest > 0.0, kept < t.octaves, "level {level} differs from the full sum only where it skips ({largest})");
+        }
+        // Whatever the parameters, what a level leaves out stays within half its cell.
+        for spec in ["terrain:frequency=1,gain=1,detail=256,octaves=12", "terrain:frequency=0.3,lacunarity=1,octaves=9", "terrain:gain=0.9"]
+        {
+            let p = DensityParams::parse(spec, 1).expect(spec);
+            for level in 0..16u32 {
+                let bound = p.skipped_detail_bound(p.detail_octaves[level as usize]);
+                assert!(bound <= f64::from(1u32 << level) / 2.0, "{spec} level {level}: {bound}");
+            }
+        }
     }
 
     #[test]

@@ -69,7 +69,7 @@ impl DensityParams {
             }
             p.set(kind, key, value)?;
         }
-        Ok(p.with_detail_reach())
+        Ok(p.with_derived())
     }
     /// The spec that [`parse`](Self::parse) turns back into these parameters (with `seed`):
     /// the preset's name and every parameter that differs from it, e.g. `terrain:caves=0`.

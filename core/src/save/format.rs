@@ -297,7 +297,7 @@ pub fn decode_header(data: &[u8]) -> Result<WorldHeader, FormatError> {
         return Err(corrupt(format!("{} stray bytes after its header", rest.len())));
     }
     header.params.check().map_err(|e| invalid(format!("generation parameters that are not valid: {e}")))?;
-    header.params = header.params.with_detail_reach();
+    header.params = header.params.with_derived();
     let c = header.camera;
     if !c.position.iter().all(|v| v.is_finite() && v.abs() <= WORLD_LIMIT) {
         return Err(invalid(format!("a camera position outside ±{WORLD_LIMIT} voxels")));
