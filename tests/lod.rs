@@ -244,3 +244,61 @@ fn a_change_of_level_dissolves_with_every_pixel_covered_by_one_of_the_two() {
     assert!(whole(&world), "the fade has ended: chunks are drawn, every one whole");
     assert!(world.is_complete());
 }
+
+#[test]
+fn a_fresh_view_fills_coarsest_first_and_ends_as_a_world_built_without_stand_ins() {
+    use strata::world::World;
+    let gpu = gpu();
+    let params = DensityParams::terrain(7);
+    let mut columns = Default::default();
+    let ground = f64::from(params.ground_range(ChunkKey::from(ChunkCoord::new(0, 0, 0)), &mut columns).expect("terrain").1);
+    let at = DVec3::new(16.0, ground + 20.0, 16.0);
+    let mut world = World::new(&gpu, params, LAYOUT);
+    world.fade_seconds = 1.0;
+    world.budget.chunks = 8;
+    let coarsest = LAYOUT.coarse_levels;
+    let (mut first, mut before_detail) = (None, None);
+    for frame in 0..3000 {
+        world.set_clock(f64::from(frame) * 0.1);
+        world.update(&gpu, at, glam::Vec3::NEG_Z).expect("updates");
+        gpu.wait().expect("the GPU answers");
+        let drawn: Vec<ChunkKey> = world.meshes().map(|m| m.key).collect();
+        if first.is_none() && !drawn.is_empty() {
+            first = Some(drawn.clone());
+        }
+        if before_detail.is_none() && drawn.iter().any(|k| k.level == 0) {
+            before_detail = Some(drawn);
+        }
+        if world.is_complete() {
+            break;
+        }
+    }
+    assert!(world.is_complete(), "the view fills");
+    let first = first.expect("meshes were drawn");
+    assert!(first.iter().all(|k| k.level == coarsest), "the first meshes are the coarsest level's: {first:?}");
+    // When the first full-detail chunk arrives, every column of the view is drawn already.
+    let before_detail = before_detail.expect("full detail arrives");
+    let (lo, hi) = world.shells().expect("a ring").bounds(coarsest);
+    let size = 32 << coarsest;
+    for x in lo.x * size..(hi.x + 1) * size {
+        for z in (lo.z * size..(hi.z + 1) * size).step_by(16) {
+            if x % 16 != 0 {
+                continue;
+            }
+            let column = |k: &ChunkKey| {
+                let (o, s) = (k.origin(), k.size());
+                (o.x..o.x + s).contains(&f64::from(x)) && (o.z..o.z + s).contains(&f64::from(z))
+            };
+            assert!(before_detail.iter().any(column), "column ({x}, {z}) is drawn before full detail arrives");
+        }
+    }
+    // Settled, it draws exactly what a world built without stand-ins does.
+    let mut plain = World::new(&gpu, params, LAYOUT);
+    plain.build_all(&gpu, at).expect("builds");
+    let meshes = |w: &World| {
+        let mut m: Vec<(ChunkKey, u32)> = w.drawn().map(|(c, _)| (c.key, c.triangles())).collect();
+        m.sort_by_key(|(k, _)| (k.level, k.coord.0.to_array()));
+        m
+    };
+    assert_eq!(meshes(&world), meshes(&plain));
+}

@@ -5,6 +5,7 @@ use super::World;
 use super::build::ChunkMesh;
 use super::chunk::ChunkKey;
 use glam::DVec3;
+use std::collections::HashSet;
 
 /// The share of a chunk's pixels drawn while it fades: those whose dither value (the same per
 /// pixel for every chunk) is in `[from, to)`. A chunk fading in and the one it replaces keep
@@ -36,24 +37,39 @@ pub(super) fn overlaps(a: ChunkKey, b: ChunkKey) -> bool {
 
 impl World {
     /// Whether the space of a chunk (drawn, covered, or outside its box) is drawn by built
-    /// chunks of the levels that now own it.
+    /// chunks of the levels that now own it, or by meshes still standing in for them.
     pub(super) fn space_built(&self, key: ChunkKey) -> bool {
+        self.space_drawn(key, &self.standing())
+    }
+    /// The retiring meshes not fading yet: each still draws its chunk's space.
+    pub(super) fn standing(&self) -> HashSet<ChunkKey> {
+        self.retiring.iter().filter(|(_, since)| since.is_none()).map(|(b, _)| b.key).collect()
+    }
+    pub(super) fn space_drawn(&self, key: ChunkKey, standing: &HashSet<ChunkKey>) -> bool {
         let Some(shells) = &self.shells else { return true };
         if shells.shows(key) {
             self.slots[self.layout.slot_of(key)].built.as_ref().is_some_and(|b| b.key == key)
         } else if shells.contains(key) {
-            key.children().all(|child| self.space_built(child))
+            standing.contains(&key) || key.children().all(|child| self.space_drawn(child, standing))
         } else if key.level + 1 < shells.levels() {
-            self.space_built(key.parent())
+            self.space_drawn(key.parent(), standing)
         } else {
             true
         }
     }
+    /// Whether what replaces a retiring mesh is drawn: its space without the mesh itself.
+    fn replaced(&self, key: ChunkKey, standing: &HashSet<ChunkKey>) -> bool {
+        match &self.shells {
+            Some(shells) if shells.contains(key) && shells.covered(key) => key.children().all(|child| self.space_drawn(child, standing)),
+            _ => self.space_drawn(key, standing),
+        }
+    }
     /// Retired meshes whose space is built again start fading out; those done are released.
     pub(super) fn release_retired(&mut self) {
+        let standing = self.standing();
         let mut retiring = std::mem::take(&mut self.retiring);
         for (b, since) in &mut retiring {
-            if since.is_none() && self.space_built(b.key) {
+            if since.is_none() && self.replaced(b.key, &standing) {
                 *since = Some(self.clock);
             }
         }

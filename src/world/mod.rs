@@ -21,7 +21,7 @@ use crate::mesh::pool::MeshPool;
 use build::{BuildError, ChunkBuilder, ChunkMesh};
 use chunk::{ChunkCoord, ChunkKey};
 use ring::{RingLayout, Shells};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use strata_core::density::params::{ColumnBounds, DensityParams};
 use strata_core::edit::store::EditStore;
 
@@ -82,6 +82,9 @@ pub struct World {
     /// Meshes whose space is now another level's, drawn until that level has built it, then
     /// faded out from the time they have in `.1`.
     retiring: Vec<(ChunkMesh, Option<f64>)>,
+    /// Covered chunks queued or on the GPU to stand in for the finer levels while a fresh view
+    /// fills (coarsest first): built, they are drawn as retiring meshes until their space is.
+    stand_ins: HashSet<ChunkKey>,
     /// How long a change of level dissolves (seconds; 0: at once, as headless builds want).
     pub fade_seconds: f64,
     /// The time the fades are measured in (seconds), set by the host each frame.
@@ -130,6 +133,7 @@ impl World {
             slots: vec![Slot::default(); layout.slot_count()],
             queue: Vec::new(),
             retiring: Vec::new(),
+            stand_ins: HashSet::new(),
             fade_seconds: 0.0,
             clock: 0.0,
             fading_in: HashMap::new(),
@@ -179,6 +183,7 @@ impl World {
             self.pool.release(a);
         }
         self.fading_in.clear();
+        self.stand_ins.clear();
         self.centre = None;
         self.shells = None;
         self.queue.clear();

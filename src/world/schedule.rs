@@ -10,6 +10,7 @@ use super::fade::overlaps;
 use super::ring::Shells;
 use crate::gpu::Gpu;
 use glam::{DVec3, Vec3};
+use std::collections::HashSet;
 
 /// A full queue is worked off in at most about this many batches, whatever the frame budget says.
 const DRAIN_BATCHES: usize = 24;
@@ -41,6 +42,7 @@ impl World {
             self.stats.crossings += (centre.0 - old.0).abs().element_sum() as u64;
         }
         let shells = self.layout.shells(centre);
+        let fresh = self.shells.is_none();
         for key in shells.entering(self.shells.as_ref()) {
             self.stats.entered += 1;
             let slot = &mut self.slots[self.layout.slot_of(key)];
@@ -63,12 +65,23 @@ impl World {
                 self.schedule(key, &shells);
             }
         }
+        // A fresh view fills coarsest first: covered chunks stand in for the finer levels, so
+        // the whole view shows coarse early and the detail dissolves in as it arrives.
+        if fresh && self.fade_seconds > 0.0 {
+            for key in shells.chunks().filter(|&k| shells.covered(k)) {
+                if !self.provably_empty(key) {
+                    self.stand_ins.insert(key);
+                    self.queue.push(key);
+                }
+            }
+        }
         let boxes: Vec<_> = (0..shells.levels()).map(|l| shells.bounds(l)).collect();
         self.columns.retain(|&(level, x, z), _| {
             boxes.get(level as usize).is_some_and(|(lo, hi)| (lo.x..=hi.x).contains(&x) && (lo.z..=hi.z).contains(&z))
         });
-        // Chunks no longer drawn are dropped from the queues.
-        self.queue.retain(|&k| shells.shows(k));
+        // Chunks no longer drawn are dropped from the queues, and stand-ins no longer covered.
+        self.stand_ins.retain(|&k| shells.contains(k) && shells.covered(k));
+        self.queue.retain(|k| shells.shows(*k) || self.stand_ins.contains(k));
         self.remesh.retain(|&c| shells.shows(c.into()));
         self.shells = Some(shells);
     }
@@ -79,9 +92,7 @@ impl World {
     pub(super) fn schedule(&mut self, key: ChunkKey, shells: &Shells) {
         if key.level == 0 && self.edits.has_edits(key.coord) {
             self.queue_remesh(key.coord);
-        } else if !(key.level > 0 && self.edits.stored_under(key))
-            && (self.params.surely_empty(key, &mut self.columns) || self.params.buried(key, &mut self.columns))
-        {
+        } else if self.provably_empty(key) {
             let slot = &mut self.slots[self.layout.slot_of(key)];
             if let Some(a) = slot.built.replace(ChunkMesh { key, seams: shells.seams(key), mesh: None }).and_then(|b| b.mesh) {
                 self.pool.release(a);
@@ -90,6 +101,12 @@ impl World {
         } else if !self.queue.contains(&key) {
             self.queue.push(key);
         }
+    }
+    /// Whether a chunk has no triangles, proven without GPU work: above the highest possible
+    /// ground, or buried where no cave can open, and with no edits stored under it.
+    fn provably_empty(&mut self, key: ChunkKey) -> bool {
+        !(key.level > 0 && self.edits.stored_under(key))
+            && (self.params.surely_empty(key, &mut self.columns) || self.params.buried(key, &mut self.columns))
     }
     /// A batch is on the GPU now.
     pub(super) fn started(&mut self, batch: Vec<ChunkKey>, edits: bool) {
@@ -143,6 +160,9 @@ impl World {
                         self.schedule(key, &shells);
                         self.shells = Some(shells);
                     }
+                } else if self.stand_ins.remove(&key) && slot.key == Some(key) && !self.space_built(key) {
+                    // A stand-in, drawn until the finer levels have built its space.
+                    self.retiring.push((chunk, None));
                 } else if let Some(a) = chunk.mesh {
                     // It left the ring while it was being built, or a newer mesh is shown.
                     self.pool.release(a);
@@ -202,6 +222,12 @@ impl World {
     pub(super) fn requeue(&mut self, keys: Vec<ChunkKey>) {
         for key in keys {
             let slot = &self.slots[self.layout.slot_of(key)];
+            if self.stand_ins.contains(&key) {
+                if slot.key == Some(key) && !self.queue.contains(&key) {
+                    self.queue.push(key);
+                }
+                continue;
+            }
             if slot.key != Some(key) || !self.shells.as_ref().is_some_and(|s| s.shows(key)) {
                 continue;
             }
@@ -212,15 +238,22 @@ impl World {
             }
         }
     }
-    /// Sorts the queue so that its end holds the nearest chunks, those in view first.
+    /// Sorts the queue so that its end holds what is built next: while a fresh view fills, the
+    /// coarsest level first; then what is in view before what is behind; then the nearest.
+    /// Stand-ins whose space the finer levels have built meanwhile are dropped.
     pub(super) fn prioritise(&mut self, position: DVec3, forward: Vec3) {
-        let key = |c: &ChunkKey| {
+        let (stand_ins, standing) = (std::mem::take(&mut self.stand_ins), self.standing());
+        let (needed, built): (HashSet<_>, HashSet<_>) = stand_ins.into_iter().partition(|&k| !self.space_drawn(k, &standing));
+        self.queue.retain(|k| !built.contains(k));
+        self.stand_ins = needed;
+        let coarse_first = !self.stand_ins.is_empty();
+        let order = |c: &ChunkKey| {
             let to = (c.origin() + DVec3::splat(c.size() / 2.0) - position).as_vec3();
             let d = to.length();
             let in_view = to.dot(forward) > 0.5 * d || d < 2.0 * c.size() as f32;
-            -(if in_view { d } else { d * 3.0 + 64.0 })
+            (if coarse_first { c.level } else { 0 }, in_view, std::cmp::Reverse(d.to_bits()))
         };
-        self.queue.sort_by(|a, b| key(a).total_cmp(&key(b)));
+        self.queue.sort_by_key(order);
     }
     /// Builds everything the ring around `position` needs and waits for it (native).
     #[cfg(not(target_arch = "wasm32"))]
