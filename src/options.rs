@@ -103,7 +103,8 @@ pub struct HostOptions {
     /// out chosen by the view's width.
     pub panel: PanelChoice,
     pub render_scale: RenderScale,
-    pub memory: GpuMemory,
+    /// The world's fixed GPU memory; `None` (`auto`): the quickest the device's limits fit.
+    pub memory: Option<GpuMemory>,
     /// A world saved in this browser, by its id (a link's).
     pub world: Option<String>,
     /// A shared world on a server, by its edit or view link (`world="http://…#world=…&key=…"`).
@@ -124,7 +125,7 @@ impl Default for HostOptions {
             keep: Keep::Host,
             panel: PanelChoice::Auto,
             render_scale: RenderScale::Auto,
-            memory: GpuMemory::Normal,
+            memory: None,
             world: None,
             shared: None,
             bench: false,
@@ -160,9 +161,14 @@ impl HostOptions {
             "render-scale" => self.render_scale = RenderScale::parse(value)?,
             "memory" => {
                 self.memory = match value.trim() {
-                    "normal" => GpuMemory::Normal,
-                    "small" => GpuMemory::Small,
-                    _ => return Err("expected `normal` (about 100 MiB of GPU memory) or `small` (about 38 MiB)".into()),
+                    "auto" => None,
+                    "normal" => Some(GpuMemory::Normal),
+                    "small" => Some(GpuMemory::Small),
+                    _ => {
+                        return Err(
+                            "expected `auto` (what the GPU fits), `normal` (about 100 MiB of GPU memory) or `small` (about 38 MiB)".into(),
+                        );
+                    }
                 }
             }
             "world" if value.trim().starts_with("http://") || value.trim().starts_with("https://") => {
@@ -317,7 +323,7 @@ mod tests {
             [url("panel=true"), url("panel="), url("")].map(|o| o.map(|o| o.panel)),
             [Ok(PanelChoice::Open), Ok(PanelChoice::Open), Ok(PanelChoice::Auto)]
         );
-        assert_eq!(ok.scene().memory, GpuMemory::Small);
+        assert_eq!(ok.scene().memory, Some(GpuMemory::Small));
         assert!(url("bench=mesh").expect("valid").bench && !url("").expect("valid").bench);
         // A small full-detail box is fine without coarse levels.
         assert_eq!(url("radius=1&levels=0").map(|o| o.layout().slot_count()), Ok(3 * 3 * 7));

@@ -19,12 +19,13 @@ pub struct SceneOptions {
     pub camera: Option<Camera>,
     /// A saved world to show: its parameters and edits replace `density`.
     pub world: Option<WorldFile>,
-    pub memory: GpuMemory,
+    /// The world's fixed GPU memory; `None` (`memory=auto`): the quickest the device fits.
+    pub memory: Option<GpuMemory>,
 }
 
 impl Default for SceneOptions {
     fn default() -> Self {
-        Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None, world: None, memory: GpuMemory::Normal }
+        Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None, world: None, memory: None }
     }
 }
 
@@ -39,7 +40,8 @@ impl Scene {
     pub fn new(gpu: &Gpu, options: &SceneOptions) -> Self {
         let saved = options.world.as_ref().map(|w| w.header.camera.camera());
         let camera = options.camera.or(saved).unwrap_or_else(|| start_camera(&options.density, 0.0, 0.0));
-        let mut world = World::with_memory(gpu, options.density, options.layout, options.memory);
+        let memory = options.memory.unwrap_or_else(|| GpuMemory::fitting(&gpu.device.limits()));
+        let mut world = World::with_memory(gpu, options.density, options.layout, memory);
         if let Some(file) = &options.world {
             crate::save::open(&mut world, gpu, file.clone());
         }

@@ -266,7 +266,11 @@ fn a_fresh_view_fills_coarsest_first_and_ends_as_a_world_built_without_stand_ins
         if first.is_none() && !drawn.is_empty() {
             first = Some(drawn.clone());
         }
+        if drawn.is_empty() {
+            assert!(!world.is_covered(), "a view with nothing drawn is not covered");
+        }
         if before_detail.is_none() && drawn.iter().any(|k| k.level == 0) {
+            assert!(world.is_covered(), "the world says the whole view is drawn");
             before_detail = Some(drawn);
         }
         if world.is_complete() {

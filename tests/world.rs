@@ -151,6 +151,41 @@ fn a_small_gpu_memory_world_builds_and_sculpts_the_same_terrain_in_under_half_th
 }
 
 #[test]
+fn on_webgpu_default_limits_and_below_them_the_world_picks_its_memory_and_builds_the_same_terrain() {
+    use strata::world::GpuMemory;
+    let params = DensityParams::terrain(9);
+    let at = centre_of(IVec3::ZERO);
+    let default = common::gpu();
+    assert_eq!(default.device.limits(), wgpu::Limits::default(), "Strata's device has WebGPU's default limits");
+    assert_eq!(GpuMemory::fitting(&default.device.limits()), GpuMemory::Normal);
+    // Below the defaults (some native adapters): storage bindings of 32 MiB, buffers of 64.
+    let below = wgpu::Limits { max_storage_buffer_binding_size: 32 << 20, max_buffer_size: 64 << 20, ..wgpu::Limits::default() };
+    let low = strata::gpu::Gpu::headless_limited(true, below.clone()).expect("lavapipe grants lower limits");
+    assert_eq!(low.device.limits(), below);
+    assert_eq!(GpuMemory::shortfall(&below), None, "Strata runs there");
+    assert_eq!(GpuMemory::fitting(&below), GpuMemory::Small, "in the memory that fits");
+    let meshes = |gpu: &strata::gpu::Gpu| {
+        let mut w = World::with_memory(gpu, params, LAYOUT, GpuMemory::fitting(&gpu.device.limits()));
+        w.build_all(gpu, at).expect("the world builds");
+        gpu.finish().expect("without a GPU error");
+        common::world_meshes(gpu, &w)
+    };
+    let (a, b) = (meshes(&default), meshes(&low));
+    assert!(!a.is_empty());
+    assert_eq!(a.len(), b.len());
+    for (coord, mesh) in &a {
+        assert_eq!(mesh.indices, b[coord].indices, "chunk {coord:?} meshes the same");
+    }
+    // Further below, one sentence names what is missing.
+    let tiny = wgpu::Limits { max_storage_buffer_binding_size: 8 << 20, ..wgpu::Limits::default() };
+    let why = GpuMemory::shortfall(&tiny).expect("too little to run");
+    assert!(why.contains("max_storage_buffer_binding_size") && why.contains("8 MiB"), "{why}");
+    let narrow = wgpu::Limits { max_compute_workgroup_storage_size: 8192, ..wgpu::Limits::default() };
+    let why = GpuMemory::shortfall(&narrow).expect("too little to run");
+    assert!(why.contains("max_compute_workgroup_storage_size") && why.contains("8192"), "{why}");
+}
+
+#[test]
 fn a_destroyed_world_hands_back_all_the_gpu_memory_it_counts_at_once() {
     let gpu = common::gpu();
     let allocated = || gpu.device.generate_allocator_report().expect("lavapipe reports its allocations").total_allocated_bytes;

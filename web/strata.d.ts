@@ -29,8 +29,8 @@ export interface StrataOptions {
   panel?: boolean | 'true' | 'false';
   /** `"auto"` (lowered while frames are slow) or a fixed 0.25 to 1. */
   'render-scale'?: 'auto' | number | string;
-  /** `"normal"` (about 100 MiB of GPU memory) or `"small"` (about 38 MiB). */
-  memory?: 'normal' | 'small';
+  /** `"auto"` (the default: `"normal"` where the GPU's limits fit it), `"normal"` (about 100 MiB of GPU memory) or `"small"` (about 38 MiB). */
+  memory?: 'auto' | 'normal' | 'small';
   /** A world saved in this browser (its id), or a shared world's whole link. */
   world?: string;
   /** `"mesh"`: runs the meshing benchmark on this GPU instead of a world (a `bench` event). */
@@ -136,7 +136,8 @@ export interface StrataHandle {
 
 export type ProgressDetail =
   | { phase: 'download'; loaded: number; total: number }
-  | { phase: 'build'; chunks: number; queued: number; triangles: number };
+  /** `covered`: the whole view is drawn, coarse where its detail is still coming. */
+  | { phase: 'build'; chunks: number; queued: number; triangles: number; covered: boolean };
 
 export interface ReadyDetail {
   chunks: number;

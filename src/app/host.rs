@@ -106,6 +106,10 @@ pub enum Command {
 pub struct FrameReport<'a> {
     pub frames: u64,
     pub ready: bool,
+    /// The whole view is drawn, coarse where its detail is still coming ([`World::is_covered`]).
+    ///
+    /// [`World::is_covered`]: crate::world::World::is_covered
+    pub covered: bool,
     pub camera: Camera,
     /// Chunks built and waiting to be.
     pub chunks: usize,

@@ -131,6 +131,9 @@ impl StrataApp {
     ) -> Result<Self, String> {
         let gpu = eframe_gpu(cc, hosting.shared_device.as_ref())?;
         log::info!("GPU: {} ({:?})", gpu.info.name, gpu.info.backend);
+        if let Some(why) = crate::world::GpuMemory::shortfall(&gpu.device.limits()) {
+            return Err(why);
+        }
         let mut scene = Scene::new(&gpu, options);
         // A change of level dissolves over this long on screen (headless builds switch at once).
         scene.world.fade_seconds = LEVEL_FADE_SECONDS;
@@ -306,6 +309,7 @@ impl eframe::App for StrataApp {
             sink(&FrameReport {
                 frames: self.frames,
                 ready: world.is_complete(),
+                covered: world.is_covered(),
                 camera: self.scene.camera,
                 chunks: world.built().count(),
                 queued: world.queued(),

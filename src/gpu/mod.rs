@@ -69,11 +69,12 @@ impl std::fmt::Debug for Gpu {
     }
 }
 
-/// The device Strata asks for: WebGPU's default limits everywhere, so that what passes natively
-/// also runs in a browser, plus timestamp queries (benchmarks) and subgroup operations (the
-/// `mc_count` scan) where the adapter offers them.
+/// The device Strata asks for: WebGPU's default limits everywhere (or the adapter's, where a
+/// native one offers less: `GpuMemory::shortfall` then says whether Strata fits), so that what
+/// passes natively also runs in a browser, plus timestamp queries (benchmarks) and subgroup
+/// operations (the `mc_count` scan) where the adapter offers them.
 pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
-    device_descriptor_with(adapter, OPTIONAL_FEATURES)
+    device_descriptor_with(adapter, OPTIONAL_FEATURES, wgpu::Limits::default())
 }
 
 /// The features Strata uses where the adapter offers them. Subgroups natively only: the
@@ -83,11 +84,11 @@ pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY.un
 #[cfg(target_arch = "wasm32")]
 pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY;
 
-fn device_descriptor_with(adapter: &wgpu::Adapter, optional: wgpu::Features) -> wgpu::DeviceDescriptor<'static> {
+fn device_descriptor_with(adapter: &wgpu::Adapter, optional: wgpu::Features, limits: wgpu::Limits) -> wgpu::DeviceDescriptor<'static> {
     wgpu::DeviceDescriptor {
         label: Some("strata device"),
         required_features: adapter.features() & optional,
-        required_limits: wgpu::Limits::default(),
+        required_limits: limits.or_worse_values_from(&adapter.limits()),
         ..Default::default()
     }
 }
@@ -160,11 +161,17 @@ impl Gpu {
     /// the paths for devices without one).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn headless_with(software: bool, optional: wgpu::Features) -> Result<Self, GpuError> {
-        pollster::block_on(Self::headless_async(software, optional))
+        pollster::block_on(Self::headless_async(software, optional, wgpu::Limits::default()))
+    }
+
+    /// A headless context on a device with these limits (tests of devices that offer less).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn headless_limited(software: bool, limits: wgpu::Limits) -> Result<Self, GpuError> {
+        pollster::block_on(Self::headless_async(software, OPTIONAL_FEATURES, limits))
     }
 
     #[cfg(not(target_arch = "wasm32"))]
-    async fn headless_async(software: bool, optional: wgpu::Features) -> Result<Self, GpuError> {
+    async fn headless_async(software: bool, optional: wgpu::Features, limits: wgpu::Limits) -> Result<Self, GpuError> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
         let adapters = instance.enumerate_adapters(backends).await;
@@ -188,7 +195,7 @@ impl Gpu {
         };
         let info = adapter.get_info();
         let (device, queue) = adapter
-            .request_device(&device_descriptor_with(&adapter, optional))
+            .request_device(&device_descriptor_with(&adapter, optional, limits))
             .await
             .map_err(|e| GpuError::Device { adapter: info.name.clone(), reason: e.to_string() })?;
         log::info!("GPU: {} ({:?}, {:?})", info.name, info.backend, info.device_type);

@@ -1,8 +1,16 @@
 //! How much a world builds: its fixed GPU memory (the density cache and the batch buffers, by
-//! [`GpuMemory`] preset) and the [`BuildBudget`] of chunks a frame's batch may take.
+//! [`GpuMemory`] preset, chosen to fit the device's limits) and the [`BuildBudget`] of chunks a
+//! frame's batch may take.
+
+use strata_core::mesh::Vertex;
+use strata_core::world::chunk::SAMPLES_PER_CHUNK;
 
 /// The most chunks one batch may hold.
 pub const BATCH_CHUNKS: usize = 64;
+
+/// The mesh pool's first vertex and index capacity (it grows up to the device's limits).
+pub const POOL_VERTICES: u32 = 1 << 20;
+pub const POOL_INDICES: u32 = 1 << 22;
 
 /// How much GPU memory a world's fixed buffers take: the density cache and the batch buffers
 /// (the mesh pool grows with what is resident). Several instances on one page each take theirs.
@@ -28,6 +36,39 @@ impl GpuMemory {
             Self::Normal => strata_core::edit::cache::CACHE_SLOTS,
             Self::Small => crate::edit::MIN_CACHE_SLOTS,
         }
+    }
+
+    /// The largest buffer its world binds from the start (bytes): the density cache, the
+    /// batch's density or the mesh pool's first buffers.
+    pub fn largest_buffer(self) -> u64 {
+        let chunk = u64::from(SAMPLES_PER_CHUNK) * 4;
+        let pool = (u64::from(POOL_VERTICES) * Vertex::SIZE).max(u64::from(POOL_INDICES) * 4);
+        (u64::from(self.cache_slots()) * chunk).max(self.batch_chunks() as u64 * chunk).max(pool)
+    }
+
+    /// `memory=auto`: the quickest preset whose buffers a device with these limits can bind
+    /// (the smallest where none fits: [`shortfall`](Self::shortfall) says so).
+    pub fn fitting(limits: &wgpu::Limits) -> Self {
+        let room = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        [Self::Normal, Self::Small].into_iter().find(|m| m.largest_buffer() <= room).unwrap_or(Self::Small)
+    }
+
+    /// Why a device with these limits cannot run a world, in one sentence (`None`: it can).
+    /// Strata needs WebGPU's default limits, which every browser grants, but for memory, where
+    /// the small preset's buffers are enough; native adapters may offer less.
+    pub fn shortfall(limits: &wgpu::Limits) -> Option<String> {
+        let least = Self::Small.largest_buffer();
+        let needed = wgpu::Limits { max_storage_buffer_binding_size: least, max_buffer_size: least, ..wgpu::Limits::default() };
+        let mut first = None;
+        needed.check_limits_with_fail_fn(limits, true, |name, need, has| first = Some((name, need, has)));
+        first.map(|(name, need, has)| {
+            let amount = |v: u64| if name.ends_with("size") && v >= 1 << 20 { format!("{} MiB", v >> 20) } else { v.to_string() };
+            format!(
+                "this GPU's {name} is {}, below the {} Strata needs, so Strata cannot run on it; try another GPU or browser",
+                amount(has),
+                amount(need)
+            )
+        })
     }
 }
 

@@ -3,7 +3,7 @@
 
 use super::World;
 use super::build::ChunkMesh;
-use super::chunk::ChunkKey;
+use super::chunk::{ChunkCoord, ChunkKey};
 use glam::DVec3;
 use std::collections::HashSet;
 
@@ -40,6 +40,14 @@ impl World {
     /// chunks of the levels that now own it, or by meshes still standing in for them.
     pub(super) fn space_built(&self, key: ChunkKey) -> bool {
         self.space_drawn(key, &self.standing())
+    }
+    /// Whether the whole ring's space is drawn: by each level's built chunks, or by meshes
+    /// standing in for them (the whole view shows, coarse where its detail is still coming).
+    pub fn is_covered(&self) -> bool {
+        let Some(shells) = &self.shells else { return false };
+        let (standing, top) = (self.standing(), shells.levels() - 1);
+        let (lo, hi) = shells.bounds(top);
+        ChunkCoord::all_in(lo, hi).all(|c| self.space_drawn(ChunkKey::new(top, c), &standing))
     }
     /// The retiring meshes not fading yet: each still draws its chunk's space.
     pub(super) fn standing(&self) -> HashSet<ChunkKey> {

@@ -11,7 +11,7 @@ mod fade;
 mod schedule;
 pub mod strokes;
 
-pub use budget::{BATCH_CHUNKS, BuildBudget, GpuMemory};
+pub use budget::{BATCH_CHUNKS, BuildBudget, GpuMemory, POOL_INDICES, POOL_VERTICES};
 pub use fade::Dither;
 pub use strata_core::world::{chunk, ring};
 
@@ -124,7 +124,7 @@ impl World {
         Self {
             params,
             layout,
-            pool: MeshPool::new(&gpu.device, 1 << 20, 1 << 22, layout.slot_count() as u32),
+            pool: MeshPool::new(&gpu.device, POOL_VERTICES, POOL_INDICES, layout.slot_count() as u32),
             budget: BuildBudget::default(),
             stats: WorldStats::default(),
             builder: ChunkBuilder::new(gpu, memory.batch_chunks()),

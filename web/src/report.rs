@@ -47,7 +47,7 @@ struct BenchDetail<'a> {
 #[derive(Default)]
 struct State {
     stats: Stats,
-    progress: Option<(usize, usize)>,
+    progress: Option<(usize, usize, bool)>,
     ready_sent: bool,
     stats_sent_at: f64,
     /// The error shown last, so it is shown (and logged) once.
@@ -220,7 +220,7 @@ impl Reporter {
             canvas.request_pointer_lock();
         }
         let (edited, t) = (stats.edits != self.state.borrow().stats.edits, now());
-        let progress = (r.chunks, r.queued);
+        let progress = (r.chunks, r.queued, r.covered);
         let (send_progress, send_ready, send_stats, started_at) = {
             let mut s = self.state.borrow_mut();
             let send_progress = !s.ready_sent && s.progress != Some(progress);
@@ -235,7 +235,10 @@ impl Reporter {
             (send_progress, send_ready, send_stats, s.started_at)
         };
         if send_progress {
-            self.emit("progress", &Progress { phase: "build", chunks: r.chunks, queued: r.queued, triangles: r.triangles });
+            self.emit(
+                "progress",
+                &Progress { phase: "build", chunks: r.chunks, queued: r.queued, triangles: r.triangles, covered: r.covered },
+            );
         }
         if send_ready {
             self.emit("ready", &Ready { chunks: r.chunks, triangles: r.triangles, ms: t - started_at });
@@ -260,6 +263,8 @@ struct Progress {
     chunks: usize,
     queued: usize,
     triangles: u64,
+    /// The whole view is drawn (coarse first, the detail dissolving in after).
+    covered: bool,
 }
 
 #[derive(Serialize)]

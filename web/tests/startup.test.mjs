@@ -20,7 +20,10 @@ test('start-up at the default radius: first terrain, then the full ring, at a me
       window.startup = { fps: [] };
       const at = () => Math.round(performance.now());
       document.addEventListener('progress', (e) => {
+        if (e.detail.phase === 'download') window.startup.downloadMs ??= at();
+        if (e.detail.phase === 'build') window.startup.buildMs ??= at();
         if (e.detail.phase === 'build' && e.detail.triangles > 0) window.startup.firstTerrainMs ??= at();
+        if (e.detail.phase === 'build' && e.detail.covered) window.startup.wholeViewMs ??= at();
       }, true);
       document.addEventListener('ready', (e) => { window.startup.readyMs = at(); window.startup.chunks = e.detail.chunks; }, true);
       document.addEventListener('stats', (e) => { if (window.startup.readyMs) window.startup.fps.push([e.detail.fps, e.detail.renderScale]); }, true);
@@ -35,7 +38,10 @@ test('start-up at the default radius: first terrain, then the full ring, at a me
       date: new Date().toISOString(),
       viewport: '1280x720',
       chunks: s.chunks,
+      downloadMs: s.downloadMs,
+      buildMs: s.buildMs,
       firstTerrainMs: s.firstTerrainMs,
+      wholeViewMs: s.wholeViewMs,
       fullRingMs: s.readyMs,
       medianFps: fps[Math.floor(fps.length / 2)],
       renderScale: s.fps.at(-1)[1],
@@ -44,6 +50,7 @@ test('start-up at the default radius: first terrain, then the full ring, at a me
     await writeFile(join(artifacts, 'startup.json'), JSON.stringify(figures, null, 2));
     await writeFile(join(artifacts, 'startup.png'), await page.screenshot());
     assert.ok(figures.firstTerrainMs < figures.fullRingMs, 'terrain shows before the ring is full');
+    assert.ok(figures.wholeViewMs < figures.fullRingMs, 'the whole view shows, coarse, before its detail is all built');
     assert.ok(figures.chunks > 1500, `the full radius-8 ring (${figures.chunks} chunks)`);
     assert.deepEqual(errors, [], 'no console errors');
   } finally {
