@@ -141,7 +141,7 @@ enum Arrival {
     Stored {
         id: String,
         name: String,
-        file: WorldFile,
+        file: Box<WorldFile>,
     },
     Worlds(Vec<(String, String)>),
     Failed(String),
@@ -313,7 +313,7 @@ impl BrowserStorage {
                 Ok(file) => return Some(self.adopt(file, None, name.trim_end_matches(".strata").to_string(), false, cx)),
                 Err(e) => self.error = Some(format!("`{name}` cannot be opened: {e}")),
             },
-            Arrival::Stored { id, name, file } => return Some(self.adopt(file, Some(id), name, true, cx)),
+            Arrival::Stored { id, name, file } => return Some(self.adopt(*file, Some(id), name, true, cx)),
             Arrival::HandOverAsked => self.handing_over |= self.lock.holding() == Holding::Held,
             Arrival::HandedOver => self.notice = Some(HANDED_OVER.into()),
             Arrival::Reread(read) => self.reread(read, cx),

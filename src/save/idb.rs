@@ -100,7 +100,7 @@ pub(super) async fn write_world(
 pub enum ReadWorld {
     World {
         name: String,
-        file: WorldFile,
+        file: Box<WorldFile>,
     },
     /// No world with that id is stored here.
     Missing,
@@ -111,7 +111,7 @@ pub enum ReadWorld {
 /// Reads a world: its header and every chunk, checked like a file's.
 pub async fn read_world(db: &Rexie, id: &str) -> ReadWorld {
     match read(db, id).await {
-        Ok(Some((name, file))) => ReadWorld::World { name, file },
+        Ok(Some((name, file))) => ReadWorld::World { name, file: Box::new(file) },
         Ok(None) => ReadWorld::Missing,
         Err(e) => ReadWorld::Unreadable(e),
     }

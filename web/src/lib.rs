@@ -142,7 +142,7 @@ async fn browser_storage(options: &mut SceneOptions, url_sets_world: bool, linke
             let marks = SavedMarks::of_file(&file);
             options.density = file.header.params;
             // A camera in the URL wins over the saved one.
-            options.world = Some(file);
+            options.world = Some(*file);
             BrowserStorage::new(Some(db), Some(id), Some(name), marks, None)
         }
         Some((_, ReadWorld::Missing)) => fresh(db, Some(format!("{}; a new world was started", browser::MISSING))),
