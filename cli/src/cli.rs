@@ -223,6 +223,9 @@ pub enum CliError {
     Window(String),
     #[error("{0}")]
     Share(String),
+    /// A benchmark could not finish what it measures.
+    #[error("{0}")]
+    Bench(String),
 }
 
 impl CliError {

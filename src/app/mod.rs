@@ -108,7 +108,7 @@ enum Close {
 }
 
 /// How long a change of level of detail dissolves on screen (seconds).
-const LEVEL_FADE_SECONDS: f64 = 0.5;
+pub const LEVEL_FADE_SECONDS: f64 = 0.5;
 
 /// How often the scene is drawn while the first ring fills (seconds).
 const LOADING_DRAW_SECONDS: f64 = 0.5;

@@ -1,5 +1,6 @@
 // Start-up as a new visitor sees it on this machine's software WebGPU (Chromium, 1280×720, the
-// default radius-8 ring): the time from navigation to the first terrain drawn, to the full ring,
+// default radius-8 ring): the time from navigation to the download, the first build progress,
+// the first terrain drawn, the whole view drawn (coarse: progress.covered) and the full ring,
 // and the frame rate once it stands. The figures go to target/browser/startup.json (and the
 // log) for BENCHMARKS.md; the test asserts what must hold, not how fast.
 

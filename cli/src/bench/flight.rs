@@ -28,6 +28,11 @@ struct Flight {
     view_distance: f32,
     pipeline_create_ms: f64,
     initial_fill_ms: f64,
+    /// The fill as the app shows it (coarsest first, stand-ins dissolving out): until the whole
+    /// view is drawn, and until every chunk is built and every fade done (ms).
+    shown_fill_ms: (f64, f64),
+    /// Pixels a cell of each coarse level spans where that level begins, on a 1920×1080 view.
+    cell_px: Vec<f64>,
     resident_triangles: u64,
     resident_chunks: usize,
     /// Open edges inside the resident world after the fill and after the flight (cracks).
@@ -46,6 +51,47 @@ struct Flight {
     queue_at_end: usize,
 }
 
+/// Fills a new scene's view as the app does, the fade at the app's: milliseconds until the
+/// whole view is drawn (coarse), and until it is complete.
+fn fill_as_shown(gpu: &Gpu, options: &SceneOptions) -> Result<(f64, f64), CliError> {
+    let mut scene = Scene::new(gpu, options);
+    scene.world.fade_seconds = strata::app::LEVEL_FADE_SECONDS;
+    let (position, forward) = (scene.camera.position, scene.camera.forward());
+    let t = Instant::now();
+    let mut covered = None;
+    while !scene.world.is_complete() {
+        if t.elapsed().as_secs() > 600 {
+            return Err(CliError::Bench("the view did not fill within 10 minutes".into()));
+        }
+        scene.world.set_clock(t.elapsed().as_secs_f64());
+        scene.world.budget.chunks = scene.world.budget.max_chunks;
+        scene.world.update(gpu, position, forward)?;
+        gpu.wait()?;
+        if covered.is_none() && scene.world.is_covered() {
+            covered = Some(t.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    let complete = t.elapsed().as_secs_f64() * 1e3;
+    Ok((covered.unwrap_or(complete), complete))
+}
+
+/// Pixels a cell of each coarse level spans on a 1920×1080 view, at the camera's field of view,
+/// where the level begins: the nearest horizontal distance from the camera to the finer box.
+fn projected_cells(scene: &Scene) -> Vec<f64> {
+    let Some(shells) = scene.world.shells() else { return Vec::new() };
+    let p = scene.camera.position;
+    let focal = 540.0 / (f64::from(scene.camera.fov_y) / 2.0).tan();
+    (1..shells.levels())
+        .map(|level| {
+            let (lo, hi) = shells.bounds(level - 1);
+            let size = f64::from(CHUNK_CELLS << (level - 1));
+            let (x0, x1, z0, z1) = (f64::from(lo.x) * size, f64::from(hi.x + 1) * size, f64::from(lo.z) * size, f64::from(hi.z + 1) * size);
+            let nearest = (p.x - x0).min(x1 - p.x).min(p.z - z0).min(z1 - p.z).max(1.0);
+            f64::from(1u32 << level) / nearest * focal
+        })
+        .collect()
+}
+
 /// Cracks in what the world keeps resident now: welded, its open edges inside the coarsest box.
 fn cracks(gpu: &Gpu, scene: &Scene) -> Result<usize, CliError> {
     let mesh = ExportMesh::weld(&scene.world.resident_meshes(gpu)?);
@@ -61,6 +107,8 @@ fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayou
     let t = Instant::now();
     scene.world.build_all(gpu, scene.camera.position)?;
     let initial_fill_ms = t.elapsed().as_secs_f64() * 1e3;
+    let shown_fill_ms = fill_as_shown(gpu, &options)?;
+    let cell_px = projected_cells(&scene);
     let resident_triangles = scene.world.triangles();
     let resident_chunks = scene.world.meshes().count();
     let cracks_filled = cracks(gpu, &scene)?;
@@ -125,6 +173,8 @@ fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayou
         view_distance: scene.world.reach(),
         pipeline_create_ms,
         initial_fill_ms,
+        shown_fill_ms,
+        cell_px,
         resident_triangles,
         resident_chunks,
         cracks: (cracks_filled, cracks_flown),
@@ -166,6 +216,14 @@ impl Flight {
             self.pipeline_create_ms, self.initial_fill_ms, self.resident_chunks, self.resident_triangles, self.cracks.0, self.cracks.1
         );
         println!(
+            "  filled as the app shows it (coarsest first, levels dissolving in): the whole view drawn at {:.0} ms, complete at {:.0} ms",
+            self.shown_fill_ms.0, self.shown_fill_ms.1
+        );
+        if !self.cell_px.is_empty() {
+            let cells: Vec<String> = self.cell_px.iter().enumerate().map(|(l, px)| format!("level {} {px:.1} px", l + 1)).collect();
+            println!("  a coarse cell where its level begins (1920x1080, the camera's 60 degrees): {}", cells.join(", "));
+        }
+        println!(
             "  render alone: textured with the sea {:.1} ms, without the sea {:.1} ms, plain colours {:.1} ms",
             self.render_ms, self.unwatered_ms, self.flat_ms
         );
@@ -196,6 +254,9 @@ impl Flight {
             "view_distance": self.view_distance,
             "pipeline_create_ms": self.pipeline_create_ms,
             "initial_fill_ms": self.initial_fill_ms,
+            "whole_view_drawn_ms": self.shown_fill_ms.0,
+            "shown_fill_complete_ms": self.shown_fill_ms.1,
+            "coarse_cell_px_1080p": self.cell_px,
             "resident_chunks": self.resident_chunks,
             "resident_triangles": self.resident_triangles,
             "cracks_after_fill": self.cracks.0,
