@@ -306,7 +306,7 @@ mod tests {
             ("storage=cloud", "expected `browser` or `none`"),
             ("panel=maybe", "expected true or false"),
             ("render-scale=3", "expected `auto` or a scale from 0.25 to 1"),
-            ("memory=lots", "expected `normal`"),
+            ("memory=lots", "expected `auto` (what the GPU fits), `normal`"),
             ("world=../x", "expected the id of a world saved in this browser"),
             ("bench=fast", "URL parameter `bench=fast` is not valid: expected `mesh`, the meshing benchmark"),
             ("colour=red", "URL parameter `colour=red` is not valid: it is not an option (Strata takes seed, density"),

@@ -72,7 +72,10 @@ async function onDevServer(server, use) {
 async function terrainOf(page, id) {
   const b64 = await page.evaluate(async (i) => {
     const handle = await (document.getElementById(i).started ?? window.strataHandle);
-    return btoa(String.fromCharCode(...new Uint8Array(await (await handle.screenshot()).arrayBuffer())));
+    // The browser's own base64 (spreading a large PNG's bytes into one call overflows the stack).
+    const blob = await handle.screenshot();
+    const url = await new Promise((done) => { const r = new FileReader(); r.onload = () => done(r.result); r.readAsDataURL(blob); });
+    return url.slice(url.indexOf(',') + 1);
   }, id);
   return pixels(browser, Buffer.from(b64, 'base64'));
 }
@@ -130,7 +133,7 @@ const STATS = { frames: 'number', ready: 'boolean', fps: 'number', frameMs: 'num
   triangles: 'number', position: 'array', yaw: 'number', pitch: 'number', edits: 'number', undoSteps: 'number', redoSteps: 'number', saved: 'boolean' };
 const SHAPES = Object.fromEntries(Object.entries({
   'progress:download': { phase: 'string', loaded: 'number', total: 'number' },
-  'progress:build': { phase: 'string', chunks: 'number', queued: 'number', triangles: 'number' },
+  'progress:build': { phase: 'string', chunks: 'number', queued: 'number', triangles: 'number', covered: 'boolean' },
   ready: { chunks: 'number', triangles: 'number', ms: 'number' },
   edit: { edits: 'number', undoSteps: 'number', redoSteps: 'number' },
   stats: STATS,
