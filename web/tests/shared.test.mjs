@@ -55,6 +55,7 @@ async function share(page, want, what) {
       && (w.access === undefined || s.access === w.access)
       && (w.waiting === undefined || s.waiting === w.waiting)
       && (w.revision === undefined || s.revision === w.revision)
+      && (w.revisionAbove === undefined || s.revision > w.revisionAbove)
       && (w.waitingAbove === undefined || s.waiting > w.waitingAbove)
       && (w.state === undefined || s.state.startsWith(w.state))
       && (!w.peerHere || s.peers.some((p) => p.position));
@@ -176,29 +177,30 @@ test('two people sculpt one shared world, see each other, a view link watches, a
     const changed = await difference(browser, annBefore, annAfter);
     assert.ok(changed > 1, `Bo's stroke changed Ann's view (mean difference ${changed.toFixed(2)})`);
     // The server goes away: both say so, and Bo's strokes wait; it comes back: they are applied.
+    const annHeld = (await share(ann, { live: true }, 'Ann is live')).revision;
     server.kill('SIGKILL');
     await share(bo, { state: 'reconnecting' }, 'Bo says reconnecting');
     await share(ann, { state: 'reconnecting' }, 'Ann says reconnecting');
     await sculpt(bo);
     const waiting = await share(bo, { waitingAbove: 0 }, 'Bo\'s offline strokes wait');
     assert.match(waiting.state, /edits? waiting/);
-    const heard = await ann.evaluate(() => window.remoteEdits.length);
     server = await startServer(db, port);
     await share(bo, { live: true, waiting: 0 }, 'Bo is live again with nothing waiting');
-    await share(ann, { live: true }, 'Ann is live again');
-    await ann.waitForFunction((n) => window.remoteEdits.length > n, heard, { timeout: 60_000, polling: 100 });
+    // Ann has them: as an update, or in her reconnection's catch-up if that comes after them.
+    await share(ann, { live: true, revisionAbove: annHeld }, 'Ann is live again, with Bo\'s strokes');
     // Strokes still waiting when the page goes away are kept by the tab and sent when it is back.
+    const annHad = (await share(ann, { live: true }, 'Ann is live')).revision;
     server.kill('SIGKILL');
     await share(bo, { state: 'reconnecting' }, 'Bo says reconnecting again');
     await sculpt(bo);
     await share(bo, { waitingAbove: 0 }, 'Bo\'s second offline stroke waits');
-    const heardBefore = await ann.evaluate(() => window.remoteEdits.length);
     await bo.goto('about:blank');
     server = await startServer(db, port);
     await bo.goto(`${url}?radius=2&levels=0${fragment(links.edit)}`);
     await ready(bo);
     await share(bo, { live: true, waiting: 0 }, 'Bo\'s kept strokes are sent');
-    await ann.waitForFunction((n) => window.remoteEdits.length > n, heardBefore, { timeout: 60_000, polling: 100 });
+    // Ann has them: as an update, or in her reconnection's catch-up if that comes after them.
+    await share(ann, { live: true, revisionAbove: annHad }, 'Ann has Bo\'s kept strokes');
     // A reload comes back to the shared world, as the server has it.
     const revision = (await share(ann, { live: true }, 'Ann')).revision;
     await ann.close();
