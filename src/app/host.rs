@@ -110,6 +110,8 @@ pub struct FrameReport<'a> {
     ///
     /// [`World::is_covered`]: crate::world::World::is_covered
     pub covered: bool,
+    /// This frame asked for no next one: nothing changes until input or a command wakes the app.
+    pub idle: bool,
     pub camera: Camera,
     /// Chunks built and waiting to be.
     pub chunks: usize,
@@ -162,6 +164,7 @@ impl StrataApp {
     /// Queues a host's command for the next frame.
     pub fn command(&mut self, command: Command) {
         self.inbox.push(command);
+        self.ctx.request_repaint();
     }
 
     /// The query string of a link that reproduces this view (see [`crate::options::view_query`]).

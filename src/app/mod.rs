@@ -5,6 +5,7 @@
 
 mod host;
 mod input;
+mod pace;
 mod view;
 
 pub use host::{Command, FrameReport, FrameSink, Hosting, PeerMarker, Reply, Screenshot, Sharing};
@@ -92,6 +93,10 @@ pub struct StrataApp {
     /// While shared, what this frame's person did, for the host: see [`FrameReport::dabs`].
     shared_input: SharedInput,
     close: Close,
+    /// When the next frame is asked for (see `pace.rs`).
+    pace: pace::Pace,
+    /// Asks for a frame when a host's command comes between frames.
+    ctx: egui::Context,
 }
 
 /// Where closing the window stands.
@@ -126,7 +131,7 @@ impl StrataApp {
     pub fn new(
         cc: &eframe::CreationContext<'_>,
         options: &SceneOptions,
-        storage: Box<dyn WorldStorage>,
+        mut storage: Box<dyn WorldStorage>,
         hosting: Hosting,
     ) -> Result<Self, String> {
         let gpu = eframe_gpu(cc, hosting.shared_device.as_ref())?;
@@ -134,6 +139,8 @@ impl StrataApp {
         if let Some(why) = crate::world::GpuMemory::shortfall(&gpu.device.limits()) {
             return Err(why);
         }
+        let ctx = cc.egui_ctx.clone();
+        gpu.errors.wake_with(move || ctx.request_repaint());
         let mut scene = Scene::new(&gpu, options);
         // A change of level dissolves over this long on screen (headless builds switch at once).
         scene.world.fade_seconds = LEVEL_FADE_SECONDS;
@@ -147,6 +154,7 @@ impl StrataApp {
             controls.brush = w.header.brush;
         }
         let minimap = Minimap::new(controls_sea_level(&controls));
+        storage.wake_with(cc.egui_ctx.clone());
         let controls_speed = controls.speed;
         Ok(Self {
             gpu,
@@ -185,6 +193,8 @@ impl StrataApp {
             sharing: None,
             shared_input: SharedInput::default(),
             close: Close::Open,
+            pace: pace::Pace::new((scene_camera.position, scene_camera.yaw, scene_camera.pitch)),
+            ctx: cc.egui_ctx.clone(),
         })
     }
 
@@ -227,12 +237,16 @@ impl eframe::App for StrataApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         // Motion steps are clamped (a stall must not fling the camera); the figures are real.
         let (dt, real_ms) = ui.input(|i| (i.stable_dt.min(0.1), i.unstable_dt * 1000.0));
-        self.frame_ms = self.frame_ms * 0.9 + real_ms * 0.1;
+        // After an idle spell the time since the last frame is not what a frame costs.
+        let timed = self.pace.awake;
+        if timed {
+            self.frame_ms = self.frame_ms * 0.9 + real_ms * 0.1;
+        }
         if self.controls.render_scale != self.resolution.setting {
             self.resolution = ResolutionGovernor::new(self.controls.render_scale);
         }
         // Only frames that drew the scene say what drawing costs (while loading, most do not).
-        if std::mem::take(&mut self.drew_scene) {
+        if std::mem::take(&mut self.drew_scene) && timed {
             self.resolution.adapt(real_ms);
         }
         if let Some(hit) = self.picker.poll() {
@@ -303,6 +317,7 @@ impl eframe::App for StrataApp {
         }
         egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| self.view(ui, frame, dt));
         self.frames += 1;
+        self.pace(ui, &storage);
         if let Some(sink) = &mut self.sink {
             let world = &self.scene.world;
             let edits = world.edits.stats();
@@ -310,6 +325,7 @@ impl eframe::App for StrataApp {
                 frames: self.frames,
                 ready: world.is_complete(),
                 covered: world.is_covered(),
+                idle: !self.pace.awake,
                 camera: self.scene.camera,
                 chunks: world.built().count(),
                 queued: world.queued(),
@@ -338,7 +354,6 @@ impl eframe::App for StrataApp {
         }
         self.shared_input = SharedInput::default();
         self.storage.end_frame(&self.scene.world);
-        ui.ctx().request_repaint();
     }
 }
 

@@ -116,7 +116,11 @@ impl StrataApp {
         let (target, id) = self.target.as_ref()?;
         let mut encoder = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
         self.scene.render(&self.gpu, &mut encoder, target);
-        if let Some(pixel) = cursor {
+        // A new pick only for what the last one did not see: a still cursor lets the app idle.
+        if let Some(pixel) = cursor
+            && !self.picker.is_busy()
+            && self.pace.pick_anew(pixel, self.pose(), self.scene.world.triangles())
+        {
             self.picker.request(&self.gpu, &mut encoder, target, &self.scene.camera, pixel);
         }
         self.gpu.queue.submit([encoder.finish()]);

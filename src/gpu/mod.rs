@@ -26,8 +26,14 @@ pub enum GpuError {
 
 /// Errors the device reported asynchronously (validation errors, device loss), collected so the
 /// window can show them and headless commands can fail with them instead of panicking.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Default)]
 pub struct ErrorLog(Arc<Messages>);
+
+impl std::fmt::Debug for ErrorLog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("ErrorLog").field(&self.0.list).finish()
+    }
+}
 
 impl ErrorLog {
     pub fn push(&self, message: String) {
@@ -35,14 +41,25 @@ impl ErrorLog {
         // error raised every frame must not flood its console.
         #[cfg(not(target_arch = "wasm32"))]
         log::error!("{message}");
-        if let Ok(mut list) = self.0.lock() {
+        if let Ok(mut list) = self.0.list.lock() {
             list.push(message);
+        }
+        if let Some(wake) = self.0.wake.lock().ok().and_then(|w| w.clone()) {
+            wake();
+        }
+    }
+
+    /// Calls `wake` after each error pushed: an app that draws only when something changes
+    /// asks for a frame to show it.
+    pub fn wake_with(&self, wake: impl Fn() + Send + Sync + 'static) {
+        if let Ok(mut w) = self.0.wake.lock() {
+            *w = Some(Arc::new(wake));
         }
     }
 
     /// Takes every error reported so far.
     pub fn take(&self) -> Vec<String> {
-        self.0.lock().map(|mut list| std::mem::take(&mut *list)).unwrap_or_default()
+        self.0.list.lock().map(|mut list| std::mem::take(&mut *list)).unwrap_or_default()
     }
 
     /// Fails with the first error reported since the last check.
@@ -99,8 +116,12 @@ fn device_descriptor_with(adapter: &wgpu::Adapter, optional: wgpu::Features, lim
 #[derive(Clone, Default)]
 pub struct DeviceErrors(Arc<Mutex<Vec<Weak<Messages>>>>);
 
-/// What an [`ErrorLog`] holds.
-type Messages = Mutex<Vec<String>>;
+/// What an [`ErrorLog`] holds: the messages, and what to call when one comes.
+#[derive(Default)]
+struct Messages {
+    list: Mutex<Vec<String>>,
+    wake: Mutex<Option<Arc<dyn Fn() + Send + Sync>>>,
+}
 
 impl DeviceErrors {
     /// Installs Strata's handlers on `device`: its validation errors, and its loss unless it

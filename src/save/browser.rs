@@ -18,7 +18,7 @@ use super::format::{self, WorldFile, WorldHeader};
 pub use super::idb::ReadWorld;
 pub use super::idb::open_database;
 use super::idb::{delete_world, list_worlds, read_world, write_world};
-use super::lock::{Holding, Lock, WorldLock};
+use super::lock::{Holding, Lock, Waker, WorldLock};
 use super::saver::{PendingWrite, Saver, StartWrite};
 use super::{CameraPose, Offer, Opened, SaveContext, SavedMarks, Snapshot, StorageStatus, WorldRequest, WorldStorage};
 use eframe::egui;
@@ -153,6 +153,24 @@ enum Arrival {
     Reread(ReadWorld),
 }
 
+/// What lands between frames (reads, lists, files, messages), for the next frame to take:
+/// each one wakes the app.
+struct Arrivals {
+    list: RefCell<Vec<Arrival>>,
+    waker: Waker,
+}
+
+impl Arrivals {
+    fn push(&self, arrival: Arrival) {
+        self.list.borrow_mut().push(arrival);
+        self.waker.wake();
+    }
+
+    fn take(&self) -> Vec<Arrival> {
+        std::mem::take(&mut *self.list.borrow_mut())
+    }
+}
+
 /// Hears other instances of the origin ask for this one's world.
 struct HandOvers {
     channel: web_sys::BroadcastChannel,
@@ -164,7 +182,7 @@ impl HandOvers {
     /// ended, see `end_frame`) is answered at once, `lock` handed over: a tab in the background
     /// draws no frames, and must not keep the world from the tab a person is looking at.
     /// Otherwise it waits for the frames to save what is unsaved first.
-    fn listen(id: &str, arrivals: &Rc<RefCell<Vec<Arrival>>>, idle: &Rc<Cell<bool>>, lock: Lock) -> Option<Self> {
+    fn listen(id: &str, arrivals: &Rc<Arrivals>, idle: &Rc<Cell<bool>>, lock: Lock) -> Option<Self> {
         let channel = web_sys::BroadcastChannel::new(HAND_OVERS).ok()?;
         let (id, arrivals, idle) = (id.to_string(), arrivals.clone(), idle.clone());
         let heard = wasm_bindgen::closure::Closure::<dyn FnMut(web_sys::MessageEvent)>::new(move |e: web_sys::MessageEvent| {
@@ -173,9 +191,9 @@ impl HandOvers {
             }
             if idle.replace(false) {
                 lock.hand_over();
-                arrivals.borrow_mut().push(Arrival::HandedOver);
+                arrivals.push(Arrival::HandedOver);
             } else {
-                arrivals.borrow_mut().push(Arrival::HandOverAsked);
+                arrivals.push(Arrival::HandOverAsked);
             }
         });
         channel.set_onmessage(Some(heard.as_ref().unchecked_ref()));
@@ -211,7 +229,8 @@ pub struct BrowserStorage {
     camera_saved: (CameraPose, f64),
     persisted: bool,
     worlds: Vec<(String, String)>,
-    arrivals: Rc<RefCell<Vec<Arrival>>>,
+    arrivals: Rc<Arrivals>,
+    waker: Waker,
     /// Whether this instance writes the world (see `lock.rs`).
     lock: WorldLock,
     hand_overs: Option<HandOvers>,
@@ -230,8 +249,9 @@ impl BrowserStorage {
     /// Storage for the world `id` (read from the database, or new), which holds `saved`.
     pub fn new(db: Option<Rc<Rexie>>, id: Option<String>, name: Option<String>, saved: SavedMarks, error: Option<String>) -> Self {
         let id = id.unwrap_or_else(new_id);
-        let (arrivals, idle) = (Rc::default(), Rc::default());
-        let lock = WorldLock::ask(&id, true);
+        let waker = Waker::default();
+        let (arrivals, idle) = (Rc::new(Arrivals { list: RefCell::default(), waker: waker.clone() }), Rc::default());
+        let lock = WorldLock::ask(&id, true, waker.clone());
         let storage = Self {
             db,
             hand_overs: HandOvers::listen(&id, &arrivals, &idle, lock.lock()),
@@ -253,6 +273,7 @@ impl BrowserStorage {
             persisted: false,
             worlds: Vec::new(),
             arrivals,
+            waker,
         };
         storage.refresh_list();
         storage
@@ -263,7 +284,7 @@ impl BrowserStorage {
         let arrivals = self.arrivals.clone();
         wasm_bindgen_futures::spawn_local(async move {
             let listed = listed(&db).await;
-            arrivals.borrow_mut().push(listed);
+            arrivals.push(listed);
         });
     }
 
@@ -357,7 +378,7 @@ impl BrowserStorage {
             let (id, arrivals) = (self.id.clone(), self.arrivals.clone());
             wasm_bindgen_futures::spawn_local(async move {
                 let read = read_world(&db, &id).await;
-                arrivals.borrow_mut().push(Arrival::Reread(read));
+                arrivals.push(Arrival::Reread(read));
             });
         }
         if self.handing_over && !self.saver.is_busy() && !cx.stroking {
@@ -401,7 +422,7 @@ impl BrowserStorage {
                         Ok(buffer) => Arrival::File { name, bytes: Uint8Array::new(&buffer).to_vec() },
                         Err(_) => Arrival::Failed(format!("`{name}` could not be read")),
                     };
-                    arrivals.borrow_mut().push(arrival);
+                    arrivals.push(arrival);
                 });
             });
             input.set_onchange(Some(on_change.as_ref().unchecked_ref()));
@@ -410,7 +431,7 @@ impl BrowserStorage {
             Some(())
         })();
         if picked.is_none() {
-            self.arrivals.borrow_mut().push(Arrival::Failed("the file chooser could not be opened".into()));
+            self.arrivals.push(Arrival::Failed("the file chooser could not be opened".into()));
         }
     }
 }
@@ -424,13 +445,13 @@ impl WorldStorage for BrowserStorage {
                 Ok(bytes) => Arrival::File { name, bytes },
                 Err(e) => Arrival::Failed(format!("`{name}` could not be read: {e}")),
             };
-            arrivals.borrow_mut().push(arrival);
+            arrivals.push(arrival);
         });
         None
     }
 
     fn update(&mut self, cx: &mut SaveContext) -> Option<Opened> {
-        let arrivals = std::mem::take(&mut *self.arrivals.borrow_mut());
+        let arrivals = self.arrivals.take();
         let mut opened = None;
         for a in arrivals {
             opened = self.arrive(a, cx).or(opened);
@@ -510,7 +531,7 @@ impl WorldStorage for BrowserStorage {
                         ReadWorld::Missing => Arrival::Failed(MISSING.into()),
                         ReadWorld::Unreadable(e) => Arrival::Failed(e),
                     };
-                    arrivals.borrow_mut().push(arrival);
+                    arrivals.push(arrival);
                 });
             }
             WorldRequest::New(params) => {
@@ -525,10 +546,10 @@ impl WorldStorage for BrowserStorage {
                     self.error = Some(NO_STORAGE.into());
                     return None;
                 };
-                let arrivals = self.arrivals.clone();
+                let (arrivals, waker) = (self.arrivals.clone(), self.waker.clone());
                 wasm_bindgen_futures::spawn_local(async move {
                     // Held while it is deleted, so no tab writes it meanwhile.
-                    let lock = WorldLock::ask(&id, false);
+                    let lock = WorldLock::ask(&id, false, waker);
                     lock.answered().await;
                     let deleted = match lock.holding() {
                         Holding::Held => delete_world(&db, &id).await,
@@ -536,10 +557,10 @@ impl WorldStorage for BrowserStorage {
                     };
                     drop(lock);
                     if let Err(e) = deleted {
-                        arrivals.borrow_mut().push(Arrival::Failed(e));
+                        arrivals.push(Arrival::Failed(e));
                     }
                     let listed = listed(&db).await;
-                    arrivals.borrow_mut().push(listed);
+                    arrivals.push(listed);
                 });
             }
             WorldRequest::SaveAs(_) => self.error = Some("in the browser, use Download world to keep a copy as a file".into()),
@@ -569,6 +590,10 @@ impl WorldStorage for BrowserStorage {
         let edits = &world.edits;
         let idle = self.writes() && !self.saver.is_busy() && !edits.is_stroking() && !edits.is_busy() && self.saver.is_saved(world);
         self.idle.set(idle);
+    }
+
+    fn wake_with(&mut self, ctx: egui::Context) {
+        self.waker.set(ctx);
     }
 
     fn read_only(&self) -> Option<&str> {

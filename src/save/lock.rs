@@ -35,6 +35,26 @@ struct State {
     /// Settled once the first answer is in.
     answered: Vec<Function>,
     dropped: bool,
+    /// Asks the app for a frame when an answer lands between frames.
+    waker: Waker,
+}
+
+/// Wakes the app for a frame when something lands between frames (a read, a lock, a message
+/// from another tab): an idle app draws none until then. It has the app's egui context once
+/// the app has started.
+#[derive(Clone, Default)]
+pub struct Waker(Rc<RefCell<Option<eframe::egui::Context>>>);
+
+impl Waker {
+    pub fn set(&self, ctx: eframe::egui::Context) {
+        *self.0.borrow_mut() = Some(ctx);
+    }
+
+    pub fn wake(&self) {
+        if let Some(ctx) = &*self.0.borrow() {
+            ctx.request_repaint();
+        }
+    }
 }
 
 /// This instance's place with one world's lock. Dropped, it lets the lock go (or leaves the line).
@@ -55,8 +75,9 @@ fn lock_manager() -> Option<JsValue> {
 impl WorldLock {
     /// Asks for world `id`'s lock now; when another instance holds it, waits in line for it
     /// if `queue`, else gives up.
-    pub fn ask(id: &str, queue: bool) -> Self {
-        let state = State { holding: Holding::Asking, release: None, abort: None, granted: false, answered: Vec::new(), dropped: false };
+    pub fn ask(id: &str, queue: bool, waker: Waker) -> Self {
+        let state =
+            State { holding: Holding::Asking, release: None, abort: None, granted: false, answered: Vec::new(), dropped: false, waker };
         let lock = Lock { name: format!("strata.world.{id}").into(), state: Rc::new(RefCell::new(state)) };
         if lock_manager().is_none() {
             // No lock manager (an old browser, or a page that is not a secure context): there is
@@ -128,14 +149,15 @@ impl Lock {
 }
 
 fn answer(state: &RefCell<State>, holding: Holding) {
-    let answered = {
+    let (answered, waker) = {
         let mut s = state.borrow_mut();
         s.holding = holding;
-        std::mem::take(&mut s.answered)
+        (std::mem::take(&mut s.answered), s.waker.clone())
     };
     for resolve in answered {
         let _ = resolve.call0(&JsValue::UNDEFINED);
     }
+    waker.wake();
 }
 
 impl Drop for WorldLock {

@@ -161,6 +161,14 @@ pub trait WorldStorage {
     }
     /// The frame has ended: nothing changes the world until the next one.
     fn end_frame(&mut self, _world: &World) {}
+    /// The app's context, to ask for a frame when something lands between frames (storage that
+    /// works asynchronously: the browser's).
+    fn wake_with(&mut self, _ctx: egui::Context) {}
+    /// Whether it writes unsaved edits by itself once they are due (autosave), which an idle
+    /// app must wake for.
+    fn autosaves(&self) -> bool {
+        true
+    }
     /// Why the world may not be edited here now (another tab edits it), in one sentence.
     fn read_only(&self) -> Option<&str> {
         None
@@ -195,6 +203,10 @@ impl WorldStorage for HostStorage {
                 None
             }
         }
+    }
+
+    fn autosaves(&self) -> bool {
+        false
     }
 
     fn status(&self, world: &World) -> StorageStatus {

@@ -255,6 +255,12 @@ impl World {
         self.queue.is_empty() && self.remesh.is_empty() && !self.builder.is_busy() && self.centre.is_some() && self.retiring.is_empty()
     }
 
+    /// Settled, and no change of level still dissolving: nothing changes on screen until the
+    /// camera moves or the world is edited.
+    pub fn is_still(&self) -> bool {
+        self.is_settled() && self.fading_in.is_empty()
+    }
+
     /// Complete, and the editor has no readback, stroke or undo still on its way.
     pub fn is_settled(&self) -> bool {
         self.is_complete() && self.leaving.is_empty() && !self.edits.is_busy()

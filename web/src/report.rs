@@ -168,6 +168,7 @@ impl Reporter {
         };
         let attributes = [
             ("data-strata-frames", r.frames.to_string()),
+            ("data-strata-idle", r.idle.to_string()),
             ("data-strata-position", format!("{:.1},{:.1},{:.1}", p.x, p.y, p.z)),
             ("data-strata-look", format!("{:.1},{:.1}", stats.yaw.rem_euclid(360.0), stats.pitch)),
             ("data-strata-ready", r.ready.to_string()),

@@ -6,7 +6,7 @@ import assert from 'node:assert/strict';
 import { spawnSync } from 'node:child_process';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { afterFrames, artifacts, base, close, echoSteps, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
+import { afterFrames, animationFrames, artifacts, base, close, echoSteps, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
 
@@ -25,8 +25,9 @@ async function shoot(page, browser, which, name) {
   const b64 = await page.evaluate(async (w) => {
     const handle = w === 'left' ? await document.getElementById('left').started : await (await import('./embed.js')).rightHandle;
     const blob = await handle.screenshot();
-    const bytes = new Uint8Array(await blob.arrayBuffer());
-    return [blob.type, btoa(String.fromCharCode(...bytes))];
+    // The browser's own base64 (spreading a large PNG's bytes into one call overflows the stack).
+    const url = await new Promise((done) => { const r = new FileReader(); r.onload = () => done(r.result); r.readAsDataURL(blob); });
+    return [blob.type, url.slice(url.indexOf(',') + 1)];
   }, which);
   assert.equal(b64[0], 'image/png');
   const png = Buffer.from(b64[1], 'base64');
@@ -60,6 +61,45 @@ test('two instances render on one page and report progress, then ready, in order
     assert.deepEqual(errors, [], 'no console errors (CSP violations included)');
   } finally {
     await browser.close();
+  }
+});
+
+test('an idle instance draws no frame until its handle or the person wakes it; the other stays idle', { timeout: 400_000 }, async () => {
+  const browser = await launch(true);
+  try {
+    const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
+    await bothReady(page);
+    const idle = (id) => page.waitForFunction((i) => document.getElementById(i).dataset.strataIdle === 'true', id, { timeout: 120_000, polling: 100 });
+    const frames = async () => Object.fromEntries(await Promise.all(['left', 'right'].map(async (id) => [id, Number((await data(page, id)).strataFrames)])));
+    // Idle, and egui's own last frame or two after the last change drawn (a dozen browser frames without one).
+    const settled = async () => {
+      for (let tries = 0; tries < 20; tries++) {
+        await Promise.all(['left', 'right'].map(idle));
+        const before = await frames();
+        await animationFrames(page, 12);
+        if (JSON.stringify(await frames()) === JSON.stringify(before)) return before;
+      }
+      throw new Error('the instances never settled');
+    };
+    const still = await settled();
+    // Sixty of the browser's frames, a second at 60 Hz: neither instance draws one.
+    await animationFrames(page, 60);
+    assert.deepEqual(await frames(), still, 'idle instances draw no frame');
+    // A command wakes its instance alone, which draws the new view and idles again.
+    await page.evaluate(async () => (await document.getElementById('left').started).setCamera({ position: [40, 90, 40] }));
+    await page.waitForFunction(() => document.getElementById('left').dataset.strataPosition === '40.0,90.0,40.0', null, { timeout: 60_000 });
+    await idle('left');
+    const after = await frames();
+    assert.ok(after.left > still.left, `the left instance drew again (${still.left} → ${after.left})`);
+    assert.equal(after.right, still.right, 'the right one stayed idle');
+    // The person's input wakes it too: the mouse over the right instance.
+    await page.mouse.move(750, 300);
+    await page.mouse.move(760, 310);
+    await page.waitForFunction((n) => Number(document.getElementById('right').dataset.strataFrames) > n, still.right, { timeout: 60_000 });
+    await idle('right');
+    assert.deepEqual(errors, [], 'no console errors');
+  } finally {
+    await close(browser);
   }
 });
 

@@ -79,12 +79,19 @@ export async function framesOf(page, id = 'strata') {
 
 /**
  * Waits until the instance on element `id` has drawn `n` frames after `since` (by default,
- * the count now). Tests wait on frames, not on wall time: a loaded software GPU may draw one
- * frame in a second or none, so a time says nothing about what the app has seen or done.
+ * the count now), or has nothing left to draw: an idle instance (`data-strata-idle`) draws
+ * again only when something changes. Tests wait on frames, not on wall time: a loaded software
+ * GPU may draw one frame in a second or none, so a time says nothing about what the app has
+ * seen or done. The browser's next animation frames come first, so that input just sent has
+ * reached the app (and woken it) before its idleness counts.
  */
 export async function afterFrames(page, n, { id = 'strata', since, timeout = 120_000 } = {}) {
   const from = since ?? await framesOf(page, id);
-  await page.waitForFunction(([i, m]) => Number(document.getElementById(i)?.dataset.strataFrames) >= m, [id, from + n], { timeout, polling: 100 });
+  await animationFrames(page, 2);
+  await page.waitForFunction(([i, m]) => {
+    const d = document.getElementById(i)?.dataset;
+    return Number(d?.strataFrames) >= m || d?.strataIdle === 'true';
+  }, [id, from + n], { timeout, polling: 100 });
 }
 
 /**

@@ -1,7 +1,7 @@
 // Start-up as a new visitor sees it on this machine's software WebGPU (Chromium, 1280×720, the
 // default radius-8 ring): the time from navigation to the download, the first build progress,
 // the first terrain drawn, the whole view drawn (coarse: progress.covered) and the full ring,
-// and the frame rate once it stands. The figures go to target/browser/startup.json (and the
+// and the frame rate while the camera turns. The figures go to target/browser/startup.json (and the
 // log) for BENCHMARKS.md; the test asserts what must hold, not how fast.
 
 import { test } from 'node:test';
@@ -27,12 +27,17 @@ test('start-up at the default radius: first terrain, then the full ring, at a me
         if (e.detail.phase === 'build' && e.detail.covered) window.startup.wholeViewMs ??= at();
       }, true);
       document.addEventListener('ready', (e) => { window.startup.readyMs = at(); window.startup.chunks = e.detail.chunks; }, true);
-      document.addEventListener('stats', (e) => { if (window.startup.readyMs) window.startup.fps.push([e.detail.fps, e.detail.renderScale]); }, true);
+      document.addEventListener('stats', (e) => { if (window.startup.turning) window.startup.fps.push([e.detail.fps, e.detail.renderScale]); }, true);
     });
     const errors = watch(page);
     await page.goto(base);
     await page.waitForFunction(() => window.startup.readyMs, null, { timeout: 300_000, polling: 500 });
-    await page.waitForFunction(() => window.startup.fps.length >= 12, null, { timeout: 60_000, polling: 500 });
+    // The frame rate while the camera turns (standing still, the page draws nothing).
+    await page.mouse.move(700, 360);
+    await page.evaluate(() => { window.startup.turning = true; });
+    await page.keyboard.down('ArrowLeft');
+    await page.waitForFunction(() => window.startup.fps.length >= 12, null, { timeout: 120_000, polling: 500 });
+    await page.keyboard.up('ArrowLeft');
     const s = await page.evaluate(() => window.startup);
     const fps = s.fps.map(([f]) => f).sort((a, b) => a - b);
     const figures = {
@@ -44,7 +49,7 @@ test('start-up at the default radius: first terrain, then the full ring, at a me
       firstTerrainMs: s.firstTerrainMs,
       wholeViewMs: s.wholeViewMs,
       fullRingMs: s.readyMs,
-      medianFps: fps[Math.floor(fps.length / 2)],
+      medianFpsTurning: fps[Math.floor(fps.length / 2)],
       renderScale: s.fps.at(-1)[1],
     };
     console.log(`start-up: ${JSON.stringify(figures)}`);
