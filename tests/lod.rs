@@ -12,7 +12,7 @@ use strata::export::ExportMesh;
 use strata::mesh::Mesh;
 use strata::mesh::cpu::mesh_chunk_at;
 use strata::world::build::{ChunkBuild, DensitySource};
-use strata::world::chunk::{ChunkCoord, ChunkKey};
+use strata::world::chunk::{CHUNK_CELLS, ChunkCoord, ChunkKey};
 use strata::world::ring::{RingLayout, Shells};
 
 /// Three levels: a full-detail box of 6³ chunks inside two coarser shells.
@@ -283,12 +283,9 @@ fn a_fresh_view_fills_coarsest_first_and_ends_as_a_world_built_without_stand_ins
     // When the first full-detail chunk arrives, every column of the view is drawn already.
     let before_detail = before_detail.expect("full detail arrives");
     let (lo, hi) = world.shells().expect("a ring").bounds(coarsest);
-    let size = 32 << coarsest;
-    for x in lo.x * size..(hi.x + 1) * size {
+    let size = CHUNK_CELLS as i32 * (1 << coarsest);
+    for x in (lo.x * size..(hi.x + 1) * size).step_by(16) {
         for z in (lo.z * size..(hi.z + 1) * size).step_by(16) {
-            if x % 16 != 0 {
-                continue;
-            }
             let column = |k: &ChunkKey| {
                 let (o, s) = (k.origin(), k.size());
                 (o.x..o.x + s).contains(&f64::from(x)) && (o.z..o.z + s).contains(&f64::from(z))

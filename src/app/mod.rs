@@ -140,7 +140,8 @@ impl StrataApp {
             return Err(why);
         }
         let ctx = cc.egui_ctx.clone();
-        gpu.errors.wake_with(move || ctx.request_repaint());
+        let waker = ctx.clone();
+        gpu.errors.wake_with(move || waker.request_repaint());
         let mut scene = Scene::new(&gpu, options);
         // A change of level dissolves over this long on screen (headless builds switch at once).
         scene.world.fade_seconds = LEVEL_FADE_SECONDS;
@@ -154,7 +155,7 @@ impl StrataApp {
             controls.brush = w.header.brush;
         }
         let minimap = Minimap::new(controls_sea_level(&controls));
-        storage.wake_with(cc.egui_ctx.clone());
+        storage.wake_with(ctx.clone());
         let controls_speed = controls.speed;
         Ok(Self {
             gpu,
@@ -193,8 +194,8 @@ impl StrataApp {
             sharing: None,
             shared_input: SharedInput::default(),
             close: Close::Open,
-            pace: pace::Pace::new((scene_camera.position, scene_camera.yaw, scene_camera.pitch)),
-            ctx: cc.egui_ctx.clone(),
+            pace: pace::Pace::new(&scene_camera),
+            ctx,
         })
     }
 
@@ -321,10 +322,12 @@ impl eframe::App for StrataApp {
         if let Some(sink) = &mut self.sink {
             let world = &self.scene.world;
             let edits = world.edits.stats();
+            let ready = world.is_complete();
             sink(&FrameReport {
                 frames: self.frames,
-                ready: world.is_complete(),
-                covered: world.is_covered(),
+                ready,
+                // A complete world covers its view: the walk over every level stops once it is.
+                covered: ready || world.is_covered(),
                 idle: !self.pace.awake,
                 camera: self.scene.camera,
                 chunks: world.built().count(),

@@ -4,6 +4,7 @@
 //! host's command or something landing between frames (`save::lock::Waker`) wakes it.
 
 use super::{Close, StrataApp};
+use crate::render::Camera;
 use crate::save::StorageStatus;
 use eframe::egui;
 use glam::DVec3;
@@ -15,13 +16,20 @@ const CAMERA_SETTLES_SECONDS: f64 = 5.5;
 /// How often unsaved edits wake the app, so that the storage's autosave comes when it is due.
 const UNSAVED_WAKE_SECONDS: f64 = 0.5;
 
+/// Where the camera is and looks: position, yaw and pitch.
+type Pose = (DVec3, f32, f32);
+
+fn pose_of(camera: &Camera) -> Pose {
+    (camera.position, camera.yaw, camera.pitch)
+}
+
 /// What the pace remembers between frames.
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct Pace {
     /// The last frame asked for this one: its duration is a frame's cost, not time spent idle.
     pub awake: bool,
-    /// The camera as the last frame left it (position, yaw, pitch), and when it last moved.
-    pose: (DVec3, f32, f32),
+    /// The camera as the last frame left it, and when it last moved.
+    pose: Pose,
     moved_at: f64,
     /// What the last pick was taken for: a new one only when the cursor, the camera or the
     /// drawn terrain changed, so that a still cursor does not keep the app awake.
@@ -31,30 +39,24 @@ pub(super) struct Pace {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct PickedFor {
     pixel: [u32; 2],
-    pose: (DVec3, f32, f32),
+    pose: Pose,
     triangles: u64,
 }
 
 impl Pace {
-    /// The pace of an app whose camera starts at `pose`.
-    pub fn new(pose: (DVec3, f32, f32)) -> Self {
-        Self { awake: true, pose, moved_at: f64::NEG_INFINITY, picked_for: None }
+    /// The pace of an app whose camera starts at `camera`.
+    pub fn new(camera: &Camera) -> Self {
+        Self { awake: true, pose: pose_of(camera), moved_at: f64::NEG_INFINITY, picked_for: None }
     }
 
     /// Whether a pick at `pixel` would see something the last one did not (and if so, notes it).
-    pub fn pick_anew(&mut self, pixel: [u32; 2], pose: (DVec3, f32, f32), triangles: u64) -> bool {
-        let now = Some(PickedFor { pixel, pose, triangles });
+    pub fn pick_anew(&mut self, pixel: [u32; 2], camera: &Camera, triangles: u64) -> bool {
+        let now = Some(PickedFor { pixel, pose: pose_of(camera), triangles });
         now != std::mem::replace(&mut self.picked_for, now)
     }
 }
 
 impl StrataApp {
-    /// The camera as position, yaw and pitch.
-    pub(super) fn pose(&self) -> (DVec3, f32, f32) {
-        let c = &self.scene.camera;
-        (c.position, c.yaw, c.pitch)
-    }
-
     /// Whether the next frame has work to do.
     fn busy(&self, ui: &egui::Ui, storage: &StorageStatus, moved: bool) -> bool {
         let held = ui.input(|i| !i.keys_down.is_empty() || i.pointer.any_down() || i.any_touches());
@@ -82,7 +84,7 @@ impl StrataApp {
     /// storage's is due (unsaved edits, a camera that just stopped), else not at all.
     pub(super) fn pace(&mut self, ui: &egui::Ui, storage: &StorageStatus) {
         let now = ui.input(|i| i.time);
-        let pose = self.pose();
+        let pose = pose_of(&self.scene.camera);
         let moved = pose != self.pace.pose;
         if moved {
             (self.pace.pose, self.pace.moved_at) = (pose, now);

@@ -119,7 +119,7 @@ impl StrataApp {
         // A new pick only for what the last one did not see: a still cursor lets the app idle.
         if let Some(pixel) = cursor
             && !self.picker.is_busy()
-            && self.pace.pick_anew(pixel, self.pose(), self.scene.world.triangles())
+            && self.pace.pick_anew(pixel, &self.scene.camera, self.scene.world.triangles())
         {
             self.picker.request(&self.gpu, &mut encoder, target, &self.scene.camera, pixel);
         }

@@ -46,7 +46,7 @@ pub const MIN_CACHE_SLOTS: u32 = MAX_DAB_CHUNKS as u32 + 48;
 /// Below this many claimable slots, the least recently used edited chunks are saved to the store.
 const LOW_WATER: usize = 2 * MAX_DAB_CHUNKS + 16;
 /// Bytes of one chunk's samples.
-const CHUNK_BYTES: u64 = SAMPLES_PER_CHUNK as u64 * 4;
+pub(crate) const CHUNK_BYTES: u64 = SAMPLES_PER_CHUNK as u64 * 4;
 
 pub const BRUSH: Shader = Shader {
     name: "brush",

@@ -2,8 +2,8 @@
 //! [`GpuMemory`] preset, chosen to fit the device's limits) and the [`BuildBudget`] of chunks a
 //! frame's batch may take.
 
+use crate::edit::CHUNK_BYTES;
 use strata_core::mesh::Vertex;
-use strata_core::world::chunk::SAMPLES_PER_CHUNK;
 
 /// The most chunks one batch may hold.
 pub const BATCH_CHUNKS: usize = 64;
@@ -41,9 +41,8 @@ impl GpuMemory {
     /// The largest buffer its world binds from the start (bytes): the density cache, the
     /// batch's density or the mesh pool's first buffers.
     pub fn largest_buffer(self) -> u64 {
-        let chunk = u64::from(SAMPLES_PER_CHUNK) * 4;
         let pool = (u64::from(POOL_VERTICES) * Vertex::SIZE).max(u64::from(POOL_INDICES) * 4);
-        (u64::from(self.cache_slots()) * chunk).max(self.batch_chunks() as u64 * chunk).max(pool)
+        (u64::from(self.cache_slots()) * CHUNK_BYTES).max(self.batch_chunks() as u64 * CHUNK_BYTES).max(pool)
     }
 
     /// `memory=auto`: the quickest preset whose buffers a device with these limits can bind
