@@ -6,7 +6,7 @@ import assert from 'node:assert/strict';
 import { spawnSync } from 'node:child_process';
 import { writeFile } from 'node:fs/promises';
 import { join } from 'node:path';
-import { afterFrames, animationFrames, artifacts, base, close, echoSteps, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
+import { afterFrames, animationFrames, artifacts, base, blobBase64, close, echoSteps, framesOf, launch, open, pixels, recordEvents, serve, spread, watch } from './harness.mjs';
 
 serve();
 
@@ -22,15 +22,12 @@ const data = (page, id) => page.evaluate((i) => ({ ...document.getElementById(i)
 
 /** A handle's screenshot, as a PNG on disk and as pixels. */
 async function shoot(page, browser, which, name) {
-  const b64 = await page.evaluate(async (w) => {
+  const blob = await page.evaluateHandle(async (w) => {
     const handle = w === 'left' ? await document.getElementById('left').started : await (await import('./embed.js')).rightHandle;
-    const blob = await handle.screenshot();
-    // The browser's own base64 (spreading a large PNG's bytes into one call overflows the stack).
-    const url = await new Promise((done) => { const r = new FileReader(); r.onload = () => done(r.result); r.readAsDataURL(blob); });
-    return [blob.type, url.slice(url.indexOf(',') + 1)];
+    return handle.screenshot();
   }, which);
-  assert.equal(b64[0], 'image/png');
-  const png = Buffer.from(b64[1], 'base64');
+  assert.equal(await blob.evaluate((b) => b.type), 'image/png');
+  const png = Buffer.from(await blobBase64(page, blob), 'base64');
   await writeFile(join(artifacts, `${name}.png`), png);
   return pixels(browser, png);
 }
@@ -70,7 +67,7 @@ test('an idle instance draws no frame until its handle or the person wakes it; t
     const { page, errors } = await open(browser, example(), { viewport: { width: 1000, height: 600 } });
     await bothReady(page);
     const idle = (id) => page.waitForFunction((i) => document.getElementById(i).dataset.strataIdle === 'true', id, { timeout: 120_000, polling: 100 });
-    const frames = async () => Object.fromEntries(await Promise.all(['left', 'right'].map(async (id) => [id, Number((await data(page, id)).strataFrames)])));
+    const frames = async () => Object.fromEntries(await Promise.all(['left', 'right'].map(async (id) => [id, await framesOf(page, id)])));
     // Idle, and egui's own last frame or two after the last change drawn (a dozen browser frames without one).
     const settled = async () => {
       for (let tries = 0; tries < 20; tries++) {

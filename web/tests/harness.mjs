@@ -95,6 +95,19 @@ export async function afterFrames(page, n, { id = 'strata', since, timeout = 120
 }
 
 /**
+ * The bytes of a `Blob` in the page (a handle to it, from `page.evaluateHandle`), base64, by the
+ * browser's own encoder: spreading a large PNG's bytes into one call overflows the stack.
+ */
+export async function blobBase64(page, blob) {
+  const url = await page.evaluate((b) => new Promise((done) => {
+    const r = new FileReader();
+    r.onload = () => done(r.result);
+    r.readAsDataURL(b);
+  }), blob);
+  return url.slice(url.indexOf(',') + 1);
+}
+
+/**
  * Waits for `n` of the browser's animation frames: the turns the page has had to draw (and to
  * log, or ask for anything) when the app itself may have stopped drawing.
  */

@@ -10,7 +10,7 @@ import { cp, mkdir, readFile, readdir, rm, writeFile } from 'node:fs/promises';
 import { createServer } from 'node:http';
 import { join } from 'node:path';
 import { build, createServer as createViteServer } from 'vite';
-import { artifacts, close, contentType, launch, pixels, recordEvents, requestPath, spread, watch } from './harness.mjs';
+import { artifacts, blobBase64, close, contentType, launch, pixels, recordEvents, requestPath, spread, watch } from './harness.mjs';
 
 const root = new URL('../..', import.meta.url).pathname;
 const npm = join(root, 'target', 'npm');
@@ -70,14 +70,8 @@ async function onDevServer(server, use) {
 
 /** The terrain view of element `id`'s instance (an element's own, or the app's `mount()` handle), as pixels. */
 async function terrainOf(page, id) {
-  const b64 = await page.evaluate(async (i) => {
-    const handle = await (document.getElementById(i).started ?? window.strataHandle);
-    // The browser's own base64 (spreading a large PNG's bytes into one call overflows the stack).
-    const blob = await handle.screenshot();
-    const url = await new Promise((done) => { const r = new FileReader(); r.onload = () => done(r.result); r.readAsDataURL(blob); });
-    return url.slice(url.indexOf(',') + 1);
-  }, id);
-  return pixels(browser, Buffer.from(b64, 'base64'));
+  const blob = await page.evaluateHandle(async (i) => (await (document.getElementById(i).started ?? window.strataHandle)).screenshot(), id);
+  return pixels(browser, Buffer.from(await blobBase64(page, blob), 'base64'));
 }
 
 /** The Vite app at `url`: both its instances render and send their events, and a stroke through the handle lands. */
