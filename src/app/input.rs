@@ -22,6 +22,25 @@ fn mode_color(mode: BrushMode, paint: Material) -> Vec3 {
     }
 }
 
+/// The motion the keys, `look` and `glide` ask for this frame. Keys held with Ctrl or Cmd are a
+/// shortcut (Ctrl+S saves, Ctrl+Shift+S downloads), not a move: the camera stays where it was
+/// while one is pressed, which is also why Ctrl is not a key that flies down.
+fn key_motion(i: &egui::InputState, look: egui::Vec2, glide: egui::Vec2, dt: f32) -> MotionInput {
+    use egui::Key;
+    let shortcut = i.modifiers.ctrl || i.modifiers.command;
+    let key = |k: Key| if i.key_down(k) && !shortcut { 1.0 } else { 0.0 };
+    MotionInput {
+        movement: Vec3::new(key(Key::D) - key(Key::A), key(Key::Space) + key(Key::E) - key(Key::Q), key(Key::W) - key(Key::S)),
+        turn: Vec2::new(
+            look.x * 0.004 + (key(Key::ArrowRight) - key(Key::ArrowLeft)) * 1.5 * dt,
+            -look.y * 0.004 + (key(Key::ArrowUp) - key(Key::ArrowDown)) * dt,
+        ),
+        glide: Vec2::new(glide.x, glide.y),
+        fast: i.modifiers.shift,
+        jump: key(Key::Space) > 0.0,
+    }
+}
+
 impl StrataApp {
     /// The mouse was captured by (or released from) the view.
     pub fn set_pointer_locked(&mut self, locked: bool) {
@@ -148,22 +167,8 @@ impl StrataApp {
     /// The person's motion input this frame: `look` turns (pixels of mouse or finger), `glide`
     /// moves (pixels of two fingers: up is forward), the keys fly or walk.
     pub(super) fn motion_input(&mut self, ui: &egui::Ui, look: egui::Vec2, glide: egui::Vec2, dt: f32) -> MotionInput {
-        use egui::Key;
         let look = look + std::mem::take(&mut self.look);
-        ui.input(|i| {
-            let key = |k: Key| if i.key_down(k) { 1.0 } else { 0.0 };
-            let up = key(Key::Space) + key(Key::E) - key(Key::Q) - if i.modifiers.ctrl { 1.0 } else { 0.0 };
-            MotionInput {
-                movement: Vec3::new(key(Key::D) - key(Key::A), up, key(Key::W) - key(Key::S)),
-                turn: Vec2::new(
-                    look.x * 0.004 + (key(Key::ArrowRight) - key(Key::ArrowLeft)) * 1.5 * dt,
-                    -look.y * 0.004 + (key(Key::ArrowUp) - key(Key::ArrowDown)) * dt,
-                ),
-                glide: Vec2::new(glide.x, glide.y),
-                fast: i.modifiers.shift,
-                jump: i.key_down(Key::Space),
-            }
-        })
+        ui.input(|i| key_motion(i, look, glide, dt))
     }
 
     /// Moves the camera: flying, or walking on what the world knows of its ground.
@@ -175,7 +180,6 @@ impl StrataApp {
     }
 }
 
-/// What a view link's brush says.
 /// Says `why` unless it is what was said last (a refusal repeats every frame the person tries).
 fn say_once(errors: &mut Vec<String>, why: &str) {
     if errors.last().map(String::as_str) != Some(why) {
@@ -183,4 +187,45 @@ fn say_once(errors: &mut Vec<String>, why: &str) {
     }
 }
 
+/// What a view link's brush says.
 const VIEW_ONLY: &str = "this is a view link: it can watch the world but not edit it";
+
+#[cfg(test)]
+mod tests {
+    use super::key_motion;
+    use eframe::egui::{self, Event, Key, Modifiers, RawInput};
+    use glam::Vec3;
+
+    /// The motion one frame gives while `keys` are held with `modifiers`.
+    fn movement_holding(keys: &[Key], modifiers: Modifiers) -> Vec3 {
+        let keys = keys.iter().map(|&key| Event::Key { key, physical_key: None, pressed: true, repeat: false, modifiers });
+        let events = std::iter::once(Event::ModifiersChanged(modifiers)).chain(keys).collect();
+        let ctx = egui::Context::default();
+        let mut movement = None;
+        let _ = ctx.run_ui(RawInput { events, ..RawInput::default() }, |ui| {
+            movement = Some(ui.input(|i| key_motion(i, egui::Vec2::ZERO, egui::Vec2::ZERO, 0.1)).movement);
+        });
+        movement.expect("the pass ran")
+    }
+
+    #[test]
+    fn keys_fly() {
+        assert_eq!(movement_holding(&[Key::S], Modifiers::NONE), Vec3::new(0.0, 0.0, -1.0));
+        assert_eq!(movement_holding(&[Key::D, Key::Space], Modifiers::SHIFT), Vec3::new(1.0, 1.0, 0.0));
+        assert_eq!(movement_holding(&[Key::A, Key::Q], Modifiers::NONE), Vec3::new(-1.0, -1.0, 0.0));
+    }
+
+    #[test]
+    fn a_held_shortcut_does_not_move_the_camera() {
+        let ctrl = Modifiers::CTRL | Modifiers::COMMAND;
+        for (keys, modifiers) in [
+            (&[][..], ctrl),
+            (&[Key::S][..], ctrl),
+            (&[Key::S][..], ctrl | Modifiers::SHIFT),
+            (&[Key::Z][..], ctrl),
+            (&[Key::W][..], Modifiers::MAC_CMD | Modifiers::COMMAND),
+        ] {
+            assert_eq!(movement_holding(keys, modifiers), Vec3::ZERO, "{keys:?} with {modifiers:?}");
+        }
+    }
+}

@@ -317,7 +317,7 @@ fn panel_contents(ui: &mut egui::Ui, controls: &mut Controls, s: &Status) {
             controls.help = true;
         }
     });
-    ui.label(egui::RichText::new("WASD move · Space/E up · Q/Ctrl down · G walk\nShift faster · right-drag or arrows to look").small());
+    ui.label(egui::RichText::new("WASD move · Space/E up · Q down · G walk\nShift faster · right-drag or arrows to look").small());
     ui.separator();
     brush_panel(ui, controls, &s.edits);
     ui.separator();

@@ -82,7 +82,7 @@ pub fn view_panel(ui: &mut egui::Ui, v: &mut ViewSettings) {
 /// Every control, for the help overlay (F1 or H).
 pub const HELP: &[(&str, &str)] = &[
     ("W A S D", "move"),
-    ("Space / E, Q / Ctrl", "up, down (flying)"),
+    ("Space / E, Q", "up, down (flying)"),
     ("G", "walk on the ground, or fly"),
     ("Space", "jump (walking)"),
     ("Shift", "move faster"),

@@ -392,7 +392,12 @@ test('a full storage quota is said in one sentence, the edits stay and download,
     await writeFile(join(artifacts, 'quota.png'), await page.screenshot());
     // The offered way out works.
     await page.mouse.move(690, 480);
+    const position = () => page.evaluate(() => document.getElementById('strata').dataset.strataPosition);
+    const standing = await position();
     const [download] = await Promise.all([page.waitForEvent('download'), page.keyboard.press('Control+Shift+S')]);
+    // S flies back and Shift faster, but with Ctrl they are the shortcut, not a move.
+    await afterFrames(page, 2);
+    assert.equal(await position(), standing, 'the camera stays while Ctrl+Shift+S downloads');
     const saved = join(artifacts, 'quota.strata');
     await download.saveAs(saved);
     const file = await readFile(saved);
