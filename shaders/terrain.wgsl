@@ -163,8 +163,25 @@ fn mid_color(layer: u32) -> vec3<f32> {
     return mix(frame.palette[layer * 2u].rgb, frame.palette[layer * 2u + 1u].rgb, 0.5);
 }
 
+// A chunk drawn whole: no pixel is discarded, so the GPU may test depth before shading.
 @fragment
 fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
+    return shade(in);
+}
+
+// A chunk fading in or out keeps its share of the pixels (interleaved gradient noise: a dither
+// value per pixel, the same for every chunk) and drops the rest before shading them. Apart from
+// fs_main because a shader that may discard loses the early depth test.
+@fragment
+fn fs_fading(in: TerrainOut) -> @location(0) vec4<f32> {
+    let d = fract(52.9829189 * fract(dot(in.position.xy, vec2<f32>(0.06711056, 0.00583715))));
+    if d < in.dither.x || d >= in.dither.y {
+        discard;
+    }
+    return shade(in);
+}
+
+fn shade(in: TerrainOut) -> vec4<f32> {
     let dx = dpdx(in.detail);
     let dy = dpdy(in.detail);
     let n = normalize(in.normal);
@@ -219,11 +236,6 @@ fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
     }
     let dist = length(in.relative);
     let color = mix(lit, sky_color(in.relative / max(dist, 1e-4)), fog_amount(dist));
-    // Interleaved gradient noise: a dither value per pixel, the same for every chunk.
-    let d = fract(52.9829189 * fract(dot(in.position.xy, vec2<f32>(0.06711056, 0.00583715))));
-    if d < in.dither.x || d >= in.dither.y {
-        discard;
-    }
     // The brush preview is drawn over the fog: it must show wherever the cursor points.
     return vec4<f32>(mix(color, frame.brush_style.rgb, brush_mark(in.relative, dist)), 1.0);
 }

@@ -72,6 +72,43 @@ fn the_sky_has_its_gradient_from_horizon_to_zenith() {
 }
 
 #[test]
+fn a_fading_chunk_keeps_its_share_of_the_pixels_and_the_one_it_replaces_keeps_the_rest() {
+    use strata::render::RenderTarget;
+    use strata::world::Dither;
+    let (w, h) = (320, 180);
+    let gpu = common::gpu();
+    let mut scene = Scene::new(&gpu, &SceneOptions { layout: RingLayout { radius: 4, ..RingLayout::default() }, ..Default::default() });
+    scene.world.build_all(&gpu, scene.camera.position).expect("the world builds");
+    scene.renderer.look.sea_level = None;
+    let target = RenderTarget::new(&gpu, w, h);
+    // Every drawn chunk with the same dither, as a change of level draws the two meshes over
+    // one space: the new one fading in, the old one fading out.
+    let mut frame = |dither: Option<Dither>| {
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        let (world, camera) = (&scene.world, scene.camera);
+        let chunks = world.meshes().filter(|_| dither.is_some()).map(|m| (m, dither.unwrap_or(Dither::ALL)));
+        scene.renderer.render(&gpu, &mut encoder, &target, &camera, chunks, &world.pool);
+        gpu.queue.submit([encoder.finish()]);
+        target.read_rgba(&gpu).expect("the frame reads back")
+    };
+    let (sky, whole) = (frame(None), frame(Some(Dither::ALL)));
+    let (fading_in, fading_out) = (frame(Some(Dither::fading_in(0.4))), frame(Some(Dither::fading_out(0.4))));
+    fn px(image: &[u8], i: usize) -> &[u8] {
+        &image[i * 4..i * 4 + 3]
+    }
+    let terrain: Vec<usize> = (0..(w * h) as usize).filter(|&i| px(&whole, i) != px(&sky, i)).collect();
+    assert!(terrain.len() > (w * h / 4) as usize, "the view shows terrain: {} pixels", terrain.len());
+    // Each terrain pixel is drawn, exactly as whole, by one of the two and left to the sky by
+    // the other: the fading pipeline discards, and only what its dither gives the other chunk.
+    let kept_by = |image: &[u8]| terrain.iter().filter(|&&i| px(image, i) == px(&whole, i)).count();
+    let by_neither = terrain.iter().filter(|&&i| px(&fading_in, i) != px(&whole, i) && px(&fading_out, i) != px(&whole, i)).count();
+    assert_eq!(by_neither, 0, "every pixel is covered by one of the two");
+    assert_eq!(kept_by(&fading_in) + kept_by(&fading_out), terrain.len(), "and by only one");
+    let share = kept_by(&fading_in) as f64 / terrain.len() as f64;
+    assert!((0.3..0.5).contains(&share), "the chunk fading in keeps about 40 % of its pixels: {share:.3}");
+}
+
+#[test]
 fn the_default_view_shows_lit_terrain_under_the_sky() {
     let (w, h) = (320, 180);
     let (scene, rgba) = render(SceneOptions { layout: RingLayout { radius: 4, ..RingLayout::default() }, ..Default::default() }, w, h);

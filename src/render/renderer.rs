@@ -1,5 +1,6 @@
-//! The frame: sky, then every visible chunk with one indirect indexed draw each (the GPU wrote
-//! the arguments; nothing is read back), into a [`RenderTarget`].
+//! The frame: every visible chunk with one indirect indexed draw each (the GPU wrote the
+//! arguments; nothing is read back), nearest first, then the sky where no terrain is, then the
+//! sea, into a [`RenderTarget`].
 
 use super::camera::Camera;
 use super::frustum::Frustum;
@@ -97,6 +98,8 @@ pub struct FrameStats {
 pub struct Renderer {
     sky: wgpu::RenderPipeline,
     terrain: wgpu::RenderPipeline,
+    /// The terrain of chunks fading in or out, which discards the pixels they do not keep.
+    fading: wgpu::RenderPipeline,
     water: wgpu::RenderPipeline,
     /// The generated material textures and their sampler (terrain group 2).
     materials_bind: wgpu::BindGroup,
@@ -143,51 +146,50 @@ impl Renderer {
             layout: &frame_layout,
             entries: &[wgpu::BindGroupEntry { binding: 0, resource: frame_buffer.as_entire_binding() }],
         });
-        // Reverse-Z: nearer is greater. The sky is drawn behind everything, the terrain writes
-        // depth, the water tests against it without writing (it reads it as a texture).
+        // Reverse-Z: nearer is greater, and the far plane (0) is where nothing was drawn. The
+        // terrain writes depth; the sky, at the far plane, fills only what the terrain left; the
+        // water tests against it without writing (it reads it as a texture).
         let depth = |pass: Pass| wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
-            depth_write_enabled: Some(pass == Pass::Terrain),
-            depth_compare: Some(if pass == Pass::Sky { wgpu::CompareFunction::Always } else { wgpu::CompareFunction::Greater }),
+            depth_write_enabled: Some(pass.is_terrain()),
+            depth_compare: Some(if pass == Pass::Sky { wgpu::CompareFunction::GreaterEqual } else { wgpu::CompareFunction::Greater }),
             stencil: Default::default(),
             bias: Default::default(),
         };
-        let pipeline = |shader: &Shader,
-                        layouts: &[Option<&wgpu::BindGroupLayout>],
-                        buffers: &[Option<wgpu::VertexBufferLayout>],
-                        pass: Pass| {
-            let module = shader.module(d);
-            let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some(shader.name),
-                bind_group_layouts: layouts,
-                immediate_size: 0,
-            });
-            d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(shader.name),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers,
-                },
-                primitive: wgpu::PrimitiveState { cull_mode: (pass == Pass::Terrain).then_some(wgpu::Face::Back), ..Default::default() },
-                depth_stencil: Some(depth(pass)),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOR_FORMAT,
-                        blend: (pass == Pass::Water).then_some(wgpu::BlendState::ALPHA_BLENDING),
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
+        let pipeline =
+            |shader: &Shader, layouts: &[Option<&wgpu::BindGroupLayout>], buffers: &[Option<wgpu::VertexBufferLayout>], pass: Pass| {
+                let module = shader.module(d);
+                let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(shader.name),
+                    bind_group_layouts: layouts,
+                    immediate_size: 0,
+                });
+                d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(shader.name),
+                    layout: Some(&layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: Default::default(),
+                        buffers,
+                    },
+                    primitive: wgpu::PrimitiveState { cull_mode: pass.is_terrain().then_some(wgpu::Face::Back), ..Default::default() },
+                    depth_stencil: Some(depth(pass)),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some(if pass == Pass::FadingTerrain { "fs_fading" } else { "fs_main" }),
+                        compilation_options: Default::default(),
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format: COLOR_FORMAT,
+                            blend: (pass == Pass::Water).then_some(wgpu::BlendState::ALPHA_BLENDING),
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: Vertex::SIZE,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -225,14 +227,16 @@ impl Renderer {
             )],
         });
         let sky = pipeline(&SKY, &[Some(&frame_layout)], &[], Pass::Sky);
-        let terrain =
-            pipeline(&TERRAIN, &[Some(&frame_layout), Some(&chunk_layout), Some(&materials_layout)], &[Some(vertex_layout)], Pass::Terrain);
+        let terrain_layouts = [Some(&frame_layout), Some(&chunk_layout), Some(&materials_layout)];
+        let terrain = pipeline(&TERRAIN, &terrain_layouts, &[Some(vertex_layout.clone())], Pass::Terrain);
+        let fading = pipeline(&TERRAIN, &terrain_layouts, &[Some(vertex_layout)], Pass::FadingTerrain);
         let water = pipeline(&WATER, &[Some(&frame_layout), Some(&depth_layout)], &[], Pass::Water);
         let materials_bind = material_textures(gpu, &materials_layout);
         let (chunk_buffer, chunk_bind) = Self::chunk_uniforms(d, &chunk_layout, 64);
         Self {
             sky,
             terrain,
+            fading,
             water,
             materials_bind,
             depth_layout,
@@ -268,8 +272,9 @@ impl Renderer {
         (buffer, bind)
     }
 
-    /// Records the frame into `encoder`: the sky, then every chunk inside the view frustum and
-    /// nearer than the end of the fog (beyond it a chunk is drawn in the sky's own colour).
+    /// Records the frame into `encoder`: every chunk inside the view frustum and nearer than the
+    /// end of the fog (beyond it a chunk is drawn in the sky's own colour), the nearest first so
+    /// that a GPU testing depth before shading shades what is hidden least, then the sky.
     pub fn render<'a>(
         &mut self,
         gpu: &Gpu,
@@ -321,14 +326,17 @@ impl Renderer {
                 wrapped: [w.x, w.y, w.z, chunk.key.spacing() as f32],
                 dither: [dither.0[0], dither.0[1], 0.0, 0.0],
             };
-            draws.push((draw, mesh.draw_slot));
+            draws.push((dither != Dither::ALL, nearest.length(), draw, mesh.draw_slot));
         }
+        // Whole chunks nearest first, then the fading ones (their dithers complement each other,
+        // so their order does not matter).
+        draws.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
         if draws.len() as u64 * CHUNK_DRAW_STRIDE > self.chunk_buffer.size() {
             let capacity = (draws.len() as u64).next_power_of_two();
             (self.chunk_buffer, self.chunk_bind) = Self::chunk_uniforms(&gpu.device, &self.chunk_layout, capacity);
         }
         let mut bytes = vec![0u8; draws.len() * CHUNK_DRAW_STRIDE as usize];
-        for (i, (draw, _)) in draws.iter().enumerate() {
+        for (i, (_, _, draw, _)) in draws.iter().enumerate() {
             let at = i * CHUNK_DRAW_STRIDE as usize;
             bytes[at..at + std::mem::size_of::<ChunkDraw>()].copy_from_slice(bytemuck::bytes_of(draw));
         }
@@ -354,16 +362,20 @@ impl Renderer {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.frame_bind, &[]);
-        pass.set_pipeline(&self.sky);
-        pass.draw(0..3, 0..1);
         pass.set_pipeline(&self.terrain);
         pass.set_vertex_buffer(0, pool.vertex_buffer().slice(..));
         pass.set_index_buffer(pool.index_buffer().slice(..), wgpu::IndexFormat::Uint32);
         pass.set_bind_group(2, &self.materials_bind, &[]);
-        for (i, (_, slot)) in draws.iter().enumerate() {
+        let mut fading = false;
+        for (i, (fades, _, _, slot)) in draws.iter().enumerate() {
+            if *fades && !std::mem::replace(&mut fading, true) {
+                pass.set_pipeline(&self.fading);
+            }
             pass.set_bind_group(1, &self.chunk_bind, &[(i as u64 * CHUNK_DRAW_STRIDE) as u32]);
             pass.draw_indexed_indirect(pool.draw_buffer(), u64::from(*slot) * DRAW_ARGS_SIZE);
         }
+        pass.set_pipeline(&self.sky);
+        pass.draw(0..3, 0..1);
         drop(pass);
         if look.sea_level.is_some() {
             self.draw_water(gpu, encoder, target);
@@ -403,10 +415,17 @@ impl Renderer {
     }
 }
 
-/// Which pass a pipeline draws: it decides depth, culling and blending.
+/// Which pass a pipeline draws: it decides depth, culling, blending and the fragment entry.
 #[derive(Clone, Copy, PartialEq)]
 enum Pass {
     Sky,
     Terrain,
+    FadingTerrain,
     Water,
+}
+
+impl Pass {
+    fn is_terrain(self) -> bool {
+        matches!(self, Pass::Terrain | Pass::FadingTerrain)
+    }
 }
