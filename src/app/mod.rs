@@ -253,6 +253,11 @@ impl eframe::App for StrataApp {
         if let Some(hit) = self.picker.poll() {
             self.hover = hit;
         }
+        // Once a frame with terrain has gone out, the editor's pipelines: made earlier, a
+        // software GPU would compile them before the first terrain.
+        if self.scene.last_frame.triangles_drawn > 0 {
+            self.scene.world.edits.prepare(&self.gpu);
+        }
         self.scene.world.budget.adapt(dt * 1000.0);
         if self.loading {
             // Before the person moves, the first ring may take whole frames: a generous budget.

@@ -53,7 +53,8 @@ impl Editor {
         gpu.queue.write_buffer(&self.dab, 0, bytemuck::bytes_of(&uniform));
         gpu.queue.write_buffer(&self.table, 0, bytemuck::cast_slice(&table));
         let groups = uniform.box_size[3].div_ceil(BRUSH_WORKGROUP);
-        let passes = [(&self.brush, "brush", &self.cache, &self.box_out), (&self.brush_store, "brush store", &self.box_out, &self.cache)];
+        let p = self.passes(gpu);
+        let passes = [(&p.brush, "brush", &self.cache, &self.box_out), (&p.brush_store, "brush store", &self.box_out, &self.cache)];
         for (pipeline, label, input, output) in passes {
             let bind = bind_buffers(&gpu.device, label, &pipeline.get_bind_group_layout(0), &[&self.dab, &self.table, input, output]);
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: None });

@@ -32,6 +32,7 @@ use history::{History, StrokeRecord};
 pub use readback::{FlushFailed, FlushTicket};
 use readback::{Purpose, Readback, Readbacks};
 use std::collections::{HashMap, VecDeque};
+use std::sync::OnceLock;
 use store::{ChunkPatch, EditStore, StoreError};
 use strata_core::density::params::DensityParams;
 use strata_core::world::chunk::{CHUNK_SAMPLES, ChunkCoord, ChunkKey, SAMPLES_PER_CHUNK, sample_index, sample_point};
@@ -91,7 +92,10 @@ pub struct Editor {
     cache: wgpu::Buffer,
     store: EditStore,
     history: History,
-    density_pass: DensityPass,
+    /// The generation parameters the density pass samples.
+    params: DensityParams,
+    /// Made at first need or by [`prepare`](Self::prepare).
+    passes: OnceLock<EditPasses>,
     jobs: wgpu::Buffer,
     runs: RunLists,
     /// Generated density of chunks being read back, to diff against.
@@ -101,9 +105,6 @@ pub struct Editor {
     dab: wgpu::Buffer,
     table: wgpu::Buffer,
     box_out: wgpu::Buffer,
-    brush: wgpu::ComputePipeline,
-    brush_store: wgpu::ComputePipeline,
-    patch: PatchPass,
     readbacks: Readbacks,
     stroke: Option<OpenStroke>,
     closing: VecDeque<OpenStroke>,
@@ -124,6 +125,25 @@ pub struct Editor {
     adopted: HashMap<ChunkCoord, u64>,
 }
 
+/// The editor's compute passes. A software GPU compiles a pipeline as it is made, in the order
+/// of the page's commands, so these are made after the first terrain is drawn ([`Editor::prepare`])
+/// or at their first use, whichever comes first, and the first terrain does not wait for them.
+struct EditPasses {
+    density: DensityPass,
+    patch: PatchPass,
+    brush: wgpu::ComputePipeline,
+    brush_store: wgpu::ComputePipeline,
+}
+
+impl EditPasses {
+    fn new(gpu: &Gpu, params: &DensityParams) -> Self {
+        let density = DensityPass::new(gpu);
+        density.set_params(gpu, params);
+        let d = &gpu.device;
+        Self { density, patch: PatchPass::new(gpu), brush: compute_pipeline(d, &BRUSH), brush_store: compute_pipeline(d, &BRUSH_STORE) }
+    }
+}
+
 impl Editor {
     pub fn new(gpu: &Gpu, params: &DensityParams) -> Self {
         Self::with_cache(gpu, params, CACHE_SLOTS)
@@ -134,8 +154,6 @@ impl Editor {
         use wgpu::BufferUsages as U;
         let slots = slots.max(MIN_CACHE_SLOTS);
         let d = &gpu.device;
-        let density_pass = DensityPass::new(gpu);
-        density_pass.set_params(gpu, params);
         let max_box = (2.0 * RADIUS_RANGE.end()) as u64 + 2;
         let jobs_bytes = (MAX_DAB_CHUNKS * std::mem::size_of::<ChunkJob>()) as u64;
         Self {
@@ -143,7 +161,8 @@ impl Editor {
             cache: storage_buffer(d, "density cache", u64::from(slots) * CHUNK_BYTES, U::COPY_SRC | U::COPY_DST),
             store: EditStore::default(),
             history: History::default(),
-            density_pass,
+            params: *params,
+            passes: OnceLock::new(),
             jobs: storage_buffer(d, "edit jobs", jobs_bytes, U::COPY_DST),
             runs: RunLists::new(d, MAX_DAB_CHUNKS),
             reference: storage_buffer(d, "generated reference", MAX_DAB_CHUNKS as u64 * CHUNK_BYTES, U::COPY_SRC),
@@ -157,9 +176,6 @@ impl Editor {
             }),
             table: storage_buffer(d, "dab chunk table", MAX_DAB_CHUNKS as u64 * 4, U::COPY_DST),
             box_out: storage_buffer(d, "dab box", max_box.pow(3) * 4, U::empty()),
-            brush: compute_pipeline(d, &BRUSH),
-            brush_store: compute_pipeline(d, &BRUSH_STORE),
-            patch: PatchPass::new(gpu),
             readbacks: Readbacks::default(),
             stroke: None,
             closing: VecDeque::new(),
@@ -173,10 +189,22 @@ impl Editor {
         }
     }
 
+    /// Makes the editor's pipelines now, if no edit has made them yet.
+    pub fn prepare(&self, gpu: &Gpu) {
+        self.passes(gpu);
+    }
+
+    fn passes(&self, gpu: &Gpu) -> &EditPasses {
+        self.passes.get_or_init(|| EditPasses::new(gpu, &self.params))
+    }
+
     /// Starts again on new generation parameters with these edits (a world opened, or a new
     /// one): the cache, undo and every readback on its way are dropped.
     pub fn reset(&mut self, gpu: &Gpu, params: &DensityParams, store: EditStore) {
-        self.density_pass.set_params(gpu, params);
+        self.params = *params;
+        if let Some(passes) = self.passes.get() {
+            passes.density.set_params(gpu, params);
+        }
         self.slots = SlotMap::new(self.slots.capacity());
         self.store = store;
         self.history = History::default();

@@ -55,8 +55,9 @@ impl Editor {
         }
         gpu.queue.write_buffer(&self.jobs, 0, bytemuck::cast_slice(&g.jobs));
         let runs = self.runs.split(&gpu.queue, &vec![false; g.jobs.len()]);
-        self.density_pass.record(gpu, encoder, &self.jobs, DensityTarget { samples: &self.cache, masks: None }, &runs, None);
-        self.patch.record(gpu, encoder, &g.patches, &self.cache);
+        let passes = self.passes(gpu);
+        passes.density.record(gpu, encoder, &self.jobs, DensityTarget { samples: &self.cache, masks: None }, &runs, None);
+        passes.patch.record(gpu, encoder, &g.patches, &self.cache);
     }
     /// The cache slots of chunks about to be meshed from them (generated where not resident).
     pub fn slots_for(&mut self, gpu: &Gpu, coords: &[ChunkCoord]) -> Result<Vec<u32>, EditError> {
@@ -101,7 +102,7 @@ impl Editor {
     ) {
         let jobs: Vec<ChunkJob> = coords.iter().zip(0..).map(|(&c, i)| ChunkJob::at(c, i)).collect();
         gpu.queue.write_buffer(&self.reference_jobs, 0, bytemuck::cast_slice(&jobs));
-        self.density_pass.record(
+        self.passes(gpu).density.record(
             gpu,
             encoder,
             &self.reference_jobs,
