@@ -156,40 +156,38 @@ impl Renderer {
             stencil: Default::default(),
             bias: Default::default(),
         };
-        let pipeline =
-            |shader: &Shader, layouts: &[Option<&wgpu::BindGroupLayout>], buffers: &[Option<wgpu::VertexBufferLayout>], pass: Pass| {
-                let module = shader.module(d);
-                let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some(shader.name),
-                    bind_group_layouts: layouts,
-                    immediate_size: 0,
-                });
-                d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(shader.name),
-                    layout: Some(&layout),
-                    vertex: wgpu::VertexState {
-                        module: &module,
-                        entry_point: Some("vs_main"),
-                        compilation_options: Default::default(),
-                        buffers,
-                    },
-                    primitive: wgpu::PrimitiveState { cull_mode: pass.is_terrain().then_some(wgpu::Face::Back), ..Default::default() },
-                    depth_stencil: Some(depth(pass)),
-                    multisample: Default::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module: &module,
-                        entry_point: Some(if pass == Pass::FadingTerrain { "fs_fading" } else { "fs_main" }),
-                        compilation_options: Default::default(),
-                        targets: &[Some(wgpu::ColorTargetState {
-                            format: COLOR_FORMAT,
-                            blend: (pass == Pass::Water).then_some(wgpu::BlendState::ALPHA_BLENDING),
-                            write_mask: wgpu::ColorWrites::ALL,
-                        })],
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                })
-            };
+        // One module per shader: the terrain's two pipelines share theirs.
+        let pipeline = |shader: &Shader,
+                        module: &wgpu::ShaderModule,
+                        layouts: &[Option<&wgpu::BindGroupLayout>],
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        pass: Pass| {
+            let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(shader.name),
+                bind_group_layouts: layouts,
+                immediate_size: 0,
+            });
+            d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(shader.name),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState { module, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers },
+                primitive: wgpu::PrimitiveState { cull_mode: pass.is_terrain().then_some(wgpu::Face::Back), ..Default::default() },
+                depth_stencil: Some(depth(pass)),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module,
+                    entry_point: Some(if pass == Pass::FadingTerrain { "fs_fading" } else { "fs_main" }),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: COLOR_FORMAT,
+                        blend: (pass == Pass::Water).then_some(wgpu::BlendState::ALPHA_BLENDING),
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
         let vertex_layout = wgpu::VertexBufferLayout {
             array_stride: Vertex::SIZE,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -226,11 +224,11 @@ impl Renderer {
                 },
             )],
         });
-        let sky = pipeline(&SKY, &[Some(&frame_layout)], &[], Pass::Sky);
-        let terrain_layouts = [Some(&frame_layout), Some(&chunk_layout), Some(&materials_layout)];
-        let terrain = pipeline(&TERRAIN, &terrain_layouts, &[Some(vertex_layout.clone())], Pass::Terrain);
-        let fading = pipeline(&TERRAIN, &terrain_layouts, &[Some(vertex_layout)], Pass::FadingTerrain);
-        let water = pipeline(&WATER, &[Some(&frame_layout), Some(&depth_layout)], &[], Pass::Water);
+        let sky = pipeline(&SKY, &SKY.module(d), &[Some(&frame_layout)], &[], Pass::Sky);
+        let (terrain_module, terrain_layouts) = (TERRAIN.module(d), [Some(&frame_layout), Some(&chunk_layout), Some(&materials_layout)]);
+        let terrain = pipeline(&TERRAIN, &terrain_module, &terrain_layouts, &[Some(vertex_layout.clone())], Pass::Terrain);
+        let fading = pipeline(&TERRAIN, &terrain_module, &terrain_layouts, &[Some(vertex_layout)], Pass::FadingTerrain);
+        let water = pipeline(&WATER, &WATER.module(d), &[Some(&frame_layout), Some(&depth_layout)], &[], Pass::Water);
         let materials_bind = material_textures(gpu, &materials_layout);
         let (chunk_buffer, chunk_bind) = Self::chunk_uniforms(d, &chunk_layout, 64);
         Self {
@@ -326,19 +324,19 @@ impl Renderer {
                 wrapped: [w.x, w.y, w.z, chunk.key.spacing() as f32],
                 dither: [dither.0[0], dither.0[1], 0.0, 0.0],
             };
-            draws.push((dither != Dither::ALL, nearest.length(), draw, mesh.draw_slot));
+            draws.push(Draw { fading: dither != Dither::ALL, distance: nearest.length(), uniform: draw, slot: mesh.draw_slot });
         }
         // Whole chunks nearest first, then the fading ones (their dithers complement each other,
         // so their order does not matter).
-        draws.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        draws.sort_by(|a, b| a.fading.cmp(&b.fading).then(a.distance.total_cmp(&b.distance)));
         if draws.len() as u64 * CHUNK_DRAW_STRIDE > self.chunk_buffer.size() {
             let capacity = (draws.len() as u64).next_power_of_two();
             (self.chunk_buffer, self.chunk_bind) = Self::chunk_uniforms(&gpu.device, &self.chunk_layout, capacity);
         }
         let mut bytes = vec![0u8; draws.len() * CHUNK_DRAW_STRIDE as usize];
-        for (i, (_, _, draw, _)) in draws.iter().enumerate() {
+        for (i, draw) in draws.iter().enumerate() {
             let at = i * CHUNK_DRAW_STRIDE as usize;
-            bytes[at..at + std::mem::size_of::<ChunkDraw>()].copy_from_slice(bytemuck::bytes_of(draw));
+            bytes[at..at + std::mem::size_of::<ChunkDraw>()].copy_from_slice(bytemuck::bytes_of(&draw.uniform));
         }
         if !bytes.is_empty() {
             gpu.queue.write_buffer(&self.chunk_buffer, 0, &bytes);
@@ -367,12 +365,12 @@ impl Renderer {
         pass.set_index_buffer(pool.index_buffer().slice(..), wgpu::IndexFormat::Uint32);
         pass.set_bind_group(2, &self.materials_bind, &[]);
         let mut fading = false;
-        for (i, (fades, _, _, slot)) in draws.iter().enumerate() {
-            if *fades && !std::mem::replace(&mut fading, true) {
+        for (i, draw) in draws.iter().enumerate() {
+            if draw.fading && !std::mem::replace(&mut fading, true) {
                 pass.set_pipeline(&self.fading);
             }
             pass.set_bind_group(1, &self.chunk_bind, &[(i as u64 * CHUNK_DRAW_STRIDE) as u32]);
-            pass.draw_indexed_indirect(pool.draw_buffer(), u64::from(*slot) * DRAW_ARGS_SIZE);
+            pass.draw_indexed_indirect(pool.draw_buffer(), u64::from(draw.slot) * DRAW_ARGS_SIZE);
         }
         pass.set_pipeline(&self.sky);
         pass.draw(0..3, 0..1);
@@ -413,6 +411,17 @@ impl Renderer {
         pass.set_bind_group(1, &depth, &[]);
         pass.draw(0..6, 0..1);
     }
+}
+
+/// One chunk's draw in a frame, in the order they are drawn.
+struct Draw {
+    /// Drawn with the fading pipeline (its dither keeps only some pixels).
+    fading: bool,
+    /// From the camera to the nearest point of the chunk's box (voxels).
+    distance: f32,
+    uniform: ChunkDraw,
+    /// Its indirect draw arguments' slot in the pool.
+    slot: u32,
 }
 
 /// Which pass a pipeline draws: it decides depth, culling, blending and the fragment entry.
