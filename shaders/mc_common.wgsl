@@ -17,8 +17,9 @@ var<private> seams: u32;
 
 // What mc_count finds out about a column (COLUMN_BYTES in src/mesh/gpu.rs sizes it): which of its
 // points are solid, which of their +x, +y, +z edges cross the surface, which of its cells
-// (x, 0..CHUNK_CELLS, z) have triangles, and where its vertices and indices start in the
-// chunk's mesh. Vertices are in column order, then y, then axis; indices in the same order.
+// (x, 0..CHUNK_CELLS, z) have triangles, how many vertices (bits 0..16) and indices (bits 16..32)
+// it has, and where they start in the chunk's mesh. Vertices are in column order, then y, then
+// axis; indices in the same order.
 struct Column {
     solid: vec2<u32>,
     x_edges: vec2<u32>,
@@ -27,7 +28,7 @@ struct Column {
     cells: u32,
     first_vertex: u32,
     first_index: u32,
-    unused: u32,
+    counts: u32,
 }
 
 // Density at local grid point p of a chunk; the apron makes -1..=CHUNK_POINTS valid. Folded

@@ -1,8 +1,13 @@
 // Marching Cubes pass 1: one workgroup per chunk classifies its columns of grid points and scans
-// their counts. Each sample's sign is read once, into the workgroup's column masks; every edge
-// and cell is then classified by bit operations on those masks, so no per-point record goes
-// through memory. Output per column: a Column (masks, and its first vertex and index in the
-// chunk's mesh); per chunk: its (vertices, indices) totals, which the CPU places the mesh from.
+// their counts. Each sample's sign is read once, into the column's solid mask; every edge and
+// cell is then classified by bit operations on the masks, so no per-point record goes through
+// memory. Output per column: a Column (masks, and its first vertex and index in the chunk's
+// mesh); per chunk: its (vertices, indices) totals, which the CPU places the mesh from.
+//
+// The masks and counts wait for the next step in the chunk's own Columns, not in workgroup
+// arrays: WebGPU zero-fills workgroup memory, and SwiftShader (a software GPU, and Chromium's
+// WebGPU without one) compiles that fill as one store per word, 3.3k of them, which took 1.35 s
+// of this pass's 1.45 s pipeline creation.
 
 @group(0) @binding(1) var<storage, read_write> columns: array<Column>;
 @group(0) @binding(2) var<storage, read_write> totals: array<vec2<u32>>;
@@ -12,10 +17,6 @@
 
 // Each invocation classifies a run of consecutive columns, so its part of the scan is a sum.
 const RUN: u32 = (COLUMNS_PER_CHUNK + COUNT_THREADS - 1u) / COUNT_THREADS;
-
-var<workgroup> solid: array<vec2<u32>, COLUMNS_PER_CHUNK>;
-// Per column: its vertices (bits 0..16) and indices (bits 16..32).
-var<workgroup> counts: array<u32, COLUMNS_PER_CHUNK>;
 
 // The solid points of column c, y = 0..=CHUNK_CELLS: the mask the density pass wrote where it
 // wrote one (`masked`), else read from the samples. The reads are a loop that ends at once when
@@ -34,22 +35,22 @@ fn solid_mask(chunk: u32, c: u32, masked: bool) -> vec2<u32> {
 fn classify(chunk: u32, c: u32) -> vec2<u32> {
     let xz = column_xz(c);
     let last = i32(CHUNK_CELLS);
-    let a = solid[c];
+    let base = chunk * COLUMNS_PER_CHUNK;
+    let a = columns[base + c].solid;
     var col: Column;
-    col.solid = a;
     // Edges leave the chunk nowhere: a point on the far face owns no edge across it.
     col.y_edges = vec2<u32>((a ^ next_y(a)).x, 0u);
     if xz.x < last {
-        col.x_edges = a ^ solid[c + 1u];
+        col.x_edges = a ^ columns[base + c + 1u].solid;
     }
     if xz.y < last {
-        col.z_edges = a ^ solid[c + CHUNK_POINTS];
+        col.z_edges = a ^ columns[base + c + CHUNK_POINTS].solid;
     }
     var indices = 0u;
     if xz.x < last && xz.y < last {
-        let b = solid[c + 1u];
-        let cc = solid[c + CHUNK_POINTS];
-        let d = solid[c + CHUNK_POINTS + 1u];
+        let b = columns[base + c + 1u].solid;
+        let cc = columns[base + c + CHUNK_POINTS].solid;
+        let d = columns[base + c + CHUNK_POINTS + 1u].solid;
         let all_solid = a & b & cc & d;
         let any_solid = a | b | cc | d;
         // A cell has triangles unless its eight corners agree.
@@ -58,8 +59,15 @@ fn classify(chunk: u32, c: u32) -> vec2<u32> {
             indices += 3u * case_triangles(cell_case(a, b, cc, d, firstTrailingBit(m)));
         }
     }
-    columns[chunk * COLUMNS_PER_CHUNK + c] = col;
-    return vec2<u32>(ones(col.x_edges) + ones(col.y_edges) + ones(col.z_edges), indices);
+    let n = vec2<u32>(ones(col.x_edges) + ones(col.y_edges) + ones(col.z_edges), indices);
+    // Field by field: the neighbours' invocations still read this column's solid mask.
+    let at = base + c;
+    columns[at].x_edges = col.x_edges;
+    columns[at].y_edges = col.y_edges;
+    columns[at].z_edges = col.z_edges;
+    columns[at].cells = col.cells;
+    columns[at].counts = n.x | (n.y << 16u);
+    return n;
 }
 
 // Counts chunk `chunk` as the workgroup's invocation of rank t (0..COUNT_THREADS, each once),
@@ -68,27 +76,27 @@ fn classify(chunk: u32, c: u32) -> vec2<u32> {
 fn count_chunk(chunk: u32, t: u32) {
     seams = job_seams(jobs[chunk]);
     let masked = job_masked(jobs[chunk]);
+    let base = chunk * COLUMNS_PER_CHUNK;
     // Neighbouring invocations read neighbouring columns.
     for (var c = t; c < COLUMNS_PER_CHUNK; c += COUNT_THREADS) {
-        solid[c] = solid_mask(chunk, c, masked);
+        columns[base + c].solid = solid_mask(chunk, c, masked);
     }
-    workgroupBarrier();
+    storageBarrier();
     let first = t * RUN;
     let end = min(first + RUN, COLUMNS_PER_CHUNK);
     var total = vec2<u32>(0u);
     for (var c = first; c < end; c++) {
-        let n = classify(chunk, c);
-        counts[c] = n.x | (n.y << 16u);
-        total += n;
+        total += classify(chunk, c);
     }
     var running = scan_counts(t, total);
     if t == COUNT_THREADS - 1u {
         totals[chunk] = running + total;
     }
     for (var c = first; c < end; c++) {
-        let at = chunk * COLUMNS_PER_CHUNK + c;
+        let at = base + c;
+        let counts = columns[at].counts;
         columns[at].first_vertex = running.x;
         columns[at].first_index = running.y;
-        running += vec2<u32>(counts[c] & 0xffffu, counts[c] >> 16u);
+        running += vec2<u32>(counts & 0xffffu, counts >> 16u);
     }
 }

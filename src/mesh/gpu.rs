@@ -14,7 +14,7 @@ pub const COUNT_THREADS: u32 = 64;
 /// Columns per `mc_emit` workgroup, one invocation each.
 pub const EMIT_THREADS: u32 = 32;
 /// Bytes of one column's record (`Column` in `shaders/mc_common.wgsl`): four 33-bit masks as
-/// word pairs, the cell mask, the first vertex and index, and a word of padding.
+/// word pairs, the cell mask, the first vertex and index, and its counts.
 pub const COLUMN_BYTES: u64 = 48;
 
 pub const MC_COUNT: Shader = Shader {
