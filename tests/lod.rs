@@ -246,7 +246,7 @@ fn a_change_of_level_dissolves_with_every_pixel_covered_by_one_of_the_two() {
 }
 
 #[test]
-fn a_fresh_view_fills_coarsest_first_and_ends_as_a_world_built_without_stand_ins() {
+fn a_fresh_view_fills_coarsest_first_with_no_seams_and_ends_as_a_world_built_without_stand_ins() {
     use strata::world::World;
     let gpu = gpu();
     let params = DensityParams::terrain(7);
@@ -264,7 +264,7 @@ fn a_fresh_view_fills_coarsest_first_and_ends_as_a_world_built_without_stand_ins
         gpu.wait().expect("the GPU answers");
         let drawn: Vec<ChunkKey> = world.meshes().map(|m| m.key).collect();
         if first.is_none() && !drawn.is_empty() {
-            first = Some(drawn.clone());
+            first = Some(world.meshes().map(|m| (m.key, m.seams)).collect::<Vec<_>>());
         }
         if drawn.is_empty() {
             assert!(!world.is_covered(), "a view with nothing drawn is not covered");
@@ -279,7 +279,9 @@ fn a_fresh_view_fills_coarsest_first_and_ends_as_a_world_built_without_stand_ins
     }
     assert!(world.is_complete(), "the view fills");
     let first = first.expect("meshes were drawn");
-    assert!(first.iter().all(|k| k.level == coarsest), "the first meshes are the coarsest level's: {first:?}");
+    assert!(first.iter().all(|(k, _)| k.level == coarsest), "the first meshes are the coarsest level's: {first:?}");
+    // So the passes' variants for seams, made at their first use, are not compiled before them.
+    assert!(first.iter().all(|&(_, seams)| seams == 0), "the first meshes have no seams: {first:?}");
     // When the first full-detail chunk arrives, every column of the view is drawn already.
     let before_detail = before_detail.expect("full detail arrives");
     let (lo, hi) = world.shells().expect("a ring").bounds(coarsest);

@@ -7,15 +7,22 @@
 //! chunk_job.wgsl, workgroup row i builds chunk `run_jobs[i]`), so the jobs and their buffers keep
 //! the batch's order.
 
+use std::sync::OnceLock;
+
 use super::shaders::Shader;
 use super::{bind_buffers, compute_pipeline_in, storage_buffer};
 
 /// A pass's pipeline in its variants: for chunks without seams, and (unless the pass never
-/// builds any) with.
+/// builds any) with. The variant with seams is made at the first run that needs it: a software
+/// GPU compiles each pipeline as it is made, in the page's command order, and a fresh view's
+/// first batches (its coarsest level, which borders nothing coarser) have no seams, so their
+/// terrain does not wait for that compile.
 pub struct SeamPipelines {
     name: &'static str,
+    entry: String,
+    module: wgpu::ShaderModule,
     without: wgpu::ComputePipeline,
-    with: Option<wgpu::ComputePipeline>,
+    with: Option<OnceLock<wgpu::ComputePipeline>>,
 }
 
 impl SeamPipelines {
@@ -32,11 +39,14 @@ impl SeamPipelines {
 
     fn build(device: &wgpu::Device, shader: &Shader, entry: &str, with_seams: bool) -> Self {
         let module = shader.module(device);
-        let variant = |seams: bool| {
-            let label = if seams { format!("{} (seams)", shader.name) } else { shader.name.to_string() };
-            compute_pipeline_in(device, &module, &label, entry, &[("SEAMS", f64::from(u8::from(seams)))])
-        };
-        Self { name: shader.name, without: variant(false), with: with_seams.then(|| variant(true)) }
+        let without = compute_pipeline_in(device, &module, shader.name, entry, &[("SEAMS", 0.0)]);
+        Self { name: shader.name, entry: entry.to_string(), module, without, with: with_seams.then(OnceLock::new) }
+    }
+
+    /// The variant for chunks with seams, made now if it was not yet.
+    fn with_seams(&self, device: &wgpu::Device) -> &wgpu::ComputePipeline {
+        let with = self.with.as_ref().expect("chunks with seams are only given to passes built with that variant");
+        with.get_or_init(|| compute_pipeline_in(device, &self.module, &format!("{} (seams)", self.name), &self.entry, &[("SEAMS", 1.0)]))
     }
 
     /// Dispatches each run of `runs` in `pass` through its variant: bind group 0 holds
@@ -50,11 +60,7 @@ impl SeamPipelines {
         grid: impl Fn(u32) -> [u32; 3],
     ) {
         for run in runs.each() {
-            let pipeline = if run.seams {
-                self.with.as_ref().expect("chunks with seams are only given to passes built with that variant")
-            } else {
-                &self.without
-            };
+            let pipeline = if run.seams { self.with_seams(device) } else { &self.without };
             let list = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("chunk run"),
                 layout: &pipeline.get_bind_group_layout(1),
