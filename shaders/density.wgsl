@@ -68,14 +68,14 @@ fn pick_line(first: bool, a: NoiseColumn, b: NoiseColumn) -> NoiseColumn {
 
 // Adds two noises at every sample of the column from base (y spacing apart) to sampled_noise
 // from `first`: (sum + weight_a · a) + weight_b · b, or with `squares` (0 + a · a) + b · b, as
-// the CPU's sums go. Samples run up in groups that share both noises' lattice cells and the
+// the CPU's sums go; the new sums also go to sampled_noise from `also` (which may be `first`). Samples run up in groups that share both noises' lattice cells and the
 // anchor of y · f; each noise holds the two layers around its cell, and where a group starts,
 // the held layers catch up one layer a step: mostly one step, the noise whose cell moved up by
 // one keeping its upper layer as its lower. The same numbers as perlin3 in noise.rs at each
 // sample, for a fraction of the hashes; two noises a pass halve the sums' trips through memory.
 // A group, and each step, ends alike in every column of a chunk, so a software GPU's lanes
 // leave the loops together.
-fn add_noise_pair(first: u32, base: vec3<i32>, spacing: i32, a: Noise, b: Noise, squares: bool) {
+fn add_noise_pair(first: u32, also: u32, base: vec3<i32>, spacing: i32, a: Noise, b: Noise, squares: bool) {
     let line_a = noise_column(base.x, base.z, a.f, a.offset.xz, a.seed);
     let line_b = noise_column(base.x, base.z, b.f, b.offset.xz, b.seed);
     // The cells whose layers (lo, hi) each noise holds: none yet, so far below any cell that
@@ -117,7 +117,9 @@ fn add_noise_pair(first: u32, base: vec3<i32>, spacing: i32, a: Noise, b: Noise,
             let va = column_between(lo_a, hi_a, at_a.frac);
             let vb = column_between(lo_b, hi_b, at_b.frac);
             let w = select(vec2<f32>(a.weight, b.weight), vec2<f32>(va, vb), squares);
-            sampled_noise[first + y] = (sampled_noise[first + y] + w.x * va) + w.y * vb;
+            let sum = (sampled_noise[first + y] + w.x * va) + w.y * vb;
+            sampled_noise[first + y] = sum;
+            sampled_noise[also + y] = sum;
             y++;
             height = base.y + i32(y) * spacing;
             at_a = shifted(scaled_from(anchor_a, height, a.f), a.offset.y);
@@ -140,43 +142,44 @@ fn octave(o: u32, freq: f32, amp: f32) -> Noise {
     return Noise(params.frequency * freq, octave_offset(o), params.seed + o, amp);
 }
 
-// Adds octaves first..end of the detail (fbm3 in noise.rs) to the column's sums, two a pass, from
-// the frequency factor and weight the CPU's sum reaches octave `first` with; returns those of
-// octave `end`. A count uniform over the chunk: a software GPU's lanes leave the loop together.
-fn add_octaves(base: vec3<i32>, spacing: i32, first: u32, end: u32, reached: vec2<f32>) -> vec2<f32> {
-    var freq = reached.x;
-    var amp = reached.y;
-    for (var o = first; o < end; o += 2u) {
+// Of two noises, a if `first`, else b.
+fn pick_noise(first: bool, a: Noise, b: Noise) -> Noise {
+    return Noise(select(b.f, a.f, first), select(b.offset, a.offset, first), select(b.seed, a.seed, first),
+        select(b.weight, a.weight, first));
+}
+
+// Fills sampled_noise for the column from base: the detail's fractal sum of `octaves` (fbm3 in
+// noise.rs) two octaves a pass, and in a chunk with seams, its first `coarser` octaves kept
+// apart on the way (the sum is the same sequence of additions either way, as on the CPU); where
+// caves are carved, then the two cave noises. One loop with one call of add_noise_pair: a
+// software GPU inlines every call, and three calls made this pipeline's compile three times as
+// long. The octaves pair up below `coarser` and from it on; a pair's second past the end of its
+// run is the first again, weighing nothing. The counts are uniform over the chunk: a software
+// GPU's lanes leave the loop together.
+fn fill_column_noise(base: vec3<i32>, spacing: i32, carves: bool, octaves: u32, coarser: u32, seamed: bool) {
+    let lower = (coarser + 1u) / 2u;
+    let detail = lower + (max(octaves, coarser) - coarser + 1u) / 2u;
+    let f = params.cave_frequency;
+    let cave_a = Noise(f, vec3<f32>(0.0), params.seed ^ CAVE_SEED_A, 1.0);
+    let cave_b = Noise(f, vec3<f32>(0.0), params.seed ^ CAVE_SEED_B, 1.0);
+    // The frequency factor and weight the CPU's sum reaches the pair's first octave with.
+    var freq = 1.0;
+    var amp = 1.0;
+    for (var pair = 0u; pair < detail + u32(carves); pair++) {
+        let upper = pair >= lower;
+        let o = select(2u * pair, coarser + 2u * (pair - lower), upper);
+        let more = o + 1u < select(coarser, octaves, upper);
         let a = octave(o, freq, amp);
         freq *= params.lacunarity;
         amp *= params.gain;
-        // The pair's second: the next octave, or past the last, the first again weighing nothing.
-        let more = o + 1u < end;
-        var b = octave(o + 1u, freq, amp);
-        b = Noise(select(a.f, b.f, more), select(a.offset, b.offset, more), select(a.seed, b.seed, more), select(0.0, amp, more));
+        let b = pick_noise(more, octave(o + 1u, freq, amp), Noise(a.f, a.offset, a.seed, 0.0));
         freq = select(freq, freq * params.lacunarity, more);
         amp = select(amp, amp * params.gain, more);
-        add_noise_pair(DETAIL_NOISE, base, spacing, a, b, false);
-    }
-    return vec2<f32>(freq, amp);
-}
-
-// Fills sampled_noise for the column from base: the detail's fractal sum of `octaves`, and in a
-// chunk with seams, its first `coarser` octaves kept apart on the way (the sum is the same
-// sequence of additions either way, as on the CPU); where caves are carved, the two cave noises.
-fn fill_column_noise(base: vec3<i32>, spacing: i32, carves: bool, octaves: u32, coarser: u32, seamed: bool) {
-    let reached = add_octaves(base, spacing, 0u, coarser, vec2<f32>(1.0));
-    if seamed {
-        for (var y = 0u; y < CHUNK_SAMPLES; y++) {
-            sampled_noise[COARSER_DETAIL + y] = sampled_noise[DETAIL_NOISE + y];
-        }
-    }
-    _ = add_octaves(base, spacing, coarser, octaves, reached);
-    if carves {
-        let f = params.cave_frequency;
-        let cave_a = Noise(f, vec3<f32>(0.0), params.seed ^ CAVE_SEED_A, 1.0);
-        let cave_b = Noise(f, vec3<f32>(0.0), params.seed ^ CAVE_SEED_B, 1.0);
-        add_noise_pair(CAVE_NOISE, base, spacing, cave_a, cave_b, true);
+        let caves = pair == detail;
+        // The last pair below `coarser` also leaves the sum so far as the coarser level's.
+        let kept = select(DETAIL_NOISE, COARSER_DETAIL, seamed && pair + 1u == lower);
+        add_noise_pair(select(DETAIL_NOISE, CAVE_NOISE, caves), select(kept, CAVE_NOISE, caves), base, spacing,
+            pick_noise(caves, cave_a, a), pick_noise(caves, cave_b, b), caves);
     }
 }
 
