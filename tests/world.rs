@@ -7,9 +7,9 @@ mod common;
 use glam::{DVec3, IVec3, Vec3};
 use strata::density::params::DensityParams;
 use strata::material::Material;
-use strata::world::World;
 use strata::world::chunk::{CHUNK_CELLS, ChunkCoord};
 use strata::world::ring::RingLayout;
+use strata::world::{FIRST_BATCH, World};
 
 const LAYOUT: RingLayout = RingLayout { radius: 2, below: 1, above: 1, coarse_levels: 0 };
 
@@ -110,6 +110,33 @@ fn a_far_teleport_refills_progressively_nearest_first() {
         assert!((c.0 - target).abs().max_element() <= 1, "the first chunks built are next to the camera: {c:?}");
     }
     assert!(world.built().all(|c| (c.key.coord.0 - target).abs().max_element() <= 3), "nothing from the old place is left");
+}
+
+#[test]
+fn until_the_first_terrain_is_drawn_a_batch_takes_few_chunks_then_batches_grow() {
+    let gpu = common::gpu();
+    let mut world = World::new(&gpu, DensityParams::terrain(4), RingLayout { radius: 3, below: 1, above: 1, coarse_levels: 0 });
+    world.budget.chunks = world.budget.max_chunks;
+    // Per batch started: whether terrain was drawn when it was chosen, and its chunks.
+    let mut batches = Vec::new();
+    for _ in 0..200 {
+        let sent = world.stats.generated;
+        world.update(&gpu, centre_of(IVec3::ZERO), Vec3::NEG_Z).unwrap();
+        // An update takes in the last batch, then chooses the next from what is drawn now.
+        let drawn = world.meshes().next().is_some();
+        gpu.wait().unwrap();
+        if world.stats.generated > sent {
+            batches.push((drawn, world.stats.generated - sent));
+        }
+        if world.is_complete() {
+            break;
+        }
+    }
+    assert!(world.is_complete(), "the ring fills");
+    let first = FIRST_BATCH as u64;
+    assert!(batches.iter().any(|&(drawn, _)| !drawn), "a batch went out before any terrain: {batches:?}");
+    assert!(batches.iter().all(|&(drawn, n)| drawn || n <= first), "none before the first terrain is larger: {batches:?}");
+    assert!(batches.iter().any(|&(drawn, n)| drawn && n > first), "later batches take the whole budget: {batches:?}");
 }
 
 #[test]

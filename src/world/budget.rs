@@ -7,6 +7,10 @@ use strata_core::mesh::Vertex;
 
 /// The most chunks one batch may hold.
 pub const BATCH_CHUNKS: usize = 64;
+/// The most chunks a batch takes while no terrain is drawn yet: a software GPU generates a
+/// chunk in about 20 ms, so a full batch would keep the first terrain off the screen for over a
+/// second.
+pub const FIRST_BATCH: usize = 8;
 
 /// The mesh pool's first vertex and index capacity (it grows up to the device's limits).
 pub const POOL_VERTICES: u32 = 1 << 20;

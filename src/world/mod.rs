@@ -11,7 +11,7 @@ mod fade;
 mod schedule;
 pub mod strokes;
 
-pub use budget::{BATCH_CHUNKS, BuildBudget, GpuMemory, POOL_INDICES, POOL_VERTICES};
+pub use budget::{BATCH_CHUNKS, BuildBudget, FIRST_BATCH, GpuMemory, POOL_INDICES, POOL_VERTICES};
 pub use fade::Dither;
 pub use strata_core::world::{chunk, ring};
 

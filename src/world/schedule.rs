@@ -2,12 +2,12 @@
 //! (or built empty without GPU work where it provably is), and each frame's batch, nearest and
 //! in view first, within the budget; the edited chunks' re-meshes go before it.
 
-use super::World;
 use super::WorldError;
 use super::build::{BuildError, ChunkBuild, ChunkMesh, DensitySource};
 use super::chunk::{CHUNK_CELLS, ChunkCoord, ChunkKey};
 use super::fade::overlaps;
 use super::ring::Shells;
+use super::{FIRST_BATCH, World};
 use crate::gpu::Gpu;
 use glam::{DVec3, Vec3};
 use std::collections::HashSet;
@@ -191,9 +191,11 @@ impl World {
         }
         if !self.builder.is_busy() && !self.queue.is_empty() {
             self.prioritise(position, forward);
-            // However slow the frames, a long queue drains within about two dozen batches.
+            // However slow the frames, a long queue drains within about two dozen batches; the
+            // first terrain comes from a short one.
             let floor = self.queue.len().div_ceil(DRAIN_BATCHES);
-            let n = self.queue.len().min(self.budget.chunks.max(floor)).min(self.builder.capacity());
+            let most = if self.meshes().next().is_none() { FIRST_BATCH } else { usize::MAX };
+            let n = self.queue.len().min(self.budget.chunks.max(floor)).min(most).min(self.builder.capacity());
             let batch: Vec<ChunkKey> = self.queue.drain(self.queue.len() - n..).collect();
             let patches = match self.coarse_patches(&batch) {
                 Ok(p) => p,
