@@ -1,5 +1,6 @@
-// Marching Cubes helpers shared by mc_count and mc_emit: case lookups (CASE_TABLE, generated into
-// the prelude from core/src/mesh/tables.rs), sample access, and the column masks both passes read.
+// Marching Cubes helpers shared by mc_count and mc_emit: case lookups (CASE_TABLE, each pass's
+// uniform, filled from core/src/mesh/tables.rs by src/mesh/gpu.rs), sample access, and the
+// column masks both passes read.
 //
 // The passes work on columns: the CHUNK_POINTS grid points (x, 0..=CHUNK_CELLS, z) of a chunk,
 // column x + CHUNK_POINTS * z. A column's per-point facts are bit masks over y, 33 bits as a
@@ -75,7 +76,8 @@ fn cell_case(a: vec2<u32>, b: vec2<u32>, c: vec2<u32>, d: vec2<u32>, y: u32) -> 
 }
 
 fn case_word(case_index: u32, half: u32) -> u32 {
-    return CASE_TABLE[case_index * 2u + half];
+    let word = case_index * 2u + half;
+    return CASE_TABLE[word / 4u][word % 4u];
 }
 
 fn case_triangles(case_index: u32) -> u32 {

@@ -14,6 +14,7 @@
 @group(0) @binding(3) var<storage, read> jobs: array<ChunkJob>;
 // Per column, its solid mask as the density pass wrote it (for JOB_MASKED chunks only).
 @group(0) @binding(4) var<storage, read> solid_masks: array<vec2<u32>>;
+@group(0) @binding(5) var<uniform> CASE_TABLE: array<vec4<u32>, CASE_VECTORS>;
 
 // Each invocation classifies a run of consecutive columns, so its part of the scan is a sum.
 const RUN: u32 = (COLUMNS_PER_CHUNK + COUNT_THREADS - 1u) / COUNT_THREADS;

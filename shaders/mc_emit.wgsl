@@ -25,6 +25,7 @@ struct DrawArgs {
 @group(0) @binding(4) var<storage, read_write> vertices: array<MeshVertex>;
 @group(0) @binding(5) var<storage, read_write> indices: array<u32>;
 @group(0) @binding(6) var<storage, read_write> draws: array<DrawArgs>;
+@group(0) @binding(7) var<uniform> CASE_TABLE: array<vec4<u32>, CASE_VECTORS>;
 
 // The density's gradient (xyz) and Laplacian (w) at p, whose own sample is `centre`, by
 // central differences (as derivatives in core/src/mesh/cpu.rs).

@@ -7,6 +7,7 @@ use crate::gpu::shaders::{Prelude, Shader, shader_file};
 use crate::gpu::timer::PassTimer;
 use crate::gpu::{Gpu, job};
 use strata_core::mesh::tables::packed_triangle_table;
+use wgpu::util::DeviceExt;
 
 pub use strata_core::world::chunk::COLUMNS_PER_CHUNK;
 /// Threads in an `mc_count` workgroup, which classifies one whole chunk.
@@ -44,17 +45,28 @@ pub const MC_EMIT: Shader = Shader {
     constants: &[job::constants, constants],
 };
 
-/// The passes' workgroup sizes and the Marching Cubes case table.
+/// The passes' workgroup sizes and the size of the Marching Cubes case table.
 fn constants(p: &mut Prelude) {
     p.u32("COUNT_THREADS", COUNT_THREADS);
     p.u32("EMIT_THREADS", EMIT_THREADS);
-    // Per Marching Cubes case two words of nibbles: its triangles' edges, then the triangle count
-    // in the last nibble. A private array with a constant initializer, not a storage buffer or a
-    // `const`: lavapipe reads a storage buffer lane by lane behind two branches each, and naga
-    // copies a dynamically indexed `const` into every invocation; this one Mesa keeps as
-    // constant data, read by a plain gather.
-    let words: Vec<String> = packed_triangle_table().iter().flatten().map(|w| format!("{w}u")).collect();
-    p.wgsl(&format!("var<private> CASE_TABLE: array<u32, {}> = array<u32, {}>({});", words.len(), words.len(), words.join(", ")));
+    p.u32("CASE_VECTORS", CASE_VECTORS);
+}
+
+/// The case table's size in `vec4<u32>`s (a uniform array's elements are 16 bytes).
+const CASE_VECTORS: u32 = 256 * 2 / 4;
+
+/// The Marching Cubes case table as the passes read it (`CASE_TABLE` in mc_common.wgsl): per
+/// case two words of nibbles, its triangles' edges, then the triangle count in the last nibble.
+/// A uniform buffer: as a private array with a constant initializer, which lavapipe keeps as
+/// constant data, SwiftShader stores all 512 words into every invocation before it starts,
+/// and compiles each of those stores (50 ms a pipeline).
+fn case_table(device: &wgpu::Device) -> wgpu::Buffer {
+    let table = packed_triangle_table();
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("mc case table"),
+        contents: bytemuck::cast_slice(&table),
+        usage: wgpu::BufferUsages::UNIFORM,
+    })
 }
 
 /// The buffers one batch of chunks is meshed through.
@@ -77,6 +89,7 @@ pub struct MeshTarget<'a> {
 pub struct MeshPasses {
     count: SeamPipelines,
     emit: SeamPipelines,
+    case_table: wgpu::Buffer,
 }
 
 impl MeshPasses {
@@ -85,6 +98,7 @@ impl MeshPasses {
             // The scan in subgroup operations where the device has them.
             count: SeamPipelines::new(&gpu.device, if gpu.has_subgroups() { &MC_COUNT_SUBGROUPS } else { &MC_COUNT }, "main"),
             emit: SeamPipelines::new(&gpu.device, &MC_EMIT, "main"),
+            case_table: case_table(&gpu.device),
         }
     }
 
@@ -97,7 +111,7 @@ impl MeshPasses {
         runs: &ChunkRuns,
         timer: Option<&PassTimer>,
     ) {
-        let buffers = [s.density, s.columns, s.totals, s.jobs, s.solid_masks];
+        let buffers = [s.density, s.columns, s.totals, s.jobs, s.solid_masks, &self.case_table];
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc count"),
             timestamp_writes: timer.and_then(|t| t.writes("mc_count")),
@@ -115,7 +129,7 @@ impl MeshPasses {
         runs: &ChunkRuns,
         timer: Option<&PassTimer>,
     ) {
-        let buffers = [s.density, s.columns, s.totals, s.jobs, t.vertices, t.indices, t.draws];
+        let buffers = [s.density, s.columns, s.totals, s.jobs, t.vertices, t.indices, t.draws, &self.case_table];
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("mc emit"),
             timestamp_writes: timer.and_then(|t| t.writes("mc_emit")),
