@@ -19,34 +19,42 @@ struct ChunkDraw {
 @group(2) @binding(0) var material_textures: texture_2d_array<f32>;
 @group(2) @binding(1) var material_sampler: sampler;
 
+// Only what varies over a chunk is interpolated; the rest comes from `chunk` where a pixel
+// needs it. A software GPU sets up and interpolates every output of every triangle, and the
+// triangles, not the pixels, are most of its frame.
 struct TerrainOut {
     @builtin(position) position: vec4<f32>,
-    @location(0) relative: vec3<f32>,
+    // The vertex relative to the chunk origin, in voxels.
+    @location(0) local: vec3<f32>,
     @location(1) normal: vec3<f32>,
-    @location(2) height: f32,
-    // World position wrapped to the surface-detail period: texture coordinates, exact anywhere.
-    @location(3) detail: vec3<f32>,
     // The painted share of grass, rock, dirt, sand (xyzw) and snow (x); y: the automatic share;
     // z: the occlusion.
-    @location(4) painted: vec4<f32>,
-    @location(5) rest: vec3<f32>,
-    @location(6) @interpolate(flat) dither: vec2<f32>,
+    @location(2) painted: vec4<f32>,
+    @location(3) rest: vec3<f32>,
+}
+
+// Where a pixel lies: relative to the camera, wrapped to the surface-detail period (texture
+// coordinates, exact anywhere), and its world height.
+struct Place {
+    relative: vec3<f32>,
+    detail: vec3<f32>,
+    height: f32,
+}
+
+fn place(in: TerrainOut) -> Place {
+    return Place(chunk.origin.xyz + in.local, chunk.wrapped.xyz + in.local, chunk.origin.w + in.local.y);
 }
 
 @vertex
 fn vs_main(@location(0) local: vec3<f32>, @location(1) packed: u32) -> TerrainOut {
     let position = local * chunk.wrapped.w;
-    let relative = chunk.origin.xyz + position;
     let fourth = packed >> 24u;
     let material = fourth & ((1u << MATERIAL_BITS) - 1u);
     let m = vec4<u32>(MATERIAL_GRASS, MATERIAL_ROCK, MATERIAL_DIRT, MATERIAL_SAND);
     var out: TerrainOut;
-    out.position = frame.view_proj * vec4<f32>(relative, 1.0);
-    out.dither = chunk.dither.xy;
-    out.relative = relative;
+    out.position = frame.view_proj * vec4<f32>(chunk.origin.xyz + position, 1.0);
+    out.local = position;
     out.normal = unpack4x8snorm(packed).xyz;
-    out.height = chunk.origin.w + position.y;
-    out.detail = chunk.wrapped.xyz + position;
     out.painted = vec4<f32>(vec4<u32>(material) == m);
     out.rest = vec3<f32>(
         f32(material == MATERIAL_SNOW),
@@ -130,13 +138,13 @@ struct Shaded {
 
 // The two materials sampled triplanar, blended by height (the higher texel wins near the
 // border, as stones poke through grass), and lit.
-fn textured_surface(in: TerrainOut, n: vec3<f32>, dx: vec3<f32>, dy: vec3<f32>, first: u32, second: u32, share: f32) -> Shaded {
+fn textured_surface(in: TerrainOut, detail: vec3<f32>, n: vec3<f32>, dx: vec3<f32>, dy: vec3<f32>, first: u32, second: u32, share: f32) -> Shaded {
     var tri = pow(abs(n), vec3<f32>(4.0));
     tri /= tri.x + tri.y + tri.z;
-    let a = surface(first, in.detail, tri, n, dx, dy);
+    let a = surface(first, detail, tri, n, dx, dy);
     var s = a;
     if share > 0.01 {
-        let b = surface(second, in.detail, tri, n, dx, dy);
+        let b = surface(second, detail, tri, n, dx, dy);
         let ha = a.height + (1.0 - share);
         let hb = b.height + share;
         let top = max(ha, hb) - 0.25;
@@ -175,24 +183,25 @@ fn fs_main(in: TerrainOut) -> @location(0) vec4<f32> {
 @fragment
 fn fs_fading(in: TerrainOut) -> @location(0) vec4<f32> {
     let d = fract(52.9829189 * fract(dot(in.position.xy, vec2<f32>(0.06711056, 0.00583715))));
-    if d < in.dither.x || d >= in.dither.y {
+    if d < chunk.dither.x || d >= chunk.dither.y {
         discard;
     }
     return shade(in);
 }
 
 fn shade(in: TerrainOut) -> vec4<f32> {
-    let dx = dpdx(in.detail);
-    let dy = dpdy(in.detail);
+    let at = place(in);
+    let dx = dpdx(at.detail);
+    let dy = dpdy(at.detail);
     let n = normalize(in.normal);
     // Large-scale variation (a coarse mip of the dirt layer, 8 tiles across) moves the
     // thresholds, so that no border between materials runs along a contour line.
     let textured = frame.view.z > 0.5;
     var patchy = 0.0;
     if textured {
-        patchy = textureSampleLevel(material_textures, material_sampler, in.detail.xz / (TEXTURE_VOXELS * 8.0), 2u, 4.0).x - 0.5;
+        patchy = textureSampleLevel(material_textures, material_sampler, at.detail.xz / (TEXTURE_VOXELS * 8.0), 2u, 4.0).x - 0.5;
     }
-    let chosen = material_weights(1.0 - n.y + patchy * 0.1, in.height + patchy * 8.0);
+    let chosen = material_weights(1.0 - n.y + patchy * 0.1, at.height + patchy * 8.0);
     var w = array<f32, 5>(in.painted.x, in.painted.y, in.painted.z, in.painted.w, in.rest.x);
     // The two strongest materials here.
     var first = 0u;
@@ -219,7 +228,7 @@ fn shade(in: TerrainOut) -> vec4<f32> {
         // The strongest material, flat: no texture is sampled (the cheapest shading there is).
         lit = frame.palette[first * 2u + 1u].rgb * (0.35 + 0.65 * max(dot(n, frame.sun_dir.xyz), 0.0));
     } else if textured {
-        let g = textured_surface(in, n, dx, dy, first, second, share);
+        let g = textured_surface(in, at.detail, n, dx, dy, first, second, share);
         lit = select(g.color, g.normal * 0.5 + 0.5, view == VIEW_NORMALS);
     } else {
         // No texture sampled: the two materials' middle colours, lit the same way.
@@ -228,14 +237,14 @@ fn shade(in: TerrainOut) -> vec4<f32> {
     }
     if frame.view.y > 0.5 {
         // Chunk borders: thin lines where the world position crosses a multiple of the chunk.
-        let cell = abs(fract(in.detail / f32(CHUNK_CELLS) + 0.5) - 0.5) * f32(CHUNK_CELLS);
+        let cell = abs(fract(at.detail / f32(CHUNK_CELLS) + 0.5) - 0.5) * f32(CHUNK_CELLS);
         let line = (abs(dx) + abs(dy)) * 1.5;
         if any((cell < line) & (abs(n) < vec3<f32>(0.9))) {
             lit = mix(lit, vec3<f32>(1.0, 0.9, 0.2), 0.7);
         }
     }
-    let dist = length(in.relative);
-    let color = mix(lit, sky_color(in.relative / max(dist, 1e-4)), fog_amount(dist));
+    let dist = length(at.relative);
+    let color = mix(lit, sky_color(at.relative / max(dist, 1e-4)), fog_amount(dist));
     // The brush preview is drawn over the fog: it must show wherever the cursor points.
-    return vec4<f32>(mix(color, frame.brush_style.rgb, brush_mark(in.relative, dist)), 1.0);
+    return vec4<f32>(mix(color, frame.brush_style.rgb, brush_mark(at.relative, dist)), 1.0);
 }
