@@ -19,7 +19,7 @@ use super::{bind_buffers, compute_pipeline_in, storage_buffer};
 /// terrain does not wait for that compile.
 pub struct SeamPipelines {
     name: &'static str,
-    entry: String,
+    entry: &'static str,
     module: wgpu::ShaderModule,
     without: wgpu::ComputePipeline,
     with: Option<OnceLock<wgpu::ComputePipeline>>,
@@ -27,26 +27,26 @@ pub struct SeamPipelines {
 
 impl SeamPipelines {
     /// Both variants.
-    pub fn new(device: &wgpu::Device, shader: &Shader, entry: &str) -> Self {
+    pub fn new(device: &wgpu::Device, shader: &Shader, entry: &'static str) -> Self {
         Self::build(device, shader, entry, true)
     }
 
     /// The variant without seams only, for passes whose chunks never have any (the editor's
     /// level-0 chunks): its runs come from [`RunLists::split`] with no seams.
-    pub fn without_seams(device: &wgpu::Device, shader: &Shader, entry: &str) -> Self {
+    pub fn without_seams(device: &wgpu::Device, shader: &Shader, entry: &'static str) -> Self {
         Self::build(device, shader, entry, false)
     }
 
-    fn build(device: &wgpu::Device, shader: &Shader, entry: &str, with_seams: bool) -> Self {
+    fn build(device: &wgpu::Device, shader: &Shader, entry: &'static str, with_seams: bool) -> Self {
         let module = shader.module(device);
         let without = compute_pipeline_in(device, &module, shader.name, entry, &[("SEAMS", 0.0)]);
-        Self { name: shader.name, entry: entry.to_string(), module, without, with: with_seams.then(OnceLock::new) }
+        Self { name: shader.name, entry, module, without, with: with_seams.then(OnceLock::new) }
     }
 
     /// The variant for chunks with seams, made now if it was not yet.
     fn with_seams(&self, device: &wgpu::Device) -> &wgpu::ComputePipeline {
         let with = self.with.as_ref().expect("chunks with seams are only given to passes built with that variant");
-        with.get_or_init(|| compute_pipeline_in(device, &self.module, &format!("{} (seams)", self.name), &self.entry, &[("SEAMS", 1.0)]))
+        with.get_or_init(|| compute_pipeline_in(device, &self.module, &format!("{} (seams)", self.name), self.entry, &[("SEAMS", 1.0)]))
     }
 
     /// Dispatches each run of `runs` in `pass` through its variant: bind group 0 holds
