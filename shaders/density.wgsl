@@ -68,11 +68,12 @@ fn pick_line(first: bool, a: NoiseColumn, b: NoiseColumn) -> NoiseColumn {
 
 // Adds two noises at every sample of the column from base (y spacing apart) to sampled_noise
 // from `first`: (sum + weight_a · a) + weight_b · b, or with `squares` (0 + a · a) + b · b, as
-// the CPU's sums go; the new sums also go to sampled_noise from `also` (which may be `first`). Samples run up in groups that share both noises' lattice cells and the
-// anchor of y · f; each noise holds the two layers around its cell, and where a group starts,
-// the held layers catch up one layer a step: mostly one step, the noise whose cell moved up by
-// one keeping its upper layer as its lower. The same numbers as perlin3 in noise.rs at each
-// sample, for a fraction of the hashes; two noises a pass halve the sums' trips through memory.
+// the CPU's sums go; the new sums also go to sampled_noise from `also` (which may be `first`).
+// Samples run up in groups that share both noises' lattice cells and the anchor of y · f; each
+// noise holds the two layers around its cell, and where a group starts, the held layers catch up
+// one layer a step: mostly one step, the noise whose cell moved up by one keeping its upper
+// layer as its lower. The same numbers as perlin3 in noise.rs at each sample, for a fraction of
+// the hashes; two noises a pass halve the sums' trips through memory.
 // A group, and each step, ends alike in every column of a chunk, so a software GPU's lanes
 // leave the loops together.
 fn add_noise_pair(first: u32, also: u32, base: vec3<i32>, spacing: i32, a: Noise, b: Noise, squares: bool) {

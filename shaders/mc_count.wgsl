@@ -36,37 +36,38 @@ fn solid_mask(chunk: u32, c: u32, masked: bool) -> vec2<u32> {
 fn classify(chunk: u32, c: u32) -> vec2<u32> {
     let xz = column_xz(c);
     let last = i32(CHUNK_CELLS);
-    let base = chunk * COLUMNS_PER_CHUNK;
-    let a = columns[base + c].solid;
-    var col: Column;
+    let at = chunk * COLUMNS_PER_CHUNK + c;
+    let a = columns[at].solid;
     // Edges leave the chunk nowhere: a point on the far face owns no edge across it.
-    col.y_edges = vec2<u32>((a ^ next_y(a)).x, 0u);
+    let y_edges = vec2<u32>((a ^ next_y(a)).x, 0u);
+    var x_edges = vec2<u32>(0u);
+    var z_edges = vec2<u32>(0u);
     if xz.x < last {
-        col.x_edges = a ^ columns[base + c + 1u].solid;
+        x_edges = a ^ columns[at + 1u].solid;
     }
     if xz.y < last {
-        col.z_edges = a ^ columns[base + c + CHUNK_POINTS].solid;
+        z_edges = a ^ columns[at + CHUNK_POINTS].solid;
     }
+    var cells = 0u;
     var indices = 0u;
     if xz.x < last && xz.y < last {
-        let b = columns[base + c + 1u].solid;
-        let cc = columns[base + c + CHUNK_POINTS].solid;
-        let d = columns[base + c + CHUNK_POINTS + 1u].solid;
+        let b = columns[at + 1u].solid;
+        let cc = columns[at + CHUNK_POINTS].solid;
+        let d = columns[at + CHUNK_POINTS + 1u].solid;
         let all_solid = a & b & cc & d;
         let any_solid = a | b | cc | d;
         // A cell has triangles unless its eight corners agree.
-        col.cells = ~((all_solid & next_y(all_solid)).x | ~(any_solid | next_y(any_solid)).x);
-        for (var m = col.cells; m != 0u; m &= m - 1u) {
+        cells = ~((all_solid & next_y(all_solid)).x | ~(any_solid | next_y(any_solid)).x);
+        for (var m = cells; m != 0u; m &= m - 1u) {
             indices += 3u * case_triangles(cell_case(a, b, cc, d, firstTrailingBit(m)));
         }
     }
-    let n = vec2<u32>(ones(col.x_edges) + ones(col.y_edges) + ones(col.z_edges), indices);
+    let n = vec2<u32>(ones(x_edges) + ones(y_edges) + ones(z_edges), indices);
     // Field by field: the neighbours' invocations still read this column's solid mask.
-    let at = base + c;
-    columns[at].x_edges = col.x_edges;
-    columns[at].y_edges = col.y_edges;
-    columns[at].z_edges = col.z_edges;
-    columns[at].cells = col.cells;
+    columns[at].x_edges = x_edges;
+    columns[at].y_edges = y_edges;
+    columns[at].z_edges = z_edges;
+    columns[at].cells = cells;
     columns[at].counts = n.x | (n.y << 16u);
     return n;
 }
