@@ -305,3 +305,54 @@ fn a_fresh_view_fills_coarsest_first_with_no_seams_and_ends_as_a_world_built_wit
     };
     assert_eq!(meshes(&world), meshes(&plain));
 }
+
+/// Flies the lod test's world along +x from a settled view, `step` voxels a frame with `chunks`
+/// per batch, calling `each` after every frame.
+fn fly(chunks: usize, step: f64, mut each: impl FnMut(&strata::gpu::Gpu, &strata::world::World, DVec3)) -> strata::world::World {
+    let gpu = gpu();
+    let params = DensityParams::terrain(7);
+    let mut columns = Default::default();
+    let ground = f64::from(params.ground_range(ChunkKey::from(ChunkCoord::new(0, 0, 0)), &mut columns).expect("terrain").1);
+    let start = DVec3::new(16.0, ground + 20.0, 16.0);
+    let mut world = strata::world::World::new(&gpu, params, LAYOUT);
+    world.build_all(&gpu, start).expect("builds");
+    world.budget.chunks = chunks;
+    for frame in 0..90 {
+        let at = start + DVec3::new(f64::from(frame) * step, 0.0, 0.0);
+        world.update(&gpu, at, glam::Vec3::X).expect("updates");
+        gpu.wait().expect("the GPU answers");
+        each(&gpu, &world, at);
+    }
+    world
+}
+
+#[test]
+fn a_flight_across_levels_draws_no_crack_in_any_frame() {
+    // A crossing every eight frames; a move of the boxes takes about seven to build.
+    let (mut frames, mut swaps, mut last) = (Vec::new(), 0, None);
+    let world = fly(16, 4.0, |gpu, world, _| {
+        let shells = world.drawn_shells().expect("a ring").clone();
+        let mesh = ExportMesh::weld(&world.resident_meshes(gpu).expect("meshes read back"));
+        frames.push(mesh.open_edges_inside(&shells).len());
+        swaps += usize::from(last.as_ref().is_some_and(|l| *l != shells));
+        last = Some(shells);
+    });
+    let cracked: Vec<(usize, &usize)> = frames.iter().enumerate().filter(|&(_, &n)| n > 0).collect();
+    assert!(cracked.is_empty(), "frames with open edges inside the drawn shells (frame, edges): {cracked:?}");
+    // The drawn view moved on with the ring, each time whole: it did not stay where it was.
+    assert!(world.stats.crossings >= 10 && swaps >= 5, "{} crossings, {swaps} swaps", world.stats.crossings);
+    assert_eq!(world.drawn_shells(), world.shells(), "the last move is drawn");
+}
+
+#[test]
+fn a_flight_faster_than_the_builds_never_leaves_the_camera_outside_the_drawn_detail() {
+    // Twice as fast with a third of the batch: the builds fall behind.
+    let mut behind = 0;
+    fly(6, 8.0, |_, world, at| {
+        let (lo, hi) = world.drawn_shells().expect("a ring").bounds(0);
+        let c = ChunkCoord::containing(at).0;
+        assert!(c.cmpge(lo).all() && c.cmple(hi).all(), "the camera's chunk {c} is outside the drawn full-detail box {lo}..{hi}");
+        behind = behind.max(world.queued());
+    });
+    assert!(behind > 200, "the builds fell behind: at most {behind} chunks queued");
+}

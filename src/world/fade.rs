@@ -45,6 +45,9 @@ impl World {
     /// standing in for them (the whole view shows, coarse where its detail is still coming).
     pub fn is_covered(&self) -> bool {
         let Some(shells) = &self.shells else { return false };
+        if self.drawn_shells.is_some() {
+            return true;
+        }
         let (standing, top) = (self.standing(), shells.levels() - 1);
         let (lo, hi) = shells.bounds(top);
         ChunkCoord::all_in(lo, hi).all(|c| self.space_drawn(ChunkKey::new(top, c), &standing))
@@ -73,7 +76,11 @@ impl World {
         }
     }
     /// Retired meshes whose space is built again start fading out; those done are released.
+    /// While newer meshes wait for the swap, every retired one stays: the drawn view is whole.
     pub(super) fn release_retired(&mut self) {
+        if self.is_waiting() {
+            return;
+        }
         let standing = self.standing();
         let mut retiring = std::mem::take(&mut self.retiring);
         for (b, since) in &mut retiring {

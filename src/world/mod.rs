@@ -2,7 +2,8 @@
 //! per level of detail, nested, each level twice as coarse and twice as far), generating what
 //! enters it in budgeted batches, nearest and in-view first, and re-meshing what the brush edits
 //! (before anything else, from the editor's density cache). A mesh whose space another level
-//! takes over is drawn until that level has built it, so changing levels never opens a hole.
+//! takes over is drawn until that level has built it, so changing levels never opens a hole, and
+//! once a view is whole what a move changes is swapped in at once, so it never shows a crack.
 
 mod budget;
 pub mod build;
@@ -10,6 +11,7 @@ mod edits;
 mod fade;
 mod schedule;
 pub mod strokes;
+mod swap;
 
 pub use budget::{BATCH_CHUNKS, BuildBudget, FIRST_BATCH, GpuMemory, POOL_INDICES, POOL_VERTICES};
 pub use fade::Dither;
@@ -36,6 +38,10 @@ pub struct WorldStats {
     pub skipped: u64,
     /// Chunk boundaries the ring's centre has crossed.
     pub crossings: u64,
+    /// Moves of the ring drawn whole, their meshes swapped in together.
+    pub swaps: u64,
+    /// Waits for a swap let go (the pool full, or the camera beyond the drawn detail).
+    pub let_go: u64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -59,8 +65,10 @@ impl From<GpuError> for WorldError {
 struct Slot {
     /// The chunk this slot holds or is waiting for.
     key: Option<ChunkKey>,
-    /// Its mesh once built (`Some` with no allocation: built, and empty).
+    /// Its mesh once built (`Some` with no allocation: built, and empty), drawn.
     built: Option<ChunkMesh>,
+    /// A newer mesh for the chunk, built for shells not yet swapped in: drawn from the swap.
+    next: Option<ChunkMesh>,
     /// The world's edit epoch when the shown mesh's batch was submitted.
     epoch: u64,
 }
@@ -77,6 +85,9 @@ pub struct World {
     centre: Option<ChunkCoord>,
     /// The boxes of every level around the centre.
     shells: Option<Shells>,
+    /// The shells the drawn meshes tile, crack-free: the last ones swapped in whole (`None`
+    /// while a view fills progressively).
+    drawn_shells: Option<Shells>,
     slots: Vec<Slot>,
     queue: Vec<ChunkKey>,
     /// Meshes whose space is now another level's, drawn until that level has built it, then
@@ -130,6 +141,7 @@ impl World {
             builder: ChunkBuilder::new(gpu, memory.batch_chunks()),
             centre: None,
             shells: None,
+            drawn_shells: None,
             slots: vec![Slot::default(); layout.slot_count()],
             queue: Vec::new(),
             retiring: Vec::new(),
@@ -174,7 +186,7 @@ impl World {
         self.edits.reset(gpu, &params, store);
         self.generation += 1;
         for slot in &mut self.slots {
-            if let Some(a) = slot.built.take().and_then(|b| b.mesh) {
+            for a in [slot.built.take(), slot.next.take()].into_iter().flatten().filter_map(|b| b.mesh) {
                 self.pool.release(a);
             }
             *slot = Slot::default();
@@ -186,6 +198,7 @@ impl World {
         self.stand_ins.clear();
         self.centre = None;
         self.shells = None;
+        self.drawn_shells = None;
         self.queue.clear();
         self.remesh.clear();
         self.leaving.clear();
@@ -212,11 +225,11 @@ impl World {
         self.drawn().map(|(b, _)| b)
     }
 
-    /// Whether the level-0 chunk is in the ring and built (with or without triangles).
+    /// Whether the level-0 chunk is in the ring and built (with or without triangles; drawn, or
+    /// waiting for the swap).
     pub fn is_built(&self, coord: ChunkCoord) -> bool {
         let key = ChunkKey::from(coord);
-        self.shells.as_ref().is_some_and(|s| s.contains(key))
-            && self.slots[self.layout.slot_of(key)].built.as_ref().is_some_and(|b| b.key == key)
+        self.shells.as_ref().is_some_and(|s| s.contains(key)) && self.slots[self.layout.slot_of(key)].latest().is_some_and(|b| b.key == key)
     }
 
     /// Every drawn chunk's mesh, read back (native: export and tests).
@@ -235,9 +248,10 @@ impl World {
         self.layout.reach()
     }
 
-    /// Every built chunk in the ring, with or without triangles.
+    /// Every built chunk in the ring, with or without triangles (the newest mesh of each: drawn,
+    /// or waiting for the swap).
     pub fn built(&self) -> impl Iterator<Item = &ChunkMesh> {
-        self.slots.iter().filter_map(|s| s.built.as_ref())
+        self.slots.iter().filter_map(Slot::latest)
     }
 
     /// Chunks waiting to be generated or re-meshed, and in the batch on the GPU.

@@ -5,7 +5,6 @@
 use super::WorldError;
 use super::build::{BuildError, ChunkBuild, ChunkMesh, DensitySource};
 use super::chunk::{CHUNK_CELLS, ChunkCoord, ChunkKey};
-use super::fade::overlaps;
 use super::ring::Shells;
 use super::{FIRST_BATCH, World};
 use crate::gpu::Gpu;
@@ -38,6 +37,7 @@ impl World {
         if self.centre == Some(centre) {
             return;
         }
+        self.stop_waiting_if_left(centre);
         if let Some(old) = self.centre {
             self.stats.crossings += (centre.0 - old.0).abs().element_sum() as u64;
         }
@@ -46,7 +46,10 @@ impl World {
         for key in shells.entering(self.shells.as_ref()) {
             self.stats.entered += 1;
             let slot = &mut self.slots[self.layout.slot_of(key)];
-            self.retiring.extend(slot.built.take().filter(|b| b.mesh.is_some()).map(|b| (b, None)));
+            let (drawn, waiting) = (slot.built.take(), slot.next.take());
+            self.retiring.extend(drawn.filter(|b| b.mesh.is_some()).map(|b| (b, None)));
+            self.release(waiting);
+            let slot = &mut self.slots[self.layout.slot_of(key)];
             if let Some(old) = slot.key.replace(key)
                 && old.level == 0
             {
@@ -60,8 +63,10 @@ impl World {
         for i in 0..self.slots.len() {
             let Some(key) = self.slots[i].key else { continue };
             if !shells.shows(key) {
-                self.retiring.extend(self.slots[i].built.take().filter(|b| b.mesh.is_some()).map(|b| (b, None)));
-            } else if self.slots[i].built.as_ref().is_none_or(|b| b.seams != shells.seams(key)) {
+                let (drawn, waiting) = (self.slots[i].built.take(), self.slots[i].next.take());
+                self.retiring.extend(drawn.filter(|b| b.mesh.is_some()).map(|b| (b, None)));
+                self.release(waiting);
+            } else if self.slots[i].latest().is_none_or(|b| b.seams != shells.seams(key)) {
                 self.schedule(key, &shells);
             }
         }
@@ -93,10 +98,7 @@ impl World {
         if key.level == 0 && self.edits.has_edits(key.coord) {
             self.queue_remesh(key.coord);
         } else if self.provably_empty(key) {
-            let slot = &mut self.slots[self.layout.slot_of(key)];
-            if let Some(a) = slot.built.replace(ChunkMesh { key, seams: shells.seams(key), mesh: None }).and_then(|b| b.mesh) {
-                self.pool.release(a);
-            }
+            self.place(ChunkMesh { key, seams: shells.seams(key), mesh: None });
             self.stats.skipped += 1;
         } else if !self.queue.contains(&key) {
             self.queue.push(key);
@@ -139,19 +141,12 @@ impl World {
                 }
                 let key = chunk.key;
                 let wanted = self.shells.as_ref().filter(|s| s.shows(key)).map(|s| s.seams(key));
-                let slot = &mut self.slots[self.layout.slot_of(key)];
+                let i = self.layout.slot_of(key);
+                let slot = &self.slots[i];
                 if slot.key == Some(key) && slot.epoch <= self.in_flight_epoch && wanted.is_some() {
                     let stale_seams = wanted != Some(chunk.seams);
-                    // A chunk new here fades in over the meshes of the level it replaces.
-                    let new_here = slot.built.as_ref().is_none_or(|b| b.key != key);
-                    if new_here && self.fade_seconds > 0.0 && self.retiring.iter().any(|(r, _)| overlaps(r.key, key)) {
-                        self.fading_in.insert(key, self.clock);
-                    }
-                    // The old mesh was drawn until now.
-                    if let Some(a) = slot.built.replace(chunk).and_then(|b| b.mesh) {
-                        self.pool.release(a);
-                    }
-                    slot.epoch = self.in_flight_epoch;
+                    self.place(chunk);
+                    self.slots[i].epoch = self.in_flight_epoch;
                     // It may have left and come back while on the GPU, or its neighbours changed
                     // level: then it is queued again, with the seams it needs now.
                     if !stale_seams {
@@ -168,12 +163,17 @@ impl World {
                     self.pool.release(a);
                 }
             }
-            // Chunks the full pool could not take wait for space (the panel shows why).
+            // Chunks the full pool could not take wait for space (the panel shows why), and
+            // what waits for the swap is drawn now: the meshes it replaces free the space.
             if !stale {
                 self.requeue(done.unplaced);
             }
+            if done.full.is_some() {
+                self.stop_waiting();
+            }
             full = done.full;
         }
+        self.swap_when_built();
         self.release_retired();
         if !self.builder.is_busy() && !self.remesh.is_empty() {
             self.submit_remesh(gpu)?;
@@ -220,7 +220,7 @@ impl World {
         keys.iter().map(|&key| ChunkBuild { key, seams: seams(key) }).collect()
     }
     /// Queues chunks again that are still drawn and not queued already: edited ones for
-    /// re-meshing, the rest for generation if not built.
+    /// re-meshing, the rest for generation if not built with the seams they need.
     pub(super) fn requeue(&mut self, keys: Vec<ChunkKey>) {
         for key in keys {
             let slot = &self.slots[self.layout.slot_of(key)];
@@ -235,7 +235,9 @@ impl World {
             }
             if key.level == 0 && self.edits.has_edits(key.coord) {
                 self.queue_remesh(key.coord);
-            } else if slot.built.is_none() && !self.queue.contains(&key) {
+            } else if slot.latest().is_none_or(|b| Some(b.seams) != self.shells.as_ref().map(|s| s.seams(key)))
+                && !self.queue.contains(&key)
+            {
                 self.queue.push(key);
             }
         }

@@ -35,8 +35,10 @@ struct Flight {
     cell_px: Vec<f64>,
     resident_triangles: u64,
     resident_chunks: usize,
-    /// Open edges inside the resident world after the fill and after the flight (cracks).
+    /// Open edges inside the drawn world after the fill and after the flight (cracks).
     cracks: (usize, usize),
+    /// Frames checked for cracks during the flight, and the most open edges one of them drew.
+    cracks_flying: (usize, usize),
     render_ms: f64,
     unwatered_ms: f64,
     flat_ms: f64,
@@ -48,6 +50,9 @@ struct Flight {
     crossings: u64,
     generated: u64,
     skipped: u64,
+    /// Moves drawn whole (swapped in together), and waits for one let go.
+    swaps: u64,
+    let_go: u64,
     queue_at_end: usize,
 }
 
@@ -92,11 +97,17 @@ fn projected_cells(scene: &Scene) -> Vec<f64> {
         .collect()
 }
 
-/// Cracks in what the world keeps resident now: welded, its open edges inside the coarsest box.
+/// Cracks in what the world draws now: welded, its open edges inside the coarsest box of the
+/// shells the drawn meshes tile.
 fn cracks(gpu: &Gpu, scene: &Scene) -> Result<usize, CliError> {
     let mesh = ExportMesh::weld(&scene.world.resident_meshes(gpu)?);
-    Ok(scene.world.shells().map_or(0, |s| mesh.open_edges_inside(s).len()))
+    Ok(scene.world.drawn_shells().map_or(0, |s| mesh.open_edges_inside(s).len()))
 }
+
+/// Every how many frames the flight welds what is drawn and counts its cracks (a weld of the
+/// default view takes seconds, outside the timed frame). Level-0 crossings come every 30
+/// frames, so the checks fall at six phases of them.
+const CRACK_CHECK_FRAMES: usize = 25;
 
 fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayout, frames: usize) -> Result<Flight, CliError> {
     let (width, height) = (640, 360);
@@ -146,6 +157,7 @@ fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayou
     let start = scene.camera.position;
     let (stats0, mut last_ms) = (scene.world.stats, render_ms as f32);
     let (mut frame_ms, mut generated_per_frame, mut peak_memory, mut peak_queue) = (Vec::new(), Vec::new(), 0u64, 0usize);
+    let mut cracks_flying = (0, 0);
     for i in 0..frames {
         let distance = SPEED_CHUNKS * f64::from(CHUNK_CELLS) * FRAME_DT * (i + 1) as f64;
         // Straight along +x at the start height, looking ahead and a little to the side.
@@ -161,6 +173,9 @@ fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayou
         generated_per_frame.push((scene.world.stats.generated - before) as f64);
         peak_memory = peak_memory.max(scene.world.memory().total());
         peak_queue = peak_queue.max(scene.world.queued());
+        if i % CRACK_CHECK_FRAMES == CRACK_CHECK_FRAMES - 1 {
+            cracks_flying = (cracks_flying.0 + 1, cracks_flying.1.max(cracks(gpu, &scene)?));
+        }
     }
     let queue_at_end = scene.world.queued();
     let stats = scene.world.stats;
@@ -178,6 +193,7 @@ fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayou
         resident_triangles,
         resident_chunks,
         cracks: (cracks_filled, cracks_flown),
+        cracks_flying,
         render_ms,
         unwatered_ms,
         flat_ms,
@@ -189,6 +205,8 @@ fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayou
         crossings: stats.crossings - stats0.crossings,
         generated: stats.generated - stats0.generated,
         skipped: stats.skipped - stats0.skipped,
+        swaps: stats.swaps - stats0.swaps,
+        let_go: stats.let_go - stats0.let_go,
         queue_at_end,
     })
 }
@@ -214,6 +232,10 @@ impl Flight {
         println!(
             "  pipeline creation {:.1} ms, fill to the horizon {:.0} ms: {} chunks with {} triangles resident, {} cracks (open edges inside the view; {} after the flight)",
             self.pipeline_create_ms, self.initial_fill_ms, self.resident_chunks, self.resident_triangles, self.cracks.0, self.cracks.1
+        );
+        println!(
+            "  while flying: at most {} cracks in the {} frames checked (one in {CRACK_CHECK_FRAMES}); {} moves drawn whole, {} waits for one let go",
+            self.cracks_flying.1, self.cracks_flying.0, self.swaps, self.let_go
         );
         println!(
             "  filled as the app shows it (coarsest first, levels dissolving in): the whole view drawn at {:.0} ms, complete at {:.0} ms",
@@ -261,6 +283,10 @@ impl Flight {
             "resident_triangles": self.resident_triangles,
             "cracks_after_fill": self.cracks.0,
             "cracks_after_flight": self.cracks.1,
+            "frames_checked_for_cracks": self.cracks_flying.0,
+            "cracks_while_flying_max": self.cracks_flying.1,
+            "moves_swapped_whole": self.swaps,
+            "swap_waits_let_go": self.let_go,
             "render_only_ms": self.render_ms,
             "render_only_no_sea_ms": self.unwatered_ms,
             "render_only_plain_ms": self.flat_ms,
