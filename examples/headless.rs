@@ -27,7 +27,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let density = DensityParams::terrain(42);
     let camera = Camera { pitch: -0.6, ..start_camera(&density, 0.0, 0.0) };
     let layout = RingLayout { radius: 3, ..RingLayout::default() };
-    let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera), ..SceneOptions::default() });
+    let mut scene = Scene::new(&gpu, &SceneOptions { density, layout: Some(layout), camera: Some(camera), ..SceneOptions::default() });
 
     // A crater on the ground, where the camera looks.
     let (sin, cos) = f64::from(camera.yaw).sin_cos();

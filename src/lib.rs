@@ -19,7 +19,7 @@
 //! let gpu = Gpu::headless(true)?; // the software adapter (lavapipe), as in CI
 //! let options = SceneOptions {
 //!     density: DensityParams::parse("sphere:radius=20", 0)?,
-//!     layout: RingLayout { radius: 1, coarse_levels: 0, ..RingLayout::default() },
+//!     layout: Some(RingLayout { radius: 1, coarse_levels: 0, ..RingLayout::default() }),
 //!     ..SceneOptions::default()
 //! };
 //! let mut scene = Scene::new(&gpu, &options);

@@ -5,7 +5,7 @@
 use crate::render::scale::RenderScale;
 use crate::scene::{SceneOptions, start_camera};
 use crate::ui::PanelChoice;
-use crate::world::GpuMemory;
+use crate::world::{GpuMemory, Quality};
 use glam::DVec3;
 use strata_core::camera::Camera;
 use strata_core::density::params::DensityParams;
@@ -92,9 +92,12 @@ pub struct HostOptions {
     pub seed: u32,
     /// A density spec (see [`DensityParams::parse`]).
     pub density: String,
-    pub radius: i32,
-    /// Coarse levels of detail around the full-detail radius.
-    pub levels: u32,
+    /// Full-detail chunks around the camera; `None`: the quality's.
+    pub radius: Option<i32>,
+    /// Coarse levels of detail around the full-detail radius; `None`: the quality's.
+    pub levels: Option<u32>,
+    /// The layout preset; `None` (`auto`): the one for the adapter.
+    pub quality: Option<Quality>,
     pub position: Option<DVec3>,
     /// Yaw and pitch in radians.
     pub look: Option<(f32, f32)>,
@@ -118,8 +121,9 @@ impl Default for HostOptions {
         Self {
             seed: 7,
             density: "terrain".into(),
-            radius: RingLayout::default().radius,
-            levels: RingLayout::default().coarse_levels,
+            radius: None,
+            levels: None,
+            quality: None,
             position: None,
             look: None,
             keep: Keep::Host,
@@ -135,8 +139,21 @@ impl Default for HostOptions {
 
 impl HostOptions {
     /// Every key a host may give.
-    pub const KEYS: [&str; 12] =
-        ["seed", "density", "radius", "levels", "position", "look", "storage", "panel", "render-scale", "memory", "world", "bench"];
+    pub const KEYS: [&str; 13] = [
+        "seed",
+        "density",
+        "quality",
+        "radius",
+        "levels",
+        "position",
+        "look",
+        "storage",
+        "panel",
+        "render-scale",
+        "memory",
+        "world",
+        "bench",
+    ];
 
     /// Sets `key` from text; `Err` says what the value should have been.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
@@ -146,8 +163,9 @@ impl HostOptions {
                 DensityParams::parse(value, self.seed).map_err(|e| e.to_string())?;
                 self.density = value.trim().to_string();
             }
-            "radius" => self.radius = radius(value)?,
-            "levels" => self.levels = levels(value)?,
+            "quality" => self.quality = Quality::parse(value)?,
+            "radius" => self.radius = Some(radius(value)?),
+            "levels" => self.levels = Some(levels(value)?),
             "position" => self.position = Some(position(value)?),
             "look" => self.look = Some(look(value)?),
             "storage" => {
@@ -205,7 +223,7 @@ impl HostOptions {
         for (key, value) in pairs.iter().copied() {
             options.set(key, value).map_err(|why| format!("{} is not valid: {why}", subject(key, value)))?;
         }
-        if let Err(why) = options.layout().check() {
+        if let Some(Err(why)) = options.layout().map(|l| l.check()) {
             let given = |k: &str| pairs.iter().find(|(key, _)| *key == k).map(|&(k, v)| subject(k, v));
             let what = given("radius").or_else(|| given("levels")).unwrap_or_else(|| "the default view".into());
             return Err(format!("{what} is not valid: {why}"));
@@ -225,9 +243,15 @@ impl HostOptions {
         SceneOptions { density, layout: self.layout(), camera, world: None, memory: self.memory }
     }
 
-    /// The resident boxes these options ask for.
-    pub fn layout(&self) -> RingLayout {
-        RingLayout { radius: self.radius, coarse_levels: self.levels, ..RingLayout::default() }
+    /// The resident boxes these options ask for: the quality's, with the radius and levels
+    /// given over it (the standard quality's where only they are given); `None` when none of
+    /// the three is: the quality for the adapter.
+    pub fn layout(&self) -> Option<RingLayout> {
+        if self.radius.is_none() && self.levels.is_none() && self.quality.is_none() {
+            return None;
+        }
+        let base = self.quality.unwrap_or(Quality::Standard).layout();
+        Some(RingLayout { radius: self.radius.unwrap_or(base.radius), coarse_levels: self.levels.unwrap_or(base.coarse_levels), ..base })
     }
 
     fn camera(&self, density: &DensityParams) -> Camera {
@@ -284,7 +308,7 @@ mod tests {
         let options = url(&view_query(&params, &camera, layout, Some("w1765"))).expect("its own link parses");
         assert_eq!(options.world.as_deref(), Some("w1765"));
         assert_eq!(options.params(), params);
-        assert_eq!(options.layout(), layout);
+        assert_eq!(options.layout(), Some(layout));
         let scene = options.scene();
         let back = scene.camera.expect("a camera");
         assert!((back.position - camera.position).length() < 0.06, "within a tenth of a voxel: {:?}", back.position);
@@ -307,6 +331,7 @@ mod tests {
             ("panel=maybe", "expected true or false"),
             ("render-scale=3", "expected `auto` or a scale from 0.25 to 1"),
             ("memory=lots", "expected `auto` (what the GPU fits), `normal`"),
+            ("quality=ultra", "URL parameter `quality=ultra` is not valid: expected `auto` (chosen for the GPU), `standard` or `fine`"),
             ("world=../x", "expected the id of a world saved in this browser"),
             ("bench=fast", "URL parameter `bench=fast` is not valid: expected `mesh`, the meshing benchmark"),
             ("colour=red", "URL parameter `colour=red` is not valid: it is not an option (Strata takes seed, density"),
@@ -326,6 +351,20 @@ mod tests {
         assert_eq!(ok.scene().memory, Some(GpuMemory::Small));
         assert!(url("bench=mesh").expect("valid").bench && !url("").expect("valid").bench);
         // A small full-detail box is fine without coarse levels.
-        assert_eq!(url("radius=1&levels=0").map(|o| o.layout().slot_count()), Ok(3 * 3 * 7));
+        assert_eq!(url("radius=1&levels=0").map(|o| o.layout().map(|l| l.slot_count())), Ok(Some(3 * 3 * 7)));
+    }
+
+    #[test]
+    fn the_quality_sets_the_layout_and_a_radius_or_levels_given_go_over_it() {
+        let layout = |q: &str| url(q).expect("valid").layout();
+        assert_eq!(layout(""), None, "auto: chosen for the adapter");
+        assert_eq!(layout("quality=auto"), None);
+        assert_eq!(layout("quality=fine"), Some(Quality::Fine.layout()));
+        assert_eq!(layout("quality=standard"), Some(Quality::Standard.layout()));
+        assert_eq!(layout("quality=fine&levels=3"), Some(RingLayout { coarse_levels: 3, ..Quality::Fine.layout() }));
+        assert_eq!(layout("radius=6"), Some(RingLayout { radius: 6, ..Quality::Standard.layout() }));
+        // The rule a layout follows is checked with the quality's values too.
+        let e = url("quality=fine&radius=2").expect_err("radius 2 with levels");
+        assert!(e.starts_with("URL parameter `radius=2` is not valid: levels of detail need a radius of at least 3"), "{e}");
     }
 }

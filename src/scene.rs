@@ -4,7 +4,7 @@
 use crate::gpu::Gpu;
 use crate::render::renderer::FrameStats;
 use crate::render::{Camera, RenderTarget, Renderer};
-use crate::world::{GpuMemory, World};
+use crate::world::{GpuMemory, Quality, World};
 pub use strata_core::camera::start_camera;
 use strata_core::density::params::{DensityKind, DensityParams};
 use strata_core::save::format::WorldFile;
@@ -14,7 +14,8 @@ use strata_core::world::ring::RingLayout;
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneOptions {
     pub density: DensityParams,
-    pub layout: RingLayout,
+    /// The resident boxes; `None` (`quality=auto`): the [`Quality`] for the adapter.
+    pub layout: Option<RingLayout>,
     /// `None`: start above the surface near the origin (or where `world` was saved).
     pub camera: Option<Camera>,
     /// A saved world to show: its parameters and edits replace `density`.
@@ -25,7 +26,7 @@ pub struct SceneOptions {
 
 impl Default for SceneOptions {
     fn default() -> Self {
-        Self { density: DensityParams::terrain(7), layout: RingLayout::default(), camera: None, world: None, memory: None }
+        Self { density: DensityParams::terrain(7), layout: None, camera: None, world: None, memory: None }
     }
 }
 
@@ -41,7 +42,8 @@ impl Scene {
         let saved = options.world.as_ref().map(|w| w.header.camera.camera());
         let camera = options.camera.or(saved).unwrap_or_else(|| start_camera(&options.density, 0.0, 0.0));
         let memory = options.memory.unwrap_or_else(|| GpuMemory::fitting(&gpu.device.limits()));
-        let mut world = World::with_memory(gpu, options.density, options.layout, memory);
+        let layout = options.layout.unwrap_or_else(|| Quality::for_adapter(&gpu.info, "", &gpu.device.limits()).layout());
+        let mut world = World::with_memory(gpu, options.density, layout, memory);
         if let Some(file) = &options.world {
             crate::save::open(&mut world, gpu, file.clone());
         }

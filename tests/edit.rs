@@ -389,7 +389,7 @@ fn picking_finds_the_surface_under_the_cursor() {
     let gpu = common::gpu();
     let params = DensityParams::terrain(7);
     let layout = RingLayout { radius: 3, below: 2, above: 1, coarse_levels: 0 };
-    let mut scene = Scene::new(&gpu, &SceneOptions { density: params, layout, ..SceneOptions::default() });
+    let mut scene = Scene::new(&gpu, &SceneOptions { density: params, layout: Some(layout), ..SceneOptions::default() });
     scene.camera.pitch = -0.9;
     scene.world.build_all(&gpu, scene.camera.position).expect("the world builds");
     let target = RenderTarget::new(&gpu, 320, 180);

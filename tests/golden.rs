@@ -90,7 +90,8 @@ fn render(options: SceneOptions, camera: Camera, strokes: &[ScriptedStroke]) -> 
 
 #[test]
 fn seed_7_shows_hills_cliffs_beaches_snow_and_the_sea() {
-    let options = SceneOptions { layout: RingLayout { radius: 6, coarse_levels: 0, ..RingLayout::default() }, ..SceneOptions::default() };
+    let options =
+        SceneOptions { layout: Some(RingLayout { radius: 6, coarse_levels: 0, ..RingLayout::default() }), ..SceneOptions::default() };
     let camera = strata::scene::start_camera(&options.density, 0.0, 0.0);
     check("seed7", &render(options, camera, &[]));
 }
@@ -99,7 +100,7 @@ fn seed_7_shows_hills_cliffs_beaches_snow_and_the_sea() {
 fn a_shore_up_close_shows_sand_foam_and_the_ground_through_the_water() {
     let options = SceneOptions {
         density: DensityParams::terrain(7),
-        layout: RingLayout { radius: 3, coarse_levels: 0, ..RingLayout::default() },
+        layout: Some(RingLayout { radius: 3, coarse_levels: 0, ..RingLayout::default() }),
         ..SceneOptions::default()
     };
     let camera =
@@ -111,7 +112,7 @@ fn a_shore_up_close_shows_sand_foam_and_the_ground_through_the_water() {
 fn rock_painted_onto_grass_shows_as_rock() {
     let density = DensityParams::parse("plane:height=0.5", 3).expect("preset");
     let options =
-        SceneOptions { density, layout: RingLayout { radius: 2, below: 1, above: 1, coarse_levels: 0 }, ..SceneOptions::default() };
+        SceneOptions { density, layout: Some(RingLayout { radius: 2, below: 1, above: 1, coarse_levels: 0 }), ..SceneOptions::default() };
     let camera = Camera { position: DVec3::new(0.0, 24.0, 40.0), yaw: 0.0, pitch: -0.5, ..Camera::default() };
     let paint = |material, centre: [f64; 3], shape| ScriptedStroke {
         mode: BrushMode::Paint,

@@ -136,8 +136,12 @@ fn the_gpu_meshes_coarse_seamed_chunks_exactly_as_the_cpu_does() {
 
 /// A scene with three levels (full detail to ±96 voxels, then 192, then 384) at `camera`.
 fn lod_scene(gpu: &strata::gpu::Gpu, camera: strata::render::Camera) -> strata::scene::Scene {
-    let options =
-        strata::scene::SceneOptions { density: DensityParams::terrain(7), layout: LAYOUT, camera: Some(camera), ..Default::default() };
+    let options = strata::scene::SceneOptions {
+        density: DensityParams::terrain(7),
+        layout: Some(LAYOUT),
+        camera: Some(camera),
+        ..Default::default()
+    };
     let mut scene = strata::scene::Scene::new(gpu, &options);
     // No fog or sea between the camera and what it looks at.
     let look = &mut scene.renderer.look;

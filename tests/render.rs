@@ -49,7 +49,11 @@ fn the_sky_has_its_gradient_from_horizon_to_zenith() {
     let camera = Camera { position: DVec3::new(0.0, 5000.0, 0.0), yaw: 2.5, pitch: 0.35, ..Camera::default() };
     let (w, h) = (161, 120);
     let (scene, rgba) = render(
-        SceneOptions { layout: RingLayout { radius: 0, below: 0, above: 0, coarse_levels: 0 }, camera: Some(camera), ..Default::default() },
+        SceneOptions {
+            layout: Some(RingLayout { radius: 0, below: 0, above: 0, coarse_levels: 0 }),
+            camera: Some(camera),
+            ..Default::default()
+        },
         w,
         h,
     );
@@ -77,7 +81,8 @@ fn a_fading_chunk_keeps_its_share_of_the_pixels_and_the_one_it_replaces_keeps_th
     use strata::world::Dither;
     let (w, h) = (320, 180);
     let gpu = common::gpu();
-    let mut scene = Scene::new(&gpu, &SceneOptions { layout: RingLayout { radius: 4, ..RingLayout::default() }, ..Default::default() });
+    let mut scene =
+        Scene::new(&gpu, &SceneOptions { layout: Some(RingLayout { radius: 4, ..RingLayout::default() }), ..Default::default() });
     scene.world.build_all(&gpu, scene.camera.position).expect("the world builds");
     scene.renderer.look.sea_level = None;
     let target = RenderTarget::new(&gpu, w, h);
@@ -111,7 +116,8 @@ fn a_fading_chunk_keeps_its_share_of_the_pixels_and_the_one_it_replaces_keeps_th
 #[test]
 fn the_default_view_shows_lit_terrain_under_the_sky() {
     let (w, h) = (320, 180);
-    let (scene, rgba) = render(SceneOptions { layout: RingLayout { radius: 4, ..RingLayout::default() }, ..Default::default() }, w, h);
+    let (scene, rgba) =
+        render(SceneOptions { layout: Some(RingLayout { radius: 4, ..RingLayout::default() }), ..Default::default() }, w, h);
     assert!(scene.last_frame.chunks_drawn > 10 && scene.last_frame.triangles_drawn > 50_000, "{:?}", scene.last_frame);
     assert!(scene.last_frame.chunks_culled > 0, "chunks behind the camera are culled");
     let sky = pixel(&rgba, w, w / 2, 2);
@@ -143,7 +149,7 @@ fn a_frame_far_from_the_origin_matches_the_same_world_at_the_origin() {
         let camera = Camera { position: DVec3::new(offset + 23.7, 31.3, 75.1), yaw: -0.3, pitch: -0.35, ..Camera::default() };
         let options = SceneOptions {
             density,
-            layout: RingLayout { radius: 3, below: 2, above: 1, coarse_levels: 0 },
+            layout: Some(RingLayout { radius: 3, below: 2, above: 1, coarse_levels: 0 }),
             camera: Some(camera),
             ..SceneOptions::default()
         };
@@ -164,7 +170,7 @@ fn a_frame_far_from_the_origin_matches_the_same_world_at_the_origin() {
 fn chunks_beyond_the_fog_are_left_out_without_changing_the_frame() {
     // A low camera over the default terrain: the ring's corners lie wholly in the fog.
     let gpu = common::gpu();
-    let options = SceneOptions { layout: RingLayout { radius: 5, below: 1, above: 1, coarse_levels: 0 }, ..SceneOptions::default() };
+    let options = SceneOptions { layout: Some(RingLayout { radius: 5, below: 1, above: 1, coarse_levels: 0 }), ..SceneOptions::default() };
     let mut scene = Scene::new(&gpu, &options);
     scene.camera.pitch = -0.05;
     let culled = scene.render_headless(&gpu, 320, 180).expect("frame renders");

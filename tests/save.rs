@@ -106,7 +106,7 @@ fn a_saved_world_reopens_with_the_same_density_meshes_and_frame() {
     let gpu = common::gpu();
     let params = DensityParams::terrain(7);
     let layout = RingLayout { radius: 2, below: 1, above: 1, coarse_levels: 0 };
-    let mut scene = Scene::new(&gpu, &SceneOptions { density: params, layout, ..Default::default() });
+    let mut scene = Scene::new(&gpu, &SceneOptions { density: params, layout: Some(layout), ..Default::default() });
     scene.camera.pitch = -0.6;
     let ground = surface(&params, scene.camera.position.x + 30.0, scene.camera.position.z - 40.0);
     let strokes = [
@@ -125,8 +125,10 @@ fn a_saved_world_reopens_with_the_same_density_meshes_and_frame() {
     let coords: Vec<ChunkCoord> = file.chunks.iter().map(|(c, _)| *c).collect();
     let density: HashMap<ChunkCoord, Vec<u32>> =
         coords.iter().map(|&c| (c, bits(&scene.world.edits.density(&gpu, c).expect("reads")))).collect();
-    let mut reopened =
-        Scene::new(&gpu, &SceneOptions { density: DensityParams::terrain(1), layout, world: Some(file), ..SceneOptions::default() });
+    let mut reopened = Scene::new(
+        &gpu,
+        &SceneOptions { density: DensityParams::terrain(1), layout: Some(layout), world: Some(file), ..SceneOptions::default() },
+    );
     assert_eq!(reopened.camera, camera, "the camera comes back");
     assert_eq!(*reopened.world.params(), params, "the generation parameters come back");
     let again = reopened.render_headless(&gpu, 320, 180).expect("renders");

@@ -182,8 +182,18 @@ fn on_webgpu_default_limits_and_below_them_the_world_picks_its_memory_and_builds
     use strata::world::GpuMemory;
     let params = DensityParams::terrain(9);
     let at = centre_of(IVec3::ZERO);
-    let default = common::gpu();
-    assert_eq!(default.device.limits(), wgpu::Limits::default(), "Strata's device has WebGPU's default limits");
+    // Strata's own device asks for WebGPU's defaults, but for the largest buffer and storage
+    // binding, which it takes as large as the adapter offers (the mesh pool grows there).
+    let strata = common::gpu().device.limits();
+    let roomy = wgpu::Limits {
+        max_buffer_size: strata.max_buffer_size,
+        max_storage_buffer_binding_size: strata.max_storage_buffer_binding_size,
+        ..wgpu::Limits::default()
+    };
+    assert_eq!(strata, roomy, "Strata's device has WebGPU's default limits but for buffer sizes");
+    assert!(strata.max_buffer_size >= wgpu::Limits::default().max_buffer_size);
+    let default = strata::gpu::Gpu::headless_limited(true, wgpu::Limits::default()).expect("lavapipe grants the default limits");
+    assert_eq!(default.device.limits(), wgpu::Limits::default());
     assert_eq!(GpuMemory::fitting(&default.device.limits()), GpuMemory::Normal);
     // Below the defaults (some native adapters): storage bindings of 32 MiB, buffers of 64.
     let below = wgpu::Limits { max_storage_buffer_binding_size: 32 << 20, max_buffer_size: 64 << 20, ..wgpu::Limits::default() };

@@ -12,7 +12,9 @@ export interface StrataOptions {
   seed?: number | string;
   /** The density preset and its parameters: `"terrain"` (default), `"sphere:radius=20"`, … */
   density?: string;
-  /** Full-detail chunks around the camera, 0 to 16 (3 or more with levels). */
+  /** How fine the view: `"auto"` (the default: `"fine"` on a hardware GPU, `"standard"` on a software one), `"standard"` (radius 4, 6 levels) or `"fine"` (radius 8, 5 levels: coarse cells half the size on screen, four times the triangles). */
+  quality?: 'auto' | 'standard' | 'fine';
+  /** Full-detail chunks around the camera, 0 to 16 (3 or more with levels), over the quality's. */
   radius?: number | string;
   /** Coarser levels of detail beyond them, each twice as coarse and as far, 0 to 12. */
   levels?: number | string;
@@ -240,6 +242,8 @@ export class StrataTerrain extends HTMLElement {
   set seed(v: StrataOptions['seed'] | null);
   get density(): string | null;
   set density(v: StrataOptions['density'] | null);
+  get quality(): string | null;
+  set quality(v: StrataOptions['quality'] | null);
   get radius(): string | null;
   set radius(v: StrataOptions['radius'] | null);
   get levels(): string | null;

@@ -247,7 +247,8 @@ async function start(element, baseUrl, begin) {
 
 /**
  * Starts Strata inside `element`. Options (all optional): seed, density ("terrain",
- * "sphere:radius=20", …), radius (full-detail chunks, 0–16), levels (coarser levels of detail
+ * "sphere:radius=20", …), quality ("auto": "fine" on a hardware GPU, "standard" on a software
+ * one), radius (full-detail chunks, 0–16, over the quality's), levels (coarser levels of detail
  * beyond them, 0–12; with any, the radius is 3 or more), position ([x, y, z]), look ([yaw, pitch] in
  * degrees), storage ("none", or "browser" to keep the world in this browser), panel (left out,
  * open where the view is 700 px wide or more and collapsed behind a button where it is
@@ -276,7 +277,7 @@ async function savedWithin(element, ms) {
   return false;
 }
 
-const ATTRIBUTES = ['seed', 'density', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory', 'bench', 'world'];
+const ATTRIBUTES = ['seed', 'density', 'quality', 'radius', 'levels', 'position', 'look', 'storage', 'panel', 'render-scale', 'memory', 'bench', 'world'];
 /** Where the wasm is (`mount`'s baseUrl): read as an instance starts, and no reason to restart one. */
 const BASE_URL = 'base-url';
 

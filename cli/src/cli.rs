@@ -306,7 +306,8 @@ fn render(world: &WorldArgs, args: &RenderArgs) -> Result<(), CliError> {
     let camera = camera(&density, saved, args.at.as_deref(), args.look.as_deref())?;
     let strokes = args.edits.as_deref().map(strokes::load).transpose()?;
     let gpu = Gpu::headless(false)?;
-    let mut scene = Scene::new(&gpu, &SceneOptions { density, layout, camera: Some(camera), world: file, ..SceneOptions::default() });
+    let mut scene =
+        Scene::new(&gpu, &SceneOptions { density, layout: Some(layout), camera: Some(camera), world: file, ..SceneOptions::default() });
     if let Some(strokes) = &strokes {
         scene.world.apply_strokes(&gpu, strokes)?;
     }

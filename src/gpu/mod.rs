@@ -91,7 +91,19 @@ impl std::fmt::Debug for Gpu {
 /// passes natively also runs in a browser, plus timestamp queries (benchmarks) and subgroup
 /// operations (the `mc_count` scan) where the adapter offers them.
 pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
-    device_descriptor_with(adapter, OPTIONAL_FEATURES, wgpu::Limits::default())
+    device_descriptor_with(adapter, OPTIONAL_FEATURES, roomy_limits(adapter))
+}
+
+/// WebGPU's default limits, but for the largest buffer and storage binding: as large as the
+/// adapter offers, so that the mesh pool can grow there (a fine view needs more than the
+/// default 128 MiB binding holds; see [`crate::world::Quality`]).
+fn roomy_limits(adapter: &wgpu::Adapter) -> wgpu::Limits {
+    let (offered, default) = (adapter.limits(), wgpu::Limits::default());
+    wgpu::Limits {
+        max_buffer_size: offered.max_buffer_size.max(default.max_buffer_size),
+        max_storage_buffer_binding_size: offered.max_storage_buffer_binding_size.max(default.max_storage_buffer_binding_size),
+        ..default
+    }
 }
 
 /// The features Strata uses where the adapter offers them. Subgroups natively only: the
@@ -182,17 +194,18 @@ impl Gpu {
     /// the paths for devices without one).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn headless_with(software: bool, optional: wgpu::Features) -> Result<Self, GpuError> {
-        pollster::block_on(Self::headless_async(software, optional, wgpu::Limits::default()))
+        pollster::block_on(Self::headless_async(software, optional, None))
     }
 
     /// A headless context on a device with these limits (tests of devices that offer less).
     #[cfg(not(target_arch = "wasm32"))]
     pub fn headless_limited(software: bool, limits: wgpu::Limits) -> Result<Self, GpuError> {
-        pollster::block_on(Self::headless_async(software, OPTIONAL_FEATURES, limits))
+        pollster::block_on(Self::headless_async(software, OPTIONAL_FEATURES, Some(limits)))
     }
 
     #[cfg(not(target_arch = "wasm32"))]
-    async fn headless_async(software: bool, optional: wgpu::Features, limits: wgpu::Limits) -> Result<Self, GpuError> {
+    /// `limits`: `None` for [`roomy_limits`].
+    async fn headless_async(software: bool, optional: wgpu::Features, limits: Option<wgpu::Limits>) -> Result<Self, GpuError> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
         let adapters = instance.enumerate_adapters(backends).await;
@@ -216,7 +229,7 @@ impl Gpu {
         };
         let info = adapter.get_info();
         let (device, queue) = adapter
-            .request_device(&device_descriptor_with(&adapter, optional, limits))
+            .request_device(&device_descriptor_with(&adapter, optional, limits.unwrap_or_else(|| roomy_limits(&adapter))))
             .await
             .map_err(|e| GpuError::Device { adapter: info.name.clone(), reason: e.to_string() })?;
         log::info!("GPU: {} ({:?}, {:?})", info.name, info.backend, info.device_type);

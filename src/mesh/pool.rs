@@ -2,7 +2,7 @@
 //! chunk's mesh lives in, with CPU-side range allocation sized from the GPU's exact counts.
 //!
 //! Chunks are placed from the counts pass, so a mesh always fits: no triangle is ever dropped.
-//! When the pool is full it grows (copying on the GPU) up to WebGPU's default binding limit.
+//! When the pool is full it grows (copying on the GPU) up to the device's binding limit.
 
 use super::Vertex;
 use crate::gpu::storage_buffer;

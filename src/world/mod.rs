@@ -9,12 +9,14 @@ mod budget;
 pub mod build;
 mod edits;
 mod fade;
+mod quality;
 mod schedule;
 pub mod strokes;
 mod swap;
 
 pub use budget::{BATCH_CHUNKS, BuildBudget, FIRST_BATCH, GpuMemory, POOL_INDICES, POOL_VERTICES};
 pub use fade::Dither;
+pub use quality::{FINE_BINDING, Quality};
 pub use strata_core::world::{chunk, ring};
 
 use crate::edit::{EditError, Editor, FlushFailed, FlushTicket};

@@ -160,6 +160,11 @@ async fn launch(element: web_sys::HtmlElement, host: HostOptions, url_sets_world
         return launch_bench(element, host, gpu, report).await;
     }
     let mut scene = host.scene();
+    // `quality=auto`: the browser's words for the adapter say whether it is software.
+    let adapter = gpu.setup.adapter.get_info();
+    scene
+        .layout
+        .get_or_insert_with(|| strata::world::Quality::for_adapter(&adapter, &gpu.adapter_name, &gpu.setup.device.limits()).layout());
     // A shared world comes from its server; the browser's storage keeps it too, but does not
     // pick which world opens.
     let storage: Box<dyn WorldStorage> = match host.keep {

@@ -54,7 +54,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let (position, forward) = (scene.camera.position, scene.camera.forward());
     println!(
         "bench edit: {STROKES} radius-{RADIUS} strokes at the chunk corner {corner} (8 chunks), then a {DRAG_FRAMES}-frame drag at {width}x{height}; ring radius {}, adapter {}",
-        options.layout.radius, gpu.info.name
+        scene.world.layout.radius, gpu.info.name
     );
     let brush = |mode| Brush { mode, shape: BrushShape::Sphere, radius: RADIUS, ..Brush::default() };
     let mut edit_ms = Vec::new();

@@ -1,8 +1,8 @@
 //! `strata bench flight`: a headless flight along a fixed path at a fixed simulated speed, each
 //! frame generating within the adaptive budget and rendering, timed from the start of its work
-//! until the GPU has finished it. It flies twice in one run: with the levels of detail (the
-//! default view, to the horizon) and without them (the full-detail radius-8 ring alone), so the
-//! two compare as ratios on one machine.
+//! until the GPU has finished it. It flies three times in one run: with the levels of detail (the
+//! default view, to the horizon, at the standard and the fine quality) and without them (the
+//! full-detail radius-8 ring alone), so they compare as ratios on one machine.
 
 use super::{median, percentile};
 use crate::cli::{BenchArgs, CliError};
@@ -16,6 +16,7 @@ use strata::render::RenderTarget;
 use strata::scene::{Scene, SceneOptions};
 use strata::world::chunk::CHUNK_CELLS;
 use strata::world::ring::RingLayout;
+use strata::world::{FINE_BINDING, Quality};
 
 /// Simulated speed: full-detail chunks per second.
 const SPEED_CHUNKS: f64 = 2.0;
@@ -111,7 +112,7 @@ const CRACK_CHECK_FRAMES: usize = 25;
 
 fn fly(gpu: &Gpu, density: &DensityParams, name: &'static str, layout: RingLayout, frames: usize) -> Result<Flight, CliError> {
     let (width, height) = (640, 360);
-    let options = SceneOptions { density: *density, layout, ..SceneOptions::default() };
+    let options = SceneOptions { density: *density, layout: Some(layout), ..SceneOptions::default() };
     let t = Instant::now();
     let mut scene = Scene::new(gpu, &options);
     let pipeline_create_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -305,14 +306,30 @@ impl Flight {
 
 pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let gpu = Gpu::headless(false)?;
+    let auto = Quality::for_adapter(&gpu.info, "", &gpu.device.limits());
     println!(
-        "bench flight: {} frames at {SPEED_CHUNKS} chunks/s ({:.0} voxels/s), 640x360, adapter {}",
+        "bench flight: {} frames at {SPEED_CHUNKS} chunks/s ({:.0} voxels/s), 640x360, adapter {} (quality=auto picks {} here)",
         args.frames,
         SPEED_CHUNKS * f64::from(CHUNK_CELLS),
-        gpu.info.name
+        gpu.info.name,
+        auto.name()
     );
-    let on = fly(&gpu, density, "levels on", RingLayout::default(), args.frames)?;
+    let on = fly(&gpu, density, "levels on, standard quality", Quality::Standard.layout(), args.frames)?;
     on.print();
+    let limits = gpu.device.limits();
+    let room = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+    let fine = if room >= FINE_BINDING {
+        let fine = fly(&gpu, density, "levels on, fine quality", Quality::Fine.layout(), args.frames)?;
+        fine.print();
+        Some(fine)
+    } else {
+        println!(
+            "levels on, fine quality: not flown, its meshes need a {} MiB storage binding and this device binds {} MiB",
+            FINE_BINDING >> 20,
+            room >> 20
+        );
+        None
+    };
     let off = fly(&gpu, density, "levels off", RingLayout { radius: 8, below: 3, above: 3, coarse_levels: 0 }, args.frames)?;
     off.print();
     let ratio = |a: f64, b: f64| a / b.max(1e-9);
@@ -324,13 +341,28 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         ratio(on.initial_fill_ms, off.initial_fill_ms),
         ratio(median(&on.frame_ms), median(&off.frame_ms)),
     );
+    let largest = |f: &Flight| f.cell_px.iter().copied().fold(0.0, f64::max);
+    if let Some(fine) = &fine {
+        println!(
+            "fine / standard: largest coarse cell {:.1} / {:.1} px, view distance {:.2}x, resident triangles {:.2}x, GPU memory {:.2}x, fill time {:.2}x, median frame {:.2}x",
+            largest(fine),
+            largest(&on),
+            ratio(f64::from(fine.view_distance), f64::from(on.view_distance)),
+            ratio(fine.resident_triangles as f64, on.resident_triangles as f64),
+            ratio(fine.mib(), on.mib()),
+            ratio(fine.initial_fill_ms, on.initial_fill_ms),
+            ratio(median(&fine.frame_ms), median(&on.frame_ms)),
+        );
+    }
     if args.json {
         let json = serde_json::json!({
             "adapter": gpu.info.name,
+            "auto_quality": auto.name(),
             "frames": args.frames,
             "resolution": [640, 360],
             "speed_chunks_per_s": SPEED_CHUNKS,
             "levels_on": on.json(),
+            "fine": fine.as_ref().map(Flight::json),
             "levels_off": off.json(),
         });
         println!("{json}");

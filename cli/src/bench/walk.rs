@@ -30,7 +30,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     let target = RenderTarget::new(&gpu, width, height);
     let mut motion = WorldMotion::new(24.0);
     motion.controller.set_mode(MotionMode::Walk);
-    println!("bench walk: {frames} frames, ring radius {}, {width}x{height}, adapter {}", options.layout.radius, gpu.info.name);
+    println!("bench walk: {frames} frames, ring radius {}, {width}x{height}, adapter {}", scene.world.layout.radius, gpu.info.name);
 
     let (mut frame_ms, mut step_us) = (Vec::new(), Vec::new());
     let (mut waiting, mut grounded, mut walked, mut dabs) = (0, 0, 0.0, 0);
