@@ -312,7 +312,7 @@ fn a_fresh_view_fills_coarsest_first_with_no_seams_and_ends_as_a_world_built_wit
 
 /// Flies the lod test's world along +x from a settled view, `step` voxels a frame with `chunks`
 /// per batch, calling `each` after every frame.
-fn fly(chunks: usize, step: f64, mut each: impl FnMut(&strata::gpu::Gpu, &strata::world::World, DVec3)) -> strata::world::World {
+fn fly(chunks: usize, step: f64, mut each: impl FnMut(&strata::gpu::Gpu, &mut strata::world::World, DVec3)) -> strata::world::World {
     let gpu = gpu();
     let params = DensityParams::terrain(7);
     let mut columns = Default::default();
@@ -325,16 +325,36 @@ fn fly(chunks: usize, step: f64, mut each: impl FnMut(&strata::gpu::Gpu, &strata
         let at = start + DVec3::new(f64::from(frame) * step, 0.0, 0.0);
         world.update(&gpu, at, glam::Vec3::X).expect("updates");
         gpu.wait().expect("the GPU answers");
-        each(&gpu, &world, at);
+        each(&gpu, &mut world, at);
     }
     world
 }
 
 #[test]
 fn a_flight_across_levels_draws_no_crack_in_any_frame() {
-    // A crossing every eight frames; a move of the boxes takes about seven to build.
-    let (mut frames, mut swaps, mut last) = (Vec::new(), 0, None);
-    let world = fly(16, 4.0, |gpu, world, _| {
+    use strata::edit::brush::{Brush, BrushMode, Dab};
+    // A crossing every eight frames; a move of the boxes takes five to twelve frames to build
+    // (the largest, where level 1's box moves too, with an edit beside it).
+    let (mut frames, mut swaps, mut last, mut dug) = (Vec::new(), 0, None, Vec::new());
+    let params = DensityParams::terrain(7);
+    let world = fly(24, 4.0, |gpu, world, at| {
+        // While a move waits for its swap, dig across the face between the drawn full-detail
+        // box's last two chunks: the move changes the seams of one and not the other, and the
+        // edit's meshes must still be drawn together.
+        let ring = world.shells().cloned();
+        if world.drawn_shells() != ring.as_ref() && !dug.contains(&ring) {
+            let face = f64::from(world.drawn_shells().expect("a ring").bounds(0).1.x * CHUNK_CELLS as i32);
+            let centre = common::surface(&params, face, at.z + 8.0);
+            let dab = Dab {
+                brush: Brush { mode: BrushMode::Dig, radius: 6.0, ..Brush::default() },
+                centre,
+                amount: 4.0,
+                plane: None,
+                material: Default::default(),
+            };
+            world.dab(gpu, &dab).expect("the dab applies");
+            dug.push(ring);
+        }
         let shells = world.drawn_shells().expect("a ring").clone();
         let mesh = ExportMesh::weld(&world.resident_meshes(gpu).expect("meshes read back"));
         frames.push(mesh.open_edges_inside(&shells).len());
@@ -345,6 +365,8 @@ fn a_flight_across_levels_draws_no_crack_in_any_frame() {
     assert!(cracked.is_empty(), "frames with open edges inside the drawn shells (frame, edges): {cracked:?}");
     // The drawn view moved on with the ring, each time whole: it did not stay where it was.
     assert!(world.stats.crossings >= 10 && swaps >= 5, "{} crossings, {swaps} swaps", world.stats.crossings);
+    assert!(dug.len() >= 4, "{} edits made while a move waited", dug.len());
+    assert_eq!(world.stats.let_go, 0, "every move was waited for");
     assert_eq!(world.drawn_shells(), world.shells(), "the last move is drawn");
 }
 

@@ -266,9 +266,14 @@ impl World {
         self.remesh.len()
     }
 
-    /// Every chunk of the ring is built and every edit is meshed.
+    /// Every chunk of the ring is built, every edit is meshed and all of it is drawn.
     pub fn is_complete(&self) -> bool {
-        self.queue.is_empty() && self.remesh.is_empty() && !self.builder.is_busy() && self.centre.is_some() && self.retiring.is_empty()
+        self.queue.is_empty()
+            && self.remesh.is_empty()
+            && !self.builder.is_busy()
+            && self.centre.is_some()
+            && self.retiring.is_empty()
+            && !self.is_waiting()
     }
 
     /// Settled, and no change of level still dissolving: nothing changes on screen until the

@@ -98,7 +98,7 @@ impl World {
         if key.level == 0 && self.edits.has_edits(key.coord) {
             self.queue_remesh(key.coord);
         } else if self.provably_empty(key) {
-            self.place(ChunkMesh { key, seams: shells.seams(key), mesh: None });
+            self.place(ChunkMesh { key, seams: shells.seams(key), mesh: None }, true);
             self.stats.skipped += 1;
         } else if !self.queue.contains(&key) {
             self.queue.push(key);
@@ -131,6 +131,7 @@ impl World {
             self.in_flight_edits = false;
             let done = done.inspect_err(|_| self.requeue(batch))?;
             let stale = self.in_flight_generation != self.generation;
+            let now = done.built.iter().all(|c| self.fits_drawn(c));
             for chunk in done.built {
                 if stale {
                     // Made from another world's parameters or edits.
@@ -145,7 +146,7 @@ impl World {
                 let slot = &self.slots[i];
                 if slot.key == Some(key) && slot.epoch <= self.in_flight_epoch && wanted.is_some() {
                     let stale_seams = wanted != Some(chunk.seams);
-                    self.place(chunk);
+                    self.place(chunk, now);
                     self.slots[i].epoch = self.in_flight_epoch;
                     // It may have left and come back while on the GPU, or its neighbours changed
                     // level: then it is queued again, with the seams it needs now.

@@ -32,13 +32,20 @@ impl World {
         self.drawn_shells.is_some() && self.drawn_shells != self.shells
     }
 
-    /// Puts a chunk's new mesh in its slot: drawn at once where that keeps the drawn meshes
-    /// tiling their shells (no whole view yet, or the same chunk with the same seams replaced:
-    /// an edit), else at the swap.
-    pub(super) fn place(&mut self, chunk: ChunkMesh) {
+    /// Whether a new mesh can be drawn at once and keep the drawn meshes tiling their shells:
+    /// no whole view yet, or it replaces the same chunk with the same seams (an edit).
+    pub(super) fn fits_drawn(&self, chunk: &ChunkMesh) -> bool {
+        let drawn = self.slots[self.layout.slot_of(chunk.key)].built.as_ref();
+        self.drawn_shells.is_none() || drawn.is_some_and(|b| b.key == chunk.key && b.seams == chunk.seams)
+    }
+
+    /// Puts a chunk's new mesh in its slot: drawn at once if `now` (only where it
+    /// [`fits_drawn`](Self::fits_drawn)), else at the swap. A batch's meshes go one way
+    /// together: an edit's chunks drawn half before and half after the swap would cut its
+    /// surface along their faces.
+    pub(super) fn place(&mut self, chunk: ChunkMesh, now: bool) {
         let i = self.layout.slot_of(chunk.key);
-        let same = self.slots[i].built.as_ref().is_some_and(|b| b.key == chunk.key && b.seams == chunk.seams);
-        let old = if self.drawn_shells.is_none() || same {
+        let old = if self.drawn_shells.is_none() || (now && self.fits_drawn(&chunk)) {
             let next = self.slots[i].next.take();
             self.show(i, chunk);
             next
