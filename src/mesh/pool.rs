@@ -2,11 +2,17 @@
 //! chunk's mesh lives in, with CPU-side range allocation sized from the GPU's exact counts.
 //!
 //! Chunks are placed from the counts pass, so a mesh always fits: no triangle is ever dropped.
-//! When the pool is full it grows (copying on the GPU) up to the device's binding limit.
+//! When the pool is full it grows (copying on the GPU) up to the device's binding limit, or
+//! [`MAX_POOL_BUFFER`].
 
 use super::Vertex;
 use crate::gpu::storage_buffer;
 use std::ops::Range;
+
+/// The most one of the pool's buffers grows to, whatever the device allows: twice the fine
+/// view's indices (see [`crate::world::Quality`]), and no growth into gigabytes, where running
+/// out of memory would come as an invalid buffer instead of a full pool the panel can explain.
+pub const MAX_POOL_BUFFER: u64 = 512 << 20;
 
 /// `DrawIndexedIndirectArgs` is five u32 words.
 pub const DRAW_ARGS_SIZE: u64 = 20;
@@ -96,7 +102,7 @@ impl Pooled {
         if let Some(r) = self.alloc.allocate(len) {
             return Ok(r);
         }
-        let limit = device.limits().max_storage_buffer_binding_size.min(device.limits().max_buffer_size);
+        let limit = device.limits().max_storage_buffer_binding_size.min(device.limits().max_buffer_size).min(MAX_POOL_BUFFER);
         let needed = u64::from(self.alloc.capacity()) + u64::from(len);
         let grown = (u64::from(self.alloc.capacity()) * 2).max(needed).min(limit / self.stride);
         if grown < needed {

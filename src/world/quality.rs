@@ -17,7 +17,7 @@ pub enum Quality {
 /// The storage binding the fine view's mesh pool needs: its 8.6 M triangles' indices outgrow
 /// WebGPU's default 128 MiB, and the pool grows by doubling, to 256 MiB where `bench flight`
 /// measured it; twice that leaves room for a move's meshes waiting beside the drawn ones.
-pub const FINE_BINDING: u64 = 512 << 20;
+pub const FINE_BINDING: u64 = crate::mesh::pool::MAX_POOL_BUFFER;
 
 /// Adapters that are software, by the words in their names: what a browser or a driver without
 /// a usable GPU runs on (Chromium's SwiftShader, Mesa's llvmpipe, Windows' WARP).

@@ -87,7 +87,10 @@ async fn check_webgpu() -> Result<String, String> {
         return Err(format!("Strata needs WebGPU, and this browser does not offer it. {WHERE_IT_WORKS}"));
     }
     let request = Reflect::get(&gpu, &"requestAdapter".into()).ok().and_then(|f| f.dyn_into::<Function>().ok()).ok_or_else(no_adapter)?;
-    let promise = request.call0(&gpu).ok().and_then(|p| p.dyn_into::<Promise>().ok()).ok_or_else(no_adapter)?;
+    // The adapter the device is asked from (high performance), so its words describe that one.
+    let options = js_sys::Object::new();
+    Reflect::set(&options, &"powerPreference".into(), &"high-performance".into()).map_err(|_| no_adapter())?;
+    let promise = request.call1(&gpu, &options).ok().and_then(|p| p.dyn_into::<Promise>().ok()).ok_or_else(no_adapter)?;
     let adapter = wasm_bindgen_futures::JsFuture::from(promise).await.map_err(|_| no_adapter())?;
     if adapter.is_null() || adapter.is_undefined() {
         return Err(no_adapter());
