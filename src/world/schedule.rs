@@ -45,11 +45,9 @@ impl World {
         let fresh = self.shells.is_none();
         for key in shells.entering(self.shells.as_ref()) {
             self.stats.entered += 1;
-            let slot = &mut self.slots[self.layout.slot_of(key)];
-            let (drawn, waiting) = (slot.built.take(), slot.next.take());
-            self.retiring.extend(drawn.filter(|b| b.mesh.is_some()).map(|b| (b, None)));
-            self.release(waiting);
-            let slot = &mut self.slots[self.layout.slot_of(key)];
+            let i = self.layout.slot_of(key);
+            self.retire_slot(i);
+            let slot = &mut self.slots[i];
             if let Some(old) = slot.key.replace(key)
                 && old.level == 0
             {
@@ -63,10 +61,8 @@ impl World {
         for i in 0..self.slots.len() {
             let Some(key) = self.slots[i].key else { continue };
             if !shells.shows(key) {
-                let (drawn, waiting) = (self.slots[i].built.take(), self.slots[i].next.take());
-                self.retiring.extend(drawn.filter(|b| b.mesh.is_some()).map(|b| (b, None)));
-                self.release(waiting);
-            } else if self.slots[i].latest().is_none_or(|b| b.seams != shells.seams(key)) {
+                self.retire_slot(i);
+            } else if self.slots[i].needs(shells.seams(key)) {
                 self.schedule(key, &shells);
             }
         }
@@ -98,7 +94,9 @@ impl World {
         if key.level == 0 && self.edits.has_edits(key.coord) {
             self.queue_remesh(key.coord);
         } else if self.provably_empty(key) {
-            self.place(ChunkMesh { key, seams: shells.seams(key), mesh: None }, true);
+            let empty = ChunkMesh { key, seams: shells.seams(key), mesh: None };
+            let now = self.fits_drawn(&empty);
+            self.place(empty, now);
             self.stats.skipped += 1;
         } else if !self.queue.contains(&key) {
             self.queue.push(key);
@@ -236,9 +234,7 @@ impl World {
             }
             if key.level == 0 && self.edits.has_edits(key.coord) {
                 self.queue_remesh(key.coord);
-            } else if slot.latest().is_none_or(|b| Some(b.seams) != self.shells.as_ref().map(|s| s.seams(key)))
-                && !self.queue.contains(&key)
-            {
+            } else if self.shells.as_ref().is_some_and(|s| slot.needs(s.seams(key))) && !self.queue.contains(&key) {
                 self.queue.push(key);
             }
         }

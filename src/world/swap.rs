@@ -18,6 +18,11 @@ impl Slot {
     pub(super) fn latest(&self) -> Option<&ChunkMesh> {
         self.next.as_ref().or(self.built.as_ref())
     }
+
+    /// Whether the slot's chunk must be built (again) for these seams.
+    pub(super) fn needs(&self, seams: u32) -> bool {
+        self.latest().is_none_or(|b| b.seams != seams)
+    }
 }
 
 impl World {
@@ -39,13 +44,13 @@ impl World {
         self.drawn_shells.is_none() || drawn.is_some_and(|b| b.key == chunk.key && b.seams == chunk.seams)
     }
 
-    /// Puts a chunk's new mesh in its slot: drawn at once if `now` (only where it
-    /// [`fits_drawn`](Self::fits_drawn)), else at the swap. A batch's meshes go one way
-    /// together: an edit's chunks drawn half before and half after the swap would cut its
-    /// surface along their faces.
+    /// Puts a chunk's new mesh in its slot: drawn at once if `now` (where it, and every mesh
+    /// of its batch, [`fits_drawn`](Self::fits_drawn)), else at the swap. A batch's meshes go
+    /// one way together: an edit's chunks drawn half before and half after the swap would cut
+    /// its surface along their faces.
     pub(super) fn place(&mut self, chunk: ChunkMesh, now: bool) {
         let i = self.layout.slot_of(chunk.key);
-        let old = if self.drawn_shells.is_none() || (now && self.fits_drawn(&chunk)) {
+        let old = if now {
             let next = self.slots[i].next.take();
             self.show(i, chunk);
             next
@@ -63,6 +68,14 @@ impl World {
         }
         let old = self.slots[i].built.replace(chunk);
         self.release(old);
+    }
+
+    /// Empties a slot whose chunk is no longer drawn there: its drawn mesh retires (drawn
+    /// until its space is built again), the one waiting for the swap is dropped.
+    pub(super) fn retire_slot(&mut self, i: usize) {
+        let (drawn, waiting) = (self.slots[i].built.take(), self.slots[i].next.take());
+        self.retiring.extend(drawn.filter(|b| b.mesh.is_some()).map(|b| (b, None)));
+        self.release(waiting);
     }
 
     pub(super) fn release(&mut self, chunk: Option<ChunkMesh>) {
