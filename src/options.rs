@@ -267,15 +267,15 @@ impl HostOptions {
 }
 
 /// The query string (without `?`) that reproduces a view: its world's generation, the camera,
-/// the view radius and levels where they are not a quality's and, for a world stored in this browser, its id (the edits come with it
-/// there; elsewhere the link still shows the same generation). Angles in tenths of degrees,
-/// positions in tenths of voxels.
+/// the view radius and levels where they are not a quality's and, for a world stored in this
+/// browser, its id (the edits come with it there; elsewhere the link still shows the same
+/// generation). Angles in tenths of degrees, positions in tenths of voxels.
 pub fn view_query(params: &DensityParams, camera: &Camera, layout: RingLayout, world: Option<&str>) -> String {
     let p = camera.position;
     let spec = params.spec().replace('=', "%3D").replace(',', "%2C").replace(':', "%3A");
     let world = world.map(|id| format!("&world={id}")).unwrap_or_default();
     // A quality's layout is the device's to choose: the link leaves it to the one opening it.
-    let preset = [Quality::Standard, Quality::Fine].iter().any(|q| q.layout() == layout);
+    let preset = Quality::ALL.iter().any(|q| q.layout() == layout);
     let layout = if preset { String::new() } else { format!("&radius={}&levels={}", layout.radius, layout.coarse_levels) };
     format!(
         "seed={}&density={spec}&position={:.1}%2C{:.1}%2C{:.1}&look={:.1}%2C{:.1}{layout}{world}",
@@ -315,7 +315,7 @@ mod tests {
         assert!((back.position - camera.position).length() < 0.06, "within a tenth of a voxel: {:?}", back.position);
         assert!((back.yaw - 1.2).abs() < 0.002 && (back.pitch + 0.3).abs() < 0.002);
         // A quality's layout is left to the device that opens the link.
-        for q in [Quality::Standard, Quality::Fine] {
+        for q in Quality::ALL {
             let options = url(&view_query(&params, &camera, q.layout(), None)).expect("its own link parses");
             assert_eq!(options.layout(), None, "{q:?}");
         }

@@ -86,9 +86,14 @@ impl std::fmt::Debug for Gpu {
     }
 }
 
-/// The device Strata asks for: WebGPU's default limits everywhere (or the adapter's, where a
-/// native one offers less: `GpuMemory::shortfall` then says whether Strata fits), so that what
-/// passes natively also runs in a browser, plus timestamp queries (benchmarks) and subgroup
+/// The largest storage buffer a device with these limits can make and bind whole (bytes).
+pub fn binding_room(limits: &wgpu::Limits) -> u64 {
+    limits.max_storage_buffer_binding_size.min(limits.max_buffer_size)
+}
+
+/// The device Strata asks for: WebGPU's default limits everywhere but for buffer sizes (see
+/// `roomy_limits`), or the adapter's where a native one offers less (`GpuMemory::shortfall`
+/// then says whether Strata fits), so that what passes natively also runs in a browser, plus timestamp queries (benchmarks) and subgroup
 /// operations (the `mc_count` scan) where the adapter offers them.
 pub fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
     device_descriptor_with(adapter, OPTIONAL_FEATURES, roomy_limits(adapter))

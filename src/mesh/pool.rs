@@ -102,7 +102,7 @@ impl Pooled {
         if let Some(r) = self.alloc.allocate(len) {
             return Ok(r);
         }
-        let limit = device.limits().max_storage_buffer_binding_size.min(device.limits().max_buffer_size).min(MAX_POOL_BUFFER);
+        let limit = crate::gpu::binding_room(&device.limits()).min(MAX_POOL_BUFFER);
         let needed = u64::from(self.alloc.capacity()) + u64::from(len);
         let grown = (u64::from(self.alloc.capacity()) * 2).max(needed).min(limit / self.stride);
         if grown < needed {

@@ -52,7 +52,7 @@ impl GpuMemory {
     /// `memory=auto`: the quickest preset whose buffers a device with these limits can bind
     /// (the smallest where none fits: [`shortfall`](Self::shortfall) says so).
     pub fn fitting(limits: &wgpu::Limits) -> Self {
-        let room = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        let room = crate::gpu::binding_room(limits);
         [Self::Normal, Self::Small].into_iter().find(|m| m.largest_buffer() <= room).unwrap_or(Self::Small)
     }
 

@@ -24,6 +24,8 @@ pub const FINE_BINDING: u64 = crate::mesh::pool::MAX_POOL_BUFFER;
 const SOFTWARE_NAMES: [&str; 5] = ["swiftshader", "llvmpipe", "lavapipe", "basic render driver", "software"];
 
 impl Quality {
+    pub const ALL: [Self; 2] = [Self::Standard, Self::Fine];
+
     /// What `quality=` takes, `auto` first.
     pub const CHOICES: &str = "`auto` (chosen for the GPU), `standard` or `fine`";
 
@@ -58,8 +60,12 @@ impl Quality {
     pub fn for_adapter(info: &wgpu::AdapterInfo, described: &str, limits: &wgpu::Limits) -> Self {
         let names = format!("{} {described}", info.name).to_lowercase();
         let software = info.device_type == wgpu::DeviceType::Cpu || SOFTWARE_NAMES.iter().any(|s| names.contains(s));
-        let room = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
-        if software || room < FINE_BINDING { Self::Standard } else { Self::Fine }
+        if !software && Self::Fine.fits(limits) { Self::Fine } else { Self::Standard }
+    }
+
+    /// Whether a device with these limits can hold this quality's meshes.
+    pub fn fits(self, limits: &wgpu::Limits) -> bool {
+        self == Self::Standard || crate::gpu::binding_room(limits) >= FINE_BINDING
     }
 }
 
@@ -103,7 +109,7 @@ mod tests {
 
     #[test]
     fn each_quality_is_a_layout_that_nests_and_the_fine_one_has_the_smaller_cells() {
-        for q in [Quality::Standard, Quality::Fine] {
+        for q in Quality::ALL {
             assert_eq!(q.layout().check(), Ok(()), "{q:?}");
             assert_eq!(Quality::parse(q.name()), Ok(Some(q)));
         }

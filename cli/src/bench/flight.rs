@@ -316,9 +316,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
     );
     let on = fly(&gpu, density, "levels on, standard quality", Quality::Standard.layout(), args.frames)?;
     on.print();
-    let limits = gpu.device.limits();
-    let room = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
-    let fine = if room >= FINE_BINDING {
+    let fine = if Quality::Fine.fits(&gpu.device.limits()) {
         let fine = fly(&gpu, density, "levels on, fine quality", Quality::Fine.layout(), args.frames)?;
         fine.print();
         Some(fine)
@@ -326,7 +324,7 @@ pub fn run(density: &DensityParams, args: &BenchArgs) -> Result<(), CliError> {
         println!(
             "levels on, fine quality: not flown, its meshes need a {} MiB storage binding and this device binds {} MiB",
             FINE_BINDING >> 20,
-            room >> 20
+            strata::gpu::binding_room(&gpu.device.limits()) >> 20
         );
         None
     };
