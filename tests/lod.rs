@@ -134,6 +134,12 @@ fn the_gpu_meshes_coarse_seamed_chunks_exactly_as_the_cpu_does() {
     }
 }
 
+/// The highest ground in the origin's chunk column (voxels).
+fn highest_ground_at_the_origin(params: &DensityParams) -> f64 {
+    let mut columns = Default::default();
+    f64::from(params.ground_range(ChunkKey::from(ChunkCoord::new(0, 0, 0)), &mut columns).expect("terrain").1)
+}
+
 /// A scene with three levels (full detail to ±96 voxels, then 192, then 384) at `camera`.
 fn lod_scene(gpu: &strata::gpu::Gpu, camera: strata::render::Camera) -> strata::scene::Scene {
     let options = strata::scene::SceneOptions {
@@ -210,8 +216,7 @@ fn a_change_of_level_dissolves_with_every_pixel_covered_by_one_of_the_two() {
         }
         assert_eq!(world.queued(), 0, "everything asked for is built");
     };
-    let mut columns = Default::default();
-    let ground = f64::from(params.ground_range(ChunkKey::from(ChunkCoord::new(0, 0, 0)), &mut columns).expect("terrain").1);
+    let ground = highest_ground_at_the_origin(&params);
     let start = DVec3::new(16.0, ground, 16.0);
     settle(&mut world, start);
     world.set_clock(10.0);
@@ -254,8 +259,7 @@ fn a_fresh_view_fills_coarsest_first_with_no_seams_and_ends_as_a_world_built_wit
     use strata::world::World;
     let gpu = gpu();
     let params = DensityParams::terrain(7);
-    let mut columns = Default::default();
-    let ground = f64::from(params.ground_range(ChunkKey::from(ChunkCoord::new(0, 0, 0)), &mut columns).expect("terrain").1);
+    let ground = highest_ground_at_the_origin(&params);
     let at = DVec3::new(16.0, ground + 20.0, 16.0);
     let mut world = World::new(&gpu, params, LAYOUT);
     world.fade_seconds = 1.0;
@@ -315,8 +319,7 @@ fn a_fresh_view_fills_coarsest_first_with_no_seams_and_ends_as_a_world_built_wit
 fn fly(chunks: usize, step: f64, mut each: impl FnMut(&strata::gpu::Gpu, &mut strata::world::World, DVec3)) -> strata::world::World {
     let gpu = gpu();
     let params = DensityParams::terrain(7);
-    let mut columns = Default::default();
-    let ground = f64::from(params.ground_range(ChunkKey::from(ChunkCoord::new(0, 0, 0)), &mut columns).expect("terrain").1);
+    let ground = highest_ground_at_the_origin(&params);
     let start = DVec3::new(16.0, ground + 20.0, 16.0);
     let mut world = strata::world::World::new(&gpu, params, LAYOUT);
     world.build_all(&gpu, start).expect("builds");
